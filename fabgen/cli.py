@@ -1,0 +1,62 @@
+"""The ``fabgen`` command line: a thin argparse front over the pipeline.
+
+Subcommands live in :mod:`fabgen.commands`, one small module each with ``register(subparsers)``;
+they import numpy, shapely, ezdxf and the solver inside their run functions so that
+``fabgen --version`` stays instant.
+
+Exit codes: 0 ok, 1 a check failed (stiffness, mass, design rule, unstable structure),
+2 bad spec, bad input file or bad usage. The user sees a one-line message, not a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from fabgen import __version__
+from fabgen.errors import FabgenError
+
+COMMAND_MODULES = ("generate", "verify", "sweep", "solve")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="fabgen",
+        description="Discretely assembled CFRP lattice wings: cut files, BOM, 3D model, frame check.",
+    )
+    parser.add_argument("--version", action="version", version=f"fabgen {__version__}")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in COMMAND_MODULES:
+        try:
+            module = importlib.import_module(f"fabgen.commands.{name}")
+        except ModuleNotFoundError as exc:  # a command still being built is simply absent
+            if exc.name != f"fabgen.commands.{name}":
+                raise
+            continue
+        module.register(subparsers)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the CLI; returns the process exit code."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse exits 2 on bad usage and 0 on --help/--version
+        return int(exc.code or 0)
+    if not getattr(args, "func", None):
+        parser.print_help(sys.stderr)
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except FabgenError as exc:
+        print(f"{exc.label}: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
