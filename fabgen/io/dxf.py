@@ -1,0 +1,232 @@
+"""Waterjet cut files: the only module that writes DXF with ezdxf.
+
+Conventions (``../shared/FABRICATION.md`` §1, §4):
+
+* DXF R2000 (AC1015), ``$INSUNITS = 4`` (mm); ezdxf's default would be metres.
+* Cut geometry is closed LWPOLYLINEs with bulges (true arcs) and CIRCLEs, nothing else.
+  ``CUT_INNER`` (ACI 1) holds cut-outs and round holes, ``CUT_OUTER`` (ACI 7) the outer contour;
+  the colour is set on each entity too. Within a part the inner contours come first.
+* The part id is TEXT on ``LABEL`` (never cut); a nested sheet has its outline on ``SHEET``.
+* Nominal geometry by default; ``kerf_offset_mm`` (half kerf) moves the tool path away from the
+  material instead (see :mod:`fabgen.parts.flat`).
+* Deterministic: coordinates rounded to :data:`QUANTUM_MM`, fixed header metadata, sorted CLASSES.
+  The same input gives a byte-identical file under any ``PYTHONHASHSEED``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+from collections.abc import Iterator, Mapping
+from typing import TYPE_CHECKING
+
+import ezdxf
+import numpy as np
+from ezdxf import appsettings, zoom
+from ezdxf.enums import TextEntityAlignment
+from shapely import ops as shapely_ops
+from shapely.geometry import Point
+
+from fabgen.errors import GeometryError
+from fabgen.parts.flat import FlatPart
+
+if TYPE_CHECKING:
+    from fabgen.nest import SheetLayout
+
+#: grid every written coordinate is rounded to [mm] (1 µm)
+QUANTUM_MM = 1e-3
+#: decimals matching :data:`QUANTUM_MM`
+_DECIMALS = 3
+#: decimals of written bulges [-]
+_BULGE_DECIMALS = 12
+
+LAYER_CUT_INNER = "CUT_INNER"
+LAYER_CUT_OUTER = "CUT_OUTER"
+LAYER_LABEL = "LABEL"
+LAYER_SHEET = "SHEET"
+CUT_LAYERS = (LAYER_CUT_INNER, LAYER_CUT_OUTER)
+#: ACI colour of each layer (inner red, outer white/black, label green, sheet blue)
+LAYER_COLOURS = {LAYER_CUT_INNER: 1, LAYER_CUT_OUTER: 7, LAYER_LABEL: 3, LAYER_SHEET: 5}
+
+#: largest label text height [mm]
+LABEL_MAX_HEIGHT_MM = 5.0
+#: smallest label text height [mm]
+LABEL_MIN_HEIGHT_MM = 0.5
+
+
+@contextlib.contextmanager
+def _fixed_meta() -> Iterator[None]:
+    """Fixed time stamps, GUIDs and created-by marker; must wrap ``ezdxf.new()``."""
+    old = ezdxf.options.write_fixed_meta_data_for_testing
+    ezdxf.options.write_fixed_meta_data_for_testing = True
+    try:
+        yield
+    finally:
+        ezdxf.options.write_fixed_meta_data_for_testing = old
+
+
+def _q(v: float) -> float:
+    """Round a coordinate to the 1 µm grid (no negative zero)."""
+    return round(float(v), _DECIMALS) + 0.0
+
+
+def _new_doc() -> ezdxf.document.Drawing:
+    doc = ezdxf.new("R2000", units=ezdxf.units.MM, setup=False)
+    doc.header["$MEASUREMENT"] = 1
+    for name in (LAYER_CUT_INNER, LAYER_CUT_OUTER, LAYER_LABEL, LAYER_SHEET):
+        doc.layers.add(name, color=LAYER_COLOURS[name])
+    return doc
+
+
+def _save(doc: ezdxf.document.Drawing, path: str | os.PathLike) -> None:
+    msp = doc.modelspace()
+    appsettings.update_extents(doc)
+    zoom.extents(msp, 1.1)
+    for name in sorted(doc.entitydb.dxf_types_in_use()):
+        doc.classes.add_class(name)  # hash-seed independent CLASSES order
+    doc.saveas(os.fspath(path))
+
+
+def _transform(ring: np.ndarray, rotation_deg: float, dx_mm: float, dy_mm: float) -> np.ndarray:
+    """Rotate a bulge ring about the origin, then translate; bulges are unchanged."""
+    c, s = _cos_sin_deg(rotation_deg)
+    x = ring[:, 0] * c - ring[:, 1] * s + dx_mm
+    y = ring[:, 0] * s + ring[:, 1] * c + dy_mm
+    return np.column_stack([x, y, ring[:, 2]])
+
+
+def _cos_sin_deg(rotation_deg: float) -> tuple[float, float]:
+    """cos and sin of an angle in degrees, exact for multiples of 90°."""
+    r = float(rotation_deg) % 360.0
+    exact = {0.0: (1.0, 0.0), 90.0: (0.0, 1.0), 180.0: (-1.0, 0.0), 270.0: (0.0, -1.0)}
+    if r in exact:
+        return exact[r]
+    a = math.radians(r)
+    return math.cos(a), math.sin(a)
+
+
+def _quantised_xyb(ring: np.ndarray, name: str) -> list[tuple[float, float, float]]:
+    """Ring vertices on the 1 µm grid; segments that collapse are dropped."""
+    pts = [(_q(x), _q(y), round(float(b), _BULGE_DECIMALS) + 0.0) for x, y, b in ring]
+    out: list[tuple[float, float, float]] = []
+    for p in pts:
+        if out and (p[0], p[1]) == (out[-1][0], out[-1][1]):
+            out[-1] = (p[0], p[1], p[2])  # zero-length segment: keep the later bulge
+        else:
+            out.append(p)
+    while len(out) > 1 and (out[0][0], out[0][1]) == (out[-1][0], out[-1][1]):
+        out.pop()
+    if len(out) < 2 or (len(out) == 2 and out[0][2] == 0.0 and out[1][2] == 0.0):
+        raise GeometryError(f"{name}: contour collapses on the {QUANTUM_MM} mm grid")
+    return out
+
+
+def _add_ring(msp, ring: np.ndarray, layer: str, name: str) -> None:
+    msp.add_lwpolyline(
+        _quantised_xyb(ring, name),
+        format="xyb",
+        close=True,
+        dxfattribs={"layer": layer, "color": LAYER_COLOURS[layer]},
+    )
+
+
+def _label_anchor(part: FlatPart) -> tuple[float, float, float]:
+    """Label point inside the material and a text height that fits there: x, y [mm], h [mm]."""
+    poly = part.cut_polygon(tolerance_mm=0.05)
+    pt = shapely_ops.polylabel(poly, tolerance=0.05)
+    if not poly.contains(pt):
+        pt = poly.representative_point()
+    room = poly.boundary.distance(Point(pt))
+    h = min(LABEL_MAX_HEIGHT_MM, max(LABEL_MIN_HEIGHT_MM, 0.8 * room))
+    return float(pt.x), float(pt.y), h
+
+
+def _add_part(
+    msp,
+    part: FlatPart,
+    *,
+    kerf_offset_mm: float,
+    rotation_deg: float = 0.0,
+    dx_mm: float = 0.0,
+    dy_mm: float = 0.0,
+    label: tuple[float, float, float] | None = None,
+) -> None:
+    """Write one part instance: inner contours, round holes, outer contour, label."""
+    ext, ints = part.bulge_rings(kerf_offset_mm)
+    circles = part.tool_circles(kerf_offset_mm)
+    for i, ring in enumerate(ints):
+        _add_ring(msp, _transform(ring, rotation_deg, dx_mm, dy_mm), LAYER_CUT_INNER,
+                  f"part {part.part_id} cut-out {i}")
+    if len(circles):
+        centres = _transform(
+            np.column_stack([circles[:, :2], np.zeros(len(circles))]), rotation_deg, dx_mm, dy_mm
+        )
+        for (cx, cy, _), r in zip(centres, circles[:, 2]):
+            msp.add_circle(
+                (_q(cx), _q(cy)),
+                _q(r),
+                dxfattribs={"layer": LAYER_CUT_INNER, "color": LAYER_COLOURS[LAYER_CUT_INNER]},
+            )
+    _add_ring(msp, _transform(ext, rotation_deg, dx_mm, dy_mm), LAYER_CUT_OUTER,
+              f"part {part.part_id} exterior")
+    lx, ly, h = label if label is not None else _label_anchor(part)
+    (tx, ty, _), = _transform(np.array([[lx, ly, 0.0]]), rotation_deg, dx_mm, dy_mm)
+    text = msp.add_text(
+        part.label_text,
+        height=_q(h),
+        rotation=float(rotation_deg) % 360.0,
+        dxfattribs={"layer": LAYER_LABEL, "color": LAYER_COLOURS[LAYER_LABEL]},
+    )
+    text.set_placement((_q(tx), _q(ty)), align=TextEntityAlignment.MIDDLE_CENTER)
+
+
+def write_part_dxf(path: str | os.PathLike, part: FlatPart, *, kerf_offset_mm: float = 0.0) -> None:
+    """Write one part type, 1:1 in part-local coordinates, to ``path`` (use a ``_mm.dxf`` name).
+
+    kerf_offset_mm : tool-path offset away from the material (half the kerf) [mm]; 0 = nominal
+    """
+    with _fixed_meta():
+        doc = _new_doc()
+        _add_part(doc.modelspace(), part, kerf_offset_mm=kerf_offset_mm)
+        _save(doc, path)
+
+
+def write_sheet_dxf(
+    path: str | os.PathLike,
+    sheet: SheetLayout,
+    parts_by_id: Mapping[str, FlatPart],
+    *,
+    kerf_offset_mm: float = 0.0,
+) -> None:
+    """Write one nested sheet: every placed instance, plus the sheet outline on ``SHEET``.
+
+    sheet : placements from :func:`fabgen.nest.nest_parts` (sheet corner at the origin) [mm, deg]
+    parts_by_id : part types by ``part_id``
+    kerf_offset_mm : tool-path offset away from the material (half the kerf) [mm]; 0 = nominal
+    """
+    missing = sorted({p.part_id for p in sheet.placements} - set(parts_by_id))
+    if missing:
+        raise GeometryError(f"sheet {sheet.sheet_index}: no part type for ids {missing}")
+    labels = {pid: _label_anchor(parts_by_id[pid]) for pid in sorted({p.part_id for p in sheet.placements})}
+    with _fixed_meta():
+        doc = _new_doc()
+        msp = doc.modelspace()
+        w, h = _q(sheet.width_mm), _q(sheet.height_mm)
+        msp.add_lwpolyline(
+            [(0.0, 0.0), (w, 0.0), (w, h), (0.0, h)],
+            format="xy",
+            close=True,
+            dxfattribs={"layer": LAYER_SHEET, "color": LAYER_COLOURS[LAYER_SHEET]},
+        )
+        for pl in sheet.placements:
+            _add_part(
+                msp,
+                parts_by_id[pl.part_id],
+                kerf_offset_mm=kerf_offset_mm,
+                rotation_deg=pl.rotation_deg,
+                dx_mm=pl.dx_mm,
+                dy_mm=pl.dy_mm,
+                label=labels[pl.part_id],
+            )
+        _save(doc, path)

@@ -1,0 +1,335 @@
+"""The neutral flat part: what a waterjet cuts, independent of where it sits in the wing.
+
+A :class:`FlatPart` holds the *nominal* cut geometry with sharp (mitred) corners. The tool path
+that goes into a DXF is derived here, as closed "bulge rings": ``(n, 3) float64`` arrays of
+``x [mm], y [mm], bulge`` (the DXF LWPOLYLINE convention: the bulge of vertex ``i`` describes the
+segment from vertex ``i`` to vertex ``i + 1``; ``bulge = tan(sweep / 4)``, positive for a
+counter-clockwise arc). Rings are oriented with the material on the left: exterior
+counter-clockwise, holes clockwise. Every material-side concave corner (a right turn) is replaced
+by a tangent arc of ``inside_radius_mm``.
+
+With a kerf offset ``k`` (half the kerf) the tool path moves ``k`` away from the material: straight
+edges shift by ``k``, convex material corners become arcs of radius ``k`` about the nominal corner
+(the exact offset, the part corner stays sharp), concave fillets become concentric arcs of radius
+``inside_radius_mm - k``, and round holes shrink to ``r - k``.
+
+This module does geometry only; :mod:`fabgen.io.dxf` writes the rings.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import shapely
+from shapely.geometry import Polygon
+
+from fabgen.errors import GeometryError, SpecError
+
+#: turns smaller than this are treated as straight (collinear vertex dropped) [rad]
+COLLINEAR_RAD = 1e-9
+#: vertices closer than this are merged before filleting [mm]
+MERGE_MM = 1e-6
+#: relative slack on the inside radius before a shrunk fillet is an error [-]
+RADIUS_RTOL = 1e-9
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class FlatPart:
+    """One part type cut from flat sheet.
+
+    part_id : short stable id, e.g. ``"RU03"``; used in every output
+    outline : nominal material [mm] in part-local coordinates; cut-outs are interiors; corners sharp
+    round_holes : (k, 3) float64 [mm] ``cx, cy, r`` of holes written as CIRCLE; inside the material
+    inside_radius_mm : radius of the tangent arc put on every material-side concave corner [mm]
+    quantity : number of instances to cut [-]
+    label : text on the never-cut LABEL layer; empty means ``part_id``
+    """
+
+    part_id: str
+    outline: Polygon
+    round_holes: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    inside_radius_mm: float
+    quantity: int
+    label: str = ""
+
+    def __post_init__(self) -> None:
+        if not self.part_id or not self.part_id.isprintable() or " " in self.part_id:
+            raise SpecError(f"part id {self.part_id!r} must be a non-empty printable word")
+        if not isinstance(self.outline, Polygon) or self.outline.is_empty:
+            raise GeometryError(f"part {self.part_id}: outline must be a non-empty shapely Polygon")
+        if not self.outline.is_valid:
+            reason = shapely.is_valid_reason(self.outline)
+            raise GeometryError(f"part {self.part_id}: outline is not valid ({reason})")
+        if not (math.isfinite(self.inside_radius_mm) and self.inside_radius_mm > 0.0):
+            raise SpecError(
+                f"part {self.part_id}: inside_radius_mm must be > 0, got {self.inside_radius_mm}"
+            )
+        if not isinstance(self.quantity, (int, np.integer)) or self.quantity < 1:
+            raise SpecError(f"part {self.part_id}: quantity must be an integer >= 1, got {self.quantity}")
+        holes = np.array(self.round_holes, dtype=np.float64, copy=True).reshape(-1, 3)
+        if not np.all(np.isfinite(holes)) or np.any(holes[:, 2] <= 0.0):
+            raise GeometryError(f"part {self.part_id}: round holes need finite centres and r > 0")
+        holes.setflags(write=False)
+        object.__setattr__(self, "round_holes", holes)
+        object.__setattr__(self, "outline", shapely.orient_polygons(self.outline, exterior_cw=False))
+        self._check_round_holes()
+
+    def _check_round_holes(self) -> None:
+        holes = self.round_holes
+        if len(holes) == 0:
+            return
+        inner = self.outline.buffer(-MERGE_MM, join_style="mitre")
+        for i, (cx, cy, r) in enumerate(holes):
+            disc = shapely.Point(cx, cy).buffer(r, quad_segs=32)
+            if not inner.contains(disc):
+                raise GeometryError(
+                    f"part {self.part_id}: round hole {i} at ({cx:.3f}, {cy:.3f}) r={r:.3f} mm "
+                    "does not lie inside the material"
+                )
+        d = np.hypot(holes[:, None, 0] - holes[None, :, 0], holes[:, None, 1] - holes[None, :, 1])
+        rr = holes[:, None, 2] + holes[None, :, 2]
+        np.fill_diagonal(d, np.inf)
+        if np.any(d <= rr):
+            i, j = np.argwhere(d <= rr)[0]
+            raise GeometryError(f"part {self.part_id}: round holes {i} and {j} overlap or touch")
+
+    # ------------------------------------------------------------------ derived geometry
+
+    @property
+    def label_text(self) -> str:
+        """Text written on the LABEL layer: ``label`` or, when empty, ``part_id``."""
+        return self.label or self.part_id
+
+    @property
+    def n_cutouts(self) -> int:
+        """Number of inner contours: polygon interiors plus round holes [-]."""
+        return len(self.outline.interiors) + len(self.round_holes)
+
+    def bulge_rings(self, kerf_offset_mm: float = 0.0) -> tuple[np.ndarray, tuple[np.ndarray, ...]]:
+        """Tool-path rings with fillets as arcs.
+
+        kerf_offset_mm : distance the tool path moves away from the material (half kerf) [mm]
+
+        Returns ``(exterior, interiors)``: each a read-only ``(n, 3) float64`` array of
+        ``x [mm], y [mm], bulge`` (closed, no repeated end vertex); exterior counter-clockwise,
+        interiors clockwise. Raises :class:`GeometryError` naming the part when a fillet of
+        ``inside_radius_mm`` does not fit on its edges or the offset ring is not simple.
+        """
+        k = float(kerf_offset_mm)
+        if not (math.isfinite(k) and k >= 0.0):
+            raise SpecError(f"kerf_offset_mm must be >= 0, got {kerf_offset_mm}")
+        ext = fillet_ring(
+            np.asarray(self.outline.exterior.coords), self.inside_radius_mm, k, f"{self.part_id} exterior"
+        )
+        ints = tuple(
+            fillet_ring(np.asarray(r.coords), self.inside_radius_mm, k, f"{self.part_id} cut-out {i}")
+            for i, r in enumerate(self.outline.interiors)
+        )
+        return ext, ints
+
+    def tool_circles(self, kerf_offset_mm: float = 0.0) -> np.ndarray:
+        """(k, 3) float64 [mm] round holes as cut: radius reduced by the kerf offset."""
+        k = float(kerf_offset_mm)
+        out = self.round_holes.copy()
+        out[:, 2] -= k
+        if np.any(out[:, 2] <= 0.0):
+            raise GeometryError(
+                f"part {self.part_id}: round hole radius {self.round_holes[:, 2].min():.3f} mm "
+                f"is not larger than the kerf offset {k:.3f} mm"
+            )
+        out.setflags(write=False)
+        return out
+
+    def cut_polygon(self, tolerance_mm: float = 1e-3) -> Polygon:
+        """The finished part [mm]: fillets applied, round holes removed, arcs flattened.
+
+        tolerance_mm : largest distance between an arc and its chords [mm]
+        """
+        ext, ints = self.bulge_rings()
+        shell = flatten_bulge_ring(ext, tolerance_mm)
+        holes = [flatten_bulge_ring(r, tolerance_mm) for r in ints]
+        holes += [circle_points(cx, cy, r, tolerance_mm)[::-1] for cx, cy, r in self.round_holes]
+        return Polygon(shell, holes)
+
+    @property
+    def area_mm2(self) -> float:
+        """Exact area of the finished part (fillets as true arcs, round holes removed) [mm²]."""
+        ext, ints = self.bulge_rings()
+        area = bulge_ring_area(ext) + sum(bulge_ring_area(r) for r in ints)
+        return float(area - math.pi * float(np.sum(self.round_holes[:, 2] ** 2)))
+
+    def footprint(self, tolerance_mm: float = 1e-2) -> Polygon:
+        """The filleted exterior without cut-outs [mm]: what a nester must keep apart."""
+        ext, _ = self.bulge_rings()
+        return Polygon(flatten_bulge_ring(ext, tolerance_mm))
+
+
+# ---------------------------------------------------------------------- ring kernels
+
+
+def _clean_ring(xy: np.ndarray) -> np.ndarray:
+    """Drop the repeated end vertex, merged duplicates and collinear vertices."""
+    pts = np.asarray(xy, dtype=np.float64)[:, :2]
+    if len(pts) > 1 and np.allclose(pts[0], pts[-1], atol=MERGE_MM, rtol=0.0):
+        pts = pts[:-1]
+    changed = True
+    while changed and len(pts) >= 3:
+        changed = False
+        nxt = np.roll(pts, -1, axis=0)
+        keep = np.hypot(*(nxt - pts).T) > MERGE_MM
+        if not keep.all():
+            pts = pts[keep]
+            changed = True
+            continue
+        d_in = pts - np.roll(pts, 1, axis=0)
+        d_out = np.roll(pts, -1, axis=0) - pts
+        cross = d_in[:, 0] * d_out[:, 1] - d_in[:, 1] * d_out[:, 0]
+        dot = np.einsum("ij,ij->i", d_in, d_out)
+        straight = (np.abs(np.arctan2(cross, dot)) < COLLINEAR_RAD)
+        if straight.any():
+            pts = pts[~straight]
+            changed = True
+    return pts
+
+
+def fillet_ring(xy: np.ndarray, radius_mm: float, offset_mm: float, name: str) -> np.ndarray:
+    """Bulge ring of a mitred ring with material on its left.
+
+    xy : (n, 2) float64 [mm] ring vertices (a repeated end vertex is allowed)
+    radius_mm : tangent-arc radius of every concave (right-turn) corner of the nominal ring [mm]
+    offset_mm : tool-path offset to the right (away from the material) [mm], >= 0
+    name : part and ring, for error messages
+
+    Returns a read-only (m, 3) float64 array ``x [mm], y [mm], bulge``.
+    """
+    pts = _clean_ring(xy)
+    n = len(pts)
+    if n < 3:
+        raise GeometryError(f"{name}: ring has fewer than 3 distinct vertices")
+    seg = np.roll(pts, -1, axis=0) - pts  # edge i: pts[i] -> pts[i+1]
+    length = np.hypot(seg[:, 0], seg[:, 1])
+    d = seg / length[:, None]
+    d_in = np.roll(d, 1, axis=0)  # edge arriving at vertex i
+    cross = d_in[:, 0] * d[:, 1] - d_in[:, 1] * d[:, 0]
+    dot = np.einsum("ij,ij->i", d_in, d)
+    turn = np.arctan2(cross, dot)  # > 0 left (convex material corner), < 0 right (concave)
+    if np.any(np.abs(turn) > math.pi - 1e-6):
+        i = int(np.argmax(np.abs(turn)))
+        raise GeometryError(f"{name}: ring reverses on itself at ({pts[i, 0]:.3f}, {pts[i, 1]:.3f})")
+    concave = turn < 0.0
+    half_tan = np.tan(np.abs(turn) / 2.0)
+    # length of each edge a concave end may use: half when the other end is also concave
+    both = concave & np.roll(concave, -1)  # edge i has concave vertices at i and i+1
+    avail = np.where(both, length / 2.0, length)
+    avail_in = np.roll(avail, 1)  # edge i-1 arrives at vertex i
+    with np.errstate(divide="ignore"):
+        r_fit = np.minimum(avail_in, avail) / half_tan
+    r_vertex = np.where(concave, np.minimum(radius_mm, r_fit), 0.0)
+    bad = concave & (r_vertex < radius_mm * (1.0 - RADIUS_RTOL))
+    if bad.any():
+        i = int(np.flatnonzero(bad)[np.argmin(r_vertex[bad])])
+        raise GeometryError(
+            f"{name}: inside corner at ({pts[i, 0]:.3f}, {pts[i, 1]:.3f}) turns "
+            f"{math.degrees(-turn[i]):.1f} deg between edges of {length[i - 1]:.3f} and "
+            f"{length[i]:.3f} mm; the largest fillet that fits is {r_vertex[i]:.3f} mm, "
+            f"below the minimum inside radius {radius_mm:.3f} mm"
+        )
+    k = offset_mm
+    right = np.column_stack([d[:, 1], -d[:, 0]])
+    right_in = np.roll(right, 1, axis=0)
+    out: list[tuple[float, float, float]] = []
+    for i in range(n):
+        p = pts[i]
+        if concave[i]:
+            rho = r_vertex[i] - k
+            q = p + k * right_in[i] - d_in[i] * (k * half_tan[i])  # offset lines meet here
+            if rho <= MERGE_MM:
+                out.append((q[0], q[1], 0.0))
+                continue
+            a = q - d_in[i] * (rho * half_tan[i])
+            b = q + d[i] * (rho * half_tan[i])
+            out.append((a[0], a[1], -math.tan(abs(turn[i]) / 4.0)))
+            out.append((b[0], b[1], 0.0))
+        elif k > 0.0:
+            a = p + k * right_in[i]
+            b = p + k * right[i]
+            out.append((a[0], a[1], math.tan(turn[i] / 4.0)))
+            out.append((b[0], b[1], 0.0))
+        else:
+            out.append((p[0], p[1], 0.0))
+    ring = _merge_coincident(np.array(out, dtype=np.float64))
+    flat = flatten_bulge_ring(ring, 1e-3)
+    if offset_mm > 0.0 and not Polygon(flat).is_valid:
+        raise GeometryError(f"{name}: tool path offset by {offset_mm:.3f} mm intersects itself")
+    ring.setflags(write=False)
+    return ring
+
+
+def _merge_coincident(ring: np.ndarray) -> np.ndarray:
+    """Drop zero-length segments (two fillets meeting exactly), keeping the later bulge."""
+    keep = []
+    n = len(ring)
+    for i in range(n):
+        j = (i + 1) % n
+        if np.hypot(*(ring[j, :2] - ring[i, :2])) <= MERGE_MM and ring[i, 2] == 0.0:
+            continue  # straight zero-length segment i -> j: vertex j carries on
+        keep.append(i)
+    return ring[keep]
+
+
+def bulge_arc_points(p0: np.ndarray, p1: np.ndarray, bulge: float, tolerance_mm: float) -> np.ndarray:
+    """Points on the arc from ``p0`` to ``p1`` (excluding ``p1``), chord error <= tolerance [mm]."""
+    chord = p1 - p0
+    c = math.hypot(chord[0], chord[1])
+    if bulge == 0.0 or c == 0.0:
+        return p0[None, :]
+    sweep = 4.0 * math.atan(bulge)  # signed
+    r = c / (2.0 * abs(math.sin(sweep / 2.0)))
+    # centre: from chord midpoint along the left normal for ccw arcs
+    mid = (p0 + p1) / 2.0
+    left = np.array([-chord[1], chord[0]]) / c
+    h = r * math.cos(sweep / 2.0)  # signed distance midpoint -> centre along left (for ccw)
+    centre = mid + left * h * math.copysign(1.0, sweep)
+    step = 2.0 * math.acos(max(-1.0, 1.0 - tolerance_mm / r)) if r > tolerance_mm else math.pi / 2
+    n = max(2, int(math.ceil(abs(sweep) / step)))
+    a0 = math.atan2(p0[1] - centre[1], p0[0] - centre[0])
+    ang = a0 + sweep * np.arange(n) / n
+    pts = centre + r * np.column_stack([np.cos(ang), np.sin(ang)])
+    pts[0] = p0
+    return pts
+
+
+def flatten_bulge_ring(ring: np.ndarray, tolerance_mm: float) -> np.ndarray:
+    """(m, 2) float64 [mm] polyline of a bulge ring, arcs flattened to ``tolerance_mm``."""
+    parts = []
+    n = len(ring)
+    for i in range(n):
+        p0 = ring[i, :2]
+        p1 = ring[(i + 1) % n, :2]
+        parts.append(bulge_arc_points(p0, p1, float(ring[i, 2]), tolerance_mm))
+    return np.vstack(parts)
+
+
+def bulge_ring_area(ring: np.ndarray) -> float:
+    """Signed area of a bulge ring with true arcs [mm²] (positive counter-clockwise)."""
+    xy = ring[:, :2]
+    nxt = np.roll(xy, -1, axis=0)
+    area = 0.5 * float(np.sum(xy[:, 0] * nxt[:, 1] - nxt[:, 0] * xy[:, 1]))
+    b = ring[:, 2]
+    arc = b != 0.0
+    if arc.any():
+        c = np.hypot(*(nxt[arc] - xy[arc]).T)
+        sweep = 4.0 * np.arctan(b[arc])
+        r = c / (2.0 * np.abs(np.sin(sweep / 2.0)))
+        area += float(np.sum(np.sign(sweep) * 0.5 * r**2 * (np.abs(sweep) - np.sin(np.abs(sweep)))))
+    return area
+
+
+def circle_points(cx: float, cy: float, r: float, tolerance_mm: float) -> np.ndarray:
+    """(m, 2) float64 [mm] counter-clockwise polygon inscribed in a circle, chord error <= tolerance."""
+    step = 2.0 * math.acos(max(-1.0, 1.0 - tolerance_mm / r)) if r > tolerance_mm else math.pi / 2
+    n = max(8, int(math.ceil(2.0 * math.pi / step)))
+    ang = 2.0 * math.pi * np.arange(n) / n
+    return np.column_stack([cx + r * np.cos(ang), cy + r * np.sin(ang)])
