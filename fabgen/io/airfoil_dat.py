@@ -1,0 +1,79 @@
+"""Selig and Lednicer airfoil ``.dat`` files: read (format detected) and write.
+
+Selig: a name line, then ``x z`` pairs from the trailing edge over the upper surface to the
+leading edge and back along the lower surface. Lednicer: a name line, a line with the point
+counts of each surface (``61. 61.``), then the upper surface from LE to TE and the lower surface
+from LE to TE, usually separated by blank lines. Coordinates are normalised to unit chord.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from fabgen.airfoil import Airfoil
+from fabgen.errors import GeometryError, InputFileError
+
+
+def _numbers(line: str) -> list[float] | None:
+    parts = line.replace(",", " ").split()
+    try:
+        return [float(p) for p in parts]
+    except ValueError:
+        return None
+
+
+def read_dat(path: str | Path) -> Airfoil:
+    """Read a Selig or Lednicer file into a unit-chord :class:`Airfoil`."""
+    path = Path(path)
+    try:
+        lines = path.read_text(encoding="utf-8", errors="replace").splitlines()
+    except OSError as exc:
+        raise InputFileError(f"{path.name}: cannot read ({exc.strerror})") from None
+    if not lines:
+        raise InputFileError(f"{path.name}: empty file")
+    name = lines[0].strip() or path.stem
+    rows: list[tuple[int, list[float]]] = []
+    for lineno, line in enumerate(lines[1:], start=2):
+        if not line.strip():
+            continue
+        nums = _numbers(line)
+        if nums is None or len(nums) != 2:
+            raise InputFileError(f"{path.name} line {lineno}: expected two numbers 'x z',"
+                                 f" got {line.strip()[:40]!r}")
+        rows.append((lineno, nums))
+    if len(rows) < 6:
+        raise InputFileError(f"{path.name}: expected at least 6 coordinate lines, got {len(rows)}")
+    first = rows[0][1]
+    try:
+        if first[0] > 1.5 and first[1] > 1.5:  # Lednicer point counts
+            n_up, n_lo = int(round(first[0])), int(round(first[1]))
+            pts = np.array([r[1] for r in rows[1:]])
+            if len(pts) != n_up + n_lo:
+                raise InputFileError(f"{path.name} line {rows[0][0]}: Lednicer header announces"
+                                     f" {n_up} + {n_lo} points, file has {len(pts)}")
+            upper, lower = pts[:n_up], pts[n_up:]
+            outline = np.vstack([upper[::-1], lower[1:] if np.allclose(lower[0], upper[0])
+                                 else lower])
+        else:
+            outline = np.array([r[1] for r in rows])
+        foil = Airfoil.from_outline(name, outline)
+    except GeometryError as exc:
+        raise InputFileError(f"{path.name}: not a valid airfoil outline ({exc})") from None
+    return foil.scaled(1.0)
+
+
+def write_dat(path: str | Path, airfoil: Airfoil, *, fmt: str = "selig") -> None:
+    """Write ``airfoil`` normalised to unit chord as a Selig or Lednicer file."""
+    foil = airfoil.scaled(1.0)
+    out = [foil.name]
+    if fmt == "selig":
+        out += [f"{x:.8f} {z:.8f}" for x, z in foil.outline]
+    elif fmt == "lednicer":
+        out += [f"{len(foil.upper)}. {len(foil.lower)}.", ""]
+        out += [f"{x:.8f} {z:.8f}" for x, z in foil.upper] + [""]
+        out += [f"{x:.8f} {z:.8f}" for x, z in foil.lower]
+    else:
+        raise ValueError(f"fmt must be 'selig' or 'lednicer', not {fmt!r}")
+    Path(path).write_text("\n".join(out) + "\n", encoding="utf-8")

@@ -1,0 +1,499 @@
+"""The wing spec: frozen dataclasses, TOML loading and validation.
+
+A spec is one TOML file with the sections below. Every field has a unit in its name (``_mm``,
+``_pa``, ``_kg_m3``, ``_deg`` ...) or in its docstring, a default, and a checked range. Loading
+is strict: an unknown key, a wrong type, a non-finite number or a value out of range raises
+:class:`~fabgen.errors.SpecError` whose message names the field, the value and what is allowed::
+
+    spec error: lattice.pitch_mm = -3: must be > 0
+
+The field metadata (unit, range, doc) is the single source for validation and for the README's
+spec table (``python -m fabgen.spec`` prints it).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import hashlib
+import json
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, get_args, get_origin, get_type_hints
+
+from fabgen.errors import SpecError
+
+
+class CellType(enum.Enum):
+    """Unit-cell types the lattice builder knows (see :mod:`fabgen.lattice.cells`)."""
+
+    CUBOCT = "cuboct"  # vertex-connected octahedra, stretch dominated (the paper's wing)
+    OCTET = "octet"
+    KELVIN = "kelvin"  # truncated octahedron, bend dominated
+    CUBIC = "cubic"
+
+
+def _field(default: Any, *, doc: str, gt: float | None = None, ge: float | None = None,
+           lt: float | None = None, le: float | None = None, unit: str = "",
+           pattern: str | None = None) -> Any:
+    """A dataclass field with validation metadata (range, unit, doc)."""
+    meta = {"doc": doc, "gt": gt, "ge": ge, "lt": lt, "le": le, "unit": unit, "pattern": pattern}
+    if isinstance(default, (list, tuple)):
+        return field(default_factory=lambda: tuple(default), metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+SPEC = dict(frozen=True, slots=True, kw_only=True)
+
+
+@dataclass(**SPEC)
+class AirfoilSpec:
+    """The section: a NACA 4-digit code or a Selig/Lednicer ``.dat`` file (not both)."""
+
+    naca: str | None = _field("0012", doc="NACA 4-digit code, e.g. '0012' or '2412'",
+                              pattern=r"^\d{4}$")
+    dat_file: str | None = _field(None, doc="Selig or Lednicer .dat file, relative to the spec file")
+    points_per_side: int = _field(121, ge=21, le=2001,
+                                  doc="points per surface (cosine spacing) for NACA sections")
+
+
+@dataclass(**SPEC)
+class WingSpec:
+    """Planform: a straight, untwisted, constant-chord half wing (root at y = 0)."""
+
+    chord_mm: float = _field(304.8, gt=0, le=20000, unit="mm", doc="chord length")
+    half_span_cells: int | None = _field(None, ge=1, le=2000,
+                                         doc="half span in cells (span = cells x pitch)")
+    half_span_mm: float | None = _field(None, gt=0, le=100000, unit="mm",
+                                        doc="half span; rounded down to whole cells")
+
+
+@dataclass(**SPEC)
+class RegionSpec:
+    """A block of cells of another type: chord cells [c0, c1) x span cells [s0, s1)."""
+
+    cell: CellType = _field(CellType.KELVIN, doc="cell type in this region")
+    chord_cells: tuple[int, ...] = _field((0, 0), doc="[first, end) chordwise cell index")
+    span_cells: tuple[int, ...] = _field((0, 0), doc="[first, end) spanwise cell index")
+
+
+@dataclass(**SPEC)
+class LatticeSpec:
+    """The conformal lattice filling the wing."""
+
+    pitch_mm: float = _field(36.2, gt=0, le=1000, unit="mm", doc="cell pitch P, chord and span")
+    cell: CellType = _field(CellType.CUBOCT, doc="default cell type")
+    surface_inset_mm: float | None = _field(
+        None, ge=0, le=100, unit="mm",
+        doc="top/bottom nodes lie on the airfoil offset inward by this; default skin thickness"
+            " + half the strut width (the strut's outer face then carries the skin)")
+    min_cell_height_mm: float | None = _field(
+        None, gt=0, le=1000, unit="mm",
+        doc="a chordwise cell column is populated only where the inset section is at least this"
+            " tall at the column's centre and faces; default 0.5 x pitch")
+    regions: tuple[RegionSpec, ...] = _field((), doc="cells of another type ([[lattice.regions]])")
+
+
+@dataclass(**SPEC)
+class StructureSpec:
+    """Strut section and node zones, from the CFRP sheet the parts are cut from."""
+
+    strut_width_mm: float = _field(1.524, gt=0, le=50, unit="mm", doc="in-plane strut width")
+    sheet_thickness_mm: float = _field(1.524, gt=0, le=50, unit="mm",
+                                       doc="CFRP sheet thickness = out-of-plane strut depth")
+    node_radius_mm: float = _field(0.5, ge=0, le=50, unit="mm",
+                                   doc="rigid zone radius at each node (solver)")
+
+
+@dataclass(**SPEC)
+class MaterialSpec:
+    """Isotropic (quasi-isotropic laminate) strut material. Give either G or nu, not both."""
+
+    name: str = _field("CFRP quasi-isotropic", doc="label for reports")
+    youngs_modulus_pa: float = _field(27e9, gt=0, le=2e12, unit="Pa", doc="Young's modulus E")
+    shear_modulus_pa: float | None = _field(None, gt=0, le=2e12, unit="Pa",
+                                            doc="shear modulus G (default E / 2(1 + nu))")
+    poisson_ratio: float | None = _field(None, gt=-1, lt=0.5,
+                                         doc="Poisson's ratio nu (default 0.3 if G not given)")
+    density_kg_m3: float = _field(1600.0, gt=0, le=25000, unit="kg/m^3", doc="density")
+
+    @property
+    def nu(self) -> float:
+        if self.poisson_ratio is not None:
+            return self.poisson_ratio
+        if self.shear_modulus_pa is not None:
+            return self.youngs_modulus_pa / (2 * self.shear_modulus_pa) - 1
+        return 0.3
+
+    @property
+    def g_pa(self) -> float:
+        """Shear modulus [Pa]."""
+        if self.shear_modulus_pa is not None:
+            return self.shear_modulus_pa
+        return self.youngs_modulus_pa / (2 * (1 + self.nu))
+
+
+@dataclass(**SPEC)
+class MachineSpec:
+    """Waterjet and stock settings (the DXF holds nominal geometry; CAM applies kerf)."""
+
+    kerf_mm: float = _field(0.9, gt=0, le=10, unit="mm", doc="waterjet kerf (design-rule checks)")
+    kerf_offset_in_dxf: bool = _field(False, doc="offset contours by half the kerf in the DXF")
+    min_inside_radius_mm: float = _field(0.5, gt=0, le=20, unit="mm",
+                                         doc="smallest inside corner radius the jet can cut")
+    slot_clearance_mm: float = _field(0.38, ge=0, le=5, unit="mm",
+                                      doc="slot width = sheet thickness + this")
+    min_hole_mm: float = _field(1.8, gt=0, le=50, unit="mm",
+                                doc="smallest cut-out (inscribed diameter) allowed")
+    sheet_width_mm: float = _field(610.0, gt=0, le=10000, unit="mm", doc="stock sheet width")
+    sheet_length_mm: float = _field(1220.0, gt=0, le=20000, unit="mm", doc="stock sheet length")
+    part_spacing_mm: float = _field(3.0, ge=0, le=100, unit="mm", doc="gap between nested parts")
+    sheet_margin_mm: float = _field(10.0, ge=0, le=500, unit="mm", doc="edge margin on a sheet")
+
+
+@dataclass(**SPEC)
+class SkinSpec:
+    """Kapton skin strips, one per rib, in two overlapping layers."""
+
+    thickness_mm: float = _field(0.127, gt=0, le=5, unit="mm", doc="film thickness")
+    density_kg_m3: float = _field(1420.0, gt=0, le=5000, unit="kg/m^3", doc="film density")
+    pin_diameter_mm: float = _field(0.7, gt=0, le=10, unit="mm", doc="retaining pin leg diameter")
+    overlap_mm: float = _field(5.0, ge=0, le=500, unit="mm",
+                               doc="spanwise overlap of neighbouring strips")
+
+
+@dataclass(**SPEC)
+class TorqueTubeSpec:
+    """CFRP torque tube running spanwise through one column of cells in the spar area."""
+
+    enabled: bool = _field(True, doc="include the tube (and leave out the lattice on its axis)")
+    outer_diameter_mm: float = _field(12.7, gt=0, le=1000, unit="mm", doc="tube outer diameter")
+    wall_thickness_mm: float = _field(1.0, gt=0, le=500, unit="mm", doc="tube wall thickness")
+    x_fraction: float = _field(0.3, gt=0, lt=1,
+                               doc="chordwise axis position / chord; the nearest cell column"
+                                   " centre is used")
+    clearance_mm: float = _field(0.3, ge=0, le=20, unit="mm",
+                                 doc="radial clearance between the tube and its bearing holes")
+    youngs_modulus_pa: float = _field(70e9, gt=0, le=2e12, unit="Pa", doc="tube axial modulus")
+    shear_modulus_pa: float = _field(5e9, gt=0, le=2e12, unit="Pa", doc="tube shear modulus")
+    density_kg_m3: float = _field(1550.0, gt=0, le=25000, unit="kg/m^3", doc="tube density")
+
+
+@dataclass(**SPEC)
+class RequirementsSpec:
+    """Pass/fail limits for ``fabgen verify`` (None = not checked) and the actuator."""
+
+    max_mass_g: float | None = _field(None, gt=0, unit="g", doc="lattice mass limit")
+    min_flexural_modulus_pa: float | None = _field(None, gt=0, unit="Pa",
+                                                   doc="three-point-bend E_f lower limit")
+    max_torsional_stiffness_nm_per_rad: float | None = _field(
+        None, gt=0, unit="N m/rad", doc="torsional spring constant upper limit (actuator)")
+    min_first_frequency_hz: float | None = _field(None, gt=0, unit="Hz",
+                                                  doc="lowest natural frequency lower limit")
+    servo_torque_nm: float = _field(2.844, gt=0, le=1e6, unit="N m",
+                                    doc="servo torque (paper: 29 kg cm at 6 V)")
+    mechanical_advantage: float = _field(5.17, gt=0, le=1e4,
+                                         doc="tip torque / servo torque (paper: 150/29)")
+    target_twist_deg: float = _field(10.0, gt=0, le=90, unit="deg", doc="tip twist to reach")
+    min_actuator_margin: float = _field(1.0, gt=0, le=100,
+                                        doc="available / needed tip torque must be at least this")
+
+
+@dataclass(**SPEC)
+class LumpedMassSpec:
+    """Non-structural mass added in the modal analysis, spread over the surface nodes."""
+
+    skin_g: float | None = _field(None, ge=0, unit="g",
+                                  doc="skin mass (default: computed from the skin strips)")
+    hardware_g: float = _field(0.0, ge=0, le=1e6, unit="g", doc="pins, zip ties, collars")
+
+
+@dataclass(**SPEC)
+class WingSpecFile:
+    """A whole wing spec, as loaded from TOML."""
+
+    name: str = _field("wing", doc="wing name; names the output folder out/<name>/",
+                       pattern=r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$")
+    airfoil: AirfoilSpec = field(default_factory=AirfoilSpec)
+    wing: WingSpec = field(default_factory=WingSpec)
+    lattice: LatticeSpec = field(default_factory=LatticeSpec)
+    structure: StructureSpec = field(default_factory=StructureSpec)
+    material: MaterialSpec = field(default_factory=MaterialSpec)
+    machine: MachineSpec = field(default_factory=MachineSpec)
+    skin: SkinSpec = field(default_factory=SkinSpec)
+    torque_tube: TorqueTubeSpec = field(default_factory=TorqueTubeSpec)
+    requirements: RequirementsSpec = field(default_factory=RequirementsSpec)
+    lumped_mass: LumpedMassSpec = field(default_factory=LumpedMassSpec)
+    base_dir: str = field(default=".", metadata={"internal": True})  # folder of the spec file
+
+    @property
+    def half_span_cells(self) -> int:
+        """Number of spanwise cells (ribs)."""
+        if self.wing.half_span_cells is not None:
+            return self.wing.half_span_cells
+        return int(math.floor(self.wing.half_span_mm / self.lattice.pitch_mm + 1e-9))
+
+    @property
+    def surface_inset_mm(self) -> float:
+        """Inset of the top/bottom nodes from the airfoil surface [mm]."""
+        if self.lattice.surface_inset_mm is not None:
+            return self.lattice.surface_inset_mm
+        return self.skin.thickness_mm + self.structure.strut_width_mm / 2
+
+    @property
+    def min_cell_height_mm(self) -> float:
+        """Smallest inset section height a cell column may have [mm]."""
+        if self.lattice.min_cell_height_mm is not None:
+            return self.lattice.min_cell_height_mm
+        return 0.5 * self.lattice.pitch_mm
+
+    @property
+    def dat_path(self) -> Path | None:
+        if self.airfoil.dat_file is None:
+            return None
+        return Path(self.base_dir) / self.airfoil.dat_file
+
+
+# ----------------------------------------------------------------------------------------------
+# loading and validation
+
+
+def _fmt(value: Any) -> str:
+    if isinstance(value, str):
+        return repr(value)
+    if isinstance(value, float) and value.is_integer() and abs(value) < 1e15:
+        return repr(value) if abs(value) < 1e6 else f"{value:g}"
+    return str(value) if not isinstance(value, (dict, list)) else json.dumps(value, default=str)[:60]
+
+
+def _check_number(path: str, value: Any, meta: dict, want_int: bool) -> float | int:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        kind = "an integer" if want_int else "a number"
+        raise SpecError(f"{path} = {_fmt(value)}: must be {kind}")
+    if want_int and not isinstance(value, int):
+        raise SpecError(f"{path} = {_fmt(value)}: must be an integer")
+    if isinstance(value, float) and not math.isfinite(value):
+        raise SpecError(f"{path} = {_fmt(value)}: must be a finite number")
+    unit = f" {meta['unit']}" if meta.get("unit") else ""
+    for key, ok, words in (("gt", lambda v, b: v > b, "> "), ("ge", lambda v, b: v >= b, ">= "),
+                           ("lt", lambda v, b: v < b, "< "), ("le", lambda v, b: v <= b, "<= ")):
+        bound = meta.get(key)
+        if bound is not None and not ok(value, bound):
+            raise SpecError(f"{path} = {_fmt(value)}: must be {words}{_fmt(bound)}{unit}")
+    return value if want_int else float(value)
+
+
+def _check_value(path: str, value: Any, hint: Any, meta: dict) -> Any:
+    """Check one TOML value against a field's type hint and metadata; return the typed value."""
+    origin = get_origin(hint)
+    args = get_args(hint)
+    if origin is not None and type(None) in args:  # Optional[X]
+        inner = [a for a in args if a is not type(None)][0]
+        return _check_value(path, value, inner, meta)
+    if dataclasses.is_dataclass(hint):
+        return _load_section(hint, value, path)
+    if isinstance(hint, type) and issubclass(hint, enum.Enum):
+        allowed = ", ".join(repr(m.value) for m in hint)
+        if not isinstance(value, str):
+            raise SpecError(f"{path} = {_fmt(value)}: must be one of {allowed}")
+        try:
+            return hint(value.lower())
+        except ValueError:
+            raise SpecError(f"{path} = {_fmt(value)}: must be one of {allowed}") from None
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise SpecError(f"{path} = {_fmt(value)}: must be true or false")
+        return value
+    if hint is int:
+        return _check_number(path, value, meta, want_int=True)
+    if hint is float:
+        return _check_number(path, value, meta, want_int=False)
+    if hint is str:
+        if not isinstance(value, str):
+            raise SpecError(f"{path} = {_fmt(value)}: must be a string")
+        pattern = meta.get("pattern")
+        if pattern is not None:
+            import re
+
+            if not re.fullmatch(pattern, value):
+                raise SpecError(f"{path} = {_fmt(value)}: must match {pattern}")
+        return value
+    if origin is tuple:
+        item_hint = args[0]
+        if not isinstance(value, list):
+            raise SpecError(f"{path} = {_fmt(value)}: must be a list")
+        return tuple(_check_value(f"{path}[{i}]", v, item_hint, meta) for i, v in enumerate(value))
+    raise TypeError(f"unsupported spec type {hint!r} at {path}")  # a bug in this module
+
+
+def _load_section(cls: type, table: Any, path: str) -> Any:
+    """Build the frozen dataclass ``cls`` from a TOML table, strictly."""
+    if not isinstance(table, dict):
+        raise SpecError(f"{path} = {_fmt(table)}: must be a table")
+    hints = get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls) if not f.metadata.get("internal")}
+    unknown = sorted(set(table) - set(fields))
+    if unknown:
+        where = f"{path}." if path else ""
+        raise SpecError(f"{where}{unknown[0]}: unknown key (allowed: {', '.join(fields)})")
+    values = {}
+    for name, value in table.items():
+        sub = f"{path}.{name}" if path else name
+        values[name] = _check_value(sub, value, hints[name], dict(fields[name].metadata))
+    return cls(**values)
+
+
+def _check_cross_fields(spec: WingSpecFile) -> None:
+    """Checks that involve more than one field."""
+    w = spec.wing
+    if (w.half_span_cells is None) == (w.half_span_mm is None):
+        raise SpecError("wing: give exactly one of half_span_cells or half_span_mm")
+    if w.half_span_mm is not None and w.half_span_mm < spec.lattice.pitch_mm:
+        raise SpecError(f"wing.half_span_mm = {_fmt(w.half_span_mm)}: must be >= lattice.pitch_mm"
+                        f" ({_fmt(spec.lattice.pitch_mm)} mm), at least one cell")
+    p = spec.lattice.pitch_mm
+    s = spec.structure
+    if s.strut_width_mm > p / 4:
+        raise SpecError(f"structure.strut_width_mm = {_fmt(s.strut_width_mm)}: must be <= pitch/4"
+                        f" = {p / 4:.4g} mm")
+    if s.node_radius_mm > p / 4:
+        raise SpecError(f"structure.node_radius_mm = {_fmt(s.node_radius_mm)}: must be <= pitch/4"
+                        f" = {p / 4:.4g} mm")
+    if spec.surface_inset_mm > 0.1 * spec.wing.chord_mm:
+        raise SpecError(f"lattice.surface_inset_mm = {_fmt(spec.surface_inset_mm)}: must be <= 10 %"
+                        f" of the chord ({0.1 * spec.wing.chord_mm:.4g} mm)")
+    m = spec.material
+    if m.shear_modulus_pa is not None and m.poisson_ratio is not None:
+        raise SpecError("material: give either shear_modulus_pa or poisson_ratio, not both")
+    if m.shear_modulus_pa is not None and not -1 < m.nu < 0.5:
+        raise SpecError(f"material.shear_modulus_pa = {_fmt(m.shear_modulus_pa)}: implies Poisson's"
+                        f" ratio {m.nu:.3g}; must be > E/3 = {m.youngs_modulus_pa / 3:.4g} Pa")
+    t = spec.torque_tube
+    if t.wall_thickness_mm * 2 > t.outer_diameter_mm:
+        raise SpecError(f"torque_tube.wall_thickness_mm = {_fmt(t.wall_thickness_mm)}: must be <="
+                        f" outer_diameter_mm / 2 = {t.outer_diameter_mm / 2:.4g} mm")
+    if t.enabled:
+        # the tube must pass through the hole of a rib diamond: inradius of the diamond minus
+        # half a strut width minus a bearing ring one strut wide
+        bore = t.outer_diameter_mm / 2 + t.clearance_mm
+        room = p / (2 * math.sqrt(2)) - 1.5 * s.strut_width_mm
+        if bore > room:
+            raise SpecError(f"torque_tube.outer_diameter_mm = {_fmt(t.outer_diameter_mm)}: with"
+                            f" clearance it must be <= {2 * (room - t.clearance_mm):.4g} mm to pass"
+                            f" a rib diamond of pitch {_fmt(p)} mm")
+    mc = spec.machine
+    if mc.sheet_margin_mm * 2 >= min(mc.sheet_width_mm, mc.sheet_length_mm):
+        raise SpecError(f"machine.sheet_margin_mm = {_fmt(mc.sheet_margin_mm)}: leaves no usable"
+                        " sheet area")
+    n_span = spec.half_span_cells
+    for k, r in enumerate(spec.lattice.regions):
+        for key, rng in (("chord_cells", r.chord_cells), ("span_cells", r.span_cells)):
+            if len(rng) != 2 or rng[0] < 0 or rng[1] <= rng[0]:
+                raise SpecError(f"lattice.regions[{k}].{key} = {list(rng)}: must be [first, end)"
+                                " with 0 <= first < end")
+        if r.span_cells[1] > n_span:
+            raise SpecError(f"lattice.regions[{k}].span_cells = {list(r.span_cells)}: end must be"
+                            f" <= {n_span} (the half span in cells)")
+
+
+def parse_spec(data: dict, *, base_dir: str | Path = ".") -> WingSpecFile:
+    """Validate a parsed TOML mapping and return the frozen spec."""
+    if not isinstance(data, dict):
+        raise SpecError("spec must be a TOML table")
+    airfoil = data.get("airfoil")
+    if isinstance(airfoil, dict) and "dat_file" in airfoil and "naca" in airfoil:
+        raise SpecError("airfoil: give either naca or dat_file, not both")
+    spec = _load_section(WingSpecFile, data, "")
+    spec = dataclasses.replace(spec, base_dir=str(base_dir))
+    if spec.airfoil.dat_file is not None:  # the NACA default does not apply
+        spec = dataclasses.replace(spec, airfoil=dataclasses.replace(spec.airfoil, naca=None))
+    wing = spec.wing
+    if wing.half_span_cells is None and wing.half_span_mm is None:
+        raise SpecError("wing: give exactly one of half_span_cells or half_span_mm")
+    _check_cross_fields(spec)
+    if spec.dat_path is not None and not spec.dat_path.is_file():
+        raise SpecError(f"airfoil.dat_file = {spec.airfoil.dat_file!r}: no such file"
+                        " (paths are relative to the spec file)")
+    return spec
+
+
+def load_spec(path: str | Path) -> WingSpecFile:
+    """Read and validate a TOML spec file. ``name`` defaults to the file stem."""
+    path = Path(path)
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except FileNotFoundError:
+        raise SpecError(f"{path}: no such spec file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SpecError(f"{path}: cannot read ({exc})") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError(f"{path.name}: not valid TOML ({exc})") from None
+    if "name" not in data:
+        data["name"] = path.stem
+    return parse_spec(data, base_dir=path.parent)
+
+
+def spec_to_dict(spec: Any) -> Any:
+    """The spec as plain JSON-able data (enums as their values, no internal fields)."""
+    if dataclasses.is_dataclass(spec):
+        return {f.name: spec_to_dict(getattr(spec, f.name)) for f in dataclasses.fields(spec)
+                if not f.metadata.get("internal")}
+    if isinstance(spec, enum.Enum):
+        return spec.value
+    if isinstance(spec, tuple):
+        return [spec_to_dict(v) for v in spec]
+    return spec
+
+
+def spec_hash(spec: WingSpecFile) -> str:
+    """sha256 of the canonical spec (and of the airfoil file's bytes when one is used)."""
+    h = hashlib.sha256(json.dumps(spec_to_dict(spec), sort_keys=True).encode())
+    if spec.dat_path is not None:
+        h.update(hashlib.sha256(spec.dat_path.read_bytes()).digest())
+    return h.hexdigest()
+
+
+def field_table() -> list[tuple[str, str, str, str, str]]:
+    """(field, unit, default, range, doc) rows for every spec field, for the README."""
+    rows = []
+
+    def walk(cls: type, prefix: str) -> None:
+        hints = get_type_hints(cls)
+        for f in dataclasses.fields(cls):
+            if f.metadata.get("internal"):
+                continue
+            name = f"{prefix}{f.name}"
+            hint = hints[f.name]
+            if dataclasses.is_dataclass(hint):
+                walk(hint, f"{name}.")
+                continue
+            if name == "lattice.regions":
+                walk(RegionSpec, "lattice.regions[].")
+                continue
+            meta = f.metadata
+            default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+            default = spec_to_dict(default)
+            bounds = []
+            for key, sym in (("gt", ">"), ("ge", ">="), ("lt", "<"), ("le", "<=")):
+                if meta.get(key) is not None:
+                    bounds.append(f"{sym} {meta[key]:g}")
+            inner = hint
+            if get_origin(hint) is not None and type(None) in get_args(hint):
+                inner = [a for a in get_args(hint) if a is not type(None)][0]
+            if isinstance(inner, type) and issubclass(inner, enum.Enum):
+                bounds.append(" / ".join(m.value for m in inner))
+            rows.append((name, meta.get("unit", ""), json.dumps(default),
+                         ", ".join(bounds), meta.get("doc", "")))
+
+    walk(WingSpecFile, "")
+    return rows
+
+
+if __name__ == "__main__":  # print the spec table for the README
+    print("| field | unit | default | allowed | meaning |\n|---|---|---|---|---|")
+    for row in field_table():
+        print("| " + " | ".join(c.replace("|", "\\|") for c in row) + " |")

@@ -1,0 +1,171 @@
+"""Spec -> wing geometry: the section, the cell grid and the conformal lattice.
+
+Frame (DESIGN.md): x chordwise from the leading edge, y spanwise from the root, z up, in mm.
+
+The cell grid is anchored on the *spar column*: the column of cells whose centre lies at
+``torque_tube.x_fraction`` x chord (the tube's axis when the tube is enabled). Columns repeat
+forward and aft at the pitch for as long as the inset section is tall enough
+(``lattice.min_cell_height_mm`` at the column centre, a strut width at its faces); the nose ahead
+of the first column and the tail behind the last become the ribs' nose and tail pieces. The
+spanwise grid starts at the root (y = 0) and has ``half_span_cells`` cells, so ribs lie at
+y = (j + 1/2) P.
+
+One layer of cells fills the thickness. A cell's top and bottom nodes lie on the airfoil offset
+inward by ``surface_inset_mm`` (the top and bottom node of its octahedron), its four side nodes
+on the mid-plane z = z_mid, the camber height at the spar column (z = 0 for a symmetric section).
+With the torque tube enabled, the spar column's stringer and its spar-sheet struts, which all
+meet on the tube axis, are left out.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from fabgen.airfoil import Airfoil, naca4
+from fabgen.errors import SpecError
+from fabgen.lattice import Family, Lattice, build_lattice, conformal_map
+from fabgen.spec import WingSpecFile
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class CellGrid:
+    """Where the cells are.
+
+    x0_mm : x of the forward face of chordwise column 0 [mm]
+    pitch_mm : cell pitch [mm]
+    n_chord, n_span : populated columns (chordwise) and cells (spanwise)
+    spar_column : chordwise index of the spar column (torque-tube axis at its centre)
+    z_mid_mm : height of the mid-plane [mm]
+    """
+
+    x0_mm: float
+    pitch_mm: float
+    n_chord: int
+    n_span: int
+    spar_column: int
+    z_mid_mm: float
+
+    def column_centres_mm(self) -> np.ndarray:
+        return self.x0_mm + (np.arange(self.n_chord) + 0.5) * self.pitch_mm
+
+    def rib_positions_mm(self) -> np.ndarray:
+        """y of each rib plane [mm] (cell centres)."""
+        return (np.arange(self.n_span) + 0.5) * self.pitch_mm
+
+    @property
+    def x_end_mm(self) -> float:
+        return self.x0_mm + self.n_chord * self.pitch_mm
+
+    @property
+    def span_mm(self) -> float:
+        return self.n_span * self.pitch_mm
+
+    @property
+    def tube_axis_x_mm(self) -> float:
+        return self.x0_mm + (self.spar_column + 0.5) * self.pitch_mm
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class WingGeometry:
+    """The section, its inset (node surface), the cell grid and the lattice [mm]."""
+
+    spec: WingSpecFile
+    airfoil: Airfoil
+    inset: Airfoil
+    grid: CellGrid
+    lattice: Lattice
+
+
+def section_from_spec(spec: WingSpecFile) -> Airfoil:
+    """The airfoil at the spec's chord [mm] (reads the .dat file when one is given)."""
+    if spec.dat_path is not None:
+        from fabgen.io.airfoil_dat import read_dat
+
+        return read_dat(spec.dat_path).scaled(spec.wing.chord_mm)
+    return naca4(spec.airfoil.naca, chord_mm=spec.wing.chord_mm,
+                 points_per_side=spec.airfoil.points_per_side)
+
+
+def cell_grid(spec: WingSpecFile, inset: Airfoil) -> CellGrid:
+    """Choose the populated chordwise columns (a contiguous run around the spar column)."""
+    p = spec.lattice.pitch_mm
+    x_spar = spec.torque_tube.x_fraction * spec.wing.chord_mm
+    z_mid = float(inset.camber(x_spar))
+    half_min = spec.min_cell_height_mm / 2
+    w = spec.structure.strut_width_mm
+
+    def fits(k: np.ndarray) -> np.ndarray:
+        xc = x_spar + k * p
+        ok = (xc - p / 2 >= inset.x_min) & (xc + p / 2 <= inset.x_max)
+        ok &= (inset.z_upper(xc) - z_mid >= half_min) & (z_mid - inset.z_lower(xc) >= half_min)
+        for xf in (xc - p / 2, xc + p / 2):
+            ok &= (inset.z_upper(xf) - z_mid >= w) & (z_mid - inset.z_lower(xf) >= w)
+        return ok
+
+    reach = int(np.ceil(spec.wing.chord_mm / p)) + 1
+    ks = np.arange(-reach, reach + 1)
+    ok = fits(ks)
+    centre = reach  # index of k = 0
+    if not ok[centre]:
+        raise SpecError(
+            f"torque_tube.x_fraction = {spec.torque_tube.x_fraction:g}: the section there is too"
+            f" thin for one cell of pitch {p:g} mm (needs {spec.min_cell_height_mm:g} mm of inset"
+            f" height, has {float(inset.thickness(x_spar)):.4g} mm); use a smaller"
+            " lattice.pitch_mm or a thicker section")
+    lo = centre
+    while lo - 1 >= 0 and ok[lo - 1]:
+        lo -= 1
+    hi = centre
+    while hi + 1 < len(ks) and ok[hi + 1]:
+        hi += 1
+    k_first = ks[lo]
+    return CellGrid(x0_mm=float(x_spar + (k_first - 0.5) * p), pitch_mm=p,
+                    n_chord=int(hi - lo + 1), n_span=spec.half_span_cells,
+                    spar_column=int(-k_first), z_mid_mm=z_mid)
+
+
+def cell_labels(spec: WingSpecFile, grid: CellGrid) -> tuple[np.ndarray, list[str]]:
+    """(n_chord, n_span, 1) labels (1-based into the returned cell-type names) from the regions."""
+    names = [spec.lattice.cell.value]
+    labels = np.ones((grid.n_chord, grid.n_span, 1), dtype=np.int8)
+    for k, region in enumerate(spec.lattice.regions):
+        c0, c1 = region.chord_cells
+        if c1 > grid.n_chord:
+            raise SpecError(f"lattice.regions[{k}].chord_cells = {list(region.chord_cells)}: end"
+                            f" must be <= {grid.n_chord} (this section has {grid.n_chord}"
+                            " chordwise cell columns)")
+        if spec.torque_tube.enabled and c0 <= grid.spar_column < c1 \
+                and region.cell.value != "cuboct":
+            raise SpecError(f"lattice.regions[{k}].chord_cells = {list(region.chord_cells)}: must"
+                            f" not include the torque-tube column {grid.spar_column} (its cells"
+                            " carry the tube bearings and must be cuboct)")
+        if region.cell.value not in names:
+            names.append(region.cell.value)
+        s0, s1 = region.span_cells
+        labels[c0:c1, s0:s1, 0] = names.index(region.cell.value) + 1
+    return labels, names
+
+
+def build_wing(spec: WingSpecFile) -> WingGeometry:
+    """The wing's section, grid and conformal lattice from a validated spec."""
+    airfoil = section_from_spec(spec)
+    inset = airfoil.inset(spec.surface_inset_mm)
+    grid = cell_grid(spec, inset)
+    labels, names = cell_labels(spec, grid)
+    regular = build_lattice(labels, names, grid.pitch_mm)
+    z_mid = grid.z_mid_mm
+
+    def z_of(x: np.ndarray, w: np.ndarray) -> np.ndarray:
+        up = inset.z_upper(x) - z_mid
+        down = z_mid - inset.z_lower(x)
+        s = 2 * w - 1  # -1 bottom, 0 mid-plane, +1 top
+        return z_mid + np.where(s >= 0, s * up, s * down)
+
+    lattice = conformal_map(regular, z_of, pitch_mm=grid.pitch_mm, x0_mm=grid.x0_mm)
+    if spec.torque_tube.enabled:
+        column = lattice.cells[lattice.strut_cell, 0] == grid.spar_column
+        on_axis = column & np.isin(lattice.strut_family, (Family.STRINGER, Family.SPAR))
+        lattice = lattice.keep_struts(~on_axis)
+    return WingGeometry(spec=spec, airfoil=airfoil, inset=inset, grid=grid, lattice=lattice)
