@@ -175,10 +175,16 @@ def _add_part(
     text = msp.add_text(
         part.label_text,
         height=_q(h),
-        rotation=float(rotation_deg) % 360.0,
+        rotation=_readable(rotation_deg),
         dxfattribs={"layer": LAYER_LABEL, "color": LAYER_COLOURS[LAYER_LABEL]},
     )
     text.set_placement((_q(tx), _q(ty)), align=TextEntityAlignment.MIDDLE_CENTER)
+
+
+def _readable(rotation_deg: float) -> float:
+    """Text rotation that keeps a centred label upright: 180 -> 0, 270 -> 90 [deg]."""
+    r = float(rotation_deg) % 360.0
+    return r - 180.0 if 90.0 < r <= 270.0 else (r - 360.0 if r > 270.0 else r)
 
 
 def write_part_dxf(path: str | os.PathLike, part: FlatPart, *, kerf_offset_mm: float = 0.0) -> None:

@@ -205,28 +205,16 @@ def fillet_ring(xy: np.ndarray, radius_mm: float, offset_mm: float, name: str) -
     Returns a read-only (m, 3) float64 array ``x [mm], y [mm], bulge``.
     """
     pts = _clean_ring(xy)
+    while True:
+        if len(pts) < 3:
+            raise GeometryError(f"{name}: ring has fewer than 3 distinct vertices")
+        geo = _corner_geometry(pts, radius_mm, name)
+        collapsed = _collapse_blocking_edge(pts, geo, radius_mm)
+        if collapsed is None:
+            break
+        pts = _clean_ring(collapsed)
     n = len(pts)
-    if n < 3:
-        raise GeometryError(f"{name}: ring has fewer than 3 distinct vertices")
-    seg = np.roll(pts, -1, axis=0) - pts  # edge i: pts[i] -> pts[i+1]
-    length = np.hypot(seg[:, 0], seg[:, 1])
-    d = seg / length[:, None]
-    d_in = np.roll(d, 1, axis=0)  # edge arriving at vertex i
-    cross = d_in[:, 0] * d[:, 1] - d_in[:, 1] * d[:, 0]
-    dot = np.einsum("ij,ij->i", d_in, d)
-    turn = np.arctan2(cross, dot)  # > 0 left (convex material corner), < 0 right (concave)
-    if np.any(np.abs(turn) > math.pi - 1e-6):
-        i = int(np.argmax(np.abs(turn)))
-        raise GeometryError(f"{name}: ring reverses on itself at ({pts[i, 0]:.3f}, {pts[i, 1]:.3f})")
-    concave = turn < 0.0
-    half_tan = np.tan(np.abs(turn) / 2.0)
-    # length of each edge a concave end may use: half when the other end is also concave
-    both = concave & np.roll(concave, -1)  # edge i has concave vertices at i and i+1
-    avail = np.where(both, length / 2.0, length)
-    avail_in = np.roll(avail, 1)  # edge i-1 arrives at vertex i
-    with np.errstate(divide="ignore"):
-        r_fit = np.minimum(avail_in, avail) / half_tan
-    r_vertex = np.where(concave, np.minimum(radius_mm, r_fit), 0.0)
+    length, d, d_in, turn, concave, half_tan, r_vertex = geo
     bad = concave & (r_vertex < radius_mm * (1.0 - RADIUS_RTOL))
     if bad.any():
         i = int(np.flatnonzero(bad)[np.argmin(r_vertex[bad])])
@@ -265,6 +253,65 @@ def fillet_ring(xy: np.ndarray, radius_mm: float, offset_mm: float, name: str) -
         raise GeometryError(f"{name}: tool path offset by {offset_mm:.3f} mm intersects itself")
     ring.setflags(write=False)
     return ring
+
+
+def _corner_geometry(pts: np.ndarray, radius_mm: float, name: str):
+    """Edge lengths and directions, turns and the fillet radius that fits at each vertex."""
+    seg = np.roll(pts, -1, axis=0) - pts  # edge i: pts[i] -> pts[i+1]
+    length = np.hypot(seg[:, 0], seg[:, 1])
+    d = seg / length[:, None]
+    d_in = np.roll(d, 1, axis=0)  # edge arriving at vertex i
+    cross = d_in[:, 0] * d[:, 1] - d_in[:, 1] * d[:, 0]
+    dot = np.einsum("ij,ij->i", d_in, d)
+    turn = np.arctan2(cross, dot)  # > 0 left (convex material corner), < 0 right (concave)
+    if np.any(np.abs(turn) > math.pi - 1e-6):
+        i = int(np.argmax(np.abs(turn)))
+        raise GeometryError(f"{name}: ring reverses on itself at ({pts[i, 0]:.3f}, {pts[i, 1]:.3f})")
+    concave = turn < 0.0
+    half_tan = np.tan(np.abs(turn) / 2.0)
+    # length of an edge one concave end may use: what the other end's full fillet leaves, but at
+    # least half the edge (so two fillets on one edge never overlap)
+    want = np.where(concave, radius_mm * half_tan, 0.0)  # trim of a full-radius fillet [mm]
+    avail_out = length - np.minimum(np.roll(want, -1), length / 2.0)  # on edge i, for vertex i
+    avail_in = np.roll(length - np.minimum(want, length / 2.0), 1)  # on edge i-1, for vertex i
+    with np.errstate(divide="ignore"):
+        r_fit = np.minimum(avail_in, avail_out) / half_tan
+    r_vertex = np.where(concave, np.minimum(radius_mm, r_fit), 0.0)
+    return length, d, d_in, turn, concave, half_tan, r_vertex
+
+
+def _collapse_blocking_edge(pts: np.ndarray, geo, radius_mm: float) -> np.ndarray | None:
+    """Remove the shortest edge that keeps a fillet from fitting, if it is shorter than the radius.
+
+    Such edges are artefacts of boolean operations (slivers next to a corner, flattened arcs of a
+    radius close to ``radius_mm``); their two vertices become one corner at the intersection of
+    the neighbouring edges (or their midpoint when that intersection is far away). Returns the new
+    vertices, or None when nothing is to be collapsed.
+    """
+    length, d, _, _, concave, _, r_vertex = geo
+    bad = concave & (r_vertex < radius_mm * (1.0 - RADIUS_RTOL))
+    if not bad.any():
+        return None
+    n = len(pts)
+    idx = np.flatnonzero(bad)
+    cand = np.unique(np.concatenate([(idx - 1) % n, idx]))  # edges arriving at / leaving bad vertices
+    cand = cand[length[cand] < radius_mm]
+    if len(cand) == 0 or n <= 3:
+        return None
+    e = int(cand[np.argmin(length[cand])])  # edge pts[e] -> pts[e + 1]
+    a, b = pts[e], pts[(e + 1) % n]
+    u, v = d[(e - 1) % n], d[(e + 1) % n]  # directions of the neighbouring edges
+    mid = (a + b) / 2.0
+    den = u[0] * v[1] - u[1] * v[0]
+    x = mid
+    if abs(den) > 1e-12:
+        t = ((b - a)[0] * v[1] - (b - a)[1] * v[0]) / den
+        cand_x = a + t * u
+        if np.hypot(*(cand_x - mid)) <= 2.0 * radius_mm:
+            x = cand_x
+    out = pts.copy()
+    out[e] = x
+    return np.delete(out, (e + 1) % n, axis=0)
 
 
 def _merge_coincident(ring: np.ndarray) -> np.ndarray:

@@ -1,0 +1,381 @@
+"""Nesting flat parts onto sheets, behind one small interface.
+
+:func:`nest_parts` places every instance (``part.quantity`` of each :class:`FlatPart`) on as
+few rectangular sheets as it can and returns one :class:`SheetLayout` per sheet. Backends:
+
+* ``"spyrrow"``: irregular strip packing (sparrow/jagua-rs). The strip height is the usable sheet
+  height; instances are split across sheets first-fit-decreasing by area and each sheet is
+  re-solved until its strip fits the usable sheet width (FABRICATION.md §3). Deterministic for a
+  given ``seed`` because the work is bounded by ``max_evaluations`` with one worker
+  (``time_budget_s`` is only a safety net; if it is hit the result can depend on machine speed).
+  spyrrow has no holes, so parts are never nested inside another part's cut-outs.
+* ``"rectpack"``: bounding boxes (MaxRects), pure Python, fast and robust; wastes concavities.
+* ``"auto"``: spyrrow, falling back to rectpack (with a warning) if spyrrow fails.
+
+Every layout is re-validated with shapely (:func:`validate_layout`): each footprint inside the sheet
+minus its margin, and every pair of parts at least ``spacing_mm`` apart.
+
+Placement convention: the placed part is the part-local geometry rotated by ``rotation_deg``
+(counter-clockwise, about the part-local origin) and then translated by ``(dx_mm, dy_mm)``; the
+sheet spans ``[0, width_mm] × [0, height_mm]``.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections import Counter
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from shapely import affinity
+from shapely.geometry import Polygon, box
+
+from fabgen.errors import GeometryError, SpecError
+from fabgen.parts.flat import FlatPart
+
+#: slack allowed on containment and gap checks [mm]
+VALIDATION_TOL_MM = 1e-3
+#: extra separation asked of the irregular nester, so validation passes with margin [mm]
+SEPARATION_PAD_MM = 5e-3
+#: chord tolerance of the footprints handed to the nester and to validation [mm]
+FOOTPRINT_TOL_MM = 0.02
+#: first-fit-decreasing starts by filling this fraction of the usable sheet area [-]
+FILL_START = 0.78
+#: on a failed sheet the area budget shrinks by this factor [-]
+FILL_SHRINK = 0.88
+BACKENDS = ("auto", "spyrrow", "rectpack")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Placement:
+    """One part instance on a sheet.
+
+    part_id : the part type
+    instance_index : 0 .. quantity - 1, unique per part type over all sheets
+    rotation_deg : counter-clockwise rotation about the part-local origin [deg]
+    dx_mm, dy_mm : translation applied after the rotation [mm]
+    """
+
+    part_id: str
+    instance_index: int
+    rotation_deg: float
+    dx_mm: float
+    dy_mm: float
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SheetLayout:
+    """The parts on one sheet.
+
+    sheet_index : 0-based position in the returned list
+    width_mm, height_mm : sheet size [mm]
+    margin_mm : edge margin kept free [mm]
+    spacing_mm : smallest gap between two parts [mm]
+    placements : instances on this sheet
+    utilisation : finished part area / sheet area [-]
+    backend : the nester that produced it (``spyrrow`` or ``rectpack``)
+    """
+
+    sheet_index: int
+    width_mm: float
+    height_mm: float
+    margin_mm: float
+    spacing_mm: float
+    placements: tuple[Placement, ...]
+    utilisation: float
+    backend: str
+
+
+def placed_footprint(footprint: Polygon, placement: Placement) -> Polygon:
+    """A part-local polygon moved to its place on the sheet [mm]."""
+    g = affinity.rotate(footprint, placement.rotation_deg, origin=(0.0, 0.0))
+    return affinity.translate(g, placement.dx_mm, placement.dy_mm)
+
+
+def validate_layout(
+    sheet: SheetLayout,
+    parts_by_id: dict[str, FlatPart],
+    *,
+    tolerance_mm: float = VALIDATION_TOL_MM,
+) -> None:
+    """Raise :class:`GeometryError` unless every part is inside the margin and ``spacing_mm`` apart."""
+    usable = box(
+        sheet.margin_mm, sheet.margin_mm, sheet.width_mm - sheet.margin_mm, sheet.height_mm - sheet.margin_mm
+    ).buffer(tolerance_mm, join_style="mitre")
+    feet = [placed_footprint(parts_by_id[p.part_id].footprint(FOOTPRINT_TOL_MM), p) for p in sheet.placements]
+    for p, f in zip(sheet.placements, feet):
+        if not usable.contains(f):
+            raise GeometryError(
+                f"sheet {sheet.sheet_index}: part {p.part_id}#{p.instance_index} leaves the usable area "
+                f"(bounds {tuple(round(v, 3) for v in f.bounds)} mm, margin {sheet.margin_mm} mm)"
+            )
+    tree = shapely.STRtree(feet)
+    gap = sheet.spacing_mm - tolerance_mm
+    pairs = tree.query(feet, predicate="dwithin", distance=max(gap, 0.0))
+    for i, j in pairs.T:
+        if i >= j:
+            continue
+        d = feet[i].distance(feet[j])
+        if d < gap or feet[i].intersects(feet[j]):
+            a, b = sheet.placements[i], sheet.placements[j]
+            raise GeometryError(
+                f"sheet {sheet.sheet_index}: parts {a.part_id}#{a.instance_index} and "
+                f"{b.part_id}#{b.instance_index} are {d:.4f} mm apart, spacing is {sheet.spacing_mm} mm"
+            )
+
+
+# ---------------------------------------------------------------------- the interface
+
+
+def nest_parts(
+    parts: Sequence[FlatPart],
+    *,
+    sheet_width_mm: float,
+    sheet_height_mm: float,
+    spacing_mm: float,
+    margin_mm: float,
+    backend: str = "auto",
+    seed: int = 0,
+    rotations_deg: Sequence[float] = (0.0, 90.0, 180.0, 270.0),
+    max_evaluations: int = 20_000,
+    time_budget_s: int = 20,
+) -> list[SheetLayout]:
+    """Nest ``part.quantity`` instances of every part on sheets.
+
+    parts : part types (ids unique)
+    sheet_width_mm, sheet_height_mm : sheet size along x and y [mm]
+    spacing_mm : smallest gap between two parts [mm] (cover the kerf)
+    margin_mm : free band along the sheet edges [mm]
+    backend : ``"auto"``, ``"spyrrow"`` or ``"rectpack"``
+    seed : random seed of the irregular nester
+    rotations_deg : allowed rotations, multiples of 90 [deg]
+    max_evaluations : work budget of one spyrrow solve (bounds time, makes it deterministic)
+    time_budget_s : time limit of one spyrrow solve [s] (safety net)
+
+    Returns the sheets in order; raises :class:`GeometryError` when a part does not fit the usable
+    sheet area in any allowed orientation or a layout fails validation, :class:`SpecError` on bad
+    arguments.
+    """
+    if backend not in BACKENDS:
+        raise SpecError(f"nesting backend {backend!r} is not one of {', '.join(BACKENDS)}")
+    for name, v in (("sheet_width_mm", sheet_width_mm), ("sheet_height_mm", sheet_height_mm)):
+        if not (math.isfinite(v) and v > 0):
+            raise SpecError(f"{name} must be > 0, got {v}")
+    if not (spacing_mm >= 0 and margin_mm >= 0):
+        raise SpecError(f"spacing_mm and margin_mm must be >= 0, got {spacing_mm}, {margin_mm}")
+    rots = tuple(sorted({float(r) % 360.0 for r in rotations_deg})) or (0.0,)
+    if any(r % 90.0 for r in rots):
+        raise SpecError(f"rotations_deg must be multiples of 90, got {tuple(rotations_deg)}")
+    ids = [p.part_id for p in parts]
+    dupes = sorted(k for k, n in Counter(ids).items() if n > 1)
+    if dupes:
+        raise SpecError(f"part ids must be unique, repeated: {dupes}")
+    usable_w = sheet_width_mm - 2.0 * margin_mm
+    usable_h = sheet_height_mm - 2.0 * margin_mm
+    if usable_w <= 0 or usable_h <= 0:
+        raise SpecError(f"margin {margin_mm} mm leaves no usable area on a {sheet_width_mm} × {sheet_height_mm} mm sheet")
+    by_id = {p.part_id: p for p in parts}
+    feet = {p.part_id: p.footprint(FOOTPRINT_TOL_MM) for p in parts}
+    for p in parts:
+        _check_fits(p.part_id, feet[p.part_id], rots, usable_w, usable_h, sheet_width_mm, sheet_height_mm, margin_mm)
+    if not parts:
+        return []
+    job = _Job(
+        by_id=by_id, feet=feet, rots=rots, usable_w=usable_w, usable_h=usable_h,
+        sheet_w=sheet_width_mm, sheet_h=sheet_height_mm, spacing=spacing_mm, margin=margin_mm,
+    )
+    if backend in ("auto", "spyrrow"):
+        try:
+            return _finish(job, _nest_spyrrow(job, seed=seed, max_evaluations=max_evaluations,
+                                               time_budget_s=time_budget_s), "spyrrow")
+        except Exception as exc:  # noqa: BLE001 - any solver failure falls back in auto mode
+            if backend == "spyrrow":
+                raise
+            warnings.warn(f"spyrrow nesting failed ({exc}); falling back to rectpack", RuntimeWarning,
+                          stacklevel=2)
+    return _finish(job, _nest_rectpack(job), "rectpack")
+
+
+# ---------------------------------------------------------------------- internals
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class _Job:
+    by_id: dict[str, FlatPart]
+    feet: dict[str, Polygon]
+    rots: tuple[float, ...]
+    usable_w: float
+    usable_h: float
+    sheet_w: float
+    sheet_h: float
+    spacing: float
+    margin: float
+
+
+def _check_fits(part_id, foot, rots, uw, uh, sw, sh, margin) -> None:
+    x0, y0, x1, y1 = foot.bounds
+    w, h = x1 - x0, y1 - y0
+    ok = any((w, h)[int(r) // 90 % 2] <= uw + 1e-9 and (h, w)[int(r) // 90 % 2] <= uh + 1e-9 for r in rots)
+    if not ok:
+        raise GeometryError(
+            f"part {part_id} ({w:.1f} × {h:.1f} mm) does not fit the usable area "
+            f"{uw:.1f} × {uh:.1f} mm of a {sw:.1f} × {sh:.1f} mm sheet with {margin:.1f} mm margin "
+            f"in any allowed rotation {rots}"
+        )
+
+
+def _finish(job: _Job, sheets: list[list[Placement]], backend: str) -> list[SheetLayout]:
+    """Number instances, compute utilisation and validate every sheet."""
+    counters: Counter[str] = Counter()
+    out = []
+    for k, pls in enumerate(sheets):
+        numbered = []
+        for p in sorted(pls, key=lambda p: (p.part_id, p.dx_mm, p.dy_mm, p.rotation_deg)):
+            numbered.append(Placement(part_id=p.part_id, instance_index=counters[p.part_id],
+                                      rotation_deg=p.rotation_deg, dx_mm=p.dx_mm, dy_mm=p.dy_mm))
+            counters[p.part_id] += 1
+        area = sum(job.by_id[p.part_id].area_mm2 for p in numbered)
+        layout = SheetLayout(
+            sheet_index=k, width_mm=job.sheet_w, height_mm=job.sheet_h, margin_mm=job.margin,
+            spacing_mm=job.spacing, placements=tuple(numbered),
+            utilisation=area / (job.sheet_w * job.sheet_h), backend=backend,
+        )
+        validate_layout(layout, job.by_id)
+        out.append(layout)
+    for pid, part in job.by_id.items():
+        if counters[pid] != part.quantity:
+            raise GeometryError(f"part {pid}: {counters[pid]} instances nested, quantity is {part.quantity}")
+    return out
+
+
+def _instances(job: _Job) -> list[str]:
+    """One entry per instance, largest footprint first (ties by id)."""
+    items = [pid for pid, p in job.by_id.items() for _ in range(p.quantity)]
+    return sorted(items, key=lambda pid: (-job.feet[pid].area, pid))
+
+
+def _snap_rotation(r: float, rots: tuple[float, ...]) -> float:
+    r = float(r) % 360.0
+    best = min(rots, key=lambda a: min(abs(a - r), 360.0 - abs(a - r)))
+    if min(abs(best - r), 360.0 - abs(best - r)) > 1e-3:
+        raise GeometryError(f"nester returned rotation {r} deg, allowed are {rots}")
+    return best
+
+
+def _nest_spyrrow(job: _Job, *, seed: int, max_evaluations: int, time_budget_s: int) -> list[list[Placement]]:
+    import spyrrow
+
+    shapes = {
+        pid: [tuple(map(float, xy)) for xy in np.asarray(f.exterior.coords)[:-1]]
+        for pid, f in job.feet.items()
+    }
+
+    def solve(pids: list[str]):
+        counts = Counter(pids)
+        items = [
+            spyrrow.Item(pid, shapes[pid], demand=n, allowed_orientations=list(job.rots))
+            for pid, n in sorted(counts.items())
+        ]
+        inst = spyrrow.StripPackingInstance("sheet", strip_height=job.usable_h, items=items)
+        cfg = spyrrow.StripPackingConfig(
+            early_termination=True,
+            total_computation_time=int(time_budget_s),
+            num_workers=1,
+            seed=int(seed),
+            max_evaluations=int(max_evaluations),
+            min_items_separation=job.spacing + SEPARATION_PAD_MM if job.spacing > 0 else None,
+        )
+        return inst.solve(cfg)
+
+    remaining = _instances(job)
+    usable_area = job.usable_w * job.usable_h
+    sheets: list[list[Placement]] = []
+    while remaining:
+        budget = FILL_START
+        prev: list[str] | None = None
+        while True:
+            chosen = _first_fit(remaining, job, budget * usable_area)
+            if prev is not None and len(chosen) >= len(prev):
+                chosen = prev[:-1]
+            sol = solve(chosen)
+            if sol.width <= job.usable_w + 1e-9:
+                break
+            if len(chosen) == 1:
+                raise GeometryError(
+                    f"spyrrow could not fit part {chosen[0]} on an empty sheet "
+                    f"(strip {sol.width:.1f} mm > usable {job.usable_w:.1f} mm)"
+                )
+            budget *= FILL_SHRINK
+            prev = chosen
+        sheets.append([
+            Placement(part_id=it.id, instance_index=0, rotation_deg=_snap_rotation(it.rotation, job.rots),
+                      dx_mm=float(it.translation[0]) + job.margin, dy_mm=float(it.translation[1]) + job.margin)
+            for it in sol.placed_items
+        ])
+        taken = Counter(chosen)
+        rest: list[str] = []
+        for pid in remaining:  # remove the chosen multiset, keep the order
+            if taken[pid] > 0:
+                taken[pid] -= 1
+            else:
+                rest.append(pid)
+        remaining = rest
+    return sheets
+
+
+def _first_fit(remaining: list[str], job: _Job, area_budget: float) -> list[str]:
+    """First-fit-decreasing by footprint area; always takes the first (largest) instance."""
+    chosen, used = [], 0.0
+    for pid in remaining:
+        a = job.feet[pid].area
+        if not chosen or used + a <= area_budget:
+            chosen.append(pid)
+            used += a
+    return chosen
+
+
+def _nest_rectpack(job: _Job) -> list[list[Placement]]:
+    import rectpack
+
+    scale = 1000.0  # integer µm: rectpack is exact on integers
+    s = job.spacing
+    bin_w = int(math.floor((job.usable_w + s) * scale))
+    bin_h = int(math.floor((job.usable_h + s) * scale))
+    allow_rot = any(r % 180.0 for r in job.rots)
+    packer = rectpack.newPacker(
+        mode=rectpack.PackingMode.Offline,
+        pack_algo=rectpack.MaxRectsBssf,
+        sort_algo=rectpack.SORT_AREA,
+        rotation=allow_rot,
+    )
+    packer.add_bin(bin_w, bin_h, count=float("inf"))
+    sizes = {}
+    insts = _instances(job)
+    for k, pid in enumerate(insts):
+        x0, y0, x1, y1 = job.feet[pid].bounds
+        w = int(math.ceil((x1 - x0 + s) * scale))
+        h = int(math.ceil((y1 - y0 + s) * scale))
+        sizes[k] = (w, h)
+        packer.add_rect(w, h, rid=k)
+    packer.pack()
+    by_bin: dict[int, list[Placement]] = {}
+    placed = 0
+    for b, x, y, w, h, rid in packer.rect_list():
+        pid = insts[rid]
+        w0, h0 = sizes[rid]
+        turned = (w, h) != (w0, h0)
+        rot = 90.0 if turned else 0.0
+        if rot not in job.rots:  # only 90 or 270 allowed, or only 0 or 180
+            rot = 270.0 if turned else 180.0
+        fx0, fy0, _, _ = affinity.rotate(job.feet[pid], rot, origin=(0.0, 0.0)).bounds
+        by_bin.setdefault(b, []).append(Placement(
+            part_id=pid, instance_index=0, rotation_deg=rot,
+            dx_mm=job.margin + x / scale - fx0, dy_mm=job.margin + y / scale - fy0,
+        ))
+        placed += 1
+    if placed != len(insts):
+        raise GeometryError(f"rectpack placed {placed} of {len(insts)} instances")
+    return [by_bin[b] for b in sorted(by_bin)]
