@@ -1,0 +1,211 @@
+"""One factorize/solve interface over the sparse backends, used by static, modal and buckling.
+
+* ``pardiso``: MKL PARDISO through pypardiso, real symmetric positive definite (mtype 2) on the
+  upper triangle; one private solver handle per factorization (pypardiso's module-level ``spsolve``
+  shares one handle between matrices, so it is never used here).
+* ``splu``: SciPy's SuperLU tuned for symmetric matrices (MMD_AT_PLUS_A, SymmetricMode,
+  diag_pivot_thresh=0); always available, good to about 1e5 DOF. Never ``spsolve``'s defaults.
+* ``amg``: pyamg smoothed aggregation (6x6 blocks, rigid-body near-null space) as the
+  preconditioner of conjugate gradients, for models too large to factor.
+* ``auto``: PARDISO (or SuperLU where pypardiso is missing) up to ``AUTO_DIRECT_MAX_DOF`` free
+  DOFs, AMG-CG above.
+
+Measurements behind these choices: ``shared/SPARSE_SOLVERS.md``.
+"""
+
+from __future__ import annotations
+
+import enum
+import warnings
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from fabgen.errors import UnstableStructureError
+
+AUTO_DIRECT_MAX_DOF = 250_000
+SPLU_MAX_AUTO_DOF = 80_000
+
+
+class Backend(enum.Enum):
+    AUTO = "auto"
+    PARDISO = "pardiso"
+    SPLU = "splu"
+    AMG = "amg"
+
+    @classmethod
+    def parse(cls, value: "Backend | str") -> "Backend":
+        if isinstance(value, Backend):
+            return value
+        try:
+            return cls(str(value).lower())
+        except ValueError:
+            valid = ", ".join(b.value for b in cls)
+            raise ValueError(f"unknown solver backend {value!r}; valid: {valid}") from None
+
+
+def pardiso_available() -> bool:
+    try:
+        import pypardiso  # noqa: F401
+    except (ImportError, OSError):
+        return False
+    return True
+
+
+def resolve_backend(backend: "Backend | str", n: int) -> Backend:
+    """The concrete backend ``auto`` picks for an n x n system."""
+    b = Backend.parse(backend)
+    if b is not Backend.AUTO:
+        if b is Backend.PARDISO and not pardiso_available():
+            warnings.warn("pypardiso is not importable; using scipy splu", RuntimeWarning, stacklevel=3)
+            return Backend.SPLU
+        return b
+    if n <= AUTO_DIRECT_MAX_DOF:
+        if pardiso_available():
+            return Backend.PARDISO
+        if n <= SPLU_MAX_AUTO_DOF:
+            return Backend.SPLU
+    return Backend.AMG
+
+
+class Factorization:
+    """A factorized (or preconditioned) symmetric positive definite matrix: ``solve(b)`` gives K⁻¹b.
+
+    b : (n,) or (n, k) float64; returns the same shape.
+    """
+
+    backend: Backend
+    shape: tuple[int, int]
+
+    def solve(self, b: np.ndarray) -> np.ndarray:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def free(self) -> None:
+        """Release the factor's memory early (optional)."""
+
+
+class _PardisoFactorization(Factorization):
+    def __init__(self, k: sp.csr_matrix):
+        from pypardiso import PyPardisoSolver
+        from pypardiso.pardiso_wrapper import PyPardisoError
+
+        self.backend = Backend.PARDISO
+        self.shape = k.shape
+        upper = sp.triu(k, format="csr")
+        upper.sort_indices()
+        self._a = upper
+        self._solver = PyPardisoSolver(mtype=2)
+        self._solver._check_A(upper)
+        self._solver.set_phase(12)
+        try:
+            self._solver._call_pardiso(upper, np.zeros((upper.shape[0], 1)))
+        except PyPardisoError as exc:
+            raise UnstableStructureError(f"PARDISO factorization failed ({exc}): K is not positive definite") from None
+        self._error = PyPardisoError
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        b = np.asarray(b, dtype=np.float64)
+        bf = np.asfortranarray(b.reshape(b.shape[0], -1))
+        self._solver.set_phase(33)
+        try:
+            x = self._solver._call_pardiso(self._a, bf)
+        except self._error as exc:
+            raise UnstableStructureError(f"PARDISO solve failed ({exc})") from None
+        return x.reshape(b.shape)
+
+    def free(self) -> None:
+        if self._solver is not None:
+            self._solver.free_memory(everything=True)
+            self._solver = None
+
+    def __del__(self):
+        try:
+            self.free()
+        except Exception:  # noqa: BLE001 - interpreter shutdown
+            pass
+
+
+class _SpluFactorization(Factorization):
+    def __init__(self, k: sp.csr_matrix):
+        self.backend = Backend.SPLU
+        self.shape = k.shape
+        try:
+            self._lu = spla.splu(
+                k.tocsc(),
+                permc_spec="MMD_AT_PLUS_A",
+                diag_pivot_thresh=0.0,
+                options={"SymmetricMode": True},
+            )
+        except RuntimeError as exc:
+            raise UnstableStructureError(f"SuperLU factorization failed ({exc}): K is singular") from None
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        return self._lu.solve(np.asarray(b, dtype=np.float64))
+
+
+class _AmgSolver(Factorization):
+    def __init__(self, k: sp.csr_matrix, near_null: np.ndarray | None, block: bool, rtol: float):
+        import pyamg
+
+        self.backend = Backend.AMG
+        self.shape = k.shape
+        self._k = k
+        self.rtol = rtol
+        a = k.tobsr(blocksize=(6, 6)) if block and k.shape[0] % 6 == 0 else k
+        smoother = ("block_gauss_seidel", {"sweep": "symmetric"})
+        self._ml = pyamg.smoothed_aggregation_solver(
+            a,
+            B=near_null,
+            symmetry="symmetric",
+            strength="symmetric",
+            presmoother=smoother,
+            postsmoother=smoother,
+            max_coarse=600,
+        )
+        self._m = self._ml.aspreconditioner(cycle="V")
+        self.iterations: list[int] = []
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        b = np.asarray(b, dtype=np.float64)
+        cols = b.reshape(b.shape[0], -1)
+        out = np.empty_like(cols)
+        for j in range(cols.shape[1]):
+            count = [0]
+
+            def cb(_x, count=count):
+                count[0] += 1
+
+            x, info = spla.cg(self._k, cols[:, j], rtol=self.rtol, atol=0.0, M=self._m, maxiter=2000, callback=cb)
+            if info != 0 or not np.all(np.isfinite(x)):
+                raise UnstableStructureError(
+                    f"AMG-preconditioned CG did not converge (info={info}): the structure may be a mechanism"
+                )
+            self.iterations.append(count[0])
+            out[:, j] = x
+        return out.reshape(b.shape)
+
+
+def factorize(
+    k: sp.spmatrix,
+    backend: "Backend | str" = "auto",
+    *,
+    near_null: np.ndarray | None = None,
+    block6: bool = False,
+    rtol: float = 1e-10,
+) -> Factorization:
+    """Factorize the symmetric positive definite K (n x n, full storage) with the chosen backend.
+
+    near_null : (n, 6) rigid-body modes for AMG (ignored by direct backends)
+    block6 : the DOFs come in whole nodes of 6, so AMG may use 6x6 blocks
+    rtol : relative residual for the iterative backend
+    """
+    k = sp.csr_matrix(k)
+    kind = resolve_backend(backend, k.shape[0])
+    if k.shape[0] == 0:
+        raise UnstableStructureError("every DOF is restrained: nothing to solve")
+    if kind is Backend.PARDISO:
+        return _PardisoFactorization(k)
+    if kind is Backend.SPLU:
+        return _SpluFactorization(k)
+    return _AmgSolver(k, near_null, block6, rtol)

@@ -1,0 +1,92 @@
+"""Modal analysis: lowest modes of K φ = ω² M φ by shift-invert Lanczos on a sparse factorization."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse.linalg as spla
+
+from fabgen.solver import elements as el
+from fabgen.solver.assemble import DofMap, assemble
+from fabgen.solver.model import FrameModel
+from fabgen.solver.static import checked_factorize
+
+DENSE_MAX_DOF = 400
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ModalResult:
+    """Natural modes, lowest first.
+
+    frequencies_hz : (k,) [Hz] f = sqrt(|ω²|) / 2π
+    eigenvalues : (k,) [rad²/s²] ω² (with the shift removed)
+    mode_shapes : (k, n, 6) mass-normalised mode shapes, global axes, zero at restrained DOFs
+    total_mass : [mass] structural + extra element + extra node mass
+    backend : solver used for the shift-invert factorization
+    """
+
+    frequencies_hz: np.ndarray
+    eigenvalues: np.ndarray
+    mode_shapes: np.ndarray
+    total_mass: float
+    backend: str
+    solve_seconds: float
+
+
+def mass_matrix(model: FrameModel, dofs: DofMap, rot: np.ndarray, lumped: bool):
+    """Free-DOF mass matrix (CSR), element mass plus extra node masses and inertias."""
+    node_diag = np.concatenate([np.repeat(model.node_mass[:, None], 3, axis=1), model.node_inertia], axis=1)
+    kind = "lumped_mass" if lumped else "consistent_mass"
+    m_ff, _ = assemble(model, dofs, kind, rot=rot, reaction_rows=False, node_diagonal=node_diag)
+    return m_ff
+
+
+def solve_modal(
+    model: FrameModel,
+    n_modes: int = 6,
+    *,
+    lumped: bool = False,
+    shift: float = 0.0,
+    backend: str = "auto",
+    axial_force: np.ndarray | None = None,
+) -> ModalResult:
+    """The ``n_modes`` lowest natural modes.
+
+    shift : [rad²/s²] factorize K + shift·M instead of K (needed for unsupported structures,
+        Frame3DD's ``shift``); the eigenvalues returned are those of K, M.
+    axial_force : (m,) [force] tension for the geometric stiffness (e.g. a static result's
+        ``stiffness_axial_force``, as Frame3DD uses the stiffness of the last load case).
+    """
+    t0 = time.perf_counter()
+    dofs = DofMap.of(model)
+    rot = el.local_axes(model)
+    af = axial_force if (axial_force is not None and model.geometric_stiffness) else None
+    k_ff, _ = assemble(model, dofs, "stiffness", rot=rot, axial_force=af, reaction_rows=False)
+    m_ff = mass_matrix(model, dofs, rot, lumped)
+    nf = dofs.n_free
+    k = int(min(n_modes, nf))
+    if nf <= DENSE_MAX_DOF or k >= nf - 1:
+        lam, vec = sla.eigh(k_ff.toarray(), m_ff.toarray(), subset_by_index=(0, k - 1))
+        used = "dense"
+    else:
+        a = (k_ff + shift * m_ff).tocsr() if shift else k_ff
+        fac = checked_factorize(a, dofs, model, backend)
+        op = spla.LinearOperator((nf, nf), matvec=fac.solve, dtype=np.float64)
+        lam, vec = spla.eigsh(k_ff, k=k, M=m_ff, sigma=-shift, which="LM", OPinv=op)
+        used = fac.backend.value
+    order = np.argsort(lam)
+    lam, vec = lam[order], vec[:, order]
+    shapes = np.zeros((k, model.n_dof))
+    shapes[:, dofs.free] = vec.T
+    total = float(np.sum(model.density * model.area * model.lengths) + model.element_extra_mass.sum() + model.node_mass.sum())
+    return ModalResult(
+        frequencies_hz=np.sqrt(np.abs(lam)) / (2.0 * np.pi),
+        eigenvalues=lam,
+        mode_shapes=shapes.reshape(k, model.n_nodes, 6),
+        total_mass=total,
+        backend=used,
+        solve_seconds=time.perf_counter() - t0,
+    )
