@@ -1,0 +1,92 @@
+"""`fabgen generate` end to end: outputs, reproducibility, atomicity, exit codes."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from fabgen import __version__
+from fabgen.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+DEFAULT = ROOT / "templates" / "dmw-2017.toml"
+
+
+def small_spec(tmp_path: Path, **wing) -> Path:
+    p = tmp_path / "small.toml"
+    extra = "".join(f"{k} = {v}\n" for k, v in wing.items())
+    p.write_text(f'name = "small"\n[wing]\nhalf_span_cells = 3\n{extra}')
+    return p
+
+
+def test_version(capsys):
+    assert main(["--version"]) == 0
+    assert __version__ in capsys.readouterr().out
+
+
+def test_generate_writes_lattice_preview_and_manifest(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["generate", str(small_spec(tmp_path)), "-o", str(out)]) == 0
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["fabgen_version"] == __version__
+    assert {"lattice.json", "preview/lattice.png", "spec.json"} <= set(manifest["files"])
+    lattice = json.loads((out / "lattice.json").read_text())
+    assert len(lattice["struts"]) == len(lattice["strut_family"]) > 0
+    assert "nodes / struts" in capsys.readouterr().out
+    text = "".join(p.read_text(errors="ignore") for p in out.rglob("*.json"))
+    assert str(tmp_path) not in text  # no absolute paths in outputs
+
+
+def test_default_output_folder_is_out_name(tmp_path, monkeypatch):
+    spec = small_spec(tmp_path)
+    monkeypatch.chdir(tmp_path)
+    assert main(["generate", str(spec)]) == 0
+    assert (tmp_path / "out" / "small" / "manifest.json").is_file()
+
+
+def test_rerun_into_another_folder_is_byte_identical(tmp_path):
+    """Two processes with different hash seeds, two folders: the same manifest."""
+    manifests = []
+    for k, seed in enumerate(("1", "12345")):
+        out = tmp_path / f"run{k}"
+        env = {**os.environ, "PYTHONHASHSEED": seed}
+        subprocess.run([sys.executable, "-m", "fabgen", "generate", str(DEFAULT), "-o", str(out)],
+                       check=True, env=env, capture_output=True, cwd=tmp_path)
+        manifests.append((out / "manifest.json").read_bytes())
+    assert manifests[0] == manifests[1]
+
+
+def test_failed_run_leaves_previous_output_intact(tmp_path, capsys):
+    out = tmp_path / "run"
+    spec = small_spec(tmp_path)
+    assert main(["generate", str(spec), "-o", str(out)]) == 0
+    before = (out / "manifest.json").read_bytes()
+    # a spec that validates but cannot be built (section too thin for the pitch)
+    bad = tmp_path / "thin.toml"
+    bad.write_text('[wing]\nhalf_span_cells = 2\nchord_mm = 100\n[lattice]\npitch_mm = 30\n'
+                   '[torque_tube]\nenabled = false\n')
+    assert main(["generate", str(bad), "-o", str(out)]) == 2
+    assert (out / "manifest.json").read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".")) == []
+    # and nothing is created where there was nothing
+    fresh = tmp_path / "a" / "b"
+    assert main(["generate", str(bad), "-o", str(fresh)]) == 2
+    assert not (tmp_path / "a").exists()
+
+
+def test_bad_spec_exits_2_with_one_line(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[wing]\nhalf_span_cells = 3\n[lattice]\npitch_mm = -3\n")
+    proc = subprocess.run([sys.executable, "-m", "fabgen", "generate", str(bad)],
+                          capture_output=True, text=True, cwd=tmp_path)
+    assert proc.returncode == 2
+    assert proc.stderr.strip() == "spec error: lattice.pitch_mm = -3: must be > 0 mm"
+    assert not (tmp_path / "out").exists()
+
+
+def test_usage_errors_exit_2(capsys):
+    assert main([]) == 2
+    assert main(["generate"]) == 2
