@@ -93,7 +93,11 @@ class LatticeSpec:
         None, gt=0, le=1000, unit="mm",
         doc="a chordwise cell column is populated only where the inset section is at least this"
             " tall at the column's centre and faces; default 0.5 x pitch")
-    regions: tuple[RegionSpec, ...] = _field((), doc="cells of another type ([[lattice.regions]])")
+    layers: int = _field(1, ge=1, le=50,
+                         doc="cell layers through the thickness; inner layers are regular cubes,"
+                             " the outer half-layers follow the surfaces (odd with a torque tube)")
+    regions: tuple[RegionSpec, ...] = _field((), doc="cells of another type ([[lattice.regions]]),"
+                                                     " through all layers")
 
 
 @dataclass(**SPEC)
@@ -371,6 +375,9 @@ def _check_cross_fields(spec: WingSpecFile) -> None:
         raise SpecError(f"material.shear_modulus_pa = {_fmt(m.shear_modulus_pa)}: implies Poisson's"
                         f" ratio {m.nu:.3g}; must be > E/3 = {m.youngs_modulus_pa / 3:.4g} Pa")
     t = spec.torque_tube
+    if t.enabled and spec.lattice.layers % 2 == 0:
+        raise SpecError(f"lattice.layers = {spec.lattice.layers}: must be odd with the torque tube"
+                        " enabled (the tube runs on the middle layer's mid-plane)")
     if t.wall_thickness_mm * 2 > t.outer_diameter_mm:
         raise SpecError(f"torque_tube.wall_thickness_mm = {_fmt(t.wall_thickness_mm)}: must be <="
                         f" outer_diameter_mm / 2 = {t.outer_diameter_mm / 2:.4g} mm")

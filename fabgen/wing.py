@@ -10,9 +10,11 @@ of the first column and the tail behind the last become the ribs' nose and tail 
 spanwise grid starts at the root (y = 0) and has ``half_span_cells`` cells, so ribs lie at
 y = (j + 1/2) P.
 
-One layer of cells fills the thickness. A cell's top and bottom nodes lie on the airfoil offset
-inward by ``surface_inset_mm`` (the top and bottom node of its octahedron), its four side nodes
-on the mid-plane z = z_mid, the camber height at the spar column (z = 0 for a symmetric section).
+One layer of cells (``lattice.layers`` for more) fills the thickness. A cell's top and bottom
+nodes lie on the airfoil offset inward by ``surface_inset_mm`` (the top and bottom node of its
+octahedron), its four side nodes on the mid-plane z = z_mid, the camber height at the spar
+column (z = 0 for a symmetric section). With several layers the inner layers are regular cubes
+stacked about z_mid and only the outer half-layers stretch to the surfaces.
 With the torque tube enabled, the spar column's stringer and its spar-sheet struts, which all
 meet on the tube axis, are left out.
 """
@@ -37,7 +39,9 @@ class CellGrid:
     pitch_mm : cell pitch [mm]
     n_chord, n_span : populated columns (chordwise) and cells (spanwise)
     spar_column : chordwise index of the spar column (torque-tube axis at its centre)
-    z_mid_mm : height of the mid-plane [mm]
+    z_mid_mm : height of the lattice's centre plane [mm]; with one layer (or an odd number)
+        the mid-plane of the (middle) layer, where the spar sheet and the torque tube lie
+    n_layers : cell layers through the thickness
     """
 
     x0_mm: float
@@ -46,6 +50,11 @@ class CellGrid:
     n_span: int
     spar_column: int
     z_mid_mm: float
+    n_layers: int = 1
+
+    def layer_mid_planes_mm(self) -> np.ndarray:
+        """z of each layer's mid-plane (spar sheets) [mm], bottom to top."""
+        return self.z_mid_mm + (np.arange(self.n_layers) + 0.5 - self.n_layers / 2) * self.pitch_mm
 
     def column_centres_mm(self) -> np.ndarray:
         return self.x0_mm + (np.arange(self.n_chord) + 0.5) * self.pitch_mm
@@ -95,13 +104,16 @@ def cell_grid(spec: WingSpecFile, inset: Airfoil) -> CellGrid:
     z_mid = float(inset.camber(x_spar))
     half_min = spec.min_cell_height_mm / 2
     w = spec.structure.strut_width_mm
+    n = spec.lattice.layers
+    z_top_mid = z_mid + (n / 2 - 0.5) * p  # mid-plane of the top layer
+    z_bot_mid = z_mid - (n / 2 - 0.5) * p
 
     def fits(k: np.ndarray) -> np.ndarray:
         xc = x_spar + k * p
         ok = (xc - p / 2 >= inset.x_min) & (xc + p / 2 <= inset.x_max)
-        ok &= (inset.z_upper(xc) - z_mid >= half_min) & (z_mid - inset.z_lower(xc) >= half_min)
+        ok &= (inset.z_upper(xc) - z_top_mid >= half_min) & (z_bot_mid - inset.z_lower(xc) >= half_min)
         for xf in (xc - p / 2, xc + p / 2):
-            ok &= (inset.z_upper(xf) - z_mid >= w) & (z_mid - inset.z_lower(xf) >= w)
+            ok &= (inset.z_upper(xf) - z_top_mid >= w) & (z_bot_mid - inset.z_lower(xf) >= w)
         return ok
 
     reach = int(np.ceil(spec.wing.chord_mm / p)) + 1
@@ -111,8 +123,8 @@ def cell_grid(spec: WingSpecFile, inset: Airfoil) -> CellGrid:
     if not ok[centre]:
         raise SpecError(
             f"torque_tube.x_fraction = {spec.torque_tube.x_fraction:g}: the section there is too"
-            f" thin for one cell of pitch {p:g} mm (needs {spec.min_cell_height_mm:g} mm of inset"
-            f" height, has {float(inset.thickness(x_spar)):.4g} mm); use a smaller"
+            f" thin for {n} cell layer(s) of pitch {p:g} mm (needs"
+            f" {(n - 1) * p + spec.min_cell_height_mm:g} mm of inset height, has {float(inset.thickness(x_spar)):.4g} mm); use a smaller"
             " lattice.pitch_mm or a thicker section")
     lo = centre
     while lo - 1 >= 0 and ok[lo - 1]:
@@ -123,13 +135,13 @@ def cell_grid(spec: WingSpecFile, inset: Airfoil) -> CellGrid:
     k_first = ks[lo]
     return CellGrid(x0_mm=float(x_spar + (k_first - 0.5) * p), pitch_mm=p,
                     n_chord=int(hi - lo + 1), n_span=spec.half_span_cells,
-                    spar_column=int(-k_first), z_mid_mm=z_mid)
+                    spar_column=int(-k_first), z_mid_mm=z_mid, n_layers=n)
 
 
 def cell_labels(spec: WingSpecFile, grid: CellGrid) -> tuple[np.ndarray, list[str]]:
     """(n_chord, n_span, 1) labels (1-based into the returned cell-type names) from the regions."""
     names = [spec.lattice.cell.value]
-    labels = np.ones((grid.n_chord, grid.n_span, 1), dtype=np.int8)
+    labels = np.ones((grid.n_chord, grid.n_span, grid.n_layers), dtype=np.int8)
     for k, region in enumerate(spec.lattice.regions):
         c0, c1 = region.chord_cells
         if c1 > grid.n_chord:
@@ -144,7 +156,7 @@ def cell_labels(spec: WingSpecFile, grid: CellGrid) -> tuple[np.ndarray, list[st
         if region.cell.value not in names:
             names.append(region.cell.value)
         s0, s1 = region.span_cells
-        labels[c0:c1, s0:s1, 0] = names.index(region.cell.value) + 1
+        labels[c0:c1, s0:s1, :] = names.index(region.cell.value) + 1
     return labels, names
 
 
@@ -157,15 +169,21 @@ def build_wing(spec: WingSpecFile) -> WingGeometry:
     regular = build_lattice(labels, names, grid.pitch_mm)
     z_mid = grid.z_mid_mm
 
+    n, p = grid.n_layers, grid.pitch_mm
+    inner = n / 2 - 0.5  # |s| up to here is regular (cell units from the centre plane)
+
     def z_of(x: np.ndarray, w: np.ndarray) -> np.ndarray:
-        up = inset.z_upper(x) - z_mid
-        down = z_mid - inset.z_lower(x)
-        s = 2 * w - 1  # -1 bottom, 0 mid-plane, +1 top
-        return z_mid + np.where(s >= 0, s * up, s * down)
+        s = w - n / 2
+        up = inset.z_upper(x) - (z_mid + inner * p)  # top mid-plane to the upper node surface
+        down = (z_mid - inner * p) - inset.z_lower(x)
+        outer = 2 * (np.abs(s) - inner)  # 0 on the outer mid-planes, 1 on the surfaces
+        return np.where(s > inner, z_mid + inner * p + outer * up,
+                        np.where(s < -inner, z_mid - inner * p - outer * down, z_mid + s * p))
 
     lattice = conformal_map(regular, z_of, pitch_mm=grid.pitch_mm, x0_mm=grid.x0_mm)
     if spec.torque_tube.enabled:
-        column = lattice.cells[lattice.strut_cell, 0] == grid.spar_column
+        owner = lattice.cells[lattice.strut_cell]
+        column = (owner[:, 0] == grid.spar_column) & (owner[:, 2] == grid.n_layers // 2)
         on_axis = column & np.isin(lattice.strut_family, (Family.STRINGER, Family.SPAR))
         lattice = lattice.keep_struts(~on_axis)
     return WingGeometry(spec=spec, airfoil=airfoil, inset=inset, grid=grid, lattice=lattice)

@@ -37,7 +37,8 @@ def test_struts_stay_inside_the_section(wing):
 def test_top_and_bottom_nodes_lie_on_the_inset_surfaces(wing):
     lat, grid = wing.lattice, wing.grid
     w = lat.node_grid[:, 2]
-    top, bottom, mid = w == 4, w == 0, w == 2
+    n = wing.grid.n_layers
+    top, bottom, mid = w == 4 * n, w == 0, w == 2 * n
     x = lat.nodes[:, 0]
     assert np.allclose(lat.nodes[top, 2], wing.inset.z_upper(x[top]), atol=1e-9)
     assert np.allclose(lat.nodes[bottom, 2], wing.inset.z_lower(x[bottom]), atol=1e-9)
@@ -96,6 +97,6 @@ def test_regions_place_a_second_cell_type():
 
 
 def test_too_thin_section_is_a_spec_error():
-    with pytest.raises(SpecError, match="too thin for one cell"):
+    with pytest.raises(SpecError, match="too thin for 1 cell layer"):
         build_wing(parse_spec({"wing": {"half_span_cells": 2, "chord_mm": 100},
                                "lattice": {"pitch_mm": 30}, "torque_tube": {"enabled": False}}))
