@@ -46,6 +46,15 @@ FOOTPRINT_TOL_MM = 0.02
 FILL_START = 0.78
 #: on a failed sheet the area budget shrinks by this factor [-]
 FILL_SHRINK = 0.88
+#: a sheet that fitted is filled further up to this fraction of the usable area [-]
+FILL_MAX = 0.95
+#: at most this many extra solves per sheet while filling it further
+GROW_SOLVES = 10
+#: spyrrow separator effort: iterations without improvement per strike, strikes per attempt.
+#: Lower than sparrow's defaults (200/100 and 3/5): infeasible sheets are rejected in under a
+#: second instead of several, with no loss measured on the test sets.
+SPYRROW_ITER_NO_IMPROVEMENT = 50
+SPYRROW_STRIKES = 2
 BACKENDS = ("auto", "spyrrow", "rectpack")
 
 
@@ -274,6 +283,8 @@ def _nest_spyrrow(job: _Job, *, seed: int, max_evaluations: int, time_budget_s: 
     }
 
     def solve(pids: list[str]):
+        if _strip_lower_bound(pids, job) > job.usable_w:
+            return _Infeasible  # skip a solve that cannot fit
         counts = Counter(pids)
         items = [
             spyrrow.Item(pid, shapes[pid], demand=n, allowed_orientations=list(job.rots))
@@ -287,6 +298,8 @@ def _nest_spyrrow(job: _Job, *, seed: int, max_evaluations: int, time_budget_s: 
             seed=int(seed),
             max_evaluations=int(max_evaluations),
             min_items_separation=job.spacing + SEPARATION_PAD_MM if job.spacing > 0 else None,
+            iter_no_imprv_limit=SPYRROW_ITER_NO_IMPROVEMENT,
+            strike_limit=SPYRROW_STRIKES,
         )
         return inst.solve(cfg)
 
@@ -296,9 +309,9 @@ def _nest_spyrrow(job: _Job, *, seed: int, max_evaluations: int, time_budget_s: 
     while remaining:
         budget = FILL_START
         prev: list[str] | None = None
-        while True:
+        while True:  # shrink the area budget until the sheet's strip fits
             chosen = _first_fit(remaining, job, budget * usable_area)
-            if prev is not None and len(chosen) >= len(prev):
+            if prev is not None and _area(chosen, job) >= _area(prev, job):
                 chosen = prev[:-1]
             sol = solve(chosen)
             if sol.width <= job.usable_w + 1e-9:
@@ -310,6 +323,7 @@ def _nest_spyrrow(job: _Job, *, seed: int, max_evaluations: int, time_budget_s: 
                 )
             budget *= FILL_SHRINK
             prev = chosen
+        chosen, sol = _grow(chosen, sol, remaining, job, solve, usable_area)
         sheets.append([
             Placement(part_id=it.id, instance_index=0, rotation_deg=_snap_rotation(it.rotation, job.rots),
                       dx_mm=float(it.translation[0]) + job.margin, dy_mm=float(it.translation[1]) + job.margin)
@@ -324,6 +338,70 @@ def _nest_spyrrow(job: _Job, *, seed: int, max_evaluations: int, time_budget_s: 
                 rest.append(pid)
         remaining = rest
     return sheets
+
+
+def _grow(chosen, sol, remaining, job: _Job, solve, usable_area: float):
+    """Add more instances to a sheet that fits: per part type (largest first), as many as fit.
+
+    Tries all left-over instances of a type, then halves; at most :data:`GROW_SOLVES` solves.
+    """
+    solves = 0
+    taken = Counter(chosen)
+    left = Counter(remaining)
+    left.subtract(taken)
+    for pid in dict.fromkeys(remaining):  # types in decreasing area order
+        n = left[pid]
+        while n > 0 and solves < GROW_SOLVES:
+            while n > 0 and _area(chosen, job) + n * job.feet[pid].area > FILL_MAX * usable_area:
+                n -= 1
+            if n == 0:
+                break
+            more = chosen + [pid] * n
+            solves += 1
+            trial = solve(more)
+            if trial.width <= job.usable_w + 1e-9:
+                chosen, sol = more, trial
+                left[pid] -= n
+                n = left[pid]
+            else:
+                n //= 2
+    return chosen, sol
+
+
+class _Infeasible:
+    """Stands in for a spyrrow solution that cannot fit the sheet."""
+
+    width = math.inf
+
+
+def _strip_lower_bound(pids: list[str], job: _Job) -> float:
+    """A strip length no layout of ``pids`` can beat [mm].
+
+    Area bound, and the bound from items taller than half the strip in every orientation that
+    fits: no two of them can sit side by side across the strip, so their lengths add up.
+    """
+    s = job.spacing
+    bound = sum(job.feet[p].area for p in pids) / job.usable_h
+    tall = 0.0  # summed length of items that cannot share a column
+    long_ = 0.0  # summed height of items that cannot share a row on a sheet
+    for pid in pids:
+        x0, y0, x1, y1 = job.feet[pid].bounds
+        w, h = x1 - x0, y1 - y0
+        options = [(w, h) if int(r) // 90 % 2 == 0 else (h, w) for r in job.rots]
+        fitting = [(a, b) for a, b in options if b <= job.usable_h and a <= job.usable_w]
+        if not fitting:
+            return math.inf
+        if all(2.0 * b + s > job.usable_h for _, b in fitting):
+            tall += min(a for a, _ in fitting) + s
+        if all(2.0 * a + s > job.usable_w for a, _ in fitting):
+            long_ += min(b for _, b in fitting) + s
+    if long_ - s > job.usable_h:
+        return math.inf
+    return max(bound, tall - s)
+
+
+def _area(pids: list[str], job: _Job) -> float:
+    return sum(job.feet[pid].area for pid in pids)
 
 
 def _first_fit(remaining: list[str], job: _Job, area_budget: float) -> list[str]:

@@ -32,7 +32,7 @@ def rib_part(part_id: str = "RB01", chord_mm: float = 200.0, quantity: int = 3) 
     bands = shapely.union_all([s.buffer(STRUT_MM / 2, cap_style="flat", join_style="mitre") for s in struts])
     bands = bands.union(box(-1.0, -50.0, xs[0], 50.0))  # solid nose for the torque-tube hole
     cut = inner.difference(bands)
-    cutouts = [g for g in getattr(cut, "geoms", [cut]) if not g.buffer(-1.2).is_empty]
+    cutouts = [g for g in getattr(cut, "geoms", [cut]) if not g.buffer(-2.0).is_empty]
     outline = foil.difference(shapely.union_all(cutouts))
     return FlatPart(part_id=part_id, outline=outline, round_holes=np.array([[0.2 * chord_mm, 0.0, 6.0]]),
                     inside_radius_mm=INSIDE_R_MM, quantity=quantity)
@@ -53,8 +53,8 @@ def strip_part(part_id: str = "ST01", length_mm: float = 1000.0, height_mm: floa
                          (cx, height_mm / 2 + hh)])
                 for cx in np.arange(pitch, length_mm - pitch / 2, pitch)]
     outline = box(0, 0, length_mm, height_mm).difference(shapely.union_all(diamonds))
-    return FlatPart(part_id=part_id, outline=outline, round_holes=np.array([[10.0, 20.0, 2.5],
-                    [length_mm - 10.0, 20.0, 2.5]]), inside_radius_mm=INSIDE_R_MM, quantity=quantity)
+    return FlatPart(part_id=part_id, outline=outline, round_holes=np.array([[10.0, height_mm / 2, 2.5],
+                    [length_mm - 10.0, height_mm / 2, 2.5]]), inside_radius_mm=INSIDE_R_MM, quantity=quantity)
 
 
 def spar_sheet_part(part_id: str = "SP01", quantity: int = 1) -> FlatPart:
