@@ -85,9 +85,28 @@ class Factorization:
         """Release the factor's memory early (optional)."""
 
 
+_PARDISO_TEMPLATE = None
+
+
+def _new_pardiso_solver():
+    """A PyPardisoSolver with its own handle (pt), without re-running the slow mkl_rt library search."""
+    import copy
+
+    from pypardiso import PyPardisoSolver
+
+    global _PARDISO_TEMPLATE
+    if _PARDISO_TEMPLATE is None:
+        _PARDISO_TEMPLATE = PyPardisoSolver(mtype=2)
+    s = copy.copy(_PARDISO_TEMPLATE)
+    s.pt = np.zeros_like(_PARDISO_TEMPLATE.pt)
+    s.iparm = np.zeros_like(_PARDISO_TEMPLATE.iparm)
+    s.perm = np.zeros(0, dtype=np.int32)
+    s.factorized_A = sp.csr_matrix((0, 0))
+    return s
+
+
 class _PardisoFactorization(Factorization):
     def __init__(self, k: sp.csr_matrix):
-        from pypardiso import PyPardisoSolver
         from pypardiso.pardiso_wrapper import PyPardisoError
 
         self.backend = Backend.PARDISO
@@ -95,12 +114,12 @@ class _PardisoFactorization(Factorization):
         upper = sp.triu(k, format="csr")
         upper.sort_indices()
         self._a = upper
-        self._solver = PyPardisoSolver(mtype=2)
-        self._solver._check_A(upper)
-        self._solver.set_phase(12)
+        self._solver = _new_pardiso_solver()
         try:
+            self._solver._check_A(upper)
+            self._solver.set_phase(12)
             self._solver._call_pardiso(upper, np.zeros((upper.shape[0], 1)))
-        except PyPardisoError as exc:
+        except (PyPardisoError, ValueError) as exc:
             raise UnstableStructureError(f"PARDISO factorization failed ({exc}): K is not positive definite") from None
         self._error = PyPardisoError
 
