@@ -159,12 +159,11 @@ class Airfoil:
 
 
 def _strictly_increasing(pts: np.ndarray) -> np.ndarray:
-    """Drop points whose x does not increase (duplicates at LE/TE, vertical steps)."""
-    keep = np.concatenate([[True], np.diff(pts[:, 0]) > 1e-12])
-    pts = pts[keep]
-    while len(pts) > 1 and pts[-1, 0] <= pts[-2, 0]:
-        pts = pts[:-1]
-    return pts
+    """Keep the points whose x exceeds every x before them (drops duplicate LE/TE points and
+    the backward loop an extreme cambered section's lower surface makes near the nose)."""
+    x = pts[:, 0]
+    before = np.concatenate([[-np.inf], np.maximum.accumulate(x)[:-1]])
+    return pts[x > before + 1e-12]
 
 
 def naca4(code: str, *, chord_mm: float = 1.0, points_per_side: int = 121,
