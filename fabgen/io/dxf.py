@@ -108,7 +108,18 @@ def _cos_sin_deg(rotation_deg: float) -> tuple[float, float]:
 
 def _quantised_xyb(ring: np.ndarray, name: str) -> list[tuple[float, float, float]]:
     """Ring vertices on the 1 µm grid; segments that collapse are dropped."""
-    pts = [(_q(x), _q(y), round(float(b), _BULGE_DECIMALS) + 0.0) for x, y, b in ring]
+    pts = []
+    n = len(ring)
+    for i, (x, y, b) in enumerate(ring):
+        if b != 0.0:  # keep the arc's radius when its end points move onto the grid
+            x1, y1 = ring[(i + 1) % n, :2]
+            c = math.hypot(x1 - x, y1 - y)
+            cq = math.hypot(_q(x1) - _q(x), _q(y1) - _q(y))
+            sweep = 4.0 * math.atan(abs(b))
+            r = c / (2.0 * math.sin(sweep / 2.0))
+            if sweep < math.pi and cq > 0.0:
+                b = math.copysign(math.tan(math.asin(min(1.0, cq / (2.0 * r))) / 2.0), b)
+        pts.append((_q(x), _q(y), round(float(b), _BULGE_DECIMALS) + 0.0))
     out: list[tuple[float, float, float]] = []
     for p in pts:
         if out and (p[0], p[1]) == (out[-1][0], out[-1][1]):

@@ -31,6 +31,9 @@ from fabgen.errors import GeometryError, SpecError
 COLLINEAR_RAD = 1e-9
 #: vertices closer than this are merged before filleting [mm]
 MERGE_MM = 1e-6
+#: an arc that would move the contour less than this from the sharp corner is left out [mm]
+#: (half the 1 µm output grid: below what the file can hold; e.g. turns under 5° at r = 0.5 mm)
+NEGLIGIBLE_ARC_MM = 5e-4
 #: relative slack on the inside radius before a shrunk fillet is an error [-]
 RADIUS_RTOL = 1e-9
 
@@ -230,16 +233,20 @@ def fillet_ring(xy: np.ndarray, radius_mm: float, offset_mm: float, name: str) -
     out: list[tuple[float, float, float]] = []
     for i in range(n):
         p = pts[i]
+        a_turn = abs(turn[i])
         if concave[i]:
             rho = r_vertex[i] - k
             q = p + k * right_in[i] - d_in[i] * (k * half_tan[i])  # offset lines meet here
-            if rho <= MERGE_MM:
+            if rho <= MERGE_MM or rho * (1.0 / math.cos(a_turn / 2.0) - 1.0) < NEGLIGIBLE_ARC_MM:
                 out.append((q[0], q[1], 0.0))
                 continue
             a = q - d_in[i] * (rho * half_tan[i])
             b = q + d[i] * (rho * half_tan[i])
             out.append((a[0], a[1], -math.tan(abs(turn[i]) / 4.0)))
             out.append((b[0], b[1], 0.0))
+        elif k > 0.0 and k * (1.0 / math.cos(a_turn / 2.0) - 1.0) < NEGLIGIBLE_ARC_MM:
+            q = p + k * (right_in[i] + right[i]) / (1.0 + math.cos(a_turn))  # mitre point
+            out.append((q[0], q[1], 0.0))
         elif k > 0.0:
             a = p + k * right_in[i]
             b = p + k * right[i]
