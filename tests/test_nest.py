@@ -1,0 +1,109 @@
+"""Nesting: every instance placed once, inside the margin, spacing kept, deterministic, clear errors."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+import shapely
+from fabrication_samples import bracket_part, rib_part, spar_sheet_part, square_part, strip_part
+from shapely.geometry import box
+
+from fabgen.errors import GeometryError, SpecError
+from fabgen.io.dxf import write_sheet_dxf
+from fabgen.io.dxf_read import assemble_parts, read_dxf
+from fabgen.nest import nest_parts, placed_footprint, validate_layout
+
+SHEET = dict(sheet_width_mm=1220.0, sheet_height_mm=610.0, spacing_mm=3.0, margin_mm=10.0)
+
+
+def mixed_parts():
+    return [rib_part(quantity=6), square_part(quantity=6), strip_part(quantity=3),
+            spar_sheet_part(quantity=1), bracket_part(quantity=8)]
+
+
+def check_layouts(sheets, parts):
+    by_id = {p.part_id: p for p in parts}
+    seen = sorted((pl.part_id, pl.instance_index) for s in sheets for pl in s.placements)
+    assert seen == sorted((p.part_id, i) for p in parts for i in range(p.quantity))
+    for s in sheets:
+        feet = [placed_footprint(by_id[pl.part_id].footprint(), pl) for pl in s.placements]
+        usable = box(s.margin_mm, s.margin_mm, s.width_mm - s.margin_mm, s.height_mm - s.margin_mm)
+        assert all(usable.buffer(1e-3).contains(f) for f in feet)
+        for i in range(len(feet)):
+            for j in range(i + 1, len(feet)):
+                assert feet[i].distance(feet[j]) >= s.spacing_mm - 1e-3
+        area = sum(by_id[pl.part_id].area_mm2 for pl in s.placements)
+        assert s.utilisation == pytest.approx(area / (s.width_mm * s.height_mm))
+
+
+@pytest.mark.parametrize("backend", ["spyrrow", "rectpack"])
+def test_nest_mixed_set(backend):
+    parts = mixed_parts()
+    sheets = nest_parts(parts, backend=backend, **SHEET)
+    assert all(s.backend == backend for s in sheets)
+    check_layouts(sheets, parts)
+
+
+def test_nest_is_deterministic():
+    parts = mixed_parts()
+    a = nest_parts(parts, seed=3, **SHEET)
+    b = nest_parts(parts, seed=3, **SHEET)
+    assert a == b
+
+
+def test_multi_sheet_split():
+    parts = [spar_sheet_part(quantity=3), strip_part(quantity=4), square_part(quantity=10)]
+    sheets = nest_parts(parts, backend="spyrrow", **SHEET)
+    assert len(sheets) >= 3  # two 300 × 900 sheets cannot share a 1200 × 590 area
+    check_layouts(sheets, parts)
+
+
+def test_sheet_dxf_from_nest(tmp_path: Path):
+    parts = mixed_parts()
+    by_id = {p.part_id: p for p in parts}
+    (sheet, *rest) = nest_parts(parts, **SHEET)
+    path = tmp_path / "sheet-01_mm.dxf"
+    write_sheet_dxf(path, sheet, by_id)
+    c = read_dxf(path)
+    assert c.audit_errors == 0 and c.insunits == 4
+    polys = assemble_parts(c)
+    assert len(polys) == len(sheet.placements)
+    assert shapely.union_all(polys).area == pytest.approx(sum(p.area for p in polys), rel=1e-9)  # no overlap
+    assert sum(p.area for p in polys) == pytest.approx(
+        sum(by_id[pl.part_id].area_mm2 for pl in sheet.placements), rel=5e-4)
+
+
+def test_part_larger_than_sheet_is_named():
+    with pytest.raises(GeometryError, match=r"ST09.*1300\.0 × 40\.0"):
+        nest_parts([strip_part("ST09", length_mm=1300.0, quantity=1)], **SHEET)
+
+
+def test_long_part_only_fits_rotated():
+    sheet = dict(SHEET, sheet_width_mm=300.0, sheet_height_mm=1100.0)
+    (s,) = nest_parts([strip_part(quantity=2)], **sheet)
+    assert {pl.rotation_deg % 180 for pl in s.placements} == {90.0}
+    with pytest.raises(GeometryError, match="ST01"):
+        nest_parts([strip_part(quantity=1)], rotations_deg=(0.0,), **sheet)
+
+
+def test_validation_catches_overlap():
+    parts = [square_part(quantity=2)]
+    (s,) = nest_parts(parts, backend="rectpack", **SHEET)
+    moved = s.placements[1].__class__(part_id="SQ01", instance_index=1, rotation_deg=0.0,
+                                       dx_mm=s.placements[0].dx_mm + 1.0, dy_mm=s.placements[0].dy_mm)
+    bad = s.__class__(sheet_index=0, width_mm=s.width_mm, height_mm=s.height_mm, margin_mm=s.margin_mm,
+                      spacing_mm=s.spacing_mm, placements=(s.placements[0], moved), utilisation=0.0,
+                      backend="test")
+    with pytest.raises(GeometryError, match="SQ01"):
+        validate_layout(bad, {"SQ01": parts[0]})
+
+
+def test_bad_arguments():
+    with pytest.raises(SpecError, match="backend"):
+        nest_parts([square_part()], backend="nfp", **SHEET)
+    with pytest.raises(SpecError, match="unique"):
+        nest_parts([square_part(), square_part()], **SHEET)
+    assert nest_parts([], **SHEET) == []
+    assert math.isfinite(SHEET["sheet_width_mm"])
