@@ -1,0 +1,9 @@
+"""Wing load cases on the wing's own lattice: frame model, bench figures, modes, requirements.
+
+``verify_wing(wing, *, outline_mass_g=None, modes=6) -> VerifyResult`` is the entry point;
+:mod:`fabgen.io.report` writes its files.
+"""
+
+from fabgen.analysis.verify import Requirement, VerifyResult, verify_wing
+
+__all__ = ["Requirement", "VerifyResult", "verify_wing"]

@@ -1,0 +1,281 @@
+"""The wing's frame model: the lattice's own nodes and struts in SI units, plus the torque tube.
+
+Conventions (DESIGN.md): x chordwise from the leading edge, y spanwise from the root, z up. The
+geometry layer is in mm; everything here is SI (m, N, Pa, kg).
+
+* Struts: rectangular section, ``strut_width_mm`` in the part's plane by ``sheet_thickness_mm``
+  normal to it. The roll angle turns each strut's local z onto its part plane's normal, so
+  ``inertia_y = w t^3 / 12`` is the out-of-plane bending inertia and ``inertia_z = t w^3 / 12`` the
+  in-plane one; J by the rectangular-section series formula; shear areas 5/6 A.
+* Nodes: the spec's rigid node radius on every lattice node (the solver's rigid end zones).
+* Torque tube (when enabled): beam elements along its axis (x = tube_axis_x, z = z_mid) with nodes
+  at the root (y = 0) and at each rib station. At each rib except the tip a *bearing*: four pin-like
+  spokes from the tube node to the rib diamond's four nodes, stiff axially (they carry the radial
+  bearing forces) with negligible bending and torsion stiffness, so the tube turns freely about its
+  axis and slides along it. At the tip rib the cap plate joins the tube rigidly: the four spokes
+  there have the tube's full section.
+* Lumped masses (modal only): the skin (``lumped_mass.skin_g``, or the skin area x thickness x
+  density when None) and ``lumped_mass.hardware_g`` spread evenly over the surface nodes (the
+  lattice's top and bottom nodes).
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+
+import numpy as np
+
+from fabgen.analysis._solver import FrameModel
+from fabgen.errors import GeometryError
+from fabgen.lattice.cells import GRID, Family
+
+MM = 1e-3
+#: spoke bending/torsion stiffness relative to the strut's: "negligible" but not singular
+PIN_SPOKE_FACTOR = 1e-6
+
+
+class ElementKind(enum.IntEnum):
+    STRUT = 0
+    TUBE = 1
+    BEARING_SPOKE = 2
+    CAP_SPOKE = 3
+
+
+def rectangle_section(width: float, thickness: float) -> dict[str, float]:
+    """Section properties of a ``width`` x ``thickness`` rectangle [m] -> SI.
+
+    Local y along the width, local z along the thickness: A [m^2], shear areas 5/6 A,
+    Iy = w t^3/12 (bending about local y, out of the part plane), Iz = t w^3/12 [m^4] and the
+    St Venant constant J = a b^3 (1/3 - 0.21 (b/a)(1 - (b/a)^4 / 12)) with a >= b [m^4]
+    (within 0.5 % of the exact series for every aspect ratio).
+    """
+    a, b = max(width, thickness), min(width, thickness)
+    area = width * thickness
+    j = a * b**3 * (1.0 / 3.0 - 0.21 * (b / a) * (1.0 - (b / a) ** 4 / 12.0))
+    return {"area": area, "shear_area": 5.0 / 6.0 * area, "inertia_y": width * thickness**3 / 12.0,
+            "inertia_z": thickness * width**3 / 12.0, "torsion_j": j}
+
+
+def tube_section(outer_diameter: float, wall: float) -> dict[str, float]:
+    """Thin-walled circular tube [m] -> A [m^2], I [m^4] (both axes), J = 2I, shear area A/2."""
+    d_in = outer_diameter - 2.0 * wall
+    area = np.pi / 4.0 * (outer_diameter**2 - d_in**2)
+    inertia = np.pi / 64.0 * (outer_diameter**4 - d_in**4)
+    return {"area": area, "shear_area": area / 2.0, "inertia_y": inertia, "inertia_z": inertia,
+            "torsion_j": 2.0 * inertia}
+
+
+def roll_to_normal(nodes: np.ndarray, elements: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """(m,) roll angles [rad] that turn each element's local z onto ``normal`` (m, 3).
+
+    Uses Frame3DD's unrolled axes (local y horizontal; for vertical members y = global Y), so the
+    result is independent of the solver's internals only through that documented convention.
+    A normal parallel to the element gives roll 0.
+    """
+    d = nodes[elements[:, 1]] - nodes[elements[:, 0]]
+    x = d / np.linalg.norm(d, axis=1)[:, None]
+    cx, cy, cz = x.T
+    vertical = np.abs(cz) >= 1.0 - 1e-14
+    den = np.sqrt(np.where(vertical, 1.0, 1.0 - cz * cz))
+    y0 = np.stack([-cy / den, cx / den, np.zeros_like(cx)], axis=1)
+    z0 = np.stack([-cx * cz / den, -cy * cz / den, den], axis=1)
+    s = np.sign(cz)
+    y0[vertical] = [0.0, 1.0, 0.0]
+    z0[vertical] = np.stack([-s[vertical], 0 * s[vertical], 0 * s[vertical]], axis=1)
+    n = normal - np.einsum("ij,ij->i", normal, x)[:, None] * x
+    return np.arctan2(-np.einsum("ij,ij->i", n, y0), np.einsum("ij,ij->i", n, z0))
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class WingFrame:
+    """The wing as a frame model (SI) with the node sets the load cases need.
+
+    model : FrameModel, no supports (each load case sets its own)
+    kind : (m,) int8 :class:`ElementKind` per element; lattice struts first, in the lattice's order
+    n_lattice_nodes : lattice nodes are 0..n-1 in the lattice's order; tube nodes follow
+    tube_nodes : (k,) node indices along the tube, root first (empty without a tube)
+    root_nodes, tip_nodes : lattice nodes on the root (y = 0) and tip (y = span) faces
+    centre_nodes : lattice nodes on the cell boundary nearest mid-span (3-point bend load)
+    te_node : the aft-most node of the tip rib (torsion load)
+    tip_section_nodes : the tip rib's lattice nodes (section twist fit)
+    surface_nodes : lattice top/bottom nodes (lumped masses)
+    axis_x_m, axis_z_m : torque-tube axis [m]; span_m, width_m, height_m : lattice extents [m]
+    strut_mass_kg, tube_mass_kg, skin_mass_kg, hardware_mass_kg : masses [kg]
+    """
+
+    model: FrameModel
+    kind: np.ndarray
+    n_lattice_nodes: int
+    tube_nodes: np.ndarray
+    root_nodes: np.ndarray
+    tip_nodes: np.ndarray
+    centre_nodes: np.ndarray
+    te_node: int
+    tip_section_nodes: np.ndarray
+    surface_nodes: np.ndarray
+    axis_x_m: float
+    axis_z_m: float
+    span_m: float
+    width_m: float
+    height_m: float
+    tube_length_m: float
+    strut_mass_kg: float
+    tube_mass_kg: float
+    skin_mass_kg: float
+    hardware_mass_kg: float
+
+    @property
+    def has_tube(self) -> bool:
+        return self.tube_nodes.size > 0
+
+    def lattice_only(self) -> FrameModel:
+        """The lattice's struts alone (nodes 0..n_lattice_nodes-1), no tube and no lumped mass."""
+        m = self.model
+        keep = self.kind == ElementKind.STRUT
+        n = self.n_lattice_nodes
+        per_el = {k: getattr(m, k)[keep] for k in (
+            "area", "torsion_j", "inertia_y", "inertia_z", "youngs_modulus", "shear_modulus",
+            "shear_area_y", "shear_area_z", "roll_rad", "density", "element_extra_mass")}
+        return FrameModel(nodes=m.nodes[:n], elements=m.elements[keep], supports=np.zeros((n, 6), bool),
+                          node_radius=m.node_radius[:n], shear_deformation=m.shear_deformation, **per_el)
+
+
+def skin_mass_kg(wing) -> float:
+    """Skin mass [kg]: the spec's ``lumped_mass.skin_g`` or wetted area x thickness x density.
+
+    Area = airfoil perimeter x (span + 2 x overlap per seam between neighbouring strips).
+    """
+    spec = wing.spec
+    if spec.lumped_mass.skin_g is not None:
+        return spec.lumped_mass.skin_g * 1e-3
+    seams = max(wing.grid.n_span - 1, 0)
+    area_mm2 = wing.airfoil.perimeter() * (wing.grid.span_mm + 2.0 * spec.skin.overlap_mm * seams)
+    return area_mm2 * MM**2 * spec.skin.thickness_mm * MM * spec.skin.density_kg_m3
+
+
+def _lookup(node_grid: np.ndarray, want: np.ndarray) -> np.ndarray:
+    """Indices of the nodes at quarter-unit grid positions ``want`` (k, 3); -1 where absent."""
+    base = int(max(node_grid.max(), want.max())) + 3
+    key = lambda g: ((g[:, 0].astype(np.int64) + 1) * base + g[:, 1] + 1) * base + g[:, 2] + 1
+    k = key(node_grid)
+    order = np.argsort(k)
+    kw = key(want)
+    pos = np.clip(np.searchsorted(k[order], kw), 0, len(k) - 1)
+    found = k[order][pos] == kw
+    return np.where(found, order[pos], -1)
+
+
+def wing_frame(wing, *, shear_deformation: bool = False) -> WingFrame:
+    """Build the frame model of a :class:`fabgen.wing.WingGeometry` (see the module docstring)."""
+    spec, lat, grid = wing.spec, wing.lattice, wing.grid
+    st, mat = spec.structure, spec.material
+    nodes = lat.nodes * MM
+    n_lat = len(nodes)
+    struts = lat.struts
+    sec = rectangle_section(st.strut_width_mm * MM, st.sheet_thickness_mm * MM)
+    normals = np.zeros((len(struts), 3))
+    fam = lat.strut_family
+    for f, axis in ((Family.STRINGER, 0), (Family.RIB, 1), (Family.SPAR, 2)):
+        normals[fam == f, axis] = 1.0
+    other = fam == Family.NONE
+    roll = roll_to_normal(nodes, struts, normals)
+    roll[other] = 0.0
+    s = len(struts)
+    cols = {"area": np.full(s, sec["area"]), "shear_area_y": np.full(s, sec["shear_area"]),
+            "shear_area_z": np.full(s, sec["shear_area"]), "torsion_j": np.full(s, sec["torsion_j"]),
+            "inertia_y": np.full(s, sec["inertia_y"]), "inertia_z": np.full(s, sec["inertia_z"]),
+            "youngs_modulus": np.full(s, mat.youngs_modulus_pa),
+            "shear_modulus": np.full(s, mat.g_pa), "density": np.full(s, mat.density_kg_m3),
+            "roll_rad": roll}
+    kind = [np.full(s, ElementKind.STRUT, np.int8)]
+    elements = [struts]
+    radius = [np.full(n_lat, st.node_radius_mm * MM)]
+    all_nodes = [nodes]
+    strut_mass = float(lat.strut_lengths().sum() * MM * sec["area"] * mat.density_kg_m3)
+
+    g = lat.node_grid
+    y = nodes[:, 1]
+    tol = 1e-6
+    root = np.flatnonzero(y <= y.min() + tol)
+    tip = np.flatnonzero(y >= y.max() - tol)
+    span = float(y.max() - y.min())
+    nz = int(g[:, 2].max())
+    # cell boundary nearest mid-span (quarter units 4k)
+    k_mid = int(round(grid.n_span / 2))
+    centre = np.flatnonzero(g[:, 1] == GRID * k_mid)
+    tip_rib_gy = GRID * (grid.n_span - 1) + GRID // 2
+    tip_section = np.flatnonzero(g[:, 1] == tip_rib_gy)
+    te = int(tip_section[np.argmax(nodes[tip_section, 0] - 1e-9 * nodes[tip_section, 2])])
+    surface = np.flatnonzero((g[:, 2] == 0) | (g[:, 2] == nz))
+    axis_x = grid.tube_axis_x_mm * MM
+    axis_z = grid.z_mid_mm * MM
+
+    tube_nodes = np.zeros(0, np.int64)
+    tube_mass = 0.0
+    tube_length = 0.0
+    tt = spec.torque_tube
+    if tt.enabled:
+        ribs_y = grid.rib_positions_mm() * MM
+        ty = np.concatenate([[y.min()], ribs_y])
+        tn = np.column_stack([np.full(ty.size, axis_x), ty, np.full(ty.size, axis_z)])
+        tube_nodes = n_lat + np.arange(ty.size)
+        all_nodes.append(tn)
+        radius.append(np.zeros(ty.size))
+        tsec = tube_section(tt.outer_diameter_mm * MM, tt.wall_thickness_mm * MM)
+        tube_el = np.column_stack([tube_nodes[:-1], tube_nodes[1:]])
+        c = grid.spar_column
+        j = np.arange(grid.n_span)
+        gy = GRID * j + GRID // 2
+        ones = np.ones_like(j)
+        diamond = np.stack([
+            _lookup(g, np.column_stack([GRID * c * ones, gy, (GRID // 2) * ones])),
+            _lookup(g, np.column_stack([(GRID * c + GRID) * ones, gy, (GRID // 2) * ones])),
+            _lookup(g, np.column_stack([(GRID * c + GRID // 2) * ones, gy, 0 * ones])),
+            _lookup(g, np.column_stack([(GRID * c + GRID // 2) * ones, gy, nz * ones])),
+        ], axis=1)  # (n_span, 4)
+        if np.any(diamond < 0):
+            bad = int(np.argwhere(diamond < 0)[0, 0])
+            raise GeometryError(f"rib {bad}: the torque-tube bearing diamond is missing a node")
+        spokes = np.column_stack([np.repeat(tube_nodes[1:], 4), diamond.reshape(-1)])
+        cap = np.repeat(j == grid.n_span - 1, 4)
+        n_t, n_s = len(tube_el), len(spokes)
+        pin = PIN_SPOKE_FACTOR * min(sec["inertia_y"], sec["inertia_z"])
+        spoke_i = np.where(cap, tsec["inertia_y"], pin)
+        spoke_j = np.where(cap, tsec["torsion_j"], pin)
+        ext = {"area": np.r_[np.full(n_t, tsec["area"]), np.full(n_s, tsec["area"])],
+               "shear_area_y": np.full(n_t + n_s, tsec["shear_area"]),
+               "shear_area_z": np.full(n_t + n_s, tsec["shear_area"]),
+               "torsion_j": np.r_[np.full(n_t, tsec["torsion_j"]), spoke_j],
+               "inertia_y": np.r_[np.full(n_t, tsec["inertia_y"]), spoke_i],
+               "inertia_z": np.r_[np.full(n_t, tsec["inertia_z"]), spoke_i],
+               "youngs_modulus": np.full(n_t + n_s, tt.youngs_modulus_pa),
+               "shear_modulus": np.full(n_t + n_s, tt.shear_modulus_pa),
+               "density": np.r_[np.full(n_t, tt.density_kg_m3), np.zeros(n_s)],
+               "roll_rad": np.zeros(n_t + n_s)}
+        for k, v in ext.items():
+            cols[k] = np.concatenate([cols[k], v])
+        elements += [tube_el, spokes]
+        kind += [np.full(n_t, ElementKind.TUBE, np.int8),
+                 np.where(cap, ElementKind.CAP_SPOKE, ElementKind.BEARING_SPOKE).astype(np.int8)]
+        tube_length = float(ty[-1] - ty[0])
+        tube_mass = tube_length * tsec["area"] * tt.density_kg_m3
+
+    all_nodes = np.concatenate(all_nodes)
+    skin = skin_mass_kg(wing)
+    hardware = spec.lumped_mass.hardware_g * 1e-3
+    node_mass = np.zeros(len(all_nodes))
+    if surface.size:
+        node_mass[surface] = (skin + hardware) / surface.size
+    model = FrameModel(nodes=all_nodes, elements=np.concatenate(elements),
+                       supports=np.zeros((len(all_nodes), 6), bool),
+                       node_radius=np.concatenate(radius), node_mass=node_mass,
+                       shear_deformation=shear_deformation, **cols)
+    lat_nodes = nodes
+    return WingFrame(
+        model=model, kind=np.concatenate(kind), n_lattice_nodes=n_lat, tube_nodes=tube_nodes,
+        root_nodes=root, tip_nodes=tip, centre_nodes=centre, te_node=te,
+        tip_section_nodes=tip_section, surface_nodes=surface, axis_x_m=axis_x, axis_z_m=axis_z,
+        span_m=span, width_m=float(np.ptp(lat_nodes[:, 0])), height_m=float(np.ptp(lat_nodes[:, 2])),
+        tube_length_m=tube_length, strut_mass_kg=strut_mass, tube_mass_kg=tube_mass,
+        skin_mass_kg=skin, hardware_mass_kg=hardware)

@@ -1,0 +1,161 @@
+"""``verify_wing``: mass, bench stiffness, axial stiffness, modes and the spec's requirements.
+
+The one entry point the pipeline calls. Everything is SI; the result is a frozen dataclass whose
+:meth:`VerifyResult.to_json` is what ``verify.json`` holds.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from fabgen.analysis._solver import natural_modes
+from fabgen.analysis.cases import BenchFigures, bench_cases, cantilever_supports
+from fabgen.analysis.frame import WingFrame, wing_frame
+from fabgen.analysis.modes import ModeShape, classify_modes
+
+#: struts-vs-outlines mass agreement: outlines carry node pads, fillets, caps and tabs that the
+#: strut count leaves out, so they may weigh up to this much more (or a little less: slots)
+OUTLINE_MASS_TOLERANCE = 0.25
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Requirement:
+    """One pass/fail check: value and limit in SI (``unit``); ``kind`` "max" or "min";
+    passed None when the spec sets no limit (not checked)."""
+
+    name: str
+    value: float | None
+    limit: float | None
+    kind: str
+    unit: str
+    passed: bool | None
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class VerifyResult:
+    """What ``fabgen verify`` found (SI units throughout; masses also in g where named so)."""
+
+    name: str
+    frame: WingFrame
+    bench: BenchFigures
+    modes: tuple[ModeShape, ...]
+    mode_shapes: np.ndarray  # (k, n, 6) [m, rad], mass-normalised
+    modal_model: object  # the FrameModel with the modal supports
+    struts_g: float
+    struts_paper_convention_g: float
+    outlines_g: float | None
+    tube_g: float
+    skin_g: float
+    hardware_g: float
+    actuator_torque_nm: float
+    required_torque_nm: float
+    actuator_margin: float
+    requirements: tuple[Requirement, ...]
+    seconds: float
+
+    @property
+    def passed(self) -> bool:
+        return all(r.passed is not False for r in self.requirements)
+
+    @property
+    def failed(self) -> tuple[Requirement, ...]:
+        return tuple(r for r in self.requirements if r.passed is False)
+
+    def to_json(self) -> dict:
+        """The ``verify.json`` record (SI; see the module docstring of fabgen.io.report)."""
+        b = self.bench
+        r = lambda x: None if x is None else float(f"{x:.6g}")  # noqa: E731
+        return {
+            "name": self.name,
+            "units": "SI (m, N, Pa, kg, s); masses in g where the key says so",
+            "model": {"nodes": self.frame.model.n_nodes, "elements": self.frame.model.n_elements,
+                      "lattice_struts": int((self.frame.kind == 0).sum()),
+                      "torque_tube": self.frame.has_tube},
+            "mass": {"struts_g": r(self.struts_g),
+                     "struts_paper_convention_g": r(self.struts_paper_convention_g),
+                     "outlines_g": r(self.outlines_g),
+                     "outline_tolerance": OUTLINE_MASS_TOLERANCE,
+                     "tube_g": r(self.tube_g), "skin_g": r(self.skin_g),
+                     "hardware_g": r(self.hardware_g),
+                     "modal_total_g": r(self.struts_g + self.tube_g + self.skin_g + self.hardware_g)},
+            "bending": {"flexural_modulus_pa": r(b.flexural_modulus_pa), "force_n": b.bend_force_n,
+                        "deflection_m": r(b.bend_deflection_m), "span_m": r(b.span_m),
+                        "width_m": r(b.width_m), "height_m": r(b.height_m)},
+            "torsion": {"spring_constant_nm_per_rad": r(b.spring_constant_nm_per_rad),
+                        "force_n": b.torsion_force_n, "deflection_m": r(b.torsion_deflection_m),
+                        "lever_m": r(b.lever_m), "angle_rad": r(b.torsion_angle_rad),
+                        "drive_stiffness_nm_per_rad": r(b.drive_stiffness_nm_per_rad)},
+            "axial": {"lattice_n_per_m": r(b.lattice_axial_n_per_m),
+                      "tube_n_per_m": r(b.tube_axial_n_per_m), "wing_n_per_m": r(b.wing_axial_n_per_m)},
+            "modes": [{"index": m.index, "frequency_hz": r(m.frequency_hz), "kind": m.kind,
+                       "label": m.label, "shares": m.shares} for m in self.modes],
+            "actuator": {"available_torque_nm": r(self.actuator_torque_nm),
+                         "required_torque_nm": r(self.required_torque_nm),
+                         "margin": r(self.actuator_margin)},
+            "requirements": [{"name": q.name, "value": r(q.value), "limit": r(q.limit),
+                              "kind": q.kind, "unit": q.unit, "passed": q.passed}
+                             for q in self.requirements],
+            "passed": self.passed,
+        }
+
+
+def _check(name: str, value: float | None, limit: float | None, kind: str, unit: str) -> Requirement:
+    if limit is None or value is None:
+        return Requirement(name=name, value=value, limit=limit, kind=kind, unit=unit, passed=None)
+    ok = value <= limit if kind == "max" else value >= limit
+    return Requirement(name=name, value=value, limit=limit, kind=kind, unit=unit, passed=bool(ok))
+
+
+def verify_wing(wing, *, outline_mass_g: float | None = None, modes: int = 6,
+                backend: str = "auto") -> VerifyResult:
+    """Check a :class:`fabgen.wing.WingGeometry` before cutting.
+
+    outline_mass_g : [g] mass of the cut outlines (area x sheet thickness x density) from the
+        parts stage; None reports it as not available
+    modes : number of natural modes to compute
+    Raises UnstableStructureError when a load case is a mechanism.
+    """
+    t0 = time.perf_counter()
+    spec = wing.spec
+    frame = wing_frame(wing)
+    cases, bench = bench_cases(frame, backend=backend)
+    modal_model = frame.model.replace(supports=cantilever_supports(frame))
+    freqs, shapes = natural_modes(modal_model, modes)
+    shapes_lat = shapes[:, :frame.n_lattice_nodes]
+    mode_list = classify_modes(modal_model.nodes[:frame.n_lattice_nodes], freqs, shapes_lat,
+                               axis_xz=(frame.axis_x_m, frame.axis_z_m))
+    st, mat = spec.structure, spec.material
+    struts_g = frame.strut_mass_kg * 1e3
+    paper_len = spec.lattice.pitch_mm * math.sqrt(2) / 2  # the paper's l = P sqrt(2)/2 per strut
+    struts_paper_g = (wing.lattice.n_struts * paper_len * st.strut_width_mm * st.sheet_thickness_mm
+                      * 1e-9 * mat.density_kg_m3 * 1e3)
+    req = spec.requirements
+    available = req.servo_torque_nm * req.mechanical_advantage
+    needed = bench.drive_stiffness_nm_per_rad * math.radians(req.target_twist_deg)
+    margin = available / needed
+    checks = [
+        _check("mass from struts", struts_g * 1e-3, None if req.max_mass_g is None
+               else req.max_mass_g * 1e-3, "max", "kg"),
+        _check("flexural modulus", bench.flexural_modulus_pa, req.min_flexural_modulus_pa, "min", "Pa"),
+        _check("torsional spring constant", bench.spring_constant_nm_per_rad,
+               req.max_torsional_stiffness_nm_per_rad, "max", "N m/rad"),
+        _check("first natural frequency", float(freqs[0]), req.min_first_frequency_hz, "min", "Hz"),
+        _check("actuator margin", margin, req.min_actuator_margin, "min", "-"),
+    ]
+    if outline_mass_g is not None:
+        ratio = outline_mass_g / struts_g
+        checks.append(Requirement(name="outline mass / strut mass", value=ratio,
+                                  limit=1.0 + OUTLINE_MASS_TOLERANCE, kind="max", unit="-",
+                                  passed=bool(1.0 - OUTLINE_MASS_TOLERANCE / 2 <= ratio
+                                              <= 1.0 + OUTLINE_MASS_TOLERANCE)))
+    return VerifyResult(
+        name=spec.name, frame=frame, bench=bench, modes=mode_list, mode_shapes=shapes,
+        modal_model=modal_model, struts_g=struts_g, struts_paper_convention_g=struts_paper_g,
+        outlines_g=outline_mass_g, tube_g=frame.tube_mass_kg * 1e3, skin_g=frame.skin_mass_kg * 1e3,
+        hardware_g=frame.hardware_mass_kg * 1e3, actuator_torque_nm=available,
+        required_torque_nm=needed, actuator_margin=margin, requirements=tuple(checks),
+        seconds=time.perf_counter() - t0)

@@ -1,0 +1,57 @@
+"""``fabgen verify SPEC [-o DIR] [--json FILE]``: stiffness, mass and modes before cutting.
+
+Prints the table (figure, value, unit, requirement, pass/fail) and writes verify.json, verify.md,
+wing.3dd, wing-bend.3dd and preview/verify-*.png into DIR (default ``out/<name>/verify/``, written
+atomically: a failed run leaves the previous folder intact). ``--json FILE`` also writes the JSON
+record there (``-`` for stdout). Exit 1 when a requirement fails, 2 for a bad spec.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("verify", help="stiffness, mass and natural frequencies of the wing",
+                              description=__doc__)
+    p.add_argument("spec", help="wing spec (TOML), e.g. templates/dmw-2017.toml")
+    p.add_argument("-o", "--output", metavar="DIR", help="output folder (default out/<name>/verify/)")
+    p.add_argument("--json", metavar="FILE", help="also write verify.json to FILE ('-' = stdout)")
+    p.add_argument("--modes", type=int, default=6, help="natural modes to compute (default 6)")
+    p.add_argument("--no-pictures", action="store_true", help="skip the PNG pictures")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from fabgen.analysis import verify_wing
+    from fabgen.errors import SpecError
+    from fabgen.io.output import dumps_json, staged_output
+    from fabgen.io.report import format_table, write_verify
+    from fabgen.spec import load_spec
+    from fabgen.wing import build_wing
+
+    if args.modes < 1:
+        raise SpecError(f"--modes = {args.modes}: must be at least 1")
+    start = time.perf_counter()
+    spec = load_spec(args.spec)
+    print("fabgen: building the frame model and solving", file=sys.stderr)
+    result = verify_wing(build_wing(spec), modes=args.modes)
+    out = Path(args.output) if args.output else Path("out") / spec.name / "verify"
+    with staged_output(out) as stage:
+        files = write_verify(stage, result, pictures=not args.no_pictures)
+    if args.json:
+        text = dumps_json(result.to_json())
+        if args.json == "-":
+            sys.stdout.write(text)
+        else:
+            Path(args.json).write_text(text, encoding="utf-8")
+    if args.json != "-":
+        print(format_table(result))
+        print(f"output  {out} ({len(files)} files, {time.perf_counter() - start:.2f} s)")
+    for q in result.failed:
+        print(f"fabgen: requirement failed: {q.name} = {q.value:.4g} {q.unit}"
+              f" ({'max' if q.kind == 'max' else 'min'} {q.limit:.4g})", file=sys.stderr)
+    return 0 if result.passed else 1

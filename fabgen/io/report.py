@@ -1,0 +1,179 @@
+"""Write what ``fabgen verify`` found: verify.json, verify.md, the frame models and pictures.
+
+Into a :class:`fabgen.io.output.Stage`:
+
+* ``verify.json`` — :meth:`fabgen.analysis.VerifyResult.to_json` (SI units);
+* ``verify.md`` — the table, the modes and the pictures;
+* ``wing.3dd`` — the cantilever model (root clamped, tube free to turn in its root bearing) with the
+  torsion, drive-torque and axial load cases and the modal block; ``wing-bend.3dd`` — the
+  three-point-bend model. Both are Frame3DD input files (SI) that ``fabgen solve`` re-runs;
+* ``preview/verify-<case>.png`` and ``preview/verify-mode-<k>.png`` — deformed shapes and mode
+  shapes (exaggerated) over the undeformed lattice.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+PLOT_CASES = ("bending", "torsion", "axial")
+
+
+def format_table(result) -> str:
+    """The summary table (figure, value, unit, requirement, pass/fail) as plain text."""
+    b = result.bench
+    req = {q.name: q for q in result.requirements}
+
+    def limit(name, scale=1.0):
+        q = req.get(name)
+        if q is None or q.limit is None:
+            return "-", "-"
+        sign = "<=" if q.kind == "max" else ">="
+        return f"{sign} {q.limit * scale:.4g}", "pass" if q.passed else "FAIL"
+
+    rows = [
+        ("mass from struts", f"{result.struts_g:.4g}", "g", *limit("mass from struts", 1e3)),
+        ("mass from outlines", "n/a" if result.outlines_g is None else f"{result.outlines_g:.4g}",
+         "g", *limit("outline mass / strut mass")),
+        ("flexural modulus E_f", f"{b.flexural_modulus_pa / 1e6:.4g}", "MPa",
+         *limit("flexural modulus", 1e-6)),
+        ("torsional spring constant", f"{b.spring_constant_nm_per_rad:.4g}", "N m/rad",
+         *limit("torsional spring constant")),
+        ("drive stiffness (tip torque)", f"{b.drive_stiffness_nm_per_rad:.4g}", "N m/rad", "-", "-"),
+        ("axial stiffness lattice", f"{b.lattice_axial_n_per_m:.3g}", "N/m", "-", "-"),
+        ("axial stiffness tube", "-" if b.tube_axial_n_per_m is None
+         else f"{b.tube_axial_n_per_m:.3g}", "N/m", "-", "-"),
+        ("axial stiffness wing", f"{b.wing_axial_n_per_m:.3g}", "N/m", "-", "-"),
+    ]
+    for m in result.modes:
+        lim = limit("first natural frequency") if m.index == 1 else ("-", "-")
+        rows.append((f"mode {m.index} ({m.label})", f"{m.frequency_hz:.4g}", "Hz", *lim))
+    rows.append(("actuator margin", f"{result.actuator_margin:.3g}", "-", *limit("actuator margin")))
+    head = ("figure", "value", "unit", "requirement", "result")
+    widths = [max(len(str(r[i])) for r in rows + [head]) for i in range(5)]
+    line = lambda r: "  ".join(str(c).ljust(w) for c, w in zip(r, widths)).rstrip()  # noqa: E731
+    return "\n".join([line(head), line(tuple("-" * w for w in widths))] + [line(r) for r in rows])
+
+
+def _markdown(result, pictures: list[str]) -> str:
+    rows = format_table(result).splitlines()
+    cells = [r.split("  ") for r in rows]
+    table = []
+    for i, r in enumerate(rows):
+        parts = [p.strip() for p in r.split("  ") if p.strip()]
+        if i == 1:
+            table.append("|---|---:|---|---|---|")
+            continue
+        table.append("| " + " | ".join(parts) + " |")
+    del cells
+    b = result.bench
+    lines = [
+        f"# Verification: {result.name}", "",
+        "Frame model of the wing's own lattice (same nodes and struts as the parts), SI units.",
+        f"{result.frame.model.n_nodes} nodes, {result.frame.model.n_elements} elements "
+        f"({'with' if result.frame.has_tube else 'without'} the torque tube).", "",
+        *table, "",
+        "## Load cases", "",
+        f"* three-point bend: ends held vertically, {b.bend_force_n:g} N on the central cell "
+        f"boundary; E_f = L^3 F / (4 w h^3 d) with L = {b.span_m:.4g} m, w = {b.width_m:.4g} m, "
+        f"h = {b.height_m:.4g} m (lattice extents), d = {b.bend_deflection_m:.4g} m.",
+        f"* torsion: root clamped, {b.torsion_force_n:g} N up at the tip trailing edge, "
+        f"b = {b.lever_m:.4g} m from the tube axis, d = {b.torsion_deflection_m:.4g} m; "
+        "tau = F b / arctan(d / b).",
+        "* drive stiffness: a pure torque about the tube axis at the tip cap over the tip's twist; "
+        "the actuator check uses it (torque needed = drive stiffness x target twist).",
+        "* axial: root clamped, force along the span on the tip face.",
+        f"* modes: root clamped, consistent mass of struts and tube plus {result.skin_g:.4g} g of "
+        f"skin and {result.hardware_g:.4g} g of hardware on the surface nodes.", "",
+        "## Mass", "",
+        f"* struts (node-to-node lengths x section x density): {result.struts_g:.4g} g",
+        f"* struts, the paper's convention (l = P sqrt(2)/2 each): "
+        f"{result.struts_paper_convention_g:.4g} g",
+        f"* cut outlines: {'not available (no parts stage yet)' if result.outlines_g is None else f'{result.outlines_g:.4g} g'}",
+        f"* torque tube {result.tube_g:.4g} g, skin {result.skin_g:.4g} g, "
+        f"hardware {result.hardware_g:.4g} g", "",
+        "## Pictures", "",
+    ]
+    lines += [f"![{p}]({p})" for p in pictures]
+    return "\n".join(lines) + "\n"
+
+
+def _segments(model, disp: np.ndarray | None, scale: float) -> np.ndarray:
+    xyz = model.nodes if disp is None else model.nodes + scale * disp[:, :3]
+    return xyz[model.elements] * 1e3  # mm
+
+
+def draw_shape(path: str | Path, model, disp: np.ndarray, title: str, *,
+               loaded: np.ndarray | None = None, fraction: float = 0.12) -> None:
+    """Deformed (dark) over undeformed (light) frame; displacements scaled so the largest is
+    ``fraction`` of the model's size. Supports green, loaded nodes magenta."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from mpl_toolkits.mplot3d.art3d import Line3DCollection
+
+    size = float(np.ptp(model.nodes, axis=0).max())
+    peak = float(np.abs(disp[:, :3]).max())
+    scale = fraction * size / peak if peak > 0 else 0.0
+    fig = plt.figure(figsize=(10, 5.2), dpi=100)
+    ax = fig.add_subplot(1, 1, 1, projection="3d")
+    ax.add_collection3d(Line3DCollection(_segments(model, None, 0), colors="#9ecae1", linewidths=0.5))
+    ax.add_collection3d(Line3DCollection(_segments(model, disp, scale), colors="#08306b", linewidths=0.7))
+    sup = np.flatnonzero(np.asarray(model.supports).any(axis=1))
+    p = model.nodes * 1e3
+    if sup.size:
+        ax.scatter(*p[sup].T, color="#2ca02c", s=10, depthshade=False)
+    if loaded is not None and len(loaded):
+        ax.scatter(*p[loaded].T, color="#e7298a", s=14, depthshade=False)
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    pad = 0.15 * (hi - lo).max()
+    ax.set_xlim(lo[0] - pad, hi[0] + pad)
+    ax.set_ylim(lo[1] - pad, hi[1] + pad)
+    ax.set_zlim(lo[2] - pad, hi[2] + pad)
+    ax.set_box_aspect(np.maximum(hi - lo + 2 * pad, 1e-9))
+    ax.set_xlabel("x [mm]")
+    ax.set_ylabel("y [mm]")
+    ax.set_zlabel("z [mm]")
+    ax.view_init(elev=22, azim=-128)
+    ax.set_title(f"{title}  (displacements x{scale:.3g})", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, metadata={"Software": None})
+    plt.close(fig)
+
+
+def write_frame3dd(stage, result) -> list[str]:
+    """wing.3dd (cantilever cases + modes) and wing-bend.3dd; returns the relative paths."""
+    from fabgen.io.frame3dd import ModalSettings, write_3dd
+
+    cases = {c.name: c for c in result.bench.cases}
+    cant = [cases["torsion"].load, cases["drive"].load, cases["axial"].load]
+    write_3dd(stage.path("wing.3dd"), result.modal_model, cant,
+              modal=ModalSettings(n_modes=len(result.modes), lumped=False, tol=1e-9),
+              title=f"fabgen {result.name}: cantilever (torsion, drive torque, axial) + modes, SI")
+    write_3dd(stage.path("wing-bend.3dd"), cases["bending"].model, [cases["bending"].load],
+              title=f"fabgen {result.name}: three-point bend, SI")
+    return ["wing.3dd", "wing-bend.3dd"]
+
+
+def write_verify(stage, result, *, pictures: bool = True) -> list[str]:
+    """Write verify.json, verify.md, wing.3dd, wing-bend.3dd and preview PNGs into ``stage``."""
+    files = write_frame3dd(stage, result)
+    pics = []
+    if pictures:
+        cases = {c.name: c for c in result.bench.cases}
+        for name in PLOT_CASES:
+            c = cases[name]
+            rel = f"preview/verify-{name}.png"
+            draw_shape(stage.path(rel), c.model, c.displacements, f"{result.name}: {c.load.name}",
+                       loaded=c.loaded_nodes)
+            pics.append(rel)
+        for m, shape in zip(result.modes, result.mode_shapes):
+            rel = f"preview/verify-mode-{m.index}.png"
+            draw_shape(stage.path(rel), result.modal_model, shape,
+                       f"{result.name}: mode {m.index}, {m.frequency_hz:.3g} Hz, {m.label}")
+            pics.append(rel)
+    stage.write_json("verify.json", result.to_json())
+    stage.write_text("verify.md", _markdown(result, pics))
+    return files + pics + ["verify.json", "verify.md"]
