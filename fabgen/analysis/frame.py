@@ -141,6 +141,12 @@ class WingFrame:
                           node_radius=m.node_radius[:n], shear_deformation=m.shear_deformation, **per_el)
 
 
+def strut_mass_kg(lattice, width_mm: float, thickness_mm: float, density_kg_m3: float) -> float:
+    """Mass of a lattice's struts as the paper counts it: node-to-node length x section x density
+    [kg] (every strut once; node pads, fillets and overlaps at the nodes are not counted)."""
+    return float(lattice.strut_lengths().sum() * width_mm * thickness_mm * 1e-9 * density_kg_m3)
+
+
 def skin_mass_kg(wing) -> float:
     """Skin mass [kg]: the spec's ``lumped_mass.skin_g`` or wetted area x thickness x density.
 
@@ -192,7 +198,7 @@ def wing_frame(wing, *, shear_deformation: bool = False) -> WingFrame:
     elements = [struts]
     radius = [np.full(n_lat, st.node_radius_mm * MM)]
     all_nodes = [nodes]
-    strut_mass = float(lat.strut_lengths().sum() * MM * sec["area"] * mat.density_kg_m3)
+    strut_mass = strut_mass_kg(lat, st.strut_width_mm, st.sheet_thickness_mm, mat.density_kg_m3)
 
     g = lat.node_grid
     y = nodes[:, 1]

@@ -105,7 +105,7 @@ def _segments(model, disp: np.ndarray | None, scale: float) -> np.ndarray:
 
 
 def draw_shape(path: str | Path, model, disp: np.ndarray, title: str, *,
-               loaded: np.ndarray | None = None, fraction: float = 0.12) -> None:
+               loaded: np.ndarray | None = None, fraction: float = 0.06) -> None:
     """Deformed (dark) over undeformed (light) frame; displacements scaled so the largest is
     ``fraction`` of the model's size. Supports green, loaded nodes magenta."""
     import matplotlib
@@ -128,7 +128,7 @@ def draw_shape(path: str | Path, model, disp: np.ndarray, title: str, *,
     if loaded is not None and len(loaded):
         ax.scatter(*p[loaded].T, color="#e7298a", s=14, depthshade=False)
     lo, hi = p.min(axis=0), p.max(axis=0)
-    pad = 0.15 * (hi - lo).max()
+    pad = (fraction + 0.02) * (hi - lo).max()
     ax.set_xlim(lo[0] - pad, hi[0] + pad)
     ax.set_ylim(lo[1] - pad, hi[1] + pad)
     ax.set_zlim(lo[2] - pad, hi[2] + pad)
@@ -136,7 +136,7 @@ def draw_shape(path: str | Path, model, disp: np.ndarray, title: str, *,
     ax.set_xlabel("x [mm]")
     ax.set_ylabel("y [mm]")
     ax.set_zlabel("z [mm]")
-    ax.view_init(elev=22, azim=-128)
+    ax.view_init(elev=16, azim=-35)
     ax.set_title(f"{title}  (displacements x{scale:.3g})", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, metadata={"Software": None})

@@ -1,0 +1,146 @@
+"""Load-case figures on cases with a known answer, brick mass by hand, mode classification."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from fabgen.analysis._solver import FrameModel, LoadCase, natural_modes, solve_static
+from fabgen.analysis.cases import flexural_modulus, section_twist, torsional_spring_constant
+from fabgen.analysis.frame import rectangle_section, roll_to_normal, strut_mass_kg
+from fabgen.analysis.modes import classify_modes
+from fabgen.lattice import build_block
+
+E, G, RHO = 27e9, 10e9, 1600.0
+
+
+def beam(n: int, length: float, w: float, h: float, *, arm: float | None = None):
+    """A prismatic beam along y (n elements), width w along x, height h along z; optionally a
+    stiff arm at the tip from the axis to x = arm (the 'trailing edge')."""
+    y = np.linspace(0.0, length, n + 1)
+    nodes = np.column_stack([np.zeros_like(y), y, np.zeros_like(y)])
+    el = np.column_stack([np.arange(n), np.arange(1, n + 1)])
+    s = rectangle_section(w, h)  # local y = x (width), local z = z (height) for a beam along y
+    props = dict(area=[s["area"]] * n, torsion_j=[s["torsion_j"]] * n, inertia_y=[s["inertia_y"]] * n,
+                 inertia_z=[s["inertia_z"]] * n, density=[RHO] * n)
+    if arm is not None:
+        nodes = np.vstack([nodes, [arm, length, 0.0]])
+        el = np.vstack([el, [n, n + 1]])
+        for k in ("area", "torsion_j", "inertia_y", "inertia_z"):
+            props[k].append(props[k][0] * 1e4)
+        props["density"].append(0.0)
+    m = len(el)
+    model = FrameModel(nodes=nodes, elements=el, youngs_modulus=E, shear_modulus=G,
+                       supports=np.zeros((len(nodes), 6), bool), **{k: np.array(v) for k, v in props.items()})
+    return model, s
+
+
+def test_rectangle_torsion_constant_matches_series():
+    # square: J = 0.1406 a^4; 2:1 -> 0.229 a b^3 (Roark)
+    assert rectangle_section(1.0, 1.0)["torsion_j"] == pytest.approx(0.1406, rel=3e-3)
+    assert rectangle_section(2.0, 1.0)["torsion_j"] == pytest.approx(0.229 * 2.0, rel=5e-3)
+
+
+def test_three_point_bend_of_a_prismatic_beam_gives_e():
+    L, w, h = 1.0, 0.05, 0.02
+    model, s = beam(40, L, w, h)
+    sup = np.zeros((model.n_nodes, 6), bool)
+    sup[0, [0, 1, 2, 4, 5]] = True  # pin (its twist and in-plane rotation held too)
+    sup[-1, [0, 2]] = True  # roller
+    model = model.replace(supports=sup)
+    f = np.zeros((model.n_nodes, 6))
+    f[20, 2] = -10.0
+    (r,) = solve_static(model, [LoadCase(nodal=f)])
+    d = -r.displacements[20, 2]
+    assert flexural_modulus(10.0, d, L, w, h) == pytest.approx(E, rel=0.01)
+
+
+def test_torsion_of_a_prismatic_beam_gives_gj_over_l():
+    L, w, h, b = 1.0, 0.04, 0.02, 0.2
+    model, s = beam(40, L, w, h, arm=b)
+    sup = np.zeros((model.n_nodes, 6), bool)
+    sup[0] = True
+    model = model.replace(supports=sup)
+    f = np.zeros((model.n_nodes, 6))
+    f[-1, 2] = 1.0  # vertical force at the 'trailing edge'
+    t = np.zeros((model.n_nodes, 6))
+    t[40, 4] = -1.0  # pure torque at the tip (TE up)
+    r_f, r_t = solve_static(model, [LoadCase(nodal=f), LoadCase(nodal=t)])
+    gj_l = G * s["torsion_j"] / L
+    d_te, d_axis = r_f.displacements[-1, 2], r_f.displacements[40, 2]
+    # the paper's tau with the deflection measured from the axis is GJ/L
+    assert torsional_spring_constant(1.0, d_te - d_axis, b) == pytest.approx(gj_l, rel=0.01)
+    # the bench figure with the raw deflection includes the bending under the same force
+    d_expected = b * math.tan(b / gj_l) + L**3 / (3 * E * s["inertia_y"])
+    assert d_te == pytest.approx(d_expected, rel=0.01)
+    tip = np.array([40, model.n_nodes - 1])
+    assert 1.0 / section_twist(model.nodes[tip], r_t.displacements[tip]) == pytest.approx(gj_l, rel=0.01)
+
+
+def test_cuboct_brick_mass_is_the_hand_count():
+    p = 36.2
+    lat = build_block(2, 2, 2, cell="cuboct", pitch_mm=p)
+    assert lat.n_struts == 8 * 12  # cuboct cells share nodes, never struts
+    w, t = 1.524, 1.524
+    hand_g = 96 * (p / math.sqrt(2)) * w * t * 1e-9 * RHO * 1e3
+    assert strut_mass_kg(lat, w, t, RHO) * 1e3 == pytest.approx(hand_g, rel=1e-12)
+
+
+def test_roll_puts_local_z_on_the_normal():
+    from fabgen.solver.elements import local_axes
+
+    rng = np.random.default_rng(1)
+    nodes = rng.standard_normal((8, 3))
+    el = np.array([[0, 1], [2, 3], [4, 5], [6, 7]])
+    nodes[7] = nodes[6] + [0, 0, 1.0]  # a vertical member
+    d = nodes[el[:, 1]] - nodes[el[:, 0]]
+    normal = np.cross(d, rng.standard_normal((4, 3)))
+    normal /= np.linalg.norm(normal, axis=1)[:, None]
+    roll = roll_to_normal(nodes, el, normal)
+    m = FrameModel(nodes=nodes, elements=el, area=1, torsion_j=1, inertia_y=1, inertia_z=1,
+                   youngs_modulus=1, shear_modulus=1, supports=False, roll_rad=roll)
+    z = local_axes(m)[:, 2]
+    assert np.allclose(np.abs(np.einsum("ij,ij->i", z, normal)), 1.0)
+
+
+def test_mode_classification_of_a_cantilever_beam():
+    L, w, h = 1.0, 0.03, 0.01  # weak axis z: first bending is out of plane (z)
+    model, s = beam(30, L, w, h)
+    sup = np.zeros((model.n_nodes, 6), bool)
+    sup[0] = True
+    model = model.replace(supports=sup)
+    freqs, shapes = natural_modes(model, 6)
+    modes = classify_modes(model.nodes, freqs, shapes, radius=math.sqrt((w * w + h * h) / 12))
+    mass_per_length = RHO * s["area"]
+    f_bend = lambda beta, inertia: beta**2 / (2 * math.pi) * math.sqrt(E * inertia / (mass_per_length * L**4))  # noqa: E731
+    assert modes[0].label == "1st bending"
+    assert modes[0].frequency_hz == pytest.approx(f_bend(1.875104, s["inertia_y"]), rel=0.01)
+    labels = [m.label for m in modes]
+    assert "1st in-plane bending" in labels and "2nd bending" in labels
+    k = labels.index("1st in-plane bending")
+    assert modes[k].frequency_hz == pytest.approx(f_bend(1.875104, s["inertia_z"]), rel=0.01)
+    assert modes[labels.index("2nd bending")].frequency_hz == pytest.approx(
+        f_bend(4.694091, s["inertia_y"]), rel=0.01)
+    # torsion: f = (1/4L) sqrt(GJ / (rho Ip)) (first mode, free tip) — the solver's rotatory mass
+    ip = s["inertia_y"] + s["inertia_z"]
+    f_tor = 1 / (4 * L) * math.sqrt(G * s["torsion_j"] / (RHO * ip))
+    torsion = [m for m in modes if m.kind == "torsion"]
+    if torsion:
+        assert torsion[0].label == "1st torsion"
+        assert torsion[0].frequency_hz == pytest.approx(f_tor, rel=0.05)
+    for m in modes:
+        assert m.kind in ("bending", "in-plane bending", "torsion", "axial")
+
+
+def test_twisting_wing_section_has_no_bending_share():
+    # a rigid twist about an axis off the section's centroid is pure torsion when referred to it
+    x = np.linspace(0.0, 0.2, 5)
+    y = np.repeat(np.linspace(0.1, 1.0, 10), 5)
+    nodes = np.column_stack([np.tile(x, 10), y, np.zeros_like(y)])
+    theta = y / y.max()
+    shape = np.zeros((len(y), 6))
+    shape[:, 2] = theta * (nodes[:, 0] - 0.06)
+    (m,) = classify_modes(nodes, np.array([1.0]), shape[None], axis_xz=(0.06, 0.0))
+    assert m.label == "1st torsion" and m.shares["bending"] < 1e-9

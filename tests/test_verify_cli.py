@@ -1,0 +1,98 @@
+"""``fabgen verify`` end to end: exit codes, files, and wing.3dd re-solved from the file."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fabgen.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+TEMPLATE = ROOT / "templates" / "dmw-2017.toml"
+
+
+def _spec(tmp_path: Path, **replace: str) -> Path:
+    text = TEMPLATE.read_text()
+    for key, value in replace.items():
+        lines = [ln for ln in text.splitlines() if not ln.startswith(f"{key} =")]
+        i = lines.index("[requirements]")
+        lines.insert(i + 1, f"{key} = {value}")
+        text = "\n".join(lines) + "\n"
+    p = tmp_path / "wing.toml"
+    p.write_text(text)
+    return p
+
+
+@pytest.fixture(scope="module")
+def verified(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("verify")
+    spec = _spec(tmp, min_flexural_modulus_pa="1e6")
+    out = tmp / "out"
+    rc = main(["verify", str(spec), "-o", str(out), "--json", str(tmp / "v.json")])
+    return rc, out, json.loads((tmp / "v.json").read_text())
+
+
+def test_verify_passes_and_writes_its_files(verified, capsys):
+    rc, out, data = verified
+    assert rc == 0
+    for name in ("verify.json", "verify.md", "wing.3dd", "wing-bend.3dd", "preview/verify-bending.png",
+                 "preview/verify-mode-1.png"):
+        assert (out / name).is_file(), name
+    assert json.loads((out / "verify.json").read_text()) == data
+    for key in ("struts_g", "outlines_g"):
+        assert key in data["mass"]
+    assert data["mass"]["outlines_g"] is None
+    for key in ("flexural_modulus_pa", "force_n", "deflection_m"):
+        assert data["bending"][key] is not None
+    assert data["torsion"]["spring_constant_nm_per_rad"] > 0
+    assert set(data["axial"]) >= {"lattice_n_per_m", "tube_n_per_m", "wing_n_per_m"}
+    assert len(data["modes"]) == 6 and data["modes"][0]["kind"] == "torsion"
+    assert all({"name", "value", "limit", "passed"} <= set(r) for r in data["requirements"])
+    assert 90 < data["mass"]["struts_g"] < 120
+
+
+def test_failed_requirement_exits_1(tmp_path, capsys):
+    spec = _spec(tmp_path, min_first_frequency_hz="1000")
+    rc = main(["verify", str(spec), "-o", str(tmp_path / "out"), "--no-pictures"])
+    assert rc == 1
+    captured = capsys.readouterr()
+    assert "FAIL" in captured.out and "first natural frequency" in captured.err
+
+
+def test_bad_spec_exits_2(tmp_path):
+    p = tmp_path / "bad.toml"
+    p.write_text(TEMPLATE.read_text().replace("strut_width_mm = 1.524", "strut_width_mm = -1"))
+    assert main(["verify", str(p), "-o", str(tmp_path / "out")]) == 2
+
+
+def test_wing_3dd_read_back_gives_the_same_results(verified):
+    from fabgen.analysis import verify_wing
+    from fabgen.analysis._solver import natural_modes, solve_static
+    from fabgen.io.frame3dd import read_3dd
+    from fabgen.spec import load_spec
+    from fabgen.wing import build_wing
+
+    _, out, data = verified
+    result = verify_wing(build_wing(load_spec(TEMPLATE)))
+    model, cases, modal, *_ = read_3dd(out / "wing.3dd")
+    assert modal.n_modes == 6
+    solved = solve_static(model, cases)
+    by = {c.name: c for c in result.bench.cases}
+    for res, name in zip(solved, ("torsion", "drive", "axial")):
+        ref = by[name].displacements
+        assert np.allclose(res.displacements, ref, rtol=1e-9, atol=1e-12 * np.abs(ref).max())
+    freqs, _ = natural_modes(model, modal.n_modes)
+    assert np.allclose(freqs, [m["frequency_hz"] for m in data["modes"]], rtol=1e-5)
+    bmodel, bcases, *_ = read_3dd(out / "wing-bend.3dd")
+    (rb,) = solve_static(bmodel, bcases)
+    assert np.allclose(rb.displacements, by["bending"].displacements, rtol=1e-9,
+                       atol=1e-12 * np.abs(by["bending"].displacements).max())
+
+
+def test_fabgen_solve_reads_wing_3dd(verified, tmp_path, capsys):
+    pytest.importorskip("fabgen.commands.solve", reason="fabgen solve (issue 4) not merged yet")
+    _, out, _ = verified
+    assert main(["solve", str(out / "wing.3dd")]) in (0, None)
