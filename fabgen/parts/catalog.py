@@ -1,0 +1,100 @@
+"""Part types: identical instances share one type, a short stable id and a quantity.
+
+Ids are the kind prefix (RU/RL upper/lower rib, SU/SL upper/lower stringer, SP spar sheet) and a
+number counted from the root and the leading edge in the order types first appear, so the same
+spec gives the same ids in every output.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from shapely import affinity
+
+from fabgen.errors import GeometryError
+from fabgen.parts.features import round_inside_corners
+from fabgen.parts.flat import FlatPart
+from fabgen.parts.outline import Outline, part_outline
+from fabgen.parts.planes import Kind, PartInstance, decompose
+from fabgen.wing import WingGeometry
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class PartType:
+    """A part type: the flat part to cut and every instance of it in the wing."""
+
+    flat: FlatPart
+    kind: Kind
+    instances: tuple[PartInstance, ...]
+
+    @property
+    def part_id(self) -> str:
+        return self.flat.part_id
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class PartCatalog:
+    """All part types of a wing, and for every lattice strut the type that cuts it."""
+
+    types: tuple[PartType, ...]
+    strut_part: np.ndarray  # (s,) index into ``types``; -1 for struts no part cuts
+
+    def by_id(self) -> dict[str, FlatPart]:
+        return {t.part_id: t.flat for t in self.types}
+
+    @property
+    def n_instances(self) -> int:
+        return sum(len(t.instances) for t in self.types)
+
+
+def _shape_key(outline: Outline) -> str:
+    """A hash of the outline up to translation (rounded to 1 um)."""
+    poly = outline.polygon
+    x0, y0 = poly.bounds[:2]
+    moved = shapely.normalize(shapely.set_precision(affinity.translate(poly, -x0, -y0), 1e-3))
+    holes = np.round(outline.round_holes - [x0, y0, 0], 3) + 0.0
+    holes = holes[np.lexsort(holes.T[::-1])] if len(holes) else holes
+    return hashlib.sha256(shapely.to_wkb(moved) + holes.tobytes()).hexdigest()
+
+
+def _flat_part(part_id: str, outline: Outline, radius: float, quantity: int) -> FlatPart:
+    """The cut part; where a junction is too cramped for one tangent arc of ``radius``, its
+    inside corners are rounded by a closing of 1.5 (2.5, 4) x radius instead (a polyline)."""
+    flat = FlatPart(part_id=part_id, outline=outline.polygon, round_holes=outline.round_holes,
+                    inside_radius_mm=radius, quantity=quantity)
+    for factor in (None, 1.5, 2.5, 4.0):
+        if factor is not None:
+            rounded = round_inside_corners(outline.polygon, factor * radius, part_id)
+            flat = FlatPart(part_id=part_id, outline=rounded, round_holes=outline.round_holes,
+                            inside_radius_mm=radius, quantity=quantity)
+        try:
+            flat.bulge_rings()
+            break
+        except GeometryError:
+            if factor == 4.0:
+                raise  # a real design-rule violation, raised with the part id
+    return flat
+
+
+def build_catalog(wing: WingGeometry) -> PartCatalog:
+    """Decompose the wing, outline every instance and group identical ones into types."""
+    instances = decompose(wing)
+    radius = wing.spec.machine.min_inside_radius_mm
+    groups: dict[tuple[Kind, str], list[tuple[PartInstance, Outline]]] = {}
+    for inst in instances:
+        outline = part_outline(inst, wing, f"{inst.kind.value}@{inst.index}")
+        groups.setdefault((inst.kind, _shape_key(outline)), []).append((inst, outline))
+    counters: dict[Kind, int] = {}
+    types = []
+    strut_part = np.full(wing.lattice.n_struts, -1, dtype=np.int64)
+    for (kind, _), members in groups.items():
+        counters[kind] = counters.get(kind, 0) + 1
+        part_id = f"{kind.value}{counters[kind]}"
+        flat = _flat_part(part_id, members[0][1], radius, len(members))
+        for inst, _ in members:
+            strut_part[inst.struts] = len(types)
+        types.append(PartType(flat=flat, kind=kind, instances=tuple(m[0] for m in members)))
+    return PartCatalog(types=tuple(types), strut_part=strut_part)

@@ -1,0 +1,150 @@
+"""Decompose the wing lattice into planar part instances (DESIGN.md "Parts = planes").
+
+Every cuboct strut lies in one mid-plane of its cell, so the struts fall into three families of
+flat parts: ribs (y = const), stringers (x = const) and the spar sheet (z = z_mid). Ribs and
+stringers are split at the mid-plane into an upper and a lower half; the spar sheet is cut into
+its connected pieces (the torque-tube column separates a front and a rear sheet).
+
+Each part instance carries its struts, its plane and the map from its 2-D coordinates (u, v)
+[mm] to the wing frame, so every later stage (outline, DXF, 3-D model, BOM) uses the same
+geometry. Only one-layer lattices of mid-plane struts are decomposed here.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+from fabgen.errors import GeometryError
+from fabgen.lattice.cells import GRID, Family
+from fabgen.wing import WingGeometry
+
+
+class Kind(enum.Enum):
+    """Part kinds; the value is the id prefix."""
+
+    RIB_UPPER = "RU"
+    RIB_LOWER = "RL"
+    STRINGER_UPPER = "SU"
+    STRINGER_LOWER = "SL"
+    SPAR_SHEET = "SP"
+
+    @property
+    def is_upper(self) -> bool:
+        return self in (Kind.RIB_UPPER, Kind.STRINGER_UPPER)
+
+    @property
+    def is_lower(self) -> bool:
+        return self in (Kind.RIB_LOWER, Kind.STRINGER_LOWER)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class PlaneFrame:
+    """Maps part coordinates (u, v) [mm] to the wing frame: p = origin + u * e_u + v * e_v;
+    the plate's thickness runs along e_n = e_u x e_v, centred on the plane."""
+
+    origin: np.ndarray
+    e_u: np.ndarray
+    e_v: np.ndarray
+
+    def to_wing(self, uv: np.ndarray) -> np.ndarray:
+        """(k, 2) [mm] part coordinates -> (k, 3) [mm] wing coordinates."""
+        uv = np.asarray(uv, dtype=np.float64)
+        return self.origin + uv[:, :1] * self.e_u + uv[:, 1:2] * self.e_v
+
+    def to_part(self, xyz: np.ndarray) -> np.ndarray:
+        """(k, 3) wing coordinates -> (k, 2) part coordinates (projection onto the plane)."""
+        d = np.asarray(xyz, dtype=np.float64) - self.origin
+        return np.column_stack([d @ self.e_u, d @ self.e_v])
+
+    @property
+    def normal(self) -> np.ndarray:
+        return np.cross(self.e_u, self.e_v)
+
+    def matrix(self) -> np.ndarray:
+        """4 x 4 homogeneous transform from (u, v, w, 1) to wing coordinates."""
+        m = np.eye(4)
+        m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = self.e_u, self.e_v, self.normal, self.origin
+        return m
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class PartInstance:
+    """One physical part in the wing.
+
+    kind : what it is
+    index : rib index j, stringer column i, or spar piece number
+    frame : its plane
+    struts : (s,) int64 indices into the lattice's struts
+    """
+
+    kind: Kind
+    index: int
+    frame: PlaneFrame
+    struts: np.ndarray
+
+
+X, Y, Z = np.eye(3)
+
+
+def decompose(wing: WingGeometry) -> tuple[PartInstance, ...]:
+    """All part instances of a one-layer wing lattice, in a stable order."""
+    lat, grid = wing.lattice, wing.grid
+    if grid.n_layers != 1:
+        raise GeometryError(f"lattice.layers = {grid.n_layers}: flat parts are made for one-layer"
+                            " lattices only (the frame model and checks work for any)")
+    if np.any(lat.strut_family == Family.NONE):
+        kinds = sorted({lat.cell_types[t] for t in np.unique(lat.strut_cell_type[lat.strut_family
+                                                                                == Family.NONE])})
+        raise GeometryError(f"cell type(s) {', '.join(kinds)}: struts outside the cell mid-planes"
+                            " cannot be cut as flat parts")
+    g = lat.node_grid
+    a, b = lat.struts[:, 0], lat.struts[:, 1]
+    w_hi = np.maximum(g[a, 2], g[b, 2])  # 4 for the upper half, 2 for the lower or mid-plane
+    upper = w_hi == GRID
+    fam = lat.strut_family
+    parts: list[PartInstance] = []
+    z_mid = grid.z_mid_mm
+
+    rib = fam == Family.RIB
+    rib_plane = g[a, 1] // GRID  # y = (j + 1/2) P
+    for j in range(grid.n_span):
+        y = float(lat.nodes[a[rib & (rib_plane == j)][0], 1]) if np.any(rib & (rib_plane == j)) \
+            else (j + 0.5) * grid.pitch_mm
+        frame = PlaneFrame(origin=np.array([0.0, y, 0.0]), e_u=X, e_v=Z)  # (u, v) = (x, z)
+        for kind, half in ((Kind.RIB_UPPER, upper), (Kind.RIB_LOWER, ~upper)):
+            sel = np.nonzero(rib & (rib_plane == j) & half)[0]
+            if len(sel):
+                parts.append(PartInstance(kind=kind, index=j, frame=frame, struts=sel))
+
+    stringer = fam == Family.STRINGER
+    col = g[a, 0] // GRID
+    for i in range(grid.n_chord):
+        on = stringer & (col == i)
+        if not on.any():
+            continue
+        x = float(lat.nodes[a[on][0], 0])
+        # (u, v) = (y, z), seen from the leading edge: e_u x e_v = -x (towards the nose)
+        frame = PlaneFrame(origin=np.array([x, 0.0, 0.0]), e_u=Y, e_v=Z)
+        for kind, half in ((Kind.STRINGER_UPPER, upper), (Kind.STRINGER_LOWER, ~upper)):
+            sel = np.nonzero(on & half)[0]
+            if len(sel):
+                parts.append(PartInstance(kind=kind, index=i, frame=frame, struts=sel))
+
+    spar = np.nonzero(fam == Family.SPAR)[0]
+    if len(spar):
+        n = lat.n_nodes
+        adj = coo_matrix((np.ones(len(spar)), (a[spar], b[spar])), shape=(n, n))
+        _, label = connected_components(adj, directed=False)
+        piece = label[a[spar]]
+        # number the pieces from the leading edge
+        order = sorted(np.unique(piece), key=lambda k: lat.nodes[a[spar][piece == k], 0].min())
+        frame = PlaneFrame(origin=np.array([0.0, 0.0, z_mid]), e_u=X, e_v=Y)  # (u, v) = (x, y)
+        for number, k in enumerate(order):
+            parts.append(PartInstance(kind=Kind.SPAR_SHEET, index=number, frame=frame,
+                                      struts=spar[piece == k]))
+    return tuple(parts)
