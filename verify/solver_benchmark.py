@@ -112,12 +112,22 @@ def main() -> int:
     ap.add_argument("--sizes", type=int, nargs="*", default=[4, 8, 12, 16, 20, 30, 40])
     ap.add_argument("--case", type=int)
     ap.add_argument("--out", default=str(Path(__file__).with_name("solver_benchmark.md")))
+    ap.add_argument("--reuse", help="JSON lines of earlier --case rows; sizes found there are not rerun")
     args = ap.parse_args()
     if args.case is not None:
         print(json.dumps(run_case(args.case, args.case <= MODAL_MAX_N)))
         return 0
     rows = []
+    earlier = {}
+    if args.reuse:
+        for line in Path(args.reuse).read_text().splitlines():
+            if line.startswith("{"):
+                row = json.loads(line)
+                earlier[row["n"]] = row
     for n in args.sizes:
+        if n in earlier:
+            rows.append(earlier[n])
+            continue
         proc = subprocess.run([sys.executable, __file__, "--case", str(n)], capture_output=True, text=True)
         if proc.returncode != 0:
             print(proc.stderr, file=sys.stderr)
