@@ -28,6 +28,7 @@ class GenerateResult:
     output_dir: Path
     files: tuple[str, ...]
     summary: tuple[tuple[str, str], ...]
+    verify: object = None  # fabgen.analysis.VerifyResult when the checks ran
 
 
 def lattice_record(wing: WingGeometry) -> dict:
@@ -51,26 +52,68 @@ def lattice_record(wing: WingGeometry) -> dict:
     }
 
 
-def generate(spec: WingSpecFile, output_dir: str | Path, *, progress=None) -> GenerateResult:
-    """Run every stage for ``spec`` and write the results atomically into ``output_dir``."""
+def generate(spec: WingSpecFile, output_dir: str | Path, *, progress=None, verify: bool = True,
+             pictures: bool = True) -> GenerateResult:
+    """Run every stage for ``spec`` and write the results atomically into ``output_dir``.
+
+    The lattice, the parts (one-layer lattices of mid-plane cells) and the frame checks are
+    computed first; files are staged and renamed into place only when every stage succeeded.
+    """
     say = progress or (lambda msg: None)
     output_dir = Path(output_dir)
     say("building the lattice")
     wing = build_wing(spec)
+    catalog, parts_note = None, ""
+    say("outlining the parts")
+    from fabgen.errors import GeometryError
+    from fabgen.parts.catalog import build_catalog
+
+    if wing.grid.n_layers == 1:
+        catalog = build_catalog(wing)
+    else:
+        parts_note = f"not made: flat parts need lattice.layers = 1 (this spec has {wing.grid.n_layers})"
+    summary = [
+        ("airfoil", wing.airfoil.name),
+        ("chord x half span", f"{spec.wing.chord_mm:g} x {wing.grid.span_mm:g} mm"),
+        ("cells (chord x span x layers)", f"{wing.grid.n_chord} x {wing.grid.n_span} x"
+                                          f" {wing.grid.n_layers} = {len(wing.lattice.cells)}"),
+        ("nodes / struts", f"{wing.lattice.n_nodes} / {wing.lattice.n_struts}"),
+    ]
+    verify_result = None
     with staged_output(output_dir) as stage:
         stage.write_json("spec.json", spec_to_dict(spec))
         stage.write_json("lattice.json", lattice_record(wing))
-        say("drawing the lattice preview")
-        from fabgen.io.pictures import lattice_preview
+        if pictures:
+            say("drawing the lattice preview")
+            from fabgen.io.pictures import lattice_preview
 
-        lattice_preview(stage.path("preview/lattice.png"), wing)
+            lattice_preview(stage.path("preview/lattice.png"), wing)
+        outline_mass = None
+        if catalog is not None:
+            say(f"writing {len(catalog.types)} part types")
+            from fabgen.fabrication import write_fabrication
+
+            fab = write_fabrication(stage, wing, catalog, progress=say, pictures=pictures)
+            outline_mass = fab.outline_mass_g
+            for p in catalog.types:
+                f = p.flat
+                w_mm, h_mm = f.outline.bounds[2] - f.outline.bounds[0], f.outline.bounds[3] - f.outline.bounds[1]
+                summary.append((f"part {f.part_id}", f"x{f.quantity}  {w_mm:.1f} x {h_mm:.1f} mm,"
+                                f" {len(f.outline.interiors)} cut-outs, {len(f.round_holes)} holes"))
+            util = ", ".join(f"{s.utilisation:.0%}" for s in fab.sheets)
+            summary.append(("sheets", f"{len(fab.sheets)} of {spec.machine.sheet_length_mm:g} x"
+                            f" {spec.machine.sheet_width_mm:g} mm (utilisation {util})"))
+            summary.append(("mass from outlines", f"{outline_mass:.1f} g"))
+        else:
+            summary.append(("parts", parts_note))
+        if verify:
+            say("verifying stiffness, mass and modes")
+            from fabgen.analysis import verify_wing
+            from fabgen.io.report import write_verify
+
+            verify_result = verify_wing(wing, outline_mass_g=outline_mass)
+            write_verify(stage, verify_result, pictures=pictures)
         write_manifest(stage, spec_hash=spec_hash(spec))
         files = tuple(stage.files())
-    lat = wing.lattice
-    summary = (
-        ("airfoil", wing.airfoil.name),
-        ("chord x half span", f"{spec.wing.chord_mm:g} x {wing.grid.span_mm:g} mm"),
-        ("cells (chord x span)", f"{wing.grid.n_chord} x {wing.grid.n_span} = {len(lat.cells)}"),
-        ("nodes / struts", f"{lat.n_nodes} / {lat.n_struts}"),
-    )
-    return GenerateResult(wing=wing, output_dir=output_dir, files=files, summary=summary)
+    return GenerateResult(wing=wing, output_dir=output_dir, files=files, summary=tuple(summary),
+                          verify=verify_result)

@@ -40,7 +40,8 @@ def natural_modes(model: FrameModel, n_modes: int) -> tuple[np.ndarray, np.ndarr
     nf = dofs.n_free
     k = min(n_modes, nf - 1)
     try:
-        vals, vecs = spla.eigsh(k_ff.tocsc(), k=k, M=m_ff.tocsc(), sigma=0.0, which="LM")
+        vals, vecs = spla.eigsh(k_ff.tocsc(), k=k, M=m_ff.tocsc(), sigma=0.0, which="LM",
+                                v0=np.ones(k_ff.shape[0]))  # fixed start: reproducible output
     except (RuntimeError, spla.ArpackError) as exc:
         raise UnstableStructureError(f"modal analysis failed: {exc}") from None
     if not np.all(np.isfinite(vals)) or np.any(vals < -1e-6 * max(abs(vals).max(), 1.0)):
@@ -51,4 +52,7 @@ def natural_modes(model: FrameModel, n_modes: int) -> tuple[np.ndarray, np.ndarr
     freq = np.sqrt(np.clip(vals, 0.0, None)) / (2.0 * np.pi)
     shapes = np.zeros((k, model.n_dof))
     shapes[:, dofs.free] = vecs.T
+    # a mode's sign is arbitrary: make its largest component positive (reproducible pictures)
+    big = np.argmax(np.abs(shapes), axis=1)
+    shapes *= np.sign(shapes[np.arange(k), big])[:, None]
     return freq, shapes.reshape(k, model.n_nodes, 6)

@@ -17,9 +17,11 @@ from fabgen.analysis.cases import BenchFigures, bench_cases, cantilever_supports
 from fabgen.analysis.frame import WingFrame, wing_frame
 from fabgen.analysis.modes import ModeShape, classify_modes
 
-#: struts-vs-outlines mass agreement: outlines carry node pads, fillets, caps and tabs that the
-#: strut count leaves out, so they may weigh up to this much more (or a little less: slots)
-OUTLINE_MASS_TOLERANCE = 0.25
+#: struts-vs-outlines mass agreement: every strut is cut, so the outlines may weigh at most this
+#: fraction less than the struts (fillets, slots and holes take a little); they weigh more by
+#: the caps, node pads, nose and tail pieces that the strut count leaves out (reported, not
+#: limited: that excess is not in the frame model's stiffness, only in its lumped mass)
+OUTLINE_MASS_TOLERANCE = 0.05
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -149,9 +151,8 @@ def verify_wing(wing, *, outline_mass_g: float | None = None, modes: int = 6,
     if outline_mass_g is not None:
         ratio = outline_mass_g / struts_g
         checks.append(Requirement(name="outline mass / strut mass", value=ratio,
-                                  limit=1.0 + OUTLINE_MASS_TOLERANCE, kind="max", unit="-",
-                                  passed=bool(1.0 - OUTLINE_MASS_TOLERANCE / 2 <= ratio
-                                              <= 1.0 + OUTLINE_MASS_TOLERANCE)))
+                                  limit=1.0 - OUTLINE_MASS_TOLERANCE, kind="min", unit="-",
+                                  passed=bool(ratio >= 1.0 - OUTLINE_MASS_TOLERANCE)))
     return VerifyResult(
         name=spec.name, frame=frame, bench=bench, modes=mode_list, mode_shapes=shapes,
         modal_model=modal_model, struts_g=struts_g, struts_paper_convention_g=struts_paper_g,

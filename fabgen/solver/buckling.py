@@ -51,7 +51,8 @@ def solve_buckling(model: FrameModel, case: LoadCase, n_modes: int = 4, backend:
     else:
         fac = checked_factorize(k_ff, dofs, model, backend)
         kinv = spla.LinearOperator((nf, nf), matvec=fac.solve, dtype=np.float64)
-        mu, vec = spla.eigsh(neg_g, k=k, M=k_ff, Minv=kinv, which="LA")
+        mu, vec = spla.eigsh(neg_g, k=k, M=k_ff, Minv=kinv, which="LA",
+                             v0=np.ones(k_ff.shape[0]))  # fixed start: reproducible output
         order = np.argsort(-mu)
         mu, vec = mu[order], vec[:, order]
     keep = mu > 0

@@ -75,7 +75,8 @@ def solve_modal(
         a = (k_ff + shift * m_ff).tocsr() if shift else k_ff
         fac = checked_factorize(a, dofs, model, backend)
         op = spla.LinearOperator((nf, nf), matvec=fac.solve, dtype=np.float64)
-        lam, vec = spla.eigsh(k_ff, k=k, M=m_ff, sigma=-shift, which="LM", OPinv=op)
+        lam, vec = spla.eigsh(k_ff, k=k, M=m_ff, sigma=-shift, which="LM", OPinv=op,
+                              v0=np.ones(k_ff.shape[0]))  # fixed start: reproducible output
         used = fac.backend.value
     order = np.argsort(lam)
     lam, vec = lam[order], vec[:, order]

@@ -1,0 +1,99 @@
+"""The waterjet stage of ``fabgen generate``: part DXFs, nested sheets, previews, parts.json.
+
+Pure geometry comes from :mod:`fabgen.parts`; this module only decides file names and writes
+through the DXF writer and the nester into an output stage.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from fabgen.parts.catalog import PartCatalog
+from fabgen.wing import WingGeometry
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class FabricationResult:
+    """What the waterjet stage produced."""
+
+    catalog: PartCatalog
+    sheets: tuple  # SheetLayout per sheet
+    outline_mass_g: float
+    files: tuple[str, ...]
+
+
+def outline_mass_g(catalog: PartCatalog, wing: WingGeometry) -> float:
+    """Mass of every cut part: finished area x sheet thickness x density [g]."""
+    t = wing.spec.structure.sheet_thickness_mm
+    rho = wing.spec.material.density_kg_m3 * 1e-6  # g/mm^3
+    return float(sum(p.flat.area_mm2 * p.flat.quantity for p in catalog.types) * t * rho)
+
+
+def parts_record(catalog: PartCatalog, wing: WingGeometry, sheets) -> dict:
+    """parts.json: every part type, its instances and where they sit in the wing."""
+    t = wing.spec.structure.sheet_thickness_mm
+    rho = wing.spec.material.density_kg_m3 * 1e-6
+    types = []
+    for p in catalog.types:
+        f = p.flat
+        minx, miny, maxx, maxy = f.outline.bounds
+        types.append({
+            "id": f.part_id, "kind": p.kind.name.lower(), "quantity": f.quantity,
+            "size_mm": [round(maxx - minx, 3), round(maxy - miny, 3)],
+            "area_mm2": round(f.area_mm2, 4), "mass_g": round(f.area_mm2 * t * rho, 5),
+            "cutouts": len(f.outline.interiors), "round_holes": len(f.round_holes),
+            "file": f"parts/{f.part_id}_mm.dxf",
+            "instances": [{"index": i.index,
+                           "transform": np.round(i.frame.matrix(), 9).tolist(),
+                           "n_struts": int(len(i.struts))} for i in p.instances],
+        })
+    return {
+        "units": "mm", "sheet_thickness_mm": t,
+        "transform": "4x4 matrix from part coordinates (u, v, w) to the wing frame; w is the"
+                     " plate thickness direction, centred on the plane",
+        "types": types,
+        "strut_part": [catalog.types[k].part_id if k >= 0 else None
+                       for k in catalog.strut_part.tolist()],
+        "sheets": [{"file": f"sheets/sheet-{s.sheet_index + 1:02d}_mm.dxf",
+                    "utilisation": round(s.utilisation, 4), "backend": s.backend,
+                    "placements": [[pl.part_id, pl.instance_index, pl.rotation_deg,
+                                    round(pl.dx_mm, 4), round(pl.dy_mm, 4)]
+                                   for pl in s.placements]} for s in sheets],
+    }
+
+
+def write_fabrication(stage, wing: WingGeometry, catalog: PartCatalog, *, progress=None,
+                      pictures: bool = True) -> FabricationResult:
+    """Write parts/<id>_mm.dxf, sheets/sheet-NN_mm.dxf, their previews and parts.json."""
+    from fabgen.io.dxf import write_part_dxf, write_sheet_dxf
+    from fabgen.nest import nest_parts
+    from fabgen.review import render_dxf_png
+
+    say = progress or (lambda msg: None)
+    m = wing.spec.machine
+    kerf = m.kerf_mm / 2 if m.kerf_offset_in_dxf else 0.0
+    files = []
+    by_id = catalog.by_id()
+    for part_id, flat in by_id.items():
+        rel = f"parts/{part_id}_mm.dxf"
+        write_part_dxf(stage.path(rel), flat, kerf_offset_mm=kerf)
+        files.append(rel)
+        if pictures:
+            render_dxf_png(stage.path(rel), stage.path(f"preview/parts/{part_id}.png"))
+    say(f"nesting {catalog.n_instances} parts on {m.sheet_length_mm:g} x {m.sheet_width_mm:g} mm"
+        " sheets")
+    sheets = nest_parts(list(by_id.values()), sheet_width_mm=m.sheet_length_mm,
+                        sheet_height_mm=m.sheet_width_mm, spacing_mm=m.part_spacing_mm,
+                        margin_mm=m.sheet_margin_mm)
+    for s in sheets:
+        rel = f"sheets/sheet-{s.sheet_index + 1:02d}_mm.dxf"
+        write_sheet_dxf(stage.path(rel), s, by_id, kerf_offset_mm=kerf)
+        files.append(rel)
+        if pictures:
+            render_dxf_png(stage.path(rel),
+                           stage.path(f"preview/sheets/sheet-{s.sheet_index + 1:02d}.png"))
+    stage.write_json("parts.json", parts_record(catalog, wing, sheets))
+    return FabricationResult(catalog=catalog, sheets=tuple(sheets),
+                             outline_mass_g=outline_mass_g(catalog, wing), files=tuple(files))

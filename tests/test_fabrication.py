@@ -1,0 +1,145 @@
+"""The wing's waterjet parts, read back from the written DXF files (ezdxf and GDAL)."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import shapely
+from shapely.geometry import Polygon
+
+from fabgen.io.dxf_read import assemble_parts, concave_corner_radii, read_dxf
+from fabgen.io.output import Stage
+from fabgen.fabrication import write_fabrication
+from fabgen.parts.catalog import build_catalog
+from fabgen.parts.outline import JointSizes
+from fabgen.parts.planes import Kind
+from fabgen.spec import load_spec
+from fabgen.wing import build_wing
+
+TEMPLATES = Path(__file__).resolve().parents[1] / "templates"
+
+
+@pytest.fixture(scope="module", params=["dmw-2017", "dat-naca4415"])
+def made(request, tmp_path_factory):
+    wing = build_wing(load_spec(TEMPLATES / f"{request.param}.toml"))
+    catalog = build_catalog(wing)
+    root = tmp_path_factory.mktemp(request.param)
+    fab = write_fabrication(Stage(root), wing, catalog, pictures=False)
+    return wing, catalog, fab, root
+
+
+def test_every_part_dxf_reads_back_equal(made):
+    wing, catalog, fab, root = made
+    r_min = wing.spec.machine.min_inside_radius_mm
+    for p in catalog.types:
+        path = root / "parts" / f"{p.part_id}_mm.dxf"
+        dxf = read_dxf(path)
+        assert dxf.insunits == 4 and dxf.dxfversion == "AC1015" and dxf.audit_errors == 0
+        assert all(c.closed for c in dxf.contours)
+        n_inner = len(p.flat.outline.interiors) + len(p.flat.round_holes)
+        assert len(dxf.contours) == n_inner + 1
+        (poly,) = assemble_parts(dxf)
+        source = p.flat.cut_polygon()
+        assert abs(poly.area - source.area) / source.area < 5e-4
+        assert len(poly.interiors) == n_inner
+        for c in dxf.contours:
+            if c.circle is None:
+                # polyline turns under ~5 deg (curved caps) need no fillet (the writer skips them)
+                radii = concave_corner_radii(c.xyb, angle_tol_rad=0.1)
+                assert len(radii) == 0 or radii.min() >= r_min - 1e-6, p.part_id
+
+
+def test_pyogrio_reads_the_same_parts(made):
+    from pyogrio.raw import read
+
+    wing, catalog, fab, root = made
+    for p in catalog.types[:4]:
+        meta, fids, wkb, (layers,) = read(root / "parts" / f"{p.part_id}_mm.dxf",
+                                          columns=["Layer"])
+        geoms = shapely.from_wkb(wkb)
+        rings = [Polygon(g.coords) if g.geom_type == "LineString" else g for g, l in zip(geoms, layers)
+                 if l in ("CUT_OUTER", "CUT_INNER")]
+        outer = [r for r, l in zip(rings, [l for l in layers if l in ("CUT_OUTER", "CUT_INNER")])
+                 if l == "CUT_OUTER"]
+        inner = [r for r, l in zip(rings, [l for l in layers if l in ("CUT_OUTER", "CUT_INNER")])
+                 if l == "CUT_INNER"]
+        area = outer[0].area - sum(r.area for r in inner)
+        assert abs(area - p.flat.area_mm2) / p.flat.area_mm2 < 5e-4
+
+
+def test_sheets_hold_every_instance_without_overlap(made):
+    wing, catalog, fab, root = made
+    total = sum(p.flat.quantity for p in catalog.types)
+    placed = 0
+    for s in fab.sheets:
+        dxf = read_dxf(root / "sheets" / f"sheet-{s.sheet_index + 1:02d}_mm.dxf")
+        parts = assemble_parts(dxf)
+        placed += len(parts)
+        (sheet,) = dxf.sheet_outlines
+        inner = sheet.buffer(-wing.spec.machine.sheet_margin_mm + 1e-3)
+        for i, a in enumerate(parts):
+            assert inner.contains(a)
+            for b in parts[i + 1:]:
+                assert a.distance(b) >= wing.spec.machine.part_spacing_mm - 1e-3
+    assert placed == total
+
+
+def test_decomposition_covers_every_strut_once(made):
+    wing, catalog, fab, root = made
+    assert np.all(catalog.strut_part >= 0)
+    counts = np.zeros(wing.lattice.n_struts, dtype=int)
+    for p in catalog.types:
+        for inst in p.instances:
+            counts[inst.struts] += 1
+    assert np.all(counts == 1)
+    # every strut of an instance lies in its plane and inside the cut material
+    for p in catalog.types:
+        inst = p.instances[0]
+        ends = wing.lattice.nodes[wing.lattice.struts[inst.struts]].reshape(-1, 3)
+        off = (ends - inst.frame.origin) @ inst.frame.normal
+        assert np.abs(off).max() < 1e-9
+        uv = inst.frame.to_part(ends).reshape(-1, 2, 2)
+        mid = uv.mean(axis=1)
+        assert shapely.contains_xy(p.flat.cut_polygon(), mid[:, 0], mid[:, 1]).all(), p.part_id
+
+
+def test_rib_and_stringer_slots_interlock(made):
+    """At every rib/stringer crossing the two slots are opposed, wide enough for the sheet
+    and together span the crossing pad, so the parts seat without overlapping material."""
+    wing, catalog, fab, root = made
+    j = JointSizes.from_wing(wing)
+    by_kind = {}
+    for p in catalog.types:
+        for inst in p.instances:
+            by_kind.setdefault(inst.kind, []).append((p, inst))
+    for rib_kind, str_kind in ((Kind.RIB_UPPER, Kind.STRINGER_UPPER),
+                               (Kind.RIB_LOWER, Kind.STRINGER_LOWER)):
+        for rp, rib in by_kind[rib_kind][:2]:
+            for sp, st in by_kind[str_kind]:
+                x = st.frame.origin[0]
+                y = rib.frame.origin[1]
+                rib_poly = rp.flat.cut_polygon()
+                str_poly = sp.flat.cut_polygon()
+                # material of each part along the crossing line (a vertical line in both planes)
+                line_r = shapely.LineString([(x, -1e3), (x, 1e3)])
+                line_s = shapely.LineString([(y, -1e3), (y, 1e3)])
+                zr = rib_poly.intersection(line_r)
+                zs = str_poly.intersection(line_s)
+                assert not zr.is_empty and not zs.is_empty
+                # no overlap of material along the crossing line
+                assert zr.intersection(zs).length < 1e-6, (rp.part_id, sp.part_id)
+                # together the two parts fill the crossing pad's height up to the slot gap
+                gap = zs.union(zr).bounds
+                covered = zr.length + zs.length
+                assert covered >= (gap[3] - gap[1]) - j.slot_gap - 2.0 * j.radius - 1e-6
+        assert j.slot_width == pytest.approx(wing.spec.structure.sheet_thickness_mm
+                                             + wing.spec.machine.slot_clearance_mm)
+
+
+def test_outline_mass_exceeds_strut_mass(made):
+    wing, catalog, fab, root = made
+    lat = wing.lattice
+    s = wing.spec.structure
+    struts_g = lat.strut_lengths().sum() * s.strut_width_mm * s.sheet_thickness_mm \
+        * wing.spec.material.density_kg_m3 * 1e-6
+    assert fab.outline_mass_g >= 0.95 * struts_g
