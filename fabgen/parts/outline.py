@@ -97,18 +97,22 @@ def _unmirror(geom, z_mid: float, sign: int):
     return affinity.affine_transform(geom, [1, 0, 0, sign, 0, z_mid])
 
 
+def _half_setup(inst: PartInstance, wing: WingGeometry):
+    """Sizes, grid, mirror sign, z_mid and the struts (s, 2, 2) in the upper-half working frame
+    v' = sign (v - z_mid): lower halves are built as upper halves, the sheet face at v' = t/2."""
+    sign = 1 if inst.kind.is_upper else -1
+    z_mid = wing.grid.z_mid_mm
+    seg = _segments(inst, wing)
+    seg = np.stack([seg[..., 0], sign * (seg[..., 1] - z_mid)], axis=-1)
+    return JointSizes.from_wing(wing), wing.grid, sign, z_mid, seg
+
+
 def rib_outline(inst: PartInstance, wing: WingGeometry, part: str) -> Outline:
     """A rib half: struts, surface cap, nose, tail with skin detent, pads, slots, bearing."""
-    j = JointSizes.from_wing(wing)
-    grid = wing.grid
-    sign = 1 if inst.kind.is_upper else -1
-    z_mid = grid.z_mid_mm
+    j, grid, sign, z_mid, seg = _half_setup(inst, wing)
     w, t = j.strut, j.sheet
-    # work as an upper half: v' = sign (z - z_mid), the sheet face at v' = t/2
     section = _mirror(_surface_section(wing), z_mid, sign)
     half = section.intersection(box(-1e4, t / 2, 1e4, 1e4))
-    seg2 = _segments(inst, wing)
-    seg = np.stack([seg2[..., 0], sign * (seg2[..., 1] - z_mid)], axis=-1)
     frame = [_buffer_struts(seg, w), _band(section, w).intersection(half)]
     # nose and tail: the section ahead of the first strut and behind the last one, framed
     ends = seg.reshape(-1, 2)
@@ -168,13 +172,8 @@ def rib_outline(inst: PartInstance, wing: WingGeometry, part: str) -> Outline:
 
 def stringer_outline(inst: PartInstance, wing: WingGeometry, part: str) -> Outline:
     """A stringer half: struts, a cap between the first and last rib, pads and slots."""
-    j = JointSizes.from_wing(wing)
-    grid = wing.grid
-    sign = 1 if inst.kind.is_upper else -1
-    z_mid = grid.z_mid_mm
+    j, grid, sign, z_mid, seg = _half_setup(inst, wing)
     w, t = j.strut, j.sheet
-    seg2 = _segments(inst, wing)
-    seg = np.stack([seg2[..., 0], sign * (seg2[..., 1] - z_mid)], axis=-1)
     ends = seg.reshape(-1, 2)
     tops = np.unique(np.round(ends[ends[:, 1] > 1e-6], 9), axis=0)
     feet = np.unique(np.round(ends[np.abs(ends[:, 1]) < 1e-6, 0], 9))
