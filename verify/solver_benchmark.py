@@ -34,14 +34,10 @@ MODAL_MAX_N = 20
 
 def cuboct_block(n: int, pitch: float = PITCH) -> tuple[np.ndarray, np.ndarray]:
     """nodes (k, 3) [m] sorted lexicographically, elements (12 n³, 2) int64 (smaller node first)."""
-    ii, jj, kk = np.meshgrid(np.arange(n), np.arange(n), np.arange(n), indexing="ij")
-    centres = np.stack([ii, jj, kk], axis=-1).reshape(-1, 1, 3) * 2 + 1  # doubled integer coordinates
-    faces = np.array([[-1, 0, 0], [1, 0, 0], [0, -1, 0], [0, 1, 0], [0, 0, -1], [0, 0, 1]])
-    pairs = np.array([(a, b) for a in range(6) for b in range(a + 1, 6) if a // 2 != b // 2])
-    pts = (centres + faces[None]).reshape(-1, 3)
-    uniq, inv = np.unique(pts, axis=0, return_inverse=True)
-    el = np.sort(inv.reshape(-1, 6)[:, pairs].reshape(-1, 2), axis=1)
-    return uniq * (pitch / 2.0), el
+    from fabgen.lattice import build_block
+
+    lattice = build_block(n, pitch_mm=pitch)  # unit-agnostic: pitch in metres gives metres
+    return np.array(lattice.nodes), np.array(lattice.struts)
 
 
 def cantilever(n: int):

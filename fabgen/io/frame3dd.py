@@ -144,6 +144,17 @@ def read_3dd(path: str | Path, *, frame3dd_precision: bool = False) -> Frame3DDI
     return parse_3dd(text, source=str(path), frame3dd_precision=frame3dd_precision)
 
 
+
+def _element_loads(tk, what: str, name: str, max_count: int, n_el: int, width: int):
+    """A count, then that many rows of an element number and ``width`` numbers."""
+    count = tk.integer(f"number of {name}s in {what}", 0, max_count)
+    elements = np.zeros(count, dtype=np.int64)
+    values = np.zeros((count, width))
+    for i in range(count):
+        elements[i], _line = tk.index(f"element number of {name} in {what}", n_el)
+        values[i] = [tk.real(f"{name} data in {what}") for _ in range(width)]
+    return elements, values
+
 def parse_3dd(text: str, *, source: str = "<string>", frame3dd_precision: bool = False) -> Frame3DDInput:
     """Parse the text of a ``.3dd`` file (see :func:`read_3dd`)."""
     p32 = frame3dd_precision
@@ -195,30 +206,11 @@ def parse_3dd(text: str, *, source: str = "<string>", frame3dd_precision: bool =
         for _ in range(nf):
             j, _l = tk.index(f"loaded node number in {what}", n_nodes)
             nodal[j] += [tk.real(f"nodal load in {what}") for _ in range(6)]
-        nu = tk.integer(f"number of uniform loads in {what}", 0, n_el)
-        u_el = np.zeros(nu, dtype=np.int64)
-        u_val = np.zeros((nu, 3))
-        for i in range(nu):
-            u_el[i], _l = tk.index(f"element number of uniform load in {what}", n_el)
-            u_val[i] = [tk.real(f"uniform load in {what}") for _ in range(3)]
-        nw = tk.integer(f"number of trapezoidal loads in {what}", 0, 10 * n_el)
-        w_el = np.zeros(nw, dtype=np.int64)
-        w_val = np.zeros((nw, 3, 4))
-        for i in range(nw):
-            w_el[i], _l = tk.index(f"element number of trapezoidal load in {what}", n_el)
-            w_val[i] = np.array([tk.real(f"trapezoidal load data in {what}") for _ in range(12)]).reshape(3, 4)
-        npl = tk.integer(f"number of internal point loads in {what}", 0, 10 * n_el)
-        p_el = np.zeros(npl, dtype=np.int64)
-        p_val = np.zeros((npl, 4))
-        for i in range(npl):
-            p_el[i], _l = tk.index(f"element number of point load in {what}", n_el)
-            p_val[i] = [tk.real(f"point load data in {what}") for _ in range(4)]
-        nt = tk.integer(f"number of temperature loads in {what}", 0, n_el)
-        t_el = np.zeros(nt, dtype=np.int64)
-        t_val = np.zeros((nt, 7))
-        for i in range(nt):
-            t_el[i], _l = tk.index(f"element number of temperature load in {what}", n_el)
-            t_val[i] = [tk.real(f"temperature load data in {what}") for _ in range(7)]
+        u_el, u_val = _element_loads(tk, what, "uniform load", n_el, n_el, 3)
+        w_el, w_val = _element_loads(tk, what, "trapezoidal load", 10 * n_el, n_el, 12)
+        w_val = w_val.reshape(-1, 3, 4)
+        p_el, p_val = _element_loads(tk, what, "point load", 10 * n_el, n_el, 4)
+        t_el, t_val = _element_loads(tk, what, "temperature load", n_el, n_el, 7)
         nd = tk.integer(f"number of prescribed displacements in {what}", 0, n_nodes)
         presc = np.zeros((n_nodes, 6))
         for _ in range(nd):

@@ -29,16 +29,10 @@ def straight_beam(n_el: int = 10, length: float = 2.0, *, shear: bool = False, a
 
 def cuboct_block(n: int, pitch: float = 0.0362):
     """Cuboct n×n×n: nodes (k, 3), elements (m, 2) — each voxel an octahedron on its face centres."""
-    ii, jj, kk = np.meshgrid(np.arange(n), np.arange(n), np.arange(n), indexing="ij")
-    vox = np.stack([ii, jj, kk], axis=-1).reshape(-1, 1, 3) * 2 + 1  # doubled voxel centres
-    faces = np.array([[-1, 0, 0], [1, 0, 0], [0, -1, 0], [0, 1, 0], [0, 0, -1], [0, 0, 1]])
-    pairs = np.array([(a, b) for a in range(6) for b in range(a + 1, 6) if a // 2 != b // 2])
-    pts = (vox + faces[None]).reshape(-1, 3)
-    uniq, inv = np.unique(pts, axis=0, return_inverse=True)
-    inv = inv.reshape(-1, 6)
-    el = inv[:, pairs].reshape(-1, 2)
-    el = np.sort(el, axis=1)
-    return uniq * (pitch / 2.0), el
+    from fabgen.lattice import build_block
+
+    lattice = build_block(n, pitch_mm=pitch)  # unit-agnostic: pitch in metres gives metres
+    return np.array(lattice.nodes), np.array(lattice.struts)
 
 
 @pytest.fixture(scope="session")
