@@ -26,9 +26,9 @@ class FabricationResult:
 
 def outline_mass_g(catalog: PartCatalog, wing: WingGeometry) -> float:
     """Mass of every cut part: finished area x sheet thickness x density [g]."""
-    t = wing.spec.structure.sheet_thickness_mm
-    rho = wing.spec.material.density_kg_m3 * 1e-6  # g/mm^3
-    return float(sum(p.flat.area_mm2 * p.flat.quantity for p in catalog.types) * t * rho)
+    st = wing.spec.structure
+    return float(sum(catalog.mass_by_family_g(st.sheet_thickness_mm,
+                                              wing.spec.material.density_kg_m3).values()))
 
 
 def parts_record(catalog: PartCatalog, wing: WingGeometry, sheets) -> dict:

@@ -52,6 +52,16 @@ def lattice_record(wing: WingGeometry) -> dict:
     }
 
 
+def parts_catalog(wing) -> tuple[object | None, str]:
+    """The wing's part catalog, or None and the reason no flat parts are made."""
+    if wing.grid.n_layers != 1:
+        return None, ("not made: flat parts need lattice.layers = 1 (this spec has "
+                      f"{wing.grid.n_layers})")
+    from fabgen.parts.catalog import build_catalog
+
+    return build_catalog(wing), ""
+
+
 def generate(spec: WingSpecFile, output_dir: str | Path, *, progress=None, verify: bool = True,
              pictures: bool = True) -> GenerateResult:
     """Run every stage for ``spec`` and write the results atomically into ``output_dir``.
@@ -63,15 +73,8 @@ def generate(spec: WingSpecFile, output_dir: str | Path, *, progress=None, verif
     output_dir = Path(output_dir)
     say("building the lattice")
     wing = build_wing(spec)
-    catalog, parts_note = None, ""
     say("outlining the parts")
-    from fabgen.errors import GeometryError
-    from fabgen.parts.catalog import build_catalog
-
-    if wing.grid.n_layers == 1:
-        catalog = build_catalog(wing)
-    else:
-        parts_note = f"not made: flat parts need lattice.layers = 1 (this spec has {wing.grid.n_layers})"
+    catalog, parts_note = parts_catalog(wing)
     summary = [
         ("airfoil", wing.airfoil.name),
         ("chord x half span", f"{spec.wing.chord_mm:g} x {wing.grid.span_mm:g} mm"),
@@ -111,7 +114,7 @@ def generate(spec: WingSpecFile, output_dir: str | Path, *, progress=None, verif
             from fabgen.analysis import verify_wing
             from fabgen.io.report import write_verify
 
-            verify_result = verify_wing(wing, outline_mass_g=outline_mass)
+            verify_result = verify_wing(wing, catalog=catalog)
             write_verify(stage, verify_result, pictures=pictures)
         write_manifest(stage, spec_hash=spec_hash(spec))
         files = tuple(stage.files())

@@ -189,7 +189,7 @@ class TorqueTubeSpec:
 class RequirementsSpec:
     """Pass/fail limits for ``fabgen verify`` (None = not checked) and the actuator."""
 
-    max_mass_g: float | None = _field(None, gt=0, unit="g", doc="lattice mass limit")
+    max_mass_g: float | None = _field(None, gt=0, unit="g", doc="lattice mass limit: the cut parts (struts, caps and joints), or struts + caps where no parts are made")
     min_flexural_modulus_pa: float | None = _field(None, gt=0, unit="Pa",
                                                    doc="three-point-bend E_f lower limit")
     max_torsional_stiffness_nm_per_rad: float | None = _field(

@@ -144,3 +144,27 @@ def test_twisting_wing_section_has_no_bending_share():
     shape[:, 2] = theta * (nodes[:, 0] - 0.06)
     (m,) = classify_modes(nodes, np.array([1.0]), shape[None], axis_xz=(0.06, 0.0))
     assert m.label == "1st torsion" and m.shares["bending"] < 1e-9
+
+
+def test_wing_frame_caps_and_lumped_joint_mass_add_up():
+    from fabgen.analysis.frame import ElementKind, wing_frame
+    from fabgen.lattice import Family
+    from fabgen.spec import load_spec
+    from fabgen.wing import build_wing
+
+    wing = build_wing(load_spec("templates/dmw-2017.toml"))
+    bare = wing_frame(wing, caps=False)
+    framed = wing_frame(wing)
+    n_caps = int((framed.kind == ElementKind.SURFACE_CAP).sum())
+    assert n_caps > 0 and framed.model.n_elements == bare.model.n_elements + n_caps
+    caps = framed.kind == ElementKind.SURFACE_CAP
+    m = framed.model
+    length = np.linalg.norm(m.nodes[m.elements[caps, 1]] - m.nodes[m.elements[caps, 0]], axis=1)
+    assert framed.cap_mass_kg == pytest.approx((length * m.area[caps] * m.density[caps]).sum())
+    # cut-part masses beyond struts + caps are lumped on the nodes, and nothing is lost
+    cut = {Family.RIB: 130.0, Family.STRINGER: 70.0, Family.SPAR: 50.0}
+    lumped = wing_frame(wing, part_mass_g=cut)
+    extra = lumped.model.node_mass.sum() - framed.model.node_mass.sum()
+    assert extra == pytest.approx(lumped.joint_mass_kg)
+    lattice_kg = lumped.strut_mass_kg + lumped.cap_mass_kg + lumped.joint_mass_kg
+    assert lattice_kg == pytest.approx(sum(cut.values()) * 1e-3)

@@ -94,3 +94,24 @@ def test_arrays_are_read_only():
     lat = build_block(1)
     with pytest.raises(ValueError):
         lat.nodes[0, 0] = 1.0
+
+
+def test_surface_caps_join_neighbouring_surface_nodes_of_each_part():
+    from fabgen.lattice.caps import cap_lengths_mm, surface_caps
+
+    nx, ny = 3, 4
+    lat = build_block(nx, ny, 1, pitch_mm=10.0)
+    caps, fam = surface_caps(lat)
+    rib, stringer = caps[fam == Family.RIB], caps[fam == Family.STRINGER]
+    assert len(rib) == 2 * ny * (nx - 1) and len(stringer) == 2 * nx * (ny - 1)
+    assert np.allclose(cap_lengths_mm(lat, caps), 10.0)
+    g = lat.node_grid
+    assert np.all(g[rib[:, 0], 1] == g[rib[:, 1], 1])  # a rib cap stays in its rib plane
+    assert np.all(g[stringer[:, 0], 0] == g[stringer[:, 1], 0])
+    assert np.all(np.isin(g[caps.ravel(), 2], (0, GRID)))  # on the surface only
+    # a column without stringer struts (the torque-tube column) has no stringer cap
+    gone = (lat.strut_family == Family.STRINGER) & (lat.strut_cell[:, None] == np.flatnonzero(
+        lat.cells[:, 0] == 1)[None, :]).any(axis=1)
+    caps2, fam2 = surface_caps(lat.keep_struts(~gone))
+    assert (fam2 == Family.STRINGER).sum() == 2 * (nx - 1) * (ny - 1)
+    assert (fam2 == Family.RIB).sum() == len(rib)

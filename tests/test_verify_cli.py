@@ -38,13 +38,20 @@ def verified(tmp_path_factory):
 def test_verify_passes_and_writes_its_files(verified, capsys):
     rc, out, data = verified
     assert rc == 0
-    for name in ("verify.json", "verify.md", "wing.3dd", "wing-bend.3dd", "preview/verify-bending.png",
+    for name in ("verify.json", "verify.md", "wing.3dd", "wing-torsion.3dd", "wing-bend.3dd",
+                 "preview/verify-bending.png",
                  "preview/verify-mode-1.png"):
         assert (out / name).is_file(), name
     assert json.loads((out / "verify.json").read_text()) == data
-    for key in ("struts_g", "outlines_g"):
-        assert key in data["mass"]
-    assert data["mass"]["outlines_g"] is None
+    mass = data["mass"]
+    for key in ("struts_g", "caps_g", "outlines_g", "joints_g", "lattice_g"):
+        assert key in mass
+    # verify cuts the parts too: the outlines hold every strut and cap, and their breakdown adds up
+    assert mass["outlines_g"] >= (1 - mass["outline_tolerance"]) * (mass["struts_g"] + mass["caps_g"])
+    assert mass["outlines_g"] == pytest.approx(sum(mass["outlines_by_part_g"].values()), rel=1e-5)
+    assert mass["joints_g"] == pytest.approx(
+        mass["outlines_g"] - mass["struts_g"] - mass["caps_g"], abs=1e-3)
+    assert mass["lattice_g"] == mass["outlines_g"]
     for key in ("flexural_modulus_pa", "force_n", "deflection_m"):
         assert data["bending"][key] is not None
     assert data["torsion"]["spring_constant_nm_per_rad"] > 0
@@ -75,21 +82,26 @@ def test_wing_3dd_read_back_gives_the_same_results(verified):
     from fabgen.spec import load_spec
     from fabgen.wing import build_wing
 
+    from fabgen.pipeline import parts_catalog
+
     _, out, data = verified
-    result = verify_wing(build_wing(load_spec(TEMPLATE)))
-    model, cases, modal, *_ = read_3dd(out / "wing.3dd")
-    assert modal.n_modes == 6
-    solved = solve_static(model, cases)
+    wing = build_wing(load_spec(TEMPLATE))
+    result = verify_wing(wing, catalog=parts_catalog(wing)[0])
     by = {c.name: c for c in result.bench.cases}
-    for res, name in zip(solved, ("torsion", "drive", "axial")):
-        ref = by[name].displacements
-        assert np.allclose(res.displacements, ref, rtol=1e-9, atol=1e-12 * np.abs(ref).max())
+
+    def same(file, names):
+        model, cases, modal, *_ = read_3dd(out / file)
+        for res, name in zip(solve_static(model, cases), names, strict=True):
+            ref = by[name].displacements
+            assert np.allclose(res.displacements, ref, rtol=1e-9, atol=1e-12 * np.abs(ref).max())
+        return model, modal
+
+    model, modal = same("wing.3dd", ("drive", "axial"))
+    assert modal.n_modes == 6
     freqs, _ = natural_modes(model, modal.n_modes)
     assert np.allclose(freqs, [m["frequency_hz"] for m in data["modes"]], rtol=1e-5)
-    bmodel, bcases, *_ = read_3dd(out / "wing-bend.3dd")
-    (rb,) = solve_static(bmodel, bcases)
-    assert np.allclose(rb.displacements, by["bending"].displacements, rtol=1e-9,
-                       atol=1e-12 * np.abs(by["bending"].displacements).max())
+    same("wing-torsion.3dd", ("torsion",))
+    same("wing-bend.3dd", ("bending",))
 
 
 def test_fabgen_solve_reads_wing_3dd(verified, tmp_path, capsys):

@@ -1,6 +1,6 @@
 """Wing load cases on the wing's own lattice: frame model, bench figures, modes, requirements.
 
-``verify_wing(wing, *, outline_mass_g=None, modes=6) -> VerifyResult`` is the entry point;
+``verify_wing(wing, *, catalog=None, modes=6) -> VerifyResult`` is the entry point;
 :mod:`fabgen.io.report` writes its files.
 """
 

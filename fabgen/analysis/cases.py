@@ -5,9 +5,11 @@ known answer (tests/test_analysis.py):
 
 * three-point bend: ``E_f = L^3 F / (4 w h^3 d)`` (paper, "Bench testing");
 * torsion: ``tau = F b / theta`` with ``theta = arctan(d / b)`` (the paper's bench definition: d is
-  the trailing edge's deflection, so it includes the wing's bending under the same force);
-* drive stiffness: a pure torque about the tube axis at the tip over the tip's twist — what the
-  actuator works against;
+  the trailing edge's deflection, so it includes the wing's bending under the same force); the
+  root is clamped, the torque tube's root too (the servo holds it), so the tube twists in
+  parallel with the lattice through the tip cap;
+* drive stiffness: a pure torque about the tube axis at the tip over the tip's twist, the tube
+  free to turn at the root — what the actuator works against when it drives the tube;
 * axial stiffness: force over the mean axial displacement of the loaded face.
 """
 
@@ -72,13 +74,14 @@ def bend_supports(frame: WingFrame) -> np.ndarray:
     return sup
 
 
-def cantilever_supports(frame: WingFrame) -> np.ndarray:
-    """Root face clamped (all six DOFs); the tube's root node held in a bearing that lets it
-    turn about its axis (the actuator not holding it)."""
+def cantilever_supports(frame: WingFrame, *, hold_tube: bool = True) -> np.ndarray:
+    """Root face clamped (all six DOFs). The tube's root node is clamped too when ``hold_tube``
+    (the wing mounted, the servo holding its position), else held in a bearing that lets it turn
+    about its axis (what the actuator works against when it drives the tube)."""
     sup = np.zeros((frame.model.n_nodes, 6), bool)
     sup[frame.root_nodes] = True
     if frame.has_tube:
-        sup[frame.tube_nodes[0]] = (True, True, True, True, False, True)
+        sup[frame.tube_nodes[0]] = (True, True, True, True, hold_tube, True)
     return sup
 
 
@@ -117,6 +120,7 @@ def bench_cases(frame: WingFrame, backend: str = "auto") -> tuple[list[StaticCas
     bend_model = frame.model.replace(supports=bend_supports(frame))
     bend = LoadCase(nodal=_nodal(n, frame.centre_nodes, 2, -BEND_FORCE_N), name="three-point bend")
     cant = frame.model.replace(supports=cantilever_supports(frame))
+    driven = frame.model.replace(supports=cantilever_supports(frame, hold_tube=False))
     te = np.array([frame.te_node])
     torsion = LoadCase(nodal=_nodal(n, te, 2, TORSION_FORCE_N), name="torsion (trailing-edge force)")
     if frame.has_tube:
@@ -135,7 +139,8 @@ def bench_cases(frame: WingFrame, backend: str = "auto") -> tuple[list[StaticCas
         drive_nodes = np.array([le, te_])
     axial = LoadCase(nodal=_nodal(n, frame.tip_nodes, 1, AXIAL_FORCE_N), name="axial (wing)")
     (r_bend,) = solve_static(bend_model, [bend], backend=backend)
-    r_tor, r_drive, r_ax = solve_static(cant, [torsion, drive, axial], backend=backend)
+    (r_tor,) = solve_static(cant, [torsion], backend=backend)
+    r_drive, r_ax = solve_static(driven, [drive, axial], backend=backend)
     lat = frame.lattice_only()
     lat = lat.replace(supports=np.isin(np.arange(lat.n_nodes), frame.root_nodes)[:, None].repeat(6, 1))
     nl = lat.n_nodes
@@ -146,9 +151,9 @@ def bench_cases(frame: WingFrame, backend: str = "auto") -> tuple[list[StaticCas
                    loaded_nodes=frame.centre_nodes),
         StaticCase(name="torsion", model=cant, load=torsion, displacements=r_tor.displacements,
                    loaded_nodes=te),
-        StaticCase(name="drive", model=cant, load=drive, displacements=r_drive.displacements,
+        StaticCase(name="drive", model=driven, load=drive, displacements=r_drive.displacements,
                    loaded_nodes=drive_nodes),
-        StaticCase(name="axial", model=cant, load=axial, displacements=r_ax.displacements,
+        StaticCase(name="axial", model=driven, load=axial, displacements=r_ax.displacements,
                    loaded_nodes=frame.tip_nodes),
         StaticCase(name="axial-lattice", model=lat, load=lat_case, displacements=r_lat.displacements,
                    loaded_nodes=frame.tip_nodes),

@@ -7,6 +7,10 @@ geometry layer is in mm; everything here is SI (m, N, Pa, kg).
   normal to it. The roll angle turns each strut's local z onto its part plane's normal, so
   ``inertia_y = w t^3 / 12`` is the out-of-plane bending inertia and ``inertia_z = t w^3 / 12`` the
   in-plane one; J by the rectangular-section series formula; shear areas 5/6 A.
+* Surface caps (``caps=True``, the default): the cap strip every rib and stringer part is cut with
+  along the skin, as beams of the strut section between the part's consecutive surface nodes
+  (:func:`fabgen.lattice.caps.surface_caps`), rolled into the part's plane like its struts.
+  The paper's model has struts only (``caps=False``).
 * Nodes: the spec's rigid node radius on every lattice node (the solver's rigid end zones).
 * Torque tube (when enabled): beam elements along its axis (x = tube_axis_x, z = z_mid) with nodes
   at the root (y = 0) and at each rib station. At each rib except the tip a *bearing*: four pin-like
@@ -14,7 +18,8 @@ geometry layer is in mm; everything here is SI (m, N, Pa, kg).
   bearing forces) with negligible bending and torsion stiffness, so the tube turns freely about its
   axis and slides along it. At the tip rib the cap plate joins the tube rigidly: the four spokes
   there have the tube's full section.
-* Lumped masses (modal only): the skin (``lumped_mass.skin_g``, or the skin area x thickness x
+* Lumped masses (modal only): the cut parts' material beyond struts and caps (``part_mass_g``)
+  on the nodes of each part family; the skin (``lumped_mass.skin_g``, or the skin area x thickness x
   density when None) and ``lumped_mass.hardware_g`` spread evenly over the surface nodes (the
   lattice's top and bottom nodes).
 """
@@ -28,6 +33,7 @@ import numpy as np
 
 from fabgen.analysis._solver import FrameModel
 from fabgen.errors import GeometryError
+from fabgen.lattice.caps import cap_lengths_mm, lookup_nodes, surface_caps
 from fabgen.lattice.cells import GRID, Family
 
 MM = 1e-3
@@ -40,6 +46,7 @@ class ElementKind(enum.IntEnum):
     TUBE = 1
     BEARING_SPOKE = 2
     CAP_SPOKE = 3
+    SURFACE_CAP = 4
 
 
 def rectangle_section(width: float, thickness: float) -> dict[str, float]:
@@ -92,7 +99,8 @@ class WingFrame:
     """The wing as a frame model (SI) with the node sets the load cases need.
 
     model : FrameModel, no supports (each load case sets its own)
-    kind : (m,) int8 :class:`ElementKind` per element; lattice struts first, in the lattice's order
+    kind : (m,) int8 :class:`ElementKind` per element; lattice struts first, in the lattice's order,
+        then the surface caps, then the tube and its spokes
     n_lattice_nodes : lattice nodes are 0..n-1 in the lattice's order; tube nodes follow
     tube_nodes : (k,) node indices along the tube, root first (empty without a tube)
     root_nodes, tip_nodes : lattice nodes on the root (y = 0) and tip (y = span) faces
@@ -101,7 +109,8 @@ class WingFrame:
     tip_section_nodes : the tip rib's lattice nodes (section twist fit)
     surface_nodes : lattice top/bottom nodes (lumped masses)
     axis_x_m, axis_z_m : torque-tube axis [m]; span_m, width_m, height_m : lattice extents [m]
-    strut_mass_kg, tube_mass_kg, skin_mass_kg, hardware_mass_kg : masses [kg]
+    strut_mass_kg, cap_mass_kg, joint_mass_kg, tube_mass_kg, skin_mass_kg, hardware_mass_kg :
+        masses [kg]; joint_mass_kg is the cut parts' material beyond struts and caps (lumped)
     """
 
     model: FrameModel
@@ -121,6 +130,8 @@ class WingFrame:
     height_m: float
     tube_length_m: float
     strut_mass_kg: float
+    cap_mass_kg: float
+    joint_mass_kg: float
     tube_mass_kg: float
     skin_mass_kg: float
     hardware_mass_kg: float
@@ -130,9 +141,9 @@ class WingFrame:
         return self.tube_nodes.size > 0
 
     def lattice_only(self) -> FrameModel:
-        """The lattice's struts alone (nodes 0..n_lattice_nodes-1), no tube and no lumped mass."""
+        """The lattice's struts and caps (nodes 0..n_lattice_nodes-1), no tube, no lumped mass."""
         m = self.model
-        keep = self.kind == ElementKind.STRUT
+        keep = np.isin(self.kind, (ElementKind.STRUT, ElementKind.SURFACE_CAP))
         n = self.n_lattice_nodes
         per_el = {k: getattr(m, k)[keep] for k in (
             "area", "torsion_j", "inertia_y", "inertia_z", "youngs_modulus", "shear_modulus",
@@ -160,28 +171,31 @@ def skin_mass_kg(wing) -> float:
     return area_mm2 * MM**2 * spec.skin.thickness_mm * MM * spec.skin.density_kg_m3
 
 
-def _lookup(node_grid: np.ndarray, want: np.ndarray) -> np.ndarray:
-    """Indices of the nodes at quarter-unit grid positions ``want`` (k, 3); -1 where absent."""
-    base = int(max(node_grid.max(), want.max())) + 3
-    key = lambda g: ((g[:, 0].astype(np.int64) + 1) * base + g[:, 1] + 1) * base + g[:, 2] + 1
-    k = key(node_grid)
-    order = np.argsort(k)
-    kw = key(want)
-    pos = np.clip(np.searchsorted(k[order], kw), 0, len(k) - 1)
-    found = k[order][pos] == kw
-    return np.where(found, order[pos], -1)
+def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
+               part_mass_g: dict | None = None) -> WingFrame:
+    """Build the frame model of a :class:`fabgen.wing.WingGeometry` (see the module docstring).
 
-
-def wing_frame(wing, *, shear_deformation: bool = False) -> WingFrame:
-    """Build the frame model of a :class:`fabgen.wing.WingGeometry` (see the module docstring)."""
+    part_mass_g : mass of the cut parts per :class:`Family` [g] (``PartCatalog.mass_by_family_g``);
+        what they weigh beyond their struts and caps (pads, nose, tail, bearings) is lumped evenly
+        on that family's nodes. None: the frame's mass is its struts and caps only.
+    """
     spec, lat, grid = wing.spec, wing.lattice, wing.grid
     st, mat = spec.structure, spec.material
     nodes = lat.nodes * MM
     n_lat = len(nodes)
     struts = lat.struts
     sec = rectangle_section(st.strut_width_mm * MM, st.sheet_thickness_mm * MM)
-    normals = np.zeros((len(struts), 3))
     fam = lat.strut_family
+    kind = [np.full(len(struts), ElementKind.STRUT, np.int8)]
+    cap_mass = 0.0
+    if caps:
+        cap_pairs, cap_family = surface_caps(lat)
+        struts = np.concatenate([struts, cap_pairs])
+        fam = np.concatenate([fam, cap_family])
+        kind.append(np.full(len(cap_pairs), ElementKind.SURFACE_CAP, np.int8))
+        cap_mass = float(cap_lengths_mm(lat, cap_pairs).sum() * st.strut_width_mm
+                         * st.sheet_thickness_mm * 1e-9 * mat.density_kg_m3)
+    normals = np.zeros((len(struts), 3))
     for f, axis in ((Family.STRINGER, 0), (Family.RIB, 1), (Family.SPAR, 2)):
         normals[fam == f, axis] = 1.0
     other = fam == Family.NONE
@@ -194,7 +208,6 @@ def wing_frame(wing, *, shear_deformation: bool = False) -> WingFrame:
             "youngs_modulus": np.full(s, mat.youngs_modulus_pa),
             "shear_modulus": np.full(s, mat.g_pa), "density": np.full(s, mat.density_kg_m3),
             "roll_rad": roll}
-    kind = [np.full(s, ElementKind.STRUT, np.int8)]
     elements = [struts]
     radius = [np.full(n_lat, st.node_radius_mm * MM)]
     all_nodes = [nodes]
@@ -235,10 +248,10 @@ def wing_frame(wing, *, shear_deformation: bool = False) -> WingFrame:
         gy = GRID * j + GRID // 2
         ones = np.ones_like(j)
         diamond = np.stack([
-            _lookup(g, np.column_stack([GRID * c * ones, gy, (GRID // 2) * ones])),
-            _lookup(g, np.column_stack([(GRID * c + GRID) * ones, gy, (GRID // 2) * ones])),
-            _lookup(g, np.column_stack([(GRID * c + GRID // 2) * ones, gy, 0 * ones])),
-            _lookup(g, np.column_stack([(GRID * c + GRID // 2) * ones, gy, nz * ones])),
+            lookup_nodes(g, np.column_stack([GRID * c * ones, gy, (GRID // 2) * ones])),
+            lookup_nodes(g, np.column_stack([(GRID * c + GRID) * ones, gy, (GRID // 2) * ones])),
+            lookup_nodes(g, np.column_stack([(GRID * c + GRID // 2) * ones, gy, 0 * ones])),
+            lookup_nodes(g, np.column_stack([(GRID * c + GRID // 2) * ones, gy, nz * ones])),
         ], axis=1)  # (n_span, 4)
         if np.any(diamond < 0):
             bad = int(np.argwhere(diamond < 0)[0, 0])
@@ -273,6 +286,18 @@ def wing_frame(wing, *, shear_deformation: bool = False) -> WingFrame:
     node_mass = np.zeros(len(all_nodes))
     if surface.size:
         node_mass[surface] = (skin + hardware) / surface.size
+    joint_mass = 0.0
+    if part_mass_g:
+        n_lattice_el = len(struts)
+        lengths = np.linalg.norm(nodes[struts[:, 1]] - nodes[struts[:, 0]], axis=1)
+        for family, cut_g in part_mass_g.items():
+            own = fam[:n_lattice_el] == family
+            framed = lengths[own].sum() * sec["area"] * mat.density_kg_m3
+            extra = max(cut_g * 1e-3 - framed, 0.0)
+            on = np.unique(struts[own].ravel())
+            if on.size and extra > 0:
+                node_mass[on] += extra / on.size
+                joint_mass += extra
     model = FrameModel(nodes=all_nodes, elements=np.concatenate(elements),
                        supports=np.zeros((len(all_nodes), 6), bool),
                        node_radius=np.concatenate(radius), node_mass=node_mass,
@@ -283,5 +308,6 @@ def wing_frame(wing, *, shear_deformation: bool = False) -> WingFrame:
         root_nodes=root, tip_nodes=tip, centre_nodes=centre, te_node=te,
         tip_section_nodes=tip_section, surface_nodes=surface, axis_x_m=axis_x, axis_z_m=axis_z,
         span_m=span, width_m=float(np.ptp(lat_nodes[:, 0])), height_m=float(np.ptp(lat_nodes[:, 2])),
-        tube_length_m=tube_length, strut_mass_kg=strut_mass, tube_mass_kg=tube_mass,
+        tube_length_m=tube_length, strut_mass_kg=strut_mass, cap_mass_kg=cap_mass, joint_mass_kg=joint_mass,
+        tube_mass_kg=tube_mass,
         skin_mass_kg=skin, hardware_mass_kg=hardware)

@@ -17,10 +17,10 @@ from fabgen.analysis.cases import BenchFigures, bench_cases, cantilever_supports
 from fabgen.analysis.frame import WingFrame, wing_frame
 from fabgen.analysis.modes import ModeShape, classify_modes
 
-#: struts-vs-outlines mass agreement: every strut is cut, so the outlines may weigh at most this
-#: fraction less than the struts (fillets, slots and holes take a little); they weigh more by
-#: the caps, node pads, nose and tail pieces that the strut count leaves out (reported, not
-#: limited: that excess is not in the frame model's stiffness, only in its lumped mass)
+#: outlines-vs-frame mass agreement: every strut and cap is cut, so the cut parts may weigh at most
+#: this fraction less than the frame's struts + caps (fillets, slots and holes take a little).
+#: They weigh more by the joint pads, nose and tail pieces and bearings, which are reported
+#: (``joints_g``) and lumped on the frame's nodes for the modes, not limited here.
 OUTLINE_MASS_TOLERANCE = 0.05
 
 
@@ -49,7 +49,9 @@ class VerifyResult:
     modal_model: object  # the FrameModel with the modal supports
     struts_g: float
     struts_paper_convention_g: float
+    caps_g: float
     outlines_g: float | None
+    outlines_by_family_g: dict | None  # Family name -> g
     tube_g: float
     skin_g: float
     hardware_g: float
@@ -58,6 +60,20 @@ class VerifyResult:
     actuator_margin: float
     requirements: tuple[Requirement, ...]
     seconds: float
+
+    @property
+    def lattice_g(self) -> float:
+        """What the lattice weighs: the cut parts, or struts + caps where no parts are made."""
+        return self.outlines_g if self.outlines_g is not None else self.struts_g + self.caps_g
+
+    @property
+    def joints_g(self) -> float | None:
+        """The cut parts' material beyond struts and caps (pads, nose, tail, bearings) [g]."""
+        return None if self.outlines_g is None else self.outlines_g - self.struts_g - self.caps_g
+
+    @property
+    def modal_total_g(self) -> float:
+        return self.lattice_g + self.tube_g + self.skin_g + self.hardware_g
 
     @property
     def passed(self) -> bool:
@@ -76,14 +92,20 @@ class VerifyResult:
             "units": "SI (m, N, Pa, kg, s); masses in g where the key says so",
             "model": {"nodes": self.frame.model.n_nodes, "elements": self.frame.model.n_elements,
                       "lattice_struts": int((self.frame.kind == 0).sum()),
+                      "surface_caps": int((self.frame.kind == 4).sum()),
                       "torque_tube": self.frame.has_tube},
             "mass": {"struts_g": r(self.struts_g),
                      "struts_paper_convention_g": r(self.struts_paper_convention_g),
+                     "caps_g": r(self.caps_g),
                      "outlines_g": r(self.outlines_g),
+                     "outlines_by_part_g": None if self.outlines_by_family_g is None else
+                     {k: r(v) for k, v in self.outlines_by_family_g.items()},
+                     "joints_g": r(self.joints_g),
                      "outline_tolerance": OUTLINE_MASS_TOLERANCE,
+                     "lattice_g": r(self.lattice_g),
                      "tube_g": r(self.tube_g), "skin_g": r(self.skin_g),
                      "hardware_g": r(self.hardware_g),
-                     "modal_total_g": r(self.struts_g + self.tube_g + self.skin_g + self.hardware_g)},
+                     "modal_total_g": r(self.modal_total_g)},
             "bending": {"flexural_modulus_pa": r(b.flexural_modulus_pa), "force_n": b.bend_force_n,
                         "deflection_m": r(b.bend_deflection_m), "span_m": r(b.span_m),
                         "width_m": r(b.width_m), "height_m": r(b.height_m)},
@@ -112,26 +134,31 @@ def _check(name: str, value: float | None, limit: float | None, kind: str, unit:
     return Requirement(name=name, value=value, limit=limit, kind=kind, unit=unit, passed=bool(ok))
 
 
-def verify_wing(wing, *, outline_mass_g: float | None = None, modes: int = 6,
-                backend: str = "auto") -> VerifyResult:
+def verify_wing(wing, *, catalog=None, modes: int = 6, backend: str = "auto") -> VerifyResult:
     """Check a :class:`fabgen.wing.WingGeometry` before cutting.
 
-    outline_mass_g : [g] mass of the cut outlines (area x sheet thickness x density) from the
-        parts stage; None reports it as not available
+    catalog : the wing's :class:`~fabgen.parts.catalog.PartCatalog` when parts are made: their
+        mass is reported, checked against the frame's struts + caps, and what they weigh beyond
+        those is lumped on the frame's nodes for the modes; None: struts and caps only
     modes : number of natural modes to compute
     Raises UnstableStructureError when a load case is a mechanism.
     """
     t0 = time.perf_counter()
     spec = wing.spec
-    frame = wing_frame(wing)
+    st, mat = spec.structure, spec.material
+    by_family = None if catalog is None else catalog.mass_by_family_g(st.sheet_thickness_mm,
+                                                                      mat.density_kg_m3)
+    frame = wing_frame(wing, part_mass_g=by_family)
     cases, bench = bench_cases(frame, backend=backend)
-    modal_model = frame.model.replace(supports=cantilever_supports(frame))
+    # the paper's "passive behaviour of the lattice": root clamped, the tube free in its bearing
+    modal_model = frame.model.replace(supports=cantilever_supports(frame, hold_tube=False))
     freqs, shapes = natural_modes(modal_model, modes)
     shapes_lat = shapes[:, :frame.n_lattice_nodes]
     mode_list = classify_modes(modal_model.nodes[:frame.n_lattice_nodes], freqs, shapes_lat,
                                axis_xz=(frame.axis_x_m, frame.axis_z_m))
-    st, mat = spec.structure, spec.material
     struts_g = frame.strut_mass_kg * 1e3
+    caps_g = frame.cap_mass_kg * 1e3
+    outlines_g = None if by_family is None else float(sum(by_family.values()))
     paper_len = spec.lattice.pitch_mm * math.sqrt(2) / 2  # the paper's l = P sqrt(2)/2 per strut
     struts_paper_g = (wing.lattice.n_struts * paper_len * st.strut_width_mm * st.sheet_thickness_mm
                       * 1e-9 * mat.density_kg_m3 * 1e3)
@@ -139,8 +166,9 @@ def verify_wing(wing, *, outline_mass_g: float | None = None, modes: int = 6,
     available = req.servo_torque_nm * req.mechanical_advantage
     needed = bench.drive_stiffness_nm_per_rad * math.radians(req.target_twist_deg)
     margin = available / needed
+    lattice_g = outlines_g if outlines_g is not None else struts_g + caps_g
     checks = [
-        _check("mass from struts", struts_g * 1e-3, None if req.max_mass_g is None
+        _check("lattice mass", lattice_g * 1e-3, None if req.max_mass_g is None
                else req.max_mass_g * 1e-3, "max", "kg"),
         _check("flexural modulus", bench.flexural_modulus_pa, req.min_flexural_modulus_pa, "min", "Pa"),
         _check("torsional spring constant", bench.spring_constant_nm_per_rad,
@@ -148,15 +176,18 @@ def verify_wing(wing, *, outline_mass_g: float | None = None, modes: int = 6,
         _check("first natural frequency", float(freqs[0]), req.min_first_frequency_hz, "min", "Hz"),
         _check("actuator margin", margin, req.min_actuator_margin, "min", "-"),
     ]
-    if outline_mass_g is not None:
-        ratio = outline_mass_g / struts_g
-        checks.append(Requirement(name="outline mass / strut mass", value=ratio,
+    if outlines_g is not None:
+        ratio = outlines_g / (struts_g + caps_g)
+        checks.append(Requirement(name="outline mass / (struts + caps)", value=ratio,
                                   limit=1.0 - OUTLINE_MASS_TOLERANCE, kind="min", unit="-",
                                   passed=bool(ratio >= 1.0 - OUTLINE_MASS_TOLERANCE)))
     return VerifyResult(
         name=spec.name, frame=frame, bench=bench, modes=mode_list, mode_shapes=shapes,
         modal_model=modal_model, struts_g=struts_g, struts_paper_convention_g=struts_paper_g,
-        outlines_g=outline_mass_g, tube_g=frame.tube_mass_kg * 1e3, skin_g=frame.skin_mass_kg * 1e3,
+        caps_g=caps_g, outlines_g=outlines_g,
+        outlines_by_family_g=None if by_family is None else
+        {f.name.lower(): g for f, g in by_family.items()},
+        tube_g=frame.tube_mass_kg * 1e3, skin_g=frame.skin_mass_kg * 1e3,
         hardware_g=frame.hardware_mass_kg * 1e3, actuator_torque_nm=available,
         required_torque_nm=needed, actuator_margin=margin, requirements=tuple(checks),
         seconds=time.perf_counter() - t0)

@@ -30,6 +30,7 @@ def run(args: argparse.Namespace) -> int:
     from fabgen.errors import SpecError
     from fabgen.io.output import dumps_json, staged_output
     from fabgen.io.report import format_table, write_verify
+    from fabgen.pipeline import parts_catalog
     from fabgen.spec import load_spec
     from fabgen.wing import build_wing
 
@@ -38,7 +39,9 @@ def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     spec = load_spec(args.spec)
     print("fabgen: building the frame model and solving", file=sys.stderr)
-    result = verify_wing(build_wing(spec), modes=args.modes)
+    wing = build_wing(spec)
+    catalog, _ = parts_catalog(wing)
+    result = verify_wing(wing, catalog=catalog, modes=args.modes)
     out = Path(args.output) if args.output else Path("out") / spec.name / "verify"
     with staged_output(out) as stage:
         files = write_verify(stage, result, pictures=not args.no_pictures)

@@ -4,9 +4,10 @@ Into a :class:`fabgen.io.output.Stage`:
 
 * ``verify.json`` — :meth:`fabgen.analysis.VerifyResult.to_json` (SI units);
 * ``verify.md`` — the table, the modes and the pictures;
-* ``wing.3dd`` — the cantilever model (root clamped, tube free to turn in its root bearing) with the
-  torsion, drive-torque and axial load cases and the modal block; ``wing-bend.3dd`` — the
-  three-point-bend model. Both are Frame3DD input files (SI) that ``fabgen solve`` re-runs;
+* ``wing.3dd`` — the cantilever (root clamped, the tube free to turn in its root bearing) with the
+  drive-torque and axial load cases and the modal block; ``wing-torsion.3dd`` — the torsion bench
+  (the tube's root clamped too); ``wing-bend.3dd`` — the three-point bend. All are Frame3DD input
+  files (SI) that ``fabgen solve`` re-runs;
 * ``preview/verify-<case>.png`` and ``preview/verify-mode-<k>.png`` — deformed shapes and mode
   shapes (exaggerated) over the undeformed lattice.
 """
@@ -33,9 +34,12 @@ def format_table(result) -> str:
         return f"{sign} {q.limit * scale:.4g}", "pass" if q.passed else "FAIL"
 
     rows = [
-        ("mass from struts", f"{result.struts_g:.4g}", "g", *limit("mass from struts", 1e3)),
-        ("mass from outlines", "n/a" if result.outlines_g is None else f"{result.outlines_g:.4g}",
-         "g", *limit("outline mass / strut mass")),
+        ("mass from struts (paper's count)", f"{result.struts_g:.4g}", "g", "-", "-"),
+        ("mass of surface caps", f"{result.caps_g:.4g}", "g", "-", "-"),
+        ("mass from outlines (cut parts)",
+         "n/a" if result.outlines_g is None else f"{result.outlines_g:.4g}", "g",
+         *_ratio_limit(req.get("outline mass / (struts + caps)"), result)),
+        ("lattice mass", f"{result.lattice_g:.4g}", "g", *limit("lattice mass", 1e3)),
         ("flexural modulus E_f", f"{b.flexural_modulus_pa / 1e6:.4g}", "MPa",
          *limit("flexural modulus", 1e-6)),
         ("torsional spring constant", f"{b.spring_constant_nm_per_rad:.4g}", "N m/rad",
@@ -54,6 +58,14 @@ def format_table(result) -> str:
     widths = [max(len(str(r[i])) for r in rows + [head]) for i in range(5)]
     line = lambda r: "  ".join(str(c).ljust(w) for c, w in zip(r, widths)).rstrip()  # noqa: E731
     return "\n".join([line(head), line(tuple("-" * w for w in widths))] + [line(r) for r in rows])
+
+
+def _ratio_limit(q, result) -> tuple[str, str]:
+    """The outline-mass agreement as a mass bound: >= (1 - tolerance) x (struts + caps)."""
+    if q is None:
+        return "-", "-"
+    return (f">= {q.limit * (result.struts_g + result.caps_g):.4g}",
+            "pass" if q.passed else "FAIL")
 
 
 def _markdown(result, pictures: list[str]) -> str:
@@ -78,25 +90,39 @@ def _markdown(result, pictures: list[str]) -> str:
         f"* three-point bend: ends held vertically, {b.bend_force_n:g} N on the central cell "
         f"boundary; E_f = L^3 F / (4 w h^3 d) with L = {b.span_m:.4g} m, w = {b.width_m:.4g} m, "
         f"h = {b.height_m:.4g} m (lattice extents), d = {b.bend_deflection_m:.4g} m.",
-        f"* torsion: root clamped, {b.torsion_force_n:g} N up at the tip trailing edge, "
+        f"* torsion: root clamped (the tube's root too: the servo holds it), "
+        f"{b.torsion_force_n:g} N up at the tip trailing edge, "
         f"b = {b.lever_m:.4g} m from the tube axis, d = {b.torsion_deflection_m:.4g} m; "
         "tau = F b / arctan(d / b).",
-        "* drive stiffness: a pure torque about the tube axis at the tip cap over the tip's twist; "
-        "the actuator check uses it (torque needed = drive stiffness x target twist).",
+        "* drive stiffness: a pure torque about the tube axis at the tip cap over the tip's twist, "
+        "the tube free to turn at the root; the actuator check uses it (torque needed = drive "
+        "stiffness x target twist).",
         "* axial: root clamped, force along the span on the tip face.",
-        f"* modes: root clamped, consistent mass of struts and tube plus {result.skin_g:.4g} g of "
-        f"skin and {result.hardware_g:.4g} g of hardware on the surface nodes.", "",
+        f"* modes: root clamped, the tube free to turn at the root (the lattice's passive "
+        "behaviour, as in the paper); consistent mass of struts, caps and tube, plus "
+        f"{_g(result.joints_g)} of joint material on each part family's nodes, "
+        f"{result.skin_g:.4g} g of skin and {result.hardware_g:.4g} g of hardware on the surface "
+        "nodes.", "",
         "## Mass", "",
         f"* struts (node-to-node lengths x section x density): {result.struts_g:.4g} g",
         f"* struts, the paper's convention (l = P sqrt(2)/2 each): "
         f"{result.struts_paper_convention_g:.4g} g",
-        f"* cut outlines: {'not available (no parts stage yet)' if result.outlines_g is None else f'{result.outlines_g:.4g} g'}",
+        f"* surface caps of the rib and stringer parts (in the frame model): {result.caps_g:.4g} g",
+        f"* cut outlines: {_g(result.outlines_g)}"
+        + ("" if result.outlines_by_family_g is None else " (" + ", ".join(
+            f"{k} {v:.4g} g" for k, v in result.outlines_by_family_g.items()) + ")"),
+        f"* joint material in the outlines beyond struts and caps (pads, nose, tail, bearings): "
+        f"{_g(result.joints_g)}",
         f"* torque tube {result.tube_g:.4g} g, skin {result.skin_g:.4g} g, "
-        f"hardware {result.hardware_g:.4g} g", "",
+        f"hardware {result.hardware_g:.4g} g; modal total {result.modal_total_g:.4g} g", "",
         "## Pictures", "",
     ]
     lines += [f"![{p}]({p})" for p in pictures]
     return "\n".join(lines) + "\n"
+
+
+def _g(value: float | None) -> str:
+    return "n/a (no parts made)" if value is None else f"{value:.4g} g"
 
 
 def _segments(model, disp: np.ndarray | None, scale: float) -> np.ndarray:
@@ -144,21 +170,25 @@ def draw_shape(path: str | Path, model, disp: np.ndarray, title: str, *,
 
 
 def write_frame3dd(stage, result) -> list[str]:
-    """wing.3dd (cantilever cases + modes) and wing-bend.3dd; returns the relative paths."""
+    """wing.3dd (root clamped, tube free to turn: drive torque, axial + modes), wing-torsion.3dd
+    (tube held at the root) and wing-bend.3dd (three-point bend); returns the relative paths."""
     from fabgen.io.frame3dd import ModalSettings, write_3dd
 
     cases = {c.name: c for c in result.bench.cases}
-    cant = [cases["torsion"].load, cases["drive"].load, cases["axial"].load]
-    write_3dd(stage.path("wing.3dd"), result.modal_model, cant,
+    write_3dd(stage.path("wing.3dd"), result.modal_model,
+              [cases["drive"].load, cases["axial"].load],
               modal=ModalSettings(n_modes=len(result.modes), lumped=False, tol=1e-9),
-              title=f"fabgen {result.name}: cantilever (torsion, drive torque, axial) + modes, SI")
+              title=f"fabgen {result.name}: cantilever, tube free at the root (drive torque, axial)"
+                    " + modes, SI")
+    write_3dd(stage.path("wing-torsion.3dd"), cases["torsion"].model, [cases["torsion"].load],
+              title=f"fabgen {result.name}: torsion bench, root and tube root clamped, SI")
     write_3dd(stage.path("wing-bend.3dd"), cases["bending"].model, [cases["bending"].load],
               title=f"fabgen {result.name}: three-point bend, SI")
-    return ["wing.3dd", "wing-bend.3dd"]
+    return ["wing.3dd", "wing-torsion.3dd", "wing-bend.3dd"]
 
 
 def write_verify(stage, result, *, pictures: bool = True) -> list[str]:
-    """Write verify.json, verify.md, wing.3dd, wing-bend.3dd and preview PNGs into ``stage``."""
+    """Write verify.json, verify.md, the .3dd models and preview PNGs into ``stage``."""
     files = write_frame3dd(stage, result)
     pics = []
     if pictures:

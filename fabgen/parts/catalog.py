@@ -17,6 +17,7 @@ from shapely import affinity
 from fabgen.errors import GeometryError
 from fabgen.parts.features import round_inside_corners
 from fabgen.parts.flat import FlatPart
+from fabgen.lattice.cells import Family
 from fabgen.parts.outline import Outline, part_outline
 from fabgen.parts.planes import Kind, PartInstance, decompose
 from fabgen.wing import WingGeometry
@@ -48,6 +49,15 @@ class PartCatalog:
     @property
     def n_instances(self) -> int:
         return sum(len(t.instances) for t in self.types)
+
+    def mass_by_family_g(self, sheet_thickness_mm: float, density_kg_m3: float) -> dict:
+        """Mass of every cut part, finished area x thickness x density, per lattice
+        :class:`~fabgen.lattice.cells.Family` (RIB, STRINGER, SPAR) [g]."""
+        out = {Family.RIB: 0.0, Family.STRINGER: 0.0, Family.SPAR: 0.0}
+        for t in self.types:
+            out[t.kind.family] += (t.flat.area_mm2 * t.flat.quantity * sheet_thickness_mm
+                                   * density_kg_m3 * 1e-6)
+        return out
 
 
 def _shape_key(outline: Outline) -> str:

@@ -41,6 +41,13 @@ class Kind(enum.Enum):
     def is_lower(self) -> bool:
         return self in (Kind.RIB_LOWER, Kind.STRINGER_LOWER)
 
+    @property
+    def family(self) -> Family:
+        """The lattice family whose plane the part lies in."""
+        return {Kind.RIB_UPPER: Family.RIB, Kind.RIB_LOWER: Family.RIB,
+                Kind.STRINGER_UPPER: Family.STRINGER, Kind.STRINGER_LOWER: Family.STRINGER,
+                Kind.SPAR_SHEET: Family.SPAR}[self]
+
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class PlaneFrame:
