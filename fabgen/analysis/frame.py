@@ -33,7 +33,8 @@ import numpy as np
 
 from fabgen.analysis._solver import FrameModel
 from fabgen.errors import GeometryError
-from fabgen.lattice.caps import cap_lengths_mm, lookup_nodes, surface_caps
+from fabgen.lattice.build import lookup_nodes
+from fabgen.lattice.caps import cap_lengths_mm, surface_caps
 from fabgen.lattice.cells import GRID, Family
 
 MM = 1e-3
@@ -62,6 +63,20 @@ def rectangle_section(width: float, thickness: float) -> dict[str, float]:
     j = a * b**3 * (1.0 / 3.0 - 0.21 * (b / a) * (1.0 - (b / a) ** 4 / 12.0))
     return {"area": area, "shear_area": 5.0 / 6.0 * area, "inertia_y": width * thickness**3 / 12.0,
             "inertia_z": thickness * width**3 / 12.0, "torsion_j": j}
+
+
+def square_strut_model(lattice, supports: np.ndarray, *, strut_mm: float, youngs_modulus_pa: float,
+                       poisson_ratio: float, density_kg_m3: float = 0.0,
+                       node_radius_mm: float = 0.0, shear_deformation: bool = False) -> FrameModel:
+    """SI frame model of a bare lattice [mm]: every strut a ``strut_mm`` square, one material,
+    the same rigid node radius everywhere (for blocks and bricks; a wing uses :func:`wing_frame`)."""
+    sec = rectangle_section(strut_mm * MM, strut_mm * MM)
+    return FrameModel(
+        nodes=lattice.nodes * MM, elements=lattice.struts, area=sec["area"],
+        shear_area_y=sec["shear_area"], shear_area_z=sec["shear_area"], torsion_j=sec["torsion_j"],
+        inertia_y=sec["inertia_y"], inertia_z=sec["inertia_z"], youngs_modulus=youngs_modulus_pa,
+        shear_modulus=youngs_modulus_pa / (2.0 * (1.0 + poisson_ratio)), density=density_kg_m3,
+        supports=supports, node_radius=node_radius_mm * MM, shear_deformation=shear_deformation)
 
 
 def tube_section(outer_diameter: float, wall: float) -> dict[str, float]:

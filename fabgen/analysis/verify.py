@@ -134,13 +134,15 @@ def _check(name: str, value: float | None, limit: float | None, kind: str, unit:
     return Requirement(name=name, value=value, limit=limit, kind=kind, unit=unit, passed=bool(ok))
 
 
-def verify_wing(wing, *, catalog=None, modes: int = 6, backend: str = "auto") -> VerifyResult:
+def verify_wing(wing, *, catalog=None, modes: int = 6, backend: str = "auto",
+                caps: bool = True) -> VerifyResult:
     """Check a :class:`fabgen.wing.WingGeometry` before cutting.
 
     catalog : the wing's :class:`~fabgen.parts.catalog.PartCatalog` when parts are made: their
         mass is reported, checked against the frame's struts + caps, and what they weigh beyond
         those is lumped on the frame's nodes for the modes; None: struts and caps only
     modes : number of natural modes to compute
+    caps : model the parts' surface caps as beams (False: struts only, the paper's model)
     Raises UnstableStructureError when a load case is a mechanism.
     """
     t0 = time.perf_counter()
@@ -148,7 +150,7 @@ def verify_wing(wing, *, catalog=None, modes: int = 6, backend: str = "auto") ->
     st, mat = spec.structure, spec.material
     by_family = None if catalog is None else catalog.mass_by_family_g(st.sheet_thickness_mm,
                                                                       mat.density_kg_m3)
-    frame = wing_frame(wing, part_mass_g=by_family)
+    frame = wing_frame(wing, part_mass_g=by_family, caps=caps)
     cases, bench = bench_cases(frame, backend=backend)
     # the paper's "passive behaviour of the lattice": root clamped, the tube free in its bearing
     modal_model = frame.model.replace(supports=cantilever_supports(frame, hold_tube=False))

@@ -93,6 +93,26 @@ def _grid_key(grid: np.ndarray, base: int) -> np.ndarray:
     return (g[:, 0] * base + g[:, 1]) * base + g[:, 2]
 
 
+def lookup_nodes(node_grid: np.ndarray, want: np.ndarray) -> np.ndarray:
+    """Indices of the nodes at quarter-unit grid positions ``want`` (k, 3); -1 where absent."""
+    node_grid = np.asarray(node_grid, dtype=np.int64)
+    want = np.asarray(want, dtype=np.int64).reshape(-1, 3)
+    if len(want) == 0:
+        return np.zeros(0, np.int64)
+    lo = np.minimum(node_grid.min(axis=0), want.min(axis=0))
+    base = int(max((node_grid - lo).max(), (want - lo).max())) + 1
+
+    def key(g: np.ndarray) -> np.ndarray:
+        g = g - lo
+        return (g[:, 0] * base + g[:, 1]) * base + g[:, 2]
+
+    k = key(node_grid)
+    order = np.argsort(k)
+    kw = key(want)
+    pos = np.clip(np.searchsorted(k[order], kw), 0, len(k) - 1)
+    return np.where(k[order][pos] == kw, order[pos], -1)
+
+
 def build_lattice(labels: np.ndarray, cell_types: Sequence[str], pitch_mm: float) -> Lattice:
     """Fill the voxels of ``labels`` with unit cells.
 

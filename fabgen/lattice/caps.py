@@ -15,26 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from fabgen.lattice.build import Lattice
+from fabgen.lattice.build import Lattice, lookup_nodes
 from fabgen.lattice.cells import GRID, Family
-
-
-def lookup_nodes(node_grid: np.ndarray, want: np.ndarray) -> np.ndarray:
-    """Indices of the nodes at quarter-unit grid positions ``want`` (k, 3); -1 where absent."""
-    want = np.asarray(want, dtype=np.int64).reshape(-1, 3)
-    if len(want) == 0:
-        return np.zeros(0, np.int64)
-    base = int(max(node_grid.max(), want.max())) + 3
-
-    def key(g: np.ndarray) -> np.ndarray:
-        g = g.astype(np.int64) + 1
-        return (g[:, 0] * base + g[:, 1]) * base + g[:, 2]
-
-    k = key(node_grid)
-    order = np.argsort(k)
-    kw = key(want)
-    pos = np.clip(np.searchsorted(k[order], kw), 0, len(k) - 1)
-    return np.where(k[order][pos] == kw, order[pos], -1)
 
 
 def surface_caps(lattice: Lattice) -> tuple[np.ndarray, np.ndarray]:
