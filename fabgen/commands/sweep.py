@@ -25,7 +25,8 @@ from pathlib import Path
 
 COLUMNS = ("value", "struts_g", "caps_g", "flexural_modulus_pa", "spring_constant_nm_per_rad",
            "drive_stiffness_nm_per_rad", "specific_flexural_modulus_pa_per_kg",
-           "specific_spring_constant_nm_per_rad_per_kg", "first_frequency_hz", "first_mode",
+           "specific_spring_constant_nm_per_rad_per_kg",
+           "specific_drive_stiffness_nm_per_rad_per_kg", "first_frequency_hz", "first_mode",
            "passed")
 
 SCHEDULER_CONNECT_TIMEOUT_S = 10.0  # an unreachable --scheduler fails after this long [s]
@@ -100,6 +101,7 @@ def _verify_point(data: dict, base_dir: str, value: float, modes: int) -> dict:
             "drive_stiffness_nm_per_rad": float(b.drive_stiffness_nm_per_rad),
             "specific_flexural_modulus_pa_per_kg": float(b.flexural_modulus_pa / kg),
             "specific_spring_constant_nm_per_rad_per_kg": float(b.spring_constant_nm_per_rad / kg),
+            "specific_drive_stiffness_nm_per_rad_per_kg": float(b.drive_stiffness_nm_per_rad / kg),
             "first_frequency_hz": float(r.modes[0].frequency_hz), "first_mode": r.modes[0].label,
             "passed": bool(r.passed)}
 
@@ -252,16 +254,22 @@ def plot_sweep(path, rows: list[dict], param: str, marker: float | None = None) 
 
     x = [r["value"] for r in rows]
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), dpi=100)
-    for ax, (ef, tau, unit_e, unit_t, title) in zip(axes, (
-            ("flexural_modulus_pa", "spring_constant_nm_per_rad", "E_f [MPa]", "tau [N m/rad]",
-             "absolute"),
+    for ax, (ef, tau, drive, unit_e, unit_t, title) in zip(axes, (
+            ("flexural_modulus_pa", "spring_constant_nm_per_rad", "drive_stiffness_nm_per_rad",
+             "E_f [MPa]", "torsion [N m/rad]", "absolute"),
             ("specific_flexural_modulus_pa_per_kg", "specific_spring_constant_nm_per_rad_per_kg",
-             "E_f / mass [MPa/kg]", "tau / mass [N m/rad/kg]", "specific (per strut mass)"))):
-        ax.plot(x, [r[ef] / 1e6 for r in rows], "o-", color="#1f77b4", label="bending")
+             "specific_drive_stiffness_nm_per_rad_per_kg", "E_f / mass [MPa/kg]",
+             "torsion / mass [N m/rad/kg]", "specific (per strut mass)"))):
+        ax.plot(x, [r[ef] / 1e6 for r in rows], "o-", color="#1f77b4", label="bending E_f")
         ax.set_ylabel(unit_e, color="#1f77b4")
         ax2 = ax.twinx()
-        ax2.plot(x, [r[tau] for r in rows], "s--", color="#d62728", label="torsion")
+        ax2.plot(x, [r[tau] for r in rows], "s--", color="#d62728",
+                 label="torsion bench tau (tube held)")
+        ax2.plot(x, [r[drive] for r in rows], "^:", color="#ff7f0e",
+                 label="drive stiffness (lattice)")
         ax2.set_ylabel(unit_t, color="#d62728")
+        lines = ax.get_lines() + ax2.get_lines()
+        ax.legend(lines, [ln.get_label() for ln in lines], fontsize=8, loc="upper left")
         if marker is not None:
             ax.axvline(marker, color="k", ls=":", lw=1)
         ax.set_xlabel(param)
