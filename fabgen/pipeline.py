@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from fabgen.io.output import Stage, staged_output, write_manifest
-from fabgen.lattice.cells import Family
+from fabgen.lattice.cells import CELLS, Family
 from fabgen.spec import WingSpecFile, spec_hash, spec_to_dict
 from fabgen.wing import WingGeometry, build_wing
 
@@ -57,6 +57,10 @@ def parts_catalog(wing) -> tuple[object | None, str]:
     if wing.grid.n_layers != 1:
         return None, ("not made: flat parts need lattice.layers = 1 (this spec has "
                       f"{wing.grid.n_layers})")
+    if np.any(wing.lattice.strut_family == Family.NONE):
+        kinds = [c for c in wing.lattice.cell_types if np.any(CELLS[c].families == Family.NONE)]
+        return None, (f"not made: {', '.join(kinds) or 'transition'} struts lie outside the cell"
+                      " mid-planes, which flat parts cannot hold")
     from fabgen.parts.catalog import build_catalog
 
     return build_catalog(wing), ""

@@ -28,6 +28,7 @@ import numpy as np
 from fabgen.airfoil import Airfoil, naca4
 from fabgen.errors import SpecError
 from fabgen.lattice import Family, Lattice, build_lattice, conformal_map
+from fabgen.lattice.interface import join_kelvin
 from fabgen.spec import WingSpecFile
 
 
@@ -166,7 +167,7 @@ def build_wing(spec: WingSpecFile) -> WingGeometry:
     inset = airfoil.inset(spec.surface_inset_mm)
     grid = cell_grid(spec, inset)
     labels, names = cell_labels(spec, grid)
-    regular = build_lattice(labels, names, grid.pitch_mm)
+    regular = join_kelvin(build_lattice(labels, names, grid.pitch_mm))  # Kelvin regions joined
     z_mid = grid.z_mid_mm
 
     n, p = grid.n_layers, grid.pitch_mm

@@ -168,3 +168,30 @@ def test_wing_frame_caps_and_lumped_joint_mass_add_up():
     assert extra == pytest.approx(lumped.joint_mass_kg)
     lattice_kg = lumped.strut_mass_kg + lumped.cap_mass_kg + lumped.joint_mass_kg
     assert lattice_kg == pytest.approx(sum(cut.values()) * 1e-3)
+
+
+def test_wing_with_a_kelvin_region_verifies_and_makes_no_parts():
+    """A Kelvin region (the paper's second voxel type) is joined, so the wing is no mechanism;
+    it makes no flat parts (its struts leave the mid-planes), has no caps there, and its
+    spanwise string of soft cells costs bending stiffness."""
+    from fabgen.analysis import verify_wing
+    from fabgen.analysis.frame import ElementKind
+    from fabgen.pipeline import parts_catalog
+    from fabgen.spec import parse_spec
+    from fabgen.wing import build_wing
+
+    def wing(regions):
+        return build_wing(parse_spec({"wing": {"half_span_cells": 8},
+                                      "lattice": {"regions": regions}}))
+
+    plain = wing([])
+    mixed = wing([{"cell": "kelvin", "chord_cells": [3, 5], "span_cells": [2, 6]}])
+    catalog, note = parts_catalog(mixed)
+    assert catalog is None and "kelvin" in note
+    a, b = verify_wing(plain, modes=1), verify_wing(mixed, modes=1)
+    assert np.isfinite(b.bench.flexural_modulus_pa) and b.modes[0].frequency_hz > 0
+    assert b.bench.flexural_modulus_pa < a.bench.flexural_modulus_pa
+    caps = b.frame.model.elements[b.frame.kind == ElementKind.SURFACE_CAP]
+    kelvin = mixed.lattice.cell_types.index("kelvin")
+    kelvin_nodes = np.unique(mixed.lattice.struts[mixed.lattice.strut_cell_type == kelvin])
+    assert not np.isin(caps, kelvin_nodes).all(axis=1).any()

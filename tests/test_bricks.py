@@ -9,7 +9,7 @@ import pytest
 from fabgen.errors import UnstableStructureError
 from fabgen.lattice import Family, build_lattice
 from fabgen.lattice.cells import GRID
-from fabgen.lattice.interface import component_count, cuboct_kelvin_faces, join_cuboct_kelvin
+from fabgen.lattice.interface import component_count, kelvin_faces, join_kelvin
 from fabgen.solver import solve_static
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "verify"))
@@ -30,7 +30,7 @@ def two_cells(axis: int, cuboct_first: bool):
 def test_join_two_cells_adds_four_quarter_pitch_struts(axis, cuboct_first):
     lat = two_cells(axis, cuboct_first)
     assert component_count(lat) == 2  # the two cells share no node
-    joined = join_cuboct_kelvin(lat)
+    joined = join_kelvin(lat)
     assert joined.n_struts == lat.n_struts + 4
     assert joined.n_nodes == lat.n_nodes and np.array_equal(joined.nodes, lat.nodes)
     assert component_count(joined) == 1
@@ -48,22 +48,22 @@ def test_join_two_cells_adds_four_quarter_pitch_struts(axis, cuboct_first):
     # build.py's conventions: first < second, sorted, unique
     key = joined.struts[:, 0] * joined.n_nodes + joined.struts[:, 1]
     assert np.all(joined.struts[:, 0] < joined.struts[:, 1]) and np.all(np.diff(key) > 0)
-    assert join_cuboct_kelvin(joined).n_struts == joined.n_struts  # idempotent
+    assert join_kelvin(joined).n_struts == joined.n_struts  # idempotent
 
 
 def test_single_type_lattices_are_unchanged():
     for cell in ("cuboct", "kelvin"):
         lat = build_lattice(np.ones((2, 2, 1), int), [cell], P)
-        assert join_cuboct_kelvin(lat) is lat
+        assert join_kelvin(lat) is lat
 
 
 def test_faces_of_a_mixed_brick():
     labels = bricks.strip_labels(6, 4, 2, 2)
     lat = build_lattice(labels, ["cuboct", "kelvin"], P)
-    centre, axis, owner = cuboct_kelvin_faces(lat)
+    centre, axis, owner = kelvin_faces(lat)
     assert len(centre) == 2 * 6 * 2 and np.all(axis == 1)  # two strip sides, 6 x 2 faces each
     assert np.all(lat.cell_type[owner] == 0)
-    joined = join_cuboct_kelvin(lat)
+    joined = join_kelvin(lat)
     assert joined.n_struts - lat.n_struts == 4 * len(centre)
     assert component_count(lat) == 3 and component_count(joined) == 1
 

@@ -88,6 +88,11 @@ def test_regions_place_a_second_cell_type():
     kel = lat.cell_types.index("kelvin")
     cells = lat.cells[lat.cell_type == kel]
     assert sorted(map(tuple, cells[:, :2].tolist())) == [(3, 2), (3, 3), (4, 2), (4, 3)]
+    # the Kelvin cells are joined to the cuboct ones (fabgen.lattice.interface): one piece
+    from fabgen.lattice.interface import component_count
+
+    assert component_count(lat) == 1
+    assert np.any(lat.strut_family == Family.NONE)
     with pytest.raises(SpecError, match="chord_cells = \\[3, 9\\]: end must be <= 5"):
         build_wing(parse_spec({"wing": {"half_span_cells": 6}, "lattice": {"regions": [
             {"cell": "kelvin", "chord_cells": [3, 9], "span_cells": [0, 1]}]}}))

@@ -3,7 +3,7 @@ bend of a brick whose central strip of cuboct cells widens from none (all Kelvin
 
 Axes: x along the brick (long axis), y across (the strip widens in y), z up; the strip runs the
 full length and height. Cuboct and Kelvin cells are joined at their common faces by
-:func:`fabgen.lattice.interface.join_cuboct_kelvin` (four P/4 struts per face).
+:func:`fabgen.lattice.interface.join_kelvin` (four P/4 struts per face).
 
 * Torsion: nodes on the x = 0 end fixed in Dx, Dy, Dz; every node of the x = L end loaded
   tangentially about the central axis with a force inversely proportional to its distance from
@@ -32,7 +32,7 @@ import numpy as np
 from fabgen.analysis.frame import rectangle_section, square_strut_model
 from fabgen.lattice import Lattice, build_lattice
 from fabgen.lattice.cells import GRID
-from fabgen.lattice.interface import component_count, join_cuboct_kelvin
+from fabgen.lattice.interface import component_count, join_kelvin
 from fabgen.solver import FrameModel, LoadCase, solve_static
 
 MM = 1e-3
@@ -92,7 +92,7 @@ def strip_labels(n_long: int, n_wide: int, n_tall: int, strip_cells: int) -> np.
 def brick_lattice(spec: BrickSpec, strip_cells: int) -> Lattice:
     """The joined mixed brick [mm]."""
     labels = strip_labels(spec.n_long, spec.n_wide, spec.n_tall, strip_cells)
-    return join_cuboct_kelvin(build_lattice(labels, ["cuboct", "kelvin"], spec.pitch_mm))
+    return join_kelvin(build_lattice(labels, ["cuboct", "kelvin"], spec.pitch_mm))
 
 
 def is_connector(lattice: Lattice) -> np.ndarray:

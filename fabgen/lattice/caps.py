@@ -6,8 +6,9 @@ so in the frame model each cap is a chain of beams between the part's consecutiv
 * a rib cap joins surface nodes of one rib plane (same y) that are one cell apart in x;
 * a stringer cap joins surface nodes of one stringer plane (same x) that are one cell apart in y.
 
-A node takes part in a cap only if a strut of that part's family ends at it, so a plane without
-a part (the torque-tube column's stringer, say) gets no cap. Surface nodes are those on the
+A node takes part in a cap only if a strut of that part's family ends at it, from a cell type
+that flat parts can be cut from (all of its struts in the cell's mid-planes: cuboct, cubic), so
+a plane without a part (the torque-tube column's stringer, a Kelvin region) gets no cap. Surface nodes are those on the
 lattice's lowest and highest grid level (the conformal map puts them on the inset airfoil).
 """
 
@@ -16,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from fabgen.lattice.build import Lattice, lookup_nodes
-from fabgen.lattice.cells import GRID, Family
+from fabgen.lattice.cells import CELLS, GRID, Family
 
 
 def surface_caps(lattice: Lattice) -> tuple[np.ndarray, np.ndarray]:
@@ -24,10 +25,12 @@ def surface_caps(lattice: Lattice) -> tuple[np.ndarray, np.ndarray]:
     (RIB or STRINGER: the plane the cap lies in), rib caps first, each sorted by node pair."""
     g = lattice.node_grid
     surface = (g[:, 2] == g[:, 2].min()) | (g[:, 2] == g[:, 2].max())
+    flat = np.array([bool(np.all(CELLS[c].families != Family.NONE)) for c in lattice.cell_types])
+    cut = flat[lattice.strut_cell_type]
     pairs, families = [], []
     for family, step_axis in ((Family.RIB, 0), (Family.STRINGER, 1)):
         on_part = np.zeros(lattice.n_nodes, bool)
-        on_part[lattice.struts[lattice.strut_family == family].ravel()] = True
+        on_part[lattice.struts[cut & (lattice.strut_family == family)].ravel()] = True
         start = np.flatnonzero(surface & on_part)
         step = np.zeros(3, np.int64)
         step[step_axis] = GRID

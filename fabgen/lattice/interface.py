@@ -1,12 +1,13 @@
 """Transition rules between cell types that share no node across a common face.
 
-A cuboct cell has one node per face, at the face centre (1/2, 1/2, 0); a Kelvin cell has four per
-face, at (1/4, 1/2, 0), (1/2, 1/4, 0), (3/4, 1/2, 0), (1/2, 3/4, 0) (the corners of its square
-face). Tiled side by side the two share no node, so :func:`~fabgen.lattice.build.build_lattice`
-gives disconnected pieces. The rule here (:func:`join_cuboct_kelvin`): at every face shared by a
-cuboct and a Kelvin cell, four *connector* struts of length P/4 run in the face plane from the
-cuboct face-centre node to the Kelvin square's four nodes (a "spider" inside the square). No
-node is added or moved; the connectors have the struts' section.
+A cuboct cell has one node per face, at the face centre (1/2, 1/2, 0) (so have the octet and the
+cubic cell: *face-centred* cells); a Kelvin cell has four per face, at (1/4, 1/2, 0),
+(1/2, 1/4, 0), (3/4, 1/2, 0), (1/2, 3/4, 0) (the corners of its square face). Tiled side by side
+the two share no node, so :func:`~fabgen.lattice.build.build_lattice` gives disconnected pieces.
+The rule here (:func:`join_kelvin`): at every face shared by a face-centred cell and a Kelvin
+cell, four *connector* struts of length P/4 run in the face plane from the face-centre node to
+the Kelvin square's four nodes (a "spider" inside the square). No node is added or moved; the
+connectors have the struts' section.
 """
 
 from __future__ import annotations
@@ -19,13 +20,21 @@ from scipy.sparse.csgraph import connected_components
 
 from fabgen.errors import GeometryError
 from fabgen.lattice.build import Lattice, lookup_nodes
-from fabgen.lattice.cells import GRID, Family
+from fabgen.lattice.cells import CELLS, GRID, Family
 
 
-def _type_mask(lattice: Lattice, name: str) -> np.ndarray:
-    """(c,) bool: cells whose type is called ``name``."""
-    names = np.array(lattice.cell_types, dtype=object)
-    return np.isin(lattice.cell_type, np.flatnonzero(names == name))
+def _type_mask(lattice: Lattice, names: tuple[str, ...]) -> np.ndarray:
+    """(c,) bool: cells whose type is one of ``names``."""
+    types = np.array(lattice.cell_types, dtype=object)
+    return np.isin(lattice.cell_type, np.flatnonzero(np.isin(types, names)))
+
+
+def _face_centred() -> tuple[str, ...]:
+    """Cell types with a node at every face centre (cuboct, octet, cubic)."""
+    h = GRID // 2
+    centres = {(0, h, h), (h, 0, h), (h, h, 0), (GRID, h, h), (h, GRID, h), (h, h, GRID)}
+    return tuple(name for name, cell in CELLS.items()
+                 if centres <= {tuple(int(v) for v in p) for p in cell.nodes})
 
 
 def _cell_index_grid(cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -37,13 +46,14 @@ def _cell_index_grid(cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return grid, lo - 1
 
 
-def cuboct_kelvin_faces(lattice: Lattice) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Faces shared by a cuboct and a Kelvin cell.
+def kelvin_faces(lattice: Lattice) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Faces shared by a face-centred cell (cuboct, octet, cubic) and a Kelvin cell.
 
     Returns centre : (f, 3) int64 face-centre positions [quarter cell units], axis : (f,) int64
-    the face normal (0 x, 1 y, 2 z), cuboct_cell : (f,) int64 index into ``lattice.cells``.
+    the face normal (0 x, 1 y, 2 z), owner : (f,) int64 the face-centred cell (index into
+    ``lattice.cells``).
     """
-    is_cub, is_kel = _type_mask(lattice, "cuboct"), _type_mask(lattice, "kelvin")
+    is_cub, is_kel = _type_mask(lattice, _face_centred()), _type_mask(lattice, ("kelvin",))
     empty = np.zeros((0, 3), np.int64), np.zeros(0, np.int64), np.zeros(0, np.int64)
     if not (is_cub.any() and is_kel.any()):
         return empty
@@ -68,16 +78,17 @@ def cuboct_kelvin_faces(lattice: Lattice) -> tuple[np.ndarray, np.ndarray, np.nd
     return np.concatenate(centres), np.concatenate(axes), np.concatenate(owners)
 
 
-def join_cuboct_kelvin(lattice: Lattice) -> Lattice:
-    """The lattice with connector struts at every cuboct/Kelvin face (see the module docstring).
+def join_kelvin(lattice: Lattice) -> Lattice:
+    """The lattice with connector struts at every face between a face-centred cell and a Kelvin
+    cell (see the module docstring).
 
-    Each such face gets 4 struts of length P/4 from the cuboct face-centre node to the Kelvin
-    face nodes, with strut_family NONE, strut_cell the cuboct cell and strut_cell_type its type.
+    Each such face gets 4 struts of length P/4 from the face-centre node to the Kelvin face
+    nodes, with strut_family NONE, strut_cell the face-centred cell and strut_cell_type its type.
     Struts stay sorted by (first, second) node index with first < second, as
     :func:`~fabgen.lattice.build.build_lattice` leaves them; struts already present are kept
     (so joining twice changes nothing). Nodes are unchanged.
     """
-    centre, axis, owner = cuboct_kelvin_faces(lattice)
+    centre, axis, owner = kelvin_faces(lattice)
     if len(centre) == 0:
         return lattice
     # in-plane offsets (+-1 quarter unit along each of the two axes in the face plane)
@@ -90,7 +101,7 @@ def join_cuboct_kelvin(lattice: Lattice) -> Lattice:
     idx = lookup_nodes(lattice.node_grid, ends.reshape(-1, 3)).reshape(-1, 2)
     if np.any(idx < 0):
         bad = ends.reshape(-1, 3)[np.flatnonzero(idx.ravel() < 0)[0]]
-        raise GeometryError(f"cuboct/Kelvin face has no node at grid position {bad.tolist()}")
+        raise GeometryError(f"Kelvin transition face has no node at grid position {bad.tolist()}")
     new = np.sort(idx, axis=1)
     struts = np.concatenate([lattice.struts, new])
     key = struts[:, 0] * lattice.n_nodes + struts[:, 1]
