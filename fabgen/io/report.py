@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-PLOT_CASES = ("bending", "torsion", "axial")
+PLOT_CASES = ("bending", "torsion", "drive", "axial")
 
 
 def format_table(result) -> str:
