@@ -82,7 +82,8 @@ def _markdown(result, pictures: list[str]) -> str:
     b = result.bench
     lines = [
         f"# Verification: {result.name}", "",
-        "Frame model of the wing's own lattice (same nodes and struts as the parts), SI units.",
+        "Frame model of the wing's own lattice (the parts' nodes, struts and surface caps), "
+        "SI units.",
         f"{result.frame.model.n_nodes} nodes, {result.frame.model.n_elements} elements "
         f"({'with' if result.frame.has_tube else 'without'} the torque tube).", "",
         *table, "",
