@@ -148,7 +148,9 @@ def test_twisting_wing_section_has_no_bending_share():
 
 def test_wing_frame_caps_and_lumped_joint_mass_add_up():
     from fabgen.analysis.frame import ElementKind, wing_frame
-    from fabgen.lattice import Family
+    from fabgen.analysis.part_mass import joint_node_mass_kg
+    from fabgen.lattice.caps import surface_caps
+    from fabgen.parts.catalog import build_catalog
     from fabgen.spec import load_spec
     from fabgen.wing import build_wing
 
@@ -161,13 +163,19 @@ def test_wing_frame_caps_and_lumped_joint_mass_add_up():
     m = framed.model
     length = np.linalg.norm(m.nodes[m.elements[caps, 1]] - m.nodes[m.elements[caps, 0]], axis=1)
     assert framed.cap_mass_kg == pytest.approx((length * m.area[caps] * m.density[caps]).sum())
-    # cut-part masses beyond struts + caps are lumped on the nodes, and nothing is lost
-    cut = {Family.RIB: 130.0, Family.STRINGER: 70.0, Family.SPAR: 50.0}
-    lumped = wing_frame(wing, part_mass_g=cut)
+    # the cut parts' mass beyond struts + caps is lumped on the nodes, and nothing is lost
+    catalog = build_catalog(wing)
+    joints = joint_node_mass_kg(wing, catalog, *surface_caps(wing.lattice))
+    lumped = wing_frame(wing, joint_node_mass_kg=joints)
     extra = lumped.model.node_mass.sum() - framed.model.node_mass.sum()
     assert extra == pytest.approx(lumped.joint_mass_kg)
-    lattice_kg = lumped.strut_mass_kg + lumped.cap_mass_kg + lumped.joint_mass_kg
-    assert lattice_kg == pytest.approx(sum(cut.values()) * 1e-3)
+    cut_kg = sum(catalog.mass_by_family_g(1.524, 1600.0).values()) * 1e-3
+    assert lumped.strut_mass_kg + lumped.cap_mass_kg + lumped.joint_mass_kg == pytest.approx(cut_kg)
+    # ... where it is: the rib tails (the longest piece beyond the lattice) sit on the aft nodes
+    x = wing.lattice.nodes[:, 0]
+    aft, fore = x > x.max() - 1.0, x < x.min() + 1.0
+    assert joints[aft].sum() > joints[fore].sum() > 0
+    assert joints[aft].sum() > 3 * joints[~aft & ~fore].sum() / (len(np.unique(np.round(x))) - 2)
 
 
 def test_wing_with_a_kelvin_region_verifies_and_makes_no_parts():

@@ -18,8 +18,8 @@ geometry layer is in mm; everything here is SI (m, N, Pa, kg).
   bearing forces) with negligible bending and torsion stiffness, so the tube turns freely about its
   axis and slides along it. At the tip rib the cap plate joins the tube rigidly: the four spokes
   there have the tube's full section.
-* Lumped masses (modal only): the cut parts' material beyond struts and caps (``part_mass_g``)
-  on the nodes of each part family; the skin (``lumped_mass.skin_g``, or the skin area x thickness x
+* Lumped masses (modal only): the cut parts' material beyond struts and caps at its nearest
+  node (``joint_node_mass_kg``); the skin (``lumped_mass.skin_g``, or the skin area x thickness x
   density when None) and ``lumped_mass.hardware_g`` spread evenly over the surface nodes (the
   lattice's top and bottom nodes).
 """
@@ -187,12 +187,12 @@ def skin_mass_kg(wing) -> float:
 
 
 def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
-               part_mass_g: dict | None = None) -> WingFrame:
+               joint_node_mass_kg: np.ndarray | None = None) -> WingFrame:
     """Build the frame model of a :class:`fabgen.wing.WingGeometry` (see the module docstring).
 
-    part_mass_g : mass of the cut parts per :class:`Family` [g] (``PartCatalog.mass_by_family_g``);
-        what they weigh beyond their struts and caps (pads, nose, tail, bearings) is lumped evenly
-        on that family's nodes. None: the frame's mass is its struts and caps only.
+    joint_node_mass_kg : (n_lattice_nodes,) [kg] the cut parts' material beyond their struts and
+        caps (pads, nose, tail, bearings), lumped on the lattice nodes
+        (:func:`fabgen.analysis.part_mass.joint_node_mass_kg`); None: struts and caps only.
     """
     spec, lat, grid = wing.spec, wing.lattice, wing.grid
     st, mat = spec.structure, spec.material
@@ -302,17 +302,9 @@ def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
     if surface.size:
         node_mass[surface] = (skin + hardware) / surface.size
     joint_mass = 0.0
-    if part_mass_g:
-        n_lattice_el = len(struts)
-        lengths = np.linalg.norm(nodes[struts[:, 1]] - nodes[struts[:, 0]], axis=1)
-        for family, cut_g in part_mass_g.items():
-            own = fam[:n_lattice_el] == family
-            framed = lengths[own].sum() * sec["area"] * mat.density_kg_m3
-            extra = max(cut_g * 1e-3 - framed, 0.0)
-            on = np.unique(struts[own].ravel())
-            if on.size and extra > 0:
-                node_mass[on] += extra / on.size
-                joint_mass += extra
+    if joint_node_mass_kg is not None:
+        node_mass[:n_lat] += joint_node_mass_kg
+        joint_mass = float(np.sum(joint_node_mass_kg))
     model = FrameModel(nodes=all_nodes, elements=np.concatenate(elements),
                        supports=np.zeros((len(all_nodes), 6), bool),
                        node_radius=np.concatenate(radius), node_mass=node_mass,

@@ -15,6 +15,8 @@ import numpy as np
 from fabgen.analysis._solver import natural_modes
 from fabgen.analysis.cases import BenchFigures, bench_cases, cantilever_supports
 from fabgen.analysis.frame import WingFrame, wing_frame
+from fabgen.analysis.part_mass import joint_node_mass_kg
+from fabgen.lattice.caps import surface_caps
 from fabgen.analysis.modes import ModeShape, classify_modes
 
 #: outlines-vs-frame mass agreement: every strut and cap is cut, so the cut parts may weigh at most
@@ -140,7 +142,7 @@ def verify_wing(wing, *, catalog=None, modes: int = 6, backend: str = "auto",
 
     catalog : the wing's :class:`~fabgen.parts.catalog.PartCatalog` when parts are made: their
         mass is reported, checked against the frame's struts + caps, and what they weigh beyond
-        those is lumped on the frame's nodes for the modes; None: struts and caps only
+        those is lumped at the nearest nodes for the modes; None: struts and caps only
     modes : number of natural modes to compute
     caps : model the parts' surface caps as beams (False: struts only, the paper's model)
     Raises UnstableStructureError when a load case is a mechanism.
@@ -150,7 +152,10 @@ def verify_wing(wing, *, catalog=None, modes: int = 6, backend: str = "auto",
     st, mat = spec.structure, spec.material
     by_family = None if catalog is None else catalog.mass_by_family_g(st.sheet_thickness_mm,
                                                                       mat.density_kg_m3)
-    frame = wing_frame(wing, part_mass_g=by_family, caps=caps)
+    joints = None
+    if catalog is not None:
+        joints = joint_node_mass_kg(wing, catalog, *surface_caps(wing.lattice))
+    frame = wing_frame(wing, joint_node_mass_kg=joints, caps=caps)
     cases, bench = bench_cases(frame, backend=backend)
     # the paper's "passive behaviour of the lattice": root clamped, the tube free in its bearing
     modal_model = frame.model.replace(supports=cantilever_supports(frame, hold_tube=False))

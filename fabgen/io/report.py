@@ -101,7 +101,7 @@ def _markdown(result, pictures: list[str]) -> str:
         "* axial: root clamped, force along the span on the tip face.",
         f"* modes: root clamped, the tube free to turn at the root (the lattice's passive "
         "behaviour, as in the paper); consistent mass of struts, caps and tube, plus "
-        f"{_g(result.joints_g)} of joint material on each part family's nodes, "
+        f"{_g(result.joints_g)} of joint material at its nearest nodes, "
         f"{result.skin_g:.4g} g of skin and {result.hardware_g:.4g} g of hardware on the surface "
         "nodes.", "",
         "## Mass", "",

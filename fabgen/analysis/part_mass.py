@@ -1,0 +1,74 @@
+"""Where the cut parts' extra material sits: their joint mass lumped at the nearest lattice node.
+
+A part weighs more than its struts and caps (pads, nose and tail pieces, bearings). For the
+modes that mass belongs where it is: the rib's nose at the leading-edge node, a pad at the node
+it surrounds. Each part's material outside its struts and caps (the outline minus the struts and
+caps buffered to the strut width, minus the round holes) is sampled on a regular grid in the
+part's own plane and every sample goes to the nearest of the part's nodes; the shares are then
+scaled so that each instance's lumped mass is exactly its outline mass minus the mass of its
+struts and caps in the frame model (never negative).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import shapely
+from scipy.spatial import cKDTree
+
+#: sample spacing in the part plane [mm]; the nearest-node shares converge well below 1 %
+SAMPLE_MM = 0.5
+
+
+def _excess_samples(outline, round_holes: np.ndarray, segments: np.ndarray,
+                    width: float) -> np.ndarray:
+    """(k, 2) grid points [mm] in ``outline`` but outside the buffered ``segments`` (s, 2, 2) and
+    the round holes (cx, cy, r)."""
+    x0, y0, x1, y1 = outline.bounds
+    gx = np.arange(x0 + SAMPLE_MM / 2, x1, SAMPLE_MM)
+    gy = np.arange(y0 + SAMPLE_MM / 2, y1, SAMPLE_MM)
+    framed = shapely.union_all(shapely.buffer(shapely.linestrings(segments), width / 2,
+                                              cap_style="square", join_style="mitre"))
+    excess = shapely.difference(outline, framed)
+    shapely.prepare(excess)
+    xx, yy = np.meshgrid(gx, gy, indexing="ij")
+    pts = np.column_stack([xx.ravel(), yy.ravel()])
+    pts = pts[shapely.contains_xy(excess, pts[:, 0], pts[:, 1])]
+    for cx, cy, r in round_holes:
+        pts = pts[np.hypot(pts[:, 0] - cx, pts[:, 1] - cy) > r]
+    return pts
+
+
+def joint_node_mass_kg(wing, catalog, caps: np.ndarray, cap_family: np.ndarray) -> np.ndarray:
+    """(n_lattice_nodes,) [kg]: every part instance's material beyond its struts and caps, at
+    its nearest node (see the module docstring). ``caps`` (c, 2) / ``cap_family`` (c,) are the
+    frame model's surface caps (:func:`fabgen.lattice.caps.surface_caps`)."""
+    lat = wing.lattice
+    st, mat = wing.spec.structure, wing.spec.material
+    kg_per_mm2 = st.sheet_thickness_mm * mat.density_kg_m3 * 1e-9
+    strut_len = lat.strut_lengths()
+    cap_len = np.linalg.norm(lat.nodes[caps[:, 1]] - lat.nodes[caps[:, 0]], axis=1)
+    out = np.zeros(lat.n_nodes)
+    for ptype in catalog.types:
+        flat = ptype.flat
+        outline_kg = flat.area_mm2 * kg_per_mm2
+        samples, anchor = None, None
+        for inst in ptype.instances:  # same shape, possibly translated in the part plane
+            nodes = np.unique(lat.struts[inst.struts].ravel())
+            mine = np.isin(caps, nodes).all(axis=1) & (cap_family == inst.kind.family)
+            framed_kg = (strut_len[inst.struts].sum() + cap_len[mine].sum()) * st.strut_width_mm \
+                * kg_per_mm2
+            extra = outline_kg - framed_kg
+            node_uv = inst.frame.to_part(lat.nodes[nodes])
+            if samples is None:  # the type's outline is in its first instance's coordinates
+                ends = np.concatenate([lat.struts[inst.struts], caps[mine]])
+                seg = inst.frame.to_part(lat.nodes[ends].reshape(-1, 3)).reshape(-1, 2, 2)
+                samples = _excess_samples(flat.outline, flat.round_holes, seg, st.strut_width_mm)
+                anchor = node_uv.min(axis=0)
+            if extra <= 0:
+                continue
+            if len(samples) == 0:  # nothing outside the struts: spread evenly
+                out[nodes] += extra / len(nodes)
+                continue
+            _, nearest = cKDTree(node_uv).query(samples + (node_uv.min(axis=0) - anchor))
+            out[nodes] += extra * np.bincount(nearest, minlength=len(nodes)) / len(samples)
+    return out
