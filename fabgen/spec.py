@@ -35,6 +35,20 @@ class CellType(enum.Enum):
     CUBIC = "cubic"
 
 
+class TipCap(enum.Enum):
+    """How the torque tube is joined to the wing tip in the frame model."""
+
+    PLATE = "plate"  # a cap plate on the tip rib: the tube joined rigidly to every tip-rib node
+    DIAMOND = "diamond"  # the tube joined to the tip rib's four bearing-diamond nodes only
+
+
+class RootFixture(enum.Enum):
+    """What holds the wing's root in the cantilever load cases and the modes."""
+
+    RIB = "rib"  # the root face and the root rib clamped (the root rib tied to the fuselage)
+    FACE = "face"  # the root face's nodes only (in a cuboct all at mid-height: a hinge line)
+
+
 def _field(default: Any, *, doc: str, gt: float | None = None, ge: float | None = None,
            lt: float | None = None, le: float | None = None, unit: str = "",
            pattern: str | None = None) -> Any:
@@ -183,6 +197,16 @@ class TorqueTubeSpec:
     youngs_modulus_pa: float = _field(70e9, gt=0, le=2e12, unit="Pa", doc="tube axial modulus")
     shear_modulus_pa: float = _field(5e9, gt=0, le=2e12, unit="Pa", doc="tube shear modulus")
     density_kg_m3: float = _field(1550.0, gt=0, le=25000, unit="kg/m^3", doc="tube density")
+    tip_cap: TipCap = _field(TipCap.PLATE, doc="tube-to-tip joint in the frame model: plate (every"
+                             " tip-rib node) or diamond (the four bearing nodes)")
+
+
+@dataclass(**SPEC)
+class BenchSpec:
+    """Boundary conditions of ``fabgen verify``'s cantilever cases (torsion, drive, axial, modes)."""
+
+    root_fixture: RootFixture = _field(RootFixture.RIB, doc="root support: rib (root face and root"
+                                       " rib clamped) or face (root face nodes only)")
 
 
 @dataclass(**SPEC)
@@ -228,6 +252,7 @@ class WingSpecFile:
     machine: MachineSpec = field(default_factory=MachineSpec)
     skin: SkinSpec = field(default_factory=SkinSpec)
     torque_tube: TorqueTubeSpec = field(default_factory=TorqueTubeSpec)
+    bench: BenchSpec = field(default_factory=BenchSpec)
     requirements: RequirementsSpec = field(default_factory=RequirementsSpec)
     lumped_mass: LumpedMassSpec = field(default_factory=LumpedMassSpec)
     base_dir: str = field(default=".", metadata={"internal": True})  # folder of the spec file

@@ -98,6 +98,19 @@ def section_from_spec(spec: WingSpecFile) -> Airfoil:
                  points_per_side=spec.airfoil.points_per_side)
 
 
+def zip_tie_radius_mm(spec: WingSpecFile) -> float:
+    """Radius of the zip-tie holes in the parts' foot pads [mm] (at least the machine's smallest
+    hole, and 2 mm across for a 2 mm tie)."""
+    return max(spec.machine.min_hole_mm, 2.0) / 2
+
+
+def foot_pad_height_mm(spec: WingSpecFile) -> float:
+    """How far a rib or stringer half's foot pad reaches above the spar sheet's mid-plane [mm]:
+    half the sheet, the zip-tie hole and a strut width of material either side of it."""
+    return (spec.structure.sheet_thickness_mm / 2 + 2 * zip_tie_radius_mm(spec)
+            + 2 * spec.structure.strut_width_mm)
+
+
 def cell_grid(spec: WingSpecFile, inset: Airfoil) -> CellGrid:
     """Choose the populated chordwise columns (a contiguous run around the spar column)."""
     p = spec.lattice.pitch_mm
@@ -106,6 +119,9 @@ def cell_grid(spec: WingSpecFile, inset: Airfoil) -> CellGrid:
     half_min = spec.min_cell_height_mm / 2
     w = spec.structure.strut_width_mm
     n = spec.lattice.layers
+    # a face node of a one-layer wing sits on the spar sheet and needs room for the parts' foot
+    # pads; otherwise only for its struts
+    face = max(w, foot_pad_height_mm(spec)) if n == 1 else w
     z_top_mid = z_mid + (n / 2 - 0.5) * p  # mid-plane of the top layer
     z_bot_mid = z_mid - (n / 2 - 0.5) * p
 
@@ -114,7 +130,7 @@ def cell_grid(spec: WingSpecFile, inset: Airfoil) -> CellGrid:
         ok = (xc - p / 2 >= inset.x_min) & (xc + p / 2 <= inset.x_max)
         ok &= (inset.z_upper(xc) - z_top_mid >= half_min) & (z_bot_mid - inset.z_lower(xc) >= half_min)
         for xf in (xc - p / 2, xc + p / 2):
-            ok &= (inset.z_upper(xf) - z_top_mid >= w) & (z_bot_mid - inset.z_lower(xf) >= w)
+            ok &= (inset.z_upper(xf) - z_top_mid >= face) & (z_bot_mid - inset.z_lower(xf) >= face)
         return ok
 
     reach = int(np.ceil(spec.wing.chord_mm / p)) + 1

@@ -88,6 +88,18 @@ def test_cuboct_brick_mass_is_the_hand_count():
     assert strut_mass_kg(lat, w, t, RHO) * 1e3 == pytest.approx(hand_g, rel=1e-12)
 
 
+def test_kelvin_brick_mass_is_the_hand_count():
+    # 36 struts of P/(2 sqrt 2) per Kelvin cell; the 4 struts of a square face are shared by the
+    # two cells that meet there: 36 n^3 - 4 x (3 n^2 (n - 1)) interior faces
+    p, n = 36.2, 3
+    lat = build_block(n, n, n, cell="kelvin", pitch_mm=p)
+    count = 36 * n**3 - 4 * 3 * n**2 * (n - 1)
+    assert lat.n_struts == count
+    w, t = 1.524, 2.0
+    hand_g = count * p / (2 * math.sqrt(2)) * w * t * 1e-9 * RHO * 1e3
+    assert strut_mass_kg(lat, w, t, RHO) * 1e3 == pytest.approx(hand_g, rel=1e-12)
+
+
 def test_roll_puts_local_z_on_the_normal():
     from fabgen.solver.elements import local_axes
 
@@ -123,15 +135,25 @@ def test_mode_classification_of_a_cantilever_beam():
     assert modes[k].frequency_hz == pytest.approx(f_bend(1.875104, s["inertia_z"]), rel=0.01)
     assert modes[labels.index("2nd bending")].frequency_hz == pytest.approx(
         f_bend(4.694091, s["inertia_y"]), rel=0.01)
-    # torsion: f = (1/4L) sqrt(GJ / (rho Ip)) (first mode, free tip) — the solver's rotatory mass
-    ip = s["inertia_y"] + s["inertia_z"]
-    f_tor = 1 / (4 * L) * math.sqrt(G * s["torsion_j"] / (RHO * ip))
-    torsion = [m for m in modes if m.kind == "torsion"]
-    if torsion:
-        assert torsion[0].label == "1st torsion"
-        assert torsion[0].frequency_hz == pytest.approx(f_tor, rel=0.05)
     for m in modes:
         assert m.kind in ("bending", "in-plane bending", "torsion", "axial")
+
+
+def test_mode_classification_finds_the_cantilever_torsion_mode():
+    # a squarer section brings torsion down among the first modes; its frequency is
+    # f = (1/4L) sqrt(GJ / (rho J)): the solver (like Frame3DD) gives an element the rotatory
+    # inertia rho J L about its axis
+    L, w, h = 1.0, 0.02, 0.015
+    model, s = beam(30, L, w, h)
+    sup = np.zeros((model.n_nodes, 6), bool)
+    sup[0] = True
+    model = model.replace(supports=sup)
+    freqs, shapes = natural_modes(model, 10)
+    modes = classify_modes(model.nodes, freqs, shapes, radius=math.sqrt((w * w + h * h) / 12))
+    torsion = [m for m in modes if m.kind == "torsion"]
+    assert torsion and torsion[0].label == "1st torsion"
+    f_tor = 1 / (4 * L) * math.sqrt(G * s["torsion_j"] / (RHO * s["torsion_j"]))
+    assert torsion[0].frequency_hz == pytest.approx(f_tor, rel=0.01)
 
 
 def test_twisting_wing_section_has_no_bending_share():
@@ -203,3 +225,54 @@ def test_wing_with_a_kelvin_region_verifies_and_makes_no_parts():
     kelvin = mixed.lattice.cell_types.index("kelvin")
     kelvin_nodes = np.unique(mixed.lattice.struts[mixed.lattice.strut_cell_type == kelvin])
     assert not np.isin(caps, kelvin_nodes).all(axis=1).any()
+
+
+def _template(name: str, **sections):
+    from dataclasses import replace
+
+    from fabgen.spec import load_spec
+
+    spec = load_spec(f"templates/{name}.toml")
+    return replace(spec, **{k: replace(getattr(spec, k), **v) for k, v in sections.items()})
+
+
+def test_bearing_spokes_reach_the_diamond_of_the_tube_layer():
+    """On a three-layer wing the bearings join the tube to the diamond of the middle layer:
+    every bearing spoke is half a pitch long (P/2 from the axis to the diamond's nodes)."""
+    from fabgen.analysis.frame import ElementKind, wing_frame
+    from fabgen.wing import build_wing
+
+    spec = _template("madcat-2019-scale", wing={"half_span_mm": None, "half_span_cells": 3})
+    frame = wing_frame(build_wing(spec))
+    m = frame.model
+    for kind in (ElementKind.BEARING_SPOKE, ElementKind.CAP_SPOKE):
+        el = m.elements[frame.kind == kind]
+        length = np.linalg.norm(m.nodes[el[:, 1]] - m.nodes[el[:, 0]], axis=1)
+        if kind == ElementKind.BEARING_SPOKE:
+            assert np.allclose(length, spec.lattice.pitch_mm * 1e-3 / 2)
+        else:  # the tip plate reaches every tip-rib node, none farther than the section
+            assert length.min() >= spec.lattice.pitch_mm * 1e-3 / 2 - 1e-12
+
+
+def test_root_fixture_and_tip_cap_are_boundary_conditions_the_spec_chooses():
+    """A cuboct root face has nodes only at mid-height: held alone it is a hinge line, softer in
+    torsion than the root rib clamped with it; the tube joined to the tip rib's four diamond
+    nodes is softer than a cap plate on the whole tip rib. With both soft choices the first mode
+    is the paper's pure torsion."""
+    from fabgen.analysis import verify_wing
+    from fabgen.spec import RootFixture, TipCap
+    from fabgen.wing import build_wing
+
+    def run(root, cap):
+        spec = _template("dmw-2017", wing={"half_span_cells": 10},
+                         bench={"root_fixture": RootFixture(root)},
+                         torque_tube={"tip_cap": TipCap(cap)})
+        return verify_wing(build_wing(spec), modes=2)
+
+    stiff, hinge, diamond, loose = (run("rib", "plate"), run("face", "plate"),
+                                    run("rib", "diamond"), run("face", "diamond"))
+    k = lambda r: r.bench.drive_stiffness_nm_per_rad  # noqa: E731
+    assert k(stiff) > k(hinge) > k(loose) and k(stiff) > k(diamond) > k(loose)
+    assert loose.modes[0].kind == "torsion"
+    # the three-point bend has no root fixture: only the tip cap changes it
+    assert stiff.bench.flexural_modulus_pa == pytest.approx(hinge.bench.flexural_modulus_pa)

@@ -18,7 +18,9 @@ DEFAULT = ROOT / "templates" / "dmw-2017.toml"
 def small_spec(tmp_path: Path, **wing) -> Path:
     p = tmp_path / "small.toml"
     extra = "".join(f"{k} = {v}\n" for k, v in wing.items())
-    p.write_text(f'name = "small"\n[wing]\nhalf_span_cells = 3\n{extra}')
+    # a 3-cell stub is far too stiff in torsion for the default actuator to twist it 10 deg
+    p.write_text(f'name = "small"\n[wing]\nhalf_span_cells = 3\n{extra}'
+                 '[requirements]\nmin_actuator_margin = 0.01\n')
     return p
 
 
@@ -90,3 +92,12 @@ def test_bad_spec_exits_2_with_one_line(tmp_path):
 def test_usage_errors_exit_2(capsys):
     assert main([]) == 2
     assert main(["generate"]) == 2
+
+
+def test_generate_exits_1_on_a_failed_requirement_and_still_writes(tmp_path, capsys):
+    spec = small_spec(tmp_path)
+    spec.write_text(spec.read_text() + "min_first_frequency_hz = 1e6\n")
+    out = tmp_path / "run"
+    assert main(["generate", str(spec), "-o", str(out), "--no-pictures"]) == 1
+    assert (out / "verify.json").is_file() and (out / "manifest.json").is_file()
+    assert "first natural frequency" in capsys.readouterr().err

@@ -44,6 +44,25 @@ def test_parallel_equals_serial():
                 assert rb[k] == pytest.approx(v, rel=1e-9)
 
 
+def test_a_sweep_point_is_what_verify_finds():
+    """The sweep checks what ``fabgen verify`` checks: the parts are cut and weighed, their joint
+    mass is in the modes, and pass/fail is the same."""
+    from fabgen.analysis import verify_wing
+    from fabgen.commands.sweep import run_sweep
+    from fabgen.pipeline import parts_catalog
+    from fabgen.spec import load_spec
+    from fabgen.wing import build_wing
+
+    spec = load_spec(TEMPLATE)
+    (row,) = run_sweep(spec, ["structure.strut_width_mm"], [spec.structure.strut_width_mm], jobs=1)
+    wing = build_wing(spec)
+    r = verify_wing(wing, catalog=parts_catalog(wing)[0], modes=1)
+    assert row["lattice_g"] == pytest.approx(r.outlines_g, rel=1e-9)
+    assert row["flexural_modulus_pa"] == pytest.approx(r.bench.flexural_modulus_pa, rel=1e-9)
+    assert row["first_frequency_hz"] == pytest.approx(r.modes[0].frequency_hz, rel=1e-9)
+    assert row["passed"] == r.passed
+
+
 def test_bad_param_exits_2(tmp_path):
     assert main(["sweep", str(TEMPLATE), "--param", "structure.nope", "--values", "1",
                  "-o", str(tmp_path / "o")]) == 2

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from fabgen.analysis.modes import DOMINANT_SHARE
 from fabgen.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -56,7 +57,11 @@ def test_verify_passes_and_writes_its_files(verified, capsys):
         assert data["bending"][key] is not None
     assert data["torsion"]["spring_constant_nm_per_rad"] > 0
     assert set(data["axial"]) >= {"lattice_n_per_m", "tube_n_per_m", "wing_n_per_m"}
-    assert len(data["modes"]) == 6 and data["modes"][0]["kind"] == "torsion"
+    assert len(data["modes"]) == 6
+    for m in data["modes"]:  # each kind is the dominant share, or coupled when none dominates
+        top = max(m["shares"], key=m["shares"].get)
+        assert m["kind"] == top or (m["kind"] == "coupled"
+                                    and m["shares"][top] < DOMINANT_SHARE)
     assert all({"name", "value", "limit", "passed"} <= set(r) for r in data["requirements"])
     assert 90 < data["mass"]["struts_g"] < 120
 
@@ -106,5 +111,12 @@ def test_wing_3dd_read_back_gives_the_same_results(verified):
 
 def test_fabgen_solve_reads_wing_3dd(verified, tmp_path, capsys):
     pytest.importorskip("fabgen.commands.solve", reason="fabgen solve (issue 4) not merged yet")
-    _, out, _ = verified
-    assert main(["solve", str(out / "wing.3dd")]) in (0, None)
+    _, out, data = verified
+    assert main(["solve", str(out / "wing.3dd"), "--json", str(tmp_path / "s.json")]) in (0, None)
+    solved = json.loads((tmp_path / "s.json").read_text())
+    assert solved["modal"]["frequencies_hz"] == pytest.approx(
+        [m["frequency_hz"] for m in data["modes"]], rel=1e-5)
+    assert main(["solve", str(out / "wing-torsion.3dd"), "--json", str(tmp_path / "t.json")]) in (0, None)
+    d = json.loads((tmp_path / "t.json").read_text())["load_cases"][0]["displacements"]
+    te = np.argmax(np.asarray(d)[:, 2])  # the loaded trailing-edge node moves most
+    assert np.asarray(d)[te, 2] == pytest.approx(data["torsion"]["deflection_m"], rel=1e-5)

@@ -3,7 +3,9 @@
 All in SI. The figure formulas are plain functions so that they can be checked on beams with a
 known answer (tests/test_analysis.py):
 
-* three-point bend: ``E_f = L^3 F / (4 w h^3 d)`` (paper, "Bench testing");
+* three-point bend: ``E_f = L^3 F / (4 w h^3 d)`` (paper, "Bench testing": w the chord-wise width
+  and h the height of the wing, i.e. the chord and the section's greatest thickness; also reported
+  with the lattice's own extents);
 * torsion: ``tau = F b / theta`` with ``theta = arctan(d / b)`` (the paper's bench definition: d is
   the trailing edge's deflection, so it includes the wing's bending under the same force); the
   root is clamped, the torque tube's root too (the servo holds it), so the tube twists in
@@ -21,6 +23,7 @@ import numpy as np
 
 from fabgen.analysis._solver import FrameModel, LoadCase, solve_static
 from fabgen.analysis.frame import WingFrame
+from fabgen.spec import RootFixture
 
 #: test loads [N] and [N m]; the analysis is linear, so only the plots' exaggeration sees them
 BEND_FORCE_N = 1.0
@@ -75,11 +78,16 @@ def bend_supports(frame: WingFrame) -> np.ndarray:
 
 
 def cantilever_supports(frame: WingFrame, *, hold_tube: bool = True) -> np.ndarray:
-    """Root face clamped (all six DOFs). The tube's root node is clamped too when ``hold_tube``
+    """Root face and (``bench.root_fixture = "rib"``) root rib clamped, all six DOFs: a cuboct's
+    root face has nodes only at mid-height, so clamping it alone (``"face"``) is a hinge line; the
+    root rib is what is tied to the fixture or fuselage. The tube's root node is clamped too when
+    ``hold_tube``
     (the wing mounted, the servo holding its position), else held in a bearing that lets it turn
     about its axis (what the actuator works against when it drives the tube)."""
     sup = np.zeros((frame.model.n_nodes, 6), bool)
     sup[frame.root_nodes] = True
+    if frame.root_fixture == RootFixture.RIB:  # the root rib is tied to the fixture (fuselage)
+        sup[frame.root_rib_nodes] = True
     if frame.has_tube:
         sup[frame.tube_nodes[0]] = (True, True, True, True, hold_tube, True)
     return sup
@@ -98,9 +106,12 @@ class BenchFigures:
     bend_force_n: float
     bend_deflection_m: float
     flexural_modulus_pa: float
+    flexural_modulus_lattice_pa: float
     span_m: float
     width_m: float
     height_m: float
+    lattice_width_m: float
+    lattice_height_m: float
     torsion_force_n: float
     torsion_deflection_m: float
     lever_m: float
@@ -142,7 +153,10 @@ def bench_cases(frame: WingFrame, backend: str = "auto") -> tuple[list[StaticCas
     (r_tor,) = solve_static(cant, [torsion], backend=backend)
     r_drive, r_ax = solve_static(driven, [drive, axial], backend=backend)
     lat = frame.lattice_only()
-    lat = lat.replace(supports=np.isin(np.arange(lat.n_nodes), frame.root_nodes)[:, None].repeat(6, 1))
+    root = frame.root_nodes if frame.root_fixture == RootFixture.FACE else \
+        np.r_[frame.root_nodes, frame.root_rib_nodes]
+    held = np.isin(np.arange(lat.n_nodes), root)
+    lat = lat.replace(supports=held[:, None].repeat(6, 1))
     nl = lat.n_nodes
     lat_case = LoadCase(nodal=_nodal(nl, frame.tip_nodes, 1, AXIAL_FORCE_N), name="axial (lattice)")
     (r_lat,) = solve_static(lat, [lat_case], backend=backend)
@@ -166,6 +180,8 @@ def bench_figures(frame: WingFrame, cases: list[StaticCase]) -> BenchFigures:
     by = {c.name: c for c in cases}
     d_bend = -float(by["bending"].displacements[frame.centre_nodes, 2].mean())
     ef = flexural_modulus(BEND_FORCE_N, d_bend, frame.span_m, frame.width_m, frame.height_m)
+    ef_lattice = flexural_modulus(BEND_FORCE_N, d_bend, frame.span_m, frame.lattice_width_m,
+                                  frame.lattice_height_m)
     lever = float(frame.model.nodes[frame.te_node, 0] - frame.axis_x_m)
     d_tor = float(by["torsion"].displacements[frame.te_node, 2])
     tau = torsional_spring_constant(TORSION_FORCE_N, d_tor, lever)
@@ -184,7 +200,9 @@ def bench_figures(frame: WingFrame, cases: list[StaticCase]) -> BenchFigures:
                        / frame.tube_length_m)
     return BenchFigures(
         bend_force_n=BEND_FORCE_N, bend_deflection_m=d_bend, flexural_modulus_pa=ef,
-        span_m=frame.span_m, width_m=frame.width_m, height_m=frame.height_m,
+        flexural_modulus_lattice_pa=ef_lattice, span_m=frame.span_m, width_m=frame.width_m,
+        height_m=frame.height_m, lattice_width_m=frame.lattice_width_m,
+        lattice_height_m=frame.lattice_height_m,
         torsion_force_n=TORSION_FORCE_N, torsion_deflection_m=d_tor, lever_m=lever,
         torsion_angle_rad=float(np.arctan(d_tor / lever)), spring_constant_nm_per_rad=tau,
         tip_twist_per_torque_rad_per_nm=twist / DRIVE_TORQUE_NM,

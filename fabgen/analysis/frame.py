@@ -14,10 +14,11 @@ geometry layer is in mm; everything here is SI (m, N, Pa, kg).
 * Nodes: the spec's rigid node radius on every lattice node (the solver's rigid end zones).
 * Torque tube (when enabled): beam elements along its axis (x = tube_axis_x, z = z_mid) with nodes
   at the root (y = 0) and at each rib station. At each rib except the tip a *bearing*: four pin-like
-  spokes from the tube node to the rib diamond's four nodes, stiff axially (they carry the radial
-  bearing forces) with negligible bending and torsion stiffness, so the tube turns freely about its
-  axis and slides along it. At the tip rib the cap plate joins the tube rigidly: the four spokes
-  there have the tube's full section.
+  spokes from the tube node to the rib diamond's four nodes (in the layer the tube runs through),
+  stiff axially (they carry the radial bearing forces) with negligible bending and torsion
+  stiffness, so the tube turns freely about its axis and slides along it. At the tip rib the cap
+  plate joins the tube rigidly to every node of the tip rib (``torque_tube.tip_cap = "plate"``) or
+  to the tip rib's four diamond nodes (``"diamond"``): spokes with the tube's full section.
 * Lumped masses (modal only): the cut parts' material beyond struts and caps at its nearest
   node (``joint_node_mass_kg``); the skin (``lumped_mass.skin_g``, or the skin area x thickness x
   density when None) and ``lumped_mass.hardware_g`` spread evenly over the surface nodes (the
@@ -36,6 +37,7 @@ from fabgen.errors import GeometryError
 from fabgen.lattice.build import lookup_nodes
 from fabgen.lattice.caps import cap_lengths_mm, surface_caps
 from fabgen.lattice.cells import GRID, Family
+from fabgen.spec import TipCap
 
 MM = 1e-3
 #: spoke bending/torsion stiffness relative to the strut's: "negligible" but not singular
@@ -119,11 +121,17 @@ class WingFrame:
     n_lattice_nodes : lattice nodes are 0..n-1 in the lattice's order; tube nodes follow
     tube_nodes : (k,) node indices along the tube, root first (empty without a tube)
     root_nodes, tip_nodes : lattice nodes on the root (y = 0) and tip (y = span) faces
+    root_rib_nodes : the first rib's lattice nodes (clamped with the root face when
+        ``root_fixture`` is RIB)
+    root_fixture : the spec's ``bench.root_fixture``
     centre_nodes : lattice nodes on the cell boundary nearest mid-span (3-point bend load)
     te_node : the aft-most node of the tip rib (torsion load)
     tip_section_nodes : the tip rib's lattice nodes (section twist fit)
     surface_nodes : lattice top/bottom nodes (lumped masses)
-    axis_x_m, axis_z_m : torque-tube axis [m]; span_m, width_m, height_m : lattice extents [m]
+    axis_x_m, axis_z_m : torque-tube axis [m]; span_m : lattice span between the end faces [m]
+    width_m, height_m : the wing's chord and its section's greatest thickness [m] (the paper's
+        "chord-wise width of the wing" and "height of the wing" in E_f)
+    lattice_width_m, lattice_height_m : the lattice's chordwise and vertical extents [m]
     strut_mass_kg, cap_mass_kg, joint_mass_kg, tube_mass_kg, skin_mass_kg, hardware_mass_kg :
         masses [kg]; joint_mass_kg is the cut parts' material beyond struts and caps (lumped)
     """
@@ -133,6 +141,8 @@ class WingFrame:
     n_lattice_nodes: int
     tube_nodes: np.ndarray
     root_nodes: np.ndarray
+    root_rib_nodes: np.ndarray
+    root_fixture: object
     tip_nodes: np.ndarray
     centre_nodes: np.ndarray
     te_node: int
@@ -143,6 +153,8 @@ class WingFrame:
     span_m: float
     width_m: float
     height_m: float
+    lattice_width_m: float
+    lattice_height_m: float
     tube_length_m: float
     strut_mass_kg: float
     cap_mass_kg: float
@@ -235,11 +247,12 @@ def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
     tip = np.flatnonzero(y >= y.max() - tol)
     span = float(y.max() - y.min())
     nz = int(g[:, 2].max())
-    # cell boundary nearest mid-span (quarter units 4k)
-    k_mid = int(round(grid.n_span / 2))
-    centre = np.flatnonzero(g[:, 1] == GRID * k_mid)
+    # mid-span: the central cell boundary (even cell count) or the central rib (odd)
+    centre_gy = GRID * grid.n_span // 2 if grid.n_span % 2 == 0 else GRID * (grid.n_span // 2) + GRID // 2
+    centre = np.flatnonzero(g[:, 1] == centre_gy)
     tip_rib_gy = GRID * (grid.n_span - 1) + GRID // 2
     tip_section = np.flatnonzero(g[:, 1] == tip_rib_gy)
+    root_rib = np.flatnonzero(g[:, 1] == GRID // 2)
     te = int(tip_section[np.argmax(nodes[tip_section, 0] - 1e-9 * nodes[tip_section, 2])])
     surface = np.flatnonzero((g[:, 2] == 0) | (g[:, 2] == nz))
     axis_x = grid.tube_axis_x_mm * MM
@@ -259,20 +272,26 @@ def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
         tsec = tube_section(tt.outer_diameter_mm * MM, tt.wall_thickness_mm * MM)
         tube_el = np.column_stack([tube_nodes[:-1], tube_nodes[1:]])
         c = grid.spar_column
-        j = np.arange(grid.n_span)
+        plate = tt.tip_cap == TipCap.PLATE
+        j = np.arange(grid.n_span - 1 if plate else grid.n_span)  # bearings (and a diamond cap)
         gy = GRID * j + GRID // 2
-        ones = np.ones_like(j)
-        diamond = np.stack([
-            lookup_nodes(g, np.column_stack([GRID * c * ones, gy, (GRID // 2) * ones])),
-            lookup_nodes(g, np.column_stack([(GRID * c + GRID) * ones, gy, (GRID // 2) * ones])),
-            lookup_nodes(g, np.column_stack([(GRID * c + GRID // 2) * ones, gy, 0 * ones])),
-            lookup_nodes(g, np.column_stack([(GRID * c + GRID // 2) * ones, gy, nz * ones])),
-        ], axis=1)  # (n_span, 4)
+        zc = GRID * (grid.n_layers // 2) + GRID // 2  # the tube runs through the middle layer
+        col = lambda dx, dz: np.column_stack([np.full(j.size, GRID * c + dx), gy,  # noqa: E731
+                                              np.full(j.size, zc + dz)])
+        diamond = np.stack([lookup_nodes(g, col(0, 0)), lookup_nodes(g, col(GRID, 0)),
+                            lookup_nodes(g, col(GRID // 2, -GRID // 2)),
+                            lookup_nodes(g, col(GRID // 2, GRID // 2))], axis=1)  # (ribs, 4)
         if np.any(diamond < 0):
             bad = int(np.argwhere(diamond < 0)[0, 0])
             raise GeometryError(f"rib {bad}: the torque-tube bearing diamond is missing a node")
-        spokes = np.column_stack([np.repeat(tube_nodes[1:], 4), diamond.reshape(-1)])
-        cap = np.repeat(j == grid.n_span - 1, 4)
+        spokes = np.column_stack([np.repeat(tube_nodes[1:1 + j.size], 4), diamond.reshape(-1)])
+        cap = np.zeros(len(spokes), bool)
+        if plate:  # the tip cap plate joins the tube's end to every node of the tip rib
+            spokes = np.concatenate([spokes, np.column_stack(
+                [np.full(tip_section.size, tube_nodes[-1]), tip_section])])
+            cap = np.r_[cap, np.ones(tip_section.size, bool)]
+        else:  # the tip rib's own diamond, rigid
+            cap[-4:] = True
         n_t, n_s = len(tube_el), len(spokes)
         pin = PIN_SPOKE_FACTOR * min(sec["inertia_y"], sec["inertia_z"])
         spoke_i = np.where(cap, tsec["inertia_y"], pin)
@@ -312,9 +331,12 @@ def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
     lat_nodes = nodes
     return WingFrame(
         model=model, kind=np.concatenate(kind), n_lattice_nodes=n_lat, tube_nodes=tube_nodes,
-        root_nodes=root, tip_nodes=tip, centre_nodes=centre, te_node=te,
+        root_nodes=root, root_rib_nodes=root_rib,
+        root_fixture=spec.bench.root_fixture, tip_nodes=tip, centre_nodes=centre, te_node=te,
         tip_section_nodes=tip_section, surface_nodes=surface, axis_x_m=axis_x, axis_z_m=axis_z,
-        span_m=span, width_m=float(np.ptp(lat_nodes[:, 0])), height_m=float(np.ptp(lat_nodes[:, 2])),
+        span_m=span, width_m=float(wing.airfoil.x_max - wing.airfoil.x_min) * MM,
+        height_m=wing.airfoil.max_thickness()[1] * MM,
+        lattice_width_m=float(np.ptp(lat_nodes[:, 0])), lattice_height_m=float(np.ptp(lat_nodes[:, 2])),
         tube_length_m=tube_length, strut_mass_kg=strut_mass, cap_mass_kg=cap_mass, joint_mass_kg=joint_mass,
         tube_mass_kg=tube_mass,
         skin_mass_kg=skin, hardware_mass_kg=hardware)

@@ -2,7 +2,8 @@
 
 Each value is set on every ``--param`` (dotted spec paths, e.g. ``structure.strut_width_mm``;
 give ``structure.sheet_thickness_mm`` too to vary a square tendon as in the paper's Fig. 21), the
-wing is rebuilt and verified (no modes beyond the first unless ``--modes``), and one CSV row is
+wing is rebuilt, its parts cut where it has them, and verified exactly as ``fabgen verify`` does
+(no modes beyond the first unless ``--modes``; the first mode is the same), and one CSV row is
 written per value. Writes ``sweep.csv`` and ``sweep.png`` (absolute and specific — per strut mass —
 bending and torsional stiffness) into DIR (default ``out/<name>/sweep/``).
 
@@ -23,7 +24,7 @@ import os
 import sys
 from pathlib import Path
 
-COLUMNS = ("value", "struts_g", "caps_g", "flexural_modulus_pa", "spring_constant_nm_per_rad",
+COLUMNS = ("value", "struts_g", "caps_g", "lattice_g", "flexural_modulus_pa", "spring_constant_nm_per_rad",
            "drive_stiffness_nm_per_rad", "specific_flexural_modulus_pa_per_kg",
            "specific_spring_constant_nm_per_rad_per_kg",
            "specific_drive_stiffness_nm_per_rad_per_kg", "first_frequency_hz", "first_mode",
@@ -89,13 +90,17 @@ def sweep_point(spec_data: dict, base_dir: str, params: tuple[str, ...], value: 
 
 def _verify_point(data: dict, base_dir: str, value: float, modes: int) -> dict:
     from fabgen.analysis import verify_wing
+    from fabgen.pipeline import parts_catalog
     from fabgen.spec import parse_spec
     from fabgen.wing import build_wing
 
-    r = verify_wing(build_wing(parse_spec(data, base_dir=base_dir)), modes=modes)
+    wing = build_wing(parse_spec(data, base_dir=base_dir))
+    catalog, _ = parts_catalog(wing)  # the same checks as fabgen verify: cut parts, their mass
+    r = verify_wing(wing, catalog=catalog, modes=modes)
     kg = r.struts_g * 1e-3
     b = r.bench
     return {"value": value, "struts_g": float(r.struts_g), "caps_g": float(r.caps_g),
+            "lattice_g": float(r.lattice_g),
             "flexural_modulus_pa": float(b.flexural_modulus_pa),
             "spring_constant_nm_per_rad": float(b.spring_constant_nm_per_rad),
             "drive_stiffness_nm_per_rad": float(b.drive_stiffness_nm_per_rad),

@@ -88,18 +88,20 @@ def _markdown(result, pictures: list[str]) -> str:
         f"({'with' if result.frame.has_tube else 'without'} the torque tube).", "",
         *table, "",
         "## Load cases", "",
-        f"* three-point bend: ends held vertically, {b.bend_force_n:g} N on the central cell "
-        f"boundary; E_f = L^3 F / (4 w h^3 d) with L = {b.span_m:.4g} m, w = {b.width_m:.4g} m, "
-        f"h = {b.height_m:.4g} m (lattice extents), d = {b.bend_deflection_m:.4g} m.",
-        f"* torsion: root clamped (the tube's root too: the servo holds it), "
+        f"* three-point bend: ends held vertically, {b.bend_force_n:g} N on the mid-span cell "
+        f"boundary; E_f = L^3 F / (4 w h^3 d) with L = {b.span_m:.4g} m, w = {b.width_m:.4g} m "
+        f"(chord), h = {b.height_m:.4g} m (section thickness), d = {b.bend_deflection_m:.4g} m; "
+        f"with the lattice's extents (w = {b.lattice_width_m:.4g} m, h = {b.lattice_height_m:.4g} m)"
+        f" E_f = {b.flexural_modulus_lattice_pa / 1e6:.4g} MPa.",
+        f"* torsion: root face and root rib clamped (the tube's root too: the servo holds it), "
         f"{b.torsion_force_n:g} N up at the tip trailing edge, "
         f"b = {b.lever_m:.4g} m from the tube axis, d = {b.torsion_deflection_m:.4g} m; "
         "tau = F b / arctan(d / b).",
         "* drive stiffness: a pure torque about the tube axis at the tip cap over the tip's twist, "
         "the tube free to turn at the root; the actuator check uses it (torque needed = drive "
         "stiffness x target twist).",
-        "* axial: root clamped, force along the span on the tip face.",
-        f"* modes: root clamped, the tube free to turn at the root (the lattice's passive "
+        "* axial: root face and root rib clamped, force along the span on the tip face.",
+        f"* modes: root face and root rib clamped, the tube free to turn at the root (the lattice's passive "
         "behaviour, as in the paper); consistent mass of struts, caps and tube, plus "
         f"{_g(result.joints_g)} of joint material at its nearest nodes, "
         f"{result.skin_g:.4g} g of skin and {result.hardware_g:.4g} g of hardware on the surface "

@@ -25,7 +25,7 @@ from fabgen.lattice.cells import GRID
 from fabgen.parts.features import (add_checked, as_polygon, fill_small_cutouts, rects, slot,
                                    smooth, subtract_checked)
 from fabgen.parts.planes import Kind, PartInstance
-from fabgen.wing import WingGeometry
+from fabgen.wing import WingGeometry, foot_pad_height_mm, zip_tie_radius_mm
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -41,6 +41,7 @@ class JointSizes:
     zip_r: float  # zip-tie hole radius
     zip_gap: float  # from the mating plate's face to the zip-tie hole's edge
     radius: float  # inside-corner radius
+    open_radius: float  # sliver removal: the corner radius, but never a strut's half width
     min_hole: float
     detent_w: float
     detent_h: float
@@ -52,8 +53,9 @@ class JointSizes:
         return cls(strut=w, sheet=t, slot_width=t + m.slot_clearance_mm,
                    clearance=m.slot_clearance_mm, pad_half=(t + m.slot_clearance_mm) / 2 + 2 * w,
                    slot_gap=m.slot_clearance_mm + m.min_inside_radius_mm,
-                   zip_r=max(m.min_hole_mm, 2.0) / 2, zip_gap=0.5,
-                   radius=m.min_inside_radius_mm, min_hole=m.min_hole_mm,
+                   zip_r=zip_tie_radius_mm(wing.spec), zip_gap=0.5,
+                   radius=m.min_inside_radius_mm, open_radius=min(m.min_inside_radius_mm, 0.4 * w),
+                   min_hole=m.min_hole_mm,
                    detent_w=max(1.2, 2.4 * m.min_inside_radius_mm),
                    detent_h=max(4 * wing.spec.skin.thickness_mm, 1.6 * m.min_inside_radius_mm))
 
@@ -136,7 +138,7 @@ def rib_outline(inst: PartInstance, wing: WingGeometry, part: str) -> Outline:
         pad_bottom[x] = _pad_bottom(v_top - w / 2, grid.pitch_mm, j)
         frame.append(box(x - j.pad_half, pad_bottom[x], x + j.pad_half, v_top))
     sheet_nodes_x = _sheet_feet_x(wing, inst)
-    foot_hi = t / 2 + 2 * j.zip_r + 2 * w
+    foot_hi = foot_pad_height_mm(wing.spec)
     if len(sheet_nodes_x):
         frame.append(rects(sheet_nodes_x, j.zip_r + w, t / 2, foot_hi))
     bearing = wing.spec.torque_tube.enabled
@@ -153,7 +155,8 @@ def rib_outline(inst: PartInstance, wing: WingGeometry, part: str) -> Outline:
     if bearing:  # the bore stays open to the sheet gap: it is the tube's bearing
         poly = as_polygon(poly.difference(shapely.Point(xt, 0.0).buffer(r_in, quad_segs=16)),
                           part, "bearing bore")
-    poly = smooth(fill_small_cutouts(poly, j.min_hole), j.radius, part, close_mm=j.min_hole / 2)
+    poly = smooth(fill_small_cutouts(poly, j.min_hole), j.open_radius, part,
+                  close_mm=j.min_hole / 2)
     # slots from the sheet side under each crossing (the stringer's slot comes from the surface)
     for x in cross:
         v_top = top_v[round(x, 6)]
@@ -182,10 +185,11 @@ def stringer_outline(inst: PartInstance, wing: WingGeometry, part: str) -> Outli
     y0, y1 = tops[:, 0].min() - j.pad_half, tops[:, 0].max() + j.pad_half
     frame = [_buffer_struts(seg, w), box(y0, v_top - w, y1, v_top),
              rects(tops[:, 0], j.pad_half, bottoms, v_top),
-             rects(feet, j.zip_r + w, t / 2, t / 2 + 2 * j.zip_r + 2 * w)]
+             rects(feet, j.zip_r + w, t / 2, foot_pad_height_mm(wing.spec))]
     half = box(-1e4, t / 2, 1e4, v_top)
     poly = as_polygon(shapely.union_all(frame).intersection(half), part, "outline")
-    poly = smooth(fill_small_cutouts(poly, j.min_hole), j.radius, part, close_mm=j.min_hole / 2)
+    poly = smooth(fill_small_cutouts(poly, j.min_hole), j.open_radius, part,
+                  close_mm=j.min_hole / 2)
     for y, v_bottom in zip(tops[:, 0], bottoms):
         v_closed = 0.5 * (v_bottom + v_top) - j.slot_gap / 2
         poly = subtract_checked(poly, slot(y, v_top + 1.0, v_closed, j.slot_width), part,
@@ -215,7 +219,8 @@ def spar_outline(inst: PartInstance, wing: WingGeometry, part: str) -> Outline:
     frame += list(shapely.box(str_feet[:, 0] - reach, str_feet[:, 1] - side,
                               str_feet[:, 0] + reach, str_feet[:, 1] + side))
     poly = as_polygon(shapely.union_all(frame), part, "outline")
-    poly = smooth(fill_small_cutouts(poly, j.min_hole), j.radius, part, close_mm=j.min_hole / 2)
+    poly = smooth(fill_small_cutouts(poly, j.min_hole), j.open_radius, part,
+                  close_mm=j.min_hole / 2)
     holes = [(u, v + s * off, j.zip_r) for u, v in rib_feet for s in (-1, 1)]
     holes += [(u + s * off, v, j.zip_r) for u, v in str_feet for s in (-1, 1)]
     return Outline(polygon=shapely.orient_polygons(poly), round_holes=np.array(holes).reshape(-1, 3))
