@@ -20,7 +20,7 @@ from fabgen.analysis.frame import square_strut_model
 from fabgen.lattice import build_block
 from fabgen.pipeline import parts_catalog
 from fabgen.solver import LoadCase, solve_static
-from fabgen.spec import load_spec
+from fabgen.spec import RootFixture, TipCap, load_spec
 from fabgen.wing import build_wing
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -60,6 +60,10 @@ def block_density(cell: str, n: int = 4, pitch_mm: float = 36.2, width_mm: float
     return lat.strut_lengths().sum() * width_mm**2 * 1e-9 * rho / (n * pitch_mm * 1e-3) ** 3
 
 
+def _with(spec, **sections):
+    return replace(spec, **{k: replace(getattr(spec, k), **v) for k, v in sections.items()})
+
+
 def main() -> None:
     spec = load_spec(ROOT / "templates" / "dmw-2017.toml")
     wing = build_wing(spec)
@@ -67,14 +71,16 @@ def main() -> None:
     t0 = time.perf_counter()
     full = verify_wing(wing, catalog=catalog)
     seconds = time.perf_counter() - t0
-    bare_spec = replace(spec, lumped_mass=replace(spec.lumped_mass, skin_g=0.0))
-    no_skin = verify_wing(build_wing(bare_spec), catalog=catalog)
-    struts = verify_wing(build_wing(bare_spec), caps=False)
+    no_skin_spec = _with(spec, lumped_mass={"skin_g": 0.0})
+    no_skin = verify_wing(build_wing(no_skin_spec), catalog=catalog)
+    struts = verify_wing(build_wing(no_skin_spec), caps=False)
     print(f"verify of the full model: {seconds:.2f} s (parts already cut)\n")
     print("| figure | struts only (the paper's model) | struts + caps (fabgen) | paper |")
     print("|---|---:|---:|---:|")
-    rows = [("flexural modulus E_f [MPa]", lambda r: r.bench.flexural_modulus_pa / 1e6,
-             "184 (sim), 191 (test)"),
+    rows = [("flexural modulus E_f, w = chord, h = thickness [MPa]",
+             lambda r: r.bench.flexural_modulus_pa / 1e6, "184 (sim), 191 (test)"),
+            ("E_f with the lattice's extents (181 x 34.8 mm) [MPa]",
+             lambda r: r.bench.flexural_modulus_lattice_pa / 1e6, "-"),
             ("torsional spring constant [N m/rad]", lambda r: r.bench.spring_constant_nm_per_rad,
              "14.9 (sim), 12 (test)"),
             ("drive stiffness, tip torque [N m/rad]", lambda r: r.bench.drive_stiffness_nm_per_rad,
@@ -84,6 +90,16 @@ def main() -> None:
             ("axial wing [N/m]", lambda r: r.bench.wing_axial_n_per_m, "1.5e7")]
     for name, get, paper in rows:
         print(f"| {name} | {get(struts):.3g} | {get(full):.3g} | {paper} |")
+    print("\n| root fixture / tip cap | E_f [MPa] | tau [N m/rad] | drive [N m/rad] "
+          "| modes 1-4 [Hz] |\n|---|---:|---:|---:|---|")
+    for root, cap in (("rib", "plate"), ("rib", "diamond"), ("face", "plate"), ("face", "diamond")):
+        variant = _with(spec, bench={"root_fixture": RootFixture(root)},
+                        torque_tube={"tip_cap": TipCap(cap)})
+        r = verify_wing(build_wing(variant), catalog=catalog, modes=4)
+        modes = ", ".join(f"{m.frequency_hz:.3g} {m.label}" for m in r.modes)
+        print(f"| {root} / {cap}{' (default)' if (root, cap) == ('rib', 'plate') else ''} "
+              f"| {r.bench.flexural_modulus_pa / 1e6:.3g} | {r.bench.spring_constant_nm_per_rad:.3g} "
+              f"| {r.bench.drive_stiffness_nm_per_rad:.3g} | {modes} |")
     print("\n| mass [g] | fabgen | paper |\n|---|---:|---:|")
     for name, v, paper in (
             ("struts, node-to-node lengths", full.struts_g, "110 from struts"),
@@ -102,7 +118,8 @@ def main() -> None:
     print("\n| mode | struts only, no skin | fabgen (caps, parts' mass) no skin "
           "| fabgen with skin | paper |\n|---|---|---|---|---|")
     for a, b, c, p in zip(struts.modes, no_skin.modes, full.modes, PAPER_MODES):
-        cell = lambda m: f"{m.frequency_hz:.3g} Hz {m.label}"  # noqa: E731
+        cell = lambda m: f"{m.frequency_hz:.3g} Hz {m.label} ({m.shares[m.kind]:.0%})" \
+            if m.kind in m.shares else f"{m.frequency_hz:.3g} Hz {m.label}"  # noqa: E731
         print(f"| {a.index} | {cell(a)} | {cell(b)} | {cell(c)} | {p} |")
     es = spec.material.youngs_modulus_pa
     print("\n| lattice | struts per cell | density [kg/m^3] | E_eff, 6^3 block [MPa] | E_eff / E_s "
