@@ -276,3 +276,37 @@ def test_root_fixture_and_tip_cap_are_boundary_conditions_the_spec_chooses():
     assert loose.modes[0].kind == "torsion"
     # the three-point bend has no root fixture: only the tip cap changes it
     assert stiff.bench.flexural_modulus_pa == pytest.approx(hinge.bench.flexural_modulus_pa)
+
+
+def test_bench_cases_on_a_prismatic_beam_give_beam_theory():
+    """The wing's own load-case code (supports, loads, figures) run on a beam dressed as a
+    WingFrame: a beam along y with a stiff arm to the 'trailing edge' at both ends. E_f comes back
+    as E, the bench tau as F b / arctan(d / b) with d from beam theory, the drive stiffness GJ/L."""
+    from fabgen.analysis.cases import bench_cases
+    from fabgen.analysis.frame import ElementKind, WingFrame
+    from fabgen.spec import RootFixture
+
+    L, w, h, b, n = 1.0, 0.04, 0.02, 0.2, 40
+    line, s = beam(n, L, w, h, arm=b)  # nodes 0..n on the axis, n + 1 the tip arm's end
+    nodes = np.vstack([line.nodes, [b, 0.0, 0.0]])  # and a root arm, node n + 2
+    el = np.vstack([line.elements, [0, n + 2]])
+    cols = {k: np.r_[getattr(line, k), getattr(line, k)[-1]] for k in (
+        "area", "torsion_j", "inertia_y", "inertia_z", "density")}
+    model = FrameModel(nodes=nodes, elements=el, youngs_modulus=E, shear_modulus=G,
+                       supports=np.zeros((len(nodes), 6), bool), **cols)
+    none = np.zeros(0, np.int64)
+    frame = WingFrame(
+        model=model, kind=np.full(len(el), ElementKind.STRUT, np.int8), n_lattice_nodes=len(nodes),
+        tube_nodes=none, root_nodes=np.array([0, n + 2]), root_rib_nodes=none,
+        root_fixture=RootFixture.FACE, tip_nodes=np.array([n, n + 1]),
+        centre_nodes=np.array([n // 2]), te_node=n + 1, tip_section_nodes=np.array([n, n + 1]),
+        surface_nodes=none, axis_x_m=0.0, axis_z_m=0.0, span_m=L, width_m=w, height_m=h,
+        lattice_width_m=w, lattice_height_m=h, tube_length_m=0.0, strut_mass_kg=0.0,
+        cap_mass_kg=0.0, joint_mass_kg=0.0, tube_mass_kg=0.0, skin_mass_kg=0.0,
+        hardware_mass_kg=0.0)
+    _, fig = bench_cases(frame)
+    assert fig.flexural_modulus_pa == pytest.approx(E, rel=0.01)
+    gj_l = G * s["torsion_j"] / L
+    d = b * b / gj_l + L**3 / (3 * E * s["inertia_y"])
+    assert fig.spring_constant_nm_per_rad == pytest.approx(1.0 * b / math.atan(d / b), rel=0.01)
+    assert fig.drive_stiffness_nm_per_rad == pytest.approx(gj_l, rel=0.01)
