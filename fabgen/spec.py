@@ -420,6 +420,9 @@ def _check_cross_fields(spec: WingSpecFile) -> None:
         raise SpecError(f"machine.sheet_margin_mm = {_fmt(mc.sheet_margin_mm)}: leaves no usable"
                         " sheet area")
     n_span = spec.half_span_cells
+    if n_span < 2 and spec.bench.root_fixture == RootFixture.RIB:
+        raise SpecError(f"bench.root_fixture = \"rib\": needs a half span of at least 2 cells"
+                        f" (this one has {n_span}: its root rib is its tip rib); use \"face\"")
     for k, r in enumerate(spec.lattice.regions):
         for key, rng in (("chord_cells", r.chord_cells), ("span_cells", r.span_cells)):
             if len(rng) != 2 or rng[0] < 0 or rng[1] <= rng[0]:

@@ -111,38 +111,56 @@ def foot_pad_height_mm(spec: WingSpecFile) -> float:
             + 2 * spec.structure.strut_width_mm)
 
 
-def cell_grid(spec: WingSpecFile, inset: Airfoil) -> CellGrid:
-    """Choose the populated chordwise columns (a contiguous run around the spar column)."""
+def cell_grid(spec: WingSpecFile, inset: Airfoil, section: Airfoil | None = None) -> CellGrid:
+    """Choose the populated chordwise columns (a contiguous run around the spar column).
+
+    inset : the airfoil the nodes lie on; section : the one the parts fill (the airfoil less the
+    skin; default ``inset``). A column is populated where its centre leaves room for a cell
+    (``min_cell_height_mm``), its faces for the struts above the node line and, on a one-layer
+    wing, for the parts' foot pads above the spar sheet (:func:`foot_pad_height_mm`).
+    """
+    section = section or inset
     p = spec.lattice.pitch_mm
     x_spar = spec.torque_tube.x_fraction * spec.wing.chord_mm
     z_mid = float(inset.camber(x_spar))
     half_min = spec.min_cell_height_mm / 2
     w = spec.structure.strut_width_mm
     n = spec.lattice.layers
-    # a face node of a one-layer wing sits on the spar sheet and needs room for the parts' foot
-    # pads; otherwise only for its struts
-    face = max(w, foot_pad_height_mm(spec)) if n == 1 else w
+    foot = foot_pad_height_mm(spec) if n == 1 else 0.0
     z_top_mid = z_mid + (n / 2 - 0.5) * p  # mid-plane of the top layer
     z_bot_mid = z_mid - (n / 2 - 0.5) * p
 
-    def fits(k: np.ndarray) -> np.ndarray:
+    def room(k: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(inside the chord, centre tall enough, faces with room) per column offset k."""
         xc = x_spar + k * p
-        ok = (xc - p / 2 >= inset.x_min) & (xc + p / 2 <= inset.x_max)
-        ok &= (inset.z_upper(xc) - z_top_mid >= half_min) & (z_bot_mid - inset.z_lower(xc) >= half_min)
+        inside = (xc - p / 2 >= inset.x_min) & (xc + p / 2 <= inset.x_max)
+        centre = (inset.z_upper(xc) - z_top_mid >= half_min) & (z_bot_mid - inset.z_lower(xc) >= half_min)
+        faces = np.ones_like(inside)
         for xf in (xc - p / 2, xc + p / 2):
-            ok &= (inset.z_upper(xf) - z_top_mid >= face) & (z_bot_mid - inset.z_lower(xf) >= face)
-        return ok
+            faces &= (inset.z_upper(xf) - z_top_mid >= w) & (z_bot_mid - inset.z_lower(xf) >= w)
+            faces &= (section.z_upper(xf) - z_top_mid >= foot) & (z_bot_mid - section.z_lower(xf) >= foot)
+        return inside, centre, faces
 
     reach = int(np.ceil(spec.wing.chord_mm / p)) + 1
     ks = np.arange(-reach, reach + 1)
-    ok = fits(ks)
+    inside, tall, faces = room(ks)
+    ok = inside & tall & faces
     centre = reach  # index of k = 0
-    if not ok[centre]:
+    if not (inside[centre] and tall[centre]):
         raise SpecError(
             f"torque_tube.x_fraction = {spec.torque_tube.x_fraction:g}: the section there is too"
             f" thin for {n} cell layer(s) of pitch {p:g} mm (needs"
             f" {(n - 1) * p + spec.min_cell_height_mm:g} mm of inset height, has {float(inset.thickness(x_spar)):.4g} mm); use a smaller"
             " lattice.pitch_mm or a thicker section")
+    if not faces[centre]:
+        xf = np.array([x_spar - p / 2, x_spar + p / 2])
+        have = float(min(np.min(section.z_upper(xf) - z_top_mid), np.min(z_bot_mid - section.z_lower(xf))))
+        raise SpecError(
+            f"torque_tube.x_fraction = {spec.torque_tube.x_fraction:g}: the faces of the cell column"
+            f" there (x = {xf[0]:.4g}, {xf[1]:.4g} mm) leave {have:.3g} mm above the mid-plane;"
+            f" the struts need {w:g} mm and the parts' foot pads {foot:.3g} mm (half the sheet,"
+            " the zip-tie hole and two strut widths); use a smaller lattice.pitch_mm, a thicker"
+            " section or thinner struts")
     lo = centre
     while lo - 1 >= 0 and ok[lo - 1]:
         lo -= 1
@@ -181,7 +199,7 @@ def build_wing(spec: WingSpecFile) -> WingGeometry:
     """The wing's section, grid and conformal lattice from a validated spec."""
     airfoil = section_from_spec(spec)
     inset = airfoil.inset(spec.surface_inset_mm)
-    grid = cell_grid(spec, inset)
+    grid = cell_grid(spec, inset, airfoil.inset(spec.skin.thickness_mm))
     labels, names = cell_labels(spec, grid)
     regular = join_kelvin(build_lattice(labels, names, grid.pitch_mm))  # Kelvin regions joined
     z_mid = grid.z_mid_mm

@@ -250,7 +250,8 @@ def test_bearing_spokes_reach_the_diamond_of_the_tube_layer():
         length = np.linalg.norm(m.nodes[el[:, 1]] - m.nodes[el[:, 0]], axis=1)
         if kind == ElementKind.BEARING_SPOKE:
             assert np.allclose(length, spec.lattice.pitch_mm * 1e-3 / 2)
-        else:  # the tip plate reaches every tip-rib node, none farther than the section
+        else:  # the tip plate reaches every node of the tip rib, each once
+            assert sorted(el[:, 1].tolist()) == sorted(frame.tip_section_nodes.tolist())
             assert length.min() >= spec.lattice.pitch_mm * 1e-3 / 2 - 1e-12
 
 
@@ -298,7 +299,7 @@ def test_bench_cases_on_a_prismatic_beam_give_beam_theory():
     frame = WingFrame(
         model=model, kind=np.full(len(el), ElementKind.STRUT, np.int8), n_lattice_nodes=len(nodes),
         tube_nodes=none, root_nodes=np.array([0, n + 2]), root_rib_nodes=none,
-        root_fixture=RootFixture.FACE, tip_nodes=np.array([n, n + 1]),
+        root_fixture=RootFixture.FACE, tip_cap=None, tip_nodes=np.array([n, n + 1]),
         centre_nodes=np.array([n // 2]), te_node=n + 1, tip_section_nodes=np.array([n, n + 1]),
         surface_nodes=none, axis_x_m=0.0, axis_z_m=0.0, span_m=L, width_m=w, height_m=h,
         lattice_width_m=w, lattice_height_m=h, tube_length_m=0.0, strut_mass_kg=0.0,
@@ -310,3 +311,26 @@ def test_bench_cases_on_a_prismatic_beam_give_beam_theory():
     d = b * b / gj_l + L**3 / (3 * E * s["inertia_y"])
     assert fig.spring_constant_nm_per_rad == pytest.approx(1.0 * b / math.atan(d / b), rel=0.01)
     assert fig.drive_stiffness_nm_per_rad == pytest.approx(gj_l, rel=0.01)
+
+
+def test_tip_plate_skips_a_node_on_the_tube_axis():
+    """A cubic cell's body-centre node lies on the tube axis: the plate must not join it by a
+    zero-length spoke (it is part of the tip rib's lattice anyway)."""
+    from fabgen.analysis import verify_wing
+    from fabgen.spec import CellType
+    from fabgen.wing import build_wing
+
+    spec = _template("naca2412-p30", lattice={"cell": CellType.CUBIC},
+                     wing={"half_span_mm": None, "half_span_cells": 4})
+    r = verify_wing(build_wing(spec), modes=1)
+    assert np.isfinite(r.bench.drive_stiffness_nm_per_rad) and r.modes[0].frequency_hz > 0
+
+
+def test_odd_span_loads_the_central_rib():
+    from fabgen.analysis.frame import wing_frame
+    from fabgen.wing import build_wing
+
+    for n in (5, 6):
+        frame = wing_frame(build_wing(_template("dmw-2017", wing={"half_span_cells": n})))
+        y = frame.model.nodes[frame.centre_nodes, 1]
+        assert np.allclose(y, frame.span_m / 2) and len(y) > 1

@@ -58,6 +58,8 @@ def test_verify_passes_and_writes_its_files(verified, capsys):
     assert data["torsion"]["spring_constant_nm_per_rad"] > 0
     assert set(data["axial"]) >= {"lattice_n_per_m", "tube_n_per_m", "wing_n_per_m"}
     assert len(data["modes"]) == 6
+    # default fixture (root rib clamped, tip cap plate): bending first, then bending-torsion
+    assert [m["kind"] for m in data["modes"][:3]] == ["bending", "coupled", "in-plane bending"]
     for m in data["modes"]:  # each kind is the dominant share, or coupled when none dominates
         top = max(m["shares"], key=m["shares"].get)
         assert m["kind"] == top or (m["kind"] == "coupled"

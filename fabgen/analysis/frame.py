@@ -17,7 +17,8 @@ geometry layer is in mm; everything here is SI (m, N, Pa, kg).
   spokes from the tube node to the rib diamond's four nodes (in the layer the tube runs through),
   stiff axially (they carry the radial bearing forces) with negligible bending and torsion
   stiffness, so the tube turns freely about its axis and slides along it. At the tip rib the cap
-  plate joins the tube rigidly to every node of the tip rib (``torque_tube.tip_cap = "plate"``) or
+  plate joins the tube rigidly to every node of the tip rib off its axis
+  (``torque_tube.tip_cap = "plate"``) or
   to the tip rib's four diamond nodes (``"diamond"``): spokes with the tube's full section.
 * Lumped masses (modal only): the cut parts' material beyond struts and caps at its nearest
   node (``joint_node_mass_kg``); the skin (``lumped_mass.skin_g``, or the skin area x thickness x
@@ -123,7 +124,8 @@ class WingFrame:
     root_nodes, tip_nodes : lattice nodes on the root (y = 0) and tip (y = span) faces
     root_rib_nodes : the first rib's lattice nodes (clamped with the root face when
         ``root_fixture`` is RIB)
-    root_fixture : the spec's ``bench.root_fixture``
+    root_fixture : the spec's ``bench.root_fixture``; tip_cap : ``torque_tube.tip_cap`` (None
+        without a tube)
     centre_nodes : lattice nodes on the cell boundary nearest mid-span (3-point bend load)
     te_node : the aft-most node of the tip rib (torsion load)
     tip_section_nodes : the tip rib's lattice nodes (section twist fit)
@@ -143,6 +145,7 @@ class WingFrame:
     root_nodes: np.ndarray
     root_rib_nodes: np.ndarray
     root_fixture: object
+    tip_cap: object
     tip_nodes: np.ndarray
     centre_nodes: np.ndarray
     te_node: int
@@ -287,9 +290,11 @@ def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
         spokes = np.column_stack([np.repeat(tube_nodes[1:1 + j.size], 4), diamond.reshape(-1)])
         cap = np.zeros(len(spokes), bool)
         if plate:  # the tip cap plate joins the tube's end to every node of the tip rib
+            off_axis = tip_section[np.hypot(nodes[tip_section, 0] - axis_x,
+                                            nodes[tip_section, 2] - axis_z) > tol]
             spokes = np.concatenate([spokes, np.column_stack(
-                [np.full(tip_section.size, tube_nodes[-1]), tip_section])])
-            cap = np.r_[cap, np.ones(tip_section.size, bool)]
+                [np.full(off_axis.size, tube_nodes[-1]), off_axis])])
+            cap = np.r_[cap, np.ones(off_axis.size, bool)]
         else:  # the tip rib's own diamond, rigid
             cap[-4:] = True
         n_t, n_s = len(tube_el), len(spokes)
@@ -332,7 +337,8 @@ def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
     return WingFrame(
         model=model, kind=np.concatenate(kind), n_lattice_nodes=n_lat, tube_nodes=tube_nodes,
         root_nodes=root, root_rib_nodes=root_rib,
-        root_fixture=spec.bench.root_fixture, tip_nodes=tip, centre_nodes=centre, te_node=te,
+        root_fixture=spec.bench.root_fixture, tip_cap=tt.tip_cap if tt.enabled else None,
+        tip_nodes=tip, centre_nodes=centre, te_node=te,
         tip_section_nodes=tip_section, surface_nodes=surface, axis_x_m=axis_x, axis_z_m=axis_z,
         span_m=span, width_m=float(wing.airfoil.x_max - wing.airfoil.x_min) * MM,
         height_m=wing.airfoil.max_thickness()[1] * MM,

@@ -95,6 +95,8 @@ class VerifyResult:
             "model": {"nodes": self.frame.model.n_nodes, "elements": self.frame.model.n_elements,
                       "lattice_struts": int((self.frame.kind == 0).sum()),
                       "surface_caps": int((self.frame.kind == 4).sum()),
+                      "root_fixture": self.frame.root_fixture.value,
+                      "tip_cap": None if self.frame.tip_cap is None else self.frame.tip_cap.value,
                       "torque_tube": self.frame.has_tube},
             "mass": {"struts_g": r(self.struts_g),
                      "struts_paper_convention_g": r(self.struts_paper_convention_g),

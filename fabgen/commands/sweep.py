@@ -24,7 +24,7 @@ import os
 import sys
 from pathlib import Path
 
-COLUMNS = ("value", "struts_g", "caps_g", "lattice_g", "flexural_modulus_pa", "spring_constant_nm_per_rad",
+COLUMNS = ("value", "cell_columns", "struts", "struts_g", "caps_g", "lattice_g", "flexural_modulus_pa", "spring_constant_nm_per_rad",
            "drive_stiffness_nm_per_rad", "specific_flexural_modulus_pa_per_kg",
            "specific_spring_constant_nm_per_rad_per_kg",
            "specific_drive_stiffness_nm_per_rad_per_kg", "first_frequency_hz", "first_mode",
@@ -99,7 +99,9 @@ def _verify_point(data: dict, base_dir: str, value: float, modes: int) -> dict:
     r = verify_wing(wing, catalog=catalog, modes=modes)
     kg = r.struts_g * 1e-3
     b = r.bench
-    return {"value": value, "struts_g": float(r.struts_g), "caps_g": float(r.caps_g),
+    return {"value": value, "cell_columns": int(wing.grid.n_chord),
+            "struts": int(wing.lattice.n_struts), "struts_g": float(r.struts_g),
+            "caps_g": float(r.caps_g),
             "lattice_g": float(r.lattice_g),
             "flexural_modulus_pa": float(b.flexural_modulus_pa),
             "spring_constant_nm_per_rad": float(b.spring_constant_nm_per_rad),
@@ -295,6 +297,10 @@ def run(args: argparse.Namespace) -> int:
           file=sys.stderr)
     rows = run_sweep(spec, args.param, list(args.values), jobs=args.jobs,
                      scheduler=args.scheduler, modes=args.modes)
+    columns = sorted({r["cell_columns"] for r in rows})
+    if len(columns) > 1:  # the lattice itself changes, not only the swept field
+        print(f"fabgen: warning: the wing has {' / '.join(map(str, columns))} chordwise cell columns"
+              " across the sweep (see the cell_columns column)", file=sys.stderr)
     out = Path(args.output) if args.output else Path("out") / spec.name / "sweep"
     current = spec_to_value(spec, args.param[0])
     with staged_output(out) as stage:

@@ -80,6 +80,12 @@ def _markdown(result, pictures: list[str]) -> str:
         table.append("| " + " | ".join(parts) + " |")
     del cells
     b = result.bench
+    fr = result.frame
+    root = ("the root face and the root rib clamped (the cantilever acts over the span less half a"
+            " cell)" if fr.root_fixture.value == "rib" else
+            "the root face's nodes clamped (at mid-height in a cuboct: a hinge line in bending)")
+    cap = ("a cap plate joining the tube to every tip-rib node" if fr.tip_cap is not None
+           and fr.tip_cap.value == "plate" else "the tube joined to the tip rib's four diamond nodes")
     lines = [
         f"# Verification: {result.name}", "",
         "Frame model of the wing's own lattice (the parts' nodes, struts and surface caps), "
@@ -88,24 +94,28 @@ def _markdown(result, pictures: list[str]) -> str:
         f"({'with' if result.frame.has_tube else 'without'} the torque tube).", "",
         *table, "",
         "## Load cases", "",
-        f"* three-point bend: ends held vertically, {b.bend_force_n:g} N on the mid-span cell "
-        f"boundary; E_f = L^3 F / (4 w h^3 d) with L = {b.span_m:.4g} m, w = {b.width_m:.4g} m "
+        f"* three-point bend: ends held vertically, {b.bend_force_n:g} N on the mid-span nodes "
+        "(the central cell boundary, or the central rib for an odd cell count); "
+        f"E_f = L^3 F / (4 w h^3 d) with L = {b.span_m:.4g} m, w = {b.width_m:.4g} m "
         f"(chord), h = {b.height_m:.4g} m (section thickness), d = {b.bend_deflection_m:.4g} m; "
         f"with the lattice's extents (w = {b.lattice_width_m:.4g} m, h = {b.lattice_height_m:.4g} m)"
         f" E_f = {b.flexural_modulus_lattice_pa / 1e6:.4g} MPa.",
-        f"* torsion: root face and root rib clamped (the tube's root too: the servo holds it), "
+        f"* root fixture (bench.root_fixture = {fr.root_fixture.value}): {root}"
+        + ("" if fr.tip_cap is None else f"; tube tip (torque_tube.tip_cap = {fr.tip_cap.value}):"
+           f" {cap}") + ".",
+        f"* torsion: root held (the tube's root too: the servo holds it), "
         f"{b.torsion_force_n:g} N up at the tip trailing edge, "
         f"b = {b.lever_m:.4g} m from the tube axis, d = {b.torsion_deflection_m:.4g} m; "
         "tau = F b / arctan(d / b).",
         "* drive stiffness: a pure torque about the tube axis at the tip cap over the tip's twist, "
         "the tube free to turn at the root; the actuator check uses it (torque needed = drive "
         "stiffness x target twist).",
-        "* axial: root face and root rib clamped, force along the span on the tip face.",
-        f"* modes: root face and root rib clamped, the tube free to turn at the root (the lattice's passive "
+        "* axial: root held, force along the span on the tip face.",
+        "* modes: root held, the tube free to turn at the root (the lattice's passive "
         "behaviour, as in the paper); consistent mass of struts, caps and tube, plus "
         f"{_g(result.joints_g)} of joint material at its nearest nodes, "
         f"{result.skin_g:.4g} g of skin and {result.hardware_g:.4g} g of hardware on the surface "
-        "nodes.", "",
+        "nodes (masses on held nodes do not move).", "",
         "## Mass", "",
         f"* struts (node-to-node lengths x section x density): {result.struts_g:.4g} g",
         f"* struts, the paper's convention (l = P sqrt(2)/2 each): "

@@ -7,7 +7,7 @@ so in the frame model each cap is a chain of beams between the part's consecutiv
 * a stringer cap joins surface nodes of one stringer plane (same x) that are one cell apart in y.
 
 A node takes part in a cap only if a strut of that part's family ends at it, from a cell type
-that flat parts can be cut from (all of its struts in the cell's mid-planes: cuboct, cubic), so
+that flat parts can be cut from (all of its struts in the cell's mid-planes: the cuboct), so
 a plane without a part (the torque-tube column's stringer, a Kelvin region) gets no cap. Surface nodes are those on the
 lattice's lowest and highest grid level (the conformal map puts them on the inset airfoil).
 """
