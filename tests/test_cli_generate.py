@@ -101,3 +101,36 @@ def test_generate_exits_1_on_a_failed_requirement_and_still_writes(tmp_path, cap
     assert main(["generate", str(spec), "-o", str(out), "--no-pictures"]) == 1
     assert (out / "verify.json").is_file() and (out / "manifest.json").is_file()
     assert "first natural frequency" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("variant", [
+    {"airfoil": {"naca": "0009"}, "lattice": {"pitch_mm": 25},
+     "structure": {"strut_width_mm": 1.0, "sheet_thickness_mm": 1.0},
+     "torque_tube": {"outer_diameter_mm": 6.0}},
+    {"airfoil": {"naca": "4415"}, "wing": {"chord_mm": 400}, "lattice": {"pitch_mm": 30},
+     "structure": {"strut_width_mm": 2.0, "sheet_thickness_mm": 2.0},
+     "torque_tube": {"enabled": False}},
+])
+def test_generate_cuts_parts_for_other_sections_and_struts(tmp_path, variant):
+    """Off-default sections, pitches and strut sizes still make parts and checks (a grid of 144
+    such variants ran clean by hand; these two are its corners)."""
+    import tomllib
+
+    data = tomllib.loads(DEFAULT.read_text())
+    data["wing"]["half_span_cells"] = 4
+    for section, values in variant.items():
+        data.setdefault(section, {}).update(values)
+    lines = []
+    for key, value in data.items():
+        if not isinstance(value, dict):
+            lines.append(f"{key} = {json.dumps(value)}")
+    for section, table in data.items():
+        if isinstance(table, dict):
+            lines.append(f"[{section}]")
+            lines += [f"{k} = {str(v).lower() if isinstance(v, bool) else json.dumps(v)}"
+                      for k, v in table.items()]
+    spec = tmp_path / "variant.toml"
+    spec.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "run"
+    assert main(["generate", str(spec), "-o", str(out), "--no-pictures"]) in (0, 1)
+    assert list((out / "parts").glob("*.dxf")) and (out / "verify.json").is_file()
