@@ -117,14 +117,18 @@ def test_roll_puts_local_z_on_the_normal():
     assert np.allclose(np.abs(np.einsum("ij,ij->i", z, normal)), 1.0)
 
 
-def test_mode_classification_of_a_cantilever_beam():
-    L, w, h = 1.0, 0.03, 0.01  # weak axis z: first bending is out of plane (z)
+def cantilever_modes(L: float, w: float, h: float, n_modes: int):
+    """The classified lowest modes of a beam (30 elements) clamped at y = 0, and its section."""
     model, s = beam(30, L, w, h)
     sup = np.zeros((model.n_nodes, 6), bool)
     sup[0] = True
-    model = model.replace(supports=sup)
-    freqs, shapes = natural_modes(model, 6)
-    modes = classify_modes(model.nodes, freqs, shapes, radius=math.sqrt((w * w + h * h) / 12))
+    freqs, shapes = natural_modes(model.replace(supports=sup), n_modes)
+    return classify_modes(model.nodes, freqs, shapes, radius=math.sqrt((w * w + h * h) / 12)), s
+
+
+def test_mode_classification_of_a_cantilever_beam():
+    L, w, h = 1.0, 0.03, 0.01  # weak axis z: first bending is out of plane (z)
+    modes, s = cantilever_modes(L, w, h, 6)
     mass_per_length = RHO * s["area"]
     f_bend = lambda beta, inertia: beta**2 / (2 * math.pi) * math.sqrt(E * inertia / (mass_per_length * L**4))  # noqa: E731
     assert modes[0].label == "1st bending"
@@ -143,13 +147,8 @@ def test_mode_classification_finds_the_cantilever_torsion_mode():
     # a squarer section brings torsion down among the first modes; its frequency is
     # f = (1/4L) sqrt(GJ / (rho J)): the solver (like Frame3DD) gives an element the rotatory
     # inertia rho J L about its axis
-    L, w, h = 1.0, 0.02, 0.015
-    model, s = beam(30, L, w, h)
-    sup = np.zeros((model.n_nodes, 6), bool)
-    sup[0] = True
-    model = model.replace(supports=sup)
-    freqs, shapes = natural_modes(model, 10)
-    modes = classify_modes(model.nodes, freqs, shapes, radius=math.sqrt((w * w + h * h) / 12))
+    modes, s = cantilever_modes(1.0, 0.02, 0.015, 10)
+    L = 1.0
     torsion = [m for m in modes if m.kind == "torsion"]
     assert torsion and torsion[0].label == "1st torsion"
     f_tor = 1 / (4 * L) * math.sqrt(G * s["torsion_j"] / (RHO * s["torsion_j"]))

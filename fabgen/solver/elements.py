@@ -71,6 +71,31 @@ def _fill(k: np.ndarray, pairs: dict[tuple[int, int], np.ndarray]) -> None:
         k[:, j, i] = v
 
 
+def _frame_pattern(m: int, *, axial, shear_y, shear_z, torsion, rot_y, rot_y_far, rot_z, rot_z_far,
+                   couple_y, couple_z) -> np.ndarray:
+    """(m, 12, 12) symmetric matrix with the two-node frame element's sparsity and signs.
+
+    DOFs (u, v, w, rx, ry, rz) at node 1 then node 2. ``shear_y``/``shear_z``: the lateral
+    v/w terms; ``rot_y``/``rot_z``: the ry/rz diagonal at each end, ``*_far`` their end-to-end
+    term; ``couple_y``: w-ry coupling (bending in the x-z plane), ``couple_z``: v-rz coupling.
+    ``axial`` None leaves the axial terms zero (the geometric stiffness has none).
+    """
+    k = np.zeros((m, 12, 12))
+    pairs = {
+        (1, 1): shear_y, (7, 7): shear_y, (1, 7): -shear_y,
+        (2, 2): shear_z, (8, 8): shear_z, (2, 8): -shear_z,
+        (3, 3): torsion, (9, 9): torsion, (3, 9): -torsion,
+        (4, 4): rot_y, (10, 10): rot_y, (4, 10): rot_y_far,
+        (5, 5): rot_z, (11, 11): rot_z, (5, 11): rot_z_far,
+        (2, 4): -couple_y, (2, 10): -couple_y, (4, 8): couple_y, (8, 10): couple_y,
+        (1, 5): couple_z, (1, 11): couple_z, (5, 7): -couple_z, (7, 11): -couple_z,
+    }  # fmt: skip
+    if axial is not None:
+        pairs.update({(0, 0): axial, (6, 6): axial, (0, 6): -axial})
+    _fill(k, pairs)
+    return k
+
+
 def local_stiffness(
     model: FrameModel, axial_force: np.ndarray | None = None, sel=slice(None), torsion_geometric: bool = True
 ) -> np.ndarray:
@@ -80,13 +105,10 @@ def local_stiffness(
     Elastic terms use Le; geometric terms use L (with the shear factors on Le, as Frame3DD does).
     """
     le = model.effective_lengths[sel]
-    L = model.lengths[sel]
     e, g = model.youngs_modulus[sel], model.shear_modulus[sel]
     a, j = model.area[sel], model.torsion_j[sel]
     iy, iz = model.inertia_y[sel], model.inertia_z[sel]
     ksy, ksz = shear_factors(model, sel)
-    m = le.shape[0]
-    k = np.zeros((m, 12, 12))
     ea = e * a / le
     gj = g * j / le
     bz = 12.0 * e * iz / (le**3 * (1.0 + ksy))
@@ -97,19 +119,8 @@ def local_stiffness(
     dz4 = (4.0 + ksy) * e * iz / (le * (1.0 + ksy))
     dy2 = (2.0 - ksz) * e * iy / (le * (1.0 + ksz))
     dz2 = (2.0 - ksy) * e * iz / (le * (1.0 + ksy))
-    _fill(
-        k,
-        {
-            (0, 0): ea, (6, 6): ea, (0, 6): -ea,
-            (1, 1): bz, (7, 7): bz, (1, 7): -bz,
-            (2, 2): by, (8, 8): by, (2, 8): -by,
-            (3, 3): gj, (9, 9): gj, (3, 9): -gj,
-            (4, 4): dy4, (10, 10): dy4, (4, 10): dy2,
-            (5, 5): dz4, (11, 11): dz4, (5, 11): dz2,
-            (2, 4): -cy, (2, 10): -cy, (4, 8): cy, (8, 10): cy,
-            (1, 5): cz, (1, 11): cz, (5, 7): -cz, (7, 11): -cz,
-        },
-    )  # fmt: skip
+    k = _frame_pattern(le.shape[0], axial=ea, shear_y=bz, shear_z=by, torsion=gj, rot_y=dy4,
+                       rot_y_far=dy2, rot_z=dz4, rot_z_far=dz2, couple_y=cy, couple_z=cz)
     if axial_force is not None:
         k += local_geometric_stiffness(model, axial_force, sel, torsion=torsion_geometric)
     return k
@@ -121,8 +132,6 @@ def local_geometric_stiffness(model: FrameModel, axial_force: np.ndarray, sel=sl
     t = np.asarray(axial_force, dtype=np.float64)
     ksy, ksz = shear_factors(model, sel)
     dsy, dsz = (1.0 + ksy) ** 2, (1.0 + ksz) ** 2
-    m = L.shape[0]
-    kg = np.zeros((m, 12, 12))
     lat_y = t / L * (1.2 + 2.0 * ksy + ksy * ksy) / dsy
     lat_z = t / L * (1.2 + 2.0 * ksz + ksz * ksz) / dsz
     tor = t / L * model.torsion_j[sel] / model.area[sel] if torsion else np.zeros_like(t)
@@ -132,19 +141,9 @@ def local_geometric_stiffness(model: FrameModel, axial_force: np.ndarray, sel=sl
     rz2 = -t * L * (1.0 / 30.0 + ksy / 6.0 + ksy * ksy / 12.0) / dsy
     cpy = t / 10.0 / dsz
     cpz = t / 10.0 / dsy
-    _fill(
-        kg,
-        {
-            (1, 1): lat_y, (7, 7): lat_y, (1, 7): -lat_y,
-            (2, 2): lat_z, (8, 8): lat_z, (2, 8): -lat_z,
-            (3, 3): tor, (9, 9): tor, (3, 9): -tor,
-            (4, 4): ry4, (10, 10): ry4, (4, 10): ry2,
-            (5, 5): rz4, (11, 11): rz4, (5, 11): rz2,
-            (2, 4): -cpy, (2, 10): -cpy, (4, 8): cpy, (8, 10): cpy,
-            (1, 5): cpz, (1, 11): cpz, (5, 7): -cpz, (7, 11): -cpz,
-        },
-    )  # fmt: skip
-    return kg
+    return _frame_pattern(L.shape[0], axial=None, shear_y=lat_y, shear_z=lat_z, torsion=tor,
+                          rot_y=ry4, rot_y_far=ry2, rot_z=rz4, rot_z_far=rz2, couple_y=cpy,
+                          couple_z=cpz)
 
 
 def local_consistent_mass(model: FrameModel, sel=slice(None)) -> np.ndarray:
