@@ -43,6 +43,10 @@ from fabgen.spec import TipCap
 MM = 1e-3
 #: spoke bending/torsion stiffness relative to the strut's: "negligible" but not singular
 PIN_SPOKE_FACTOR = 1e-6
+#: density [kg/m^3] of the bearing and tip-cap spokes. They model joints whose mass is counted
+#: elsewhere (tube, parts), so it is only a token: Frame3DD refuses a density <= 0 (its exit 59).
+#: On the dmw-2017 wing (100 spokes, 8.9e-5 m^3) it adds 8.9e-8 g to 404 g (2e-10 of the mass).
+SPOKE_DENSITY_KG_M3 = 1e-6
 
 
 class ElementKind(enum.IntEnum):
@@ -309,7 +313,7 @@ def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
                "inertia_z": np.r_[np.full(n_t, tsec["inertia_z"]), spoke_i],
                "youngs_modulus": np.full(n_t + n_s, tt.youngs_modulus_pa),
                "shear_modulus": np.full(n_t + n_s, tt.shear_modulus_pa),
-               "density": np.r_[np.full(n_t, tt.density_kg_m3), np.zeros(n_s)],
+               "density": np.r_[np.full(n_t, tt.density_kg_m3), np.full(n_s, SPOKE_DENSITY_KG_M3)],
                "roll_rad": np.zeros(n_t + n_s)}
         for k, v in ext.items():
             cols[k] = np.concatenate([cols[k], v])
