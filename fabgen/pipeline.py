@@ -1,34 +1,95 @@
-"""``fabgen generate``: the whole pipeline from a spec to an output folder.
+"""The one checked-wing path: spec -> section -> wing -> parts -> checks, used by every command.
 
-Each stage is a pure function of the previous one; this module only orders them and writes
-their results into a staging folder (see :mod:`fabgen.io.output`).
+:func:`check_wing` is what ``fabgen verify``, ``fabgen sweep`` (per point) and ``fabgen generate``
+compute; :func:`generate` adds the output stages (:mod:`fabgen.stages`) and writes them
+atomically. Nothing here prints: progress goes through a callback and the commands build their
+own summaries from the returned values.
 """
 
 from __future__ import annotations
 
-import logging
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from fabgen.io.output import Stage, staged_output, write_manifest
-from fabgen.lattice.cells import CELLS, Family
+from fabgen.airfoil import Airfoil
+from fabgen.lattice.cells import Family
 from fabgen.spec import WingSpecFile, spec_hash, spec_to_dict
-from fabgen.wing import WingGeometry, build_wing
+from fabgen.stages.output import staged_output, write_manifest
+from fabgen.wing import WingGeometry, build_wing, naca_section
 
-log = logging.getLogger("fabgen")
+if TYPE_CHECKING:
+    from fabgen.analysis import VerifyResult
+    from fabgen.parts.catalog import PartCatalog
+    from fabgen.stages.waterjet import WaterjetResult
+
+Progress = Callable[[str], None]
+
+
+def _quiet(message: str) -> None:
+    """The default progress callback: says nothing."""
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class CheckedWing:
+    """A wing, its parts and its checks.
+
+    catalog : the cut parts, or None when the lattice cannot be cut flat (``parts_note`` says why)
+    verify : the stiffness / mass / modes checks, or None when they were not asked for
+    """
+
+    wing: WingGeometry
+    catalog: PartCatalog | None
+    parts_note: str
+    verify: VerifyResult | None
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class GenerateResult:
-    """What a run made, for the summary on stdout."""
+    """What a ``generate`` run made: the checked wing, the waterjet stage and the files written."""
 
-    wing: WingGeometry
+    checked: CheckedWing
+    waterjet: WaterjetResult | None
     output_dir: Path
     files: tuple[str, ...]
-    summary: tuple[tuple[str, str], ...]
-    verify: object = None  # fabgen.analysis.VerifyResult when the checks ran
+
+
+def load_section(spec: WingSpecFile) -> Airfoil:
+    """The spec's section at its chord [mm]: its ``.dat`` file when it names one, else NACA."""
+    if spec.dat_path is not None:
+        from fabgen.io.airfoil_dat import read_dat
+
+        return read_dat(spec.dat_path).scaled(spec.wing.chord_mm)
+    return naca_section(spec)
+
+
+def wing_from_spec(spec: WingSpecFile) -> WingGeometry:
+    """:func:`fabgen.wing.build_wing` on the spec's own section."""
+    return build_wing(spec, load_section(spec))
+
+
+def check_wing(spec: WingSpecFile, *, verify: bool = True, modes: int = 6,
+               progress: Progress = _quiet) -> CheckedWing:
+    """Build the wing, cut its parts where it has them and run the checks.
+
+    modes : natural modes to compute; verify : False skips the frame checks (parts only)
+    """
+    from fabgen.parts.catalog import parts_catalog
+
+    progress("building the lattice")
+    wing = wing_from_spec(spec)
+    progress("outlining the parts")
+    catalog, note = parts_catalog(wing)
+    result = None
+    if verify:
+        from fabgen.analysis import verify_wing
+
+        progress("verifying stiffness, mass and modes")
+        result = verify_wing(wing, catalog=catalog, modes=modes)
+    return CheckedWing(wing=wing, catalog=catalog, parts_note=note, verify=result)
 
 
 def lattice_record(wing: WingGeometry) -> dict:
@@ -52,75 +113,34 @@ def lattice_record(wing: WingGeometry) -> dict:
     }
 
 
-def parts_catalog(wing) -> tuple[object | None, str]:
-    """The wing's part catalog, or None and the reason no flat parts are made."""
-    if wing.grid.n_layers != 1:
-        return None, ("not made: flat parts need lattice.layers = 1 (this spec has "
-                      f"{wing.grid.n_layers})")
-    if np.any(wing.lattice.strut_family == Family.NONE):
-        kinds = [c for c in wing.lattice.cell_types if np.any(CELLS[c].families == Family.NONE)]
-        return None, (f"not made: {', '.join(kinds) or 'transition'} struts lie outside the cell"
-                      " mid-planes, which flat parts cannot hold")
-    from fabgen.parts.catalog import build_catalog
+def generate(spec: WingSpecFile, output_dir: str | Path, *, progress: Progress = _quiet,
+             verify: bool = True, pictures: bool = True) -> GenerateResult:
+    """Run :func:`check_wing` and every output stage for ``spec``, atomically into ``output_dir``.
 
-    return build_catalog(wing), ""
-
-
-def generate(spec: WingSpecFile, output_dir: str | Path, *, progress=None, verify: bool = True,
-             pictures: bool = True) -> GenerateResult:
-    """Run every stage for ``spec`` and write the results atomically into ``output_dir``.
-
-    The lattice, the parts (one-layer lattices of mid-plane cells) and the frame checks are
-    computed first; files are staged and renamed into place only when every stage succeeded.
+    Files are staged and renamed into place only when every stage succeeded.
     """
-    say = progress or (lambda msg: None)
     output_dir = Path(output_dir)
-    say("building the lattice")
-    wing = build_wing(spec)
-    say("outlining the parts")
-    catalog, parts_note = parts_catalog(wing)
-    summary = [
-        ("airfoil", wing.airfoil.name),
-        ("chord x half span", f"{spec.wing.chord_mm:g} x {wing.grid.span_mm:g} mm"),
-        ("cells (chord x span x layers)", f"{wing.grid.n_chord} x {wing.grid.n_span} x"
-                                          f" {wing.grid.n_layers} = {len(wing.lattice.cells)}"),
-        ("nodes / struts", f"{wing.lattice.n_nodes} / {wing.lattice.n_struts}"),
-    ]
-    verify_result = None
+    checked = check_wing(spec, verify=verify, progress=progress)
+    wing, catalog = checked.wing, checked.catalog
+    waterjet = None
     with staged_output(output_dir) as stage:
         stage.write_json("spec.json", spec_to_dict(spec))
         stage.write_json("lattice.json", lattice_record(wing))
         if pictures:
-            say("drawing the lattice preview")
-            from fabgen.io.pictures import lattice_preview
+            from fabgen.stages.pictures import lattice_preview
 
+            progress("drawing the lattice preview")
             lattice_preview(stage.path("preview/lattice.png"), wing)
-        outline_mass = None
         if catalog is not None:
-            say(f"writing {len(catalog.types)} part types")
-            from fabgen.fabrication import write_fabrication
+            from fabgen.stages.waterjet import write_waterjet
 
-            fab = write_fabrication(stage, wing, catalog, progress=say, pictures=pictures)
-            outline_mass = fab.outline_mass_g
-            for p in catalog.types:
-                f = p.flat
-                w_mm, h_mm = f.outline.bounds[2] - f.outline.bounds[0], f.outline.bounds[3] - f.outline.bounds[1]
-                summary.append((f"part {f.part_id}", f"x{f.quantity}  {w_mm:.1f} x {h_mm:.1f} mm,"
-                                f" {len(f.outline.interiors)} cut-outs, {len(f.round_holes)} holes"))
-            util = ", ".join(f"{s.utilisation:.0%}" for s in fab.sheets)
-            summary.append(("sheets", f"{len(fab.sheets)} of {spec.machine.sheet_length_mm:g} x"
-                            f" {spec.machine.sheet_width_mm:g} mm (utilisation {util})"))
-            summary.append(("mass from outlines", f"{outline_mass:.1f} g"))
-        else:
-            summary.append(("parts", parts_note))
-        if verify:
-            say("verifying stiffness, mass and modes")
-            from fabgen.analysis import verify_wing
-            from fabgen.io.report import write_verify
+            progress(f"writing {len(catalog.types)} part types")
+            waterjet = write_waterjet(stage, wing, catalog, progress=progress, pictures=pictures)
+        if checked.verify is not None:
+            from fabgen.stages.verify_report import write_verify
 
-            verify_result = verify_wing(wing, catalog=catalog)
-            write_verify(stage, verify_result, pictures=pictures)
+            progress("writing the verify report")
+            write_verify(stage, checked.verify, pictures=pictures)
         write_manifest(stage, spec_hash=spec_hash(spec))
         files = tuple(stage.files())
-    return GenerateResult(wing=wing, output_dir=output_dir, files=files, summary=tuple(summary),
-                          verify=verify_result)
+    return GenerateResult(checked=checked, waterjet=waterjet, output_dir=output_dir, files=files)

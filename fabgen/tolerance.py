@@ -5,18 +5,16 @@ from dataclasses import dataclass
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Tolerance:
-    """Geometric tolerances.
+    """Geometric tolerances, used by the part outlines and the DXF writer.
 
-    merge_mm : nodes closer than this are one node [mm]
-    snap_mm : coordinates written to files are rounded to this grid [mm]
-    angle_rad : directions closer than this are parallel [rad]
-    strict : turn on expensive self-checks (tests set it)
+    merge_mm : vertices closer than this are one vertex [mm]
+    snap_mm : coordinates written to files are rounded to this grid [mm] (1 µm)
+    angle_rad : turns smaller than this are straight (collinear) [rad]
     """
 
     merge_mm: float = 1e-6
-    snap_mm: float = 1e-6
+    snap_mm: float = 1e-3
     angle_rad: float = 1e-9
-    strict: bool = False
 
 
 tol = Tolerance()

@@ -88,16 +88,6 @@ class WingGeometry:
     lattice: Lattice
 
 
-def section_from_spec(spec: WingSpecFile) -> Airfoil:
-    """The airfoil at the spec's chord [mm] (reads the .dat file when one is given)."""
-    if spec.dat_path is not None:
-        from fabgen.io.airfoil_dat import read_dat
-
-        return read_dat(spec.dat_path).scaled(spec.wing.chord_mm)
-    return naca4(spec.airfoil.naca, chord_mm=spec.wing.chord_mm,
-                 points_per_side=spec.airfoil.points_per_side)
-
-
 def zip_tie_radius_mm(spec: WingSpecFile) -> float:
     """Radius of the zip-tie holes in the parts' foot pads [mm] (at least the machine's smallest
     hole, and 2 mm across for a 2 mm tie)."""
@@ -195,9 +185,19 @@ def cell_labels(spec: WingSpecFile, grid: CellGrid) -> tuple[np.ndarray, list[st
     return labels, names
 
 
-def build_wing(spec: WingSpecFile) -> WingGeometry:
-    """The wing's section, grid and conformal lattice from a validated spec."""
-    airfoil = section_from_spec(spec)
+def naca_section(spec: WingSpecFile) -> Airfoil:
+    """The spec's NACA 4-digit section at its chord [mm] (a spec without a ``.dat`` file)."""
+    return naca4(spec.airfoil.naca, chord_mm=spec.wing.chord_mm,
+                 points_per_side=spec.airfoil.points_per_side)
+
+
+def build_wing(spec: WingSpecFile, airfoil: Airfoil) -> WingGeometry:
+    """The wing's grid and conformal lattice from a validated spec and its section.
+
+    airfoil : the section at the spec's chord [mm] (:func:`naca_section`, or a ``.dat`` file read
+        by :func:`fabgen.io.airfoil_dat.read_dat` and scaled; :func:`fabgen.pipeline.load_section`
+        chooses)
+    """
     inset = airfoil.inset(spec.surface_inset_mm)
     grid = cell_grid(spec, inset, airfoil.inset(spec.skin.thickness_mm))
     labels, names = cell_labels(spec, grid)

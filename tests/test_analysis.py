@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from fabgen.analysis._solver import FrameModel, LoadCase, natural_modes, solve_static
+from fabgen.solver import FrameModel, LoadCase, solve_modal, solve_static
 from fabgen.analysis.cases import flexural_modulus, section_twist, torsional_spring_constant
 from fabgen.analysis.frame import rectangle_section, roll_to_normal, strut_mass_kg
 from fabgen.analysis.modes import classify_modes
@@ -122,7 +122,8 @@ def cantilever_modes(L: float, w: float, h: float, n_modes: int):
     model, s = beam(30, L, w, h)
     sup = np.zeros((model.n_nodes, 6), bool)
     sup[0] = True
-    freqs, shapes = natural_modes(model.replace(supports=sup), n_modes)
+    modal = solve_modal(model.replace(supports=sup), n_modes)
+    freqs, shapes = modal.frequencies_hz, modal.mode_shapes
     return classify_modes(model.nodes, freqs, shapes, radius=math.sqrt((w * w + h * h) / 12)), s
 
 
@@ -173,9 +174,9 @@ def test_wing_frame_caps_and_lumped_joint_mass_add_up():
     from fabgen.lattice.caps import surface_caps
     from fabgen.parts.catalog import build_catalog
     from fabgen.spec import load_spec
-    from fabgen.wing import build_wing
+    from fabgen.pipeline import wing_from_spec
 
-    wing = build_wing(load_spec("templates/dmw-2017.toml"))
+    wing = wing_from_spec(load_spec("templates/dmw-2017.toml"))
     bare = wing_frame(wing, caps=False)
     framed = wing_frame(wing)
     n_caps = int((framed.kind == ElementKind.SURFACE_CAP).sum())
@@ -205,12 +206,12 @@ def test_wing_with_a_kelvin_region_verifies_and_makes_no_parts():
     spanwise string of soft cells costs bending stiffness."""
     from fabgen.analysis import verify_wing
     from fabgen.analysis.frame import ElementKind
-    from fabgen.pipeline import parts_catalog
+    from fabgen.parts.catalog import parts_catalog
     from fabgen.spec import parse_spec
-    from fabgen.wing import build_wing
+    from fabgen.pipeline import wing_from_spec
 
     def wing(regions):
-        return build_wing(parse_spec({"wing": {"half_span_cells": 8},
+        return wing_from_spec(parse_spec({"wing": {"half_span_cells": 8},
                                       "lattice": {"regions": regions}}))
 
     plain = wing([])
@@ -239,10 +240,10 @@ def test_bearing_spokes_reach_the_diamond_of_the_tube_layer():
     """On a three-layer wing the bearings join the tube to the diamond of the middle layer:
     every bearing spoke is half a pitch long (P/2 from the axis to the diamond's nodes)."""
     from fabgen.analysis.frame import ElementKind, wing_frame
-    from fabgen.wing import build_wing
+    from fabgen.pipeline import wing_from_spec
 
     spec = _template("madcat-2019-scale", wing={"half_span_mm": None, "half_span_cells": 3})
-    frame = wing_frame(build_wing(spec))
+    frame = wing_frame(wing_from_spec(spec))
     m = frame.model
     for kind in (ElementKind.BEARING_SPOKE, ElementKind.CAP_SPOKE):
         el = m.elements[frame.kind == kind]
@@ -261,13 +262,13 @@ def test_root_fixture_and_tip_cap_are_boundary_conditions_the_spec_chooses():
     is the paper's pure torsion."""
     from fabgen.analysis import verify_wing
     from fabgen.spec import RootFixture, TipCap
-    from fabgen.wing import build_wing
+    from fabgen.pipeline import wing_from_spec
 
     def run(root, cap):
         spec = _template("dmw-2017", wing={"half_span_cells": 10},
                          bench={"root_fixture": RootFixture(root)},
                          torque_tube={"tip_cap": TipCap(cap)})
-        return verify_wing(build_wing(spec), modes=2)
+        return verify_wing(wing_from_spec(spec), modes=2)
 
     stiff, hinge, diamond, loose = (run("rib", "plate"), run("face", "plate"),
                                     run("rib", "diamond"), run("face", "diamond"))
@@ -317,19 +318,19 @@ def test_tip_plate_skips_a_node_on_the_tube_axis():
     zero-length spoke (it is part of the tip rib's lattice anyway)."""
     from fabgen.analysis import verify_wing
     from fabgen.spec import CellType
-    from fabgen.wing import build_wing
+    from fabgen.pipeline import wing_from_spec
 
     spec = _template("naca2412-p30", lattice={"cell": CellType.CUBIC},
                      wing={"half_span_mm": None, "half_span_cells": 4})
-    r = verify_wing(build_wing(spec), modes=1)
+    r = verify_wing(wing_from_spec(spec), modes=1)
     assert np.isfinite(r.bench.drive_stiffness_nm_per_rad) and r.modes[0].frequency_hz > 0
 
 
 def test_odd_span_loads_the_central_rib():
     from fabgen.analysis.frame import wing_frame
-    from fabgen.wing import build_wing
+    from fabgen.pipeline import wing_from_spec
 
     for n in (5, 6):
-        frame = wing_frame(build_wing(_template("dmw-2017", wing={"half_span_cells": n})))
+        frame = wing_frame(wing_from_spec(_template("dmw-2017", wing={"half_span_cells": n})))
         y = frame.model.nodes[frame.centre_nodes, 1]
         assert np.allclose(y, frame.span_m / 2) and len(y) > 1

@@ -8,23 +8,23 @@ import shapely
 from shapely.geometry import Polygon
 
 from fabgen.io.dxf_read import assemble_parts, concave_corner_radii, read_dxf
-from fabgen.io.output import Stage
-from fabgen.fabrication import write_fabrication
+from fabgen.stages.output import Stage
+from fabgen.stages.waterjet import write_waterjet
 from fabgen.parts.catalog import build_catalog
 from fabgen.parts.outline import JointSizes
 from fabgen.parts.planes import Kind
 from fabgen.spec import load_spec
-from fabgen.wing import build_wing
+from fabgen.pipeline import wing_from_spec
 
 TEMPLATES = Path(__file__).resolve().parents[1] / "templates"
 
 
 @pytest.fixture(scope="module", params=["dmw-2017", "dat-naca4415"])
 def made(request, tmp_path_factory):
-    wing = build_wing(load_spec(TEMPLATES / f"{request.param}.toml"))
+    wing = wing_from_spec(load_spec(TEMPLATES / f"{request.param}.toml"))
     catalog = build_catalog(wing)
     root = tmp_path_factory.mktemp(request.param)
-    fab = write_fabrication(Stage(root), wing, catalog, pictures=False)
+    fab = write_waterjet(Stage(root), wing, catalog, pictures=False)
     return wing, catalog, fab, root
 
 

@@ -31,7 +31,7 @@ def test_sweep_writes_csv_and_plot(tmp_path, capsys):
 
 
 def test_parallel_equals_serial():
-    from fabgen.commands.sweep import run_sweep
+    from fabgen.sweep import run_sweep
     from fabgen.spec import load_spec
 
     spec = load_spec(TEMPLATE)
@@ -48,14 +48,14 @@ def test_a_sweep_point_is_what_verify_finds():
     """The sweep checks what ``fabgen verify`` checks: the parts are cut and weighed, their joint
     mass is in the modes, and pass/fail is the same."""
     from fabgen.analysis import verify_wing
-    from fabgen.commands.sweep import run_sweep
-    from fabgen.pipeline import parts_catalog
+    from fabgen.sweep import run_sweep
+    from fabgen.parts.catalog import parts_catalog
     from fabgen.spec import load_spec
-    from fabgen.wing import build_wing
+    from fabgen.pipeline import wing_from_spec
 
     spec = load_spec(TEMPLATE)
     (row,) = run_sweep(spec, ["structure.strut_width_mm"], [spec.structure.strut_width_mm], jobs=1)
-    wing = build_wing(spec)
+    wing = wing_from_spec(spec)
     r = verify_wing(wing, catalog=parts_catalog(wing)[0], modes=1)
     assert row["lattice_g"] == pytest.approx(r.outlines_g, rel=1e-9)
     assert row["flexural_modulus_pa"] == pytest.approx(r.bench.flexural_modulus_pa, rel=1e-9)
@@ -88,7 +88,7 @@ def dask_cluster():
 
 @pytest.mark.parametrize("template", ["dmw-2017.toml", "dat-naca4415.toml"])
 def test_dask_scheduler_equals_local(dask_cluster, template):
-    from fabgen.commands.sweep import run_sweep
+    from fabgen.sweep import run_sweep
     from fabgen.spec import load_spec
 
     spec = load_spec(TEMPLATES / template)
@@ -101,7 +101,7 @@ def test_dask_scheduler_equals_local(dask_cluster, template):
 
 def test_sweep_point_ships_airfoil_file(tmp_path):
     """A worker that cannot see the spec's folder gets the .dat file's bytes instead."""
-    from fabgen.commands.sweep import _drop_none, sweep_point
+    from fabgen.sweep import _drop_none, sweep_point
     from fabgen.spec import load_spec, spec_to_dict
 
     spec = load_spec(TEMPLATES / "dat-naca4415.toml")
@@ -127,7 +127,7 @@ def test_cli_scheduler_writes_csv_and_plot(dask_cluster, tmp_path):
 def test_worker_with_another_fabgen_is_a_clear_error(dask_cluster, monkeypatch):
     """Workers are separate processes: a changed version here is a mismatch with them."""
     import fabgen
-    from fabgen.commands.sweep import run_sweep
+    from fabgen.sweep import run_sweep
     from fabgen.errors import InputFileError
     from fabgen.spec import load_spec
 
@@ -189,7 +189,7 @@ def test_bad_scheduler_is_a_clear_error(dask_cluster, not_dask_ports, tmp_path, 
 
 
 def test_scheduler_without_dask_names_the_install(monkeypatch):
-    from fabgen.commands.sweep import run_sweep
+    from fabgen.sweep import run_sweep
     from fabgen.errors import SpecError
     from fabgen.spec import load_spec
 

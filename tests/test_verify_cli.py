@@ -84,15 +84,15 @@ def test_bad_spec_exits_2(tmp_path):
 
 def test_wing_3dd_read_back_gives_the_same_results(verified):
     from fabgen.analysis import verify_wing
-    from fabgen.analysis._solver import natural_modes, solve_static
+    from fabgen.solver import solve_modal, solve_static
     from fabgen.io.frame3dd import read_3dd
     from fabgen.spec import load_spec
-    from fabgen.wing import build_wing
+    from fabgen.pipeline import wing_from_spec
 
-    from fabgen.pipeline import parts_catalog
+    from fabgen.parts.catalog import parts_catalog
 
     _, out, data = verified
-    wing = build_wing(load_spec(TEMPLATE))
+    wing = wing_from_spec(load_spec(TEMPLATE))
     result = verify_wing(wing, catalog=parts_catalog(wing)[0])
     by = {c.name: c for c in result.bench.cases}
 
@@ -105,7 +105,7 @@ def test_wing_3dd_read_back_gives_the_same_results(verified):
 
     model, modal = same("wing.3dd", ("drive", "axial"))
     assert modal.n_modes == 6
-    freqs, _ = natural_modes(model, modal.n_modes)
+    freqs = solve_modal(model, modal.n_modes).frequencies_hz
     assert np.allclose(freqs, [m["frequency_hz"] for m in data["modes"]], rtol=1e-5)
     same("wing-torsion.3dd", ("torsion",))
     same("wing-bend.3dd", ("bending",))

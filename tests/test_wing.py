@@ -11,14 +11,14 @@ from fabgen.airfoil import naca4
 from fabgen.errors import SpecError
 from fabgen.lattice import Family
 from fabgen.spec import load_spec, parse_spec
-from fabgen.wing import build_wing
+from fabgen.pipeline import wing_from_spec
 
 TEMPLATES = Path(__file__).resolve().parents[1] / "templates"
 
 
 @pytest.fixture(scope="module", params=sorted(TEMPLATES.glob("*.toml")), ids=lambda p: p.stem)
 def wing(request):
-    return build_wing(load_spec(request.param))
+    return wing_from_spec(load_spec(request.param))
 
 
 def test_struts_stay_inside_the_section(wing):
@@ -50,7 +50,7 @@ def test_top_and_bottom_nodes_lie_on_the_inset_surfaces(wing):
 
 
 def test_default_wing_counts_and_layout():
-    wing = build_wing(load_spec(TEMPLATES / "dmw-2017.toml"))
+    wing = wing_from_spec(load_spec(TEMPLATES / "dmw-2017.toml"))
     g, lat = wing.grid, wing.lattice
     assert (g.n_chord, g.n_span) == (5, 22)
     assert g.tube_axis_x_mm == pytest.approx(0.3 * 304.8)
@@ -66,7 +66,7 @@ def test_default_wing_counts_and_layout():
 
 
 def test_torque_tube_axis_is_clear_of_lattice():
-    wing = build_wing(load_spec(TEMPLATES / "dmw-2017.toml"))
+    wing = wing_from_spec(load_spec(TEMPLATES / "dmw-2017.toml"))
     lat, g, tube = wing.lattice, wing.grid, wing.spec.torque_tube
     r_clear = tube.outer_diameter_mm / 2 + tube.clearance_mm + wing.spec.structure.strut_width_mm / 2
     # distance from the axis (a spanwise line) to every strut, in 3D
@@ -83,7 +83,7 @@ def test_regions_place_a_second_cell_type():
     spec = parse_spec({"wing": {"half_span_cells": 6},
                        "lattice": {"regions": [{"cell": "kelvin", "chord_cells": [3, 5],
                                                 "span_cells": [2, 4]}]}})
-    wing = build_wing(spec)
+    wing = wing_from_spec(spec)
     lat = wing.lattice
     kel = lat.cell_types.index("kelvin")
     cells = lat.cells[lat.cell_type == kel]
@@ -94,14 +94,14 @@ def test_regions_place_a_second_cell_type():
     assert component_count(lat) == 1
     assert np.any(lat.strut_family == Family.NONE)
     with pytest.raises(SpecError, match="chord_cells = \\[3, 9\\]: end must be <= 5"):
-        build_wing(parse_spec({"wing": {"half_span_cells": 6}, "lattice": {"regions": [
+        wing_from_spec(parse_spec({"wing": {"half_span_cells": 6}, "lattice": {"regions": [
             {"cell": "kelvin", "chord_cells": [3, 9], "span_cells": [0, 1]}]}}))
     with pytest.raises(SpecError, match="must not include the torque-tube column"):
-        build_wing(parse_spec({"wing": {"half_span_cells": 6}, "lattice": {"regions": [
+        wing_from_spec(parse_spec({"wing": {"half_span_cells": 6}, "lattice": {"regions": [
             {"cell": "kelvin", "chord_cells": [0, 3], "span_cells": [0, 1]}]}}))
 
 
 def test_too_thin_section_is_a_spec_error():
     with pytest.raises(SpecError, match="too thin for 1 cell layer"):
-        build_wing(parse_spec({"wing": {"half_span_cells": 2, "chord_mm": 100},
+        wing_from_spec(parse_spec({"wing": {"half_span_cells": 2, "chord_mm": 100},
                                "lattice": {"pitch_mm": 30}, "torque_tube": {"enabled": False}}))

@@ -18,10 +18,10 @@ import numpy as np
 from fabgen.analysis import verify_wing
 from fabgen.analysis.frame import square_strut_model
 from fabgen.lattice import build_block
-from fabgen.pipeline import parts_catalog
+from fabgen.parts.catalog import parts_catalog
 from fabgen.solver import LoadCase, solve_static
 from fabgen.spec import RootFixture, TipCap, load_spec
-from fabgen.wing import build_wing
+from fabgen.pipeline import wing_from_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER_MODES = ["1.67 1st torsion", "3.76 1st bending-torsion", "4.63 1st in-plane bending",
@@ -66,14 +66,14 @@ def _with(spec, **sections):
 
 def main() -> None:
     spec = load_spec(ROOT / "templates" / "dmw-2017.toml")
-    wing = build_wing(spec)
+    wing = wing_from_spec(spec)
     catalog, _ = parts_catalog(wing)
     t0 = time.perf_counter()
     full = verify_wing(wing, catalog=catalog)
     seconds = time.perf_counter() - t0
     no_skin_spec = _with(spec, lumped_mass={"skin_g": 0.0})
-    no_skin = verify_wing(build_wing(no_skin_spec), catalog=catalog)
-    struts = verify_wing(build_wing(no_skin_spec), caps=False)
+    no_skin = verify_wing(wing_from_spec(no_skin_spec), catalog=catalog)
+    struts = verify_wing(wing_from_spec(no_skin_spec), caps=False)
     print(f"verify of the full model: {seconds:.2f} s (parts already cut)\n")
     print("| figure | struts only (the paper's model) | struts + caps (fabgen) | paper |")
     print("|---|---:|---:|---:|")
@@ -95,7 +95,7 @@ def main() -> None:
     for root, cap in (("rib", "plate"), ("rib", "diamond"), ("face", "plate"), ("face", "diamond")):
         variant = _with(spec, bench={"root_fixture": RootFixture(root)},
                         torque_tube={"tip_cap": TipCap(cap)})
-        r = verify_wing(build_wing(variant), catalog=catalog, modes=4)
+        r = verify_wing(wing_from_spec(variant), catalog=catalog, modes=4)
         modes = ", ".join(f"{m.frequency_hz:.3g} {m.label}" for m in r.modes)
         print(f"| {root} / {cap}{' (default)' if (root, cap) == ('rib', 'plate') else ''} "
               f"| {r.bench.flexural_modulus_pa / 1e6:.3g} | {r.bench.spring_constant_nm_per_rad:.3g} "

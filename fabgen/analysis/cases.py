@@ -21,8 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fabgen.analysis._solver import FrameModel, LoadCase, solve_static
-from fabgen.analysis.frame import WingFrame
+from fabgen.solver import FrameModel, LoadCase, solve_static
+from fabgen.analysis.frame import ElementKind, WingFrame
 from fabgen.spec import RootFixture
 
 #: test loads [N] and [N m]; the analysis is linear, so only the plots' exaggeration sees them
@@ -195,7 +195,7 @@ def bench_figures(frame: WingFrame, cases: list[StaticCase]) -> BenchFigures:
     d_lat = float(by["axial-lattice"].displacements[frame.tip_nodes, 1].mean())
     tube_k = None
     if frame.has_tube:
-        tube = frame.kind == 1
+        tube = frame.kind == ElementKind.TUBE
         tube_k = float(frame.model.youngs_modulus[tube][0] * frame.model.area[tube][0]
                        / frame.tube_length_m)
     return BenchFigures(

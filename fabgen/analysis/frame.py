@@ -33,11 +33,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fabgen.analysis._solver import FrameModel
+from fabgen.solver import FrameModel
 from fabgen.errors import GeometryError
 from fabgen.lattice.build import lookup_nodes
 from fabgen.lattice.caps import cap_lengths_mm, surface_caps
 from fabgen.lattice.cells import GRID, Family
+from fabgen.mass import mass_kg
 from fabgen.spec import TipCap
 
 MM = 1e-3
@@ -189,7 +190,7 @@ class WingFrame:
 def strut_mass_kg(lattice, width_mm: float, thickness_mm: float, density_kg_m3: float) -> float:
     """Mass of a lattice's struts as the paper counts it: node-to-node length x section x density
     [kg] (every strut once; node pads, fillets and overlaps at the nodes are not counted)."""
-    return float(lattice.strut_lengths().sum() * width_mm * thickness_mm * 1e-9 * density_kg_m3)
+    return float(mass_kg(lattice.strut_lengths().sum() * width_mm * thickness_mm, density_kg_m3))
 
 
 def skin_mass_kg(wing) -> float:
@@ -202,7 +203,7 @@ def skin_mass_kg(wing) -> float:
         return spec.lumped_mass.skin_g * 1e-3
     seams = max(wing.grid.n_span - 1, 0)
     area_mm2 = wing.airfoil.perimeter() * (wing.grid.span_mm + 2.0 * spec.skin.overlap_mm * seams)
-    return area_mm2 * MM**2 * spec.skin.thickness_mm * MM * spec.skin.density_kg_m3
+    return float(mass_kg(area_mm2 * spec.skin.thickness_mm, spec.skin.density_kg_m3))
 
 
 def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
@@ -227,8 +228,8 @@ def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
         struts = np.concatenate([struts, cap_pairs])
         fam = np.concatenate([fam, cap_family])
         kind.append(np.full(len(cap_pairs), ElementKind.SURFACE_CAP, np.int8))
-        cap_mass = float(cap_lengths_mm(lat, cap_pairs).sum() * st.strut_width_mm
-                         * st.sheet_thickness_mm * 1e-9 * mat.density_kg_m3)
+        cap_mass = float(mass_kg(cap_lengths_mm(lat, cap_pairs).sum() * st.strut_width_mm
+                                 * st.sheet_thickness_mm, mat.density_kg_m3))
     normals = np.zeros((len(struts), 3))
     for f, axis in ((Family.STRINGER, 0), (Family.RIB, 1), (Family.SPAR, 2)):
         normals[fam == f, axis] = 1.0

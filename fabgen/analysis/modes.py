@@ -35,6 +35,16 @@ class ModeShape:
     shares: dict[str, float]
 
 
+def signed_mode_shapes(shapes: np.ndarray) -> np.ndarray:
+    """``shapes`` (k, n, 6) with each mode's largest component made positive.
+
+    A mode's sign is arbitrary; fixing it makes pictures and files reproducible.
+    """
+    flat = shapes.reshape(len(shapes), -1)
+    big = np.argmax(np.abs(flat), axis=1)
+    return shapes * np.sign(flat[np.arange(len(flat)), big])[:, None, None]
+
+
 def _ordinal(k: int) -> str:
     return f"{k}{'th' if 10 <= k % 100 <= 20 else {1: 'st', 2: 'nd', 3: 'rd'}.get(k % 10, 'th')}"
 

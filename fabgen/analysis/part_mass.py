@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 import shapely
+
+from fabgen.mass import mass_kg
 from scipy.spatial import cKDTree
 
 #: sample spacing in the part plane [mm]; the nearest-node shares converge well below 1 %
@@ -44,7 +46,7 @@ def joint_node_mass_kg(wing, catalog, caps: np.ndarray, cap_family: np.ndarray) 
     frame model's surface caps (:func:`fabgen.lattice.caps.surface_caps`)."""
     lat = wing.lattice
     st, mat = wing.spec.structure, wing.spec.material
-    kg_per_mm2 = st.sheet_thickness_mm * mat.density_kg_m3 * 1e-9
+    kg_per_mm2 = mass_kg(st.sheet_thickness_mm, mat.density_kg_m3)
     strut_len = lat.strut_lengths()
     cap_len = np.linalg.norm(lat.nodes[caps[:, 1]] - lat.nodes[caps[:, 0]], axis=1)
     out = np.zeros(lat.n_nodes)

@@ -12,18 +12,23 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fabgen.analysis._solver import natural_modes
 from fabgen.analysis.cases import BenchFigures, bench_cases, cantilever_supports
-from fabgen.analysis.frame import WingFrame, wing_frame
+from fabgen.analysis.frame import ElementKind, WingFrame, wing_frame
 from fabgen.analysis.part_mass import joint_node_mass_kg
 from fabgen.lattice.caps import surface_caps
-from fabgen.analysis.modes import ModeShape, classify_modes
+from fabgen.mass import sheet_mass_g
+from fabgen.analysis.modes import ModeShape, classify_modes, signed_mode_shapes
+from fabgen.errors import UnstableStructureError
+from fabgen.solver import FrameModel, solve_modal
 
 #: outlines-vs-frame mass agreement: every strut and cap is cut, so the cut parts may weigh at most
 #: this fraction less than the frame's struts + caps (fillets, slots and holes take a little).
 #: They weigh more by the joint pads, nose and tail pieces and bearings, which are reported
 #: (``joints_g``) and lumped on the frame's nodes for the modes, not limited here.
 OUTLINE_MASS_TOLERANCE = 0.05
+
+#: an eigenvalue below -this x the largest one is a mechanism, not round-off [-]
+NEGATIVE_EIGENVALUE_RTOL = 1e-6
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -48,7 +53,7 @@ class VerifyResult:
     bench: BenchFigures
     modes: tuple[ModeShape, ...]
     mode_shapes: np.ndarray  # (k, n, 6) [m, rad], mass-normalised
-    modal_model: object  # the FrameModel with the modal supports
+    modal_model: FrameModel  # with the modal supports
     struts_g: float
     struts_paper_convention_g: float
     caps_g: float
@@ -86,15 +91,15 @@ class VerifyResult:
         return tuple(r for r in self.requirements if r.passed is False)
 
     def to_json(self) -> dict:
-        """The ``verify.json`` record (SI; see the module docstring of fabgen.io.report)."""
+        """The ``verify.json`` record (SI; see the module docstring of fabgen.stages.verify_report)."""
         b = self.bench
         r = lambda x: None if x is None else float(f"{x:.6g}")  # noqa: E731
         return {
             "name": self.name,
             "units": "SI (m, N, Pa, kg, s); masses in g where the key says so",
             "model": {"nodes": self.frame.model.n_nodes, "elements": self.frame.model.n_elements,
-                      "lattice_struts": int((self.frame.kind == 0).sum()),
-                      "surface_caps": int((self.frame.kind == 4).sum()),
+                      "lattice_struts": int((self.frame.kind == ElementKind.STRUT).sum()),
+                      "surface_caps": int((self.frame.kind == ElementKind.SURFACE_CAP).sum()),
                       "root_fixture": self.frame.root_fixture.value,
                       "tip_cap": None if self.frame.tip_cap is None else self.frame.tip_cap.value,
                       "torque_tube": self.frame.has_tube},
@@ -164,7 +169,11 @@ def verify_wing(wing, *, catalog=None, modes: int = 6, backend: str = "auto",
     cases, bench = bench_cases(frame, backend=backend)
     # the paper's "passive behaviour of the lattice": root clamped, the tube free in its bearing
     modal_model = frame.model.replace(supports=cantilever_supports(frame, hold_tube=False))
-    freqs, shapes = natural_modes(modal_model, modes)
+    modal = solve_modal(modal_model, modes, backend=backend)
+    if np.any(modal.eigenvalues < -NEGATIVE_EIGENVALUE_RTOL * max(np.abs(modal.eigenvalues).max(), 1.0)):
+        raise UnstableStructureError("modal analysis found negative eigenvalues (a mechanism or"
+                                     " missing support)")
+    freqs, shapes = modal.frequencies_hz, signed_mode_shapes(modal.mode_shapes)
     shapes_lat = shapes[:, :frame.n_lattice_nodes]
     mode_list = classify_modes(modal_model.nodes[:frame.n_lattice_nodes], freqs, shapes_lat,
                                axis_xz=(frame.axis_x_m, frame.axis_z_m))
@@ -172,8 +181,8 @@ def verify_wing(wing, *, catalog=None, modes: int = 6, backend: str = "auto",
     caps_g = frame.cap_mass_kg * 1e3
     outlines_g = None if by_family is None else float(sum(by_family.values()))
     paper_len = spec.lattice.pitch_mm * math.sqrt(2) / 2  # the paper's l = P sqrt(2)/2 per strut
-    struts_paper_g = (wing.lattice.n_struts * paper_len * st.strut_width_mm * st.sheet_thickness_mm
-                      * 1e-9 * mat.density_kg_m3 * 1e3)
+    struts_paper_g = sheet_mass_g(wing.lattice.n_struts * paper_len * st.strut_width_mm,
+                                  st.sheet_thickness_mm, mat.density_kg_m3)
     req = spec.requirements
     available = req.servo_torque_nm * req.mechanical_advantage
     needed = bench.drive_stiffness_nm_per_rad * math.radians(req.target_twist_deg)

@@ -6,6 +6,10 @@ import argparse
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from fabgen.pipeline import GenerateResult
 
 
 def register(subparsers) -> None:
@@ -20,6 +24,33 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
+def summary_rows(result: GenerateResult) -> list[tuple[str, str]]:
+    """The stdout summary: the lattice, every part type, the sheets and the outline mass."""
+    wing = result.checked.wing
+    spec, grid, lat = wing.spec, wing.grid, wing.lattice
+    rows = [
+        ("airfoil", wing.airfoil.name),
+        ("chord x half span", f"{spec.wing.chord_mm:g} x {grid.span_mm:g} mm"),
+        ("cells (chord x span x layers)", f"{grid.n_chord} x {grid.n_span} x {grid.n_layers}"
+                                          f" = {len(lat.cells)}"),
+        ("nodes / struts", f"{lat.n_nodes} / {lat.n_struts}"),
+    ]
+    fab = result.waterjet
+    if fab is None:
+        rows.append(("parts", result.checked.parts_note))
+        return rows
+    for p in fab.catalog.types:
+        f = p.flat
+        minx, miny, maxx, maxy = f.outline.bounds
+        rows.append((f"part {f.part_id}", f"x{f.quantity}  {maxx - minx:.1f} x {maxy - miny:.1f} mm,"
+                     f" {len(f.outline.interiors)} cut-outs, {len(f.round_holes)} holes"))
+    util = ", ".join(f"{s.utilisation:.0%}" for s in fab.sheets)
+    rows.append(("sheets", f"{len(fab.sheets)} of {spec.machine.sheet_length_mm:g} x"
+                 f" {spec.machine.sheet_width_mm:g} mm (utilisation {util})"))
+    rows.append(("mass from outlines", f"{fab.outline_mass_g:.1f} g"))
+    return rows
+
+
 def run(args: argparse.Namespace) -> int:
     from fabgen.pipeline import generate
     from fabgen.spec import load_spec
@@ -29,18 +60,20 @@ def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     result = generate(spec, out, progress=lambda msg: print(f"fabgen: {msg}", file=sys.stderr),
                       verify=not args.no_verify, pictures=not args.no_pictures)
-    width = max(len(k) for k, _ in result.summary)
-    for key, value in result.summary:
+    rows = summary_rows(result)
+    width = max(len(k) for k, _ in rows)
+    for key, value in rows:
         print(f"{key:<{width}}  {value}")
     print(f"{'output':<{width}}  {out} ({len(result.files)} files,"
           f" {time.perf_counter() - start:.2f} s)")
-    if result.verify is not None:
-        from fabgen.io.report import format_table
+    verify = result.checked.verify
+    if verify is not None:
+        from fabgen.stages.verify_report import format_table
 
         print()
-        print(format_table(result.verify))
-        if not result.verify.passed:
-            names = ", ".join(r.name for r in result.verify.failed)
+        print(format_table(verify))
+        if not verify.passed:
+            names = ", ".join(r.name for r in verify.failed)
             print(f"fabgen: requirement(s) failed: {names}", file=sys.stderr)
             return 1
     return 0

@@ -26,22 +26,18 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from fabgen.analysis import verify_wing
     from fabgen.errors import SpecError
-    from fabgen.io.output import dumps_json, staged_output
-    from fabgen.io.report import format_table, write_verify
-    from fabgen.pipeline import parts_catalog
+    from fabgen.pipeline import check_wing
     from fabgen.spec import load_spec
-    from fabgen.wing import build_wing
+    from fabgen.stages.output import dumps_json, staged_output
+    from fabgen.stages.verify_report import format_table, write_verify
 
     if args.modes < 1:
         raise SpecError(f"--modes = {args.modes}: must be at least 1")
     start = time.perf_counter()
     spec = load_spec(args.spec)
     print("fabgen: building the frame model and solving", file=sys.stderr)
-    wing = build_wing(spec)
-    catalog, _ = parts_catalog(wing)
-    result = verify_wing(wing, catalog=catalog, modes=args.modes)
+    result = check_wing(spec, modes=args.modes).verify
     out = Path(args.output) if args.output else Path("out") / spec.name / "verify"
     with staged_output(out) as stage:
         files = write_verify(stage, result, pictures=not args.no_pictures)

@@ -29,15 +29,16 @@ from shapely import ops as shapely_ops
 from shapely.geometry import Point
 
 from fabgen.errors import GeometryError
+from fabgen.tolerance import tol
 from fabgen.parts.flat import FlatPart
 
 if TYPE_CHECKING:
     from fabgen.nest import SheetLayout
 
 #: grid every written coordinate is rounded to [mm] (1 µm)
-QUANTUM_MM = 1e-3
+QUANTUM_MM = tol.snap_mm
 #: decimals matching :data:`QUANTUM_MM`
-_DECIMALS = 3
+_DECIMALS = round(-math.log10(QUANTUM_MM))
 #: decimals of written bulges [-]
 _BULGE_DECIMALS = 12
 

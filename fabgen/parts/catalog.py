@@ -17,7 +17,8 @@ from shapely import affinity
 from fabgen.errors import GeometryError
 from fabgen.parts.features import round_inside_corners
 from fabgen.parts.flat import FlatPart
-from fabgen.lattice.cells import Family
+from fabgen.lattice.cells import CELLS, Family
+from fabgen.mass import sheet_mass_g
 from fabgen.parts.outline import Outline, part_outline
 from fabgen.parts.planes import Kind, PartInstance, decompose
 from fabgen.wing import WingGeometry
@@ -50,13 +51,13 @@ class PartCatalog:
     def n_instances(self) -> int:
         return sum(len(t.instances) for t in self.types)
 
-    def mass_by_family_g(self, sheet_thickness_mm: float, density_kg_m3: float) -> dict:
+    def mass_by_family_g(self, sheet_thickness_mm: float, density_kg_m3: float) -> dict[Family, float]:
         """Mass of every cut part, finished area x thickness x density, per lattice
         :class:`~fabgen.lattice.cells.Family` (RIB, STRINGER, SPAR) [g]."""
         out = {Family.RIB: 0.0, Family.STRINGER: 0.0, Family.SPAR: 0.0}
         for t in self.types:
-            out[t.kind.family] += (t.flat.area_mm2 * t.flat.quantity * sheet_thickness_mm
-                                   * density_kg_m3 * 1e-6)
+            out[t.kind.family] += sheet_mass_g(t.flat.area_mm2 * t.flat.quantity,
+                                               sheet_thickness_mm, density_kg_m3)
         return out
 
 
@@ -108,3 +109,26 @@ def build_catalog(wing: WingGeometry) -> PartCatalog:
             strut_part[inst.struts] = len(types)
         types.append(PartType(flat=flat, kind=kind, instances=tuple(m[0] for m in members)))
     return PartCatalog(types=tuple(types), strut_part=strut_part)
+
+
+def flat_parts_reason(wing: WingGeometry) -> str | None:
+    """Why the wing's lattice cannot be cut as flat parts, or None when it can.
+
+    Flat parts need one cell layer and every strut in a cell mid-plane (a rib, stringer or spar
+    sheet family); Kelvin and octet cells and the transition struts between them have others.
+    """
+    if wing.grid.n_layers != 1:
+        return f"flat parts need lattice.layers = 1 (this spec has {wing.grid.n_layers})"
+    if np.any(wing.lattice.strut_family == Family.NONE):
+        kinds = [c for c in wing.lattice.cell_types if np.any(CELLS[c].families == Family.NONE)]
+        return (f"{', '.join(kinds) or 'transition'} struts lie outside the cell mid-planes,"
+                " which flat parts cannot hold")
+    return None
+
+
+def parts_catalog(wing: WingGeometry) -> tuple[PartCatalog | None, str]:
+    """The wing's part catalog and "", or None and the reason no flat parts are made."""
+    reason = flat_parts_reason(wing)
+    if reason is not None:
+        return None, f"not made: {reason}"
+    return build_catalog(wing), ""

@@ -26,11 +26,12 @@ import shapely
 from shapely.geometry import Polygon
 
 from fabgen.errors import GeometryError, SpecError
+from fabgen.tolerance import tol
 
 #: turns smaller than this are treated as straight (collinear vertex dropped) [rad]
-COLLINEAR_RAD = 1e-9
+COLLINEAR_RAD = tol.angle_rad
 #: vertices closer than this are merged before filleting [mm]
-MERGE_MM = 1e-6
+MERGE_MM = tol.merge_mm
 #: an arc that would move the contour less than this from the sharp corner is left out [mm]
 #: (half the 1 µm output grid: below what the file can hold; e.g. turns under 5° at r = 0.5 mm)
 NEGLIGIBLE_ARC_MM = 5e-4

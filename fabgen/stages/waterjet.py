@@ -6,20 +6,24 @@ through the DXF writer and the nester into an output stage.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
+from fabgen.mass import sheet_mass_g
+from fabgen.nest import SheetLayout, nest_parts
 from fabgen.parts.catalog import PartCatalog
+from fabgen.stages.output import Stage
 from fabgen.wing import WingGeometry
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
-class FabricationResult:
+class WaterjetResult:
     """What the waterjet stage produced."""
 
     catalog: PartCatalog
-    sheets: tuple  # SheetLayout per sheet
+    sheets: tuple[SheetLayout, ...]
     outline_mass_g: float
     files: tuple[str, ...]
 
@@ -31,10 +35,10 @@ def outline_mass_g(catalog: PartCatalog, wing: WingGeometry) -> float:
                                               wing.spec.material.density_kg_m3).values()))
 
 
-def parts_record(catalog: PartCatalog, wing: WingGeometry, sheets) -> dict:
+def parts_record(catalog: PartCatalog, wing: WingGeometry, sheets: Sequence[SheetLayout]) -> dict:
     """parts.json: every part type, its instances and where they sit in the wing."""
     t = wing.spec.structure.sheet_thickness_mm
-    rho = wing.spec.material.density_kg_m3 * 1e-6
+    rho = wing.spec.material.density_kg_m3
     types = []
     for p in catalog.types:
         f = p.flat
@@ -42,7 +46,7 @@ def parts_record(catalog: PartCatalog, wing: WingGeometry, sheets) -> dict:
         types.append({
             "id": f.part_id, "kind": p.kind.name.lower(), "quantity": f.quantity,
             "size_mm": [round(maxx - minx, 3), round(maxy - miny, 3)],
-            "area_mm2": round(f.area_mm2, 4), "mass_g": round(f.area_mm2 * t * rho, 5),
+            "area_mm2": round(f.area_mm2, 4), "mass_g": round(sheet_mass_g(f.area_mm2, t, rho), 5),
             "cutouts": len(f.outline.interiors), "round_holes": len(f.round_holes),
             "file": f"parts/{f.part_id}_mm.dxf",
             "instances": [{"index": i.index,
@@ -64,12 +68,12 @@ def parts_record(catalog: PartCatalog, wing: WingGeometry, sheets) -> dict:
     }
 
 
-def write_fabrication(stage, wing: WingGeometry, catalog: PartCatalog, *, progress=None,
-                      pictures: bool = True) -> FabricationResult:
+def write_waterjet(stage: Stage, wing: WingGeometry, catalog: PartCatalog, *,
+                   progress: Callable[[str], None] | None = None,
+                   pictures: bool = True) -> WaterjetResult:
     """Write parts/<id>_mm.dxf, sheets/sheet-NN_mm.dxf, their previews and parts.json."""
     from fabgen.io.dxf import write_part_dxf, write_sheet_dxf
-    from fabgen.nest import nest_parts
-    from fabgen.review import render_dxf_png
+    from fabgen.stages.pictures import render_dxf_png
 
     say = progress or (lambda msg: None)
     m = wing.spec.machine
@@ -95,5 +99,5 @@ def write_fabrication(stage, wing: WingGeometry, catalog: PartCatalog, *, progre
             render_dxf_png(stage.path(rel),
                            stage.path(f"preview/sheets/sheet-{s.sheet_index + 1:02d}.png"))
     stage.write_json("parts.json", parts_record(catalog, wing, sheets))
-    return FabricationResult(catalog=catalog, sheets=tuple(sheets),
-                             outline_mass_g=outline_mass_g(catalog, wing), files=tuple(files))
+    return WaterjetResult(catalog=catalog, sheets=tuple(sheets),
+                          outline_mass_g=outline_mass_g(catalog, wing), files=tuple(files))

@@ -9,7 +9,7 @@ import numpy as np
 from fabrication_samples import rib_part
 
 from fabgen.io.dxf import write_part_dxf
-from fabgen.review import render_dxf_png
+from fabgen.stages.pictures import render_dxf_png
 
 
 def test_render_part_png(tmp_path: Path):

@@ -1,6 +1,6 @@
 """Write what ``fabgen verify`` found: verify.json, verify.md, the frame models and pictures.
 
-Into a :class:`fabgen.io.output.Stage`:
+Into a :class:`fabgen.stages.output.Stage`:
 
 * ``verify.json`` — :meth:`fabgen.analysis.VerifyResult.to_json` (SI units);
 * ``verify.md`` — the table, the modes and the pictures;

@@ -1,0 +1,210 @@
+"""One spec parameter over a range of values: every point built, cut and checked by
+:func:`fabgen.pipeline.check_wing`, as ``fabgen verify`` does.
+
+Points run in local processes (concurrent.futures) or on a Dask distributed cluster. Workers need
+fabgen installed, not the spec's folder: the airfoil ``.dat`` file's bytes travel with each task.
+Rows come back in the order of the values either way. An address that is malformed, or where no
+Dask scheduler answers within ``SCHEDULER_CONNECT_TIMEOUT_S``, is an input error.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+SCHEDULER_CONNECT_TIMEOUT_S = 10.0  # an unreachable --scheduler fails after this long [s]
+
+
+def set_param(data: dict, path: str, value: float) -> None:
+    """Set a dotted path in a spec dict; SpecError names an unknown table (unknown fields are
+    rejected by the spec's own validation, which names them)."""
+    from fabgen.errors import SpecError
+
+    keys = path.split(".")
+    node = data
+    for k in keys[:-1]:
+        if not isinstance(node.get(k), dict):
+            raise SpecError(f"--param {path}: no spec table {k!r}")
+        node = node[k]
+    if keys[-1] not in node:  # an optional field left at its default; parse_spec rejects typos
+        node[keys[-1]] = value
+        return
+    node[keys[-1]] = int(value) if isinstance(node[keys[-1]], int) and float(value).is_integer() \
+        else value
+
+
+def sweep_point(spec_data: dict, base_dir: str, params: tuple[str, ...], value: float,
+                modes: int = 1, airfoil_dat: bytes | None = None) -> dict:
+    """Verify one parameter value; returns a CSV row (SI, plain Python values).
+
+    Module-level and fed only plain data, so any executor can pickle it. ``airfoil_dat``: the
+    bytes of the spec's ``airfoil.dat_file``, for a worker that cannot see ``base_dir`` (a Dask
+    worker on another machine); they are written to a private folder that stands in for it.
+    """
+    import copy
+    import tempfile
+
+    data = copy.deepcopy(spec_data)
+    for p in params:
+        set_param(data, p, value)
+    if airfoil_dat is None:
+        return _verify_point(data, base_dir, value, modes)
+    with tempfile.TemporaryDirectory(prefix="fabgen-sweep-") as folder:
+        name = Path(data["airfoil"]["dat_file"]).name
+        (Path(folder) / name).write_bytes(airfoil_dat)
+        data["airfoil"]["dat_file"] = name
+        return _verify_point(data, folder, value, modes)
+
+
+def _verify_point(data: dict, base_dir: str, value: float, modes: int) -> dict:
+    from fabgen.pipeline import check_wing
+    from fabgen.spec import parse_spec
+
+    checked = check_wing(parse_spec(data, base_dir=base_dir), modes=modes)
+    wing, r = checked.wing, checked.verify
+    kg = r.struts_g * 1e-3
+    b = r.bench
+    return {"value": value, "cell_columns": int(wing.grid.n_chord),
+            "struts": int(wing.lattice.n_struts), "struts_g": float(r.struts_g),
+            "caps_g": float(r.caps_g),
+            "lattice_g": float(r.lattice_g),
+            "flexural_modulus_pa": float(b.flexural_modulus_pa),
+            "spring_constant_nm_per_rad": float(b.spring_constant_nm_per_rad),
+            "drive_stiffness_nm_per_rad": float(b.drive_stiffness_nm_per_rad),
+            "specific_flexural_modulus_pa_per_kg": float(b.flexural_modulus_pa / kg),
+            "specific_spring_constant_nm_per_rad_per_kg": float(b.spring_constant_nm_per_rad / kg),
+            "specific_drive_stiffness_nm_per_rad_per_kg": float(b.drive_stiffness_nm_per_rad / kg),
+            "first_frequency_hz": float(r.modes[0].frequency_hz), "first_mode": r.modes[0].label,
+            "passed": bool(r.passed)}
+
+
+def run_sweep(spec, params: list[str], values: list[float], *, jobs: int | None = None,
+              scheduler: str | None = None, modes: int = 1,
+              connect_timeout_s: float | None = None) -> list[dict]:
+    """All points, in the order of ``values``, locally (processes) or on a Dask cluster.
+
+    ``scheduler``: a Dask scheduler address; ``connect_timeout_s`` [s] (default
+    ``SCHEDULER_CONNECT_TIMEOUT_S``) bounds the wait for it. InputFileError names an address that
+    is malformed or where no Dask scheduler answers, or a worker without this fabgen; SpecError
+    a bad ``params`` path or value.
+    """
+    import copy
+
+    from fabgen.spec import parse_spec, spec_to_dict
+
+    data = _drop_none(spec_to_dict(spec))  # TOML has no null: None means "field not given"
+    probe = copy.deepcopy(data)
+    for p in params:  # fail fast on a bad path or value, before any worker starts
+        set_param(probe, p, values[0])
+    parse_spec(probe, base_dir=spec.base_dir)
+    base_dir = str(Path(spec.base_dir).resolve())  # local workers may run in another folder
+    if scheduler:
+        airfoil_dat = spec.dat_path.read_bytes() if spec.dat_path is not None else None
+        timeout_s = SCHEDULER_CONNECT_TIMEOUT_S if connect_timeout_s is None else connect_timeout_s
+        with _dask_client(scheduler, timeout_s) as client:
+            _check_workers(client, scheduler)
+            futures = [client.submit(sweep_point, data, base_dir, tuple(params), v, modes,
+                                     airfoil_dat, pure=False) for v in values]
+            return client.gather(futures)  # in the order of futures, i.e. of values
+    args = (data, base_dir, tuple(params))
+    jobs = jobs or os.cpu_count() or 1
+    if jobs == 1 or len(values) == 1:
+        return [sweep_point(*args, v, modes) for v in values]
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(max_workers=min(jobs, len(values))) as pool:
+        return list(pool.map(sweep_point, *zip(*[(*args, v, modes) for v in values])))
+
+
+def _dask_client(address: str, timeout_s: float):
+    """A Dask Client connected to ``address`` within ``timeout_s`` [s], not made the default."""
+    from fabgen.errors import InputFileError, SpecError
+
+    try:
+        from dask.distributed import Client
+    except ImportError:
+        raise SpecError("--scheduler needs Dask: pip install \"dask[distributed]\"") from None
+    try:
+        _check_scheduler(address, timeout_s)
+        return Client(address, timeout=timeout_s, set_as_default=False)
+    except (OSError, ValueError) as exc:  # OSError covers TimeoutError; ValueError a bad address
+        reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise InputFileError(f"--scheduler {address}: cannot connect to a Dask scheduler"
+                             f" ({reason})") from None
+
+
+def _check_workers(client, address: str) -> None:
+    """InputFileError unless every worker now connected imports the fabgen version running here.
+
+    A worker that cannot unpickle a task (no fabgen) dies of it, and the sweep would then wait
+    for workers forever; another version may not take this one's arguments. Workers that join
+    later (an adaptive cluster) are not checked.
+    """
+    import fabgen
+    from fabgen.errors import InputFileError
+
+    def worker_fabgen_version() -> str | None:  # nested: cloudpickle sends it by value
+        try:
+            import fabgen
+        except ImportError:
+            return None
+        return fabgen.__version__
+
+    for worker, version in sorted(client.run(worker_fabgen_version).items()):
+        if version != fabgen.__version__:
+            found = "cannot import fabgen" if version is None else f"runs fabgen {version}"
+            raise InputFileError(f"--scheduler {address}: worker {worker} {found}; every worker"
+                                 f" needs fabgen {fabgen.__version__}")
+
+
+def _check_scheduler(address: str, timeout_s: float) -> None:
+    """Ask ``address`` who it is, in Dask's protocol, within ``timeout_s`` [s].
+
+    ``Client(timeout=...)`` bounds the TCP connect but not the handshake after it: a port that
+    accepts and stays silent (a web server, the dashboard's port) hangs it, one that answers in
+    another protocol (HTTP, SSH) fails it with a MemoryError or struct.error, a worker's address
+    with a remote TypeError, and a Client that failed half-way is closed only at exit, after a
+    long wait. Raises ValueError (malformed address, a worker's) or OSError (refused, unknown
+    host, no answer in time, not Dask).
+    """
+    import asyncio
+    from concurrent.futures import ThreadPoolExecutor
+
+    from distributed.comm import connect, get_address_host_port
+
+    if not address.startswith("inproc://"):  # in-process clusters have no host and port
+        get_address_host_port(address)  # ValueError: unknown scheme, no port
+
+    async def identity() -> dict:
+        comm = await connect(address, timeout=timeout_s)
+        try:
+            await comm.write({"op": "identity", "reply": True})
+            return await comm.read()
+        finally:
+            await comm.close()
+
+    async def bounded() -> dict:
+        try:
+            return await asyncio.wait_for(identity(), timeout_s)
+        except TimeoutError:
+            raise TimeoutError(f"no answer within {timeout_s:g} s") from None
+        except OSError:
+            raise
+        except Exception:  # noqa: BLE001 - whatever another protocol's bytes decode to
+            raise OSError("another protocol answers there") from None
+
+    with ThreadPoolExecutor(1) as pool:  # its own event loop, even if the caller runs one
+        who = pool.submit(asyncio.run, bounded()).result()
+    kind = who.get("type") if isinstance(who, dict) else None
+    if kind in ("Worker", "Nanny"):
+        raise ValueError(f"a Dask {kind.lower()} answers there, not the scheduler")
+
+
+def _drop_none(data):
+    if isinstance(data, dict):
+        return {k: _drop_none(v) for k, v in data.items() if v is not None}
+    if isinstance(data, list):
+        return [_drop_none(v) for v in data]
+    return data
+
+
