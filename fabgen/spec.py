@@ -136,6 +136,11 @@ class MaterialSpec:
     poisson_ratio: float | None = _field(None, gt=-1, lt=0.5,
                                          doc="Poisson's ratio nu (default 0.3 if G not given)")
     density_kg_m3: float = _field(1600.0, gt=0, le=25000, unit="kg/m^3", doc="density")
+    strength_pa: float = _field(
+        300e6, gt=0, le=1e11, unit="Pa",
+        doc="allowable strut stress (axial + bending), tension or compression; default CHOSEN for"
+            " quasi-isotropic CFRP: about half the laminate's ~600 MPa tensile and ~500 MPa"
+            " compressive strength, for waterjet-cut edges, notches at the joints and scatter")
 
     @property
     def nu(self) -> float:
@@ -180,6 +185,10 @@ class SkinSpec:
     pin_diameter_mm: float = _field(0.7, gt=0, le=10, unit="mm", doc="retaining pin leg diameter")
     overlap_mm: float = _field(5.0, ge=0, le=500, unit="mm",
                                doc="spanwise overlap of neighbouring strips")
+    youngs_modulus_pa: float = _field(2.5e9, gt=0, le=1e12, unit="Pa",
+                                      doc="film Young's modulus (Kapton HN datasheet: 2.5 GPa)")
+    poisson_ratio: float = _field(0.34, gt=-1, lt=0.5,
+                                  doc="film Poisson's ratio (Kapton HN datasheet: 0.34)")
 
 
 @dataclass(**SPEC)
@@ -227,6 +236,42 @@ class RequirementsSpec:
     target_twist_deg: float = _field(10.0, gt=0, le=90, unit="deg", doc="tip twist to reach")
     min_actuator_margin: float = _field(1.0, gt=0, le=100,
                                         doc="available / needed tip torque must be at least this")
+    max_skin_deflection_mm: float | None = _field(
+        None, gt=0, unit="mm", doc="largest skin-panel deflection in flight (Navier plate, the"
+                                   " spec's pitch, the [aero] envelope's worst patch pressure)")
+    max_stress_ratio: float | None = _field(
+        None, gt=0, doc="largest strut stress / material.strength_pa and joint force /"
+                        " zip_tie_rating_n in the flight and twist load cases")
+    min_buckling_factor: float | None = _field(
+        None, gt=0, doc="lowest linear buckling load factor of the flight and twist load cases")
+    zip_tie_rating_n: float = _field(
+        80.0, gt=0, le=1e6, unit="N", doc="loop tensile rating of a joint's cable tie; default"
+                                          " CHOSEN: 18 lbf, a 2.5 mm miniature nylon tie")
+
+
+@dataclass(**SPEC)
+class AeroSpec:
+    """The flight envelope for the air loads (defaults: the paper's NASA Langley 12-Foot tunnel
+    runs of the flexible wing, q = 2-4 psf, angle of attack -4 to 16 deg). Sea-level air."""
+
+    min_dynamic_pressure_pa: float = _field(95.76, gt=0, le=1e6, unit="Pa",
+                                            doc="lowest dynamic pressure (paper: 2 psf)")
+    max_dynamic_pressure_pa: float = _field(191.52, gt=0, le=1e6, unit="Pa",
+                                            doc="highest dynamic pressure (paper: 4 psf); the"
+                                                " flight load cases use it")
+    min_alpha_deg: float = _field(-4.0, ge=-30, le=30, unit="deg",
+                                  doc="lowest angle of attack (paper: -4 deg)")
+    max_alpha_deg: float = _field(16.0, ge=-30, le=30, unit="deg",
+                                  doc="highest angle of attack (paper: 16 deg, the flexible"
+                                      " wing); the flight load cases use it")
+    alpha_step_deg: float = _field(1.0, gt=0, le=10, unit="deg",
+                                   doc="angle-of-attack step of the skin-patch sweep")
+    air_density_kg_m3: float = _field(1.225, gt=0, le=100, unit="kg/m^3", doc="air density")
+    kinematic_viscosity_m2_s: float = _field(1.46e-5, gt=0, le=1, unit="m^2/s",
+                                             doc="air kinematic viscosity (Reynolds number"
+                                                 " = speed x chord / this)")
+    span_stations: int = _field(24, ge=4, le=400,
+                                doc="lifting-line collocation points on the half span")
 
 
 @dataclass(**SPEC)
@@ -255,6 +300,7 @@ class WingSpecFile:
     bench: BenchSpec = field(default_factory=BenchSpec)
     requirements: RequirementsSpec = field(default_factory=RequirementsSpec)
     lumped_mass: LumpedMassSpec = field(default_factory=LumpedMassSpec)
+    aero: AeroSpec = field(default_factory=AeroSpec)
     base_dir: str = field(default=".", metadata={"internal": True})  # folder of the spec file
 
     @property
@@ -419,6 +465,13 @@ def _check_cross_fields(spec: WingSpecFile) -> None:
     if mc.sheet_margin_mm * 2 >= min(mc.sheet_width_mm, mc.sheet_length_mm):
         raise SpecError(f"machine.sheet_margin_mm = {_fmt(mc.sheet_margin_mm)}: leaves no usable"
                         " sheet area")
+    ae = spec.aero
+    if ae.max_dynamic_pressure_pa < ae.min_dynamic_pressure_pa:
+        raise SpecError(f"aero.max_dynamic_pressure_pa = {_fmt(ae.max_dynamic_pressure_pa)}: must be"
+                        f" >= aero.min_dynamic_pressure_pa ({_fmt(ae.min_dynamic_pressure_pa)} Pa)")
+    if ae.max_alpha_deg < ae.min_alpha_deg:
+        raise SpecError(f"aero.max_alpha_deg = {_fmt(ae.max_alpha_deg)}: must be >="
+                        f" aero.min_alpha_deg ({_fmt(ae.min_alpha_deg)} deg)")
     n_span = spec.half_span_cells
     if n_span < 2 and spec.bench.root_fixture == RootFixture.RIB:
         raise SpecError(f"bench.root_fixture = \"rib\": needs a half span of at least 2 cells"
