@@ -60,11 +60,19 @@ class OutputSettings:
 
 
 class Frame3DDInput(NamedTuple):
+    """A parsed ``.3dd`` file. ``frame3dd_notes``: what the reader saw in the text that Frame3DD
+    itself refuses but fabgen accepts (see :func:`frame3dd_refusals`)."""
+
     model: FrameModel
     cases: list[LoadCase]
     modal: ModalSettings
     title: str
     output: OutputSettings = OutputSettings()
+    frame3dd_notes: tuple[str, ...] = ()
+
+
+class Frame3DDWarning(UserWarning):
+    """The input is one fabgen solves but Frame3DD refuses (see :func:`frame3dd_refusals`)."""
 
 
 _NUMBER = re.compile(r"[^\s,;]+")
@@ -90,6 +98,22 @@ class _Tokens:
 
     def at_end(self) -> bool:
         return self.pos >= len(self.items)
+
+    def remaining(self) -> int:
+        return len(self.items) - self.pos
+
+    def count(self, what: str, per_row: int, lo: int = 0, hi: int | None = None) -> int:
+        """A row count, checked against the numbers left in the file before anything is allocated
+        (a count of 1e300 or 2000000000 is a one-line error, not a MemoryError)."""
+        lineno = self.items[self.pos][1] if self.pos < len(self.items) else self.last_line
+        value = self.integer(what, lo, hi)
+        room = self.remaining() // per_row
+        if value > room:
+            raise self.error(
+                lineno, f"{what} is {value}, but only {self.remaining()} numbers follow "
+                f"(room for at most {room} rows of {per_row})"
+            )
+        return value
 
     def line(self) -> int:
         return self.items[min(self.pos, len(self.items) - 1)][1] if self.items else 1
@@ -147,7 +171,7 @@ def read_3dd(path: str | Path, *, frame3dd_precision: bool = False) -> Frame3DDI
 
 def _element_loads(tk, what: str, name: str, max_count: int, n_el: int, width: int):
     """A count, then that many rows of an element number and ``width`` numbers."""
-    count = tk.integer(f"number of {name}s in {what}", 0, max_count)
+    count = tk.count(f"number of {name}s in {what}", 1 + width, 0, max_count)
     elements = np.zeros(count, dtype=np.int64)
     values = np.zeros((count, width))
     for i in range(count):
@@ -161,7 +185,8 @@ def parse_3dd(text: str, *, source: str = "<string>", frame3dd_precision: bool =
     title = text.splitlines()[0].strip() if text.strip() else ""
     tk = _Tokens(text, source)
 
-    n_nodes = tk.integer("number of nodes", 1)
+    notes: list[str] = []
+    n_nodes = tk.count("number of nodes", 5, 1)
     nodes = np.full((n_nodes, 3), np.nan)
     radius = np.zeros(n_nodes)
     for _ in range(n_nodes):
@@ -171,14 +196,16 @@ def parse_3dd(text: str, *, source: str = "<string>", frame3dd_precision: bool =
         nodes[j] = [tk.real(f"x of node {j + 1}"), tk.real(f"y of node {j + 1}"), tk.real(f"z of node {j + 1}")]
         radius[j] = tk.real(f"rigid radius of node {j + 1}")
 
-    n_react = tk.integer("number of nodes with reactions", 0, n_nodes)
+    n_react = tk.count("number of nodes with reactions", 7, 0, n_nodes)
     supports = np.zeros((n_nodes, 6), dtype=bool)
     for _ in range(n_react):
-        j, _line = tk.index("reaction node number", n_nodes)
-        for c in range(6):
-            supports[j, c] = bool(tk.integer(f"reaction flag {c + 1} of node {j + 1} (0 or 1)", 0, 1))
+        j, lineno = tk.index("reaction node number", n_nodes)
+        flags = [bool(tk.integer(f"reaction flag {c + 1} of node {j + 1} (0 or 1)", 0, 1)) for c in range(6)]
+        supports[j] |= flags
+        if not any(flags):
+            notes.append(f"line {lineno}: node {j + 1} is listed with reactions but has none (Frame3DD exit 83)")
 
-    n_el = tk.integer("number of frame elements", 1)
+    n_el = tk.count("number of frame elements", 13, 1)
     conn = np.full((n_el, 2), -1, dtype=np.int64)
     props = np.zeros((n_el, 10))
     names = ("Ax", "Asy", "Asz", "Jx", "Iy", "Iz", "E", "G", "roll", "density")
@@ -197,11 +224,13 @@ def parse_3dd(text: str, *, source: str = "<string>", frame3dd_precision: bool =
     )
 
     n_cases = tk.integer("number of static load cases", 0, 30)
+    if n_cases == 0:
+        notes.append("no static load cases (Frame3DD needs at least 1: its exit 101)")
     raw_cases = []
     for lc in range(n_cases):
         what = f"load case {lc + 1}"
         g = [tk.real(f"gravity {a} of {what}") for a in "XYZ"]
-        nf = tk.integer(f"number of loaded nodes in {what}", 0, n_nodes)
+        nf = tk.count(f"number of loaded nodes in {what}", 7, 0, n_nodes)
         nodal = np.zeros((n_nodes, 6))
         for _ in range(nf):
             j, _l = tk.index(f"loaded node number in {what}", n_nodes)
@@ -211,7 +240,7 @@ def parse_3dd(text: str, *, source: str = "<string>", frame3dd_precision: bool =
         w_val = w_val.reshape(-1, 3, 4)
         p_el, p_val = _element_loads(tk, what, "point load", 10 * n_el, n_el, 4)
         t_el, t_val = _element_loads(tk, what, "temperature load", n_el, n_el, 7)
-        nd = tk.integer(f"number of prescribed displacements in {what}", 0, n_nodes)
+        nd = tk.count(f"number of prescribed displacements in {what}", 7, 0, n_nodes)
         presc = np.zeros((n_nodes, 6))
         for _ in range(nd):
             j, lineno = tk.index(f"node number of prescribed displacement in {what}", n_nodes)
@@ -225,30 +254,36 @@ def parse_3dd(text: str, *, source: str = "<string>", frame3dd_precision: bool =
     node_mass = np.zeros(n_nodes)
     node_inertia = np.zeros((n_nodes, 3))
     extra_mass = np.zeros(n_el)
-    n_modes = 0 if tk.at_end() else tk.integer("number of dynamic modes", 0)
+    n_free = int((~supports).sum())
+    n_modes = 0
+    if not tk.at_end():
+        lineno = tk.line()
+        n_modes = tk.integer("number of dynamic modes", 0)
+        if n_modes > n_free:
+            raise tk.error(lineno, f"{n_modes} dynamic modes asked for, but the model has only {n_free} free DOFs")
     if n_modes > 0:
         method = tk.integer("modal method (1 or 2)", 1, 2)
         lump = bool(tk.integer("lumped mass flag (0 or 1)", 0, 1))
         tol = tk.real("modal tolerance")
         shift = tk.real("modal shift")
         exagg = tk.real("modal exaggeration")
-        ni = tk.integer("number of nodes with extra inertia", 0, n_nodes)
+        ni = tk.count("number of nodes with extra inertia", 5, 0, n_nodes)
         for _ in range(ni):
             j, _l = tk.index("node number of extra inertia", n_nodes)
             node_mass[j] = tk.real(f"extra mass of node {j + 1}")
             node_inertia[j] = [tk.real(f"extra inertia of node {j + 1}") for _ in range(3)]
-        nx = tk.integer("number of elements with extra mass", 0, n_el)
+        nx = tk.count("number of elements with extra mass", 2, 0, n_el)
         for _ in range(nx):
             e, _l = tk.index("element number of extra mass", n_el)
             extra_mass[e] = tk.real(f"extra mass of element {e + 1}")
-        na = tk.integer("number of modes to animate", 0)
+        na = tk.count("number of modes to animate", 1, 0)
         animate = tuple(tk.integer("mode number to animate", 1) for _ in range(na))
         pan = tk.real("pan rate")
         cmethod, condensed, matched = 0, (), ()
         if not tk.at_end():
             cmethod = tk.integer("condensation method (0..3)", 0, 3)
             if cmethod > 0:
-                nc = tk.integer("number of condensed nodes", 0, n_nodes)
+                nc = tk.count("number of condensed nodes", 7, 0, n_nodes)
                 rows = []
                 for _ in range(nc):
                     j, _l = tk.index("condensed node number", n_nodes)
@@ -304,7 +339,71 @@ def parse_3dd(text: str, *, source: str = "<string>", frame3dd_precision: bool =
             c.check(model)
     except ModelError as exc:
         raise InputFileError(f"{source}: {exc}") from None
-    return Frame3DDInput(model=model, cases=cases, modal=modal, title=title, output=output)
+    return Frame3DDInput(model=model, cases=cases, modal=modal, title=title, output=output,
+                         frame3dd_notes=tuple(notes))
+
+
+def _which(mask: np.ndarray, noun: str) -> str:
+    """'element 7' or '3 elements (first: element 7)' for a boolean mask over 0-based items."""
+    idx = np.flatnonzero(mask)
+    return f"{noun} {idx[0] + 1}" if idx.size == 1 else f"{idx.size} {noun}s (first: {noun} {idx[0] + 1})"
+
+
+def frame3dd_refusals(inp: Frame3DDInput) -> list[str]:
+    """What Frame3DD (20140514+, ``frame3dd_io.c``, ``main.c``, ``eig.c``) refuses in this input
+    although fabgen solves it: one sentence per problem, naming its items and Frame3DD's exit code.
+
+    The checks follow Frame3DD's input checks: section property < 0 (exit 53), zero area, J or I
+    and non-positive E, G after Frame3DD's 32-bit float conversion (54, 56, 57, 58), density <= 0
+    (59; Frame3DD checks it with or without modes), unconnected nodes (42), a reaction node with
+    no reaction (83), a fully restrained model (85), no load case (101), a negative static
+    exaggeration (73), dx <= 0 other than -1 (74), a negative temperature-load section depth
+    (162), and for modes: more modes than its subspace iteration can compute (32), a zero mass
+    diagonal (32) and an unsupported model without a shift (32, "zero frequency").
+    """
+    model, cases, modal = inp.model, inp.cases, inp.modal
+    out = list(inp.frame3dd_notes)
+    f32 = lambda a: np.asarray(a, dtype=np.float64).astype(np.float32)  # noqa: E731
+    with np.errstate(over="ignore", under="ignore"):
+        shear = np.stack([f32(model.shear_area_y), f32(model.shear_area_z)])
+        if np.any(shear < 0):
+            out.append(f"{_which(np.any(shear < 0, axis=0), 'element')}: a shear area < 0 (Frame3DD exit 53)")
+        for name, label, code in (("area", "Ax", 54), ("torsion_j", "Jx", 56), ("inertia_y", "Iy", 57),
+                                  ("inertia_z", "Iz", 57), ("youngs_modulus", "E", 58),
+                                  ("shear_modulus", "G", 58)):  # fmt: skip
+            v = f32(getattr(model, name))
+            bad = (v <= 0) | ~np.isfinite(v)
+            if np.any(bad):
+                out.append(f"{_which(bad, 'element')}: {label} is 0 or infinite as a 32-bit float, "
+                           f"as Frame3DD stores it (Frame3DD exit {code})")
+        d = f32(model.density)
+    bad = d <= 0
+    if np.any(bad):
+        out.append(f"{_which(bad, 'element')}: density {float(model.density[np.argmax(bad)]):g} "
+                   "(Frame3DD needs a positive density: exit 59)")
+    used = np.zeros(model.n_nodes, dtype=bool)
+    used[model.elements.reshape(-1)] = True
+    if not used.all():
+        out.append(f"{_which(~used, 'node')}: not connected to any element (Frame3DD exit 42)")
+    if model.supports.all():
+        out.append("every DOF is restrained (Frame3DD exit 85)")
+    if inp.output.exaggeration < 0:
+        out.append(f"static exaggeration {inp.output.exaggeration:g} < 0 (Frame3DD exit 73)")
+    if inp.output.dx <= 0 and inp.output.dx != -1:
+        out.append(f"dx = {inp.output.dx:g}: Frame3DD needs dx > 0 or -1 (exit 74)")
+    for i, c in enumerate(cases):
+        t = c.temperature_loads
+        if t.size and np.any(t[:, 1:3] < 0):
+            e = c.temperature_elements[np.flatnonzero(np.any(t[:, 1:3] < 0, axis=1))[0]]
+            out.append(f"load case {i + 1}: temperature load on element {e + 1} has hy or hz < 0 (Frame3DD exit 162)")
+    if modal.n_modes > 0:
+        n_calc = min(modal.n_modes + 8, 2 * modal.n_modes)
+        if n_calc > model.n_dof:
+            out.append(f"{modal.n_modes} modes: Frame3DD's subspace iteration computes {n_calc}, more than the "
+                       f"{model.n_dof} DOFs (exit 32)")
+        if not model.supports.any() and modal.shift == 0:
+            out.append("no supports and modal shift 0: Frame3DD stops at the zero frequency (exit 32); set a shift")
+    return out
 
 
 def _g(x: float) -> str:
