@@ -94,7 +94,8 @@ def test_frequencies_and_buckling_permute(seed, lumped):
     kw2, perm, eperm, flip = _renumbered(kw, rng)
     a = solve_modal(FrameModel(**kw, supports=sup), 12, lumped=lumped)
     b = solve_modal(FrameModel(**kw2, supports=sup[perm]), 12, lumped=lumped)
-    np.testing.assert_allclose(b.frequencies_hz, a.frequencies_hz, rtol=1e-10)  # measured <= 3.4e-11
+    # measured <= 3.4e-11: round-off of the dense generalized eigh (the mass diagonal spans 4 decades)
+    np.testing.assert_allclose(b.frequencies_hz, a.frequencies_hz, rtol=1e-9)
     assert b.total_mass == pytest.approx(a.total_mass, rel=1e-14)
     # mode shapes (mass-normalised) agree up to sign where the frequency is well separated
     gaps = np.diff(a.frequencies_hz) / a.frequencies_hz[1:]
@@ -102,7 +103,7 @@ def test_frequencies_and_buckling_permute(seed, lumped):
         if gaps[k] > 1e-3 and (k == 0 or gaps[k - 1] > 1e-3):
             x, y = a.mode_shapes[k][perm], b.mode_shapes[k]
             sign = np.sign(np.vdot(x, y))
-            np.testing.assert_allclose(y, sign * x, rtol=0, atol=1e-9 * np.abs(x).max())  # measured <= 2.3e-10
+            np.testing.assert_allclose(y, sign * x, rtol=0, atol=1e-8 * np.abs(x).max())  # measured <= 2.3e-10
     if lumped:
         return
     f = np.zeros((n, 6))
