@@ -317,7 +317,7 @@ def format_out(inp, results, modal=None, *, full_precision: bool = True, axial_f
         _static(out, model, lc, len(results), res, num)
     if modal is not None:
         _modal(out, inp, modal, axial_force, num)
-    out.append("")
+    out.append("\f")  # Frame3DD ends its .out with a form feed line
     return "\n".join(out) + "\n"
 
 
