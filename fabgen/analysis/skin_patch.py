@@ -207,7 +207,7 @@ def skin_patch_sizing(wing, patch_mm: np.ndarray | None = None,
     mean, peak = _station_patch_pressure(aero, np.r_[patch_mm, panel_mm] / chord_mm)
     pressure = mean * q
     s_m = np.r_[patch_mm, panel_mm] * 1e-3
-    w = navier_deflection_m(pressure, s_m[None, :], s_m[None, :], d)
+    w = square_plate_coefficient() * pressure * s_m[None, :] ** 4 / d  # square: centre of Eq. 2
     ratio = mean[:, :-1] / peak[:, None]
     ok = np.all(ratio >= 1.0 - AOA_DEPENDENCE_TOLERANCE, axis=0)
     bad = np.flatnonzero(~ok)

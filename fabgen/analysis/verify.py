@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fabgen.analysis.cases import BenchFigures, bench_cases, cantilever_supports
+from fabgen.analysis.flight import FlightLoads, flight_loads
 from fabgen.analysis.frame import ElementKind, WingFrame, wing_frame
 from fabgen.analysis.part_mass import joint_node_mass_kg
 from fabgen.lattice.caps import surface_caps
@@ -67,6 +68,7 @@ class VerifyResult:
     actuator_margin: float
     requirements: tuple[Requirement, ...]
     seconds: float
+    flight: FlightLoads | None = None  # skin patch, flight and twist cases (None: not run)
 
     @property
     def lattice_g(self) -> float:
@@ -135,6 +137,7 @@ class VerifyResult:
             "requirements": [{"name": q.name, "value": r(q.value), "limit": r(q.limit),
                               "kind": q.kind, "unit": q.unit, "passed": q.passed}
                              for q in self.requirements],
+            "flight_loads": None if self.flight is None else self.flight.to_json(),
             "passed": self.passed,
         }
 
@@ -147,7 +150,7 @@ def _check(name: str, value: float | None, limit: float | None, kind: str, unit:
 
 
 def verify_wing(wing, *, catalog=None, modes: int = 6, backend: str = "auto",
-                caps: bool = True) -> VerifyResult:
+                caps: bool = True, flight: bool = True) -> VerifyResult:
     """Check a :class:`fabgen.wing.WingGeometry` before cutting.
 
     catalog : the wing's :class:`~fabgen.parts.catalog.PartCatalog` when parts are made: their
@@ -155,6 +158,7 @@ def verify_wing(wing, *, catalog=None, modes: int = 6, backend: str = "auto",
         those is lumped at the nearest nodes for the modes; None: struts and caps only
     modes : number of natural modes to compute
     caps : model the parts' surface caps as beams (False: struts only, the paper's model)
+    flight : run the skin patch sizing and the flight/twist load cases (:mod:`fabgen.analysis.flight`)
     Raises UnstableStructureError when a load case is a mechanism.
     """
     t0 = time.perf_counter()
@@ -197,6 +201,15 @@ def verify_wing(wing, *, catalog=None, modes: int = 6, backend: str = "auto",
         _check("first natural frequency", float(freqs[0]), req.min_first_frequency_hz, "min", "Hz"),
         _check("actuator margin", margin, req.min_actuator_margin, "min", "-"),
     ]
+    fl = flight_loads(wing, frame, bench, backend=backend) if flight else None
+    if fl is not None:
+        checks += [
+            _check("skin deflection", fl.skin.panel_deflection_mm * 1e-3,
+                   None if req.max_skin_deflection_mm is None else req.max_skin_deflection_mm * 1e-3,
+                   "max", "m"),
+            _check("stress ratio", fl.max_stress_ratio, req.max_stress_ratio, "max", "-"),
+            _check("buckling factor", fl.min_buckling_factor, req.min_buckling_factor, "min", "-"),
+        ]
     if outlines_g is not None:
         ratio = outlines_g / (struts_g + caps_g)
         checks.append(Requirement(name="outline mass / (struts + caps)", value=ratio,
@@ -211,4 +224,4 @@ def verify_wing(wing, *, catalog=None, modes: int = 6, backend: str = "auto",
         tube_g=frame.tube_mass_kg * 1e3, skin_g=frame.skin_mass_kg * 1e3,
         hardware_g=frame.hardware_mass_kg * 1e3, actuator_torque_nm=available,
         required_torque_nm=needed, actuator_margin=margin, requirements=tuple(checks),
-        seconds=time.perf_counter() - t0)
+        seconds=time.perf_counter() - t0, flight=fl)

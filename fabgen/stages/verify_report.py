@@ -54,10 +54,36 @@ def format_table(result) -> str:
         lim = limit("first natural frequency") if m.index == 1 else ("-", "-")
         rows.append((f"mode {m.index} ({m.label})", f"{m.frequency_hz:.4g}", "Hz", *lim))
     rows.append(("actuator margin", f"{result.actuator_margin:.3g}", "-", *limit("actuator margin")))
+    rows += _flight_rows(result.flight, limit)
     head = ("figure", "value", "unit", "requirement", "result")
     widths = [max(len(str(r[i])) for r in rows + [head]) for i in range(5)]
     line = lambda r: "  ".join(str(c).ljust(w) for c, w in zip(r, widths)).rstrip()  # noqa: E731
     return "\n".join([line(head), line(tuple("-" * w for w in widths))] + [line(r) for r in rows])
+
+
+def _flight_rows(fl, limit) -> list[tuple]:
+    """The skin, strength and buckling rows of :class:`fabgen.analysis.flight.FlightLoads`."""
+    if fl is None:
+        return []
+    s = fl.skin
+    rows = [(f"skin deflection ({s.panel_mm:.3g} mm panel, {s.panel_pressure_pa:.3g} Pa)",
+             f"{s.panel_deflection_mm:.3g}", "mm", *limit("skin deflection", 1e3)),
+            ("skin deflection, Navier plate (paper's Eq. 2)", f"{s.panel_navier_deflection_mm:.3g}",
+             "mm", "-", "-"),
+            ("pitch for one regular octahedron in the spar", f"{s.recommended_pitch_mm:.4g}", "mm",
+             "-", "-")]
+    worst_s = max(fl.cases, key=lambda c: max(c.stress_ratio, c.joint_ratio))
+    worst_b = min(fl.cases, key=lambda c: c.buckling_factor)
+    for c in fl.cases:
+        rows += [(f"{c.name}: tip deflection / twist",
+                  f"{c.tip_deflection_m * 1e3:.3g} / {np.degrees(c.tip_twist_rad):.3g}",
+                  "mm / deg", "-", "-"),
+                 (f"{c.name}: strut stress / strength, joint / zip tie",
+                  f"{c.stress_ratio:.3g} / {c.joint_ratio:.3g}", "-",
+                  *(limit("stress ratio") if c is worst_s else ("-", "-"))),
+                 (f"{c.name}: buckling load factor", f"{c.buckling_factor:.3g}", "-",
+                  *(limit("buckling factor") if c is worst_b else ("-", "-")))]
+    return rows
 
 
 def _ratio_limit(q, result) -> tuple[str, str]:
