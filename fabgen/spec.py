@@ -211,6 +211,41 @@ class TorqueTubeSpec:
 
 
 @dataclass(**SPEC)
+class JointSpec:
+    """The joints between the cut parts (:mod:`fabgen.joints`): cable ties, snap-fits, fit.
+
+    Defaults CHOSEN: a common 2.5 x 1.0 mm miniature nylon cable tie; a snap-fit barb sized for
+    quasi-isotropic CFRP, whose allowable strain is about half its ~1.2 % failure strain (the
+    barb is flexed at every assembly)."""
+
+    zip_tie_width_mm: float = _field(2.5, gt=0, le=50, unit="mm", doc="cable-tie band width")
+    zip_tie_thickness_mm: float = _field(1.0, gt=0, le=20, unit="mm",
+                                         doc="cable-tie band thickness")
+    zip_tie_bend_radius_mm: float = _field(1.0, ge=0, le=50, unit="mm",
+                                           doc="smallest inside radius the tie band bends on")
+    zip_tie_clearance_mm: float = _field(0.1, ge=0, le=5, unit="mm",
+                                         doc="passage diameter over the band's diagonal")
+    snap_barb_depth_mm: float = _field(0.3, gt=0, le=10, unit="mm",
+                                       doc="how far a snap-fit barb stands proud of its arm"
+                                           " (the arm's deflection on assembly)")
+    snap_arm_length_mm: float = _field(6.0, gt=0, le=200, unit="mm",
+                                       doc="free length of the snap-fit arm")
+    snap_arm_width_mm: float | None = _field(None, gt=0, le=50, unit="mm",
+                                             doc="in-plane width of the snap-fit arm; default"
+                                                 " the strut width")
+    allowable_strain: float = _field(0.006, gt=0, le=0.2,
+                                     doc="largest bending strain a snap-fit arm may see [-]")
+    min_feature_mm: float = _field(1.0, gt=0, le=50, unit="mm",
+                                   doc="narrowest material a cut part may have (at least the"
+                                       " kerf is used)")
+    fit_gap_mm: float = _field(0.05, ge=0, le=5, unit="mm",
+                               doc="fit check: largest gap between the parts of a joint, and"
+                                   " the seating tolerance of a crossing")
+    fit_overlap_mm3: float = _field(0.01, ge=0, le=100, unit="mm^3",
+                                    doc="fit check: largest intersection volume of two parts")
+
+
+@dataclass(**SPEC)
 class BenchSpec:
     """Boundary conditions of ``fabgen verify``'s cantilever cases (torsion, drive, axial, modes)."""
 
@@ -297,6 +332,7 @@ class WingSpecFile:
     machine: MachineSpec = field(default_factory=MachineSpec)
     skin: SkinSpec = field(default_factory=SkinSpec)
     torque_tube: TorqueTubeSpec = field(default_factory=TorqueTubeSpec)
+    joints: JointSpec = field(default_factory=JointSpec)
     bench: BenchSpec = field(default_factory=BenchSpec)
     requirements: RequirementsSpec = field(default_factory=RequirementsSpec)
     lumped_mass: LumpedMassSpec = field(default_factory=LumpedMassSpec)

@@ -21,6 +21,7 @@ meet on the tube axis, are left out.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -89,16 +90,33 @@ class WingGeometry:
 
 
 def zip_tie_radius_mm(spec: WingSpecFile) -> float:
-    """Radius of the zip-tie holes in the parts' foot pads [mm] (at least the machine's smallest
-    hole, and 2 mm across for a 2 mm tie)."""
-    return max(spec.machine.min_hole_mm, 2.0) / 2
+    """Radius of a cable-tie passage (a round hole) [mm]: the tie's band (``joints.zip_tie_width_mm``
+    x ``zip_tie_thickness_mm``) passes on its diagonal with ``zip_tie_clearance_mm``, and never
+    below the machine's smallest hole."""
+    jt = spec.joints
+    diagonal = math.hypot(jt.zip_tie_width_mm, jt.zip_tie_thickness_mm)
+    return max(spec.machine.min_hole_mm, diagonal + jt.zip_tie_clearance_mm) / 2
+
+
+def _tie_web_mm(spec: WingSpecFile) -> float:
+    """Material left around a tie passage [mm]: the minimum feature size, at least the kerf."""
+    return max(spec.joints.min_feature_mm, spec.machine.kerf_mm)
+
+
+def tie_hole_height_mm(spec: WingSpecFile) -> float:
+    """Centre of a foot's tie passage above the spar sheet's mid-plane [mm]: a web below the
+    hole, and room for the band to bend down to the sheet's holes on its bend radius."""
+    jt = spec.joints
+    t = spec.structure.sheet_thickness_mm
+    r = zip_tie_radius_mm(spec)
+    bend_c = jt.zip_tie_bend_radius_mm + jt.zip_tie_thickness_mm / 2  # band centreline radius
+    return t / 2 + max(_tie_web_mm(spec) + r, bend_c, r + spec.machine.slot_clearance_mm)
 
 
 def foot_pad_height_mm(spec: WingSpecFile) -> float:
     """How far a rib or stringer half's foot pad reaches above the spar sheet's mid-plane [mm]:
-    half the sheet, the zip-tie hole and a strut width of material either side of it."""
-    return (spec.structure.sheet_thickness_mm / 2 + 2 * zip_tie_radius_mm(spec)
-            + 2 * spec.structure.strut_width_mm)
+    the tie passage (:func:`tie_hole_height_mm`) and a web above it."""
+    return tie_hole_height_mm(spec) + zip_tie_radius_mm(spec) + _tie_web_mm(spec)
 
 
 def cell_grid(spec: WingSpecFile, inset: Airfoil, section: Airfoil | None = None) -> CellGrid:

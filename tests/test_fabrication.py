@@ -11,7 +11,7 @@ from fabgen.io.dxf_read import assemble_parts, concave_corner_radii, read_dxf
 from fabgen.stages.output import Stage
 from fabgen.stages.waterjet import write_waterjet
 from fabgen.parts.catalog import build_catalog
-from fabgen.parts.outline import JointSizes
+from fabgen.joints import JointSizes
 from fabgen.parts.planes import Kind
 from fabgen.spec import load_spec
 from fabgen.pipeline import wing_from_spec
@@ -105,7 +105,8 @@ def test_decomposition_covers_every_strut_once(made):
 
 def test_rib_and_stringer_slots_interlock(made):
     """At every rib/stringer crossing the two slots are opposed, wide enough for the sheet
-    and together span the crossing pad, so the parts seat without overlapping material."""
+    and their depths sum to the crossing pad's height, so the parts seat (touch at the seat)
+    without overlapping material."""
     wing, catalog, fab, root = made
     j = JointSizes.from_wing(wing)
     by_kind = {}
@@ -128,10 +129,10 @@ def test_rib_and_stringer_slots_interlock(made):
                 assert not zr.is_empty and not zs.is_empty
                 # no overlap of material along the crossing line
                 assert zr.intersection(zs).length < 1e-6, (rp.part_id, sp.part_id)
-                # together the two parts fill the crossing pad's height up to the slot gap
+                # together the two parts fill the crossing pad's height: no gap at the seat
                 gap = zs.union(zr).bounds
                 covered = zr.length + zs.length
-                assert covered >= (gap[3] - gap[1]) - j.slot_gap - 2.0 * j.radius - 1e-6
+                assert covered >= (gap[3] - gap[1]) - 1e-3
         assert j.slot_width == pytest.approx(wing.spec.structure.sheet_thickness_mm
                                              + wing.spec.machine.slot_clearance_mm)
 

@@ -15,6 +15,7 @@ import shapely
 from shapely import affinity
 
 from fabgen.errors import GeometryError
+from fabgen.joints import JointSet, build_joints
 from fabgen.parts.features import round_inside_corners
 from fabgen.parts.flat import FlatPart
 from fabgen.lattice.cells import CELLS, Family
@@ -43,6 +44,7 @@ class PartCatalog:
 
     types: tuple[PartType, ...]
     strut_part: np.ndarray  # (s,) index into ``types``; -1 for struts no part cuts
+    joints: JointSet  # every joint between the instances (fabgen.joints)
 
     def by_id(self) -> dict[str, FlatPart]:
         return {t.part_id: t.flat for t in self.types}
@@ -93,10 +95,11 @@ def _flat_part(part_id: str, outline: Outline, radius: float, quantity: int) -> 
 def build_catalog(wing: WingGeometry) -> PartCatalog:
     """Decompose the wing, outline every instance and group identical ones into types."""
     instances = decompose(wing)
+    joints = build_joints(wing, instances)
     radius = wing.spec.machine.min_inside_radius_mm
     groups: dict[tuple[Kind, str], list[tuple[PartInstance, Outline]]] = {}
-    for inst in instances:
-        outline = part_outline(inst, wing, f"{inst.kind.value}@{inst.index}")
+    for k, inst in enumerate(instances):
+        outline = part_outline(k, joints, wing, joints.names[k])
         groups.setdefault((inst.kind, _shape_key(outline)), []).append((inst, outline))
     counters: dict[Kind, int] = {}
     types = []
@@ -108,7 +111,7 @@ def build_catalog(wing: WingGeometry) -> PartCatalog:
         for inst, _ in members:
             strut_part[inst.struts] = len(types)
         types.append(PartType(flat=flat, kind=kind, instances=tuple(m[0] for m in members)))
-    return PartCatalog(types=tuple(types), strut_part=strut_part)
+    return PartCatalog(types=tuple(types), strut_part=strut_part, joints=joints)
 
 
 def flat_parts_reason(wing: WingGeometry) -> str | None:

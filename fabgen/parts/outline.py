@@ -5,11 +5,15 @@ All geometry is 2-D in the part's own coordinates (u, v) [mm] (see
 Corners are left sharp here; the DXF writer fillets every material-side concave corner to the
 machine's minimum inside radius with a true arc.
 
-Joints (DESIGN.md): a rib half and a stringer half cross at a top (or bottom) node and interlock
-through opposed slots in a pad below the node (the rib keeps the cap side, so rib caps run
-unbroken along the chord); rib and stringer halves sit on the spar sheet at the mid-plane nodes,
-held by a zip tie through a hole in the half's foot pad and two holes in the sheet beside it.
-Halves stop at z_mid +- t/2, on the sheet's faces.
+Joints: every feature is cut from the wing's joint records (:mod:`fabgen.joints`). A rib half
+and a stringer half cross at a surface node and interlock through opposed slots in a pad under
+the node (the rib keeps the cap side, so rib caps run unbroken along the chord): the rib's slot
+runs from the sheet side up to the crossing's seat, the stringer's from the surface down to it,
+so the depths sum to the interlocked height, and both slot roots have a T-bone relief so the
+mating plate bottoms out. Halves stand on the spar sheet's faces (z_mid +- t/2), held by one
+cable tie through both halves' foot holes and the hole pair in the sheet; ahead of and behind the
+sheet and around the torque tube a rib's halves reach down to the mid-plane and butt each other
+(tied at the nose and tail). The tail runs to where a half is the minimum feature size tall.
 """
 
 from __future__ import annotations
@@ -21,43 +25,11 @@ import shapely
 from shapely import affinity
 from shapely.geometry import Polygon, box
 
-from fabgen.lattice.cells import GRID
+from fabgen.joints import JointKind, JointSet, JointSizes, tail_end_x_mm
 from fabgen.parts.features import (add_checked, as_polygon, fill_small_cutouts, rects, slot,
                                    smooth, subtract_checked)
 from fabgen.parts.planes import Kind, PartInstance
-from fabgen.wing import WingGeometry, foot_pad_height_mm, zip_tie_radius_mm
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class JointSizes:
-    """Feature sizes derived from the spec [mm]."""
-
-    strut: float  # strut width w
-    sheet: float  # sheet thickness t
-    slot_width: float  # t + clearance
-    clearance: float
-    pad_half: float  # half width of a crossing pad
-    slot_gap: float  # vertical gap between the two slots' closed ends (fillet room + clearance)
-    zip_r: float  # zip-tie hole radius
-    zip_gap: float  # from the mating plate's face to the zip-tie hole's edge
-    radius: float  # inside-corner radius
-    open_radius: float  # sliver removal: the corner radius, but never a strut's half width
-    min_hole: float
-    detent_w: float
-    detent_h: float
-
-    @classmethod
-    def from_wing(cls, wing: WingGeometry) -> "JointSizes":
-        s, m = wing.spec.structure, wing.spec.machine
-        w, t = s.strut_width_mm, s.sheet_thickness_mm
-        return cls(strut=w, sheet=t, slot_width=t + m.slot_clearance_mm,
-                   clearance=m.slot_clearance_mm, pad_half=(t + m.slot_clearance_mm) / 2 + 2 * w,
-                   slot_gap=m.slot_clearance_mm + m.min_inside_radius_mm,
-                   zip_r=zip_tie_radius_mm(wing.spec), zip_gap=0.5,
-                   radius=m.min_inside_radius_mm, open_radius=min(m.min_inside_radius_mm, 0.4 * w),
-                   min_hole=m.min_hole_mm,
-                   detent_w=max(1.2, 2.4 * m.min_inside_radius_mm),
-                   detent_h=max(4 * wing.spec.skin.thickness_mm, 1.6 * m.min_inside_radius_mm))
+from fabgen.wing import WingGeometry
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -109,12 +81,44 @@ def _half_setup(inst: PartInstance, wing: WingGeometry):
     return JointSizes.from_wing(wing), wing.grid, sign, z_mid, seg
 
 
-def rib_outline(inst: PartInstance, wing: WingGeometry, part: str) -> Outline:
-    """A rib half: struts, surface cap, nose, tail with skin detent, pads, slots, bearing."""
-    j, grid, sign, z_mid, seg = _half_setup(inst, wing)
-    w, t = j.strut, j.sheet
+def _free_x(joints: JointSet, x_lo: float, x_hi: float) -> list[tuple[float, float]]:
+    """Chordwise intervals [mm] in [x_lo, x_hi] clear of the spar sheet (by the butt margin):
+    where a rib half may reach down to the mid-plane and butt its mirror half."""
+    m = joints.sizes.butt_margin
+    spans = joints.sheet_spans_x_mm
+    edges = [x_lo] + [v for a, b in spans for v in (a - m, b + m)] + [x_hi]
+    return [(a, b) for a, b in zip(edges[::2], edges[1::2]) if b > a]
+
+
+def _relief(u: float, v_seat: float, toward: int, sz: JointSizes) -> Polygon:
+    """The T-bone relief at a slot root: the slot widened by ``relief_ext`` each side over
+    ``relief_h`` from the seat v_seat towards the slot's open end (toward = +1 up, -1 down), so
+    the root's fillets clear the mating plate's corners and it bottoms out on the seat."""
+    half = sz.slot_width / 2 + sz.relief_ext
+    lo, hi = sorted((v_seat, v_seat + toward * sz.relief_h))
+    return box(u - half, lo, u + half, hi)
+
+
+def _crossing_cols(joints: JointSet, rows: np.ndarray, z_mid: float, sign: int):
+    """(k,) seat, surface and pad heights [mm] of crossing rows in the upper-half working frame."""
+    return (sign * (joints.seat_z_mm[rows] - z_mid), sign * (joints.surface_z_mm[rows] - z_mid),
+            sign * (joints.pad_z_mm[rows] - z_mid))
+
+
+def rib_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outline:
+    """A rib half: struts, surface cap, nose, tail and the features of its joint records
+    (crossing pads and slots with T-bone relief, foot pads and tie passages, the nose and tail
+    butt and ties, the bearing half ring, the skin detent)."""
+    inst = joints.instances[k]
+    sz, grid, sign, z_mid, seg = _half_setup(inst, wing)
+    w, t = sz.strut, sz.sheet
     section = _mirror(_surface_section(wing), z_mid, sign)
-    half = section.intersection(box(-1e4, t / 2, 1e4, 1e4))
+    x_end = tail_end_x_mm(wing, sz, sign)
+    x0, x1 = section.bounds[0], section.bounds[2]
+    # the half: above the sheet, and down to the mid-plane where no sheet is (the butt line)
+    zone = [box(-1e4, t / 2, x_end, 1e4)]
+    zone += [box(a, 0.0, min(b, x_end), 1e4) for a, b in _free_x(joints, x0 - 1, x1 + 1)]
+    half = section.intersection(shapely.union_all(zone))
     frame = [_buffer_struts(seg, w), _band(section, w).intersection(half)]
     # nose and tail: the section ahead of the first strut and behind the last one, framed
     ends = seg.reshape(-1, 2)
@@ -127,130 +131,122 @@ def rib_outline(inst: PartInstance, wing: WingGeometry, part: str) -> Outline:
     nose = half.intersection(_left_of((x_first, 0.0), tuple(top_first), big))
     tail = half.intersection(_left_of(tuple(top_last), (x_last, 0.0), big))
     frame += [_band(nose, w), _band(tail, w)]
-    # pads: crossing pads under the tops where a stringer crosses, foot pads on the sheet
-    crossing_x = _stringer_columns_x(wing)
-    top_x = np.unique(np.round(tops[:, 0], 9))
-    cross = top_x[np.isin(np.round(top_x, 6), np.round(crossing_x, 6))]
-    top_v = {round(x, 6): float(section_top(section, x)) for x in top_x}
-    pad_bottom = {}
-    for x in cross:
-        v_top = top_v[round(x, 6)]
-        pad_bottom[x] = _pad_bottom(v_top - w / 2, grid.pitch_mm, j)
-        frame.append(box(x - j.pad_half, pad_bottom[x], x + j.pad_half, v_top))
-    sheet_nodes_x = _sheet_feet_x(wing, inst)
-    foot_hi = foot_pad_height_mm(wing.spec)
-    if len(sheet_nodes_x):
-        frame.append(rects(sheet_nodes_x, j.zip_r + w, t / 2, foot_hi))
-    bearing = wing.spec.torque_tube.enabled
+    # crossing pads under the surface nodes a stringer crosses
+    cross = joints.rows_of(k, JointKind.SLOT_CROSSING)
+    cx = joints.position_mm[cross, 0]
+    v_seat, v_top, v_pad = _crossing_cols(joints, cross, z_mid, sign)
+    if len(cross):
+        frame.append(rects(cx, sz.pad_half, v_pad, v_top + w))
+    # foot pads on the sheet, tie pads at the nose and tail butt
+    feet_x = joints.position_mm[joints.rows_of(k, JointKind.FOOT_ON_SHEET), 0]
+    if len(feet_x):
+        frame.append(rects(feet_x, sz.tie_r + sz.web, t / 2, sz.foot_hi))
+    tie_x = joints.position_mm[joints.rows_of(k, JointKind.ZIP_TIE), 0]
+    if len(tie_x):
+        frame.append(rects(tie_x, sz.tie_r + sz.web, 0.0, sz.foot_hi))
+    bearing = len(joints.rows_of(k, JointKind.BEARING)) > 0
     if bearing:
         tube = wing.spec.torque_tube
         xt = grid.tube_axis_x_mm
         r_in = tube.outer_diameter_mm / 2 + tube.clearance_mm
         ring = shapely.Point(xt, 0.0).buffer(r_in + w, quad_segs=16).difference(
             shapely.Point(xt, 0.0).buffer(r_in, quad_segs=16))
-        v_apex = top_v.get(round(xt, 6), r_in + w)
+        v_apex = float(section_top(section, xt))
         spoke = box(xt - w / 2, r_in + w / 2, xt + w / 2, v_apex)
         frame += [ring, spoke]
     poly = as_polygon(shapely.union_all(frame).intersection(half), part, "outline")
-    if bearing:  # the bore stays open to the sheet gap: it is the tube's bearing
+    if bearing:  # the bore stays open to the mid-plane: the half ring is the tube's bearing
         poly = as_polygon(poly.difference(shapely.Point(xt, 0.0).buffer(r_in, quad_segs=16)),
                           part, "bearing bore")
-    poly = smooth(fill_small_cutouts(poly, j.min_hole), j.open_radius, part,
-                  close_mm=j.min_hole / 2)
-    # slots from the sheet side under each crossing (the stringer's slot comes from the surface)
-    for x in cross:
-        v_top = top_v[round(x, 6)]
-        v_closed = 0.5 * (pad_bottom[x] + v_top) + j.slot_gap / 2
-        poly = subtract_checked(poly, slot(x, pad_bottom[x] - 1.0, v_closed, j.slot_width),
-                                part, f"slot at x = {x:.2f} mm")
-    # skin detent at the tail: a nub on the surface through the strip's detent hole
-    tip = max(poly.exterior.coords, key=lambda p: p[0])
-    x_d = tip[0] - 6 * w
-    v_s = float(section_top(section, x_d))
-    nub = box(x_d - j.detent_w / 2, v_s - w / 2, x_d + j.detent_w / 2, v_s + j.detent_h)
-    poly = add_checked(poly, nub, part, "skin detent")
-    holes = [(x, t / 2 + w + j.zip_r, j.zip_r) for x in sheet_nodes_x]
+    poly = smooth(fill_small_cutouts(poly, sz.min_hole), sz.open_radius, part,
+                  close_mm=sz.min_hole / 2)
+    # slots from the sheet side up to each crossing's seat, relieved at the root
+    for x, vs, vp in zip(cx, v_seat, v_pad):
+        cut = shapely.union_all([slot(x, vp - 1.0, vs, sz.slot_width),
+                                 _relief(x, vs, -1, sz)])
+        poly = subtract_checked(poly, cut, part, f"slot at x = {x:.2f} mm")
+    # skin detent: a nub on the surface near the tail, through the strip's detent holes
+    for x_d in joints.position_mm[joints.rows_of(k, JointKind.SKIN_DETENT), 0]:
+        v_s = float(section_top(section, x_d))
+        nub = box(x_d - sz.detent_w / 2, v_s - w / 2, x_d + sz.detent_w / 2, v_s + sz.detent_h)
+        poly = add_checked(poly, nub, part, "skin detent")
+    holes = [(x, sz.tie_v, sz.tie_r) for x in np.concatenate([feet_x, tie_x])]
     return _finish(poly, holes, z_mid, sign)
 
 
-def stringer_outline(inst: PartInstance, wing: WingGeometry, part: str) -> Outline:
-    """A stringer half: struts, a cap between the first and last rib, pads and slots."""
-    j, grid, sign, z_mid, seg = _half_setup(inst, wing)
-    w, t = j.strut, j.sheet
-    ends = seg.reshape(-1, 2)
-    tops = np.unique(np.round(ends[ends[:, 1] > 1e-6], 9), axis=0)
-    feet = np.unique(np.round(ends[np.abs(ends[:, 1]) < 1e-6, 0], 9))
-    v_top = float(tops[:, 1].max()) + w / 2  # the cap's outer face under the skin
-    bottoms = np.array([_pad_bottom(v, grid.pitch_mm, j) for v in tops[:, 1]])
-    y0, y1 = tops[:, 0].min() - j.pad_half, tops[:, 0].max() + j.pad_half
+def stringer_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outline:
+    """A stringer half: struts, a cap between the first and last rib, crossing pads and slots
+    (from the surface down to each seat, relieved at the root), foot pads and tie passages."""
+    inst = joints.instances[k]
+    sz, grid, sign, z_mid, seg = _half_setup(inst, wing)
+    w, t = sz.strut, sz.sheet
+    cross = joints.rows_of(k, JointKind.SLOT_CROSSING)
+    cy = joints.position_mm[cross, 1]
+    v_seat, v_tops, v_pad = _crossing_cols(joints, cross, z_mid, sign)
+    feet = joints.position_mm[joints.rows_of(k, JointKind.FOOT_ON_SHEET), 1]
+    v_top = float(v_tops.max())  # the cap's outer face under the skin
+    y0, y1 = cy.min() - sz.pad_half, cy.max() + sz.pad_half
     frame = [_buffer_struts(seg, w), box(y0, v_top - w, y1, v_top),
-             rects(tops[:, 0], j.pad_half, bottoms, v_top),
-             rects(feet, j.zip_r + w, t / 2, foot_pad_height_mm(wing.spec))]
+             rects(cy, sz.pad_half, v_pad, v_top)]
+    if len(feet):
+        frame.append(rects(feet, sz.tie_r + sz.web, t / 2, sz.foot_hi))
     half = box(-1e4, t / 2, 1e4, v_top)
     poly = as_polygon(shapely.union_all(frame).intersection(half), part, "outline")
-    poly = smooth(fill_small_cutouts(poly, j.min_hole), j.open_radius, part,
-                  close_mm=j.min_hole / 2)
-    for y, v_bottom in zip(tops[:, 0], bottoms):
-        v_closed = 0.5 * (v_bottom + v_top) - j.slot_gap / 2
-        poly = subtract_checked(poly, slot(y, v_top + 1.0, v_closed, j.slot_width), part,
-                                f"slot at y = {y:.2f} mm")
-    holes = [(y, t / 2 + w + j.zip_r, j.zip_r) for y in feet]
+    poly = smooth(fill_small_cutouts(poly, sz.min_hole), sz.open_radius, part,
+                  close_mm=sz.min_hole / 2)
+    for y, vs in zip(cy, v_seat):
+        cut = shapely.union_all([slot(y, v_top + 1.0, vs, sz.slot_width), _relief(y, vs, 1, sz)])
+        poly = subtract_checked(poly, cut, part, f"slot at y = {y:.2f} mm")
+    holes = [(y, sz.tie_v, sz.tie_r) for y in feet]
     return _finish(poly, holes, z_mid, sign)
 
 
-def spar_outline(inst: PartInstance, wing: WingGeometry, part: str) -> Outline:
-    """A spar sheet piece: the diagonal strut grid, node pads and zip-tie hole pairs beside the
-    rib and stringer halves that sit on it."""
-    j = JointSizes.from_wing(wing)
-    w, t = j.strut, j.sheet
+def spar_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outline:
+    """A spar sheet piece: the diagonal strut grid, and at every foot that stands on it a pad
+    with the tie's hole pair beside the half (the tie loops through both halves' foot holes)."""
+    inst = joints.instances[k]
+    sz = joints.sizes
+    w = sz.strut
     seg = _segments(inst, wing)
-    lat = wing.lattice
-    nodes = np.unique(lat.struts[inst.struts].ravel())
-    g = lat.node_grid[nodes]
-    uv = inst.frame.to_part(lat.nodes[nodes])
-    rib_feet = uv[g[:, 0] % GRID == 0]  # on the chordwise faces: under a rib
-    str_feet = uv[g[:, 1] % GRID == 0]  # on the spanwise faces: under a stringer
-    off = t / 2 + j.zip_gap + j.zip_r  # hole centre from the mating plate's centre plane
-    reach = off + j.zip_r + w
-    side = j.zip_r + w
+    rows = joints.of_kind(JointKind.FOOT_ON_SHEET)
+    rows = rows[joints.parts[rows, 1] == k]
+    other = np.where(joints.parts[rows, 0] >= 0, joints.parts[rows, 0], joints.parts[rows, 2])
+    is_rib = np.array([joints.instances[i].kind.family.name == "RIB" for i in other], dtype=bool)
+    uv = inst.frame.to_part(joints.position_mm[rows])
+    rib_feet, str_feet = uv[is_rib], uv[~is_rib]
+    off = sz.tie_off  # hole centre from the mating plate's centre plane
+    reach = off + sz.tie_r + sz.web
+    side = sz.tie_r + sz.web
     frame = [_buffer_struts(seg, w)]
     frame += list(shapely.box(rib_feet[:, 0] - side, rib_feet[:, 1] - reach,
                               rib_feet[:, 0] + side, rib_feet[:, 1] + reach))
     frame += list(shapely.box(str_feet[:, 0] - reach, str_feet[:, 1] - side,
                               str_feet[:, 0] + reach, str_feet[:, 1] + side))
     poly = as_polygon(shapely.union_all(frame), part, "outline")
-    poly = smooth(fill_small_cutouts(poly, j.min_hole), j.open_radius, part,
-                  close_mm=j.min_hole / 2)
-    holes = [(u, v + s * off, j.zip_r) for u, v in rib_feet for s in (-1, 1)]
-    holes += [(u + s * off, v, j.zip_r) for u, v in str_feet for s in (-1, 1)]
+    poly = smooth(fill_small_cutouts(poly, sz.min_hole), sz.open_radius, part,
+                  close_mm=sz.min_hole / 2)
+    holes = [(u, v + s * off, sz.tie_r) for u, v in rib_feet for s in (-1, 1)]
+    holes += [(u + s * off, v, sz.tie_r) for u, v in str_feet for s in (-1, 1)]
     return Outline(polygon=shapely.orient_polygons(poly), round_holes=np.array(holes).reshape(-1, 3))
 
 
-def part_outline(inst: PartInstance, wing: WingGeometry, part: str) -> Outline:
-    """The outline of any part instance."""
-    if inst.kind in (Kind.RIB_UPPER, Kind.RIB_LOWER):
-        return rib_outline(inst, wing, part)
-    if inst.kind in (Kind.STRINGER_UPPER, Kind.STRINGER_LOWER):
-        return stringer_outline(inst, wing, part)
-    return spar_outline(inst, wing, part)
+def part_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outline:
+    """The outline of part instance ``joints.instances[k]``, cut from its joint records."""
+    kind = joints.instances[k].kind
+    if kind in (Kind.RIB_UPPER, Kind.RIB_LOWER):
+        return rib_outline(k, joints, wing, part)
+    if kind in (Kind.STRINGER_UPPER, Kind.STRINGER_LOWER):
+        return stringer_outline(k, joints, wing, part)
+    return spar_outline(k, joints, wing, part)
 
 
 # ---------------------------------------------------------------------------------- helpers
-
-
-def _pad_bottom(v_node: float, pitch: float, j: JointSizes) -> float:
-    """Bottom of a crossing pad under a node at height v_node above the sheet plane [mm]: deep
-    enough that the pad's sides cross the two struts below the node and end in the cut-out."""
-    slope = v_node / (pitch / 2)  # the struts run from the node to feet half a pitch away
-    below = j.pad_half * slope + j.strut / 2 * np.hypot(1, slope) + 1.5 * j.strut
-    return float(v_node - below)
 
 
 def section_top(section: Polygon, x: float) -> float:
     """Highest v of ``section`` at u = x [mm]."""
     cut = section.intersection(shapely.LineString([(x, -1e4), (x, 1e4)]))
     return float(cut.bounds[3])
-
 
 def _left_of(p: tuple, q: tuple, big: float) -> Polygon:
     """The half-plane left of the directed line p -> q, as a big polygon."""
@@ -259,26 +255,6 @@ def _left_of(p: tuple, q: tuple, big: float) -> Polygon:
     n = np.array([-d[1], d[0]])
     a, b = p - d * big, p + d * big
     return Polygon([a, b, b + n * big, a + n * big])
-
-
-def _stringer_columns_x(wing: WingGeometry) -> np.ndarray:
-    """x of the columns that have stringers [mm]."""
-    from fabgen.lattice.cells import Family
-
-    lat = wing.lattice
-    st = lat.strut_family == Family.STRINGER
-    return np.unique(np.round(lat.nodes[lat.struts[st, 0], 0], 9))
-
-
-def _sheet_feet_x(wing: WingGeometry, inst: PartInstance) -> np.ndarray:
-    """x of this rib's mid-plane nodes that sit on the spar sheet [mm]."""
-    from fabgen.lattice.cells import Family
-
-    lat = wing.lattice
-    spar_nodes = np.unique(lat.struts[lat.strut_family == Family.SPAR].ravel())
-    mine = np.unique(lat.struts[inst.struts].ravel())
-    feet = np.intersect1d(mine[lat.node_grid[mine, 2] == GRID // 2], spar_nodes)
-    return np.sort(lat.nodes[feet, 0])
 
 
 def _finish(poly: Polygon, holes: list, z_mid: float, sign: int) -> Outline:

@@ -1,0 +1,425 @@
+"""The joint design as data: every joint between the cut parts is a record.
+
+A :class:`JointSet` holds all joints of a wing as plain arrays (kind, the part instances joined,
+the position in the wing frame [mm], the crossing's seat and surface heights) built at once from
+the decomposition (:func:`fabgen.parts.planes.decompose`); :meth:`JointSet.records` gives them as
+frozen :class:`Joint` values. The part outlines are cut from these records
+(:mod:`fabgen.parts.outline`), the fit check tests them in 3-D (:mod:`fabgen.model3d`), and the
+skin, the BOM and the review read them.
+
+Joint kinds (the paper's Fig. 16 and its assembly sequence):
+
+* ``SLOT_CROSSING``: a rib half and a stringer half interlock through opposed slots in a pad
+  under a surface node. The slot depths sum to the interlocked height (the rib's slot from the
+  sheet side up to the seat, the stringer's from the surface down to it), and each slot root has
+  a T-bone relief so the mating plate bottoms out on the seat.
+* ``SNAP_FIT``: the barbed arm that retains a crossing; its bending strain on assembly is checked
+  against ``joints.allowable_strain``.
+* ``FOOT_ON_SHEET``: an upper and a lower half standing on the spar sheet at a mid-plane node,
+  held by one cable tie through both halves' foot holes and the hole pair in the sheet beside
+  them (the tie bends on ``joints.zip_tie_bend_radius_mm``).
+* ``ZIP_TIE``: the upper and lower halves of a rib butt at the mid-plane ahead of and behind the
+  spar sheet (nose, tail); one cable tie through both halves holds them.
+* ``BEARING``: the two halves of a rib's bearing ring around the torque tube butt at the
+  mid-plane; the tube passes through.
+* ``SKIN_PIN``: a pin site on a rib cap (where the skin's retaining pins grip the rib).
+* ``SKIN_DETENT``: the nub at the rib tail that mates with the skin strip's detent holes.
+
+Sizes come from the spec (``[joints]``, ``[machine]``, ``[structure]``), in mm.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from fabgen.errors import SpecError
+from fabgen.lattice.cells import GRID, Family
+from fabgen.parts.planes import Kind, PartInstance
+from fabgen.wing import WingGeometry, foot_pad_height_mm, tie_hole_height_mm, zip_tie_radius_mm
+
+
+class JointKind(enum.Enum):
+    """What a joint is; the value is its name in records and reports."""
+
+    SLOT_CROSSING = "slot_crossing"
+    SNAP_FIT = "snap_fit"
+    ZIP_TIE = "zip_tie"
+    FOOT_ON_SHEET = "foot_on_sheet"
+    BEARING = "bearing"
+    SKIN_PIN = "skin_pin"
+    SKIN_DETENT = "skin_detent"
+
+
+KINDS = tuple(JointKind)
+
+
+def instance_name(inst: PartInstance) -> str:
+    """The stable name of a part instance, e.g. ``"RU@3"`` (kind prefix @ index)."""
+    return f"{inst.kind.value}@{inst.index}"
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class JointSizes:
+    """Feature sizes of the joints, from the spec [mm].
+
+    strut : strut width w; sheet : sheet thickness t; slot_width : t + the fit clearance
+    pad_half : half width of a crossing pad; relief_ext : how far a slot's T-bone relief reaches
+    past each slot wall; relief_h : the relief's height along the slot
+    tie_r : radius of a cable-tie passage (round hole); tie_v : its centre above the sheet's
+    centre plane (foot holes) or the butt line (nose and tail); tie_off : sheet holes' centres
+    from the mating plate's centre plane; web : material around a tie passage
+    radius : inside-corner radius; open_radius : sliver removal; min_hole : smallest cut-out
+    min_feature : narrowest material (at least the kerf)
+    detent_w, detent_h : the skin detent nub; snap_* : snap-fit arm and barb; snap_strain [-]
+    butt_margin : gap between a half's butt extension and the spar sheet's edge
+    """
+
+    strut: float
+    sheet: float
+    slot_width: float
+    clearance: float
+    pad_half: float
+    relief_ext: float
+    relief_h: float
+    tie_r: float
+    tie_v: float
+    tie_off: float
+    web: float
+    foot_hi: float
+    radius: float
+    open_radius: float
+    min_hole: float
+    min_feature: float
+    detent_w: float
+    detent_h: float
+    snap_length: float
+    snap_width: float
+    snap_barb: float
+    snap_strain: float
+    butt_margin: float
+
+    @classmethod
+    def from_wing(cls, wing: WingGeometry) -> "JointSizes":
+        spec = wing.spec
+        s, m, jt = spec.structure, spec.machine, spec.joints
+        w, t = s.strut_width_mm, s.sheet_thickness_mm
+        r = m.min_inside_radius_mm
+        c = m.slot_clearance_mm
+        web = max(jt.min_feature_mm, m.kerf_mm)
+        tie_r = zip_tie_radius_mm(spec)
+        bend_c = jt.zip_tie_bend_radius_mm + jt.zip_tie_thickness_mm / 2  # band centreline
+        snap_w = jt.snap_arm_width_mm or w
+        strain = 1.5 * snap_w * jt.snap_barb_depth_mm / jt.snap_arm_length_mm ** 2
+        return cls(strut=w, sheet=t, slot_width=t + c, clearance=c, pad_half=(t + c) / 2 + 2 * w,
+                   relief_ext=r - c / 2 + 0.05, relief_h=2 * r + 0.1,
+                   tie_r=tie_r, tie_v=tie_hole_height_mm(spec), tie_off=t / 2 + max(bend_c,
+                                                                                   tie_r + c),
+                   web=web, foot_hi=foot_pad_height_mm(spec),
+                   radius=r, open_radius=min(r, 0.4 * w), min_hole=m.min_hole_mm,
+                   min_feature=web,
+                   detent_w=max(2 * web, 2.4 * r),
+                   detent_h=max(web, 4 * spec.skin.thickness_mm),
+                   snap_length=jt.snap_arm_length_mm, snap_width=snap_w,
+                   snap_barb=jt.snap_barb_depth_mm, snap_strain=strain, butt_margin=c)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Joint:
+    """One joint.
+
+    kind : what it is; parts : the names of the part instances it joins (``"RU@3"``; the tube
+    is ``"tube"``); position_mm : (x, y, z) in the wing frame [mm]; hardware : what it takes
+    (``""`` for none); sizes : named sizes [mm] (or strain [-])
+    """
+
+    kind: JointKind
+    parts: tuple[str, ...]
+    position_mm: tuple[float, float, float]
+    hardware: str
+    sizes: tuple[tuple[str, float], ...]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class JointSet:
+    """Every joint of a wing, as arrays (one row per joint).
+
+    instances : the part instances the rows index; names : their names
+    kind : (n,) int8 index into :data:`KINDS`
+    parts : (n, 3) int64 instance indices, -1 where unused (crossing: rib, stringer; foot: upper
+        half, sheet, lower half; tie and bearing: upper, lower rib half; skin: the rib half)
+    position_mm : (n, 3) float64 [mm] in the wing frame
+    seat_z_mm, surface_z_mm, pad_z_mm : (n,) float64 [mm] a crossing's seat (where the two slot
+        roots meet), the surface over it and its pad's far end; NaN for other joints
+    sign : (n,) int8, +1 for the upper half's side, -1 for the lower
+    sizes : the feature sizes; hardware : per kind, what one joint takes
+    sheet_spans_x_mm : (k, 2) float64 [mm] chordwise extents of the spar sheet pieces
+    """
+
+    instances: tuple[PartInstance, ...]
+    names: tuple[str, ...]
+    kind: np.ndarray
+    parts: np.ndarray
+    position_mm: np.ndarray
+    seat_z_mm: np.ndarray
+    surface_z_mm: np.ndarray
+    pad_z_mm: np.ndarray
+    sign: np.ndarray
+    sizes: JointSizes
+    hardware: dict
+    sheet_spans_x_mm: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.kind)
+
+    def of_kind(self, kind: JointKind) -> np.ndarray:
+        """(k,) row indices of the joints of ``kind``."""
+        return np.flatnonzero(self.kind == KINDS.index(kind))
+
+    def rows_of(self, instance: int, kind: JointKind) -> np.ndarray:
+        """(k,) row indices of the ``kind`` joints that ``instance`` takes part in."""
+        return np.flatnonzero((self.kind == KINDS.index(kind))
+                              & np.any(self.parts == instance, axis=1))
+
+    def count(self) -> dict[str, int]:
+        """Number of joints per kind name."""
+        return {k.value: int(np.sum(self.kind == i)) for i, k in enumerate(KINDS)}
+
+    def hardware_count(self) -> dict[str, int]:
+        """Hardware items implied by the joints: {item: quantity}."""
+        out: dict[str, int] = {}
+        for i, k in enumerate(KINDS):
+            item = self.hardware.get(k, "")
+            if item:
+                out[item] = out.get(item, 0) + int(np.sum(self.kind == i))
+        return out
+
+    def records(self) -> tuple[Joint, ...]:
+        """Every joint as a frozen :class:`Joint`."""
+        out = []
+        sz = self.sizes
+        common = {
+            JointKind.SLOT_CROSSING: (("slot_width_mm", sz.slot_width),
+                                      ("relief_mm", sz.relief_ext)),
+            JointKind.SNAP_FIT: (("arm_length_mm", sz.snap_length),
+                                 ("arm_width_mm", sz.snap_width),
+                                 ("barb_depth_mm", sz.snap_barb),
+                                 ("bending_strain", sz.snap_strain)),
+            JointKind.FOOT_ON_SHEET: (("tie_passage_mm", 2 * sz.tie_r),),
+            JointKind.ZIP_TIE: (("tie_passage_mm", 2 * sz.tie_r),),
+            JointKind.SKIN_DETENT: (("width_mm", sz.detent_w), ("height_mm", sz.detent_h)),
+        }
+        for row in range(len(self)):
+            kind = KINDS[self.kind[row]]
+            names = tuple(self.names[i] if i >= 0 else "tube" for i in self.parts[row]
+                          if i >= 0 or kind == JointKind.BEARING and i == -2)
+            sizes = common.get(kind, ())
+            if kind == JointKind.SLOT_CROSSING:
+                sizes = sizes + (("seat_z_mm", float(self.seat_z_mm[row])),
+                                 ("rib_slot_depth_mm", float(abs(self.seat_z_mm[row]
+                                                                 - self.pad_z_mm[row]))),
+                                 ("stringer_slot_depth_mm",
+                                  float(abs(self.surface_z_mm[row] - self.seat_z_mm[row]))))
+            out.append(Joint(kind=kind, parts=names,
+                             position_mm=tuple(float(v) for v in self.position_mm[row]),
+                             hardware=self.hardware.get(kind, ""), sizes=sizes))
+        return tuple(out)
+
+
+# ---------------------------------------------------------------------------------- building
+
+
+def _section(wing: WingGeometry):
+    """The section the parts fill: the airfoil less the skin."""
+    return wing.airfoil.inset(wing.spec.skin.thickness_mm)
+
+
+def half_height_mm(wing: WingGeometry, x_mm: np.ndarray, sign: int) -> np.ndarray:
+    """(k,) height of the part section above (sign = +1) or below (-1) the mid-plane at x [mm]."""
+    sec = _section(wing)
+    x = np.asarray(x_mm, dtype=np.float64)
+    z_mid = wing.grid.z_mid_mm
+    return sec.z_upper(x) - z_mid if sign > 0 else z_mid - sec.z_lower(x)
+
+
+def pad_depth_mm(v_node_mm: np.ndarray, pitch_mm: float, sz: JointSizes) -> np.ndarray:
+    """How far a crossing pad reaches below a node at height v_node above the mid-plane [mm]:
+    far enough that the pad's sides cross the two struts below the node and end in the
+    cut-out."""
+    slope = np.asarray(v_node_mm) / (pitch_mm / 2)  # struts run to feet half a pitch away
+    return sz.pad_half * slope + sz.strut / 2 * np.hypot(1, slope) + 1.5 * sz.strut
+
+
+def _tie_station(wing: WingGeometry, sz: JointSizes, lo: float, hi: float,
+                 from_hi: bool) -> float | None:
+    """x [mm] of a nose (from_hi: nearest ``hi``) or tail tie in [lo, hi] where both halves
+    have room for the tie pad under a strut-wide cap; None when there is none."""
+    if hi - lo < 2 * (sz.tie_r + sz.web):
+        return None
+    half = sz.tie_r + sz.web
+    xs = np.linspace(lo + half, hi - half, 200)
+    need = sz.tie_v + sz.tie_r + sz.web + sz.strut
+    ok = np.ones_like(xs, dtype=bool)
+    for dx in (-half, 0.0, half):
+        for sign in (1, -1):
+            ok &= half_height_mm(wing, xs + dx, sign) >= need
+    if not ok.any():
+        return None
+    return float(xs[ok][-1] if from_hi else xs[ok][0])
+
+
+def check_snap_fit(spec) -> None:
+    """The snap-fit arm's bending strain on assembly, 1.5 h d / L^2 for a cantilever of width h
+    deflected by the barb depth d over its length L, must not exceed ``joints.allowable_strain``."""
+    jt = spec.joints
+    h = jt.snap_arm_width_mm or spec.structure.strut_width_mm
+    strain = 1.5 * h * jt.snap_barb_depth_mm / jt.snap_arm_length_mm ** 2
+    if strain > jt.allowable_strain:
+        need = math.sqrt(1.5 * h * jt.snap_barb_depth_mm / jt.allowable_strain)
+        raise SpecError(f"joints.snap_arm_length_mm = {jt.snap_arm_length_mm:g}: the snap-fit arm"
+                        f" ({h:g} mm wide, barb {jt.snap_barb_depth_mm:g} mm) bends to strain"
+                        f" {strain:.4f} > joints.allowable_strain = {jt.allowable_strain:g};"
+                        f" must be >= {need:.3g} mm (or a smaller barb)")
+
+
+def build_joints(wing: WingGeometry, instances: tuple[PartInstance, ...]) -> JointSet:
+    """All joints of a one-layer wing's part instances (vectorised over nodes)."""
+    lat, grid = wing.lattice, wing.grid
+    sz = JointSizes.from_wing(wing)
+    z_mid = grid.z_mid_mm
+    n_nodes = lat.n_nodes
+    kinds = list(Kind)
+    inst_kind = np.array([kinds.index(i.kind) for i in instances], dtype=np.int64)
+    inst_index = np.array([i.index for i in instances], dtype=np.int64)
+    strut_inst = np.full(lat.n_struts, -1, dtype=np.int64)
+    for k, inst in enumerate(instances):
+        strut_inst[inst.struts] = k
+    has = strut_inst >= 0
+    node = lat.struts[has].ravel()
+    owner = np.repeat(strut_inst[has], 2)
+    of_node = np.full((len(kinds), n_nodes), -1, dtype=np.int64)  # instance per kind per node
+    of_node[inst_kind[owner], node] = owner
+    K = {k: kinds.index(k) for k in kinds}
+    g = lat.node_grid
+    xyz = lat.nodes
+    rows: list[tuple] = []  # (kind, parts (m, 3), positions (m, 3), seat, surface, pad, sign)
+
+    def add(kind, parts, pos, sign, seat=None, surf=None, pad=None):
+        m = len(parts)
+        if m == 0:
+            return
+        nan = np.full(m, np.nan)
+        rows.append((np.full(m, KINDS.index(kind), dtype=np.int8),
+                     np.asarray(parts, dtype=np.int64).reshape(m, 3),
+                     np.asarray(pos, dtype=np.float64).reshape(m, 3),
+                     nan if seat is None else seat, nan if surf is None else surf,
+                     nan if pad is None else pad, np.broadcast_to(sign, (m,)).astype(np.int8)))
+
+    # slot crossings (and their snap-fits) at the surface nodes a rib and a stringer half share
+    for rib, stringer, sign in ((Kind.RIB_UPPER, Kind.STRINGER_UPPER, 1),
+                                (Kind.RIB_LOWER, Kind.STRINGER_LOWER, -1)):
+        n = np.flatnonzero((of_node[K[rib]] >= 0) & (of_node[K[stringer]] >= 0))
+        n = n[np.lexsort((xyz[n, 0], xyz[n, 1]))]
+        v_node = sign * (xyz[n, 2] - z_mid)
+        v_top = half_height_mm(wing, xyz[n, 0], sign)
+        v_pad = v_node - pad_depth_mm(v_node, grid.pitch_mm, sz)
+        v_seat = 0.5 * (v_pad + v_top)
+        parts = np.column_stack([of_node[K[rib], n], of_node[K[stringer], n],
+                                 np.full(len(n), -1)])
+        pos = xyz[n]
+        add(JointKind.SLOT_CROSSING, parts, pos, sign, z_mid + sign * v_seat,
+            z_mid + sign * v_top, z_mid + sign * v_pad)
+        add(JointKind.SNAP_FIT, parts, pos, sign)
+
+    # feet on the spar sheet: one tie through the upper half, the sheet and the lower half
+    sheet = of_node[K[Kind.SPAR_SHEET]]
+    mid = g[:, 2] == GRID // 2
+    for upper, lower in ((Kind.RIB_UPPER, Kind.RIB_LOWER),
+                         (Kind.STRINGER_UPPER, Kind.STRINGER_LOWER)):
+        n = np.flatnonzero(mid & (sheet >= 0) & ((of_node[K[upper]] >= 0)
+                                                 | (of_node[K[lower]] >= 0)))
+        n = n[np.lexsort((xyz[n, 0], xyz[n, 1]))]
+        add(JointKind.FOOT_ON_SHEET,
+            np.column_stack([of_node[K[upper], n], sheet[n], of_node[K[lower], n]]), xyz[n], 1)
+
+    # where the sheet is, chordwise: each piece's nodes and its pads
+    spans = []
+    reach = max(sz.tie_r + sz.web, sz.strut)
+    for k in np.flatnonzero(inst_kind == K[Kind.SPAR_SHEET]):
+        nx = xyz[lat.struts[instances[k].struts].ravel(), 0]
+        spans.append((nx.min() - reach, nx.max() + reach))
+    spans = np.array(sorted(spans), dtype=np.float64).reshape(-1, 2)
+
+    # rib halves: nose and tail ties, bearings, skin pin sites and detents
+    ribs = {}
+    for kind in (Kind.RIB_UPPER, Kind.RIB_LOWER):
+        for k in np.flatnonzero(inst_kind == K[kind]):
+            ribs.setdefault(int(inst_index[k]), {})[kind] = int(k)
+    j_idx = np.array(sorted(ribs), dtype=np.int64)
+    up = np.array([ribs[j].get(Kind.RIB_UPPER, -1) for j in j_idx], dtype=np.int64)
+    lo = np.array([ribs[j].get(Kind.RIB_LOWER, -1) for j in j_idx], dtype=np.int64)
+    y_rib = (j_idx + 0.5) * grid.pitch_mm
+    both = (up >= 0) & (lo >= 0)
+    sec = _section(wing)
+    stations = []
+    if len(spans):
+        stations.append(_tie_station(wing, sz, sec.x_min, spans[0, 0] - sz.butt_margin, True))
+        stations.append(_tie_station(wing, sz, spans[-1, 1] + sz.butt_margin, sec.x_max, False))
+    for x_tie in stations:
+        if x_tie is None or not both.any():
+            continue
+        pos = np.column_stack([np.full(both.sum(), x_tie), y_rib[both],
+                               np.full(both.sum(), z_mid)])
+        add(JointKind.ZIP_TIE, np.column_stack([up[both], lo[both], np.full(both.sum(), -1)]),
+            pos, 1)
+    if wing.spec.torque_tube.enabled and both.any():
+        pos = np.column_stack([np.full(both.sum(), grid.tube_axis_x_mm), y_rib[both],
+                               np.full(both.sum(), z_mid)])
+        add(JointKind.BEARING, np.column_stack([up[both], lo[both], np.full(both.sum(), -2)]),
+            pos, 1)
+    faces_x = grid.x0_mm + np.arange(grid.n_chord + 1) * grid.pitch_mm
+    for sign, half in ((1, up), (-1, lo)):
+        have = half >= 0
+        if not have.any():
+            continue
+        jj, xx = np.meshgrid(np.flatnonzero(have), faces_x, indexing="ij")
+        z = z_mid + sign * half_height_mm(wing, xx.ravel(), sign)
+        pos = np.column_stack([xx.ravel(), y_rib[jj.ravel()], z])
+        parts = np.column_stack([half[jj.ravel()], np.full((jj.size, 2), -1)])
+        add(JointKind.SKIN_PIN, parts, pos, sign)
+        x_end = tail_end_x_mm(wing, sz, sign)
+        x_d = x_end - sz.detent_w / 2 - sz.min_feature
+        z_d = z_mid + sign * float(half_height_mm(wing, np.array([x_d]), sign)[0])
+        m = int(have.sum())
+        pos = np.column_stack([np.full(m, x_d), y_rib[have], np.full(m, z_d)])
+        add(JointKind.SKIN_DETENT, np.column_stack([half[have], np.full((m, 2), -1)]), pos, sign)
+
+    if rows:
+        cols = [np.concatenate([r[i] for r in rows]) for i in range(7)]
+    else:
+        cols = [np.zeros(0, np.int8), np.zeros((0, 3), np.int64), np.zeros((0, 3))] + \
+               [np.zeros(0)] * 3 + [np.zeros(0, np.int8)]
+    for c in cols:
+        c.setflags(write=False)
+    spans.setflags(write=False)
+    jt = wing.spec.joints
+    tie = f"cable tie {jt.zip_tie_width_mm:g} x {jt.zip_tie_thickness_mm:g} mm"
+    return JointSet(instances=tuple(instances), names=tuple(instance_name(i) for i in instances),
+                    kind=cols[0], parts=cols[1], position_mm=cols[2], seat_z_mm=cols[3],
+                    surface_z_mm=cols[4], pad_z_mm=cols[5], sign=cols[6], sizes=sz,
+                    hardware={JointKind.FOOT_ON_SHEET: tie, JointKind.ZIP_TIE: tie,
+                              JointKind.SKIN_PIN: f"retaining pin"
+                                                  f" {wing.spec.skin.pin_diameter_mm:g} mm"},
+                    sheet_spans_x_mm=spans)
+
+
+def tail_end_x_mm(wing: WingGeometry, sz: JointSizes, sign: int) -> float:
+    """x [mm] where a rib half's tail ends: the last station where the half is at least the
+    minimum feature size tall (it butts its mirror half on the mid-plane there)."""
+    sec = _section(wing)
+    xs = np.linspace(sec.x_max - 0.25 * wing.spec.wing.chord_mm, sec.x_max, 2001)
+    ok = half_height_mm(wing, xs, sign) >= sz.min_feature
+    return float(xs[ok][-1]) if ok.any() else float(xs[0])
