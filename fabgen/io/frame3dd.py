@@ -105,12 +105,12 @@ class _Tokens:
     def count(self, what: str, per_row: int, lo: int = 0, hi: int | None = None) -> int:
         """A row count, checked against the numbers left in the file before anything is allocated
         (a count of 1e300 or 2000000000 is a one-line error, not a MemoryError)."""
-        lineno = self.items[self.pos][1] if self.pos < len(self.items) else self.last_line
+        text, lineno = self.items[self.pos] if self.pos < len(self.items) else ("", self.last_line)
         value = self.integer(what, lo, hi)
         room = self.remaining() // per_row
         if value > room:
             raise self.error(
-                lineno, f"{what} is {value}, but only {self.remaining()} numbers follow "
+                lineno, f"{what} is {text}, but only {self.remaining()} numbers follow "
                 f"(room for at most {room} rows of {per_row})"
             )
         return value
