@@ -11,11 +11,13 @@ Exit codes: 0 ok, 1 a check failed (stiffness, mass, design rule, unstable struc
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
+import signal
 import sys
 
 from fabgen import __version__
-from fabgen.errors import FabgenError
+from fabgen.errors import FabgenError, Terminated
 
 COMMAND_MODULES = ("generate", "verify", "sweep", "solve")
 
@@ -49,13 +51,38 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help(sys.stderr)
         return 2
     try:
-        return int(args.func(args) or 0)
+        with _terminate_as_interrupt():
+            return int(args.func(args) or 0)
     except FabgenError as exc:
         print(f"{exc.label}: {exc}", file=sys.stderr)
         return exc.exit_code
+    except Terminated as exc:
+        print(f"fabgen: stopped by {signal.Signals(exc.signum).name}; nothing was replaced",
+              file=sys.stderr)
+        return 128 + exc.signum
     except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
+        print("fabgen: interrupted; nothing was replaced", file=sys.stderr)
         return 130
+
+
+@contextlib.contextmanager
+def _terminate_as_interrupt():
+    """While a command runs, SIGTERM and SIGHUP unwind like Ctrl-C (staging folders removed)."""
+
+    def raise_terminated(signum, frame):
+        raise Terminated(signum)
+
+    wanted = [s for s in (signal.SIGTERM, getattr(signal, "SIGHUP", None)) if s is not None]
+    try:
+        previous = {s: signal.signal(s, raise_terminated) for s in wanted}
+    except ValueError:  # not the main thread (a test runner's worker): leave signals alone
+        yield
+        return
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
 
 
 if __name__ == "__main__":

@@ -52,3 +52,26 @@ class CheckFailed(FabgenError, RuntimeError):
 
     exit_code = 1
     label = "check failed"
+
+
+class OutputError(FabgenError, OSError):
+    """The output place cannot be used: it holds files fabgen did not write, is a file or a link,
+    is not writable, or the disk is full. Nothing of the user's is touched."""
+
+    exit_code = 2
+    label = "output error"
+
+
+class ProblemTooLarge(FabgenError, ValueError):
+    """The spec asks for a model beyond the stated size limits (cells, DOFs, memory)."""
+
+    exit_code = 2
+    label = "size error"
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM or SIGHUP: unwinds like Ctrl-C so staging folders are removed; ``signum`` set."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum

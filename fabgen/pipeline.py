@@ -17,6 +17,7 @@ import numpy as np
 
 from fabgen.airfoil import Airfoil
 from fabgen.lattice.cells import Family
+from fabgen.limits import check_size
 from fabgen.spec import WingSpecFile, spec_hash, spec_to_dict
 from fabgen.stages.output import staged_output, write_manifest
 from fabgen.wing import WingGeometry, build_wing, naca_section
@@ -60,9 +61,14 @@ class GenerateResult:
 def load_section(spec: WingSpecFile) -> Airfoil:
     """The spec's section at its chord [mm]: its ``.dat`` file when it names one, else NACA."""
     if spec.dat_path is not None:
+        from fabgen.errors import GeometryError, InputFileError
         from fabgen.io.airfoil_dat import read_dat
 
-        return read_dat(spec.dat_path).scaled(spec.wing.chord_mm)
+        try:
+            return read_dat(spec.dat_path).scaled(spec.wing.chord_mm)
+        except GeometryError as exc:
+            raise InputFileError(f"{spec.dat_path.name}: not a valid airfoil outline ({exc})"
+                                 ) from None
     return naca_section(spec)
 
 
@@ -72,13 +78,15 @@ def wing_from_spec(spec: WingSpecFile) -> WingGeometry:
 
 
 def check_wing(spec: WingSpecFile, *, verify: bool = True, modes: int = 6,
-               progress: Progress = _quiet) -> CheckedWing:
+               allow_large: bool = False, progress: Progress = _quiet) -> CheckedWing:
     """Build the wing, cut its parts where it has them and run the checks.
 
     modes : natural modes to compute; verify : False skips the frame checks (parts only)
+    allow_large : lift the size limits of :mod:`fabgen.limits` (checked before anything is built)
     """
     from fabgen.parts.catalog import parts_catalog
 
+    check_size(spec, allow_large=allow_large)
     progress("building the lattice")
     wing = wing_from_spec(spec)
     progress("outlining the parts")
@@ -114,13 +122,13 @@ def lattice_record(wing: WingGeometry) -> dict:
 
 
 def generate(spec: WingSpecFile, output_dir: str | Path, *, progress: Progress = _quiet,
-             verify: bool = True, pictures: bool = True) -> GenerateResult:
+             verify: bool = True, pictures: bool = True, allow_large: bool = False) -> GenerateResult:
     """Run :func:`check_wing` and every output stage for ``spec``, atomically into ``output_dir``.
 
     Files are staged and renamed into place only when every stage succeeded.
     """
     output_dir = Path(output_dir)
-    checked = check_wing(spec, verify=verify, progress=progress)
+    checked = check_wing(spec, verify=verify, allow_large=allow_large, progress=progress)
     wing, catalog = checked.wing, checked.catalog
     waterjet = None
     with staged_output(output_dir) as stage:

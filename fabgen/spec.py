@@ -18,6 +18,7 @@ import enum
 import hashlib
 import json
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -51,9 +52,11 @@ class RootFixture(enum.Enum):
 
 def _field(default: Any, *, doc: str, gt: float | None = None, ge: float | None = None,
            lt: float | None = None, le: float | None = None, unit: str = "",
-           pattern: str | None = None) -> Any:
-    """A dataclass field with validation metadata (range, unit, doc)."""
-    meta = {"doc": doc, "gt": gt, "ge": ge, "lt": lt, "le": le, "unit": unit, "pattern": pattern}
+           pattern: str | None = None, pattern_doc: str | None = None) -> Any:
+    """A dataclass field with validation metadata (range, unit, doc; ``pattern_doc`` says in
+    words what ``pattern`` admits, for the error message)."""
+    meta = {"doc": doc, "gt": gt, "ge": ge, "lt": lt, "le": le, "unit": unit, "pattern": pattern,
+            "pattern_doc": pattern_doc}
     if isinstance(default, (list, tuple)):
         return field(default_factory=lambda: tuple(default), metadata=meta)
     return field(default=default, metadata=meta)
@@ -61,13 +64,18 @@ def _field(default: Any, *, doc: str, gt: float | None = None, ge: float | None 
 
 SPEC = dict(frozen=True, slots=True, kw_only=True)
 
+#: the longest half span, in cells, whichever way it is given
+MAX_HALF_SPAN_CELLS = 2000
+
 
 @dataclass(**SPEC)
 class AirfoilSpec:
     """The section: a NACA 4-digit code or a Selig/Lednicer ``.dat`` file (not both)."""
 
     naca: str | None = _field("0012", doc="NACA 4-digit code, e.g. '0012' or '2412'",
-                              pattern=r"^\d{4}$")
+                              pattern=r"^\d{4}$",
+                              pattern_doc="a NACA 4-digit code of 4 digits, e.g. \"0012\" (other"
+                                          " series: give their coordinates as dat_file)")
     dat_file: str | None = _field(None, doc="Selig or Lednicer .dat file, relative to the spec file")
     points_per_side: int = _field(121, ge=21, le=2001,
                                   doc="points per surface (cosine spacing) for NACA sections")
@@ -78,7 +86,7 @@ class WingSpec:
     """Planform: a straight, untwisted, constant-chord half wing (root at y = 0)."""
 
     chord_mm: float = _field(304.8, gt=0, le=20000, unit="mm", doc="chord length")
-    half_span_cells: int | None = _field(None, ge=1, le=2000,
+    half_span_cells: int | None = _field(None, ge=1, le=MAX_HALF_SPAN_CELLS,
                                          doc="half span in cells (span = cells x pitch)")
     half_span_mm: float | None = _field(None, gt=0, le=100000, unit="mm",
                                         doc="half span; rounded down to whole cells")
@@ -118,8 +126,8 @@ class LatticeSpec:
 class StructureSpec:
     """Strut section and node zones, from the CFRP sheet the parts are cut from."""
 
-    strut_width_mm: float = _field(1.524, gt=0, le=50, unit="mm", doc="in-plane strut width")
-    sheet_thickness_mm: float = _field(1.524, gt=0, le=50, unit="mm",
+    strut_width_mm: float = _field(1.524, ge=0.1, le=50, unit="mm", doc="in-plane strut width")
+    sheet_thickness_mm: float = _field(1.524, ge=0.1, le=50, unit="mm",
                                        doc="CFRP sheet thickness = out-of-plane strut depth")
     node_radius_mm: float = _field(0.5, ge=0, le=50, unit="mm",
                                    doc="rigid zone radius at each node (solver)")
@@ -130,7 +138,7 @@ class MaterialSpec:
     """Isotropic (quasi-isotropic laminate) strut material. Give either G or nu, not both."""
 
     name: str = _field("CFRP quasi-isotropic", doc="label for reports")
-    youngs_modulus_pa: float = _field(27e9, gt=0, le=2e12, unit="Pa", doc="Young's modulus E")
+    youngs_modulus_pa: float = _field(27e9, ge=1e6, le=2e12, unit="Pa", doc="Young's modulus E")
     shear_modulus_pa: float | None = _field(None, gt=0, le=2e12, unit="Pa",
                                             doc="shear modulus G (default E / 2(1 + nu))")
     poisson_ratio: float | None = _field(None, gt=-1, lt=0.5,
@@ -323,7 +331,9 @@ class WingSpecFile:
     """A whole wing spec, as loaded from TOML."""
 
     name: str = _field("wing", doc="wing name; names the output folder out/<name>/",
-                       pattern=r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$")
+                       pattern=r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$",
+                       pattern_doc="1 to 64 letters, digits, '.', '_' or '-', starting with a"
+                                   " letter or digit")
     airfoil: AirfoilSpec = field(default_factory=AirfoilSpec)
     wing: WingSpec = field(default_factory=WingSpec)
     lattice: LatticeSpec = field(default_factory=LatticeSpec)
@@ -426,10 +436,9 @@ def _check_value(path: str, value: Any, hint: Any, meta: dict) -> Any:
             raise SpecError(f"{path} = {_fmt(value)}: must be a string")
         pattern = meta.get("pattern")
         if pattern is not None:
-            import re
-
             if not re.fullmatch(pattern, value):
-                raise SpecError(f"{path} = {_fmt(value)}: must match {pattern}")
+                raise SpecError(f"{path} = {_fmt(value)}: must be"
+                                f" {meta.get('pattern_doc') or 'of the form ' + pattern}")
         return value
     if origin is tuple:
         item_hint = args[0]
@@ -509,6 +518,15 @@ def _check_cross_fields(spec: WingSpecFile) -> None:
         raise SpecError(f"aero.max_alpha_deg = {_fmt(ae.max_alpha_deg)}: must be >="
                         f" aero.min_alpha_deg ({_fmt(ae.min_alpha_deg)} deg)")
     n_span = spec.half_span_cells
+    if w.half_span_mm is not None and n_span > MAX_HALF_SPAN_CELLS:
+        raise SpecError(f"wing.half_span_mm = {_fmt(w.half_span_mm)}: gives {n_span} cells of"
+                        f" pitch {_fmt(p)} mm; must be <= {MAX_HALF_SPAN_CELLS} cells"
+                        f" ({MAX_HALF_SPAN_CELLS * p:.6g} mm)")
+    if t.enabled and spec.lattice.cell == CellType.KELVIN:
+        raise SpecError("lattice.cell = \"kelvin\": the torque tube's bearings need the rib"
+                        " diamonds of cuboct cells in its column (set torque_tube.enabled = false,"
+                        " or keep cuboct as the default cell and place Kelvin cells with"
+                        " lattice.regions)")
     if n_span < 2 and spec.bench.root_fixture == RootFixture.RIB:
         raise SpecError(f"bench.root_fixture = \"rib\": needs a half span of at least 2 cells"
                         f" (this one has {n_span}: its root rib is its tip rib); use \"face\"")
@@ -537,17 +555,21 @@ def parse_spec(data: dict, *, base_dir: str | Path = ".") -> WingSpecFile:
     if wing.half_span_cells is None and wing.half_span_mm is None:
         raise SpecError("wing: give exactly one of half_span_cells or half_span_mm")
     _check_cross_fields(spec)
-    if spec.dat_path is not None and not spec.dat_path.is_file():
+    if spec.dat_path is not None and not spec.dat_path.exists():
         raise SpecError(f"airfoil.dat_file = {spec.airfoil.dat_file!r}: no such file"
                         " (paths are relative to the spec file)")
+    if spec.dat_path is not None and not spec.dat_path.is_file():
+        raise SpecError(f"airfoil.dat_file = {spec.airfoil.dat_file!r}: is not a regular file")
     return spec
 
 
 def load_spec(path: str | Path) -> WingSpecFile:
     """Read and validate a TOML spec file. ``name`` defaults to the file stem."""
     path = Path(path)
+    if path.exists() and not path.is_file():
+        raise SpecError(f"{path}: is not a regular file")
     try:
-        text = path.read_bytes().decode("utf-8")
+        text = path.read_bytes().decode("utf-8-sig")  # a byte-order mark is not an error
     except FileNotFoundError:
         raise SpecError(f"{path}: no such spec file") from None
     except (OSError, UnicodeDecodeError) as exc:
@@ -557,7 +579,11 @@ def load_spec(path: str | Path) -> WingSpecFile:
     except tomllib.TOMLDecodeError as exc:
         raise SpecError(f"{path.name}: not valid TOML ({exc})") from None
     if "name" not in data:
-        data["name"] = path.stem
+        stem = re.sub(r"[^A-Za-z0-9._-]+", "-", path.stem).strip("-._")[:64]
+        if not stem:
+            raise SpecError(f"{path.name}: the file name gives no usable wing name; set name ="
+                            " \"...\" in the spec")
+        data["name"] = stem  # the file stem, with spaces and other characters made '-'
     return parse_spec(data, base_dir=path.parent)
 
 

@@ -34,7 +34,8 @@ def set_param(data: dict, path: str, value: float) -> None:
 
 
 def sweep_point(spec_data: dict, base_dir: str, params: tuple[str, ...], value: float,
-                modes: int = 1, airfoil_dat: bytes | None = None) -> dict:
+                modes: int = 1, airfoil_dat: bytes | None = None,
+                allow_large: bool = False) -> dict:
     """Verify one parameter value; returns a CSV row (SI, plain Python values).
 
     Module-level and fed only plain data, so any executor can pickle it. ``airfoil_dat``: the
@@ -48,19 +49,25 @@ def sweep_point(spec_data: dict, base_dir: str, params: tuple[str, ...], value: 
     for p in params:
         set_param(data, p, value)
     if airfoil_dat is None:
-        return _verify_point(data, base_dir, value, modes)
+        return _verify_point(data, base_dir, value, modes, allow_large)
     with tempfile.TemporaryDirectory(prefix="fabgen-sweep-") as folder:
         name = Path(data["airfoil"]["dat_file"]).name
         (Path(folder) / name).write_bytes(airfoil_dat)
         data["airfoil"]["dat_file"] = name
-        return _verify_point(data, folder, value, modes)
+        return _verify_point(data, folder, value, modes, allow_large)
 
 
-def _verify_point(data: dict, base_dir: str, value: float, modes: int) -> dict:
+def _verify_point(data: dict, base_dir: str, value: float, modes: int,
+                  allow_large: bool = False) -> dict:
     from fabgen.pipeline import check_wing
     from fabgen.spec import parse_spec
 
-    checked = check_wing(parse_spec(data, base_dir=base_dir), modes=modes)
+    try:
+        checked = check_wing(parse_spec(data, base_dir=base_dir), modes=modes,
+                             allow_large=allow_large)
+    except Exception as exc:  # noqa: BLE001 - one failed point is a row, not a lost sweep
+        label = getattr(exc, "label", type(exc).__name__)
+        return {"value": value, "error": f"{label}: {exc}".splitlines()[0], "passed": False}
     wing, r = checked.wing, checked.verify
     kg = r.struts_g * 1e-3
     b = r.bench
@@ -75,12 +82,13 @@ def _verify_point(data: dict, base_dir: str, value: float, modes: int) -> dict:
             "specific_spring_constant_nm_per_rad_per_kg": float(b.spring_constant_nm_per_rad / kg),
             "specific_drive_stiffness_nm_per_rad_per_kg": float(b.drive_stiffness_nm_per_rad / kg),
             "first_frequency_hz": float(r.modes[0].frequency_hz), "first_mode": r.modes[0].label,
-            "passed": bool(r.passed)}
+            "passed": bool(r.passed),
+            "failed_requirements": "; ".join(q.name for q in r.failed), "error": ""}
 
 
 def run_sweep(spec, params: list[str], values: list[float], *, jobs: int | None = None,
               scheduler: str | None = None, modes: int = 1,
-              connect_timeout_s: float | None = None) -> list[dict]:
+              connect_timeout_s: float | None = None, allow_large: bool = False) -> list[dict]:
     """All points, in the order of ``values``, locally (processes) or on a Dask cluster.
 
     ``scheduler``: a Dask scheduler address; ``connect_timeout_s`` [s] (default
@@ -90,13 +98,25 @@ def run_sweep(spec, params: list[str], values: list[float], *, jobs: int | None 
     """
     import copy
 
+    from fabgen.errors import ProblemTooLarge, SpecError
+    from fabgen.limits import check_size
     from fabgen.spec import parse_spec, spec_to_dict
 
     data = _drop_none(spec_to_dict(spec))  # TOML has no null: None means "field not given"
-    probe = copy.deepcopy(data)
-    for p in params:  # fail fast on a bad path or value, before any worker starts
-        set_param(probe, p, values[0])
-    parse_spec(probe, base_dir=spec.base_dir)
+    if jobs is not None and jobs < 1:
+        raise SpecError(f"--jobs = {jobs}: must be at least 1")
+    if modes < 1:
+        raise SpecError(f"--modes = {modes}: must be at least 1")
+    if not values:
+        raise SpecError("--values: give at least one value")
+    for v in values:  # fail fast on a bad path or value, before any worker starts
+        probe = copy.deepcopy(data)
+        for p in params:
+            set_param(probe, p, v)
+        try:
+            check_size(parse_spec(probe, base_dir=spec.base_dir), allow_large=allow_large)
+        except (SpecError, ProblemTooLarge) as exc:
+            raise type(exc)(f"--values {v:g}: {exc}") from None
     base_dir = str(Path(spec.base_dir).resolve())  # local workers may run in another folder
     if scheduler:
         airfoil_dat = spec.dat_path.read_bytes() if spec.dat_path is not None else None
@@ -104,16 +124,17 @@ def run_sweep(spec, params: list[str], values: list[float], *, jobs: int | None 
         with _dask_client(scheduler, timeout_s) as client:
             _check_workers(client, scheduler)
             futures = [client.submit(sweep_point, data, base_dir, tuple(params), v, modes,
-                                     airfoil_dat, pure=False) for v in values]
+                                     airfoil_dat, allow_large, pure=False) for v in values]
             return client.gather(futures)  # in the order of futures, i.e. of values
     args = (data, base_dir, tuple(params))
     jobs = jobs or os.cpu_count() or 1
     if jobs == 1 or len(values) == 1:
-        return [sweep_point(*args, v, modes) for v in values]
+        return [sweep_point(*args, v, modes, None, allow_large) for v in values]
     from concurrent.futures import ProcessPoolExecutor
 
     with ProcessPoolExecutor(max_workers=min(jobs, len(values))) as pool:
-        return list(pool.map(sweep_point, *zip(*[(*args, v, modes) for v in values])))
+        return list(pool.map(sweep_point, *zip(*[(*args, v, modes, None, allow_large)
+                                                 for v in values])))
 
 
 def _dask_client(address: str, timeout_s: float):

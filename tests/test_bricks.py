@@ -12,8 +12,7 @@ from fabgen.lattice.cells import GRID
 from fabgen.lattice.interface import component_count, kelvin_faces, join_kelvin
 from fabgen.solver import solve_static
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "verify"))
-import bricks  # noqa: E402  (verify/ is not a package)
+import bricks  # verify/bricks.py (verify/ is on the test path: pyproject pythonpath)
 
 P = 36.2
 

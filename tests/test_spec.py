@@ -40,7 +40,7 @@ def test_templates_load(template):
         ("lattice", "cell", "gyroid", "lattice.cell = 'gyroid': must be one of 'cuboct'"),
         ("torque_tube", "enabled", 1, "torque_tube.enabled = 1: must be true or false"),
         ("material", "poisson_ratio", 0.5, "material.poisson_ratio = 0.5: must be < 0.5"),
-        ("airfoil", "naca", "12", "airfoil.naca = '12': must match"),
+        ("airfoil", "naca", "12", "airfoil.naca = '12': must be a NACA 4-digit code"),
         ("torque_tube", "x_fraction", 1.0, "torque_tube.x_fraction = 1.0: must be < 1"),
         ("lattice", "pich_mm", 3, "lattice.pich_mm: unknown key"),
         ("machine", "kerf_mm", {"a": 1}, "machine.kerf_mm = "),

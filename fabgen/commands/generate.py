@@ -21,6 +21,8 @@ def register(subparsers) -> None:
     p.add_argument("--no-verify", action="store_true",
                    help="skip the stiffness / mass / modes checks")
     p.add_argument("--no-pictures", action="store_true", help="skip the preview PNGs")
+    p.add_argument("--allow-large", action="store_true",
+                   help="lift the size limits (cells, DOF, memory) for big machines")
     p.set_defaults(func=run)
 
 
@@ -54,12 +56,14 @@ def summary_rows(result: GenerateResult) -> list[tuple[str, str]]:
 def run(args: argparse.Namespace) -> int:
     from fabgen.pipeline import generate
     from fabgen.spec import load_spec
+    from fabgen.stages.output import check_output_target
 
     spec = load_spec(args.spec)
-    out = Path(args.output) if args.output else Path("out") / spec.name
+    out = check_output_target(Path(args.output) if args.output else Path("out") / spec.name)
     start = time.perf_counter()
     result = generate(spec, out, progress=lambda msg: print(f"fabgen: {msg}", file=sys.stderr),
-                      verify=not args.no_verify, pictures=not args.no_pictures)
+                      verify=not args.no_verify, pictures=not args.no_pictures,
+                      allow_large=args.allow_large)
     rows = summary_rows(result)
     width = max(len(k) for k, _ in rows)
     for key, value in rows:

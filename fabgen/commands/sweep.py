@@ -33,33 +33,45 @@ def register(subparsers) -> None:
     p.add_argument("--jobs", type=int, default=None, help="local worker processes (default: cores)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="Dask distributed scheduler address")
     p.add_argument("--modes", type=int, default=1, help="modes per point (default 1)")
+    p.add_argument("--allow-large", action="store_true",
+                   help="lift the size limits (cells, DOF, memory) for big machines")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from fabgen.spec import load_spec
-    from fabgen.stages.output import staged_output
+    from fabgen.spec import load_spec, spec_hash
+    from fabgen.stages.output import check_output_target, staged_output, write_manifest
     from fabgen.stages.sweep import plot_sweep, rows_csv
     from fabgen.sweep import run_sweep
 
     spec = load_spec(args.spec)
+    out = check_output_target(Path(args.output) if args.output
+                              else Path("out") / spec.name / "sweep")
     print(f"fabgen: sweeping {', '.join(args.param)} over {len(args.values)} values",
           file=sys.stderr)
     rows = run_sweep(spec, args.param, list(args.values), jobs=args.jobs,
-                     scheduler=args.scheduler, modes=args.modes)
-    columns = sorted({r["cell_columns"] for r in rows})
+                     scheduler=args.scheduler, modes=args.modes,
+                     allow_large=args.allow_large)
+    columns = sorted({r["cell_columns"] for r in rows if "cell_columns" in r})
     if len(columns) > 1:  # the lattice itself changes, not only the swept field
         print(f"fabgen: warning: the wing has {' / '.join(map(str, columns))} chordwise cell columns"
               " across the sweep (see the cell_columns column)", file=sys.stderr)
-    out = Path(args.output) if args.output else Path("out") / spec.name / "sweep"
     current = spec_to_value(spec, args.param[0])
     with staged_output(out) as stage:
         text = rows_csv(rows)
         stage.write_text("sweep.csv", text)
         plot_sweep(stage.path("sweep.png"), rows, args.param[0], current)
+        write_manifest(stage, spec_hash=spec_hash(spec))
     sys.stdout.write(text)
     print(f"output  {out}", file=sys.stderr)
-    return 0
+    errors = [r for r in rows if r.get("error")]
+    failed = [r for r in rows if not r.get("error") and not r["passed"]]
+    for r in errors:
+        print(f"fabgen: point {r['value']:g} failed: {r['error']}", file=sys.stderr)
+    for r in failed:
+        print(f"fabgen: point {r['value']:g}: requirement(s) failed: {r['failed_requirements']}",
+              file=sys.stderr)
+    return 1 if errors or failed else 0
 
 
 def spec_to_value(spec, path: str) -> float | None:

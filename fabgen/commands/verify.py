@@ -22,31 +22,39 @@ def register(subparsers) -> None:
     p.add_argument("--json", metavar="FILE", help="also write verify.json to FILE ('-' = stdout)")
     p.add_argument("--modes", type=int, default=6, help="natural modes to compute (default 6)")
     p.add_argument("--no-pictures", action="store_true", help="skip the PNG pictures")
+    p.add_argument("--allow-large", action="store_true",
+                   help="lift the size limits (cells, DOF, memory) for big machines")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from fabgen.errors import SpecError
+    from fabgen.stages.output import check_output_file, write_output_file
     from fabgen.pipeline import check_wing
     from fabgen.spec import load_spec
-    from fabgen.stages.output import dumps_json, staged_output
+    from fabgen.spec import spec_hash
+    from fabgen.stages.output import check_output_target, dumps_json, staged_output, write_manifest
     from fabgen.stages.verify_report import format_table, write_verify
 
     if args.modes < 1:
         raise SpecError(f"--modes = {args.modes}: must be at least 1")
     start = time.perf_counter()
     spec = load_spec(args.spec)
+    out = check_output_target(Path(args.output) if args.output
+                              else Path("out") / spec.name / "verify")
+    if args.json and args.json != "-":
+        check_output_file(Path(args.json), inputs=(args.spec,))
     print("fabgen: building the frame model and solving", file=sys.stderr)
-    result = check_wing(spec, modes=args.modes).verify
-    out = Path(args.output) if args.output else Path("out") / spec.name / "verify"
+    result = check_wing(spec, modes=args.modes, allow_large=args.allow_large).verify
     with staged_output(out) as stage:
         files = write_verify(stage, result, pictures=not args.no_pictures)
+        write_manifest(stage, spec_hash=spec_hash(spec))
     if args.json:
         text = dumps_json(result.to_json())
         if args.json == "-":
             sys.stdout.write(text)
         else:
-            Path(args.json).write_text(text, encoding="utf-8")
+            write_output_file(Path(args.json), text, inputs=(args.spec,))
     if args.json != "-":
         print(format_table(result))
         print(f"output  {out} ({len(files)} files, {time.perf_counter() - start:.2f} s)")

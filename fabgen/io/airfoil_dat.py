@@ -8,9 +8,12 @@ from LE to TE, usually separated by blank lines. Coordinates are normalised to u
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
+from shapely.geometry import Polygon
+from shapely.validation import explain_validity
 
 from fabgen.airfoil import Airfoil
 from fabgen.errors import GeometryError, InputFileError
@@ -27,6 +30,8 @@ def _numbers(line: str) -> list[float] | None:
 def read_dat(path: str | Path) -> Airfoil:
     """Read a Selig or Lednicer file into a unit-chord :class:`Airfoil`."""
     path = Path(path)
+    if path.exists() and not path.is_file():
+        raise InputFileError(f"{path.name}: is not a regular file")
     try:
         lines = path.read_text(encoding="utf-8", errors="replace").splitlines()
     except OSError as exc:
@@ -39,9 +44,13 @@ def read_dat(path: str | Path) -> Airfoil:
         if not line.strip():
             continue
         nums = _numbers(line)
-        if nums is None or len(nums) != 2:
-            raise InputFileError(f"{path.name} line {lineno}: expected two numbers 'x z',"
-                                 f" got {line.strip()[:40]!r}")
+        if nums is None or len(nums) != 2:  # the line itself is not echoed: it may be anything
+            found = "text that is not a number" if nums is None else f"{len(nums)} numbers"
+            raise InputFileError(f"{path.name} line {lineno}: expected two numbers 'x z', found"
+                                 f" {found}")
+        if not all(math.isfinite(v) for v in nums):
+            raise InputFileError(f"{path.name} line {lineno}: coordinates must be finite numbers"
+                                 " (found nan or inf)")
         rows.append((lineno, nums))
     if len(rows) < 6:
         raise InputFileError(f"{path.name}: expected at least 6 coordinate lines, got {len(rows)}")
@@ -58,10 +67,13 @@ def read_dat(path: str | Path) -> Airfoil:
                                  else lower])
         else:
             outline = np.array([r[1] for r in rows])
-        foil = Airfoil.from_outline(name, outline)
+        foil = Airfoil.from_outline(name, outline).scaled(1.0)
+        if not Polygon(foil.outline).is_valid:  # unsorted points, crossings, no thickness
+            raise GeometryError(f"the outline crosses itself or has no area"
+                                f" ({explain_validity(Polygon(foil.outline))})")
+        return foil
     except GeometryError as exc:
         raise InputFileError(f"{path.name}: not a valid airfoil outline ({exc})") from None
-    return foil.scaled(1.0)
 
 
 def write_dat(path: str | Path, airfoil: Airfoil, *, fmt: str = "selig") -> None:

@@ -47,10 +47,14 @@ class StaticResult:
     solve_seconds: float
 
 
+#: a free DOF whose diagonal stiffness is below this x the largest has none to speak of [-]
+DIAG_RTOL = 1e-14
+
+
 def _diag_zero_dofs(kff: sp.csr_matrix, dofs: DofMap) -> np.ndarray:
     d = kff.diagonal()
     scale = np.abs(d).max(initial=0.0)
-    return dofs.free[np.flatnonzero(np.abs(d) <= 1e-14 * scale)] if scale > 0 else dofs.free
+    return dofs.free[np.flatnonzero(np.abs(d) <= DIAG_RTOL * scale)] if scale > 0 else dofs.free
 
 
 def describe_dofs(global_dofs: np.ndarray, limit: int = 12) -> str:
@@ -97,9 +101,12 @@ def checked_factorize(kff: sp.csr_matrix, dofs: DofMap, model: FrameModel, backe
     """Factorize K_ff, naming the free DOFs when it is singular."""
     zero = _diag_zero_dofs(kff, dofs)
     if zero.size:
-        raise UnstableStructureError(
-            f"no stiffness at some DOFs (unconnected node or missing support); free DOFs: {describe_dofs(zero)}"
-        )
+        if np.all(kff.diagonal()[np.searchsorted(dofs.free, zero)] == 0.0):
+            why = "no stiffness at some DOFs (unconnected node or missing support)"
+        else:
+            why = (f"stiffness at some DOFs is below {DIAG_RTOL:g} of the largest (a modulus or"
+                   " section far smaller than the rest of the model)")
+        raise UnstableStructureError(f"{why}; free DOFs: {describe_dofs(zero)}")
     try:
         return factorize(
             kff, backend, near_null=rigid_body_modes(model, dofs) if dofs.whole_nodes else None, block6=dofs.whole_nodes

@@ -1,22 +1,43 @@
-"""Atomic, reproducible output folders.
+"""Atomic, reproducible output folders that never touch what fabgen did not write.
 
-A run stages every file in a hidden temporary folder beside the target and only renames it into
-place when everything succeeded, so a failed run leaves earlier output untouched (and creates
-nothing where there was nothing). ``manifest.json`` lists every file with its sha256, the fabgen
-version and the spec hash; no file holds a timestamp or an absolute path.
+A run stages every file in a hidden folder beside the target (``.NAME.tmp-PID``, marked by a
+``.fabgen-staging`` file) and renames it into place only when everything succeeded, so a failed,
+interrupted or killed run leaves earlier output untouched and creates nothing where there was
+nothing. ``manifest.json`` lists every file with its sha256, the fabgen version and the spec
+hash; no file holds a timestamp or an absolute path.
+
+The rules for the target (:func:`check_output_target`, also run up front by the commands):
+
+* a folder that does not exist, or an empty one, is used;
+* an existing folder is replaced only when it is an earlier fabgen output: its ``manifest.json``
+  lists every file in it, apart from nested fabgen outputs (e.g. ``verify/`` or ``sweep/`` under
+  a ``generate`` folder), which are kept across the replace;
+* anything else — a folder with other files, a file, a symbolic link, the working folder or one
+  above it, a place below a regular file, a folder that is not writable — is refused with an
+  :class:`~fabgen.errors.OutputError` (exit 2) before any work is done.
+
+Staging folders of runs that died (their PID is gone) are removed the next time a run stages
+beside them; only folders with the staging marker are ever removed.
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import hashlib
 import json
 import os
 import shutil
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 from fabgen import __version__
+from fabgen.errors import OutputError
+
+MANIFEST = "manifest.json"
+STAGING_MARKER = ".fabgen-staging"
+_HOW = "choose a new or empty folder with -o, or move it away yourself"
 
 
 def dumps_json(data: Any) -> str:
@@ -45,9 +66,10 @@ class Stage:
         return self.write_text(relative, dumps_json(data))
 
     def files(self) -> list[str]:
-        """Every staged file, as sorted posix paths relative to the root."""
-        return sorted(p.relative_to(self.root).as_posix() for p in self.root.rglob("*")
-                      if p.is_file())
+        """Every staged file, as sorted posix paths relative to the root (not the marker)."""
+        return sorted(rel for rel in (p.relative_to(self.root).as_posix()
+                                      for p in self.root.rglob("*") if p.is_file())
+                      if rel != STAGING_MARKER)
 
 
 def _sha256(path: Path) -> str:
@@ -61,34 +83,212 @@ def _sha256(path: Path) -> str:
 def write_manifest(stage: Stage, *, spec_hash: str, extra: dict | None = None) -> None:
     """manifest.json: version, spec hash and every other file with its size and sha256."""
     files = {name: {"sha256": _sha256(stage.root / name), "bytes": (stage.root / name).stat().st_size}
-             for name in stage.files() if name != "manifest.json"}
-    stage.write_json("manifest.json", {"fabgen_version": __version__, "spec_sha256": spec_hash,
-                                       "files": files, **(extra or {})})
+             for name in stage.files() if name != MANIFEST}
+    stage.write_json(MANIFEST, {"fabgen_version": __version__, "spec_sha256": spec_hash,
+                                "files": files, **(extra or {})})
+
+
+def _manifest_files(folder: Path) -> set[str] | None:
+    """The files ``folder``'s manifest lists, or None when it has no fabgen manifest."""
+    try:
+        data = json.loads((folder / MANIFEST).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    if not isinstance(data, dict) or "fabgen_version" not in data \
+            or not isinstance(data.get("files"), dict):
+        return None
+    return set(data["files"])
+
+
+def foreign_entries(folder: Path) -> tuple[list[str], list[str]] | None:
+    """(entries fabgen did not write, nested fabgen outputs) of ``folder``, relative posix paths;
+    None when ``folder`` is no fabgen output at all. Symbolic links are always foreign."""
+    listed = _manifest_files(folder)
+    if listed is None:
+        return None
+    foreign, nested = [], []
+
+    def walk(d: Path, prefix: str) -> None:
+        for entry in sorted(d.iterdir(), key=lambda p: p.name):
+            rel = f"{prefix}{entry.name}"
+            if entry.is_symlink():
+                foreign.append(rel)
+            elif entry.is_dir():
+                if any(f.startswith(rel + "/") for f in listed):
+                    walk(entry, rel + "/")  # part of this output
+                    continue
+                inner = foreign_entries(entry)
+                if inner is not None and not inner[0]:
+                    nested.append(rel)  # another fabgen output, kept across a replace
+                else:
+                    foreign.append(rel)
+            elif rel != MANIFEST and rel not in listed:
+                foreign.append(rel)
+
+    walk(folder, "")
+    return foreign, nested
+
+
+def check_output_target(target: str | Path) -> Path:
+    """``target`` as a Path when fabgen may write there (see the module docstring); else
+    OutputError naming the place and how to proceed. Runs before any work is done."""
+    target = Path(target)
+    shown = os.fspath(target)
+    if target.is_symlink():
+        raise OutputError(f"{shown}: is a symbolic link; fabgen does not replace links ({_HOW})")
+    if target.exists() and not target.is_dir():
+        raise OutputError(f"{shown}: is a file, not a folder; fabgen does not replace it ({_HOW})")
+    here = Path.cwd().resolve()
+    resolved = target.resolve()
+    if resolved == here or resolved in here.parents:
+        raise OutputError(f"{shown}: is the working folder or one above it; fabgen writes into a"
+                          " folder of its own (e.g. -o out/NAME)")
+    if target.is_dir() and any(target.iterdir()):
+        found = foreign_entries(target)
+        if found is None:
+            raise OutputError(f"{shown}: the folder exists and is not a fabgen output (no"
+                              f" manifest.json of fabgen's); fabgen never replaces it ({_HOW})")
+        if found[0]:
+            more = f" and {len(found[0]) - 1} more" if len(found[0]) > 1 else ""
+            raise OutputError(f"{shown}: holds {found[0][0]!r}{more}, which fabgen did not write;"
+                              f" fabgen never replaces it ({_HOW})")
+    parent = resolved.parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise OutputError(f"{shown}: {parent} is a file, so no folder can be made below it")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise OutputError(f"{shown}: cannot write in {parent} (permission denied or read-only)")
+    return target
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's live process
+        return True
+    return True
+
+
+def remove_stale_staging(parent: Path, name: str) -> list[Path]:
+    """Remove ``.NAME.tmp-PID`` folders beside ``NAME`` whose run is dead; returns them.
+
+    Only folders holding the staging marker are touched.
+    """
+    removed = []
+    for folder in sorted(parent.glob(f".{name}.tmp-*")):
+        marker = folder / STAGING_MARKER
+        try:
+            pid = int(marker.read_text(encoding="ascii").strip())
+        except (OSError, ValueError):
+            continue
+        if pid != os.getpid() and not _pid_alive(pid):
+            shutil.rmtree(folder, ignore_errors=True)
+            removed.append(folder)
+    return removed
+
+
+def _as_output_error(exc: OSError, target: Path) -> OutputError:
+    reason = {errno.ENOSPC: "the disk is full", errno.EROFS: "the file system is read-only",
+              errno.EACCES: "permission denied", errno.EDQUOT: "the disk quota is exceeded"}.get(
+        exc.errno, exc.strerror or type(exc).__name__)
+    return OutputError(f"{target}: cannot write the output ({reason}); nothing was replaced")
 
 
 @contextlib.contextmanager
 def staged_output(target: str | Path) -> Iterator[Stage]:
-    """Stage files for ``target``; on success replace ``target`` with them, on error discard."""
-    target = Path(target)
+    """Stage files for ``target``; on success replace ``target`` with them, on error discard.
+
+    Raises OutputError (before staging) when the target may not be used, and when writing fails
+    for lack of space or permission.
+    """
+    target = check_output_target(target)
     created = []
     parent = target.parent
     while not parent.exists():
         created.append(parent)
         parent = parent.parent
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = target.parent / f".{target.name}.tmp-{os.getpid()}"
-    shutil.rmtree(tmp, ignore_errors=True)
-    tmp.mkdir()
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        remove_stale_staging(target.parent, target.name)
+        tmp = target.parent / f".{target.name}.tmp-{os.getpid()}"
+        if (tmp / STAGING_MARKER).is_file():
+            shutil.rmtree(tmp)
+        tmp.mkdir()
+        (tmp / STAGING_MARKER).write_text(f"{os.getpid()}\n", encoding="ascii")
+    except OSError as exc:
+        _remove_created(created)
+        raise _as_output_error(exc, target) from None
     try:
         yield Stage(tmp)
-    except BaseException:
+        (tmp / STAGING_MARKER).unlink()
+        _replace(target, tmp)
+    except BaseException as exc:
         shutil.rmtree(tmp, ignore_errors=True)
-        for folder in created:  # innermost first
-            with contextlib.suppress(OSError):
-                folder.rmdir()
+        _remove_created(created)
+        if isinstance(exc, OSError) and not isinstance(exc, OutputError) and exc.errno in (
+                errno.ENOSPC, errno.EROFS, errno.EACCES, errno.EDQUOT):
+            raise _as_output_error(exc, target) from None
         raise
+
+
+def _remove_created(created: list[Path]) -> None:
+    for folder in created:  # innermost first
+        with contextlib.suppress(OSError):
+            folder.rmdir()
+
+
+def _replace(target: Path, tmp: Path) -> None:
+    """Swap the staged folder in; nested fabgen outputs of the old one move across."""
+    if not target.exists():
+        tmp.rename(target)
+        return
+    check_output_target(target)  # again: the user may have added files while fabgen ran
+    found = foreign_entries(target)
+    for rel in (found[1] if found else []):
+        if not (tmp / rel).exists():
+            (tmp / rel).parent.mkdir(parents=True, exist_ok=True)
+            (target / rel).rename(tmp / rel)
     old = target.parent / f".{target.name}.old-{os.getpid()}"
-    if target.exists():
-        target.rename(old)
+    target.rename(old)
     tmp.rename(target)
     shutil.rmtree(old, ignore_errors=True)
+
+
+def check_output_file(path: str | Path, *, inputs: tuple[str | Path, ...] = ()) -> Path:
+    """``path`` as a Path when a single output file may be written there (``--json FILE``):
+    not a folder or a link, not one of the command's ``inputs``, in an existing writable
+    folder; else OutputError. An existing regular file is replaced."""
+    path = Path(path)
+    if path.is_symlink():
+        raise OutputError(f"{path}: is a symbolic link; fabgen does not replace links")
+    if path.is_dir():
+        raise OutputError(f"{path}: is a folder; give a file name")
+    resolved = path.resolve()
+    if any(resolved == Path(i).resolve() for i in inputs):
+        raise OutputError(f"{path}: is an input of this command; give another file name")
+    folder = resolved.parent
+    if not folder.is_dir():
+        raise OutputError(f"{path}: the folder {path.parent} does not exist")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise OutputError(f"{path}: cannot write in {path.parent} (permission denied or read-only)")
+    return path
+
+
+def write_output_file(path: str | Path, text: str, *, inputs: tuple[str | Path, ...] = ()) -> None:
+    """Write ``text`` to ``path`` atomically (a temporary file beside it, then a rename)."""
+    path = check_output_file(path, inputs=inputs)
+    tmp = path.parent / f".{path.name}.tmp-{os.getpid()}"
+    try:
+        tmp.write_text(text, encoding="utf-8", newline="\n")
+        tmp.replace(path)
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise _as_output_error(exc, path) from None
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise

@@ -9,11 +9,12 @@ COLUMNS = ("value", "cell_columns", "struts", "struts_g", "caps_g", "lattice_g",
            "drive_stiffness_nm_per_rad", "specific_flexural_modulus_pa_per_kg",
            "specific_spring_constant_nm_per_rad_per_kg",
            "specific_drive_stiffness_nm_per_rad_per_kg", "first_frequency_hz", "first_mode",
-           "passed")
+           "passed", "failed_requirements", "error")
+
 
 def rows_csv(rows: list[dict]) -> str:
     buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=COLUMNS, lineterminator="\n")
+    w = csv.DictWriter(buf, fieldnames=COLUMNS, lineterminator="\n", restval="")
     w.writeheader()
     for r in rows:
         w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
@@ -27,6 +28,7 @@ def plot_sweep(path, rows: list[dict], param: str, marker: float | None = None) 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    rows = [r for r in rows if not r.get("error")]  # failed points are in the CSV only
     x = [r["value"] for r in rows]
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), dpi=100)
     for ax, (ef, tau, drive, unit_e, unit_t, title) in zip(axes, (

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fabgen.isolated import call_isolated
 from fabgen.mass import sheet_mass_g
 from fabgen.nest import SheetLayout, nest_parts
 from fabgen.parts.catalog import PartCatalog
@@ -88,7 +89,8 @@ def write_waterjet(stage: Stage, wing: WingGeometry, catalog: PartCatalog, *,
             render_dxf_png(stage.path(rel), stage.path(f"preview/parts/{part_id}.png"))
     say(f"nesting {catalog.n_instances} parts on {m.sheet_length_mm:g} x {m.sheet_width_mm:g} mm"
         " sheets")
-    sheets = nest_parts(list(by_id.values()), sheet_width_mm=m.sheet_length_mm,
+    # in a child process: spyrrow's own Ctrl-C handler must not end the search early unseen
+    sheets = call_isolated(nest_parts, list(by_id.values()), sheet_width_mm=m.sheet_length_mm,
                         sheet_height_mm=m.sheet_width_mm, spacing_mm=m.part_spacing_mm,
                         margin_mm=m.sheet_margin_mm)
     for s in sheets:

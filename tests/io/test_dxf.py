@@ -14,20 +14,19 @@ import pytest
 import shapely
 from shapely.geometry import Polygon, box
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/ for the sample parts
-from fabrication_samples import all_sample_parts, bracket_part, rib_part, square_part  # noqa: E402
+from fabrication_samples import all_sample_parts, bracket_part, rib_part, square_part
 
-from fabgen.errors import GeometryError  # noqa: E402
-from fabgen.io.dxf import CUT_LAYERS, write_part_dxf, write_sheet_dxf  # noqa: E402
-from fabgen.io.dxf_read import (  # noqa: E402
+from fabgen.errors import GeometryError
+from fabgen.io.dxf import CUT_LAYERS, write_part_dxf, write_sheet_dxf
+from fabgen.io.dxf_read import (
     assemble_parts,
     concave_corner_radii,
     read_cut_polygons,
     read_dxf,
     signed_area,
 )
-from fabgen.nest import Placement, SheetLayout  # noqa: E402
-from fabgen.parts.flat import FlatPart  # noqa: E402
+from fabgen.nest import Placement, SheetLayout
+from fabgen.parts.flat import FlatPart
 
 pyogrio_raw = pytest.importorskip("pyogrio.raw")
 
@@ -189,7 +188,6 @@ def test_sheet_file(tmp_path: Path) -> None:
 
 _DETERMINISM_SCRIPT = """
 import sys
-sys.path.insert(0, {tests!r})
 from fabrication_samples import rib_part, square_part
 from fabgen.io.dxf import write_part_dxf, write_sheet_dxf
 from fabgen.nest import nest_parts
@@ -201,12 +199,13 @@ write_sheet_dxf(sys.argv[1] + "/sheet_mm.dxf", sheet, {{p.part_id: p for p in pa
 
 
 def test_byte_identical_across_hash_seeds(tmp_path: Path) -> None:
-    script = _DETERMINISM_SCRIPT.format(tests=str(Path(__file__).resolve().parents[1]))
+    script = _DETERMINISM_SCRIPT.replace("{{", "{").replace("}}", "}")
+    tests = str(Path(__file__).resolve().parents[1])
     digests = []
     for seed in ("1", "4242"):
         out = tmp_path / seed
         out.mkdir()
-        env = dict(os.environ, PYTHONHASHSEED=seed)
+        env = dict(os.environ, PYTHONHASHSEED=seed, PYTHONPATH=tests)
         subprocess.run([sys.executable, "-c", script, str(out)], check=True, env=env, cwd=tmp_path)
         digests.append({f: hashlib.sha256((out / f).read_bytes()).hexdigest() for f in ("rib_mm.dxf", "sheet_mm.dxf")})
     assert digests[0] == digests[1]
