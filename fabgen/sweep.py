@@ -82,8 +82,19 @@ def _verify_point(data: dict, base_dir: str, value: float, modes: int,
             "specific_spring_constant_nm_per_rad_per_kg": float(b.spring_constant_nm_per_rad / kg),
             "specific_drive_stiffness_nm_per_rad_per_kg": float(b.drive_stiffness_nm_per_rad / kg),
             "first_frequency_hz": float(r.modes[0].frequency_hz), "first_mode": r.modes[0].label,
+            **_flight_columns(r.flight),
             "passed": bool(r.passed),
             "failed_requirements": "; ".join(q.name for q in r.failed), "error": ""}
+
+
+def _flight_columns(fl) -> dict:
+    """Skin deflection [mm] (plate + membrane and Navier), stress ratio and buckling factor."""
+    if fl is None:
+        return {}
+    return {"skin_deflection_mm": float(fl.skin.panel_deflection_mm),
+            "skin_navier_deflection_mm": float(fl.skin.panel_navier_deflection_mm),
+            "stress_ratio": float(fl.max_stress_ratio),
+            "buckling_factor": float(fl.min_buckling_factor)}
 
 
 def run_sweep(spec, params: list[str], values: list[float], *, jobs: int | None = None,
@@ -197,7 +208,12 @@ def _check_scheduler(address: str, timeout_s: float) -> None:
         get_address_host_port(address)  # ValueError: unknown scheme, no port
 
     async def identity() -> dict:
-        comm = await connect(address, timeout=timeout_s)
+        try:
+            comm = await connect(address, timeout=timeout_s)
+        except OSError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - distributed's CommClosedError etc.: no route
+            raise OSError(f"no connection ({type(exc).__name__})") from None
         try:
             await comm.write({"op": "identity", "reply": True})
             return await comm.read()

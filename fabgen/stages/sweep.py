@@ -9,6 +9,7 @@ COLUMNS = ("value", "cell_columns", "struts", "struts_g", "caps_g", "lattice_g",
            "drive_stiffness_nm_per_rad", "specific_flexural_modulus_pa_per_kg",
            "specific_spring_constant_nm_per_rad_per_kg",
            "specific_drive_stiffness_nm_per_rad_per_kg", "first_frequency_hz", "first_mode",
+           "skin_deflection_mm", "skin_navier_deflection_mm", "stress_ratio", "buckling_factor",
            "passed", "failed_requirements", "error")
 
 
