@@ -183,6 +183,39 @@ def test_timoshenko_cantilever_with_rigid_node_radius():
     assert got == pytest.approx(exact, rel=1e-13)  # measured 1.0e-15
 
 
+@pytest.mark.parametrize("direction", [(0.0, 0.0, 1.0), (0.0, 0.0, -1.0), (0.3, -0.5, 0.8)])
+def test_rolled_cantilever_in_any_direction(direction):
+    """A rolled cantilever (roll 0.5 rad) up, down and skew, loaded across: Euler-Bernoulli's tip
+    deflection P·L³/(3EI) and rotation P·L²/(2EI) in each local plane, right-handed.
+
+    The local axes are Frame3DD's (``FRAME3DD_NOTES.md``), written out here from the notes:
+    vertical elements have their own branch, x = (0, 0, s), y = (-s sin p, cos p, 0),
+    z = (-s cos p, -sin p, 0).
+    """
+    n, length, roll = 3, 0.8, 0.5
+    x = np.asarray(direction) / np.linalg.norm(direction)
+    cp, sp = np.cos(roll), np.sin(roll)
+    if abs(x[2]) == 1.0:
+        s = x[2]
+        y, z = np.array([-s * sp, cp, 0.0]), np.array([-s * cp, -sp, 0.0])
+    else:
+        den = np.hypot(x[0], x[1])
+        y0, z0 = np.array([-x[1], x[0], 0.0]) / den, np.array([-x[0] * x[2], -x[1] * x[2], den * den]) / den
+        y, z = cp * y0 + sp * z0, cp * z0 - sp * y0
+    model = _line(n, length, direction=direction, roll_rad=roll)
+    iy, iz = SECTION["inertia_y"], SECTION["inertia_z"]
+    force = np.array([300.0, -200.0, 100.0])
+    py, pz = force @ y, force @ z
+    expected = np.concatenate([
+        py * length**3 / (3 * E * iz) * y + pz * length**3 / (3 * E * iy) * z + force @ x * length / (E * A) * x,
+        py * length**2 / (2 * E * iz) * z - pz * length**2 / (2 * E * iy) * y,
+    ])  # fmt: skip
+    got = solve_static(model, [_tip_load(model, [*force, 0, 0, 0])])[0].displacements[-1]
+    for part in (slice(0, 3), slice(3, 6)):  # translations [m], rotations [rad]
+        err = np.abs(got[part] - expected[part]).max() / np.abs(expected[part]).max()
+        assert err < 1e-12, err  # measured <= 2.2e-13 (skew), 2.6e-14 (vertical)
+
+
 # ---------------------------------------------------------------- geometric stiffness
 
 
@@ -210,18 +243,24 @@ def test_twist_under_axial_load(axial):
     exact = torque * length / (SECTION["torsion_j"] * (g + axial / A))
     # measured: 1.1e-15 (compression: φ 67 % above T·L/(G·J)), 1.1e-16 (tension: 29 % below)
     assert r.displacements[-1, 3] == pytest.approx(exact, rel=1e-13)
+    assert r.reactions[0, 3] == pytest.approx(-torque, rel=1e-12)  # equilibrium with K + Kg
+    # the element end torque leaves the geometric term out, as Frame3DD's frame_element_force
+    # does: G·J·φ/L = T·G/(G + N/A), not T (measured 1.2e-15)
+    q = r.element_end_forces[:, [3, 9]]
+    np.testing.assert_allclose(q, np.tile([-1.0, 1.0], (n, 1)) * torque * g / (g + axial / A), rtol=1e-12)
 
 
-@pytest.mark.parametrize("plane, inertia, shear_area, free", [("x-y", 5e-6, 3e-4, [0, 1, 5]),
+@pytest.mark.parametrize("plane, inertia, shear_area, free", [("x-y", 5e-6, 2e-3, [0, 1, 5]),
                                                                ("x-z", 2e-6, 6e-4, [0, 2, 4])])
 def test_engesser_shear_buckling_each_plane(plane, inertia, shear_area, free):
     """Pinned column with shear deformation: Engesser's P = P_E / (1 + P_E / (G·As)).
 
     The shear-corrected geometric stiffness converges to it as h²; Richardson extrapolation of
-    16 and 32 elements leaves 1.5e-7 (x-y) and 3.5e-7 (x-z). P_E/(G·As) = 0.44 and 0.089, so a
-    y/z swap of As, I or the shear factors moves P by 10 % or more.
+    16 and 32 elements leaves 4.2e-7 (x-y) and 3.5e-7 (x-z). P_E/(G·As) = 0.066 (x-y) and 0.089
+    (x-z): a y/z swap of As moves P by -13 % and +6 %. (With P_E/(G·As) = 0.44 the shear factor is
+    so large that the K/6 part of the rotation terms, changed to K/7, moved P by only 5e-7.)
     """
-    section = dict(SECTION, inertia_y=2e-6, inertia_z=5e-6, shear_area_y=3e-4, shear_area_z=6e-4)
+    section = dict(SECTION, inertia_y=2e-6, inertia_z=5e-6, shear_area_y=2e-3, shear_area_z=6e-4)
 
     def load_factor(n):
         supports = _only(n + 1, free, fixed_first=False)
@@ -234,7 +273,7 @@ def test_engesser_shear_buckling_each_plane(plane, inertia, shear_area, free):
     exact = p_euler / (1.0 + p_euler / (G * shear_area))
     p16, p32 = load_factor(16), load_factor(32)
     assert (4 * p32 - p16) / 3 == pytest.approx(exact, rel=5e-7)
-    assert p32 == pytest.approx(exact, rel=2.5e-4)  # measured 1.7e-4 (x-y), 6.0e-5 (x-z)
+    assert p32 == pytest.approx(exact, rel=1e-4)  # measured 3.1e-5 (x-y), 6.0e-5 (x-z)
 
 
 @pytest.mark.parametrize("plane, inertia, free", [("x-y", 5e-6, [0, 1, 5]), ("x-z", 2e-6, [0, 2, 4])])

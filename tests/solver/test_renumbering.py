@@ -111,3 +111,21 @@ def test_frequencies_and_buckling_permute(seed, lumped):
     la = solve_buckling(FrameModel(**kw, supports=sup), LoadCase(nodal=f), n_modes=3).load_factors
     lb = solve_buckling(FrameModel(**kw2, supports=sup[perm]), LoadCase(nodal=f[perm]), n_modes=3).load_factors
     np.testing.assert_allclose(lb, la, rtol=2e-11)  # measured <= 6.4e-12
+
+
+@pytest.mark.parametrize("kind", ["stiffness", "geometric", "consistent_mass", "lumped_mass"])
+def test_assembly_in_chunks_matches_one_pass(kind, monkeypatch):
+    """Assembling elements in chunks of 4 (``sel`` slices into every element routine) gives the
+    same matrix as one pass: each routine must use only its chunk's properties."""
+    from fabgen.solver import assemble as asm
+
+    rng = np.random.default_rng(SEEDS[0])
+    kw = _frame(rng)
+    model = FrameModel(**kw, supports=_supports(kw["nodes"].shape[0], [0, 3]))
+    axial = rng.uniform(-500.0, 500.0, model.n_elements)
+    dofs = asm.DofMap.of(model)
+    whole, _ = asm.assemble(model, dofs, kind, axial_force=axial)
+    monkeypatch.setattr(asm, "CHUNK_ELEMENTS", 4)
+    chunked, _ = asm.assemble(model, dofs, kind, axial_force=axial)
+    a, b = whole.toarray(), chunked.toarray()
+    np.testing.assert_allclose(b, a, rtol=0, atol=1e-13 * np.abs(a).max())  # measured: 0 (same sums)
