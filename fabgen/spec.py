@@ -280,8 +280,8 @@ class RequirementsSpec:
     min_actuator_margin: float = _field(1.0, gt=0, le=100,
                                         doc="available / needed tip torque must be at least this")
     max_skin_deflection_mm: float | None = _field(
-        None, gt=0, unit="mm", doc="largest skin-panel deflection in flight (Navier plate, the"
-                                   " spec's pitch, the [aero] envelope's worst patch pressure)")
+        None, gt=0, unit="mm", doc="largest skin-panel deflection in flight (plate + membrane,"
+                                   " the spec's pitch, the [aero] envelope's worst patch pressure)")
     max_stress_ratio: float | None = _field(
         None, gt=0, doc="largest strut stress / material.strength_pa and joint force /"
                         " zip_tie_rating_n in the flight and twist load cases")
