@@ -186,23 +186,33 @@ def _static(out: list[str], model, lc: int, n_cases: int, res, num: _Numbers) ->
 
 
 def _sturm_count(k_ff, m_ff, sigma: float) -> int | None:
-    """Eigenvalues of (K, M) below ``sigma``: the negative pivots of K - sigma M (Sylvester)."""
+    """Eigenvalues of (K, M) below ``sigma``: the negative pivots of K - sigma M (Sylvester's law
+    of inertia), from a sparse LU without row pivoting; a dense LDL^T for small problems when the
+    sparse one pivoted; None when neither applies."""
     import scipy.linalg as sla
     import scipy.sparse.linalg as spla
 
     a = (k_ff - sigma * m_ff).tocsc()
     n = a.shape[0]
-    if n <= 3000:
-        _lu, d, _perm = sla.ldl(a.toarray(), lower=True)
-        eig = np.linalg.eigvalsh(d) if np.any(np.diag(d, 1)) else np.diag(d)
-        return int(np.sum(eig < 0))
     try:
         lu = spla.splu(a, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+        if np.array_equal(lu.perm_r, lu.perm_c):
+            return int(np.sum(lu.U.diagonal() < 0))
     except RuntimeError:
+        pass
+    if n > 1000:
         return None
-    if not np.array_equal(lu.perm_r, lu.perm_c):
-        return None
-    return int(np.sum(lu.U.diagonal() < 0))
+    _l, d, _perm = sla.ldl(a.toarray(), lower=True)
+    off = np.abs(np.diag(d, -1)) > 0  # 2x2 pivot blocks
+    count, i = 0, 0
+    while i < n:
+        if i + 1 < n and off[i]:
+            count += int(np.sum(np.linalg.eigvalsh(d[i:i + 2, i:i + 2]) < 0))
+            i += 2
+        else:
+            count += int(d[i, i] < 0)
+            i += 1
+    return count
 
 
 def _modal(out: list[str], inp, modal, axial_force, num: _Numbers) -> None:
