@@ -11,8 +11,12 @@ import pytest
 from fabgen.cli import main
 
 REFERENCE = Path(__file__).resolve().parents[1].parent / "shared" / "reference"
+needs_reference = pytest.mark.skipif(
+    not REFERENCE.is_dir(), reason=f"../shared/reference not found at {REFERENCE}: Frame3DD reference cases not checked"
+)
 
 
+@needs_reference
 def test_solve_writes_expected_layout(tmp_path, capsys):
     case = REFERENCE / "cuboct_cantilever_n3_modal"
     out = tmp_path / "r.json"
@@ -30,6 +34,7 @@ def test_solve_writes_expected_layout(tmp_path, capsys):
     assert "DOF 648" in text and "frequencies" in text
 
 
+@needs_reference
 def test_modes_option_and_backend(tmp_path):
     out = tmp_path / "r.json"
     args = ["solve", str(REFERENCE / "exA" / "exA.3dd"), "--modes", "2", "--backend", "splu", "--json", str(out)]
@@ -45,6 +50,7 @@ def test_bad_file_exit_2(tmp_path, capsys):
     assert err.startswith("input error:") and "line 4" in err
 
 
+@needs_reference
 def test_unstable_exit_1(tmp_path, capsys):
     text = (REFERENCE / "cuboct_cantilever_n2" / "cuboct_cantilever_n2.3dd").read_text()
     lines = text.splitlines()

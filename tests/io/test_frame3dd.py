@@ -12,10 +12,16 @@ from fabgen.io.frame3dd import parse_3dd, read_3dd, write_3dd
 from fabgen.solver import solve_static
 
 REFERENCE = Path(__file__).resolve().parents[2].parent / "shared" / "reference"
+MISSING = f"../shared/reference not found at {REFERENCE}: Frame3DD reference inputs not round-tripped"
 INPUTS = sorted(REFERENCE.glob("*/*.3dd")) if REFERENCE.is_dir() else []
+SHIPPED = sorted((Path(__file__).resolve().parents[1] / "data" / "frame3dd").glob("*.3dd"))
 
 
-@pytest.mark.parametrize("path", INPUTS, ids=lambda p: p.parent.name)
+@pytest.mark.parametrize(
+    "path",
+    [pytest.param(p, id=p.stem) for p in SHIPPED]
+    + ([pytest.param(p, id=p.parent.name) for p in INPUTS] or [pytest.param(None, marks=pytest.mark.skip(reason=MISSING))]),
+)
 def test_round_trip(path, tmp_path):
     a = read_3dd(path)
     out = tmp_path / "model.3dd"
@@ -31,6 +37,7 @@ def test_round_trip(path, tmp_path):
         np.testing.assert_allclose(y.displacements, x.displacements, rtol=1e-12, atol=1e-300)
 
 
+@pytest.mark.skipif(not REFERENCE.is_dir(), reason=MISSING)
 def test_reads_exB_loads():
     inp = read_3dd(REFERENCE / "exB" / "exB.3dd")
     assert len(inp.cases) == 3 and inp.modal.n_modes == 6 and inp.model.geometric_stiffness
