@@ -139,7 +139,8 @@ def run(args: argparse.Namespace) -> int:
         mag = np.abs(r.displacements[:, :3])
         node = int(np.argmax(mag.max(axis=1)))
         print(f"  case {i + 1}: max |translation| {mag.max():.6g} at node {node + 1}, "
-              f"residual {r.residual:.1e}, equilibrium error {r.equilibrium_error:.1e}, backend {r.backend}")  # fmt: skip
+              f"residual {r.residual:.1e}, equilibrium error {r.equilibrium_error:.1e}, "
+              f"backend {r.backend}")  # fmt: skip
     if modal is not None:
         print("  frequencies [Hz]: " + ", ".join(f"{f:.6g}" for f in modal.frequencies_hz))
     print(f"  solve time {elapsed:.3f} s")

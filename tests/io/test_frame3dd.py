@@ -20,7 +20,8 @@ SHIPPED = sorted((Path(__file__).resolve().parents[1] / "data" / "frame3dd").glo
 @pytest.mark.parametrize(
     "path",
     [pytest.param(p, id=p.stem) for p in SHIPPED]
-    + ([pytest.param(p, id=p.parent.name) for p in INPUTS] or [pytest.param(None, marks=pytest.mark.skip(reason=MISSING))]),
+    + ([pytest.param(p, id=p.parent.name) for p in INPUTS]
+       or [pytest.param(None, marks=pytest.mark.skip(reason=MISSING))]),
 )
 def test_round_trip(path, tmp_path):
     a = read_3dd(path)
@@ -139,7 +140,8 @@ def test_a_good_file_has_no_frame3dd_refusals():
         ("100 40 0 1", "100 40 0 0", "element 1: density 0 (Frame3DD needs a positive density: exit 59)"),
         ("1 1 2 1 1 1", "1 1 2 1 -1 1", "element 1: a shear area < 0 (Frame3DD exit 53)"),
         ("1 1 2 1 1 1", "1 1 2 1e-50 1 1", "element 1: Ax is 0 or infinite as a 32-bit float"),
-        ("100 40 0 1", "1e39 40 0 1", "element 1: E is 0 or infinite as a 32-bit float, as Frame3DD stores it (Frame3DD exit 58)"),
+        ("100 40 0 1", "1e39 40 0 1",
+         "element 1: E is 0 or infinite as a 32-bit float, as Frame3DD stores it (Frame3DD exit 58)"),
         ("0 0 1 1 -1", "0 0 1 1 0", "dx = 0: Frame3DD needs dx > 0 or -1 (exit 74)"),
         ("0 0 1 1 -1", "0 0 -1 1 -1", "static exaggeration -1 < 0 (Frame3DD exit 73)"),
         ("2 # nodes\n1 0 0 0 0\n2 1 0 0 0\n1\n1 1 1 1 1 1 1",

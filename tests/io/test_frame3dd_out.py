@@ -47,7 +47,8 @@ def test_out_matches_frame3dd_section_by_section(model, frame3dd_out, tmp_path):
     out = tmp_path / "fabgen.out"
     assert main(["solve", str(model), "--out", str(out)]) == 0
     ours, theirs = read_out(out), read_out(frame3dd_out)
-    assert (ours.n_nodes, ours.n_elements, ours.n_load_cases) == (theirs.n_nodes, theirs.n_elements, theirs.n_load_cases)
+    shape = lambda o: (o.n_nodes, o.n_elements, o.n_load_cases)  # noqa: E731
+    assert shape(ours) == shape(theirs)
     assert len(ours.load_cases) == len(theirs.load_cases) == theirs.n_load_cases
     for a, b in zip(ours.load_cases, theirs.load_cases):
         d_tol = 0.5e-6 + 1e-12 + 2e-7 * np.abs(b.displacements).max()
