@@ -142,6 +142,7 @@ def _markdown(result, pictures: list[str]) -> str:
         f"{_g(result.joints_g)} of joint material at its nearest nodes, "
         f"{result.skin_g:.4g} g of skin and {result.hardware_g:.4g} g of hardware on the surface "
         "nodes (masses on held nodes do not move).", "",
+        *_flight_markdown(result.flight),
         "## Mass", "",
         f"* struts (node-to-node lengths x section x density): {result.struts_g:.4g} g",
         f"* struts, the paper's convention (l = P sqrt(2)/2 each): "
@@ -158,6 +159,33 @@ def _markdown(result, pictures: list[str]) -> str:
     ]
     lines += [f"![{p}]({p})" for p in pictures]
     return "\n".join(lines) + "\n"
+
+
+def _flight_markdown(fl) -> list[str]:
+    """The flight-load paragraph of verify.md (:mod:`fabgen.analysis.flight`)."""
+    if fl is None:
+        return []
+    s = fl.skin
+    air = fl.case("flight")
+    tw = fl.case("twist")
+    return [
+        "## Flight loads", "",
+        f"* air: panel-method pressures (inviscid, no stall) on a lifting line, "
+        f"{air.dynamic_pressure_pa:.4g} Pa at {air.alpha_deg:g} deg (Re = {fl.reynolds_number:.3g},"
+        f" wing CL = {fl.wing_lift_coefficient:.3g}), lumped on the surface nodes: "
+        f"{air.lift_n:.3g} N up on the half wing.",
+        f"* skin: the {s.panel_mm:.3g} mm panel between the caps under {s.panel_pressure_pa:.3g} Pa"
+        f" (the worst patch average, {s.panel_alpha_deg:g} deg) deflects "
+        f"{s.panel_deflection_mm:.3g} mm as plate + membrane, {s.panel_navier_deflection_mm:.3g} mm"
+        f" as the paper's Navier plate; one regular octahedron fits the spar at "
+        f"{s.recommended_pitch_mm:.4g} mm pitch.",
+        f"* twist: the actuator's {tw.torque_nm:.3g} N m nose down at the tip (drive stiffness x "
+        "target twist); flight + twist: the air on the wing washed out by the target twist plus "
+        "that torque. Root clamped, the tube free to turn at its root.",
+        f"* strength: strut stress (|N|/A + |M|/S at the ends) over {fl.strength_pa / 1e6:.4g} MPa;"
+        f" joint force (what one part family passes to the others at a node) over the "
+        f"{fl.zip_tie_rating_n:.3g} N zip tie; buckling: linear, the near-critical struts split in"
+        " two.", ""]
 
 
 def _g(value: float | None) -> str:
@@ -243,6 +271,9 @@ def write_verify(stage, result, *, pictures: bool = True) -> list[str]:
             draw_shape(stage.path(rel), result.modal_model, shape,
                        f"{result.name}: mode {m.index}, {m.frequency_hz:.3g} Hz, {m.label}")
             pics.append(rel)
+        from fabgen.stages.flight_pictures import flight_pictures
+
+        pics += flight_pictures(stage, result)
     stage.write_json("verify.json", result.to_json())
     stage.write_text("verify.md", _markdown(result, pics))
     return files + pics + ["verify.json", "verify.md"]
