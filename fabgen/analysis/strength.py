@@ -173,7 +173,7 @@ def buckling_factors(model: FrameModel, tension_n: np.ndarray, candidates: np.nd
             continue
         g_ff, _ = assemble(sub, dofs, "geometric", rot=rot, axial_force=t[origin],
                            reaction_rows=False)
-        mu = spla.eigsh((-g_ff).tocsr(), k=1, M=k_ff, Minv=kinv, which="LA", ncv=20, tol=1e-4,
+        mu = spla.eigsh((-g_ff).tocsr(), k=1, M=k_ff, Minv=kinv, which="LA", ncv=20, tol=1e-3,
                         v0=np.ones(k_ff.shape[0]), return_eigenvectors=False)  # fixed start
         if mu[0] > 0:
             out[i] = 1.0 / float(mu[0])
