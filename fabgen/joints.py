@@ -287,6 +287,7 @@ def check_snap_fit(spec) -> None:
 
 def build_joints(wing: WingGeometry, instances: tuple[PartInstance, ...]) -> JointSet:
     """All joints of a one-layer wing's part instances (vectorised over nodes)."""
+    check_snap_fit(wing.spec)
     lat, grid = wing.lattice, wing.grid
     sz = JointSizes.from_wing(wing)
     z_mid = grid.z_mid_mm

@@ -24,6 +24,7 @@ from fabgen.wing import WingGeometry, build_wing, naca_section
 
 if TYPE_CHECKING:
     from fabgen.analysis import VerifyResult
+    from fabgen.model3d import FitReport, PlacedWing
     from fabgen.parts.catalog import PartCatalog
     from fabgen.stages.waterjet import WaterjetResult
 
@@ -46,6 +47,8 @@ class CheckedWing:
     catalog: PartCatalog | None
     parts_note: str
     verify: VerifyResult | None
+    model: PlacedWing | None = None  # the parts as 3-D solids (fabgen.model3d)
+    fit: FitReport | None = None  # their fit check; None where no parts are made
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -91,13 +94,21 @@ def check_wing(spec: WingSpecFile, *, verify: bool = True, modes: int = 6,
     wing = wing_from_spec(spec)
     progress("outlining the parts")
     catalog, note = parts_catalog(wing)
+    model = fit = None
+    if catalog is not None:
+        from fabgen.model3d import fit_check, place_wing
+
+        progress("placing the parts in 3-D and checking their fit")
+        model = place_wing(wing, catalog)
+        fit = fit_check(wing, catalog, model)
     result = None
     if verify:
         from fabgen.analysis import verify_wing
 
         progress("verifying stiffness, mass and modes")
         result = verify_wing(wing, catalog=catalog, modes=modes)
-    return CheckedWing(wing=wing, catalog=catalog, parts_note=note, verify=result)
+    return CheckedWing(wing=wing, catalog=catalog, parts_note=note, verify=result, model=model,
+                       fit=fit)
 
 
 def lattice_record(wing: WingGeometry) -> dict:
@@ -144,6 +155,11 @@ def generate(spec: WingSpecFile, output_dir: str | Path, *, progress: Progress =
 
             progress(f"writing {len(catalog.types)} part types")
             waterjet = write_waterjet(stage, wing, catalog, progress=progress, pictures=pictures)
+        if checked.model is not None:
+            from fabgen.stages.model3d import write_model3d
+
+            progress("writing wing.glb and wing.stl")
+            write_model3d(stage, checked.model, checked.fit)
         if checked.verify is not None:
             from fabgen.stages.verify_report import write_verify
 

@@ -233,10 +233,10 @@ class JointSpec:
                                            doc="smallest inside radius the tie band bends on")
     zip_tie_clearance_mm: float = _field(0.1, ge=0, le=5, unit="mm",
                                          doc="passage diameter over the band's diagonal")
-    snap_barb_depth_mm: float = _field(0.3, gt=0, le=10, unit="mm",
+    snap_barb_depth_mm: float = _field(0.35, gt=0, le=10, unit="mm",
                                        doc="how far a snap-fit barb stands proud of its arm"
                                            " (the arm's deflection on assembly)")
-    snap_arm_length_mm: float = _field(6.0, gt=0, le=200, unit="mm",
+    snap_arm_length_mm: float = _field(12.0, gt=0, le=200, unit="mm",
                                        doc="free length of the snap-fit arm")
     snap_arm_width_mm: float | None = _field(None, gt=0, le=50, unit="mm",
                                              doc="in-plane width of the snap-fit arm; default"

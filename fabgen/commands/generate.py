@@ -50,6 +50,8 @@ def summary_rows(result: GenerateResult) -> list[tuple[str, str]]:
     rows.append(("sheets", f"{len(fab.sheets)} of {spec.machine.sheet_length_mm:g} x"
                  f" {spec.machine.sheet_width_mm:g} mm (utilisation {util})"))
     rows.append(("mass from outlines", f"{fab.outline_mass_g:.1f} g"))
+    if result.checked.fit is not None:
+        rows.append(("fit check", result.checked.fit.summary()))
     return rows
 
 
@@ -80,4 +82,10 @@ def run(args: argparse.Namespace) -> int:
             names = ", ".join(r.name for r in verify.failed)
             print(f"fabgen: requirement(s) failed: {names}", file=sys.stderr)
             return 1
+    fit = result.checked.fit
+    if fit is not None and not fit.ok:
+        from fabgen.stages.model3d import report_fit
+
+        report_fit(fit)
+        return 1
     return 0

@@ -45,7 +45,8 @@ def run(args: argparse.Namespace) -> int:
     if args.json and args.json != "-":
         check_output_file(Path(args.json), inputs=(args.spec,))
     print("fabgen: building the frame model and solving", file=sys.stderr)
-    result = check_wing(spec, modes=args.modes, allow_large=args.allow_large).verify
+    checked = check_wing(spec, modes=args.modes, allow_large=args.allow_large)
+    result = checked.verify
     with staged_output(out) as stage:
         files = write_verify(stage, result, pictures=not args.no_pictures)
         write_manifest(stage, spec_hash=spec_hash(spec))
@@ -61,4 +62,9 @@ def run(args: argparse.Namespace) -> int:
     for q in result.failed:
         print(f"fabgen: requirement failed: {q.name} = {q.value:.4g} {q.unit}"
               f" ({'max' if q.kind == 'max' else 'min'} {q.limit:.4g})", file=sys.stderr)
+    if checked.fit is not None and not checked.fit.ok:
+        from fabgen.stages.model3d import report_fit
+
+        report_fit(checked.fit)
+        return 1
     return 0 if result.passed else 1

@@ -32,10 +32,20 @@ class PartType:
     flat: FlatPart
     kind: Kind
     instances: tuple[PartInstance, ...]
+    offsets_mm: np.ndarray  # (n, 2) float64 [mm]: where each instance's outline sits in its
+    #                         own plane relative to the type's outline (translated duplicates)
 
     @property
     def part_id(self) -> str:
         return self.flat.part_id
+
+    def placements(self) -> np.ndarray:
+        """(n, 4, 4) float64: for each instance, the map from the type's outline coordinates
+        (u, v, w) [mm] to the wing frame (its plane's matrix after the in-plane offset)."""
+        out = np.stack([inst.frame.matrix() for inst in self.instances])
+        shift = np.repeat(np.eye(4)[None], len(self.instances), axis=0)
+        shift[:, :2, 3] = self.offsets_mm
+        return out @ shift
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -110,7 +120,11 @@ def build_catalog(wing: WingGeometry) -> PartCatalog:
         flat = _flat_part(part_id, members[0][1], radius, len(members))
         for inst, _ in members:
             strut_part[inst.struts] = len(types)
-        types.append(PartType(flat=flat, kind=kind, instances=tuple(m[0] for m in members)))
+        lows = np.array([m[1].polygon.bounds[:2] for m in members], dtype=np.float64)
+        offsets = np.round(lows - lows[0], 9)
+        offsets.setflags(write=False)
+        types.append(PartType(flat=flat, kind=kind, instances=tuple(m[0] for m in members),
+                              offsets_mm=offsets))
     return PartCatalog(types=tuple(types), strut_part=strut_part, joints=joints)
 
 

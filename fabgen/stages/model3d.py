@@ -1,0 +1,44 @@
+"""The 3-D stage of ``fabgen generate``: wing.glb and wing.stl from the placed solids, and
+fit.json with the fit check's findings."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fabgen.io.mesh import NamedMesh, write_glb, write_stl
+from fabgen.model3d import FitReport, PlacedWing
+from fabgen.stages.output import Stage
+
+
+def meshes(placed: PlacedWing) -> list[NamedMesh]:
+    """One named mesh per solid (part instances, then the tube and the tip cap)."""
+    out = []
+    for name, kind, solid in zip(placed.names, placed.kinds, placed.solids):
+        m = solid.to_mesh()
+        out.append(NamedMesh(name=name, kind=kind,
+                             vertices=np.asarray(m.vert_properties[:, :3], dtype=np.float64),
+                             faces=np.asarray(m.tri_verts, dtype=np.int64)))
+    return out
+
+
+def write_model3d(stage: Stage, placed: PlacedWing, fit: FitReport) -> tuple[str, ...]:
+    """Write wing.glb, wing.stl and fit.json; return their names."""
+    mesh_list = meshes(placed)
+    write_glb(stage.path("wing.glb"), mesh_list)
+    write_stl(stage.path("wing.stl"), mesh_list)
+    stage.write_json("fit.json", fit.record())
+    return ("wing.glb", "wing.stl", "fit.json")
+
+
+def report_fit(fit: FitReport, limit: int = 20) -> None:
+    """The fit check's failures on stderr (the commands then exit 1, files kept)."""
+    import sys
+
+    print(f"fabgen: fit check failed: {fit.summary()}", file=sys.stderr)
+    for f in fit.findings[:limit]:
+        print(f"fabgen:   {f.message()}", file=sys.stderr)
+    if len(fit.findings) > limit:
+        print(f"fabgen:   ... and {len(fit.findings) - limit} more (fit.json)", file=sys.stderr)
+    if fit.components != 1:
+        print(f"fabgen:   the parts fall into {fit.components} unconnected pieces",
+              file=sys.stderr)

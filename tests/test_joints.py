@@ -1,0 +1,105 @@
+"""Joint records (fabgen.joints) and the features cut from them, read back from written DXFs."""
+
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fabgen.errors import SpecError
+from fabgen.io.dxf import write_part_dxf
+from fabgen.io.dxf_read import assemble_parts, read_dxf
+from fabgen.joints import JointKind, check_snap_fit
+from fabgen.parts.catalog import build_catalog
+from fabgen.pipeline import wing_from_spec
+from fabgen.spec import parse_spec
+
+TEMPLATES = Path(__file__).resolve().parents[1] / "templates"
+
+
+def small_spec(cells: int = 3, **joints):
+    data = tomllib.loads((TEMPLATES / "dmw-2017.toml").read_text())
+    data["wing"]["half_span_cells"] = cells
+    data.setdefault("joints", {}).update(joints)
+    return parse_spec(data, base_dir=TEMPLATES)
+
+
+@pytest.fixture(scope="module")
+def cut(tmp_path_factory):
+    spec = small_spec()
+    wing = wing_from_spec(spec)
+    catalog = build_catalog(wing)
+    root = tmp_path_factory.mktemp("joints")
+    files = {}
+    for t in catalog.types:
+        files[t.part_id] = root / f"{t.part_id}_mm.dxf"
+        write_part_dxf(files[t.part_id], t.flat)
+    return wing, catalog, files
+
+
+def test_records_cover_every_crossing_foot_and_rib(cut):
+    wing, catalog, _ = cut
+    j = catalog.joints
+    cross = j.of_kind(JointKind.SLOT_CROSSING)
+    snaps = j.of_kind(JointKind.SNAP_FIT)
+    assert len(cross) == len(snaps) > 0
+    assert np.array_equal(j.parts[cross], j.parts[snaps])
+    assert np.allclose(j.position_mm[cross], j.position_mm[snaps])
+    # the two slot depths sum to the interlocked height: they meet at one seat
+    recs = j.records()
+    for r in cross:
+        sizes = dict(recs[r].sizes)
+        assert sizes["rib_slot_depth_mm"] + sizes["stringer_slot_depth_mm"] == pytest.approx(
+            abs(j.surface_z_mm[r] - j.pad_z_mm[r]), abs=1e-9)
+    # every rib's two halves are joined at the nose, the tail and the bearing
+    n_ribs = wing.grid.n_span
+    assert len(j.of_kind(JointKind.ZIP_TIE)) == 2 * n_ribs
+    assert len(j.of_kind(JointKind.BEARING)) == n_ribs
+    # one tie per tied joint
+    ties = sum(v for k, v in j.hardware_count().items() if k.startswith("cable tie"))
+    assert ties == len(j.of_kind(JointKind.FOOT_ON_SHEET)) + len(j.of_kind(JointKind.ZIP_TIE))
+    assert {r.kind for r in recs} == set(JointKind)
+
+
+def test_zip_tie_passages_admit_the_tie(cut):
+    wing, catalog, files = cut
+    jt = wing.spec.joints
+    band = math.hypot(jt.zip_tie_width_mm, jt.zip_tie_thickness_mm)  # the band on its diagonal
+    n = 0
+    for part_id, path in files.items():
+        circles = [c.circle for c in read_dxf(path).contours if c.circle is not None]
+        for cx, cy, r in circles:
+            assert 2 * r >= band + jt.zip_tie_clearance_mm - 2e-3, part_id  # 1 um grid
+            assert 2 * r >= wing.spec.machine.min_hole_mm
+        n += len(circles)
+    assert n > 0
+
+
+def test_every_feature_is_at_least_the_minimum_feature_size(cut):
+    """No material narrower than the minimum feature (at least the kerf) in any written part:
+    opening the read-back outline by half that size moves no point of it further than that
+    (a sliver would vanish and leave its length behind)."""
+    wing, catalog, files = cut
+    size = max(wing.spec.joints.min_feature_mm, wing.spec.machine.kerf_mm)
+    r = 0.49 * size
+    for part_id, path in files.items():
+        (poly,) = assemble_parts(read_dxf(path))
+        opened = poly.buffer(-r, join_style="mitre").buffer(r, join_style="mitre")
+        assert poly.hausdorff_distance(opened) <= r + 1e-3, part_id
+
+
+def test_tail_runs_to_the_trailing_edge(cut):
+    wing, catalog, files = cut
+    rib = next(t for t in catalog.types if t.part_id.startswith("RU"))
+    x_end = rib.flat.outline.bounds[2]
+    sec = wing.airfoil.inset(wing.spec.skin.thickness_mm)
+    # within the length over which the half is thinner than the minimum feature
+    slope = abs(sec.z_upper(np.array([sec.x_max - 10.0]))[0] - sec.z_upper(np.array([sec.x_max]))[0]) / 10
+    assert sec.x_max - x_end <= wing.spec.joints.min_feature_mm / slope + 1.0
+
+
+def test_snap_fit_strain_is_checked():
+    check_snap_fit(small_spec())
+    with pytest.raises(SpecError, match="joints.snap_arm_length_mm"):
+        check_snap_fit(small_spec(snap_arm_length_mm=3.0))

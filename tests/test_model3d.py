@@ -1,0 +1,152 @@
+"""The 3-D wing and its fit check (fabgen.model3d): a clean wing fits; a narrowed slot clashes at
+its crossing, a deepened slot does not seat, parts moved apart do not touch; the GLB reads back."""
+
+import dataclasses
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+import shapely
+
+from fabgen.joints import JointKind
+from fabgen.model3d import fit_check, manifold_clash_volumes, place_wing
+from fabgen.parts.catalog import _flat_part, build_catalog
+from fabgen.parts.outline import Outline
+from fabgen.pipeline import wing_from_spec
+from fabgen.spec import parse_spec
+
+TEMPLATES = Path(__file__).resolve().parents[1] / "templates"
+
+
+def small_spec(cells: int = 3):
+    data = tomllib.loads((TEMPLATES / "dmw-2017.toml").read_text())
+    data["wing"]["half_span_cells"] = cells
+    return parse_spec(data, base_dir=TEMPLATES)
+
+
+@pytest.fixture(scope="module")
+def small():
+    wing = wing_from_spec(small_spec())
+    catalog = build_catalog(wing)
+    return wing, catalog, place_wing(wing, catalog)
+
+
+def _type_of(catalog, k):
+    """(type index, offset) of joint-set instance k."""
+    inst = catalog.joints.instances[k]
+    for n, t in enumerate(catalog.types):
+        for m, other in enumerate(t.instances):
+            if other is inst:
+                return n, t.offsets_mm[m]
+    raise AssertionError(k)
+
+
+def _with_outline(catalog, n, poly):
+    t = catalog.types[n]
+    flat = _flat_part(t.part_id, Outline(polygon=poly, round_holes=t.flat.round_holes),
+                      t.flat.inside_radius_mm, t.flat.quantity)
+    types = list(catalog.types)
+    types[n] = dataclasses.replace(t, flat=flat)
+    return dataclasses.replace(catalog, types=tuple(types))
+
+
+def _upper_crossing(catalog):
+    rows = catalog.joints.of_kind(JointKind.SLOT_CROSSING)
+    return int(rows[catalog.joints.sign[rows] > 0][1])
+
+
+def test_clean_wing_fits(small):
+    wing, catalog, placed = small
+    fit = fit_check(wing, catalog, placed)
+    assert fit.ok, [f.message() for f in fit.findings]
+    assert fit.crossings == fit.crossings_seated == len(
+        catalog.joints.of_kind(JointKind.SLOT_CROSSING)) > 0
+    assert fit.components == 1 and fit.pairs_tested > 0
+    # the solids' volume is the outline area x thickness (arcs flattened to 0.01 mm)
+    assert fit.solid_volume_mm3 == pytest.approx(fit.outline_volume_mm3, rel=3e-3)
+
+
+def test_narrowed_slot_is_a_clash_at_its_crossing(small):
+    wing, catalog, _ = small
+    j = catalog.joints
+    r = _upper_crossing(catalog)
+    k = j.parts[r, 1]  # the stringer half
+    n, off = _type_of(catalog, k)
+    u = j.instances[k].frame.to_part(j.position_mm[r:r + 1])[0, 0] - off[0]
+    w = j.sizes.slot_width
+    tooth = shapely.box(u + w / 2 - 0.4, j.seat_z_mm[r] + j.sizes.relief_h + 0.1 - off[1],
+                        u + w / 2 + 0.01, j.surface_z_mm[r] - 0.3 - off[1])
+    narrowed = _with_outline(catalog, n, catalog.types[n].flat.outline.union(tooth))
+    fit = fit_check(wing, narrowed)
+    clashes = fit.clashes
+    assert clashes, "a slot narrower than the sheet must clash"
+    names = {j.names[j.parts[r, 0]], j.names[k]}
+    hit = [c for c in clashes if set(c.parts) == names]
+    assert hit and np.allclose(hit[0].position_mm, j.position_mm[r], atol=1e-6)
+    # manifold3d's boolean agrees with the prism formula on that pair
+    placed = place_wing(wing, narrowed)
+    a, b = (placed.names.index(p) for p in hit[0].parts)
+    assert manifold_clash_volumes(placed, np.array([[a, b]]))[0] == pytest.approx(
+        hit[0].value, rel=0.1)
+
+
+def test_deepened_slot_is_not_seated(small):
+    wing, catalog, _ = small
+    j = catalog.joints
+    r = _upper_crossing(catalog)
+    k = j.parts[r, 0]  # the rib half
+    n, off = _type_of(catalog, k)
+    u = j.instances[k].frame.to_part(j.position_mm[r:r + 1])[0, 0] - off[0]
+    w = j.sizes.slot_width
+    deeper = shapely.box(u - w / 2, j.seat_z_mm[r] - 0.1 - off[1], u + w / 2,
+                         j.seat_z_mm[r] + 0.5 - off[1])
+    changed = _with_outline(catalog, n, catalog.types[n].flat.outline.difference(deeper))
+    fit = fit_check(wing, changed)
+    loose = [f for f in fit.findings if f.what == "not seated"]
+    assert any(np.allclose(f.position_mm, j.position_mm[r]) and f.value == pytest.approx(0.5, abs=0.02)
+               for f in loose), [f.message() for f in loose]
+    assert fit.crossings_seated == fit.crossings - len(loose) and not fit.ok
+    assert not fit.clashes
+
+
+def test_parts_moved_apart_do_not_touch(small):
+    wing, catalog, placed = small
+    moved = placed.moved("SP@0", (0.0, 0.0, -0.5))  # the front sheet drops 0.5 mm
+    fit = fit_check(wing, catalog, moved)
+    apart = [f for f in fit.findings if f.what == "not touching"]
+    upper = {n for n in catalog.joints.names if n[:2] in ("RU", "SU")}
+    # every upper half standing on that sheet is named, with the true gap (<= the drop)
+    assert apart and all("SP@0" in f.parts and set(f.parts) - {"SP@0"} <= upper for f in apart)
+    assert all(wing.spec.joints.fit_gap_mm < f.value <= 0.5 + 1e-6 for f in apart)
+    assert any(f.value == pytest.approx(0.5, abs=1e-3) for f in apart)
+    # and the lower halves it now cuts into are clashes
+    assert any("SP@0" in c.parts and c.parts[0][:2] in ("RL", "SL") for c in fit.clashes)
+    assert not fit.ok
+
+
+def test_glb_has_one_named_mesh_per_instance(small, tmp_path):
+    import trimesh
+
+    from fabgen.stages.model3d import write_model3d
+    from fabgen.stages.output import Stage
+
+    wing, catalog, placed = small
+    fit = fit_check(wing, catalog, placed)
+    write_model3d(Stage(tmp_path), placed, fit)
+    scene = trimesh.load(tmp_path / "wing.glb", force="scene")
+    names = sorted(scene.graph.nodes_geometry)
+    assert names == sorted(catalog.joints.names + ("tube", "tip_cap"))
+    assert len(scene.geometry) == len(names)
+    # every instance mesh sits where its solid is, with the same volume
+    for name in catalog.joints.names[:5]:
+        transform, geom = scene.graph[name]
+        mesh = scene.geometry[geom].copy()
+        mesh.apply_transform(transform)
+        solid = placed.solids[placed.names.index(name)]
+        assert mesh.is_watertight
+        assert mesh.volume == pytest.approx(solid.volume(), rel=1e-5)  # float32 in GLB
+        assert np.allclose(mesh.bounds.ravel(), np.array(solid.bounding_box())[[0, 1, 2, 3, 4, 5]],
+                           atol=1e-4)
+    stl = trimesh.load(tmp_path / "wing.stl")
+    assert stl.volume == pytest.approx(sum(s.volume() for s in placed.solids), rel=1e-6)
