@@ -117,30 +117,28 @@ def decompose(wing: WingGeometry) -> tuple[PartInstance, ...]:
     parts: list[PartInstance] = []
     z_mid = grid.z_mid_mm
 
-    rib = fam == Family.RIB
-    rib_plane = g[a, 1] // GRID  # y = (j + 1/2) P
-    for j in range(grid.n_span):
-        y = float(lat.nodes[a[rib & (rib_plane == j)][0], 1]) if np.any(rib & (rib_plane == j)) \
-            else (j + 0.5) * grid.pitch_mm
-        frame = PlaneFrame(origin=np.array([0.0, y, 0.0]), e_u=X, e_v=Z)  # (u, v) = (x, z)
-        for kind, half in ((Kind.RIB_UPPER, upper), (Kind.RIB_LOWER, ~upper)):
-            sel = np.nonzero(rib & (rib_plane == j) & half)[0]
-            if len(sel):
-                parts.append(PartInstance(kind=kind, index=j, frame=frame, struts=sel))
-
-    stringer = fam == Family.STRINGER
-    col = g[a, 0] // GRID
-    for i in range(grid.n_chord):
-        on = stringer & (col == i)
-        if not on.any():
+    # group the rib and stringer struts by (family, plane, half) in one sort: no scan per plane
+    plane = np.where(fam == Family.RIB, g[a, 1] // GRID, g[a, 0] // GRID)  # rib j / column i
+    sel = np.flatnonzero((fam == Family.RIB) | (fam == Family.STRINGER))
+    order = sel[np.lexsort((~upper[sel], plane[sel], fam[sel] != Family.RIB))]
+    key = np.column_stack([fam[order], plane[order], upper[order]])
+    starts = np.flatnonzero(np.r_[True, np.any(key[1:] != key[:-1], axis=1)])
+    for group in np.split(order, starts[1:]):
+        if len(group) == 0:
             continue
-        x = float(lat.nodes[a[on][0], 0])
-        # (u, v) = (y, z), seen from the leading edge: e_u x e_v = -x (towards the nose)
-        frame = PlaneFrame(origin=np.array([x, 0.0, 0.0]), e_u=Y, e_v=Z)
-        for kind, half in ((Kind.STRINGER_UPPER, upper), (Kind.STRINGER_LOWER, ~upper)):
-            sel = np.nonzero(on & half)[0]
-            if len(sel):
-                parts.append(PartInstance(kind=kind, index=i, frame=frame, struts=sel))
+        s0 = group[0]
+        if fam[s0] == Family.RIB:
+            # (u, v) = (x, z)
+            frame = PlaneFrame(origin=np.array([0.0, float(lat.nodes[a[s0], 1]), 0.0]), e_u=X,
+                               e_v=Z)
+            kind = Kind.RIB_UPPER if upper[s0] else Kind.RIB_LOWER
+        else:
+            # (u, v) = (y, z), seen from the leading edge: e_u x e_v = -x (towards the nose)
+            frame = PlaneFrame(origin=np.array([float(lat.nodes[a[s0], 0]), 0.0, 0.0]), e_u=Y,
+                               e_v=Z)
+            kind = Kind.STRINGER_UPPER if upper[s0] else Kind.STRINGER_LOWER
+        parts.append(PartInstance(kind=kind, index=int(plane[s0]), frame=frame,
+                                  struts=np.sort(group)))
 
     spar = np.nonzero(fam == Family.SPAR)[0]
     if len(spar):
