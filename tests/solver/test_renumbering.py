@@ -75,13 +75,16 @@ def test_static_results_permute(seed, geometric):
                          [LoadCase(nodal=f[perm])])[0]  # fmt: skip
     scale = np.abs(base.displacements).max()
     # measured over the seeds: <= 6.5e-13 of the largest displacement, 6.5e-13 of the largest
-    # reaction, 7.3e-13 of the largest end force (round-off of a different elimination order)
-    np.testing.assert_allclose(other.displacements, base.displacements[perm], rtol=0, atol=2e-12 * scale)
+    # reaction, 7.3e-13 of the largest end force (round-off of a different elimination order).
+    # The geometric iteration stops at an equilibrium error of 1e-9, so round-off may decide one
+    # iteration more or less (a bug elsewhere made it 1.2e-12): 1e-10 there.
+    tol = 1e-10 if geometric else 2e-12
+    np.testing.assert_allclose(other.displacements, base.displacements[perm], rtol=0, atol=tol * scale)
     np.testing.assert_allclose(other.reactions, base.reactions[perm], rtol=0,
-                               atol=2e-12 * np.abs(base.reactions).max())  # fmt: skip
+                               atol=tol * np.abs(base.reactions).max())  # fmt: skip
     q0, q2 = base.element_end_forces[eperm], other.element_end_forces
-    np.testing.assert_allclose(q2[:, 0], q0[:, 0], rtol=0, atol=2e-12 * np.abs(q0).max())  # tension either way
-    np.testing.assert_allclose(q2[~flip], q0[~flip], rtol=0, atol=2e-12 * np.abs(q0).max())
+    np.testing.assert_allclose(q2[:, 0], q0[:, 0], rtol=0, atol=tol * np.abs(q0).max())  # tension either way
+    np.testing.assert_allclose(q2[~flip], q0[~flip], rtol=0, atol=tol * np.abs(q0).max())
 
 
 @pytest.mark.parametrize("seed", SEEDS)
