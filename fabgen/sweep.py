@@ -208,12 +208,7 @@ def _check_scheduler(address: str, timeout_s: float) -> None:
         get_address_host_port(address)  # ValueError: unknown scheme, no port
 
     async def identity() -> dict:
-        try:
-            comm = await connect(address, timeout=timeout_s)
-        except OSError:
-            raise
-        except Exception as exc:  # noqa: BLE001 - distributed's CommClosedError etc.: no route
-            raise OSError(f"no connection ({type(exc).__name__})") from None
+        comm = await connect(address, timeout=timeout_s)
         try:
             await comm.write({"op": "identity", "reply": True})
             return await comm.read()
@@ -228,7 +223,8 @@ def _check_scheduler(address: str, timeout_s: float) -> None:
         except OSError:
             raise
         except Exception:  # noqa: BLE001 - whatever another protocol's bytes decode to
-            raise OSError("another protocol answers there") from None
+            raise OSError("what answers there is not a Dask scheduler: another protocol, or a"
+                          " proxy or firewall in the way of an unreachable address") from None
 
     with ThreadPoolExecutor(1) as pool:  # its own event loop, even if the caller runs one
         who = pool.submit(asyncio.run, bounded()).result()

@@ -40,3 +40,18 @@ def shared_reference() -> Path:
     if not ref.is_dir():
         pytest.skip(f"needs the Frame3DD reference set at {ref} (not in this checkout)")
     return ref
+
+
+def short_template(name: str, folder: Path, cells: int = 4) -> Path:
+    """The template ``name`` cut to ``cells`` cells of half span, written into ``folder`` (its
+    ``.dat`` file, if any, named by absolute path): the same features, a fraction of the work."""
+    import re
+
+    text = (TEMPLATES / f"{name}.toml").read_text()
+    text, n = re.subn(r"(?m)^half_span_cells\s*=\s*\d+", f"half_span_cells = {cells}", text)
+    assert n == 1, f"{name}: no half_span_cells line"
+    text = re.sub(r'(?m)^dat_file\s*=\s*"([^"]+)"',
+                  lambda m: f'dat_file = "{(TEMPLATES / m.group(1)).as_posix()}"', text)
+    path = folder / f"{name}.toml"
+    path.write_text(text)
+    return path

@@ -29,42 +29,48 @@ def test_version(capsys):
     assert __version__ in capsys.readouterr().out
 
 
-def test_generate_writes_lattice_preview_and_manifest(tmp_path, capsys):
-    out = tmp_path / "run"
-    assert main(["generate", str(small_spec(tmp_path)), "-o", str(out)]) == 0
+def test_generate_writes_lattice_preview_and_manifest(generated, tmp_path):
+    from fabgen.commands.generate import summary_rows
+
+    result = generated("dmw-2017")
+    out = result.output_dir
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["fabgen_version"] == __version__
     assert {"lattice.json", "preview/lattice.png", "spec.json"} <= set(manifest["files"])
+    assert sorted(manifest["files"]) == sorted(f for f in result.files if f != "manifest.json")
     lattice = json.loads((out / "lattice.json").read_text())
     assert len(lattice["struts"]) == len(lattice["strut_family"]) > 0
-    assert "nodes / struts" in capsys.readouterr().out
+    assert dict(summary_rows(result))["nodes / struts"] == "444 / 1144"
     text = "".join(p.read_text(errors="ignore") for p in out.rglob("*.json"))
-    assert str(tmp_path) not in text  # no absolute paths in outputs
+    assert str(out.parent) not in text  # no absolute paths in outputs
 
 
-def test_default_output_folder_is_out_name(tmp_path, monkeypatch):
+def test_default_output_folder_is_out_name(tmp_path, monkeypatch, capsys):
     spec = small_spec(tmp_path)
     monkeypatch.chdir(tmp_path)
-    assert main(["generate", str(spec)]) == 0
+    assert main(["generate", str(spec), "--no-verify", "--no-pictures"]) == 0
     assert (tmp_path / "out" / "small" / "manifest.json").is_file()
+    assert "nodes / struts" in capsys.readouterr().out
 
 
-def test_rerun_into_another_folder_is_byte_identical(tmp_path):
-    """Two processes with different hash seeds, two folders: the same manifest."""
-    manifests = []
-    for k, seed in enumerate(("1", "12345")):
-        out = tmp_path / f"run{k}"
-        env = {**os.environ, "PYTHONHASHSEED": seed}
-        subprocess.run([sys.executable, "-m", "fabgen", "generate", str(DEFAULT), "-o", str(out)],
-                       check=True, env=env, capture_output=True, cwd=tmp_path)
-        manifests.append((out / "manifest.json").read_bytes())
-    assert manifests[0] == manifests[1]
+def test_rerun_in_another_process_is_byte_identical(generated, tmp_path):
+    """Another process, another hash seed, another folder: the same manifest (every file's
+    sha256, pictures included) as the shared in-process run."""
+    shared = generated("dmw-2017").output_dir
+    out = tmp_path / "again"
+    env = {**os.environ, "PYTHONHASHSEED": "12345"}
+    subprocess.run([sys.executable, "-m", "fabgen", "generate", str(DEFAULT), "-o", str(out)],
+                   check=True, env=env, capture_output=True, cwd=tmp_path)
+    a, b = (json.loads((d / "manifest.json").read_text()) for d in (shared, out))
+    assert sorted(k for k in a["files"].keys() | b["files"].keys()
+                  if a["files"].get(k) != b["files"].get(k)) == []
+    assert (out / "manifest.json").read_bytes() == (shared / "manifest.json").read_bytes()
 
 
 def test_failed_run_leaves_previous_output_intact(tmp_path, capsys):
     out = tmp_path / "run"
     spec = small_spec(tmp_path)
-    assert main(["generate", str(spec), "-o", str(out)]) == 0
+    assert main(["generate", str(spec), "-o", str(out), "--no-verify", "--no-pictures"]) == 0
     before = (out / "manifest.json").read_bytes()
     # a spec that validates but cannot be built (section too thin for the pitch)
     bad = tmp_path / "thin.toml"
@@ -117,7 +123,7 @@ def test_generate_cuts_parts_for_other_sections_and_struts(tmp_path, variant):
     import tomllib
 
     data = tomllib.loads(DEFAULT.read_text())
-    data["wing"]["half_span_cells"] = 4
+    data["wing"]["half_span_cells"] = 2
     for section, values in variant.items():
         data.setdefault(section, {}).update(values)
     lines = []

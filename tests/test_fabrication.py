@@ -20,12 +20,10 @@ TEMPLATES = Path(__file__).resolve().parents[1] / "templates"
 
 
 @pytest.fixture(scope="module", params=["dmw-2017", "dat-naca4415"])
-def made(request, tmp_path_factory):
-    wing = wing_from_spec(load_spec(TEMPLATES / f"{request.param}.toml"))
-    catalog = build_catalog(wing)
-    root = tmp_path_factory.mktemp(request.param)
-    fab = write_waterjet(Stage(root), wing, catalog, pictures=False)
-    return wing, catalog, fab, root
+def made(request, generated):
+    """(wing, catalog, waterjet result, output folder) of the shared run of the template."""
+    result = generated(request.param)
+    return result.checked.wing, result.checked.catalog, result.waterjet, result.output_dir
 
 
 def test_every_part_dxf_reads_back_equal(made):

@@ -12,15 +12,21 @@ from pathlib import Path
 
 import pytest
 
+from conftest import short_template
+
 from fabgen.cli import main
 
-TEMPLATES = Path(__file__).resolve().parents[1] / "templates"
-TEMPLATE = TEMPLATES / "dmw-2017.toml"
+
+@pytest.fixture(scope="module")
+def short(tmp_path_factory):
+    """The templates cut to 4 cells of half span: every point verifies in a second or two."""
+    folder = tmp_path_factory.mktemp("short")
+    return {name: short_template(name, folder) for name in ("dmw-2017", "dat-naca4415")}
 
 
-def test_sweep_writes_csv_and_plot(tmp_path, capsys):
+def test_sweep_writes_csv_and_plot(tmp_path, capsys, short):
     out = tmp_path / "sweep"
-    rc = main(["sweep", str(TEMPLATE), "--param", "structure.strut_width_mm", "--param",
+    rc = main(["sweep", str(short["dmw-2017"]), "--param", "structure.strut_width_mm", "--param",
                "structure.sheet_thickness_mm", "--values", "1.3", "1.524", "-o", str(out)])
     assert rc == 0
     rows = list(csv.DictReader((out / "sweep.csv").read_text().splitlines()))
@@ -30,11 +36,11 @@ def test_sweep_writes_csv_and_plot(tmp_path, capsys):
     assert (out / "sweep.png").stat().st_size > 1000
 
 
-def test_parallel_equals_serial():
-    from fabgen.sweep import run_sweep
+def test_parallel_equals_serial(short):
     from fabgen.spec import load_spec
+    from fabgen.sweep import run_sweep
 
-    spec = load_spec(TEMPLATE)
+    spec = load_spec(short["dmw-2017"])
     a = run_sweep(spec, ["structure.node_radius_mm"], [0.3, 0.6], jobs=1)
     b = run_sweep(spec, ["structure.node_radius_mm"], [0.3, 0.6], jobs=2)
     assert [r["first_mode"] for r in a] == [r["first_mode"] for r in b]
@@ -44,7 +50,7 @@ def test_parallel_equals_serial():
                 assert rb[k] == pytest.approx(v, rel=1e-9)
 
 
-def test_a_sweep_point_is_what_verify_finds():
+def test_a_sweep_point_is_what_verify_finds(short):
     """The sweep checks what ``fabgen verify`` checks: the parts are cut and weighed, their joint
     mass is in the modes, and pass/fail is the same."""
     from fabgen.analysis import verify_wing
@@ -53,7 +59,7 @@ def test_a_sweep_point_is_what_verify_finds():
     from fabgen.spec import load_spec
     from fabgen.pipeline import wing_from_spec
 
-    spec = load_spec(TEMPLATE)
+    spec = load_spec(short["dmw-2017"])
     (row,) = run_sweep(spec, ["structure.strut_width_mm"], [spec.structure.strut_width_mm], jobs=1)
     wing = wing_from_spec(spec)
     r = verify_wing(wing, catalog=parts_catalog(wing)[0], modes=1)
@@ -63,10 +69,10 @@ def test_a_sweep_point_is_what_verify_finds():
     assert row["passed"] == r.passed
 
 
-def test_bad_param_exits_2(tmp_path):
-    assert main(["sweep", str(TEMPLATE), "--param", "structure.nope", "--values", "1",
+def test_bad_param_exits_2(tmp_path, short):
+    assert main(["sweep", str(short["dmw-2017"]), "--param", "structure.nope", "--values", "1",
                  "-o", str(tmp_path / "o")]) == 2
-    assert main(["sweep", str(TEMPLATE), "--param", "nope.x", "--values", "1",
+    assert main(["sweep", str(short["dmw-2017"]), "--param", "nope.x", "--values", "1",
                  "-o", str(tmp_path / "o")]) == 2
 
 
@@ -86,12 +92,12 @@ def dask_cluster():
         yield cluster
 
 
-@pytest.mark.parametrize("template", ["dmw-2017.toml", "dat-naca4415.toml"])
-def test_dask_scheduler_equals_local(dask_cluster, template):
-    from fabgen.sweep import run_sweep
+@pytest.mark.parametrize("template", ["dmw-2017", "dat-naca4415"])
+def test_dask_scheduler_equals_local(dask_cluster, template, short):
     from fabgen.spec import load_spec
+    from fabgen.sweep import run_sweep
 
-    spec = load_spec(TEMPLATES / template)
+    spec = load_spec(short[template])
     values = [1.6, 1.3]  # not sorted: rows must come back in the order given
     rows = run_sweep(spec, ["structure.strut_width_mm"], values,
                      scheduler=dask_cluster.scheduler_address)
@@ -99,12 +105,12 @@ def test_dask_scheduler_equals_local(dask_cluster, template):
     assert_rows_equal(rows, run_sweep(spec, ["structure.strut_width_mm"], values, jobs=2))
 
 
-def test_sweep_point_ships_airfoil_file(tmp_path):
+def test_sweep_point_ships_airfoil_file(tmp_path, short):
     """A worker that cannot see the spec's folder gets the .dat file's bytes instead."""
     from fabgen.sweep import _drop_none, sweep_point
     from fabgen.spec import load_spec, spec_to_dict
 
-    spec = load_spec(TEMPLATES / "dat-naca4415.toml")
+    spec = load_spec(short["dat-naca4415"])
     data = _drop_none(spec_to_dict(spec))
     params = ("structure.strut_width_mm",)
     here = sweep_point(data, spec.base_dir, params, 1.3)
@@ -113,9 +119,9 @@ def test_sweep_point_ships_airfoil_file(tmp_path):
                       [here])
 
 
-def test_cli_scheduler_writes_csv_and_plot(dask_cluster, tmp_path):
+def test_cli_scheduler_writes_csv_and_plot(dask_cluster, tmp_path, short):
     out = tmp_path / "sweep"
-    rc = main(["sweep", str(TEMPLATE), "--param", "structure.strut_width_mm", "--values", "1.3",
+    rc = main(["sweep", str(short["dmw-2017"]), "--param", "structure.strut_width_mm", "--values", "1.3",
                "1.6", "--scheduler", dask_cluster.scheduler_address, "-o", str(out)])
     assert rc == 0
     rows = list(csv.DictReader((out / "sweep.csv").read_text().splitlines()))
@@ -124,14 +130,14 @@ def test_cli_scheduler_writes_csv_and_plot(dask_cluster, tmp_path):
     assert (out / "sweep.png").stat().st_size > 1000
 
 
-def test_worker_with_another_fabgen_is_a_clear_error(dask_cluster, monkeypatch):
+def test_worker_with_another_fabgen_is_a_clear_error(dask_cluster, monkeypatch, short):
     """Workers are separate processes: a changed version here is a mismatch with them."""
     import fabgen
     from fabgen.sweep import run_sweep
     from fabgen.errors import InputFileError
     from fabgen.spec import load_spec
 
-    spec = load_spec(TEMPLATE)
+    spec = load_spec(short["dmw-2017"])
     monkeypatch.setattr(fabgen, "__version__", "0.0.0+not-the-workers")
     with pytest.raises(InputFileError, match=r"worker tcp://\S+ runs fabgen .* 0\.0\.0\+not"):
         run_sweep(spec, ["structure.strut_width_mm"], [1.3],
@@ -158,17 +164,17 @@ def not_dask_ports():
 
 
 def test_bad_scheduler_is_a_clear_error(dask_cluster, not_dask_ports, tmp_path, monkeypatch,
-                                        capsys):
-    from fabgen.commands import sweep
+                                        capsys, short):
+    from fabgen import sweep
     from fabgen.errors import InputFileError
     from fabgen.spec import load_spec
 
-    spec = load_spec(TEMPLATE)
+    spec = load_spec(short["dmw-2017"])
     silent, http = not_dask_ports
     worker = next(iter(dask_cluster.scheduler_info["workers"]))
     for address, reason in (("tcp://127.0.0.1:1", r"(within|after) 1 s\)"),  # refused
                             (f"tcp://127.0.0.1:{silent}", r"within 1 s\)"),  # Client would hang
-                            (f"tcp://127.0.0.1:{http}", "another protocol"),
+                            (f"tcp://127.0.0.1:{http}", "not a Dask scheduler: another protocol"),
                             ("no-port-here", "missing port"),
                             (worker, "worker answers there")):
         t0 = time.perf_counter()
@@ -180,7 +186,7 @@ def test_bad_scheduler_is_a_clear_error(dask_cluster, not_dask_ports, tmp_path, 
 
     monkeypatch.setattr(sweep, "SCHEDULER_CONNECT_TIMEOUT_S", 1.0)
     capsys.readouterr()
-    assert main(["sweep", str(TEMPLATE), "--param", "structure.strut_width_mm", "--values", "1.3",
+    assert main(["sweep", str(short["dmw-2017"]), "--param", "structure.strut_width_mm", "--values", "1.3",
                  "--scheduler", "tcp://127.0.0.1:1", "-o", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err[-1].startswith("input error: --scheduler tcp://127.0.0.1:1: cannot connect")
@@ -188,12 +194,12 @@ def test_bad_scheduler_is_a_clear_error(dask_cluster, not_dask_ports, tmp_path, 
     assert not (tmp_path / "o").exists()
 
 
-def test_scheduler_without_dask_names_the_install(monkeypatch):
+def test_scheduler_without_dask_names_the_install(monkeypatch, short):
     from fabgen.sweep import run_sweep
     from fabgen.errors import SpecError
     from fabgen.spec import load_spec
 
     monkeypatch.setitem(sys.modules, "dask.distributed", None)  # import fails as if absent
     with pytest.raises(SpecError, match="dask"):
-        run_sweep(load_spec(TEMPLATE), ["structure.node_radius_mm"], [0.5],
+        run_sweep(load_spec(short["dmw-2017"]), ["structure.node_radius_mm"], [0.5],
                   scheduler="tcp://127.0.0.1:1")

@@ -28,12 +28,11 @@ def _spec(tmp_path: Path, **replace: str) -> Path:
 
 
 @pytest.fixture(scope="module")
-def verified(tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("verify")
-    spec = _spec(tmp, min_flexural_modulus_pa="1e6")
-    out = tmp / "out"
-    rc = main(["verify", str(spec), "-o", str(out), "--json", str(tmp / "v.json")])
-    return rc, out, json.loads((tmp / "v.json").read_text())
+def verified(generated):
+    """(exit code, output folder, verify.json) of the shared generate run of the template."""
+    result = generated("dmw-2017")
+    out = result.output_dir
+    return (0 if result.checked.verify.passed else 1), out, json.loads((out / "verify.json").read_text())
 
 
 def test_verify_passes_and_writes_its_files(verified, capsys):
@@ -69,11 +68,16 @@ def test_verify_passes_and_writes_its_files(verified, capsys):
 
 
 def test_failed_requirement_exits_1(tmp_path, capsys):
-    spec = _spec(tmp_path, min_first_frequency_hz="1000")
-    rc = main(["verify", str(spec), "-o", str(tmp_path / "out"), "--no-pictures"])
+    spec = _spec(tmp_path, min_first_frequency_hz="1e5")
+    spec.write_text(spec.read_text().replace("half_span_cells = 22", "half_span_cells = 4"))
+    rc = main(["verify", str(spec), "-o", str(tmp_path / "out"), "--no-pictures",
+               "--json", str(tmp_path / "v.json")])
     assert rc == 1
     captured = capsys.readouterr()
     assert "FAIL" in captured.out and "first natural frequency" in captured.err
+    data = json.loads((tmp_path / "v.json").read_text())
+    assert data == json.loads((tmp_path / "out" / "verify.json").read_text())
+    assert not data["passed"] and (tmp_path / "out" / "manifest.json").is_file()
 
 
 def test_bad_spec_exits_2(tmp_path):
@@ -82,18 +86,12 @@ def test_bad_spec_exits_2(tmp_path):
     assert main(["verify", str(p), "-o", str(tmp_path / "out")]) == 2
 
 
-def test_wing_3dd_read_back_gives_the_same_results(verified):
-    from fabgen.analysis import verify_wing
-    from fabgen.solver import solve_modal, solve_static
+def test_wing_3dd_read_back_gives_the_same_results(verified, generated):
     from fabgen.io.frame3dd import read_3dd
-    from fabgen.spec import load_spec
-    from fabgen.pipeline import wing_from_spec
-
-    from fabgen.parts.catalog import parts_catalog
+    from fabgen.solver import solve_modal, solve_static
 
     _, out, data = verified
-    wing = wing_from_spec(load_spec(TEMPLATE))
-    result = verify_wing(wing, catalog=parts_catalog(wing)[0])
+    result = generated("dmw-2017").checked.verify
     by = {c.name: c for c in result.bench.cases}
 
     def same(file, names):
