@@ -114,7 +114,7 @@ class JointSizes:
         bend_c = jt.zip_tie_bend_radius_mm + jt.zip_tie_thickness_mm / 2  # band centreline
         snap_w = jt.snap_arm_width_mm or w
         strain = 1.5 * snap_w * jt.snap_barb_depth_mm / jt.snap_arm_length_mm ** 2
-        return cls(strut=w, sheet=t, slot_width=t + c, clearance=c, pad_half=(t + c) / 2 + 2 * w,
+        return cls(strut=w, sheet=t, slot_width=t + c, clearance=c, pad_half=(t + c) / 2 + w,
                    relief_ext=r - c / 2 + 0.05, relief_h=2 * r + 0.1,
                    tie_r=tie_r, tie_v=tie_hole_height_mm(spec), tie_off=t / 2 + max(bend_c,
                                                                                    tie_r + c),
@@ -155,6 +155,8 @@ class JointSet:
     seat_z_mm, surface_z_mm, pad_z_mm : (n,) float64 [mm] a crossing's seat (where the two slot
         roots meet), the surface over it and its pad's far end; NaN for other joints
     sign : (n,) int8, +1 for the upper half's side, -1 for the lower
+    tied : (n,) bool, the joint takes its kind's hardware (feet: every ``joints.tie_every``-th
+        and each half's last; ties: all)
     sizes : the feature sizes; hardware : per kind, what one joint takes
     sheet_spans_x_mm : (k, 2) float64 [mm] chordwise extents of the spar sheet pieces
     """
@@ -168,6 +170,7 @@ class JointSet:
     surface_z_mm: np.ndarray
     pad_z_mm: np.ndarray
     sign: np.ndarray
+    tied: np.ndarray
     sizes: JointSizes
     hardware: dict
     sheet_spans_x_mm: np.ndarray
@@ -179,10 +182,12 @@ class JointSet:
         """(k,) row indices of the joints of ``kind``."""
         return np.flatnonzero(self.kind == KINDS.index(kind))
 
-    def rows_of(self, instance: int, kind: JointKind) -> np.ndarray:
-        """(k,) row indices of the ``kind`` joints that ``instance`` takes part in."""
+    def rows_of(self, instance: int, kind: JointKind, tied_only: bool = False) -> np.ndarray:
+        """(k,) row indices of the ``kind`` joints that ``instance`` takes part in (with
+        ``tied_only``, only those that take hardware)."""
         return np.flatnonzero((self.kind == KINDS.index(kind))
-                              & np.any(self.parts == instance, axis=1))
+                              & np.any(self.parts == instance, axis=1)
+                              & (self.tied | (not tied_only)))
 
     def count(self) -> dict[str, int]:
         """Number of joints per kind name."""
@@ -194,7 +199,7 @@ class JointSet:
         for i, k in enumerate(KINDS):
             item = self.hardware.get(k, "")
             if item:
-                out[item] = out.get(item, 0) + int(np.sum(self.kind == i))
+                out[item] = out.get(item, 0) + int(np.sum((self.kind == i) & self.tied))
         return out
 
     def records(self) -> tuple[Joint, ...]:
@@ -225,7 +230,8 @@ class JointSet:
                                   float(abs(self.surface_z_mm[row] - self.seat_z_mm[row]))))
             out.append(Joint(kind=kind, parts=names,
                              position_mm=tuple(float(v) for v in self.position_mm[row]),
-                             hardware=self.hardware.get(kind, ""), sizes=sizes))
+                             hardware=self.hardware.get(kind, "") if self.tied[row] else "",
+                             sizes=sizes))
         return tuple(out)
 
 
@@ -308,7 +314,7 @@ def build_joints(wing: WingGeometry, instances: tuple[PartInstance, ...]) -> Joi
     xyz = lat.nodes
     rows: list[tuple] = []  # (kind, parts (m, 3), positions (m, 3), seat, surface, pad, sign)
 
-    def add(kind, parts, pos, sign, seat=None, surf=None, pad=None):
+    def add(kind, parts, pos, sign, seat=None, surf=None, pad=None, tied=True):
         m = len(parts)
         if m == 0:
             return
@@ -317,7 +323,8 @@ def build_joints(wing: WingGeometry, instances: tuple[PartInstance, ...]) -> Joi
                      np.asarray(parts, dtype=np.int64).reshape(m, 3),
                      np.asarray(pos, dtype=np.float64).reshape(m, 3),
                      nan if seat is None else seat, nan if surf is None else surf,
-                     nan if pad is None else pad, np.broadcast_to(sign, (m,)).astype(np.int8)))
+                     nan if pad is None else pad, np.broadcast_to(sign, (m,)).astype(np.int8),
+                     np.broadcast_to(tied, (m,)).astype(bool)))
 
     # slot crossings (and their snap-fits) at the surface nodes a rib and a stringer half share
     for rib, stringer, sign in ((Kind.RIB_UPPER, Kind.STRINGER_UPPER, 1),
@@ -337,14 +344,20 @@ def build_joints(wing: WingGeometry, instances: tuple[PartInstance, ...]) -> Joi
 
     # feet on the spar sheet: one tie through the upper half, the sheet and the lower half
     sheet = of_node[K[Kind.SPAR_SHEET]]
+    every = wing.spec.joints.tie_every
     mid = g[:, 2] == GRID // 2
     for upper, lower in ((Kind.RIB_UPPER, Kind.RIB_LOWER),
                          (Kind.STRINGER_UPPER, Kind.STRINGER_LOWER)):
         n = np.flatnonzero(mid & (sheet >= 0) & ((of_node[K[upper]] >= 0)
                                                  | (of_node[K[lower]] >= 0)))
         n = n[np.lexsort((xyz[n, 0], xyz[n, 1]))]
+        # along a rib the feet are the column faces, along a stringer the span faces
+        along = g[n, 0] // GRID if upper == Kind.RIB_UPPER else g[n, 1] // GRID
+        last = grid.n_chord if upper == Kind.RIB_UPPER else grid.n_span
+        tied = (along % every == 0) | (along == last)
         add(JointKind.FOOT_ON_SHEET,
-            np.column_stack([of_node[K[upper], n], sheet[n], of_node[K[lower], n]]), xyz[n], 1)
+            np.column_stack([of_node[K[upper], n], sheet[n], of_node[K[lower], n]]), xyz[n], 1,
+            tied=tied)
 
     # where the sheet is, chordwise: each piece's nodes and its pads
     spans = []
@@ -399,10 +412,10 @@ def build_joints(wing: WingGeometry, instances: tuple[PartInstance, ...]) -> Joi
         add(JointKind.SKIN_DETENT, np.column_stack([half[have], np.full((m, 2), -1)]), pos, sign)
 
     if rows:
-        cols = [np.concatenate([r[i] for r in rows]) for i in range(7)]
+        cols = [np.concatenate([r[i] for r in rows]) for i in range(8)]
     else:
         cols = [np.zeros(0, np.int8), np.zeros((0, 3), np.int64), np.zeros((0, 3))] + \
-               [np.zeros(0)] * 3 + [np.zeros(0, np.int8)]
+               [np.zeros(0)] * 3 + [np.zeros(0, np.int8), np.zeros(0, bool)]
     for c in cols:
         c.setflags(write=False)
     spans.setflags(write=False)
@@ -410,7 +423,8 @@ def build_joints(wing: WingGeometry, instances: tuple[PartInstance, ...]) -> Joi
     tie = f"cable tie {jt.zip_tie_width_mm:g} x {jt.zip_tie_thickness_mm:g} mm"
     return JointSet(instances=tuple(instances), names=tuple(instance_name(i) for i in instances),
                     kind=cols[0], parts=cols[1], position_mm=cols[2], seat_z_mm=cols[3],
-                    surface_z_mm=cols[4], pad_z_mm=cols[5], sign=cols[6], sizes=sz,
+                    surface_z_mm=cols[4], pad_z_mm=cols[5], sign=cols[6], tied=cols[7],
+                    sizes=sz,
                     hardware={JointKind.FOOT_ON_SHEET: tie, JointKind.ZIP_TIE: tie,
                               JointKind.SKIN_PIN: f"retaining pin"
                                                   f" {wing.spec.skin.pin_diameter_mm:g} mm"},

@@ -197,6 +197,21 @@ class SkinSpec:
                                       doc="film Young's modulus (Kapton HN datasheet: 2.5 GPa)")
     poisson_ratio: float = _field(0.34, gt=-1, lt=0.5,
                                   doc="film Poisson's ratio (Kapton HN datasheet: 0.34)")
+    pin_leg_spacing_mm: float | None = _field(
+        None, gt=0, le=100, unit="mm", doc="centre distance of a pin's two leg holes, which"
+                                           " straddle the rib; default rib sheet thickness +"
+                                           " pin diameter (the legs grip the rib's faces)")
+    min_web_mm: float = _field(1.0, gt=0, le=50, unit="mm",
+                               doc="laser rule: film left between two holes or a hole and an"
+                                   " edge (FABRICATION.md: ~5 x kerf + heat-affected zone)")
+    laser_kerf_mm: float = _field(0.15, gt=0, le=5, unit="mm",
+                                  doc="CO2 laser kerf in film; no feature below it (a slot"
+                                      " lengthening below it is drawn as a round hole)")
+    sheet_width_mm: float = _field(304.8, gt=0, le=10000, unit="mm",
+                                   doc="film sheet width (default a 12 in Kapton roll)")
+    sheet_length_mm: float = _field(762.0, gt=0, le=20000, unit="mm",
+                                    doc="film sheet length (default 30 in cut from the roll,"
+                                        " fits a 32 x 20 in CO2 laser bed)")
 
 
 @dataclass(**SPEC)
@@ -233,6 +248,10 @@ class JointSpec:
                                            doc="smallest inside radius the tie band bends on")
     zip_tie_clearance_mm: float = _field(0.1, ge=0, le=5, unit="mm",
                                          doc="passage diameter over the band's diagonal")
+    tie_every: int = _field(2, ge=1, le=100,
+                            doc="tie every n-th foot of a half to the spar sheet (and its last);"
+                                " 1 ties every foot. Default CHOSEN: every other foot (the"
+                                " paper ties the spar, the snap-fits hold the crossings)")
     snap_barb_depth_mm: float = _field(0.35, gt=0, le=10, unit="mm",
                                        doc="how far a snap-fit barb stands proud of its arm"
                                            " (the arm's deflection on assembly)")

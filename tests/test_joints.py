@@ -56,9 +56,16 @@ def test_records_cover_every_crossing_foot_and_rib(cut):
     n_ribs = wing.grid.n_span
     assert len(j.of_kind(JointKind.ZIP_TIE)) == 2 * n_ribs
     assert len(j.of_kind(JointKind.BEARING)) == n_ribs
-    # one tie per tied joint
+    # one tie per tied joint: every nose and tail tie, every other foot and each half's last
     ties = sum(v for k, v in j.hardware_count().items() if k.startswith("cable tie"))
-    assert ties == len(j.of_kind(JointKind.FOOT_ON_SHEET)) + len(j.of_kind(JointKind.ZIP_TIE))
+    feet = j.of_kind(JointKind.FOOT_ON_SHEET)
+    assert ties == j.tied[feet].sum() + len(j.of_kind(JointKind.ZIP_TIE))
+    assert 0.4 * len(feet) < j.tied[feet].sum() < len(feet)
+    assert sum(1 for r in recs if r.hardware.startswith("cable tie")) == ties
+    # each tied foot has its passage in the half and the hole pair in the sheet
+    holes = {t.part_id: len(t.flat.round_holes) * t.flat.quantity for t in catalog.types}
+    sheet_holes = sum(v for k, v in holes.items() if k.startswith("SP"))
+    assert sheet_holes == 2 * j.tied[feet].sum()
     assert {r.kind for r in recs} == set(JointKind)
 
 

@@ -138,7 +138,7 @@ def rib_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outl
     if len(cross):
         frame.append(rects(cx, sz.pad_half, v_pad, v_top + w))
     # foot pads on the sheet, tie pads at the nose and tail butt
-    feet_x = joints.position_mm[joints.rows_of(k, JointKind.FOOT_ON_SHEET), 0]
+    feet_x = joints.position_mm[joints.rows_of(k, JointKind.FOOT_ON_SHEET, tied_only=True), 0]
     if len(feet_x):
         frame.append(rects(feet_x, sz.tie_r + sz.web, t / 2, sz.foot_hi))
     tie_x = joints.position_mm[joints.rows_of(k, JointKind.ZIP_TIE), 0]
@@ -183,7 +183,7 @@ def stringer_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) ->
     cross = joints.rows_of(k, JointKind.SLOT_CROSSING)
     cy = joints.position_mm[cross, 1]
     v_seat, v_tops, v_pad = _crossing_cols(joints, cross, z_mid, sign)
-    feet = joints.position_mm[joints.rows_of(k, JointKind.FOOT_ON_SHEET), 1]
+    feet = joints.position_mm[joints.rows_of(k, JointKind.FOOT_ON_SHEET, tied_only=True), 1]
     v_top = float(v_tops.max())  # the cap's outer face under the skin
     y0, y1 = cy.min() - sz.pad_half, cy.max() + sz.pad_half
     frame = [_buffer_struts(seg, w), box(y0, v_top - w, y1, v_top),
@@ -209,7 +209,7 @@ def spar_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Out
     w = sz.strut
     seg = _segments(inst, wing)
     rows = joints.of_kind(JointKind.FOOT_ON_SHEET)
-    rows = rows[joints.parts[rows, 1] == k]
+    rows = rows[(joints.parts[rows, 1] == k) & joints.tied[rows]]
     other = np.where(joints.parts[rows, 0] >= 0, joints.parts[rows, 0], joints.parts[rows, 2])
     is_rib = np.array([joints.instances[i].kind.family.name == "RIB" for i in other], dtype=bool)
     uv = inst.frame.to_part(joints.position_mm[rows])
