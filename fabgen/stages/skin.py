@@ -1,0 +1,215 @@
+"""The skin stage of ``fabgen generate``: laser DXFs of the Kapton strips, their film sheets, a
+hole-size coupon, previews and ``skin.json``.
+
+Geometry comes from :mod:`fabgen.skin`; this module decides file names, nests the strips on the
+film sheets (:func:`fabgen.nest.nest_parts`, rectpack backend: the strips are rectangles but for
+their short tongue, and the bounding-box packer is exact enough, fast and deterministic) and
+writes through :mod:`fabgen.io.laser_dxf`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from shapely.geometry import box
+
+from fabgen.io.laser_dxf import LaserDrawing, merge, transform_circles, transform_ring, \
+    write_laser_dxf
+from fabgen.joints import JointSet
+from fabgen.nest import SheetLayout, nest_parts
+from fabgen.parts.flat import FlatPart, flatten_bulge_ring
+from fabgen.skin import LAYER_NAMES, TONGUE_ROOT_FILLET, Skin, SkinCheck, StripType, \
+    build_skin, check_skin
+from fabgen.stages.output import Stage
+from fabgen.wing import WingGeometry
+
+#: free band along the film sheet's edges (tape or vacuum hold-down) [mm]
+FILM_MARGIN_MM = 5.0
+#: the coupon's hole diameters [mm] (FABRICATION.md: 0.6 / 0.7 / 0.8 mm and a 10 mm square)
+COUPON_HOLES_MM = (0.6, 0.7, 0.8)
+COUPON_SQUARE_MM = 10.0
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SkinResult:
+    """What the skin stage produced: the strips, their checks at zero and target twist, the film
+    sheets and the files written."""
+
+    skin: Skin
+    checks: tuple[SkinCheck, SkinCheck]
+    sheets: tuple[SheetLayout, ...]
+    files: tuple[str, ...]
+
+
+def strip_drawing(st: StripType, rotation_deg: float = 0.0, dx_mm: float = 0.0,
+                  dy_mm: float = 0.0) -> LaserDrawing:
+    """A strip type's cuts, placed [mm]."""
+    return LaserDrawing(inner=tuple(transform_ring(h, rotation_deg, dx_mm, dy_mm)
+                                    for h in st.holes),
+                        circles=transform_circles(st.circles, rotation_deg, dx_mm, dy_mm),
+                        outlines=(transform_ring(st.outline, rotation_deg, dx_mm, dy_mm),))
+
+
+def nest_part(st: StripType, radius_mm: float) -> FlatPart:
+    """The strip's footprint for the nester (body and tongue, sharp tip) [mm]."""
+    h = -float(st.outline[4, 1])
+    shape = box(0.0, st.v_min_mm, st.body_mm, st.v_max_mm).union(
+        box(st.body_mm - 1.0, -h, st.length_mm, h))
+    return FlatPart(part_id=st.type_id, outline=shape, inside_radius_mm=radius_mm,
+                    quantity=st.quantity)
+
+
+def coupon_drawing(skin: Skin, web_mm: float) -> LaserDrawing:
+    """A test coupon: a leg-hole pair of each coupon diameter at the design leg spacing, a
+    single hole of each, and a 10 mm square, in one film rectangle [mm]."""
+    s = skin.leg_spacing_mm
+    pitch = max(s + 1.0, 4.0) + 2 * web_mm
+    circles = []
+    for i, d in enumerate(COUPON_HOLES_MM):
+        x = web_mm + 2.0 + i * pitch
+        circles += [(x, 3.0, d / 2), (x, 3.0 + s, d / 2), (x + s, 3.0 + s / 2, d / 2)]
+    x_sq = web_mm + 2.0 + len(COUPON_HOLES_MM) * pitch
+    a = COUPON_SQUARE_MM
+    y_sq = 2.0
+    square = np.array([[x_sq, y_sq, 0.0], [x_sq, y_sq + a, 0.0], [x_sq + a, y_sq + a, 0.0],
+                       [x_sq + a, y_sq, 0.0]])  # clockwise: an inner cut
+    w, h = x_sq + a + 2 * web_mm + 2.0, y_sq + a + 2.0
+    outline = np.array([[0.0, 0.0, 0.0], [w, 0.0, 0.0], [w, h, 0.0], [0.0, h, 0.0]])
+    return LaserDrawing(inner=(square,), circles=np.array(circles), outlines=(outline,))
+
+
+def _draw(path: Path, drawing: LaserDrawing, title: str, size_mm: tuple[float, float],
+          sheet: tuple[float, float] | None = None) -> None:
+    """A preview PNG of a laser drawing: inner cuts blue, outlines red, size in the title (one
+    collection per layer: a sheet has hundreds of holes)."""
+    from matplotlib.collections import PolyCollection
+
+    from fabgen.stages.pictures import _figure, _save
+
+    w, h = size_mm
+    aspect = max(h, 1.0) / max(w, 1.0)
+    plt, fig = _figure((12.0, float(np.clip(12.0 * aspect, 2.0, 9.0)) + 0.9))
+    ax = fig.add_axes((0.07, 0.14, 0.9, 0.72))
+    outer = [flatten_bulge_ring(r, 0.05) for r in drawing.outlines]
+    inner = [flatten_bulge_ring(r, 0.01) for r in drawing.inner]
+    c = np.asarray(drawing.circles).reshape(-1, 3)
+    a = np.linspace(0.0, 2 * np.pi, 17)[:-1]
+    inner += list(np.stack([c[:, :1] + c[:, 2:] * np.cos(a), c[:, 1:2] + c[:, 2:] * np.sin(a)],
+                           axis=2))
+    ax.add_collection(PolyCollection(outer, facecolors="#f3d27a", edgecolors="red", lw=0.6))
+    ax.add_collection(PolyCollection(inner, facecolors="white", edgecolors="blue", lw=0.4))
+    lo = np.min([r.min(axis=0) for r in outer], axis=0)
+    hi = np.max([r.max(axis=0) for r in outer], axis=0)
+    if sheet is not None:
+        ax.add_patch(plt.Rectangle((0, 0), sheet[0], sheet[1], fill=False, ec="0.5", lw=0.8))
+        lo, hi = np.minimum(lo, 0.0), np.maximum(hi, sheet)
+    pad = 0.02 * (hi - lo).max()
+    ax.set_xlim(lo[0] - pad, hi[0] + pad)
+    ax.set_ylim(lo[1] - pad, hi[1] + pad)
+    ax.set_aspect("equal", adjustable="box")
+    ax.set_xlabel("x [mm]")
+    ax.set_ylabel("y [mm]")
+    ax.set_title(title, fontsize=10)
+    _save(plt, fig, path)
+
+
+def _check_record(c: SkinCheck) -> dict:
+    return {"twist_deg": c.twist_deg, "pin_error_max_mm": round(c.pin_error_max_mm, 6),
+            "pin_sites": c.pin_sites, "pin_hole_pairs": c.pin_pairs,
+            "leg_clearance_min_mm": round(c.leg_clearance_min_mm, 6),
+            "overlap_min_mm": round(c.overlap_min_mm, 6),
+            "step_max_mm": round(c.step_max_mm, 6), "step_min_mm": round(c.step_min_mm, 6)}
+
+
+def skin_record(skin: Skin, checks, sheets, wing: WingGeometry) -> dict:
+    """skin.json: strip types, strips, pins, slides, film sheets, mass and the checks."""
+    sk = wing.spec.skin
+    return {
+        "units": "mm", "film": {"thickness_mm": sk.thickness_mm,
+                                "density_kg_m3": sk.density_kg_m3},
+        "wrap": "one strip per rib from the trailing edge along the lower surface, round the"
+                " leading edge, over the upper surface to the trailing edge; the upper end's"
+                " tongue (hook end) folds round the trailing edge onto the lower detent",
+        "layers": {"lower": "even ribs, on the frame (mid-surface airfoil - t/2)",
+                   "upper": "odd ribs, on the lower strips (mid-surface airfoil + t/2)"},
+        "width_mm": round(skin.width_mm, 6), "twist_allowance_mm": skin.allowance_mm,
+        "pin_leg_spacing_mm": skin.leg_spacing_mm, "pin_diameter_mm": skin.pin_diameter_mm,
+        "pin_holes": skin.n_pin_holes, "pins": skin.n_pin_holes // 2,
+        "slide": {"twist_rate_deg_per_m": round(np.degrees(skin.twist_rate_rad_mm) * 1e3, 6),
+                  "at_holes_max_mm": round(skin.pin_slide_max_mm, 6),
+                  "slotted": skin.slotted, "zero": "on each rib's line (v = 0): a section"
+                  " turns rigidly and the strip follows its rib",
+                  "strip_edges_max_mm": round(skin.edge_slide_max_mm, 6),
+                  "between_neighbours_max_mm": round(skin.seam_slide_max_mm, 6),
+                  "film_strain_to_follow_max": round(skin.film_strain_max, 6)},
+        "types": [{"id": t.type_id, "file": f"skin/strip-{i + 1:02d}_mm.dxf",
+                   "layer": LAYER_NAMES[t.layer], "quantity": t.quantity,
+                   "length_mm": round(t.length_mm, 4), "body_mm": round(t.body_mm, 4),
+                   "tongue_mm": round(t.tongue_mm, 4),
+                   "v_mm": [round(t.v_min_mm, 4), round(t.v_max_mm, 4)],
+                   "pin_sites": len(t.pin_u_mm), "holes": t.n_holes,
+                   "area_mm2": round(t.area_mm2, 3),
+                   "mass_g": round(t.area_mm2 * sk.thickness_mm * sk.density_kg_m3 * 1e-6, 5)}
+                  for i, t in enumerate(skin.types)],
+        "strips": [{"rib": s.rib, "y_mm": round(s.y_rib_mm, 6), "type": s.type_id,
+                    "mirrored": s.mirrored} for s in skin.strips],
+        "mass_g": round(skin.mass_kg * 1e3, 4), "area_mm2": round(skin.area_mm2, 2),
+        "checks": [_check_record(c) for c in checks],
+        "sheets": [{"file": f"skin/sheet-{s.sheet_index + 1:02d}_mm.dxf",
+                    "size_mm": [s.width_mm, s.height_mm],
+                    "utilisation": round(s.utilisation, 4),
+                    "placements": [[p.part_id, p.instance_index, p.rotation_deg,
+                                    round(p.dx_mm, 4), round(p.dy_mm, 4)]
+                                   for p in s.placements]} for s in sheets],
+        "coupon": "skin/coupon_mm.dxf",
+    }
+
+
+def write_skin(stage: Stage, wing: WingGeometry, joints: JointSet, *, pictures: bool = True,
+               progress: Callable[[str], None] | None = None) -> SkinResult:
+    """Write skin/strip-NN_mm.dxf, skin/sheet-NN_mm.dxf, skin/coupon_mm.dxf, their previews
+    and skin.json."""
+    say = progress or (lambda msg: None)
+    sk = wing.spec.skin
+    skin = build_skin(wing, joints)
+    checks = (check_skin(skin, joints, wing, 0.0),
+              check_skin(skin, joints, wing, wing.spec.requirements.target_twist_deg))
+    files = []
+    for i, st in enumerate(skin.types):
+        rel = f"skin/strip-{i + 1:02d}_mm.dxf"
+        drawing = strip_drawing(st)
+        write_laser_dxf(stage.path(rel), drawing)
+        files.append(rel)
+        if pictures:
+            _draw(stage.path(f"preview/skin/strip-{i + 1:02d}.png"), drawing,
+                  f"strip type {st.type_id} ({LAYER_NAMES[st.layer]} layer) x {st.quantity}:"
+                  f" {st.length_mm:.2f} x {st.width_mm:.2f} mm, {len(st.pin_u_mm)} pin sites,"
+                  f" {st.n_holes} holes", (st.length_mm, st.width_mm))
+    say(f"nesting {len(skin.strips)} skin strips on {sk.sheet_length_mm:g} x"
+        f" {sk.sheet_width_mm:g} mm film sheets")
+    radius = TONGUE_ROOT_FILLET * sk.min_web_mm
+    by = skin.by_id()
+    sheets = nest_parts([nest_part(st, radius) for st in skin.types],
+                        sheet_width_mm=sk.sheet_length_mm, sheet_height_mm=sk.sheet_width_mm,
+                        spacing_mm=sk.min_web_mm, margin_mm=FILM_MARGIN_MM, backend="rectpack",
+                        rotations_deg=(0.0, 180.0))
+    for s in sheets:
+        rel = f"skin/sheet-{s.sheet_index + 1:02d}_mm.dxf"
+        drawing = merge([strip_drawing(by[p.part_id], p.rotation_deg, p.dx_mm, p.dy_mm)
+                         for p in s.placements])
+        write_laser_dxf(stage.path(rel), drawing)
+        files.append(rel)
+        if pictures:
+            _draw(stage.path(f"preview/skin/sheet-{s.sheet_index + 1:02d}.png"), drawing,
+                  f"film sheet {s.sheet_index + 1} of {len(sheets)}: {s.width_mm:g} x"
+                  f" {s.height_mm:g} mm, {len(s.placements)} strips,"
+                  f" {100 * s.utilisation:.0f} % used", (s.width_mm, s.height_mm),
+                  sheet=(s.width_mm, s.height_mm))
+    coupon = coupon_drawing(skin, sk.min_web_mm)
+    write_laser_dxf(stage.path("skin/coupon_mm.dxf"), coupon)
+    files.append("skin/coupon_mm.dxf")
+    stage.write_json("skin.json", skin_record(skin, checks, sheets, wing))
+    return SkinResult(skin=skin, checks=checks, sheets=tuple(sheets), files=tuple(files))
