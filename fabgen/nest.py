@@ -5,12 +5,21 @@ few rectangular sheets as it can and returns one :class:`SheetLayout` per sheet.
 
 * ``"spyrrow"``: irregular strip packing (sparrow/jagua-rs). The strip height is the usable sheet
   height; instances are split across sheets first-fit-decreasing by area and each sheet is
-  re-solved until its strip fits the usable sheet width (FABRICATION.md §3). Deterministic for a
-  given ``seed`` because the work is bounded by ``max_evaluations`` with one worker
-  (``time_budget_s`` is only a safety net; if it is hit the result can depend on machine speed).
-  spyrrow has no holes, so parts are never nested inside another part's cut-outs.
+  re-solved until its strip fits the usable sheet width (FABRICATION.md §3). spyrrow has no
+  holes, so parts are never nested inside another part's cut-outs.
 * ``"rectpack"``: bounding boxes (MaxRects), pure Python, fast and robust; wastes concavities.
-* ``"auto"``: spyrrow, falling back to rectpack (with a warning) if spyrrow fails.
+* ``"auto"``: rectpack when its layout already uses the fewest sheets possible (the sheet count of
+  the area bound: no nester can use fewer, so sheets and utilisation are as good as spyrrow's),
+  else spyrrow, falling back to rectpack (with a warning) if spyrrow fails. spyrrow preprocesses
+  every part type for several seconds per solve, so this saves most of the nesting time on the
+  usual one- or two-sheet jobs.
+
+Determinism: the result never depends on wall-clock time or machine speed. rectpack is exact
+integer arithmetic; spyrrow runs with one worker, a fixed ``seed`` and the work bounded by
+``max_evaluations`` (sparrow's early termination counts failed attempts, not seconds). Its time
+limit is set to :data:`SPYRROW_TIME_LIMIT_S`, far beyond any solve here, and a solve that still
+comes near it raises :class:`~fabgen.errors.GeometryError` instead of returning a layout that a
+faster machine would have improved.
 
 Every layout is re-validated with shapely (:func:`validate_layout`): each footprint inside the sheet
 minus its margin, and every pair of parts at least ``spacing_mm`` apart.
@@ -56,6 +65,13 @@ GROW_SOLVES = 10
 SPYRROW_ITER_NO_IMPROVEMENT = 50
 SPYRROW_STRIKES = 2
 BACKENDS = ("auto", "spyrrow", "rectpack")
+#: spyrrow's own time limit per solve [s]: so large that it never binds (solves take seconds);
+#: the evaluation budget bounds the work. 80 % of it goes to exploration, 20 % to compression.
+SPYRROW_TIME_LIMIT_S = 3600
+#: a solve shorter than this fraction of :data:`SPYRROW_TIME_LIMIT_S` cannot have been cut by time
+#: (neither phase can have run into its share, the smaller being compression's 20 %); a longer
+#: one is an error
+SPYRROW_TIME_GUARD = 0.2
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -150,7 +166,6 @@ def nest_parts(
     seed: int = 0,
     rotations_deg: Sequence[float] = (0.0, 90.0, 180.0, 270.0),
     max_evaluations: int = 20_000,
-    time_budget_s: int = 20,
 ) -> list[SheetLayout]:
     """Nest ``part.quantity`` instances of every part on sheets.
 
@@ -161,8 +176,7 @@ def nest_parts(
     backend : ``"auto"``, ``"spyrrow"`` or ``"rectpack"``
     seed : random seed of the irregular nester
     rotations_deg : allowed rotations, multiples of 90 [deg]
-    max_evaluations : work budget of one spyrrow solve (bounds time, makes it deterministic)
-    time_budget_s : time limit of one spyrrow solve [s] (safety net)
+    max_evaluations : work budget of one spyrrow solve (bounds its work; deterministic)
 
     Returns the sheets in order; raises :class:`GeometryError` when a part does not fit the usable
     sheet area in any allowed orientation or a layout fails validation, :class:`SpecError` on bad
@@ -196,10 +210,14 @@ def nest_parts(
         by_id=by_id, feet=feet, rots=rots, usable_w=usable_w, usable_h=usable_h,
         sheet_w=sheet_width_mm, sheet_h=sheet_height_mm, spacing=spacing_mm, margin=margin_mm,
     )
+    if backend == "auto":
+        boxes = _nest_rectpack(job)
+        if len(boxes) <= _sheet_lower_bound(job):
+            return _finish(job, boxes, "rectpack")
     if backend in ("auto", "spyrrow"):
         try:
-            return _finish(job, _nest_spyrrow(job, seed=seed, max_evaluations=max_evaluations,
-                                               time_budget_s=time_budget_s), "spyrrow")
+            return _finish(job, _nest_spyrrow(job, seed=seed, max_evaluations=max_evaluations),
+                           "spyrrow")
         except Exception as exc:  # noqa: BLE001 - any solver failure falls back in auto mode
             if backend == "spyrrow":
                 raise
@@ -260,6 +278,12 @@ def _finish(job: _Job, sheets: list[list[Placement]], backend: str) -> list[Shee
     return out
 
 
+def _sheet_lower_bound(job: _Job) -> int:
+    """Fewest sheets any layout can use: the footprints' area over the usable sheet area [-]."""
+    area = sum(job.feet[pid].area * p.quantity for pid, p in job.by_id.items())
+    return max(1, math.ceil(area / (job.usable_w * job.usable_h) - 1e-12))
+
+
 def _instances(job: _Job) -> list[str]:
     """One entry per instance, largest footprint first (ties by id)."""
     items = [pid for pid, p in job.by_id.items() for _ in range(p.quantity)]
@@ -274,7 +298,9 @@ def _snap_rotation(r: float, rots: tuple[float, ...]) -> float:
     return best
 
 
-def _nest_spyrrow(job: _Job, *, seed: int, max_evaluations: int, time_budget_s: int) -> list[list[Placement]]:
+def _nest_spyrrow(job: _Job, *, seed: int, max_evaluations: int) -> list[list[Placement]]:
+    import time
+
     import spyrrow
 
     shapes = {
@@ -293,7 +319,7 @@ def _nest_spyrrow(job: _Job, *, seed: int, max_evaluations: int, time_budget_s: 
         inst = spyrrow.StripPackingInstance("sheet", strip_height=job.usable_h, items=items)
         cfg = spyrrow.StripPackingConfig(
             early_termination=True,
-            total_computation_time=int(time_budget_s),
+            total_computation_time=SPYRROW_TIME_LIMIT_S,
             num_workers=1,
             seed=int(seed),
             max_evaluations=int(max_evaluations),
@@ -301,7 +327,15 @@ def _nest_spyrrow(job: _Job, *, seed: int, max_evaluations: int, time_budget_s: 
             iter_no_imprv_limit=SPYRROW_ITER_NO_IMPROVEMENT,
             strike_limit=SPYRROW_STRIKES,
         )
-        return inst.solve(cfg)
+        t0 = time.perf_counter()
+        sol = inst.solve(cfg)
+        elapsed = time.perf_counter() - t0
+        if elapsed > SPYRROW_TIME_GUARD * SPYRROW_TIME_LIMIT_S:
+            raise GeometryError(
+                f"spyrrow ran {elapsed:.0f} s on {len(pids)} instances, near its time limit of "
+                f"{SPYRROW_TIME_LIMIT_S} s; a layout cut short by time would depend on machine speed"
+            )
+        return sol
 
     remaining = _instances(job)
     usable_area = job.usable_w * job.usable_h

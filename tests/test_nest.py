@@ -107,3 +107,75 @@ def test_bad_arguments():
         nest_parts([square_part(), square_part()], **SHEET)
     assert nest_parts([], **SHEET) == []
     assert math.isfinite(SHEET["sheet_width_mm"])
+
+
+def test_auto_takes_rectpack_when_it_already_uses_the_fewest_sheets():
+    parts = [rib_part(quantity=4), square_part(quantity=3)]  # far less than one sheet
+    (s,) = nest_parts(parts, **SHEET)
+    assert s.backend == "rectpack"
+    check_layouts([s], parts)
+
+
+def _slow_spyrrow(monkeypatch, delay_s: float, seen: list):
+    """Put a spyrrow in place whose solves start ``delay_s`` late and record their configs."""
+    import sys
+    import time
+    import types
+
+    import spyrrow as real
+
+    class SlowInstance:
+        def __init__(self, *args, **kwargs):
+            self._inst = real.StripPackingInstance(*args, **kwargs)
+
+        def solve(self, cfg, **kwargs):
+            seen.append(cfg)
+            time.sleep(delay_s)
+            return self._inst.solve(cfg, **kwargs)
+
+    fake = types.SimpleNamespace(**{n: getattr(real, n) for n in dir(real) if not n.startswith("__")})
+    fake.StripPackingInstance = SlowInstance
+    monkeypatch.setitem(sys.modules, "spyrrow", fake)
+
+
+def test_a_slowed_down_run_gives_the_same_bytes(tmp_path: Path, monkeypatch):
+    """spyrrow's work is bounded by evaluations, not time: a run starved of CPU (two busy
+    processes beside it) and with every solve started late writes the same sheet files."""
+    import subprocess
+    import sys
+
+    parts = mixed_parts()
+    by_id = {p.part_id: p for p in parts}
+
+    def run(tag: str) -> list[bytes]:
+        out = []
+        for s in nest_parts(parts, backend="spyrrow", **SHEET):
+            path = tmp_path / f"{tag}-{s.sheet_index}.dxf"
+            write_sheet_dxf(path, s, by_id)
+            out.append(path.read_bytes())
+        return out
+
+    quick = run("quick")
+    seen: list = []
+    _slow_spyrrow(monkeypatch, 0.2, seen)
+    hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
+    try:
+        slow = run("slow")
+    finally:
+        for h in hogs:
+            h.kill()
+            h.wait()
+    assert seen and slow == quick
+    from fabgen.nest import SPYRROW_TIME_LIMIT_S
+
+    assert all((c.exploration_time + c.compression_time).total_seconds() >= SPYRROW_TIME_LIMIT_S - 1
+               for c in seen)
+
+
+def test_a_solve_that_nears_the_time_limit_is_an_error(monkeypatch):
+    import fabgen.nest as nest
+
+    monkeypatch.setattr(nest, "SPYRROW_TIME_LIMIT_S", 5)  # guard at 1 s
+    _slow_spyrrow(monkeypatch, 1.2, [])
+    with pytest.raises(GeometryError, match="time limit"):
+        nest_parts([square_part(quantity=2)], backend="spyrrow", **SHEET)

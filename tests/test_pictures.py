@@ -1,4 +1,4 @@
-"""Preview PNGs render from the written DXF."""
+"""Preview PNGs: drawn from the part geometry by generate; the written DXF rendered for reviews."""
 
 from __future__ import annotations
 
@@ -24,3 +24,53 @@ def test_render_part_png(tmp_path: Path):
     red = (rgb[..., 0] > 0.6) & (rgb[..., 1] < 0.4) & (rgb[..., 2] < 0.4)
     dark = rgb.max(axis=-1) < 0.3
     assert red.sum() > 50 and dark.sum() > 50  # CUT_INNER red, CUT_OUTER black on white
+
+
+def _colour_masks(png: Path):
+    rgb = mpimg.imread(png)[..., :3]
+    red = (rgb[..., 0] - rgb[..., 1] > 0.3) & (rgb[..., 0] - rgb[..., 2] > 0.3)  # thin lines blend
+    dark = rgb.max(axis=-1) < 0.45
+    return rgb, red, dark
+
+
+def test_part_preview_from_geometry(tmp_path: Path):
+    """Drawn from the part itself (no DXF read back): outer contour black, cut-outs red, with a
+    title and axes in mm; a long part also gets an enlarged detail panel."""
+    from fabrication_samples import spar_sheet_part, strip_part
+
+    from fabgen.stages.pictures import part_preview
+
+    for part in (rib_part(), strip_part(), spar_sheet_part()):
+        png = tmp_path / f"{part.part_id}.png"
+        part_preview(png, part, dpi=80)
+        rgb, red, dark = _colour_masks(png)
+        assert np.mean(rgb > 0.95) > 0.5 and red.sum() > 50 and dark.sum() > 50
+    # the strip (1000 x 40 mm) has a detail panel, so its picture is taller than a plain one
+    assert mpimg.imread(tmp_path / "ST01.png").shape[0] > mpimg.imread(tmp_path / "RB01.png").shape[0]
+
+
+def test_sheet_preview_from_geometry(tmp_path: Path):
+    from fabrication_samples import square_part
+
+    from fabgen.nest import nest_parts
+    from fabgen.stages.pictures import sheet_preview
+
+    parts = [rib_part(quantity=4), square_part(quantity=3)]
+    (sheet,) = nest_parts(parts, sheet_width_mm=600.0, sheet_height_mm=300.0, spacing_mm=3.0,
+                          margin_mm=5.0, backend="rectpack")
+    png = tmp_path / "sheet-01.png"
+    sheet_preview(png, sheet, {p.part_id: p for p in parts}, n_sheets=1, dpi=80)
+    rgb, red, dark = _colour_masks(png)
+    blue = (rgb[..., 2] - rgb[..., 0] > 0.3) & (rgb[..., 2] - rgb[..., 1] > 0.2)
+    assert rgb.shape[1] > rgb.shape[0] and red.sum() > 50 and dark.sum() > 50 and blue.sum() > 50
+
+
+def test_flattened_bulge_ring_matches_the_reference():
+    from fabgen.parts.flat import flatten_bulge_ring
+    from fabgen.stages.pictures import flatten_bulge_ring_closed
+
+    ext, ints = rib_part().bulge_rings()
+    for ring in (ext, *ints):
+        fast = flatten_bulge_ring_closed(ring, 0.01)
+        ref = flatten_bulge_ring(ring, 0.01)
+        assert np.allclose(fast[:-1], ref, atol=1e-9) and np.array_equal(fast[0], fast[-1])

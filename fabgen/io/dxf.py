@@ -23,10 +23,8 @@ from typing import TYPE_CHECKING
 
 import ezdxf
 import numpy as np
-from ezdxf import appsettings, zoom
+from ezdxf import bbox, zoom
 from ezdxf.enums import TextEntityAlignment
-from shapely import ops as shapely_ops
-from shapely.geometry import Point
 
 from fabgen.errors import GeometryError
 from fabgen.tolerance import tol
@@ -49,6 +47,9 @@ LAYER_SHEET = "SHEET"
 CUT_LAYERS = (LAYER_CUT_INNER, LAYER_CUT_OUTER)
 #: ACI colour of each layer (inner red, outer white/black, label green, sheet blue)
 LAYER_COLOURS = {LAYER_CUT_INNER: 1, LAYER_CUT_OUTER: 7, LAYER_LABEL: 3, LAYER_SHEET: 5}
+
+#: check every file's extents against ezdxf's full bounding-box pass (slow; the tests set it)
+CHECK_EXTENTS = False
 
 #: largest label text height [mm]
 LABEL_MAX_HEIGHT_MM = 5.0
@@ -80,10 +81,116 @@ def _new_doc() -> ezdxf.document.Drawing:
     return doc
 
 
-def _save(doc: ezdxf.document.Drawing, path: str | os.PathLike) -> None:
+class _Extents:
+    """The drawing extents ezdxf's ``bbox.extents(msp, fast=True)`` would find, from the geometry
+    as it is written, without ezdxf's pass over every entity.
+
+    ``exact`` points are ones ezdxf's box is built from as they are (polyline vertices not at the
+    end of an arc); every other entity is added with a box that surely holds ezdxf's box for it
+    (arcs: their tangent triangle; circles: the square around them; text: a generous square). Only
+    an entity whose box reaches past the exact points is measured by ezdxf itself, so the result
+    is ezdxf's own, to the bit (tested against the full pass on every template part).
+    """
+
+    #: slack on the boxes that hold ezdxf's computed arc and circle points [mm]
+    SLACK_MM = 1e-6
+
+    def __init__(self) -> None:
+        self.lo = np.array([math.inf, math.inf])
+        self.hi = -self.lo
+        self._maybe: list[tuple[object, np.ndarray, np.ndarray]] = []
+
+    def exact(self, xy: np.ndarray) -> None:
+        if len(xy):
+            self.lo = np.minimum(self.lo, xy.min(axis=0))
+            self.hi = np.maximum(self.hi, xy.max(axis=0))
+
+    def maybe(self, entity, lo: np.ndarray, hi: np.ndarray, finer=None) -> None:
+        """``entity``'s ezdxf box lies in ``lo .. hi``; ``finer()`` may give a tighter box."""
+        self._maybe.append((entity, lo - self.SLACK_MM, hi + self.SLACK_MM, finer))
+
+    def polyline(self, entity, xyb: list[tuple[float, float, float]]) -> None:
+        a = np.array(xyb, dtype=np.float64)
+        b = a[:, 2]
+        straight_in = np.abs(np.roll(b, 1)) < 1e-6  # ezdxf draws |bulge| < 1e-6 as a line
+        straight_in[0] = True  # the path's start point
+        self.exact(a[straight_in, :2])
+        arc = b != 0.0
+        if not arc.any():
+            return
+        xy = a[:, :2]
+        nxt = np.roll(xy, -1, axis=0)
+        c = float(np.hypot(*(nxt[arc] - xy[arc]).T).max())
+        # every point of an arc of up to 180 degrees lies within twice its chord of its start (the
+        # tangent triangle up to 150 degrees, the circle's square beyond)
+        pad = 2.0 * c if np.all(np.abs(b) <= 1.0) else math.inf
+        self.maybe(entity, xy.min(axis=0) - pad, xy.max(axis=0) + pad,
+                   finer=lambda: _arc_boxes(xy, nxt, b, arc))
+
+    def box(self):
+        """ezdxf's :class:`~ezdxf.math.BoundingBox` of everything added."""
+        from ezdxf.math import BoundingBox, Vec3
+
+        lo, hi = self.lo, self.hi
+        far = []
+        for e, a, b, finer in self._maybe:
+            if np.all(a > lo) and np.all(b < hi):
+                continue
+            if finer is not None:
+                a, b = finer()
+                if np.all(a - self.SLACK_MM > lo) and np.all(b + self.SLACK_MM < hi):
+                    continue
+            far.append(e)
+        out = BoundingBox([Vec3(float(lo[0]), float(lo[1]), 0.0), Vec3(float(hi[0]), float(hi[1]), 0.0)])
+        if far:
+            extra = bbox.extents(far, fast=True)
+            if extra.has_data:
+                out.extend([extra.extmin, extra.extmax])
+        return out
+
+
+def _arc_boxes(xy: np.ndarray, nxt: np.ndarray, b: np.ndarray, arc: np.ndarray):
+    """A box around every arc segment of a ring and its Bézier control points [mm]."""
+    p0, p1 = xy[arc], nxt[arc]
+    chord = p1 - p0
+    c = np.hypot(chord[:, 0], chord[:, 1])
+    sweep = 4.0 * np.arctan(np.abs(b[arc]))
+    half = sweep / 2.0
+    sgn = np.sign(b[arc])
+    # a counter-clockwise arc (bulge > 0) bulges to the right of its chord: its tangent at p0 is
+    # the chord turned clockwise by half the sweep
+    cos_h, sin_h = np.cos(half), -sgn * np.sin(half)
+    t = np.column_stack([chord[:, 0] * cos_h - chord[:, 1] * sin_h,
+                         chord[:, 0] * sin_h + chord[:, 1] * cos_h])  # tangent at p0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        apex = p0 + t / (2.0 * np.cos(half))[:, None]  # where the end tangents meet
+        r = c / (2.0 * np.sin(half))
+    normal = np.column_stack([-chord[:, 1], chord[:, 0]]) / np.where(c > 0, c, 1.0)[:, None]
+    centre = (p0 + p1) / 2.0 + normal * (sgn * r * np.cos(half))[:, None]
+    lo = np.minimum(np.minimum(p0, p1), apex)
+    hi = np.maximum(np.maximum(p0, p1), apex)
+    wide = ~(sweep <= math.radians(150.0)) | ~np.isfinite(apex).all(axis=1)
+    if wide.any():
+        rr = 1.2 * r[wide, None]
+        lo[wide] = np.minimum(np.minimum(p0, p1)[wide], centre[wide] - rr)
+        hi[wide] = np.maximum(np.maximum(p0, p1)[wide], centre[wide] + rr)
+    return lo.min(axis=0), hi.max(axis=0)
+
+
+def _save(doc: ezdxf.document.Drawing, path: str | os.PathLike, extents: _Extents) -> None:
+    """Header extents and the model-space view (as ``appsettings.update_extents`` and
+    ``zoom.extents(msp, 1.1)`` would set them), sorted CLASSES, then write."""
     msp = doc.modelspace()
-    appsettings.update_extents(doc)
-    zoom.extents(msp, 1.1)
+    ext = extents.box()
+    if CHECK_EXTENTS:  # the full, slow pass agrees
+        full = bbox.extents(msp, fast=True)
+        if (full.extmin, full.extmax) != (ext.extmin, ext.extmax):
+            raise AssertionError(f"DXF extents {ext} differ from ezdxf's {full}")
+    msp.dxf.extmin = ext.extmin
+    msp.dxf.extmax = ext.extmax
+    doc.header["$EXTMIN"] = ext.extmin
+    doc.header["$EXTMAX"] = ext.extmax
+    zoom.center(msp, ext.center, ext.size * 1.1)
     for name in sorted(doc.entitydb.dxf_types_in_use()):
         doc.classes.add_class(name)  # hash-seed independent CLASSES order
     doc.saveas(os.fspath(path))
@@ -109,18 +216,22 @@ def _cos_sin_deg(rotation_deg: float) -> tuple[float, float]:
 
 def _quantised_xyb(ring: np.ndarray, name: str) -> list[tuple[float, float, float]]:
     """Ring vertices on the 1 µm grid; segments that collapse are dropped."""
-    pts = []
     n = len(ring)
-    for i, (x, y, b) in enumerate(ring):
+    xs, ys, bs = ring[:, 0].tolist(), ring[:, 1].tolist(), ring[:, 2].tolist()
+    qx = [round(v, _DECIMALS) + 0.0 for v in xs]
+    qy = [round(v, _DECIMALS) + 0.0 for v in ys]
+    pts = []
+    for i in range(n):
+        b = bs[i]
         if b != 0.0:  # keep the arc's radius when its end points move onto the grid
-            x1, y1 = ring[(i + 1) % n, :2]
-            c = math.hypot(x1 - x, y1 - y)
-            cq = math.hypot(_q(x1) - _q(x), _q(y1) - _q(y))
+            j = (i + 1) % n
+            c = math.hypot(xs[j] - xs[i], ys[j] - ys[i])
+            cq = math.hypot(qx[j] - qx[i], qy[j] - qy[i])
             sweep = 4.0 * math.atan(abs(b))
             r = c / (2.0 * math.sin(sweep / 2.0))
             if sweep < math.pi and cq > 0.0:
                 b = math.copysign(math.tan(math.asin(min(1.0, cq / (2.0 * r))) / 2.0), b)
-        pts.append((_q(x), _q(y), round(float(b), _BULGE_DECIMALS) + 0.0))
+        pts.append((qx[i], qy[i], round(b, _BULGE_DECIMALS) + 0.0))
     out: list[tuple[float, float, float]] = []
     for p in pts:
         if out and (p[0], p[1]) == (out[-1][0], out[-1][1]):
@@ -134,29 +245,28 @@ def _quantised_xyb(ring: np.ndarray, name: str) -> list[tuple[float, float, floa
     return out
 
 
-def _add_ring(msp, ring: np.ndarray, layer: str, name: str) -> None:
-    msp.add_lwpolyline(
-        _quantised_xyb(ring, name),
+def _add_ring(msp, ring: np.ndarray, layer: str, name: str, extents: _Extents) -> None:
+    xyb = _quantised_xyb(ring, name)
+    e = msp.add_lwpolyline(
+        xyb,
         format="xyb",
         close=True,
         dxfattribs={"layer": layer, "color": LAYER_COLOURS[layer]},
     )
+    extents.polyline(e, xyb)
 
 
 def _label_anchor(part: FlatPart) -> tuple[float, float, float]:
     """Label point inside the material and a text height that fits there: x, y [mm], h [mm]."""
-    poly = part.cut_polygon(tolerance_mm=0.05)
-    pt = shapely_ops.polylabel(poly, tolerance=0.05)
-    if not poly.contains(pt):
-        pt = poly.representative_point()
-    room = poly.boundary.distance(Point(pt))
+    x, y, room = part.label_spot()
     h = min(LABEL_MAX_HEIGHT_MM, max(LABEL_MIN_HEIGHT_MM, 0.8 * room))
-    return float(pt.x), float(pt.y), h
+    return x, y, h
 
 
 def _add_part(
     msp,
     part: FlatPart,
+    extents: _Extents,
     *,
     kerf_offset_mm: float,
     rotation_deg: float = 0.0,
@@ -169,19 +279,21 @@ def _add_part(
     circles = part.tool_circles(kerf_offset_mm)
     for i, ring in enumerate(ints):
         _add_ring(msp, _transform(ring, rotation_deg, dx_mm, dy_mm), LAYER_CUT_INNER,
-                  f"part {part.part_id} cut-out {i}")
+                  f"part {part.part_id} cut-out {i}", extents)
     if len(circles):
         centres = _transform(
             np.column_stack([circles[:, :2], np.zeros(len(circles))]), rotation_deg, dx_mm, dy_mm
         )
         for (cx, cy, _), r in zip(centres, circles[:, 2]):
-            msp.add_circle(
-                (_q(cx), _q(cy)),
-                _q(r),
+            c, rq = np.array([_q(cx), _q(cy)]), _q(r)
+            e = msp.add_circle(
+                (c[0], c[1]),
+                rq,
                 dxfattribs={"layer": LAYER_CUT_INNER, "color": LAYER_COLOURS[LAYER_CUT_INNER]},
             )
+            extents.maybe(e, c - rq, c + rq)
     _add_ring(msp, _transform(ext, rotation_deg, dx_mm, dy_mm), LAYER_CUT_OUTER,
-              f"part {part.part_id} exterior")
+              f"part {part.part_id} exterior", extents)
     lx, ly, h = label if label is not None else _label_anchor(part)
     (tx, ty, _), = _transform(np.array([[lx, ly, 0.0]]), rotation_deg, dx_mm, dy_mm)
     text = msp.add_text(
@@ -191,6 +303,8 @@ def _add_part(
         dxfattribs={"layer": LAYER_LABEL, "color": LAYER_COLOURS[LAYER_LABEL]},
     )
     text.set_placement((_q(tx), _q(ty)), align=TextEntityAlignment.MIDDLE_CENTER)
+    reach = (len(part.label_text) + 2) * _q(h)  # far more than the text's box in any rotation
+    extents.maybe(text, np.array([_q(tx), _q(ty)]) - reach, np.array([_q(tx), _q(ty)]) + reach)
 
 
 def _readable(rotation_deg: float) -> float:
@@ -206,8 +320,9 @@ def write_part_dxf(path: str | os.PathLike, part: FlatPart, *, kerf_offset_mm: f
     """
     with _fixed_meta():
         doc = _new_doc()
-        _add_part(doc.modelspace(), part, kerf_offset_mm=kerf_offset_mm)
-        _save(doc, path)
+        extents = _Extents()
+        _add_part(doc.modelspace(), part, extents, kerf_offset_mm=kerf_offset_mm)
+        _save(doc, path, extents)
 
 
 def write_sheet_dxf(
@@ -237,14 +352,17 @@ def write_sheet_dxf(
             close=True,
             dxfattribs={"layer": LAYER_SHEET, "color": LAYER_COLOURS[LAYER_SHEET]},
         )
+        extents = _Extents()
+        extents.exact(np.array([[0.0, 0.0], [w, h]]))
         for pl in sheet.placements:
             _add_part(
                 msp,
                 parts_by_id[pl.part_id],
+                extents,
                 kerf_offset_mm=kerf_offset_mm,
                 rotation_deg=pl.rotation_deg,
                 dx_mm=pl.dx_mm,
                 dy_mm=pl.dy_mm,
                 label=labels[pl.part_id],
             )
-        _save(doc, path)
+        _save(doc, path, extents)

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import shapely
+import shapely.ops
 from shapely.geometry import Polygon
 
 from fabgen.errors import GeometryError, SpecError
@@ -57,6 +58,8 @@ class FlatPart:
     inside_radius_mm: float
     quantity: int
     label: str = ""
+    #: derived geometry computed once per part (the part is immutable); not part of its identity
+    _memo: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not self.part_id or not self.part_id.isprintable() or " " in self.part_id:
@@ -124,6 +127,12 @@ class FlatPart:
         k = float(kerf_offset_mm)
         if not (math.isfinite(k) and k >= 0.0):
             raise SpecError(f"kerf_offset_mm must be >= 0, got {kerf_offset_mm}")
+        key = ("bulge_rings", k)
+        if key not in self._memo:
+            self._memo[key] = self._bulge_rings(k)
+        return self._memo[key]
+
+    def _bulge_rings(self, k: float) -> tuple[np.ndarray, tuple[np.ndarray, ...]]:
         ext = fillet_ring(
             np.asarray(self.outline.exterior.coords), self.inside_radius_mm, k, f"{self.part_id} exterior"
         )
@@ -151,26 +160,60 @@ class FlatPart:
 
         tolerance_mm : largest distance between an arc and its chords [mm]
         """
+        key = ("cut_polygon", float(tolerance_mm))
+        if key in self._memo:
+            return self._memo[key]
         ext, ints = self.bulge_rings()
         shell = flatten_bulge_ring(ext, tolerance_mm)
         holes = [flatten_bulge_ring(r, tolerance_mm) for r in ints]
         holes += [circle_points(cx, cy, r, tolerance_mm)[::-1] for cx, cy, r in self.round_holes]
-        return Polygon(shell, holes)
+        return self._memo.setdefault(key, Polygon(shell, holes))
+
+    def label_spot(self, tolerance_mm: float = 0.05) -> tuple[float, float, float]:
+        """A point well inside the material and its clearance: x, y, distance to the edge [mm].
+
+        The pole of inaccessibility of :meth:`cut_polygon` (``tolerance_mm``), or a point on the
+        surface where that falls outside; computed once per part.
+        """
+        key = ("label_spot", float(tolerance_mm))
+        if key not in self._memo:
+            poly = self.cut_polygon(tolerance_mm=tolerance_mm)
+            pt = shapely.ops.polylabel(poly, tolerance=tolerance_mm)
+            if not poly.contains(pt):
+                pt = poly.representative_point()
+            room = poly.boundary.distance(shapely.Point(pt))
+            self._memo[key] = (float(pt.x), float(pt.y), float(room))
+        return self._memo[key]
 
     @property
     def area_mm2(self) -> float:
         """Exact area of the finished part (fillets as true arcs, round holes removed) [mm²]."""
-        ext, ints = self.bulge_rings()
-        area = bulge_ring_area(ext) + sum(bulge_ring_area(r) for r in ints)
-        return float(area - math.pi * float(np.sum(self.round_holes[:, 2] ** 2)))
+        if "area_mm2" not in self._memo:
+            ext, ints = self.bulge_rings()
+            area = bulge_ring_area(ext) + sum(bulge_ring_area(r) for r in ints)
+            self._memo["area_mm2"] = float(area - math.pi * float(np.sum(self.round_holes[:, 2] ** 2)))
+        return self._memo["area_mm2"]
 
     def footprint(self, tolerance_mm: float = 1e-2) -> Polygon:
         """The filleted exterior without cut-outs [mm]: what a nester must keep apart."""
-        ext, _ = self.bulge_rings()
-        return Polygon(flatten_bulge_ring(ext, tolerance_mm))
+        key = ("footprint", float(tolerance_mm))
+        if key not in self._memo:
+            ext, _ = self.bulge_rings()
+            self._memo[key] = Polygon(flatten_bulge_ring(ext, tolerance_mm))
+        return self._memo[key]
 
 
 # ---------------------------------------------------------------------- ring kernels
+
+
+def _next(a: np.ndarray) -> np.ndarray:
+    """``a[i + 1]`` at ``i`` (cyclic along axis 0); ``np.roll(a, -1, axis=0)`` without its overhead."""
+    return np.concatenate((a[1:], a[:1]))
+
+
+def _prev(a: np.ndarray) -> np.ndarray:
+    """``a[i - 1]`` at ``i`` (cyclic along axis 0)."""
+    return np.concatenate((a[-1:], a[:-1]))
 
 
 def _clean_ring(xy: np.ndarray) -> np.ndarray:
@@ -181,14 +224,14 @@ def _clean_ring(xy: np.ndarray) -> np.ndarray:
     changed = True
     while changed and len(pts) >= 3:
         changed = False
-        nxt = np.roll(pts, -1, axis=0)
+        nxt = _next(pts)
         keep = np.hypot(*(nxt - pts).T) > MERGE_MM
         if not keep.all():
             pts = pts[keep]
             changed = True
             continue
-        d_in = pts - np.roll(pts, 1, axis=0)
-        d_out = np.roll(pts, -1, axis=0) - pts
+        d_in = pts - _prev(pts)
+        d_out = _next(pts) - pts
         cross = d_in[:, 0] * d_out[:, 1] - d_in[:, 1] * d_out[:, 0]
         dot = np.einsum("ij,ij->i", d_in, d_out)
         straight = (np.abs(np.arctan2(cross, dot)) < COLLINEAR_RAD)
@@ -217,7 +260,6 @@ def fillet_ring(xy: np.ndarray, radius_mm: float, offset_mm: float, name: str) -
         if collapsed is None:
             break
         pts = _clean_ring(collapsed)
-    n = len(pts)
     length, d, d_in, turn, concave, half_tan, r_vertex = geo
     bad = concave & (r_vertex < radius_mm * (1.0 - RADIUS_RTOL))
     if bad.any():
@@ -228,47 +270,67 @@ def fillet_ring(xy: np.ndarray, radius_mm: float, offset_mm: float, name: str) -
             f"{length[i]:.3f} mm; the largest fillet that fits is {r_vertex[i]:.3f} mm, "
             f"below the minimum inside radius {radius_mm:.3f} mm"
         )
-    k = offset_mm
-    right = np.column_stack([d[:, 1], -d[:, 0]])
-    right_in = np.roll(right, 1, axis=0)
-    out: list[tuple[float, float, float]] = []
-    for i in range(n):
-        p = pts[i]
-        a_turn = abs(turn[i])
-        if concave[i]:
-            rho = r_vertex[i] - k
-            q = p + k * right_in[i] - d_in[i] * (k * half_tan[i])  # offset lines meet here
-            if rho <= MERGE_MM or rho * (1.0 / math.cos(a_turn / 2.0) - 1.0) < NEGLIGIBLE_ARC_MM:
-                out.append((q[0], q[1], 0.0))
-                continue
-            a = q - d_in[i] * (rho * half_tan[i])
-            b = q + d[i] * (rho * half_tan[i])
-            out.append((a[0], a[1], -math.tan(abs(turn[i]) / 4.0)))
-            out.append((b[0], b[1], 0.0))
-        elif k > 0.0 and k * (1.0 / math.cos(a_turn / 2.0) - 1.0) < NEGLIGIBLE_ARC_MM:
-            q = p + k * (right_in[i] + right[i]) / (1.0 + math.cos(a_turn))  # mitre point
-            out.append((q[0], q[1], 0.0))
-        elif k > 0.0:
-            a = p + k * right_in[i]
-            b = p + k * right[i]
-            out.append((a[0], a[1], math.tan(turn[i] / 4.0)))
-            out.append((b[0], b[1], 0.0))
-        else:
-            out.append((p[0], p[1], 0.0))
-    ring = _merge_coincident(np.array(out, dtype=np.float64))
-    flat = flatten_bulge_ring(ring, 1e-3)
-    if offset_mm > 0.0 and not Polygon(flat).is_valid:
+    ring = _merge_coincident(_corner_points(pts, geo, offset_mm))
+    if offset_mm > 0.0 and not Polygon(flatten_bulge_ring(ring, 1e-3)).is_valid:
         raise GeometryError(f"{name}: tool path offset by {offset_mm:.3f} mm intersects itself")
     ring.setflags(write=False)
     return ring
 
 
+def _corner_points(pts: np.ndarray, geo, k: float) -> np.ndarray:
+    """The tool-path vertices of every corner, (m, 3) ``x, y, bulge`` (one or two per corner).
+
+    Vectorised over the corners; the scalar trigonometry uses :mod:`math` per corner so that the
+    result is bit-for-bit that of the corner-by-corner construction.
+    """
+    _, d, d_in, turn, concave, half_tan, r_vertex = geo
+    n = len(pts)
+    right = np.column_stack([d[:, 1], -d[:, 0]])
+    right_in = _prev(right)
+    a_turn = np.abs(turn)
+    sec_m1 = np.array([1.0 / math.cos(a / 2.0) - 1.0 for a in a_turn.tolist()])
+    first = pts.copy()  # the corner's first (or only) vertex
+    second = np.zeros_like(pts)
+    bulge = np.zeros(n)
+    two = np.zeros(n, dtype=bool)  # the corner is an arc: a second vertex ends it
+    if concave.any():
+        rho = r_vertex - k
+        q = pts + k * right_in - d_in * (k * half_tan)[:, None]  # offset lines meet here
+        sharp = (rho <= MERGE_MM) | (rho * sec_m1 < NEGLIGIBLE_ARC_MM)
+        arc = concave & ~sharp
+        sel = concave & sharp
+        first[sel] = q[sel]
+        t = (rho * half_tan)[:, None]
+        first[arc] = (q - d_in * t)[arc]
+        second[arc] = (q + d * t)[arc]
+        bulge[arc] = [-math.tan(a / 4.0) for a in a_turn[arc].tolist()]
+        two |= arc
+    if k > 0.0:
+        convex = ~concave
+        mitre = convex & (k * sec_m1 < NEGLIGIBLE_ARC_MM)
+        arc = convex & ~mitre
+        if mitre.any():
+            cos_t = np.array([math.cos(a) for a in a_turn[mitre].tolist()])
+            first[mitre] = pts[mitre] + k * (right_in[mitre] + right[mitre]) / (1.0 + cos_t)[:, None]
+        first[arc] = (pts + k * right_in)[arc]
+        second[arc] = (pts + k * right)[arc]
+        bulge[arc] = [math.tan(a / 4.0) for a in turn[arc].tolist()]
+        two |= arc
+    count = np.where(two, 2, 1)
+    out = np.zeros((int(count.sum()), 3))
+    start = np.cumsum(count) - count
+    out[start, :2] = first
+    out[start, 2] = bulge
+    out[start[two] + 1, :2] = second[two]
+    return out
+
+
 def _corner_geometry(pts: np.ndarray, radius_mm: float, name: str):
     """Edge lengths and directions, turns and the fillet radius that fits at each vertex."""
-    seg = np.roll(pts, -1, axis=0) - pts  # edge i: pts[i] -> pts[i+1]
+    seg = _next(pts) - pts  # edge i: pts[i] -> pts[i+1]
     length = np.hypot(seg[:, 0], seg[:, 1])
     d = seg / length[:, None]
-    d_in = np.roll(d, 1, axis=0)  # edge arriving at vertex i
+    d_in = _prev(d)  # edge arriving at vertex i
     cross = d_in[:, 0] * d[:, 1] - d_in[:, 1] * d[:, 0]
     dot = np.einsum("ij,ij->i", d_in, d)
     turn = np.arctan2(cross, dot)  # > 0 left (convex material corner), < 0 right (concave)
@@ -280,8 +342,8 @@ def _corner_geometry(pts: np.ndarray, radius_mm: float, name: str):
     # length of an edge one concave end may use: what the other end's full fillet leaves, but at
     # least half the edge (so two fillets on one edge never overlap)
     want = np.where(concave, radius_mm * half_tan, 0.0)  # trim of a full-radius fillet [mm]
-    avail_out = length - np.minimum(np.roll(want, -1), length / 2.0)  # on edge i, for vertex i
-    avail_in = np.roll(length - np.minimum(want, length / 2.0), 1)  # on edge i-1, for vertex i
+    avail_out = length - np.minimum(_next(want), length / 2.0)  # on edge i, for vertex i
+    avail_in = _prev(length - np.minimum(want, length / 2.0))  # on edge i-1, for vertex i
     with np.errstate(divide="ignore"):
         r_fit = np.minimum(avail_in, avail_out) / half_tan
     r_vertex = np.where(concave, np.minimum(radius_mm, r_fit), 0.0)
@@ -324,13 +386,9 @@ def _collapse_blocking_edge(pts: np.ndarray, geo, radius_mm: float) -> np.ndarra
 
 def _merge_coincident(ring: np.ndarray) -> np.ndarray:
     """Drop zero-length segments (two fillets meeting exactly), keeping the later bulge."""
-    keep = []
-    n = len(ring)
-    for i in range(n):
-        j = (i + 1) % n
-        if np.hypot(*(ring[j, :2] - ring[i, :2])) <= MERGE_MM and ring[i, 2] == 0.0:
-            continue  # straight zero-length segment i -> j: vertex j carries on
-        keep.append(i)
+    nxt = np.roll(ring[:, :2], -1, axis=0)
+    length = np.hypot(nxt[:, 0] - ring[:, 0], nxt[:, 1] - ring[:, 1])
+    keep = ~((length <= MERGE_MM) & (ring[:, 2] == 0.0))  # straight zero-length segment i -> i + 1
     return ring[keep]
 
 
@@ -370,7 +428,7 @@ def flatten_bulge_ring(ring: np.ndarray, tolerance_mm: float) -> np.ndarray:
 def bulge_ring_area(ring: np.ndarray) -> float:
     """Signed area of a bulge ring with true arcs [mm²] (positive counter-clockwise)."""
     xy = ring[:, :2]
-    nxt = np.roll(xy, -1, axis=0)
+    nxt = _next(xy)
     area = 0.5 * float(np.sum(xy[:, 0] * nxt[:, 1] - nxt[:, 0] * xy[:, 1]))
     b = ring[:, 2]
     arc = b != 0.0

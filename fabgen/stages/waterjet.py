@@ -74,7 +74,7 @@ def write_waterjet(stage: Stage, wing: WingGeometry, catalog: PartCatalog, *,
                    pictures: bool = True) -> WaterjetResult:
     """Write parts/<id>_mm.dxf, sheets/sheet-NN_mm.dxf, their previews and parts.json."""
     from fabgen.io.dxf import write_part_dxf, write_sheet_dxf
-    from fabgen.stages.pictures import render_dxf_png
+    from fabgen.stages.pictures import part_preview, sheet_preview
 
     say = progress or (lambda msg: None)
     m = wing.spec.machine
@@ -86,7 +86,7 @@ def write_waterjet(stage: Stage, wing: WingGeometry, catalog: PartCatalog, *,
         write_part_dxf(stage.path(rel), flat, kerf_offset_mm=kerf)
         files.append(rel)
         if pictures:
-            render_dxf_png(stage.path(rel), stage.path(f"preview/parts/{part_id}.png"))
+            part_preview(stage.path(f"preview/parts/{part_id}.png"), flat, kerf_offset_mm=kerf)
     say(f"nesting {catalog.n_instances} parts on {m.sheet_length_mm:g} x {m.sheet_width_mm:g} mm"
         " sheets")
     # in a child process: spyrrow's own Ctrl-C handler must not end the search early unseen
@@ -98,8 +98,8 @@ def write_waterjet(stage: Stage, wing: WingGeometry, catalog: PartCatalog, *,
         write_sheet_dxf(stage.path(rel), s, by_id, kerf_offset_mm=kerf)
         files.append(rel)
         if pictures:
-            render_dxf_png(stage.path(rel),
-                           stage.path(f"preview/sheets/sheet-{s.sheet_index + 1:02d}.png"))
+            sheet_preview(stage.path(f"preview/sheets/sheet-{s.sheet_index + 1:02d}.png"), s,
+                          by_id, n_sheets=len(sheets), kerf_offset_mm=kerf)
     stage.write_json("parts.json", parts_record(catalog, wing, sheets))
     return WaterjetResult(catalog=catalog, sheets=tuple(sheets),
                           outline_mass_g=outline_mass_g(catalog, wing), files=tuple(files))
