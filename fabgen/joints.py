@@ -68,7 +68,8 @@ class JointSizes:
 
     strut : strut width w; sheet : sheet thickness t; slot_width : t + the fit clearance
     pad_half : half width of a crossing pad; relief_ext : how far a slot's T-bone relief reaches
-    past each slot wall; relief_h : the relief's height along the slot
+    past each slot wall (far enough that the root fillets clear the mating plate, and at least
+    the inside radius so the relief's own corners take their fillets); relief_h : its height
     tie_r : radius of a cable-tie passage (round hole); tie_v : its centre above the sheet's
     centre plane (foot holes) or the butt line (nose and tail); tie_off : sheet holes' centres
     from the mating plate's centre plane; web : material around a tie passage
@@ -115,7 +116,7 @@ class JointSizes:
         snap_w = jt.snap_arm_width_mm or w
         strain = 1.5 * snap_w * jt.snap_barb_depth_mm / jt.snap_arm_length_mm ** 2
         return cls(strut=w, sheet=t, slot_width=t + c, clearance=c, pad_half=(t + c) / 2 + w,
-                   relief_ext=r - c / 2 + 0.05, relief_h=2 * r + 0.1,
+                   relief_ext=max(r - c / 2 + 0.05, 1.02 * r), relief_h=2 * r + 0.1,
                    tie_r=tie_r, tie_v=tie_hole_height_mm(spec), tie_off=t / 2 + max(bend_c,
                                                                                    tie_r + c),
                    web=web, foot_hi=foot_pad_height_mm(spec),

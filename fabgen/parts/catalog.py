@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 from shapely import affinity
+from shapely.geometry import Polygon
 
 from fabgen.errors import GeometryError
 from fabgen.joints import JointSet, build_joints
@@ -83,23 +84,45 @@ def _shape_key(outline: Outline) -> str:
     return hashlib.sha256(shapely.to_wkb(moved) + holes.tobytes()).hexdigest()
 
 
+def _open_cutouts(poly: Polygon, radius_mm: float) -> Polygon:
+    """``poly`` with only its cut-outs rounded: each cut-out opened by ``radius_mm`` (its convex
+    corners, the material's inside corners, become arcs); the exterior, with its slots, stays."""
+    holes = []
+    for ring in poly.interiors:
+        hole = Polygon(ring).buffer(-radius_mm, quad_segs=8).buffer(radius_mm, quad_segs=8)
+        if isinstance(hole, Polygon) and not hole.is_empty:
+            holes.append(hole.simplify(0.02 * radius_mm).exterior)
+    return Polygon(poly.exterior, holes)
+
+
 def _flat_part(part_id: str, outline: Outline, radius: float, quantity: int) -> FlatPart:
-    """The cut part; where a junction is too cramped for one tangent arc of ``radius``, its
-    inside corners are rounded by a closing of 1.5 (2.5, 4) x radius instead (a polyline)."""
-    flat = FlatPart(part_id=part_id, outline=outline.polygon, round_holes=outline.round_holes,
-                    inside_radius_mm=radius, quantity=quantity)
-    for factor in (None, 1.5, 2.5, 4.0):
-        if factor is not None:
-            rounded = round_inside_corners(outline.polygon, factor * radius, part_id)
-            flat = FlatPart(part_id=part_id, outline=rounded, round_holes=outline.round_holes,
-                            inside_radius_mm=radius, quantity=quantity)
+    """The cut part; where a junction is too cramped for one tangent arc of ``radius``, the
+    cut-outs are opened by 1.5 (2.5, 4) x radius instead (polylines), and only where that is not
+    enough the whole outline is closed so (which would also narrow slots: the fit check sees
+    it)."""
+    def attempt(poly):
+        flat = FlatPart(part_id=part_id, outline=poly, round_holes=outline.round_holes,
+                        inside_radius_mm=radius, quantity=quantity)
+        flat.bulge_rings()
+        return flat
+
+    try:
+        return attempt(outline.polygon)
+    except GeometryError:
+        pass
+    for factor in (1.5, 2.5, 4.0):
+        opened = _open_cutouts(outline.polygon, factor * radius)
+        if opened.is_valid:  # a cut-out too small to open is filled
+            try:
+                return attempt(opened)
+            except GeometryError:
+                pass
+    for factor in (1.5, 2.5, 4.0):
         try:
-            flat.bulge_rings()
-            break
+            return attempt(round_inside_corners(outline.polygon, factor * radius, part_id))
         except GeometryError:
             if factor == 4.0:
                 raise  # a real design-rule violation, raised with the part id
-    return flat
 
 
 def build_catalog(wing: WingGeometry) -> PartCatalog:
