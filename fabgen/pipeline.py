@@ -155,11 +155,16 @@ def generate(spec: WingSpecFile, output_dir: str | Path, *, progress: Progress =
 
             progress(f"writing {len(catalog.types)} part types")
             waterjet = write_waterjet(stage, wing, catalog, progress=progress, pictures=pictures)
+            from fabgen.stages.skin import write_skin
+
+            progress("writing the skin strips")
+            skin = write_skin(stage, wing, catalog.joints, pictures=pictures, progress=progress)
         if checked.model is not None:
+            from fabgen.skin import skin_node
             from fabgen.stages.model3d import write_model3d
 
             progress("writing wing.glb and wing.stl")
-            write_model3d(stage, checked.model, checked.fit)
+            write_model3d(stage, checked.model, checked.fit, extra=skin_node(skin.skin))
         if checked.verify is not None:
             from fabgen.stages.verify_report import write_verify
 

@@ -572,6 +572,15 @@ def _normals(skin: Skin, strip: Strip, u: np.ndarray, v: np.ndarray, twist_deg: 
     return n / np.linalg.norm(n, axis=1, keepdims=True)
 
 
+def _to_polyline(points: np.ndarray, line: np.ndarray) -> np.ndarray:
+    """(k,) distance [mm] from each 3-D point to the polyline ``line`` (m, 3)."""
+    a, d = line[:-1], np.diff(line, axis=0)
+    l2 = np.maximum(np.einsum("ij,ij->i", d, d), 1e-30)
+    t = np.clip(np.einsum("kij,ij->ki", points[:, None, :] - a[None], d) / l2, 0.0, 1.0)
+    foot = a[None] + t[..., None] * d[None]
+    return np.linalg.norm(points[:, None, :] - foot, axis=2).min(axis=1)
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class SkinCheck:
     """The strips wrapped back onto the wing at one twist.
@@ -630,19 +639,23 @@ def check_skin(skin: Skin, joints: JointSet, wing: WingGeometry,
     for a, b in zip(skin.strips[:-1], skin.strips[1:]):
         sa, sb = by[a.type_id], by[b.type_id]
         ca, cb = skin.curves[sa.layer], skin.curves[sb.layer]
-        u_a = np.linspace(0.5, sa.body_mm - 0.5, 241)  # the surface, not the cut ends
+        # the surface on the layers' own points (dense round the nose), not the cut ends at
+        # the trailing edge, which slide past each other by the slide there
+        end = 2.0 + skin.seam_slide_max_mm
+        u_a = ca.s[(ca.s > end) & (ca.s < sa.body_mm - end)]
         pa, _ = ca.at(u_a)
         u_b = cb.project(pa, u_a > ca.s_le)
+        u_line = cb.s[(cb.s > end / 2) & (cb.s < sb.body_mm - end / 2)]
         sga, sgb = (-1.0 if a.mirrored else 1.0), (-1.0 if b.mirrored else 1.0)
         edge_a = wrap(skin, a, u_a, np.full_like(u_a, sga * _wing_edges(sa, a)[1]), twist_deg)
         edge_b = wrap(skin, b, u_b, np.full_like(u_b, sgb * _wing_edges(sb, b)[0]), twist_deg)
         overlap = min(overlap, float((edge_a[:, 1] - edge_b[:, 1]).min()))
-        # the step: both films at the seam's middle station, along the normal of one
+        # the step: both films at the seam's middle station; each point of one to the other
+        # film's section line there (the films slide along each other as the wing twists)
         half = (b.y_rib_mm - a.y_rib_mm) / 2
         pa3 = wrap(skin, a, u_a, np.full_like(u_a, sga * half), twist_deg)
-        pb3 = wrap(skin, b, u_b, np.full_like(u_b, -sgb * half), twist_deg)
-        n = _normals(skin, a, u_a, np.full_like(u_a, sga * half), twist_deg)
-        steps.append(np.abs(np.einsum("ij,ij->i", pb3 - pa3, n)))
+        pb3 = wrap(skin, b, u_line, np.full_like(u_line, -sgb * half), twist_deg)
+        steps.append(_to_polyline(pa3, pb3))
     st_all = np.concatenate(steps) if steps else np.zeros(1)
     return SkinCheck(twist_deg=float(twist_deg), pin_error_max_mm=err, pin_sites=n_sites,
                      pin_pairs=n_pairs, leg_clearance_min_mm=leg_room,
@@ -677,3 +690,29 @@ def skin_meshes(skin: Skin, *, twist_deg: float = 0.0, columns: int = 5) -> list
         out.append(NamedMesh(name=f"skin@{strip.rib:02d}", kind=f"skin_{LAYER_NAMES[st.layer]}",
                              vertices=pts, faces=faces.astype(np.int64)))
     return out
+
+
+def skin_node(skin: Skin) -> tuple:
+    """The whole skin as one :class:`~fabgen.io.mesh.NamedMesh` named ``skin`` (kind ``skin``):
+    wing.glb's skin node (every strip's mid-surface, untwisted)."""
+    from fabgen.io.mesh import NamedMesh
+
+    parts = skin_meshes(skin)
+    if not parts:
+        return ()
+    offsets = np.cumsum([0] + [len(m.vertices) for m in parts[:-1]])
+    return (NamedMesh(name="skin", kind="skin",
+                      vertices=np.vstack([m.vertices for m in parts]),
+                      faces=np.vstack([m.faces + o for m, o in zip(parts, offsets)])),)
+
+
+def cut_skin_mass_kg(wing: WingGeometry) -> float | None:
+    """Mass of the skin as cut [kg] (the strips' film, holes removed), or None for a wing whose
+    parts cannot be cut flat (no rib pin sites to build strips from)."""
+    from fabgen.parts.catalog import flat_parts_reason
+    from fabgen.parts.planes import decompose
+    from fabgen.joints import build_joints
+
+    if flat_parts_reason(wing) is not None:
+        return None
+    return build_skin(wing, build_joints(wing, decompose(wing)), check_rules=False).mass_kg

@@ -194,13 +194,18 @@ def strut_mass_kg(lattice, width_mm: float, thickness_mm: float, density_kg_m3: 
 
 
 def skin_mass_kg(wing) -> float:
-    """Skin mass [kg]: the spec's ``lumped_mass.skin_g`` or wetted area x thickness x density.
-
-    Area = airfoil perimeter x (span + 2 x overlap per seam between neighbouring strips).
+    """Skin mass [kg]: the spec's ``lumped_mass.skin_g``, else the cut strips'
+    (:func:`fabgen.skin.cut_skin_mass_kg`), else (a wing whose parts cannot be cut flat) wetted
+    area x thickness x density with area = airfoil perimeter x (span + 2 x overlap per seam).
     """
     spec = wing.spec
     if spec.lumped_mass.skin_g is not None:
         return spec.lumped_mass.skin_g * 1e-3
+    from fabgen.skin import cut_skin_mass_kg
+
+    cut = cut_skin_mass_kg(wing)
+    if cut is not None:
+        return cut
     seams = max(wing.grid.n_span - 1, 0)
     area_mm2 = wing.airfoil.perimeter() * (wing.grid.span_mm + 2.0 * spec.skin.overlap_mm * seams)
     return float(mass_kg(area_mm2 * spec.skin.thickness_mm, spec.skin.density_kg_m3))

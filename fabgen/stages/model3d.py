@@ -21,10 +21,12 @@ def meshes(placed: PlacedWing) -> list[NamedMesh]:
     return out
 
 
-def write_model3d(stage: Stage, placed: PlacedWing, fit: FitReport) -> tuple[str, ...]:
-    """Write wing.glb, wing.stl and fit.json; return their names."""
+def write_model3d(stage: Stage, placed: PlacedWing, fit: FitReport,
+                  extra: tuple[NamedMesh, ...] = ()) -> tuple[str, ...]:
+    """Write wing.glb, wing.stl and fit.json; return their names. ``extra`` meshes (the skin,
+    :func:`fabgen.skin.skin_node`) go into wing.glb only (a film surface is no solid)."""
     mesh_list = meshes(placed)
-    write_glb(stage.path("wing.glb"), mesh_list)
+    write_glb(stage.path("wing.glb"), mesh_list + list(extra))
     write_stl(stage.path("wing.stl"), mesh_list)
     stage.write_json("fit.json", fit.record())
     return ("wing.glb", "wing.stl", "fit.json")
