@@ -19,7 +19,7 @@ import sys
 from fabgen import __version__
 from fabgen.errors import FabgenError, Terminated
 
-COMMAND_MODULES = ("generate", "verify", "sweep", "solve")
+COMMAND_MODULES = ("generate", "verify", "sweep", "solve", "templates", "init", "review")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -37,7 +37,25 @@ def build_parser() -> argparse.ArgumentParser:
                 raise
             continue
         module.register(subparsers)
+    for sub in subparsers.choices.values():
+        sub.description = plain_text(sub.description)
+        sub.formatter_class = argparse.RawDescriptionHelpFormatter
+        out = sub.add_argument_group("progress")
+        out.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
+        out.add_argument("-v", "--verbose", action="store_true", help="progress with detail")
+        out.add_argument("--progress", action="store_true",
+                         help="progress lines even when stderr is not a terminal")
     return parser
+
+
+def plain_text(doc: str | None) -> str | None:
+    """A docstring as help text: reST markup (``code``, :func:`name`) shown plainly."""
+    if doc is None:
+        return None
+    import re
+
+    doc = re.sub(r":[a-z]+:`~?([^`]+)`", r"\1", doc)
+    return doc.replace("``", "'")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -50,6 +68,10 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help(sys.stderr)
         return 2
+    from fabgen.progress import Progress
+
+    args.say = Progress(quiet=getattr(args, "quiet", False), verbose=getattr(args, "verbose", False),
+                        force=getattr(args, "progress", False))
     try:
         with _terminate_as_interrupt():
             return int(args.func(args) or 0)

@@ -18,7 +18,7 @@ import numpy as np
 from fabgen.airfoil import Airfoil
 from fabgen.lattice.cells import Family
 from fabgen.limits import check_size
-from fabgen.spec import WingSpecFile, spec_hash, spec_to_dict
+from fabgen.spec import WingSpecFile, spec_hash, spec_used
 from fabgen.stages.output import staged_output, write_manifest
 from fabgen.wing import WingGeometry, build_wing, naca_section
 
@@ -97,6 +97,9 @@ def check_wing(spec: WingSpecFile, *, verify: bool = True, modes: int = 6,
     model = fit = None
     if catalog is not None:
         from fabgen.model3d import fit_check, place_wing
+        from fabgen.stock import check_stock
+
+        check_stock(wing, catalog)  # before the heavy stages: a part that no sheet holds
 
         progress("placing the parts in 3-D and checking their fit")
         model = place_wing(wing, catalog)
@@ -143,7 +146,7 @@ def generate(spec: WingSpecFile, output_dir: str | Path, *, progress: Progress =
     wing, catalog = checked.wing, checked.catalog
     waterjet = None
     with staged_output(output_dir) as stage:
-        stage.write_json("spec.json", spec_to_dict(spec))
+        stage.write_json("spec.json", spec_used(spec))
         stage.write_json("lattice.json", lattice_record(wing))
         if pictures:
             from fabgen.stages.pictures import lattice_preview

@@ -182,6 +182,13 @@ class MachineSpec:
     sheet_length_mm: float = _field(1220.0, gt=0, le=20000, unit="mm", doc="stock sheet length")
     part_spacing_mm: float = _field(3.0, ge=0, le=100, unit="mm", doc="gap between nested parts")
     sheet_margin_mm: float = _field(10.0, ge=0, le=500, unit="mm", doc="edge margin on a sheet")
+    cut_speed_mm_min: float = _field(
+        1000.0, gt=0, le=1e5, unit="mm/min",
+        doc="waterjet feed along the cut for the BOM's cut-time estimate; default CHOSEN: a"
+            " quality-edge feed for 1.5 mm CFRP slowed by the many small radii")
+    pierce_time_s: float = _field(3.0, ge=0, le=600, unit="s",
+                                  doc="time per pierce (one per closed contour) in the cut-time"
+                                      " estimate; default CHOSEN: low-pressure pierce of CFRP")
 
 
 @dataclass(**SPEC)
@@ -273,6 +280,38 @@ class JointSpec:
 
 
 @dataclass(**SPEC)
+class AssemblySpec:
+    """Hand times and hardware masses for the BOM and the assembly order (:mod:`fabgen.bom`).
+
+    Defaults CHOSEN as plausible bench times for one person (not fitted to the paper's 8 h) and
+    catalogue masses of the hardware."""
+
+    part_place_s: float = _field(20.0, ge=0, le=3600, unit="s",
+                                 doc="pick, orient and place one cut part")
+    slot_crossing_s: float = _field(10.0, ge=0, le=3600, unit="s",
+                                    doc="engage and seat one slot crossing")
+    snap_fit_s: float = _field(5.0, ge=0, le=3600, unit="s", doc="press one snap-fit home")
+    zip_tie_s: float = _field(45.0, ge=0, le=3600, unit="s",
+                              doc="thread, tension and trim one cable tie")
+    bearing_s: float = _field(10.0, ge=0, le=3600, unit="s",
+                              doc="guide the torque tube through one rib's bearing")
+    skin_strip_s: float = _field(60.0, ge=0, le=3600, unit="s",
+                                 doc="wrap one skin strip and catch its hook end on the detent")
+    skin_pin_s: float = _field(15.0, ge=0, le=3600, unit="s", doc="set one retaining pin")
+    tip_cap_s: float = _field(300.0, ge=0, le=36000, unit="s",
+                              doc="fit the tip cap plate and bolt it to its shaft collar")
+    fuselage_s: float = _field(900.0, ge=0, le=36000, unit="s",
+                               doc="tie the root to the fuselage and clamp the drive collar"
+                                   " (the paper's step 5; the fuselage is not modelled)")
+    zip_tie_mass_g: float = _field(0.3, ge=0, le=1000, unit="g",
+                                   doc="one miniature cable tie (nylon, about 100 mm)")
+    pin_mass_g: float = _field(0.05, ge=0, le=1000, unit="g",
+                               doc="one two-leg steel retaining pin")
+    shaft_collar_mass_g: float = _field(6.0, ge=0, le=10000, unit="g",
+                                        doc="one clamping shaft collar for the torque tube")
+
+
+@dataclass(**SPEC)
 class BenchSpec:
     """Boundary conditions of ``fabgen verify``'s cantilever cases (torsion, drive, axial, modes)."""
 
@@ -296,8 +335,9 @@ class RequirementsSpec:
     mechanical_advantage: float = _field(5.17, gt=0, le=1e4,
                                          doc="tip torque / servo torque (paper: 150/29)")
     target_twist_deg: float = _field(10.0, gt=0, le=90, unit="deg", doc="tip twist to reach")
-    min_actuator_margin: float = _field(1.0, gt=0, le=100,
-                                        doc="available / needed tip torque must be at least this")
+    min_actuator_margin: float | None = _field(
+        None, gt=0, le=100, doc="available / needed tip torque must be at least this (not"
+                                " checked unless set: the margin is always reported)")
     max_skin_deflection_mm: float | None = _field(
         None, gt=0, unit="mm", doc="largest skin-panel deflection in flight (plate + membrane,"
                                    " the spec's pitch, the [aero] envelope's worst patch pressure)")
@@ -362,6 +402,7 @@ class WingSpecFile:
     skin: SkinSpec = field(default_factory=SkinSpec)
     torque_tube: TorqueTubeSpec = field(default_factory=TorqueTubeSpec)
     joints: JointSpec = field(default_factory=JointSpec)
+    assembly: AssemblySpec = field(default_factory=AssemblySpec)
     bench: BenchSpec = field(default_factory=BenchSpec)
     requirements: RequirementsSpec = field(default_factory=RequirementsSpec)
     lumped_mass: LumpedMassSpec = field(default_factory=LumpedMassSpec)
@@ -616,6 +657,20 @@ def spec_to_dict(spec: Any) -> Any:
     if isinstance(spec, tuple):
         return [spec_to_dict(v) for v in spec]
     return spec
+
+
+def spec_used(spec: WingSpecFile) -> dict:
+    """:func:`spec_to_dict` with the derived values filled in where the spec left them open:
+    the half span in cells and in mm as used (``half_span_mm`` rounds down to whole cells),
+    the node inset, the smallest cell height, the shear modulus and Poisson's ratio."""
+    data = spec_to_dict(spec)
+    data["wing"]["half_span_cells"] = spec.half_span_cells
+    data["wing"]["half_span_mm"] = spec.half_span_cells * spec.lattice.pitch_mm
+    data["lattice"]["surface_inset_mm"] = spec.surface_inset_mm
+    data["lattice"]["min_cell_height_mm"] = spec.min_cell_height_mm
+    data["material"]["shear_modulus_pa"] = spec.material.g_pa
+    data["material"]["poisson_ratio"] = spec.material.nu
+    return data
 
 
 def spec_hash(spec: WingSpecFile) -> str:

@@ -99,8 +99,11 @@ def _flight_columns(fl) -> dict:
 
 def run_sweep(spec, params: list[str], values: list[float], *, jobs: int | None = None,
               scheduler: str | None = None, modes: int = 1,
-              connect_timeout_s: float | None = None, allow_large: bool = False) -> list[dict]:
+              connect_timeout_s: float | None = None, allow_large: bool = False,
+              progress=None) -> list[dict]:
     """All points, in the order of ``values``, locally (processes) or on a Dask cluster.
+
+    progress : a :class:`fabgen.progress.Progress`-like callable told each finished point.
 
     ``scheduler``: a Dask scheduler address; ``connect_timeout_s`` [s] (default
     ``SCHEDULER_CONNECT_TIMEOUT_S``) bounds the wait for it. InputFileError names an address that
@@ -129,6 +132,11 @@ def run_sweep(spec, params: list[str], values: list[float], *, jobs: int | None 
         except (SpecError, ProblemTooLarge) as exc:
             raise type(exc)(f"--values {v:g}: {exc}") from None
     base_dir = str(Path(spec.base_dir).resolve())  # local workers may run in another folder
+
+    def tell(done: int) -> None:
+        if progress is not None:
+            progress.count("sweep points", done, len(values))
+
     if scheduler:
         airfoil_dat = spec.dat_path.read_bytes() if spec.dat_path is not None else None
         timeout_s = SCHEDULER_CONNECT_TIMEOUT_S if connect_timeout_s is None else connect_timeout_s
@@ -136,16 +144,26 @@ def run_sweep(spec, params: list[str], values: list[float], *, jobs: int | None 
             _check_workers(client, scheduler)
             futures = [client.submit(sweep_point, data, base_dir, tuple(params), v, modes,
                                      airfoil_dat, allow_large, pure=False) for v in values]
+            from dask.distributed import as_completed
+
+            for k, _ in enumerate(as_completed(futures), start=1):
+                tell(k)
             return client.gather(futures)  # in the order of futures, i.e. of values
     args = (data, base_dir, tuple(params))
     jobs = jobs or os.cpu_count() or 1
     if jobs == 1 or len(values) == 1:
-        return [sweep_point(*args, v, modes, None, allow_large) for v in values]
-    from concurrent.futures import ProcessPoolExecutor
+        rows = []
+        for v in values:
+            rows.append(sweep_point(*args, v, modes, None, allow_large))
+            tell(len(rows))
+        return rows
+    from concurrent.futures import ProcessPoolExecutor, as_completed
 
     with ProcessPoolExecutor(max_workers=min(jobs, len(values))) as pool:
-        return list(pool.map(sweep_point, *zip(*[(*args, v, modes, None, allow_large)
-                                                 for v in values])))
+        futures = [pool.submit(sweep_point, *args, v, modes, None, allow_large) for v in values]
+        for k, _ in enumerate(as_completed(futures), start=1):
+            tell(k)
+        return [f.result() for f in futures]
 
 
 def _dask_client(address: str, timeout_s: float):

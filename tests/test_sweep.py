@@ -30,7 +30,8 @@ def test_sweep_writes_csv_and_plot(tmp_path, capsys, short):
                "structure.sheet_thickness_mm", "--values", "1.3", "1.524", "-o", str(out)])
     assert rc == 0
     rows = list(csv.DictReader((out / "sweep.csv").read_text().splitlines()))
-    assert [float(r["value"]) for r in rows] == [1.3, 1.524]
+    assert [float(r["structure.strut_width_mm+structure.sheet_thickness_mm"]) for r in rows] \
+        == [1.3, 1.524]
     assert float(rows[1]["struts_g"]) > float(rows[0]["struts_g"])
     assert float(rows[1]["spring_constant_nm_per_rad"]) > float(rows[0]["spring_constant_nm_per_rad"])
     assert (out / "sweep.png").stat().st_size > 1000
@@ -125,7 +126,7 @@ def test_cli_scheduler_writes_csv_and_plot(dask_cluster, tmp_path, short):
                "1.6", "--scheduler", dask_cluster.scheduler_address, "-o", str(out)])
     assert rc == 0
     rows = list(csv.DictReader((out / "sweep.csv").read_text().splitlines()))
-    assert [float(r["value"]) for r in rows] == [1.3, 1.6]
+    assert [float(r["structure.strut_width_mm"]) for r in rows] == [1.3, 1.6]
     assert float(rows[1]["struts_g"]) > float(rows[0]["struts_g"])
     assert (out / "sweep.png").stat().st_size > 1000
 

@@ -7,8 +7,8 @@ about y ("torsion", as twist x the section's radius of gyration) — and what is
 the section is not counted as local). The kind is the share that holds at least
 ``DOMINANT_SHARE`` of the section motion, else "coupled" (named after its two largest shares, e.g.
 "coupled bending-torsion"); "local" when the leftover outweighs the section motion. The order
-(1st, 2nd, ...) is one more than the number of sign changes of the dominant component along the
-span.
+(1st, 2nd, ...) of a labelled mode counts the modes of its kind in frequency order; ``order``
+keeps one more than the number of sign changes of the dominant component along the span.
 """
 
 from __future__ import annotations
@@ -114,8 +114,12 @@ def classify_modes(nodes: np.ndarray, freqs: np.ndarray, shapes: np.ndarray, *,
                    radius: float | None = None, axis_xz: tuple[float, float] | None = None) -> tuple[ModeShape, ...]:
     """:func:`classify_mode` for every mode (k,) [Hz], (k, n, 6)."""
     out = []
+    seen: dict[str, int] = {}
     for i, (f, s) in enumerate(zip(freqs, shapes)):
         kind, label, order, shares = classify_mode(nodes, s, radius=radius, axis_xz=axis_xz)
+        if kind in KINDS:  # named in frequency order: the first torsion mode found is "1st"
+            seen[kind] = seen.get(kind, 0) + 1
+            label = f"{_ordinal(seen[kind])} {kind}"
         out.append(ModeShape(index=i + 1, frequency_hz=float(f), kind=kind, label=label,
                              order=order, shares={k: round(v, 4) for k, v in shares.items()}))
     return tuple(out)

@@ -193,8 +193,7 @@ def verify_wing(wing, *, catalog=None, modes: int = 6, backend: str = "auto",
     margin = available / needed
     lattice_g = outlines_g if outlines_g is not None else struts_g + caps_g
     checks = [
-        _check("lattice mass", lattice_g * 1e-3, None if req.max_mass_g is None
-               else req.max_mass_g * 1e-3, "max", "kg"),
+        _check("lattice mass", lattice_g, req.max_mass_g, "max", "g"),  # in the spec's unit
         _check("flexural modulus", bench.flexural_modulus_pa, req.min_flexural_modulus_pa, "min", "Pa"),
         _check("torsional spring constant", bench.spring_constant_nm_per_rad,
                req.max_torsional_stiffness_nm_per_rad, "max", "N m/rad"),

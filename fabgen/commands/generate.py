@@ -32,7 +32,12 @@ def summary_rows(result: GenerateResult) -> list[tuple[str, str]]:
     spec, grid, lat = wing.spec, wing.grid, wing.lattice
     rows = [
         ("airfoil", wing.airfoil.name),
-        ("chord x half span", f"{spec.wing.chord_mm:g} x {grid.span_mm:g} mm"),
+        ("chord x half span", f"{spec.wing.chord_mm:g} x {grid.span_mm:g} mm" + (
+            f" (half_span_mm = {spec.wing.half_span_mm:g} rounded down to {grid.n_span} cells of"
+            f" {grid.pitch_mm:g} mm)" if spec.wing.half_span_mm is not None
+            and abs(spec.wing.half_span_mm - grid.span_mm) > 1e-9 else "")),
+        ("strut section (width x depth)", f"{spec.structure.strut_width_mm:g} x"
+                                          f" {spec.structure.sheet_thickness_mm:g} mm"),
         ("cells (chord x span x layers)", f"{grid.n_chord} x {grid.n_span} x {grid.n_layers}"
                                           f" = {len(lat.cells)}"),
         ("nodes / struts", f"{lat.n_nodes} / {lat.n_struts}"),
@@ -63,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
     spec = load_spec(args.spec)
     out = check_output_target(Path(args.output) if args.output else Path("out") / spec.name)
     start = time.perf_counter()
-    result = generate(spec, out, progress=lambda msg: print(f"fabgen: {msg}", file=sys.stderr),
+    result = generate(spec, out, progress=args.say,
                       verify=not args.no_verify, pictures=not args.no_pictures,
                       allow_large=args.allow_large)
     rows = summary_rows(result)

@@ -47,18 +47,17 @@ def run(args: argparse.Namespace) -> int:
     spec = load_spec(args.spec)
     out = check_output_target(Path(args.output) if args.output
                               else Path("out") / spec.name / "sweep")
-    print(f"fabgen: sweeping {', '.join(args.param)} over {len(args.values)} values",
-          file=sys.stderr)
+    args.say(f"sweeping {', '.join(args.param)} over {len(args.values)} values")
     rows = run_sweep(spec, args.param, list(args.values), jobs=args.jobs,
                      scheduler=args.scheduler, modes=args.modes,
-                     allow_large=args.allow_large)
+                     allow_large=args.allow_large, progress=args.say)
     columns = sorted({r["cell_columns"] for r in rows if "cell_columns" in r})
     if len(columns) > 1:  # the lattice itself changes, not only the swept field
         print(f"fabgen: warning: the wing has {' / '.join(map(str, columns))} chordwise cell columns"
               " across the sweep (see the cell_columns column)", file=sys.stderr)
     current = spec_to_value(spec, args.param[0])
     with staged_output(out) as stage:
-        text = rows_csv(rows)
+        text = rows_csv(rows, args.param)
         stage.write_text("sweep.csv", text)
         plot_sweep(stage.path("sweep.png"), rows, args.param[0], current)
         write_manifest(stage, spec_hash=spec_hash(spec))

@@ -44,8 +44,8 @@ def run(args: argparse.Namespace) -> int:
                               else Path("out") / spec.name / "verify")
     if args.json and args.json != "-":
         check_output_file(Path(args.json), inputs=(args.spec,))
-    print("fabgen: building the frame model and solving", file=sys.stderr)
-    checked = check_wing(spec, modes=args.modes, allow_large=args.allow_large)
+    checked = check_wing(spec, modes=args.modes, allow_large=args.allow_large,
+                         progress=args.say)
     result = checked.verify
     with staged_output(out) as stage:
         files = write_verify(stage, result, pictures=not args.no_pictures)

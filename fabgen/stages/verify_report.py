@@ -34,22 +34,26 @@ def format_table(result) -> str:
         return f"{sign} {q.limit * scale:.4g}", "pass" if q.passed else "FAIL"
 
     rows = [
-        ("mass from struts (paper's count)", f"{result.struts_g:.4g}", "g", "-", "-"),
-        ("mass of surface caps", f"{result.caps_g:.4g}", "g", "-", "-"),
-        ("mass from outlines (cut parts)",
-         "n/a" if result.outlines_g is None else f"{result.outlines_g:.4g}", "g",
-         *_ratio_limit(req.get("outline mass / (struts + caps)"), result)),
-        ("lattice mass", f"{result.lattice_g:.4g}", "g", *limit("lattice mass", 1e3)),
+        ("mass: struts (the paper's count)", f"{result.struts_g:.4g}", "g", "-", "-"),
+        ("mass: surface caps", f"{result.caps_g:.4g}", "g", "-", "-"),
+        ("mass: joints (pads, nose, tail, bearings)",
+         "-" if result.joints_g is None else f"{result.joints_g:.4g}", "g", "-", "-"),
+        ("mass: lattice " + ("as cut" if result.outlines_g is not None else "(struts + caps)"),
+         f"{result.lattice_g:.4g}", "g", *limit("lattice mass")),
         ("flexural modulus E_f", f"{b.flexural_modulus_pa / 1e6:.4g}", "MPa",
          *limit("flexural modulus", 1e-6)),
         ("torsional spring constant", f"{b.spring_constant_nm_per_rad:.4g}", "N m/rad",
          *limit("torsional spring constant")),
         ("drive stiffness (tip torque)", f"{b.drive_stiffness_nm_per_rad:.4g}", "N m/rad", "-", "-"),
         ("axial stiffness lattice", f"{b.lattice_axial_n_per_m:.3g}", "N/m", "-", "-"),
-        ("axial stiffness tube", "-" if b.tube_axial_n_per_m is None
-         else f"{b.tube_axial_n_per_m:.3g}", "N/m", "-", "-"),
+        *([] if b.tube_axial_n_per_m is None else [
+            ("axial stiffness tube", f"{b.tube_axial_n_per_m:.3g}", "N/m", "-", "-")]),
         ("axial stiffness wing", f"{b.wing_axial_n_per_m:.3g}", "N/m", "-", "-"),
     ]
+    check = req.get("outline mass / (struts + caps)")
+    if check is not None and check.passed is False:  # an internal check: shown only if it fails
+        rows.append(("internal check: cut parts hold every strut and cap",
+                     f"{check.value:.3g}", "-", *_ratio_limit(check, result)))
     for m in result.modes:
         lim = limit("first natural frequency") if m.index == 1 else ("-", "-")
         rows.append((f"mode {m.index} ({m.label})", f"{m.frequency_hz:.4g}", "Hz", *lim))
@@ -87,11 +91,8 @@ def _flight_rows(fl, limit) -> list[tuple]:
 
 
 def _ratio_limit(q, result) -> tuple[str, str]:
-    """The outline-mass agreement as a mass bound: >= (1 - tolerance) x (struts + caps)."""
-    if q is None:
-        return "-", "-"
-    return (f">= {q.limit * (result.struts_g + result.caps_g):.4g}",
-            "pass" if q.passed else "FAIL")
+    """The outline-mass agreement: cut mass / (struts + caps) >= 1 - tolerance."""
+    return f">= {q.limit:.3g}", "pass" if q.passed else "FAIL"
 
 
 def _markdown(result, pictures: list[str]) -> str:

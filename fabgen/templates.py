@@ -1,0 +1,50 @@
+"""The wing specs bundled with fabgen (``fabgen/templates/*.toml``, shipped as package data)."""
+
+from __future__ import annotations
+
+import re
+import tomllib
+from importlib import resources
+from pathlib import Path
+
+#: where the bundled specs are (a folder of the installed package)
+TEMPLATE_DIR = Path(str(resources.files("fabgen"))) / "templates"
+
+
+def template_paths() -> list[Path]:
+    """Every bundled spec, sorted by name."""
+    return sorted(TEMPLATE_DIR.glob("*.toml"))
+
+
+def template_summaries() -> list[tuple[str, str]]:
+    """(name, the first sentence of its leading comment) of every bundled spec."""
+    out = []
+    for path in template_paths():
+        lines = []
+        for line in path.read_text(encoding="utf-8").splitlines():
+            if not line.startswith("#"):
+                break
+            lines.append(line.lstrip("# ").strip())
+        text = " ".join(lines)
+        first = re.split(r"(?<=\.)\s", text, maxsplit=1)[0] if text else ""
+        out.append((path.stem, first))
+    return out
+
+
+def copy_template(name: str, folder: Path) -> list[Path]:
+    """Copy template ``name`` and the ``.dat`` file it names into ``folder``; returns the new
+    files. FileExistsError (nothing written) if any of them exists already."""
+    src = TEMPLATE_DIR / f"{name}.toml"
+    text = src.read_text(encoding="utf-8")
+    pairs = [(src, folder / src.name)]
+    dat = tomllib.loads(text).get("airfoil", {}).get("dat_file")
+    if dat:
+        pairs.append((TEMPLATE_DIR / dat, folder / dat))
+    for _, dst in pairs:
+        if dst.exists() or dst.is_symlink():
+            raise FileExistsError(0, "exists", str(dst))
+    for s, dst in pairs:
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        with open(dst, "xb") as f:  # never overwrite, even in a race
+            f.write(s.read_bytes())
+    return [dst for _, dst in pairs]
