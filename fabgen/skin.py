@@ -391,9 +391,7 @@ def build_skin(wing: WingGeometry, joints: JointSet, *, check_rules: bool = True
         lo, hi = int(np.flatnonzero(~d_up)[0]), int(np.flatnonzero(d_up)[0])
         body = c.length_mm
         # the tongue's hole meets the lower nub: folded back, it lies u_det[lo] from the TE
-        u_tongue_hole = body + u_det[lo]
-        tongue = u_det[lo] + l_det[lo] / 2 + w_t / 2
-        det_u = np.array([u_det[lo], u_det[hi], u_tongue_hole])
+        det_u = np.array([u_det[lo], u_det[hi], body + u_det[lo]])
         det_l = np.array([l_det[lo], l_det[hi], l_det[lo]])
         # slides at the target twist: theta' |p| |v| (p at the hole's place on the section)
         u_geo = np.concatenate([u_pin, det_u[:2], [u_det[lo]]])
@@ -410,6 +408,7 @@ def build_skin(wing: WingGeometry, joints: JointSet, *, check_rules: bool = True
         grow = np.where(2 * slide >= kerf, 2 * slide, 0.0)
         slotted |= bool(np.any(grow > 0))
         g_pin, g_det = grow[:len(u_pin)], grow[len(u_pin):]
+        tongue = u_det[lo] + (l_det[lo] + g_det[2]) / 2 + w_t / 2
         circles, holes = [], []
         for u, g in zip(u_pin, g_pin):
             for v in (-s_leg / 2, s_leg / 2):

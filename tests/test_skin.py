@@ -264,3 +264,29 @@ def test_skin_node_mesh(made):
     assert lo[1] == pytest.approx(0.0, abs=1e-6)
     assert hi[1] == pytest.approx(wing.grid.span_mm, abs=1e-6)
     assert hi[0] == pytest.approx(wing.airfoil.x_max, abs=0.01)
+
+
+def test_holes_are_slotted_where_the_twist_slides_them(tmp_path):
+    """A steep twist (60 deg over 3 cells) slides the leg holes by more than half the kerf:
+    they become slots along the strip, d + 2 x slide long; the rule checks still hold."""
+    data = tomllib.loads((TEMPLATES / "dmw-2017.toml").read_text())
+    data["wing"]["half_span_cells"] = 3
+    data["requirements"]["target_twist_deg"] = 60.0
+    wing = wing_from_spec(parse_spec(data, base_dir=TEMPLATES))
+    joints = build_joints(wing, decompose(wing))
+    skin = build_skin(wing, joints)
+    assert skin.slotted
+    st = skin.types[0]
+    slots = [h for h in st.holes if np.any(h[:, 2] != 0)]
+    assert slots and len(st.circles) + 2 * 0 < 2 * len(st.pin_u_mm)
+    d = wing.spec.skin.pin_diameter_mm
+    lengths = [h[:, 0].max() - h[:, 0].min() + d for h in slots]
+    assert all(d + wing.spec.skin.laser_kerf_mm - 1e-9 <= L <= d + 2 * skin.pin_slide_max_mm
+               + 1e-9 for L in lengths)
+    from fabgen.io.laser_dxf import write_laser_dxf
+    from fabgen.stages.skin import strip_drawing
+
+    write_laser_dxf(tmp_path / "s.dxf", strip_drawing(st))
+    _, ents = _entities(tmp_path / "s.dxf")
+    assert sum(e.dxftype() == "LWPOLYLINE" and e.dxf.layer == "PINHOLES" for e in ents) \
+        == len(st.holes)

@@ -82,25 +82,39 @@ def coupon_drawing(skin: Skin, web_mm: float) -> LaserDrawing:
 
 
 def _draw(path: Path, drawing: LaserDrawing, title: str, size_mm: tuple[float, float],
-          sheet: tuple[float, float] | None = None) -> None:
+          sheet: tuple[float, float] | None = None,
+          detail: tuple[float, float, float, float] | None = None) -> None:
     """A preview PNG of a laser drawing: inner cuts blue, outlines red, size in the title (one
-    collection per layer: a sheet has hundreds of holes)."""
+    collection per layer: a sheet has hundreds of holes); ``detail`` (x0, x1, y0, y1) [mm] adds
+    an enlarged view of that window below."""
     from matplotlib.collections import PolyCollection
 
     from fabgen.stages.pictures import _figure, _save
 
     w, h = size_mm
     aspect = max(h, 1.0) / max(w, 1.0)
-    plt, fig = _figure((12.0, float(np.clip(12.0 * aspect, 2.0, 9.0)) + 0.9))
-    ax = fig.add_axes((0.07, 0.14, 0.9, 0.72))
+    top = float(np.clip(12.0 * aspect, 2.0, 9.0)) + 0.9
+    plt, fig = _figure((12.0, top + (3.2 if detail else 0.0)))
+    frac = top / (top + (3.2 if detail else 0.0))
+    ax = fig.add_axes((0.07, 1 - frac + 0.14 * frac, 0.9, 0.72 * frac))
     outer = [flatten_bulge_ring(r, 0.05) for r in drawing.outlines]
     inner = [flatten_bulge_ring(r, 0.01) for r in drawing.inner]
     c = np.asarray(drawing.circles).reshape(-1, 3)
     a = np.linspace(0.0, 2 * np.pi, 17)[:-1]
     inner += list(np.stack([c[:, :1] + c[:, 2:] * np.cos(a), c[:, 1:2] + c[:, 2:] * np.sin(a)],
                            axis=2))
-    ax.add_collection(PolyCollection(outer, facecolors="#f3d27a", edgecolors="red", lw=0.6))
-    ax.add_collection(PolyCollection(inner, facecolors="white", edgecolors="blue", lw=0.4))
+    for axis in [ax] + ([fig.add_axes((0.07, 0.08, 0.9, 0.85 * (1 - frac)))] if detail else []):
+        axis.add_collection(PolyCollection(outer, facecolors="#f3d27a", edgecolors="red",
+                                           lw=0.6))
+        axis.add_collection(PolyCollection(inner, facecolors="white", edgecolors="blue",
+                                           lw=0.4))
+    if detail:
+        zoom = fig.axes[-1]
+        zoom.set_xlim(detail[0], detail[1])
+        zoom.set_ylim(detail[2], detail[3])
+        zoom.set_aspect("equal", adjustable="box")
+        zoom.set_title("detail: the upper end, its detent hole and the hook end (tongue)"
+                       " [mm]", fontsize=9)
     lo = np.min([r.min(axis=0) for r in outer], axis=0)
     hi = np.max([r.max(axis=0) for r in outer], axis=0)
     if sheet is not None:
@@ -187,7 +201,8 @@ def write_skin(stage: Stage, wing: WingGeometry, joints: JointSet, *, pictures: 
             _draw(stage.path(f"preview/skin/strip-{i + 1:02d}.png"), drawing,
                   f"strip type {st.type_id} ({LAYER_NAMES[st.layer]} layer) x {st.quantity}:"
                   f" {st.length_mm:.2f} x {st.width_mm:.2f} mm, {len(st.pin_u_mm)} pin sites,"
-                  f" {st.n_holes} holes", (st.length_mm, st.width_mm))
+                  f" {st.n_holes} holes", (st.length_mm, st.width_mm),
+                  detail=(st.body_mm - 40.0, st.length_mm + 2.0, -7.0, 7.0))
     say(f"nesting {len(skin.strips)} skin strips on {sk.sheet_length_mm:g} x"
         f" {sk.sheet_width_mm:g} mm film sheets")
     radius = TONGUE_ROOT_FILLET * sk.min_web_mm
