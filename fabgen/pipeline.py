@@ -167,7 +167,8 @@ def generate(spec: WingSpecFile, output_dir: str | Path, *, progress: Progress =
             from fabgen.stages.model3d import write_model3d
 
             progress("writing wing.glb and wing.stl")
-            write_model3d(stage, checked.model, checked.fit, extra=skin_node(skin.skin))
+            write_model3d(stage, checked.model, checked.fit, extra=skin_node(skin.skin),
+                          joints=catalog.joints)
         if checked.verify is not None:
             from fabgen.stages.verify_report import write_verify
 

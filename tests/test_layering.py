@@ -39,6 +39,13 @@ RULES: tuple[tuple[str, tuple[str, ...], str], ...] = (
     ("fabgen.spec", ENTRY + STAGES + ANALYSIS + CODEC_WRITERS
      + ("fabgen.parts", "fabgen.wing", "fabgen.solver", "fabgen.lattice"), "the spec is the root"),
     ("fabgen.stages", ENTRY, "stages are called by the pipeline, never the other way"),
+    ("fabgen.joints", ENTRY + STAGES + ANALYSIS + CODEC_WRITERS, "joint records are geometry"),
+    ("fabgen.model3d", ENTRY + STAGES + ANALYSIS + CODEC_WRITERS, "the 3-D fit is geometry"),
+    ("fabgen.bom", ENTRY + STAGES + ANALYSIS + CODEC_WRITERS, "the BOM counts; stages write it"),
+    ("fabgen.stock", ENTRY + STAGES + ANALYSIS + CODEC_WRITERS, "the stock check is geometry"),
+    ("fabgen.limits", ENTRY + STAGES + ANALYSIS + CODEC_WRITERS, "limits read the spec only"),
+    ("fabgen.skin", ENTRY + STAGES + ANALYSIS, "strips are geometry (the mesh value type aside)"),
+    ("fabgen.review", ENTRY + STAGES + ANALYSIS, "the review reads files through the codecs"),
 )
 
 

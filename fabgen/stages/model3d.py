@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from fabgen.io.mesh import NamedMesh, write_glb, write_stl
+from fabgen.joints import JointSet
 from fabgen.model3d import FitReport, PlacedWing
 from fabgen.stages.output import Stage
 
@@ -21,15 +22,32 @@ def meshes(placed: PlacedWing) -> list[NamedMesh]:
     return out
 
 
+def joints_record(joints: JointSet) -> dict:
+    """joints.json: every joint record (kind, parts, position [mm], hardware, sizes), and the
+    counts per kind and of hardware."""
+    return {
+        "units": "mm", "frame": "wing frame: x chordwise, y spanwise from the root, z up",
+        "counts": joints.count(), "hardware": joints.hardware_count(),
+        "joints": [{"kind": r.kind.value, "parts": list(r.parts),
+                    "position_mm": [round(v, 6) for v in r.position_mm], "hardware": r.hardware,
+                    "sizes": {k: round(v, 6) for k, v in r.sizes}} for r in joints.records()],
+    }
+
+
 def write_model3d(stage: Stage, placed: PlacedWing, fit: FitReport,
-                  extra: tuple[NamedMesh, ...] = ()) -> tuple[str, ...]:
-    """Write wing.glb, wing.stl and fit.json; return their names. ``extra`` meshes (the skin,
-    :func:`fabgen.skin.skin_node`) go into wing.glb only (a film surface is no solid)."""
+                  extra: tuple[NamedMesh, ...] = (),
+                  joints: JointSet | None = None) -> tuple[str, ...]:
+    """Write wing.glb, wing.stl, fit.json and (given ``joints``) joints.json; return their
+    names. ``extra`` meshes (the skin, :func:`fabgen.skin.skin_node`) go into wing.glb only (a
+    film surface is no solid)."""
     mesh_list = meshes(placed)
     write_glb(stage.path("wing.glb"), mesh_list + list(extra))
     write_stl(stage.path("wing.stl"), mesh_list)
     stage.write_json("fit.json", fit.record())
-    return ("wing.glb", "wing.stl", "fit.json")
+    if joints is None:
+        return ("wing.glb", "wing.stl", "fit.json")
+    stage.write_json("joints.json", joints_record(joints))
+    return ("wing.glb", "wing.stl", "fit.json", "joints.json")
 
 
 def report_fit(fit: FitReport, limit: int = 20) -> None:

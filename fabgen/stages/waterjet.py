@@ -50,14 +50,16 @@ def parts_record(catalog: PartCatalog, wing: WingGeometry, sheets: Sequence[Shee
             "area_mm2": round(f.area_mm2, 4), "mass_g": round(sheet_mass_g(f.area_mm2, t, rho), 5),
             "cutouts": len(f.outline.interiors), "round_holes": len(f.round_holes),
             "file": f"parts/{f.part_id}_mm.dxf",
-            "instances": [{"index": i.index,
-                           "transform": np.round(i.frame.matrix(), 9).tolist(),
-                           "n_struts": int(len(i.struts))} for i in p.instances],
+            "instances": [{"index": i.index, "name": f"{i.kind.value}@{i.index}",
+                           "transform": np.round(m, 9).tolist(),
+                           "n_struts": int(len(i.struts))}
+                          for i, m in zip(p.instances, p.placements())],
         })
     return {
         "units": "mm", "sheet_thickness_mm": t,
-        "transform": "4x4 matrix from part coordinates (u, v, w) to the wing frame; w is the"
-                     " plate thickness direction, centred on the plane",
+        "transform": "4x4 matrix from the type's DXF coordinates (u, v, w) to the wing frame"
+                     " (the instance's plane after its in-plane offset); w is the plate thickness"
+                     " direction, centred on the plane",
         "types": types,
         "strut_part": [catalog.types[k].part_id if k >= 0 else None
                        for k in catalog.strut_part.tolist()],
