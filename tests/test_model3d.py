@@ -134,7 +134,12 @@ def test_glb_has_one_named_mesh_per_instance(small, tmp_path):
 
     wing, catalog, placed = small
     fit = fit_check(wing, catalog, placed)
-    write_model3d(Stage(tmp_path), placed, fit)
+    write_model3d(Stage(tmp_path), placed, fit, joints=catalog.joints)
+    import json
+
+    record = json.loads((tmp_path / "joints.json").read_text())
+    assert len(record["joints"]) == len(catalog.joints)
+    assert record["counts"] == catalog.joints.count()
     scene = trimesh.load(tmp_path / "wing.glb", force="scene")
     names = sorted(scene.graph.nodes_geometry)
     assert names == sorted(catalog.joints.names + ("tube", "tip_cap"))
