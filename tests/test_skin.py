@@ -290,3 +290,10 @@ def test_holes_are_slotted_where_the_twist_slides_them(tmp_path):
     _, ents = _entities(tmp_path / "s.dxf")
     assert sum(e.dxftype() == "LWPOLYLINE" and e.dxf.layer == "PINHOLES" for e in ents) \
         == len(st.holes)
+
+
+def test_a_strip_longer_than_the_film_sheet_is_a_spec_error(tmp_path):
+    wing = wing_from_spec(small_spec(sheet_length_mm=600.0))
+    joints = build_joints(wing, decompose(wing))
+    with pytest.raises(SpecError, match=r"skin\.sheet_length_mm = 600: strip S01 is 6\d\d\.\d"):
+        write_skin(Stage(tmp_path), wing, joints, pictures=False)

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 from shapely.geometry import box
 
+from fabgen.errors import SpecError
 from fabgen.io.laser_dxf import LaserDrawing, merge, transform_circles, transform_ring, \
     write_laser_dxf
 from fabgen.joints import JointSet
@@ -206,6 +207,14 @@ def write_skin(stage: Stage, wing: WingGeometry, joints: JointSet, *, pictures: 
     say(f"nesting {len(skin.strips)} skin strips on {sk.sheet_length_mm:g} x"
         f" {sk.sheet_width_mm:g} mm film sheets")
     radius = TONGUE_ROOT_FILLET * sk.min_web_mm
+    for st in skin.types:
+        for name, have, need in (("sheet_length_mm", sk.sheet_length_mm, st.length_mm),
+                                 ("sheet_width_mm", sk.sheet_width_mm, st.width_mm)):
+            if need + 2 * FILM_MARGIN_MM > have:
+                raise SpecError(f"skin.{name} = {have:g}: strip {st.type_id} is"
+                                f" {st.length_mm:.1f} x {st.width_mm:.1f} mm; the film sheet"
+                                f" must be >= {need + 2 * FILM_MARGIN_MM:.1f} mm"
+                                f" ({FILM_MARGIN_MM:g} mm margins)")
     by = skin.by_id()
     sheets = nest_parts([nest_part(st, radius) for st in skin.types],
                         sheet_width_mm=sk.sheet_length_mm, sheet_height_mm=sk.sheet_width_mm,
