@@ -114,7 +114,7 @@ class JointSizes:
         tie_r = zip_tie_radius_mm(spec)
         bend_c = jt.zip_tie_bend_radius_mm + jt.zip_tie_thickness_mm / 2  # band centreline
         snap_w = jt.snap_arm_width_mm or w
-        strain = 1.5 * snap_w * jt.snap_barb_depth_mm / jt.snap_arm_length_mm ** 2
+        strain = 1.5 * snap_w * jt.snap_barb_depth_mm / snap_arm_length_mm(spec) ** 2
         return cls(strut=w, sheet=t, slot_width=t + c, clearance=c, pad_half=(t + c) / 2 + w,
                    relief_ext=max(r - c / 2 + 0.05, 1.02 * r), relief_h=2 * r + 0.1,
                    tie_r=tie_r, tie_v=tie_hole_height_mm(spec), tie_off=t / 2 + max(bend_c,
@@ -124,7 +124,7 @@ class JointSizes:
                    min_feature=web,
                    detent_w=max(2 * web, 2.4 * r),
                    detent_h=max(web, 4 * spec.skin.thickness_mm),
-                   snap_length=jt.snap_arm_length_mm, snap_width=snap_w,
+                   snap_length=snap_arm_length_mm(spec), snap_width=snap_w,
                    snap_barb=jt.snap_barb_depth_mm, snap_strain=strain, butt_margin=c)
 
 
@@ -278,15 +278,32 @@ def _tie_station(wing: WingGeometry, sz: JointSizes, lo: float, hi: float,
     return float(xs[ok][-1] if from_hi else xs[ok][0])
 
 
+#: the snap-fit arm's free length unless the spec or the strain asks for more [mm]
+SNAP_ARM_DEFAULT_MM = 12.0
+
+
+def snap_arm_length_mm(spec) -> float:
+    """The snap-fit arm's free length [mm]: the spec's, else 12 mm or, where a wide arm would
+    strain more than ``joints.allowable_strain`` at 12 mm, the shortest arm that does not
+    (rounded up to 0.5 mm)."""
+    jt = spec.joints
+    if jt.snap_arm_length_mm is not None:
+        return jt.snap_arm_length_mm
+    h = jt.snap_arm_width_mm or spec.structure.strut_width_mm
+    need = math.sqrt(1.5 * h * jt.snap_barb_depth_mm / jt.allowable_strain)
+    return max(SNAP_ARM_DEFAULT_MM, math.ceil(2 * need) / 2)
+
+
 def check_snap_fit(spec) -> None:
     """The snap-fit arm's bending strain on assembly, 1.5 h d / L^2 for a cantilever of width h
     deflected by the barb depth d over its length L, must not exceed ``joints.allowable_strain``."""
     jt = spec.joints
     h = jt.snap_arm_width_mm or spec.structure.strut_width_mm
-    strain = 1.5 * h * jt.snap_barb_depth_mm / jt.snap_arm_length_mm ** 2
+    length = snap_arm_length_mm(spec)
+    strain = 1.5 * h * jt.snap_barb_depth_mm / length ** 2
     if strain > jt.allowable_strain:
         need = math.sqrt(1.5 * h * jt.snap_barb_depth_mm / jt.allowable_strain)
-        raise SpecError(f"joints.snap_arm_length_mm = {jt.snap_arm_length_mm:g}: the snap-fit arm"
+        raise SpecError(f"joints.snap_arm_length_mm = {length:g}: the snap-fit arm"
                         f" ({h:g} mm wide, barb {jt.snap_barb_depth_mm:g} mm) bends to strain"
                         f" {strain:.4f} > joints.allowable_strain = {jt.allowable_strain:g};"
                         f" must be >= {need:.3g} mm (or a smaller barb)")

@@ -262,8 +262,10 @@ class JointSpec:
     snap_barb_depth_mm: float = _field(0.35, gt=0, le=10, unit="mm",
                                        doc="how far a snap-fit barb stands proud of its arm"
                                            " (the arm's deflection on assembly)")
-    snap_arm_length_mm: float = _field(12.0, gt=0, le=200, unit="mm",
-                                       doc="free length of the snap-fit arm")
+    snap_arm_length_mm: float | None = _field(
+        None, gt=0, le=200, unit="mm", doc="free length of the snap-fit arm; default 12 mm, or"
+                                           " the shortest arm within allowable_strain where that"
+                                           " is longer (wider struts)")
     snap_arm_width_mm: float | None = _field(None, gt=0, le=50, unit="mm",
                                              doc="in-plane width of the snap-fit arm; default"
                                                  " the strut width")

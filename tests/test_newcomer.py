@@ -90,7 +90,6 @@ def test_a_part_too_long_for_the_sheet_is_caught_by_verify_with_a_suggestion(tmp
     spec = tmp_path / "newbie.toml"
     spec.write_text('[airfoil]\nnaca = "4412"\n[wing]\nchord_mm = 400\nhalf_span_mm = 600\n'
                     "[lattice]\npitch_mm = 40\n[torque_tube]\nenabled = false\n"
-                    "[joints]\nsnap_arm_length_mm = 14\n"
                     "[machine]\nsheet_width_mm = 600\nsheet_length_mm = 600\n")
     assert main(["verify", str(spec), "-o", str(tmp_path / "v"), "--no-pictures"]) == 2
     err = capsys.readouterr().err.strip().splitlines()[-1]
