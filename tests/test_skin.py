@@ -209,8 +209,11 @@ def test_laser_dxf_layers_colours_and_order_in_ezdxf_and_gdal(made):
         assert all(e.closed for e in ents if e.dxftype() == "LWPOLYLINE")
         assert doc.audit().has_errors is False
         # GDAL's DXF driver reads the same entities in the same order
-        _, _, wkb, (gdal_layers,) = read(path, columns=["Layer"])
+        _, _, wkb, (gdal_layers, styles) = read(path, sql="SELECT Layer, OGR_STYLE FROM"
+                                                " entities", sql_dialect="OGRSQL")
         assert list(gdal_layers) == layers
+        assert set(zip(gdal_layers, styles)) == {("PINHOLES", "PEN(c:#0000ff)"),
+                                                 ("OUTLINE", "PEN(c:#ff0000)")}
         geoms = shapely.from_wkb(wkb)
         outline = [g for g, lay in zip(geoms, gdal_layers) if lay == "OUTLINE"]
         ring = outline[0]
