@@ -31,9 +31,10 @@ Choices made here (all lengths in mm, in the wing frame of :mod:`fabgen.wing`):
   slide is **zero**. Off it the twisted surface shears under the (unshearable) film: the film at
   spanwise offset v slides along the strip by ``theta' |p(u)| |v|``, p the distance from the
   twist axis to the surface's tangent line. A hole at offset v is slotted by that slide each way
-  where the lengthening is at least the laser kerf, else drawn round (the pin legs sit
-  +-1.1 mm off the rib: about 0.05 mm on dmw-2017). Neighbouring strips slide over each other
-  by ``theta' P |p|`` at their seams (no holes there).
+  where the lengthening is at least the laser kerf, else drawn round (the leg holes reach
+  1.46 mm off the rib where p is 10-20 mm: 0.008 mm on dmw-2017, all round). Neighbouring strips
+  slide over each other by ``theta' P |p|`` at their seams (no holes there; 0.72 mm at the
+  nose on dmw-2017), the strip edges over the frame by ``theta' |p| W / 2``.
 * **Twist allowance**: on the twisted surface the spanwise line across a strip is longer by the
   factor ``k = sqrt(1 + (theta' q)^2)`` (q the distance along the tangent from the axis' foot),
   so the width gets ``(pitch + overlap) (k_max - 1)`` more, and the overlap holds at the target
@@ -52,7 +53,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import shapely
-from shapely.geometry import LineString, Polygon
+from shapely.geometry import Polygon
 
 from fabgen.errors import GeometryError, SpecError
 from fabgen.joints import JointKind, JointSet
@@ -302,19 +303,20 @@ def leg_spacing_mm(wing: WingGeometry) -> float:
     return float(s)
 
 
-def _stadium(u: float, v: float, length: float, width: float) -> np.ndarray:
-    """A slot along u, clockwise bulge ring [mm] (round ends of diameter ``width``)."""
-    h = (length - width) / 2
-    r = width / 2
-    return np.array([[u + h, v - r, 0.0], [u - h, v - r, -1.0], [u - h, v + r, 0.0],
-                     [u + h, v + r, -1.0]])
+def _stadia(u: np.ndarray, v: np.ndarray, length: np.ndarray, width: float) -> np.ndarray:
+    """(k, 4, 3) slots along u, clockwise bulge rings [mm] (round ends of diameter ``width``)."""
+    h, r = (np.asarray(length) - width) / 2, width / 2
+    x = np.stack([u + h, u - h, u - h, u + h], axis=1)
+    y = np.stack([v - r, v - r, v + r, v + r], axis=1)
+    return np.stack([x, y, np.broadcast_to([0.0, -1.0, 0.0, -1.0], x.shape)], axis=2)
 
 
-def _rect(u: float, v: float, length: float, width: float) -> np.ndarray:
-    """A rectangular hole, clockwise bulge ring [mm]."""
-    a, b = length / 2, width / 2
-    return np.array([[u - a, v - b, 0.0], [u - a, v + b, 0.0], [u + a, v + b, 0.0],
-                     [u + a, v - b, 0.0]])
+def _rects(u: np.ndarray, v: np.ndarray, length: np.ndarray, width: float) -> np.ndarray:
+    """(k, 4, 3) rectangular holes, clockwise bulge rings [mm]."""
+    a, b = np.asarray(length) / 2, width / 2
+    x = np.stack([u - a, u - a, u + a, u + a], axis=1)
+    y = np.stack([v - b, v + b, v + b, v - b], axis=1)
+    return np.stack([x, y, np.zeros_like(x)], axis=2)
 
 
 def _outline(body: float, v_min: float, v_max: float, tongue: float, w_t: float,
@@ -409,17 +411,13 @@ def build_skin(wing: WingGeometry, joints: JointSet, *, check_rules: bool = True
         slotted |= bool(np.any(grow > 0))
         g_pin, g_det = grow[:len(u_pin)], grow[len(u_pin):]
         tongue = u_det[lo] + (l_det[lo] + g_det[2]) / 2 + w_t / 2
-        circles, holes = [], []
-        for u, g in zip(u_pin, g_pin):
-            for v in (-s_leg / 2, s_leg / 2):
-                if g > 0:
-                    holes.append(_stadium(u, v, d_pin + g, d_pin))
-                else:
-                    circles.append((u, v, d_pin / 2))
-        for u, length, g in zip(det_u, det_l, g_det):
-            holes.append(_rect(u, 0.0, length + g, t_rib))
-        outline = _outline(body, v_min, v_max, tongue, w_t, r_f)
-        circles = np.array(circles, dtype=np.float64).reshape(-1, 3)
+        uu = np.repeat(u_pin, 2)
+        vv = np.tile([-s_leg / 2, s_leg / 2], len(u_pin))
+        gg = np.repeat(g_pin, 2)
+        rnd = gg == 0
+        circles = np.column_stack([uu[rnd], vv[rnd], np.full(int(rnd.sum()), d_pin / 2)])
+        holes = list(_stadia(uu[~rnd], vv[~rnd], d_pin + gg[~rnd], d_pin)) \
+            + list(_rects(det_u, np.zeros(3), det_l + g_det, t_rib))
         key_m = (layer, round(-v_max, 6), round(-v_min, 6))
         key = (layer, round(v_min, 6), round(v_max, 6))
         mirrored = key_m < key and abs(v_min + v_max) > 1e-9
