@@ -98,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
 
     from fabgen.errors import InputFileError, UnstableStructureError
     from fabgen.io.frame3dd import Frame3DDWarning, frame3dd_refusals, read_3dd
-    from fabgen.solver import solve_modal, solve_static
+    from fabgen.solver import solve_static  # solve_modal (SciPy's eigensolvers) only when asked
 
     _check_output_file("--json", args.json)
     _check_output_file("--out", args.out)
@@ -119,6 +119,8 @@ def run(args: argparse.Namespace) -> int:
     modal = None
     axial = results[-1].stiffness_axial_force if results else None
     if n_modes > 0:
+        from fabgen.solver import solve_modal
+
         _check_mass(model, inp.modal.lumped, args.model)
         try:
             modal = solve_modal(model, n_modes, lumped=inp.modal.lumped, shift=inp.modal.shift,

@@ -16,11 +16,13 @@ Measurements behind these choices: ``shared/SPARSE_SOLVERS.md``.
 from __future__ import annotations
 
 import enum
+import os
+import sys
 import warnings
+from pathlib import Path
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from fabgen.errors import UnstableStructureError
 
@@ -45,7 +47,24 @@ class Backend(enum.Enum):
             raise ValueError(f"unknown solver backend {value!r}; valid: {valid}") from None
 
 
+def _point_pypardiso_at_mkl() -> None:
+    """Tell pypardiso where ``mkl_rt`` is, when the mkl wheel put it beside this interpreter.
+
+    Without ``PYPARDISO_MKL_RT`` pypardiso's import runs ``ctypes.util.find_library`` (which starts
+    ``ldconfig``/``gcc`` subprocesses) and then a recursive glob over the whole environment: about
+    0.5 s of CPU at every ``fabgen solve``. A path the user set is left alone.
+    """
+    if os.environ.get("PYPARDISO_MKL_RT"):
+        return
+    for folder in (Path(sys.prefix) / "lib", Path(sys.base_prefix) / "lib"):
+        found = sorted(folder.glob("libmkl_rt.so*")) or sorted(folder.glob("mkl_rt*.dll"))
+        if found:
+            os.environ["PYPARDISO_MKL_RT"] = str(found[0])
+            return
+
+
 def pardiso_available() -> bool:
+    _point_pypardiso_at_mkl()
     try:
         import pypardiso  # noqa: F401
     except (ImportError, OSError):
@@ -153,6 +172,8 @@ class _PardisoFactorization(Factorization):
 
 class _SpluFactorization(Factorization):
     def __init__(self, k: sp.csr_matrix):
+        import scipy.sparse.linalg as spla
+
         self.backend = Backend.SPLU
         self.shape = k.shape
         try:
@@ -192,6 +213,8 @@ class _AmgSolver(Factorization):
         self.iterations: list[int] = []
 
     def solve(self, b: np.ndarray) -> np.ndarray:
+        import scipy.sparse.linalg as spla
+
         b = np.asarray(b, dtype=np.float64)
         cols = b.reshape(b.shape[0], -1)
         out = np.empty_like(cols)
