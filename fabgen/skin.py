@@ -705,11 +705,14 @@ def skin_node(skin: Skin) -> tuple:
 
 def cut_skin_mass_kg(wing: WingGeometry) -> float | None:
     """Mass of the skin as cut [kg] (the strips' film, holes removed), or None for a wing whose
-    parts cannot be cut flat (no rib pin sites to build strips from)."""
+    parts cannot be cut flat or whose ribs give no strips (a rib without both detents)."""
     from fabgen.parts.catalog import flat_parts_reason
     from fabgen.parts.planes import decompose
     from fabgen.joints import build_joints
 
     if flat_parts_reason(wing) is not None:
         return None
-    return build_skin(wing, build_joints(wing, decompose(wing)), check_rules=False).mass_kg
+    try:
+        return build_skin(wing, build_joints(wing, decompose(wing)), check_rules=False).mass_kg
+    except GeometryError:
+        return None
