@@ -23,6 +23,7 @@ from fabgen.stages.output import staged_output, write_manifest
 from fabgen.wing import WingGeometry, build_wing, naca_section
 
 if TYPE_CHECKING:
+    from fabgen.bom import Bom
     from fabgen.analysis import VerifyResult
     from fabgen.model3d import FitReport, PlacedWing
     from fabgen.parts.catalog import PartCatalog
@@ -59,6 +60,7 @@ class GenerateResult:
     waterjet: WaterjetResult | None
     output_dir: Path
     files: tuple[str, ...]
+    bom: Bom | None = None  # the BOM and assembly order (fabgen.bom)
 
 
 def load_section(spec: WingSpecFile) -> Airfoil:
@@ -144,7 +146,7 @@ def generate(spec: WingSpecFile, output_dir: str | Path, *, progress: Progress =
     output_dir = Path(output_dir)
     checked = check_wing(spec, verify=verify, allow_large=allow_large, progress=progress)
     wing, catalog = checked.wing, checked.catalog
-    waterjet = None
+    waterjet = bom = None
     with staged_output(output_dir) as stage:
         stage.write_json("spec.json", spec_used(spec))
         stage.write_json("lattice.json", lattice_record(wing))
@@ -169,6 +171,13 @@ def generate(spec: WingSpecFile, output_dir: str | Path, *, progress: Progress =
             progress("writing wing.glb and wing.stl")
             write_model3d(stage, checked.model, checked.fit, extra=skin_node(skin.skin),
                           joints=catalog.joints)
+        if catalog is not None:
+            from fabgen.stages.bom import write_bom
+
+            progress("writing the BOM and the assembly order")
+            bom = write_bom(stage, wing, catalog, placed=checked.model, skin=skin.skin,
+                            waterjet_sheets=waterjet.sheets, film_sheets=skin.sheets,
+                            pictures=pictures).bom
         if checked.verify is not None:
             from fabgen.stages.verify_report import write_verify
 
@@ -176,4 +185,5 @@ def generate(spec: WingSpecFile, output_dir: str | Path, *, progress: Progress =
             write_verify(stage, checked.verify, pictures=pictures)
         write_manifest(stage, spec_hash=spec_hash(spec))
         files = tuple(stage.files())
-    return GenerateResult(checked=checked, waterjet=waterjet, output_dir=output_dir, files=files)
+    return GenerateResult(checked=checked, waterjet=waterjet, output_dir=output_dir, files=files,
+                          bom=bom)

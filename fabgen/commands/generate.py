@@ -57,6 +57,19 @@ def summary_rows(result: GenerateResult) -> list[tuple[str, str]]:
     rows.append(("mass from outlines", f"{fab.outline_mass_g:.1f} g"))
     if result.checked.fit is not None:
         rows.append(("fit check", result.checked.fit.summary()))
+    bom = getattr(result, "bom", None)
+    if bom is not None:
+        t = bom.totals
+        rows.append(("BOM", f"{t['parts']} cut parts, {t['strips']} skin strips; "
+                     + ", ".join(f"{h.quantity} {h.item}" for h in bom.hardware)))
+        rows.append(("BOM mass", f"lattice {t['lattice_mass_g']:.1f} g + skin"
+                     f" {t['skin_mass_g']:.1f} g + hardware {t['hardware_mass_g']:.1f} g ="
+                     f" {t['mass_g']:.1f} g"))
+        rows.append(("waterjet cut", f"{t['waterjet_cut_length_mm'] / 1000:.1f} m,"
+                     f" {t['waterjet_pierces']} pierces, about"
+                     f" {t['waterjet_cut_time_s'] / 3600:.1f} h"))
+        rows.append(("assembly", f"{t['steps']} steps, about {t['assembly_time_s'] / 3600:.1f} h"
+                     f" (the paper: {t['paper_assembly_time_s'] / 3600:g} h); assembly.md"))
     return rows
 
 

@@ -1,0 +1,596 @@
+"""Bill of materials and assembly order, counted from the parts, the joint records and the 3-D wing.
+
+Nothing here is typed in: every quantity is counted from the model.
+
+* **Parts**: one row per cut part type (waterjet, from :class:`~fabgen.parts.catalog.PartCatalog`)
+  and per skin strip type (laser, from :class:`~fabgen.skin.Skin`): quantity, finished area, cut
+  length (true arcs) and pierces (one per closed contour), mass each and in all.
+* **Hardware**: cable ties (one per tied foot and per nose / tail tie, by size), retaining pins
+  (one per skin pin site; each takes two holes in its strip), the torque tube (length and mass
+  from its solid in the 3-D wing), the tip cap plate (from its solid) and the shaft collars (one
+  gripping the tube at the tip cap, one at the drive end in the fuselage). Masses of bought items
+  come from ``[assembly]``.
+* **Sheets**: every nested waterjet and film sheet with its utilisation, cut length and pierces;
+  the waterjet cut time is ``cut length / machine.cut_speed_mm_min + pierces x
+  machine.pierce_time_s``.
+* **Assembly order** (:func:`assembly_steps`): numbered steps following the paper's sequence
+  ("(1) snap fit and zip tie rib on stringer, (2) fill in rib with appropriate stringer cells,
+  (3) repeat until all ribs are in place, (4) zip tie top and bottom spar, (5) zip tie to
+  fuselage, (6) clip on skin panels"), adapted to fabgen's split parts: the spar sheet first;
+  rib by rib from the root, the upper halves pushed down over the upper stringer halves (a
+  stringer half enters with the first rib that crosses it); the wing turned over and the lower
+  halves rib by rib, each rib then tied at its nose, tail and feet; the stringers' feet tied;
+  the torque tube slid through the bearings, the tip cap and its collar, the fuselage; the
+  lower skin layer, then the upper. Each step's time is the sum of ``[assembly]`` hand times
+  over the parts it places and the joints it makes.
+* **Buildability** (:func:`check_order`), on the joint graph alone, for any order of steps: a
+  joint is made only when every part it joins is in place (no step needs a part a later step
+  provides), and every precedence the joints imply holds: at a slot crossing the stringer half is
+  in before its rib half (both are inserted towards the spar sheet; the rib's slot opens towards
+  the sheet, so a stringer half inserted after the rib would have to slide through the rib's
+  closed slot), a half is put on the spar sheet it stands on, the tip cap comes after the tube
+  its collar grips, and an upper-layer skin strip after the lower-layer strips it laps over.
+
+Units: mm, mm^2, g, s.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from fabgen.errors import CheckFailed
+from fabgen.joints import KINDS, JointKind, JointSet
+from fabgen.parts.planes import Kind
+
+#: the paper's assembly time for its wing [s] ("Assembly time is 8 h")
+PAPER_ASSEMBLY_S = 8 * 3600.0
+
+#: the paper's six assembly steps, quoted
+PAPER_STEPS = {1: "snap fit and zip tie rib on stringer",
+               2: "fill in rib with appropriate stringer cells",
+               3: "repeat until all ribs are in place", 4: "zip tie top and bottom spar",
+               5: "zip tie to fuselage", 6: "clip on skin panels"}
+
+TUBE, TIP_CAP = "tube", "tip_cap"
+
+
+class AssemblyOrderError(CheckFailed):
+    """An assembly order that cannot be built (names the step, the parts and the joint)."""
+
+    label = "assembly order"
+
+
+# ------------------------------------------------------------------------------ rows
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class PartRow:
+    """One part type in the BOM.
+
+    kind : part kind name (``rib_upper`` ... ``spar_sheet``, ``skin_strip``); process :
+    ``waterjet`` or ``laser``; thickness_mm [mm]; dxf : the part's DXF file in the output
+    area_mm2 : finished area of one [mm^2]; cut_length_mm : tool path of one [mm] (arcs true);
+    pierces : closed contours of one [-]; mass_each_g [g]
+    """
+
+    part_id: str
+    kind: str
+    process: str
+    material: str
+    thickness_mm: float
+    dxf: str
+    quantity: int
+    area_mm2: float
+    cut_length_mm: float
+    pierces: int
+    mass_each_g: float
+
+    @property
+    def mass_total_g(self) -> float:
+        return self.mass_each_g * self.quantity
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class HardwareRow:
+    """One hardware item: quantity (pieces), its size, where the count comes from, mass each and
+    in all [g]; length_mm for cut-to-length stock (the tube) [mm], else None."""
+
+    item: str
+    quantity: int
+    size: str
+    counted_from: str
+    mass_each_g: float
+    length_mm: float | None = None
+
+    @property
+    def mass_total_g(self) -> float:
+        return self.mass_each_g * self.quantity
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SheetRow:
+    """One nested sheet: stock (``waterjet`` CFRP or ``film``), its DXF, size [mm], utilisation
+    [-], part instances on it, their cut length [mm] and pierces, and the cut time [s] (waterjet
+    only; None for film)."""
+
+    stock: str
+    dxf: str
+    size_mm: tuple[float, float]
+    utilisation: float
+    parts: int
+    cut_length_mm: float
+    pierces: int
+    cut_time_s: float | None
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Step:
+    """One assembly step.
+
+    number : 1-based; paper : the paper's step numbers it stands for; title, action : what to do
+    parts : the part instances it places, in order (``"RU@3"``, ``"tube"``, ``"skin@03"``)
+    joints : (k,) int64 joint rows (:class:`~fabgen.joints.JointSet`) it makes
+    hardware : ((item, quantity), ...) what it uses; time_s : the estimated time [s]
+    """
+
+    number: int
+    paper: tuple[int, ...]
+    title: str
+    action: str
+    parts: tuple[str, ...]
+    joints: np.ndarray
+    hardware: tuple[tuple[str, int], ...]
+    time_s: float
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Bom:
+    """The BOM, the sheets, the totals and the assembly order of one wing."""
+
+    parts: tuple[PartRow, ...]
+    hardware: tuple[HardwareRow, ...]
+    sheets: tuple[SheetRow, ...]
+    steps: tuple[Step, ...]
+    totals: dict
+
+    @property
+    def assembly_time_s(self) -> float:
+        return float(sum(s.time_s for s in self.steps))
+
+
+# ------------------------------------------------------------------------ geometry sums
+
+
+def bulge_ring_length_mm(ring: np.ndarray) -> float:
+    """Length of a closed bulge ring (x, y, bulge) [mm], arcs as true arcs."""
+    xy = np.asarray(ring, dtype=np.float64)[:, :2]
+    b = np.asarray(ring, dtype=np.float64)[:, 2]
+    c = np.hypot(*(np.roll(xy, -1, axis=0) - xy).T)
+    sweep = 4.0 * np.arctan(np.abs(b))
+    arc = (b != 0.0) & (c > 0.0)
+    out = c.copy()
+    out[arc] = c[arc] * (sweep[arc] / 2.0) / np.sin(sweep[arc] / 2.0)  # r |sweep|
+    return float(np.sum(out))
+
+
+def _flat_cut(flat) -> tuple[float, int]:
+    """Cut length [mm] and pierces of one waterjet part as drawn (nominal geometry)."""
+    ext, ints = flat.bulge_rings()
+    length = bulge_ring_length_mm(ext) + sum(bulge_ring_length_mm(r) for r in ints)
+    length += float(np.sum(2 * math.pi * flat.round_holes[:, 2]))
+    return length, 1 + len(ints) + len(flat.round_holes)
+
+
+def _strip_cut(st) -> tuple[float, int]:
+    """Cut length [mm] and pierces of one skin strip."""
+    length = bulge_ring_length_mm(st.outline) + sum(bulge_ring_length_mm(h) for h in st.holes)
+    length += float(np.sum(2 * math.pi * np.asarray(st.circles).reshape(-1, 3)[:, 2]))
+    return length, 1 + len(st.holes) + len(st.circles)
+
+
+def part_rows(catalog, spec, skin=None) -> tuple[PartRow, ...]:
+    """One row per waterjet part type, then per skin strip type."""
+    t = spec.structure.sheet_thickness_mm
+    rho = spec.material.density_kg_m3
+    rows = []
+    for p in catalog.types:
+        f = p.flat
+        length, pierces = _flat_cut(f)
+        rows.append(PartRow(part_id=f.part_id, kind=p.kind.name.lower(), process="waterjet",
+                            material=spec.material.name, thickness_mm=t,
+                            dxf=f"parts/{f.part_id}_mm.dxf", quantity=len(p.instances),
+                            area_mm2=f.area_mm2, cut_length_mm=length, pierces=pierces,
+                            mass_each_g=f.area_mm2 * t * rho * 1e-6))
+    if skin is not None:
+        sk = spec.skin
+        for i, st in enumerate(skin.types):
+            length, pierces = _strip_cut(st)
+            rows.append(PartRow(part_id=st.type_id, kind="skin_strip", process="laser",
+                                material="Kapton (polyimide film)", thickness_mm=sk.thickness_mm,
+                                dxf=f"skin/strip-{i + 1:02d}_mm.dxf", quantity=st.quantity,
+                                area_mm2=st.area_mm2, cut_length_mm=length, pierces=pierces,
+                                mass_each_g=st.area_mm2 * sk.thickness_mm * sk.density_kg_m3
+                                * 1e-6))
+    return tuple(rows)
+
+
+def _tied_count(joints: JointSet, kind: JointKind) -> int:
+    return int(np.sum((joints.kind == KINDS.index(kind)) & joints.tied))
+
+
+def hardware_rows(joints: JointSet, placed, spec) -> tuple[HardwareRow, ...]:
+    """The hardware counted from the joint records and the 3-D wing's tube and tip cap."""
+    a = spec.assembly
+    jt = spec.joints
+    rows = []
+    ties_feet = _tied_count(joints, JointKind.FOOT_ON_SHEET)
+    ties_butt = _tied_count(joints, JointKind.ZIP_TIE)
+    item = joints.hardware  # the joint records' own names: "cable tie 2.5 x 1 mm", ...
+    if ties_feet + ties_butt:
+        rows.append(HardwareRow(item=item[JointKind.FOOT_ON_SHEET], quantity=ties_feet + ties_butt,
+                                size=f"{jt.zip_tie_width_mm:g} mm wide, {jt.zip_tie_thickness_mm:g}"
+                                     " mm thick nylon",
+                                counted_from=f"{ties_feet} tied feet on the spar sheet,"
+                                             f" {ties_butt} nose and tail ties",
+                                mass_each_g=a.zip_tie_mass_g))
+    pins = _tied_count(joints, JointKind.SKIN_PIN)
+    if pins:
+        rows.append(HardwareRow(item=item[JointKind.SKIN_PIN], quantity=pins,
+                                size=f"{spec.skin.pin_diameter_mm:g} mm two-leg steel",
+                                counted_from=f"{pins} skin pin sites (2 strip holes each)",
+                                mass_each_g=a.pin_mass_g))
+    names = tuple(placed.names) if placed is not None else ()
+    if TUBE in names:
+        tube = placed.solids[names.index(TUBE)]
+        bb = tube.bounding_box()
+        tt = spec.torque_tube
+        rows.append(HardwareRow(item="torque tube", quantity=1,
+                                size=f"{tt.outer_diameter_mm:g} x {tt.wall_thickness_mm:g} mm"
+                                     " CFRP tube",
+                                counted_from=f"{len(joints.of_kind(JointKind.BEARING))} bearings"
+                                             ", root to the tip cap's outer face",
+                                mass_each_g=tube.volume() * tt.density_kg_m3 * 1e-6,
+                                length_mm=float(bb[4] - bb[1])))
+    if TIP_CAP in names:
+        cap = placed.solids[names.index(TIP_CAP)]
+        rows.append(HardwareRow(item="tip cap plate", quantity=1,
+                                size=f"{spec.structure.sheet_thickness_mm:g} mm CFRP, the"
+                                     " section with the tube hole",
+                                counted_from="the tip rib", mass_each_g=cap.volume()
+                                * spec.material.density_kg_m3 * 1e-6))
+    if TUBE in names:
+        rows.append(HardwareRow(item="shaft collar", quantity=2,
+                                size=f"for {spec.torque_tube.outer_diameter_mm:g} mm tube",
+                                counted_from="the tube's two ends: tip cap, drive arm",
+                                mass_each_g=a.shaft_collar_mass_g))
+    return tuple(rows)
+
+
+def sheet_rows(waterjet_sheets, film_sheets, rows: tuple[PartRow, ...], spec) -> tuple[SheetRow, ...]:
+    """Each nested sheet with its cut length, pierces and (waterjet) cut time."""
+    by_id = {r.part_id: r for r in rows}
+    m = spec.machine
+    out = []
+    for stock, sheets, folder in (("waterjet", waterjet_sheets, "sheets"),
+                                  ("film", film_sheets, "skin")):
+        for s in sheets or ():
+            length = float(sum(by_id[p.part_id].cut_length_mm for p in s.placements))
+            pierces = int(sum(by_id[p.part_id].pierces for p in s.placements))
+            time_s = (length / m.cut_speed_mm_min * 60.0 + pierces * m.pierce_time_s
+                      if stock == "waterjet" else None)
+            out.append(SheetRow(stock=stock, dxf=f"{folder}/sheet-{s.sheet_index + 1:02d}_mm.dxf",
+                                size_mm=(s.width_mm, s.height_mm), utilisation=s.utilisation,
+                                parts=len(s.placements), cut_length_mm=length, pierces=pierces,
+                                cut_time_s=time_s))
+    return tuple(out)
+
+
+# ------------------------------------------------------------------------ assembly order
+
+
+def strip_name(rib: int) -> str:
+    """The instance name of the skin strip over rib ``rib``."""
+    return f"skin@{rib:02d}"
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class _Graph:
+    """The joint graph as the order check needs it.
+
+    names : every part instance (cut parts, tube, tip cap, strips)
+    row_parts : per joint row, the names it joins (skin rows: the rib half and its strip)
+    before : ((a, b, why, row), ...) a must be in before b (row: a joint row or -1)
+    """
+
+    names: tuple[str, ...]
+    row_parts: tuple[tuple[str, ...], ...]
+    before: tuple[tuple[str, str, str, int], ...]
+
+
+def _graph(joints: JointSet, skin=None, has_tube: bool = False) -> _Graph:
+    names = list(joints.names)
+    rib_strip = {}
+    if has_tube:
+        names += [TUBE, TIP_CAP]
+    if skin is not None:
+        names += [strip_name(s.rib) for s in skin.strips]
+        rib_strip = {s.rib: strip_name(s.rib) for s in skin.strips}
+    inst = joints.instances
+    row_parts = []
+    before = []
+    k_cross = KINDS.index(JointKind.SLOT_CROSSING)
+    k_foot = KINDS.index(JointKind.FOOT_ON_SHEET)
+    skin_kinds = (KINDS.index(JointKind.SKIN_PIN), KINDS.index(JointKind.SKIN_DETENT))
+    for row in range(len(joints)):
+        idx = joints.parts[row]
+        kind = int(joints.kind[row])
+        got = tuple(joints.names[i] if i >= 0 else TUBE for i in idx
+                    if i >= 0 or (i == -2 and has_tube))
+        if kind in skin_kinds:
+            strip = rib_strip.get(inst[idx[0]].index)
+            got = got + ((strip,) if strip else ())
+        row_parts.append(got)
+        if kind == k_cross:
+            before.append((joints.names[idx[1]], joints.names[idx[0]],
+                           "the rib's slot opens towards the spar sheet, so the stringer half"
+                           " would have to slide through it", row))
+        elif kind == k_foot:
+            for i in (idx[0], idx[2]):
+                if i >= 0:
+                    before.append((joints.names[idx[1]], joints.names[i],
+                                   "the half is put on the spar sheet it stands on", row))
+    if has_tube:
+        before.append((TUBE, TIP_CAP, "the tip cap's collar grips the tube", -1))
+        tip = max((i.index for i in inst if i.kind in (Kind.RIB_UPPER, Kind.RIB_LOWER)),
+                  default=None)
+        for i, p in enumerate(inst):
+            if p.kind in (Kind.RIB_UPPER, Kind.RIB_LOWER) and p.index == tip:
+                before.append((joints.names[i], TIP_CAP, "the tip cap sits on the tip rib", -1))
+    if skin is not None:
+        layer = {s.rib: skin.by_id()[s.type_id].layer for s in skin.strips}
+        for s in skin.strips:
+            for nb in (s.rib - 1, s.rib + 1):
+                if nb in layer and layer[nb] < layer[s.rib]:
+                    before.append((strip_name(nb), strip_name(s.rib),
+                                   "the upper-layer strip laps over the lower strip's edge", -1))
+    return _Graph(names=tuple(names), row_parts=tuple(row_parts), before=tuple(before))
+
+
+def _hardware_of(joints: JointSet, rows: np.ndarray) -> dict[str, int]:
+    out: dict[str, int] = {}
+    for row in rows:
+        item = joints.hardware.get(KINDS[joints.kind[row]], "") if joints.tied[row] else ""
+        if item:
+            out[item] = out.get(item, 0) + 1
+    return out
+
+
+def _step_time_s(spec, joints: JointSet, parts: tuple[str, ...], rows: np.ndarray,
+                 extra_s: float = 0.0) -> float:
+    """Hand time of a step [s]: per part placed and per joint made (``[assembly]``)."""
+    a = spec.assembly
+    per_kind = {JointKind.SLOT_CROSSING: a.slot_crossing_s, JointKind.SNAP_FIT: a.snap_fit_s,
+                JointKind.BEARING: a.bearing_s, JointKind.SKIN_PIN: a.skin_pin_s}
+    tie_kinds = (JointKind.FOOT_ON_SHEET, JointKind.ZIP_TIE)
+    t = extra_s
+    for p in parts:
+        if p.startswith("skin@"):
+            t += a.skin_strip_s
+        elif p == TIP_CAP:
+            t += a.tip_cap_s
+        else:
+            t += a.part_place_s
+    for row in rows:
+        kind = KINDS[joints.kind[row]]
+        if kind in tie_kinds:
+            t += a.zip_tie_s if joints.tied[row] else 0.0
+        else:
+            t += per_kind.get(kind, 0.0)
+    return float(t)
+
+
+def _list(names) -> str:
+    names = list(names)
+    return ", ".join(names) if len(names) <= 8 else ", ".join(names[:6]) + f", ... ({len(names)})"
+
+
+def assembly_steps(joints: JointSet, spec, skin=None, has_tube: bool = False) -> tuple[Step, ...]:
+    """The assembly order, rib by rib (see the module docstring); every joint row is made in
+    exactly one step and every part instance placed in exactly one."""
+    inst = joints.instances
+    graph = _graph(joints, skin, has_tube)
+    k = {kind: KINDS.index(kind) for kind in KINDS}
+    by_kind: dict[Kind, list[int]] = {}
+    for i, p in enumerate(inst):
+        by_kind.setdefault(p.kind, []).append(i)
+    for v in by_kind.values():
+        v.sort(key=lambda i: inst[i].index)
+    plan: list[dict] = []  # title, action, paper, parts, extra_s, hardware extra
+
+    def add(title, action, paper, parts, extra_s=0.0, extra_hw=()):
+        plan.append(dict(title=title, action=action, paper=paper, parts=tuple(parts),
+                         extra_s=extra_s, extra_hw=tuple(extra_hw)))
+
+    sheets = [joints.names[i] for i in by_kind.get(Kind.SPAR_SHEET, [])]
+    add("Spar sheet", f"Lay the spar sheet piece(s) {_list(sheets)} flat on the building board,"
+        " upper side up; the halves stand on them.", (1,), sheets)
+    cross = joints.kind == k[JointKind.SLOT_CROSSING]
+    for side, rib_kind, str_kind, verb in (
+            ("upper", Kind.RIB_UPPER, Kind.STRINGER_UPPER, "down"),
+            ("lower", Kind.RIB_LOWER, Kind.STRINGER_LOWER, "down")):
+        placed_str: set[int] = set()
+        first = True
+        for r in by_kind.get(rib_kind, []):
+            rows = np.flatnonzero(cross & (joints.parts[:, 0] == r))
+            new = [int(s) for s in dict.fromkeys(joints.parts[rows, 1].tolist())
+                   if int(s) not in placed_str]
+            if first:  # stringer halves that no rib crosses still go in with the first rib
+                new += [s for s in by_kind.get(str_kind, []) if s not in new
+                        and not np.any(cross & (joints.parts[:, 1] == s))]
+            placed_str.update(new)
+            rib = joints.names[r]
+            stand = (f"Stand the {side} stringer half(s) {_list(joints.names[s] for s in new)}"
+                     f" on the spar sheet in their columns. " if new else "")
+            turn = "Turn the wing over. " if side == "lower" and first else ""
+            ties = ("; tie the rib's nose, tail and tied feet through both halves"
+                    if side == "lower" else "")
+            add(f"Rib {inst[r].index + 1}, {side} half",
+                f"{turn}{stand}Push {rib} {verb} over the {side} stringer halves until its"
+                f" {len(rows)} slot crossing(s) seat and the snap-fits click{ties}.",
+                (1, 2, 3), [joints.names[s] for s in new] + [rib])
+            first = False
+        for s in by_kind.get(str_kind, []):
+            if s not in placed_str:  # no rib of this side: place it on its own
+                add(f"Stringer {joints.names[s]}", f"Stand {joints.names[s]} on the spar sheet.",
+                    (2,), [joints.names[s]])
+    add("Tie the stringers to the spar", "Tie every stringer half's tied feet to the spar"
+        " sheet: one cable tie through the upper half, the sheet's hole pair and the lower"
+        " half.", (4,), [])
+    if has_tube:
+        n_b = len(joints.of_kind(JointKind.BEARING))
+        add("Torque tube", f"Slide the torque tube in from the root through the {n_b} rib"
+            " bearings.", (4,), [TUBE])
+        add("Tip cap", "Fit the tip cap plate on the tip rib over the tube and bolt it to a"
+            " shaft collar clamped on the tube.", (4,), [TIP_CAP], extra_hw=(("shaft collar", 1),))
+        add("Fuselage", "Tie the root to the fuselage and clamp the drive arm's shaft collar on"
+            " the tube.", (5,), [], extra_s=spec.assembly.fuselage_s,
+            extra_hw=(("shaft collar", 1),))
+    else:
+        add("Fuselage", "Tie the root to the fuselage.", (5,), [],
+            extra_s=spec.assembly.fuselage_s)
+    if skin is not None:
+        layer = {s.rib: skin.by_id()[s.type_id].layer for s in skin.strips}
+        for lay, word in ((0, "lower"), (1, "upper")):
+            strips = [strip_name(s.rib) for s in skin.strips if layer[s.rib] == lay]
+            if strips:
+                add(f"Skin, {word} layer", f"Wrap the {word}-layer strips {_list(strips)} round"
+                    " their ribs from the trailing edge, catch each hook end on the tail"
+                    " detent and set the retaining pins.", (6,), strips)
+    # every joint row is made at the step its last part goes in; stringer feet at the tie step
+    where = {}
+    for n, step in enumerate(plan):
+        for p in step["parts"]:
+            where[p] = n
+    tie_step = next(n for n, s in enumerate(plan) if s["title"] == "Tie the stringers to the spar")
+    stringer_kinds = (Kind.STRINGER_UPPER, Kind.STRINGER_LOWER)
+    made = np.zeros(len(joints), dtype=np.int64)
+    for row in range(len(joints)):
+        made[row] = max(where[p] for p in graph.row_parts[row])
+        if (joints.kind[row] == k[JointKind.FOOT_ON_SHEET]
+                and inst[joints.parts[row, 0] if joints.parts[row, 0] >= 0
+                         else joints.parts[row, 2]].kind in stringer_kinds):
+            made[row] = max(made[row], tie_step)
+    steps = []
+    for n, s in enumerate(plan):
+        rows = np.flatnonzero(made == n)
+        rows.setflags(write=False)
+        hw = _hardware_of(joints, rows)
+        for item, q in s["extra_hw"]:
+            hw[item] = hw.get(item, 0) + q
+        steps.append(Step(number=n + 1, paper=s["paper"], title=s["title"], action=s["action"],
+                          parts=s["parts"], joints=rows, hardware=tuple(sorted(hw.items())),
+                          time_s=_step_time_s(spec, joints, s["parts"], rows, s["extra_s"])))
+    return tuple(steps)
+
+
+def check_order(steps, joints: JointSet, skin=None, has_tube: bool = False) -> tuple[str, ...]:
+    """Why ``steps``, done in the given order, cannot be built (empty when they can).
+
+    Checked on the joint graph: every part instance is placed exactly once; every joint is made
+    once, and not before all the parts it joins are in; and every precedence the joints imply
+    (see the module docstring) holds.
+    """
+    graph = _graph(joints, skin, has_tube)
+    problems = []
+    rank: dict[str, tuple[int, int]] = {}
+    label = {}
+    for n, step in enumerate(steps):
+        for q, p in enumerate(step.parts):
+            if p in rank:
+                problems.append(f"{p} is placed twice (steps {label[p]} and {step.number})")
+            rank[p] = (n, q)
+            label[p] = step.number
+    for p in graph.names:
+        if p not in rank:
+            problems.append(f"{p} is placed in no step")
+    made_in = np.full(len(joints), -1, dtype=np.int64)
+    for n, step in enumerate(steps):
+        for row in step.joints:
+            if made_in[row] >= 0:
+                problems.append(f"joint {row} ({KINDS[joints.kind[row]].value}) is made twice")
+            made_in[row] = n
+            late = [p for p in graph.row_parts[row] if p in rank and rank[p][0] > n]
+            if late:
+                x, y, z = joints.position_mm[row]
+                problems.append(
+                    f"step {step.number} makes the {KINDS[joints.kind[row]].value} at"
+                    f" ({x:.1f}, {y:.1f}, {z:.1f}) mm but needs {', '.join(late)}, which step"
+                    f" {label[late[0]]} provides")
+    for row in np.flatnonzero(made_in < 0):
+        problems.append(f"joint {row} ({KINDS[joints.kind[row]].value}) is made in no step")
+    for a, b, why, row in graph.before:
+        if a in rank and b in rank and not rank[a] < rank[b]:
+            at = ""
+            if row >= 0:
+                x, y, z = joints.position_mm[row]
+                at = f" at ({x:.1f}, {y:.1f}, {z:.1f}) mm"
+            problems.append(f"step {label[b]} puts in {b} before {a} (step {label[a]}){at}: {why}")
+    return tuple(problems)
+
+
+def require_buildable(steps, joints: JointSet, skin=None, has_tube: bool = False) -> None:
+    """Raise :class:`AssemblyOrderError` naming the first problems of :func:`check_order`."""
+    problems = check_order(steps, joints, skin, has_tube)
+    if problems:
+        more = f" (and {len(problems) - 3} more)" if len(problems) > 3 else ""
+        raise AssemblyOrderError("; ".join(problems[:3]) + more)
+
+
+def renumbered(steps) -> tuple[Step, ...]:
+    """``steps`` numbered 1.. in their given order (to try other orders)."""
+    from dataclasses import replace
+
+    return tuple(replace(s, number=n + 1) for n, s in enumerate(steps))
+
+
+# ---------------------------------------------------------------------------------- all
+
+
+def build_bom(spec, catalog, *, placed=None, skin=None, waterjet_sheets=(),
+              film_sheets=()) -> Bom:
+    """The BOM, sheets, totals and the checked assembly order.
+
+    catalog : the cut parts; placed : the 3-D wing (:class:`~fabgen.model3d.PlacedWing`; the
+    tube and tip cap come from it); skin : the strips; *_sheets : the nested sheets
+    """
+    joints = catalog.joints
+    has_tube = placed is not None and TUBE in placed.names
+    rows = part_rows(catalog, spec, skin)
+    hardware = hardware_rows(joints, placed, spec)
+    sheets = sheet_rows(waterjet_sheets, film_sheets, rows, spec)
+    steps = assembly_steps(joints, spec, skin, has_tube)
+    require_buildable(steps, joints, skin, has_tube)
+    lattice_g = sum(r.mass_total_g for r in rows if r.process == "waterjet")
+    skin_g = sum(r.mass_total_g for r in rows if r.process == "laser")
+    hardware_g = sum(h.mass_total_g for h in hardware)
+    wj = [s for s in sheets if s.stock == "waterjet"]
+    totals = {
+        "part_types": sum(r.process == "waterjet" for r in rows),
+        "parts": sum(r.quantity for r in rows if r.process == "waterjet"),
+        "strip_types": sum(r.process == "laser" for r in rows),
+        "strips": sum(r.quantity for r in rows if r.process == "laser"),
+        "hardware_items": sum(h.quantity for h in hardware),
+        "lattice_mass_g": lattice_g, "skin_mass_g": skin_g, "hardware_mass_g": hardware_g,
+        "mass_g": lattice_g + skin_g + hardware_g,
+        "waterjet_sheets": len(wj), "film_sheets": len(sheets) - len(wj),
+        "waterjet_cut_length_mm": sum(s.cut_length_mm for s in wj),
+        "waterjet_pierces": sum(s.pierces for s in wj),
+        "waterjet_cut_time_s": sum(s.cut_time_s for s in wj),
+        "film_cut_length_mm": sum(s.cut_length_mm for s in sheets if s.stock == "film"),
+        "steps": len(steps), "assembly_time_s": float(sum(s.time_s for s in steps)),
+        "paper_assembly_time_s": PAPER_ASSEMBLY_S,
+    }
+    return Bom(parts=rows, hardware=hardware, sheets=sheets, steps=steps, totals=totals)

@@ -1,0 +1,212 @@
+"""The BOM and the assembly order (fabgen.bom, fabgen.stages.bom) on a 3-cell cut of dmw-2017:
+quantities held against parts.json, the nested sheets and wing.glb; hardware against the joint
+records; the order against the joint graph; outputs byte for byte."""
+
+import json
+import math
+import tomllib
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fabgen.bom import TIP_CAP, TUBE, bulge_ring_length_mm, check_order, renumbered, strip_name
+from fabgen.joints import JointKind
+from fabgen.parts.planes import Kind
+from fabgen.spec import parse_spec
+
+TEMPLATES = Path(__file__).resolve().parents[1] / "templates"
+
+
+def small_spec(cells: int = 3):
+    data = tomllib.loads((TEMPLATES / "dmw-2017.toml").read_text())
+    data["wing"]["half_span_cells"] = cells
+    data["name"] = "bom-small"
+    return parse_spec(data, base_dir=TEMPLATES)
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    from fabgen.pipeline import generate
+
+    out = tmp_path_factory.mktemp("bom") / "small"
+    return generate(small_spec(), out, verify=False, pictures=True)
+
+
+def _json(run, name):
+    return json.loads((run.output_dir / name).read_text())
+
+
+def test_bulge_ring_length_is_exact():
+    square = np.array([[0, 0, 0], [2, 0, 0], [2, 2, 0], [0, 2, 0]], dtype=float)
+    assert bulge_ring_length_mm(square) == pytest.approx(8.0)
+    circle = np.array([[-1, 0, 1.0], [1, 0, 1.0]])  # two half circles of r = 1
+    assert bulge_ring_length_mm(circle) == pytest.approx(2 * math.pi)
+
+
+def test_part_quantities_equal_parts_json_sheets_and_glb(run):
+    from fabgen.io.mesh import read_glb
+
+    bom = _json(run, "bom.json")
+    parts = _json(run, "parts.json")
+    skin = _json(run, "skin.json")
+    q_bom = {p["id"]: p["quantity"] for p in bom["parts"] if p["process"] == "waterjet"}
+    q_parts = {t["id"]: len(t["instances"]) for t in parts["types"]}
+    assert q_bom == q_parts == {t["id"]: t["quantity"] for t in parts["types"]}
+    on_sheets: dict[str, int] = {}
+    for s in parts["sheets"]:
+        for pid, *_ in s["placements"]:
+            on_sheets[pid] = on_sheets.get(pid, 0) + 1
+    assert on_sheets == q_bom
+    glb = read_glb(run.output_dir / "wing.glb")
+    in_glb: dict[str, int] = {}
+    for t in parts["types"]:
+        prefix = Kind[t["kind"].upper()].value
+        in_glb[t["id"]] = sum(f"{prefix}@{i['index']}" in glb for i in t["instances"])
+    assert in_glb == q_bom
+    assert {TUBE, TIP_CAP} <= set(glb)
+    strips = {p["id"]: p["quantity"] for p in bom["parts"] if p["process"] == "laser"}
+    assert strips == {t["id"]: t["quantity"] for t in skin["types"]}
+    assert sum(strips.values()) == len(skin["strips"])
+    wj = [s for s in bom["sheets"] if s["stock"] == "waterjet"]
+    assert [s["parts"] for s in wj] == [len(s["placements"]) for s in parts["sheets"]]
+    assert bom["totals"]["parts"] == sum(q_bom.values())
+    # mass: the lattice from the outlines, as the waterjet stage has it
+    assert bom["totals"]["lattice_mass_g"] == pytest.approx(run.waterjet.outline_mass_g, rel=1e-6)
+
+
+def test_hardware_is_counted_from_the_joint_records(run):
+    joints = run.checked.catalog.joints
+    hw = {h["item"]: h for h in _json(run, "bom.json")["hardware"]}
+    tied = {k: int(np.sum((joints.kind == i) & joints.tied))
+            for i, k in enumerate(JointKind)}
+    tie = joints.hardware[JointKind.FOOT_ON_SHEET]
+    assert hw[tie]["quantity"] == tied[JointKind.FOOT_ON_SHEET] + tied[JointKind.ZIP_TIE]
+    for item, q in joints.hardware_count().items():
+        assert hw[item]["quantity"] == q
+    pins = len(joints.of_kind(JointKind.SKIN_PIN))
+    assert hw[joints.hardware[JointKind.SKIN_PIN]]["quantity"] == pins
+    assert _json(run, "skin.json")["pin_holes"] == 2 * pins  # two legs, two holes per pin
+    assert hw["shaft collar"]["quantity"] == 2 and hw["tip cap plate"]["quantity"] == 1
+    placed = run.checked.model
+    bb = placed.solids[placed.names.index(TUBE)].bounding_box()
+    assert hw["torque tube"]["length_mm"] == pytest.approx(bb[4] - bb[1], abs=1e-3)
+    steps = run.bom.steps
+    used: dict[str, int] = {}
+    for s in steps:
+        for item, q in s.hardware:
+            used[item] = used.get(item, 0) + q
+    assert used == {h: v["quantity"] for h, v in hw.items() if h not in ("torque tube",
+                                                                          "tip cap plate")}
+
+
+def test_every_instance_is_placed_in_exactly_one_step(run):
+    from fabgen.io.mesh import read_glb
+
+    steps = run.bom.steps
+    placed = [p for s in steps for p in s.parts]
+    assert len(placed) == len(set(placed))
+    glb = set(read_glb(run.output_dir / "wing.glb")) - {"skin"}
+    strips = {strip_name(s["rib"]) for s in _json(run, "skin.json")["strips"]}
+    assert set(placed) == glb | strips
+    joints = run.checked.catalog.joints
+    made = np.sort(np.concatenate([s.joints for s in steps]))
+    assert np.array_equal(made, np.arange(len(joints)))  # each joint made once
+    assert check_order(steps, joints, _skin(run), True) == ()
+    assert [s["step"] for s in _json(run, "bom.json")["assembly"]] == list(range(1, len(steps) + 1))
+
+
+def _skin(run):
+    from fabgen.skin import build_skin
+
+    return build_skin(run.checked.wing, run.checked.catalog.joints)
+
+
+def test_reordering_dependent_steps_is_caught(run):
+    joints = run.checked.catalog.joints
+    skin = _skin(run)
+    steps = list(run.bom.steps)
+    title = {s.title: k for k, s in enumerate(steps)}
+
+    def swapped(a, b):
+        s = list(steps)
+        s[a], s[b] = s[b], s[a]
+        return check_order(renumbered(s), joints, skin, True)
+
+    # the second rib before the first, which brings in the stringer halves it slots onto
+    rib1, rib2 = title["Rib 1, upper half"], title["Rib 2, upper half"]
+    problems = swapped(rib1, rib2)
+    assert any("needs SU@" in p for p in problems)
+    assert any("RU@1 before SU@" in p and "slide through" in p for p in problems)
+    # the first rib and its stringers before the spar sheet they stand on
+    assert any("before SP@" in p for p in swapped(title["Spar sheet"], rib1))
+    # the tip cap before the tube its collar grips
+    assert any("tip_cap before tube" in p
+               for p in swapped(title["Torque tube"], title["Tip cap"]))
+    # the upper skin layer before the lower strips it laps over
+    assert any("laps over" in p for p in swapped(title["Skin, lower layer"],
+                                                title["Skin, upper layer"]))
+    # within one step: the rib pushed on before its stringers stand (a closed slot)
+    first = steps[rib1]
+    s = list(steps)
+    s[rib1] = replace(first, parts=first.parts[-1:] + first.parts[:-1])
+    problems = check_order(s, joints, skin, True)
+    assert problems and all("slide through" in p for p in problems)
+    # a part left out, and one placed twice
+    s = list(steps)
+    s[rib2] = replace(steps[rib2], parts=())
+    assert any("RU@1 is placed in no step" in p for p in check_order(s, joints, skin, True))
+    s[rib2] = replace(steps[rib2], parts=steps[rib2].parts + ("RU@0",))
+    assert any("RU@0 is placed twice" in p for p in check_order(s, joints, skin, True))
+
+
+def test_assembly_documents_and_pictures(run):
+    out = run.output_dir
+    md = (out / "assembly.md").read_text()
+    page = (out / "assembly.html").read_text()
+    steps = run.bom.steps
+    for s in steps:
+        assert f"Step {s.number}: {s.title}" in md and f"Step {s.number}: {s.title}" in page
+        assert (out / f"assembly/step-{s.number:02d}.png").is_file()
+        assert f"](assembly/step-{s.number:02d}.png)" in md
+    assert page.count("data:image/png;base64,") == len(steps)
+    assert "src=\"http" not in page and "assembly/step-" not in page.split("<body>")[1]
+    png = (out / "assembly/step-02.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and b"tEXt" not in png and b"tIME" not in png
+    assert len(png) < 100_000
+    csv = (out / "bom.csv").read_text().splitlines()
+    assert csv[0].startswith("section,id,kind,process,material,thickness_mm,file,quantity")
+    assert sum(line.startswith("part,") for line in csv) == len(run.bom.parts)
+    t = run.bom.totals
+    assert t["steps"] == len(steps) and t["assembly_time_s"] == pytest.approx(
+        sum(s.time_s for s in steps))
+    assert t["mass_g"] == pytest.approx(t["lattice_mass_g"] + t["skin_mass_g"]
+                                        + t["hardware_mass_g"])
+    assert t["waterjet_cut_time_s"] > 0
+
+
+def test_summary_gives_bom_totals_and_assembly_time(run):
+    from fabgen.commands.generate import summary_rows
+
+    rows = dict(summary_rows(run))
+    assert "cut parts" in rows["BOM"] and "g" in rows["BOM mass"]
+    assert "steps" in rows["assembly"] and "the paper: 8 h" in rows["assembly"]
+
+
+def test_bom_outputs_are_reproducible(run, tmp_path):
+    """Fresh geometry from the spec, the stage again: the same bytes (PNG pictures included)."""
+    from fabgen.pipeline import check_wing
+    from fabgen.stages.bom import write_bom
+    from fabgen.stages.output import Stage
+    from fabgen.stages.skin import write_skin
+
+    checked = check_wing(small_spec(), verify=False)
+    skin = write_skin(Stage(tmp_path / "skin"), checked.wing, checked.catalog.joints,
+                      pictures=False)
+    res = write_bom(Stage(tmp_path / "bom"), checked.wing, checked.catalog,
+                    placed=checked.model, skin=skin.skin, waterjet_sheets=run.waterjet.sheets,
+                    film_sheets=skin.sheets, pictures=True)
+    assert len(res.files) == 4 + len(run.bom.steps)
+    for rel in res.files:
+        assert (tmp_path / "bom" / rel).read_bytes() == (run.output_dir / rel).read_bytes(), rel
