@@ -6,9 +6,12 @@ timed test; issue 16's targets are checked by reading its table).
     python verify/benchmark.py --no-solver              # skip the solver rows
 
 Stage rows come from one in-process ``generate`` (with pictures) per template: each stage
-function is wrapped with a timer (lattice = ``wing_from_spec``, parts = ``parts_catalog``, verify
-= ``verify_wing``, DXF = the part and sheet writers, nesting = the nester's child process,
-pictures = every PNG, output = the rest: JSON, .3dd, manifest). The whole-process rows run the
+function is wrapped with a timer (lattice = ``wing_from_spec``, parts = ``parts_catalog``,
+3-D and fit = ``place_wing`` + ``fit_check``, verify = ``verify_wing``, DXF = the part and sheet
+writers, nesting = the nester's child process, skin = ``write_skin``, BOM = ``write_bom``,
+review = the cut-file review, pictures = every PNG drawn outside those stages (lattice, parts,
+sheets, verify shapes), output = the rest: JSON, .3dd, glb/stl, manifest). A stage that a
+template does not run shows 0. The whole-process rows run the
 CLI in a fresh interpreter (best of ``--repeat``): ``generate``, ``generate --no-pictures``,
 ``verify --no-pictures``. Solver rows: the whole ``fabgen solve`` process on the cuboct n = 8
 cantilever (best of 3) and 10 modes of the n = 16 cantilever (``solve_modal``, in process).
@@ -31,7 +34,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 TEMPLATES = ("dmw-2017", "dat-naca4415", "naca2412-p30", "madcat-2019-scale")
-STAGES = ("lattice", "parts", "verify", "DXF", "nesting", "pictures", "output")
+STAGES = ("lattice", "parts", "3-D and fit", "verify", "DXF", "nesting", "skin", "BOM", "review",
+          "pictures", "output")
 
 
 @contextlib.contextmanager
@@ -65,6 +69,8 @@ def _timed(totals: dict, targets: list[tuple[object, str, str]]):
 
 def stage_times(template: str) -> dict[str, float]:
     """Seconds per stage of one in-process ``generate`` with pictures."""
+    import importlib
+
     import fabgen.analysis as analysis
     import fabgen.io.dxf as dxf
     import fabgen.parts.catalog as catalog
@@ -84,6 +90,15 @@ def stage_times(template: str) -> dict[str, float]:
         (pictures, "lattice_preview", "pictures"), (pictures, "part_preview", "pictures"),
         (pictures, "sheet_preview", "pictures"), (verify_report, "draw_shape", "pictures"),
     ]
+    for module, name, label in (("fabgen.model3d", "place_wing", "3-D and fit"),
+                                ("fabgen.model3d", "fit_check", "3-D and fit"),
+                                ("fabgen.stages.skin", "write_skin", "skin"),
+                                ("fabgen.stages.bom", "write_bom", "BOM"),
+                                ("fabgen.stages.review_page", "review_stage", "review")):
+        try:  # stages other sessions add; absent ones are skipped
+            targets.append((importlib.import_module(module), name, label))
+        except ImportError:
+            pass
     with tempfile.TemporaryDirectory() as tmp, _timed(totals, targets):
         t0 = time.perf_counter()
         pipeline.generate(spec, Path(tmp) / "out", pictures=True)

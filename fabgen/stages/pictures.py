@@ -48,7 +48,8 @@ def _figure(size: tuple[float, float], dpi: int = 110):
 
 
 def _save(plt, fig, path: Path) -> None:
-    fig.savefig(path, metadata={"Software": None})
+    # zlib level 3: a third of the default level's encoding time, files about 10 % larger
+    fig.savefig(path, metadata={"Software": None}, pil_kwargs={"compress_level": 3})
     plt.close(fig)
 
 
@@ -228,6 +229,8 @@ def part_preview(png_path: str | os.PathLike, part: FlatPart, *, kerf_offset_mm:
     long_, short = max(w, h), max(min(w, h), 1e-9)
     ax_w = width_in - 1.2  # axes width [in]
     px_per_mm = ax_w * dpi / long_
+    if long_ / short > DETAIL_ASPECT:  # the detail panel shows 1.2 x short across 3 in
+        px_per_mm = max(px_per_mm, 3.0 * dpi / (1.2 * short))
     outer, inner = part_loops(part, kerf_offset_mm=kerf_offset_mm,
                               tolerance_mm=min(0.05, 0.3 / px_per_mm))
     if turned:  # clockwise: page x = part y, page y = -part x
