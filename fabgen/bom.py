@@ -269,8 +269,10 @@ def hardware_rows(joints: JointSet, placed, spec) -> tuple[HardwareRow, ...]:
     return tuple(rows)
 
 
-def sheet_rows(waterjet_sheets, film_sheets, rows: tuple[PartRow, ...], spec) -> tuple[SheetRow, ...]:
-    """Each nested sheet with its cut length, pierces and (waterjet) cut time."""
+def sheet_rows(waterjet_sheets, film_sheets, rows: tuple[PartRow, ...],
+               spec) -> tuple[SheetRow, ...]:
+    """Each nested sheet (:class:`~fabgen.nest.SheetLayout`) with its cut length [mm], pierces
+    and (waterjet) cut time [s]."""
     by_id = {r.part_id: r for r in rows}
     m = spec.machine
     out = []
@@ -440,7 +442,8 @@ def assembly_steps(joints: JointSet, spec, skin=None, has_tube: bool = False) ->
             add(f"Rib {inst[r].index + 1}, {side} half",
                 f"{turn}{stand}Push {rib} {verb} over the {side} stringer halves until its"
                 f" {len(rows)} slot crossing(s) seat and the snap-fits click{ties}.",
-                (1, 2, 3), [joints.names[s] for s in new] + [rib])
+                (1, 2) if side == "upper" else (1, 2, 4),
+                [joints.names[s] for s in new] + [rib])
             first = False
         for s in by_kind.get(str_kind, []):
             if s not in placed_str:  # no rib of this side: place it on its own
