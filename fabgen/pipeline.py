@@ -27,6 +27,7 @@ if TYPE_CHECKING:
     from fabgen.analysis import VerifyResult
     from fabgen.model3d import FitReport, PlacedWing
     from fabgen.parts.catalog import PartCatalog
+    from fabgen.review import Review
     from fabgen.stages.waterjet import WaterjetResult
 
 Progress = Callable[[str], None]
@@ -60,6 +61,7 @@ class GenerateResult:
     waterjet: WaterjetResult | None
     output_dir: Path
     files: tuple[str, ...]
+    review: Review | None = None  # the written cut files read back (fabgen.review)
     bom: Bom | None = None  # the BOM and assembly order (fabgen.bom)
 
 
@@ -183,7 +185,11 @@ def generate(spec: WingSpecFile, output_dir: str | Path, *, progress: Progress =
 
             progress("writing the verify report")
             write_verify(stage, checked.verify, pictures=pictures)
+        from fabgen.stages.review_page import review_stage
+
+        progress("reviewing the written cut files")
+        review = review_stage(stage, pictures=pictures)
         write_manifest(stage, spec_hash=spec_hash(spec))
         files = tuple(stage.files())
     return GenerateResult(checked=checked, waterjet=waterjet, output_dir=output_dir, files=files,
-                          bom=bom)
+                          review=review, bom=bom)
