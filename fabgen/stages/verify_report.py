@@ -199,40 +199,64 @@ def _segments(model, disp: np.ndarray | None, scale: float) -> np.ndarray:
 
 
 def draw_shape(path: str | Path, model, disp: np.ndarray, title: str, *,
-               loaded: np.ndarray | None = None, fraction: float = 0.06) -> None:
-    """Deformed (dark) over undeformed (light) frame; displacements scaled so the largest is
-    ``fraction`` of the model's size. Supports green, loaded nodes magenta."""
+               loaded: np.ndarray | None = None, fraction: float = 0.06,
+               modal: bool = False) -> None:
+    """Deformed (dark) over undeformed (light) frame in three orthographic views — plan (span
+    y across, chord x down), front (y, z) and section (x, z) — with supports (green), loaded
+    nodes (magenta), a legend and the displacement scale; displacements scaled so the largest is
+    ``fraction`` of the model's size. 2-D line collections, one per view and state."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from mpl_toolkits.mplot3d.art3d import Line3DCollection
+    from matplotlib.collections import LineCollection
+    from matplotlib.lines import Line2D
 
     size = float(np.ptp(model.nodes, axis=0).max())
     peak = float(np.abs(disp[:, :3]).max())
     scale = fraction * size / peak if peak > 0 else 0.0
-    fig = plt.figure(figsize=(10, 5.2), dpi=100)
-    ax = fig.add_subplot(1, 1, 1, projection="3d")
-    ax.add_collection3d(Line3DCollection(_segments(model, None, 0), colors="#9ecae1", linewidths=0.5))
-    ax.add_collection3d(Line3DCollection(_segments(model, disp, scale), colors="#08306b", linewidths=0.7))
-    sup = np.flatnonzero(np.asarray(model.supports).any(axis=1))
+    before, after = _segments(model, None, 0), _segments(model, disp, scale)
     p = model.nodes * 1e3
+    sup = np.flatnonzero(np.asarray(model.supports).any(axis=1))
+    fig = plt.figure(figsize=(12, 6.4), dpi=100)
+    grid = fig.add_gridspec(2, 2, width_ratios=(3.2, 1), height_ratios=(1.6, 1))
+    views = ((fig.add_subplot(grid[0, 0]), (1, 0), "plan (looking down)", True),
+             (fig.add_subplot(grid[1, 0]), (1, 2), "front (looking aft; z not to scale)", False),
+             (fig.add_subplot(grid[:, 1]), (0, 2), "section (looking outboard)", True))
+    names = "xyz"
+    for ax, (h, v), label, equal in views:
+        ax.add_collection(LineCollection(before[:, :, [h, v]], colors="#c6dbef", linewidths=0.6))
+        ax.add_collection(LineCollection(after[:, :, [h, v]], colors="#08306b", linewidths=0.7))
+        if sup.size:
+            ax.plot(p[sup, h], p[sup, v], "s", color="#2ca02c", ms=3, ls="none")
+        if loaded is not None and len(loaded):
+            ax.plot(p[loaded, h], p[loaded, v], "o", color="#e7298a", ms=4, ls="none")
+        both = np.concatenate([before, after]).reshape(-1, 3)
+        lo, hi = both.min(axis=0), both.max(axis=0)
+        pad = 0.04 * max(hi[h] - lo[h], hi[v] - lo[v], 1e-9)
+        ax.set_xlim(lo[h] - pad, hi[h] + pad)
+        ax.set_ylim(lo[v] - pad, hi[v] + pad)
+        if equal:
+            ax.set_aspect("equal", adjustable="datalim")
+        if (h, v) == (1, 0):
+            ax.invert_yaxis()  # leading edge up
+        ax.set_xlabel(f"{names[h]} [mm]", fontsize=8)
+        ax.set_ylabel(f"{names[v]} [mm]", fontsize=8)
+        ax.tick_params(labelsize=7)
+        ax.set_title(label, fontsize=9)
+        ax.grid(True, lw=0.3, alpha=0.5)
+    handles = [Line2D([], [], color="#c6dbef", lw=1.5, label="undeformed"),
+               Line2D([], [], color="#08306b", lw=1.5,
+                      label="mode shape" if modal else f"deformed (x{scale:.3g})")]
     if sup.size:
-        ax.scatter(*p[sup].T, color="#2ca02c", s=10, depthshade=False)
+        handles.append(Line2D([], [], marker="s", color="#2ca02c", ls="none", label="supported nodes"))
     if loaded is not None and len(loaded):
-        ax.scatter(*p[loaded].T, color="#e7298a", s=14, depthshade=False)
-    lo, hi = p.min(axis=0), p.max(axis=0)
-    pad = (fraction + 0.02) * (hi - lo).max()
-    ax.set_xlim(lo[0] - pad, hi[0] + pad)
-    ax.set_ylim(lo[1] - pad, hi[1] + pad)
-    ax.set_zlim(lo[2] - pad, hi[2] + pad)
-    ax.set_box_aspect(np.maximum(hi - lo + 2 * pad, 1e-9))
-    ax.set_xlabel("x [mm]")
-    ax.set_ylabel("y [mm]")
-    ax.set_zlabel("z [mm]")
-    ax.view_init(elev=16, azim=-35)
-    ax.set_title(f"{title}  (displacements x{scale:.3g})", fontsize=10)
-    fig.tight_layout()
+        handles.append(Line2D([], [], marker="o", color="#e7298a", ls="none", label="loaded nodes"))
+    fig.legend(handles=handles, loc="lower right", fontsize=8, ncols=2, frameon=False)
+    fig.suptitle(f"{title}   (" + (f"mode shape, largest motion drawn as {fraction:.0%} of the"
+                                   " wing" if modal else f"largest displacement {peak * 1e3:.3g}"
+                                   f" mm, drawn x{scale:.3g}") + ")", fontsize=10)
+    fig.tight_layout(rect=(0, 0.04, 1, 0.97))
     fig.savefig(path, metadata={"Software": None})
     plt.close(fig)
 
@@ -270,7 +294,8 @@ def write_verify(stage, result, *, pictures: bool = True) -> list[str]:
         for m, shape in zip(result.modes, result.mode_shapes):
             rel = f"preview/verify-mode-{m.index}.png"
             draw_shape(stage.path(rel), result.modal_model, shape,
-                       f"{result.name}: mode {m.index}, {m.frequency_hz:.3g} Hz, {m.label}")
+                       f"{result.name}: mode {m.index}, {m.frequency_hz:.3g} Hz, {m.label}",
+                       modal=True)
             pics.append(rel)
         from fabgen.stages.flight_pictures import flight_pictures
 
