@@ -447,14 +447,17 @@ def _seat_gaps(placed: PlacedWing, joints: JointSet, thickness_mm: float,
         inv = np.linalg.inv(placed.matrices[k])  # (c, 4, 4) wing -> type coordinates
         hom = np.column_stack([p, np.ones(len(p))])
         uv = np.einsum("cij,cj->ci", inv, hom)[:, :2]
-        # both planes are vertical: v follows z (e_v = +z); the strip spans the mate's thickness
-        v_lo = uv[:, 1] + (lo_z - p[:, 2])
-        v_hi = uv[:, 1] + (hi_z - p[:, 2])
+        # both planes are vertical: v runs along +z or, turned over, -z; the strip spans the
+        # mate's thickness
+        s = placed.matrices[k, 2, 1][:, None]  # dz / dv = +-1
+        v_ends = uv[:, [1]] + s * (np.column_stack([lo_z, hi_z]) - p[:, [2]])
         half = 0.45 * thickness_mm
-        strips = shapely.box(uv[:, 0] - half, v_lo, uv[:, 0] + half, v_hi)
+        strips = shapely.box(uv[:, 0] - half, v_ends.min(axis=1), uv[:, 0] + half,
+                             v_ends.max(axis=1))
         polys = np.array([placed.type_polygons[placed.type_ids[i]] for i in k], dtype=object)
         b = shapely.bounds(shapely.intersection(polys, strips))  # NaN where empty
-        out.append(b[:, [1, 3]] - uv[:, [1]] + p[:, [2]])  # back to wing z
+        z = p[:, [2]] + s * (b[:, [1, 3]] - uv[:, [1]])  # back to wing z
+        out.append(np.sort(z, axis=1))
     rib, stringer = out
     upper = joints.sign[rows] > 0
     gap = np.where(upper, rib[:, 0] - stringer[:, 1], stringer[:, 0] - rib[:, 1])

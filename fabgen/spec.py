@@ -259,6 +259,10 @@ class JointSpec:
                             doc="tie every n-th foot of a half to the spar sheet (and its last);"
                                 " 1 ties every foot. Default CHOSEN: every other foot (the"
                                 " paper ties the spar, the snap-fits hold the crossings)")
+    share_mirror_types: bool = _field(
+        True, doc="a lower half that is its upper half turned over (a symmetric section) is cut"
+                  " from the upper half's type; right for a laminate that reads the same turned"
+                  " over, as the quasi-isotropic 0/45/90/45/0/-45/-90/-45/0 does")
     snap_barb_depth_mm: float = _field(0.35, gt=0, le=10, unit="mm",
                                        doc="how far a snap-fit barb stands proud of its arm"
                                            " (the arm's deflection on assembly)")

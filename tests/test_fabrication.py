@@ -5,6 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import shapely
+import shapely.affinity
 from shapely.geometry import Polygon
 
 from fabgen.io.dxf_read import assemble_parts, concave_corner_radii, read_dxf
@@ -109,16 +110,24 @@ def test_rib_and_stringer_slots_interlock(made):
     j = JointSizes.from_wing(wing)
     by_kind = {}
     for p in catalog.types:
-        for inst in p.instances:
-            by_kind.setdefault(inst.kind, []).append((p, inst))
+        for inst, m in zip(p.instances, p.placements()):
+            by_kind.setdefault(inst.kind, []).append((p, inst, m))
+
+    def placed(ptype, inst, m):
+        """The type's finished outline on this instance, in the instance's own (u, v) [mm]
+        (a lower half may be its upper half's type turned over)."""
+        a = inst.frame.to_part(m[:3, :2].T + inst.frame.origin)  # images of e_u, e_v
+        b = inst.frame.to_part(m[:3, 3][None])[0]
+        return shapely.affinity.affine_transform(
+            ptype.flat.cut_polygon(), [a[0, 0], a[1, 0], a[0, 1], a[1, 1], b[0], b[1]])
     for rib_kind, str_kind in ((Kind.RIB_UPPER, Kind.STRINGER_UPPER),
                                (Kind.RIB_LOWER, Kind.STRINGER_LOWER)):
-        for rp, rib in by_kind[rib_kind][:2]:
-            for sp, st in by_kind[str_kind]:
+        for rp, rib, rm in by_kind[rib_kind][:2]:
+            for sp, st, sm in by_kind[str_kind]:
                 x = st.frame.origin[0]
                 y = rib.frame.origin[1]
-                rib_poly = rp.flat.cut_polygon()
-                str_poly = sp.flat.cut_polygon()
+                rib_poly = placed(rp, rib, rm)
+                str_poly = placed(sp, st, sm)
                 # material of each part along the crossing line (a vertical line in both planes)
                 line_r = shapely.LineString([(x, -1e3), (x, 1e3)])
                 line_s = shapely.LineString([(y, -1e3), (y, 1e3)])

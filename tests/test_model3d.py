@@ -63,6 +63,10 @@ def test_clean_wing_fits(small):
     assert fit.crossings == fit.crossings_seated == len(
         catalog.joints.of_kind(JointKind.SLOT_CROSSING)) > 0
     assert fit.components == 1 and fit.pairs_tested > 0
+    # NACA 0012: each lower half is its upper half turned over, cut from the same type
+    assert {t.kind.name for t in catalog.types} == {"RIB_UPPER", "STRINGER_UPPER", "SPAR_SHEET"}
+    assert sum(int(t.flipped.sum()) for t in catalog.types) == sum(
+        1 for n in catalog.joints.names if n[:2] in ("RL", "SL"))
     # the solids' volume is the outline area x thickness (arcs flattened to 0.01 mm)
     assert fit.solid_volume_mm3 == pytest.approx(fit.outline_volume_mm3, rel=3e-3)
 

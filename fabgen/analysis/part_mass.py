@@ -53,8 +53,9 @@ def joint_node_mass_kg(wing, catalog, caps: np.ndarray, cap_family: np.ndarray) 
     for ptype in catalog.types:
         flat = ptype.flat
         outline_kg = flat.area_mm2 * kg_per_mm2
-        samples, anchor = None, None
-        for inst in ptype.instances:  # same shape, possibly translated in the part plane
+        samples = None
+        place = ptype.placements()
+        for inst, m in zip(ptype.instances, place):  # same shape, moved or turned over
             nodes = np.unique(lat.struts[inst.struts].ravel())
             mine = np.isin(caps, nodes).all(axis=1) & (cap_family == inst.kind.family)
             framed_kg = (strut_len[inst.struts].sum() + cap_len[mine].sum()) * st.strut_width_mm \
@@ -65,12 +66,13 @@ def joint_node_mass_kg(wing, catalog, caps: np.ndarray, cap_family: np.ndarray) 
                 ends = np.concatenate([lat.struts[inst.struts], caps[mine]])
                 seg = inst.frame.to_part(lat.nodes[ends].reshape(-1, 3)).reshape(-1, 2, 2)
                 samples = _excess_samples(flat.outline, flat.round_holes, seg, st.strut_width_mm)
-                anchor = node_uv.min(axis=0)
             if extra <= 0:
                 continue
             if len(samples) == 0:  # nothing outside the struts: spread evenly
                 out[nodes] += extra / len(nodes)
                 continue
-            _, nearest = cKDTree(node_uv).query(samples + (node_uv.min(axis=0) - anchor))
+            # the type's samples placed on this instance, in its own plane's coordinates
+            wing_xyz = samples @ m[:3, :2].T + m[:3, 3]
+            _, nearest = cKDTree(node_uv).query(inst.frame.to_part(wing_xyz))
             out[nodes] += extra * np.bincount(nearest, minlength=len(nodes)) / len(samples)
     return out

@@ -35,6 +35,8 @@ class PartType:
     instances: tuple[PartInstance, ...]
     offsets_mm: np.ndarray  # (n, 2) float64 [mm]: where each instance's outline sits in its
     #                         own plane relative to the type's outline (translated duplicates)
+    flipped: np.ndarray | None = None  # (n,) bool: the instance is the type turned over (a
+    #                                    lower half cut from its upper half's type)
 
     @property
     def part_id(self) -> str:
@@ -42,10 +44,14 @@ class PartType:
 
     def placements(self) -> np.ndarray:
         """(n, 4, 4) float64: for each instance, the map from the type's outline coordinates
-        (u, v, w) [mm] to the wing frame (its plane's matrix after the in-plane offset)."""
+        (u, v, w) [mm] to the wing frame: the in-plane offset, turned over about u (v, w -> -v,
+        -w, a rotation) where the instance is flipped, then its plane's matrix."""
         out = np.stack([inst.frame.matrix() for inst in self.instances])
         shift = np.repeat(np.eye(4)[None], len(self.instances), axis=0)
         shift[:, :2, 3] = self.offsets_mm
+        if self.flipped is not None and self.flipped.any():
+            turn = np.diag([1.0, -1.0, -1.0, 1.0])
+            shift[self.flipped] = turn @ shift[self.flipped]
         return out @ shift
 
 
@@ -125,15 +131,37 @@ def _flat_part(part_id: str, outline: Outline, radius: float, quantity: int) -> 
                 raise  # a real design-rule violation, raised with the part id
 
 
+def _turned_over(outline: Outline) -> Outline:
+    """The outline seen from the other side: (u, v) -> (u, -v)."""
+    holes = np.array(outline.round_holes, dtype=np.float64).reshape(-1, 3) * [1.0, -1.0, 1.0]
+    poly = shapely.orient_polygons(affinity.scale(outline.polygon, 1.0, -1.0, origin=(0, 0)))
+    return Outline(polygon=poly, round_holes=holes)
+
+
+_UPPER = {Kind.RIB_LOWER: Kind.RIB_UPPER, Kind.STRINGER_LOWER: Kind.STRINGER_UPPER}
+
+
 def build_catalog(wing: WingGeometry) -> PartCatalog:
-    """Decompose the wing, outline every instance and group identical ones into types."""
+    """Decompose the wing, outline every instance and group identical ones into types.
+
+    With ``joints.share_mirror_types`` a lower half that is its upper half turned over (a
+    symmetric section) is cut from the upper half's type and placed flipped."""
     instances = decompose(wing)
     joints = build_joints(wing, instances)
     radius = wing.spec.machine.min_inside_radius_mm
-    groups: dict[tuple[Kind, str], list[tuple[PartInstance, Outline]]] = {}
-    for k, inst in enumerate(instances):
-        outline = part_outline(k, joints, wing, joints.names[k])
-        groups.setdefault((inst.kind, _shape_key(outline)), []).append((inst, outline))
+    share = wing.spec.joints.share_mirror_types
+    outlines = [part_outline(k, joints, wing, joints.names[k]) for k in range(len(instances))]
+    keys = [_shape_key(o) for o in outlines]
+    uppers = {(inst.kind, key) for inst, key in zip(instances, keys) if inst.kind.is_upper}
+    groups: dict[tuple[Kind, str], list[tuple[PartInstance, Outline, bool]]] = {}
+    for inst, outline, key in zip(instances, outlines, keys):
+        if share and inst.kind in _UPPER:
+            turned = _turned_over(outline)
+            group = (_UPPER[inst.kind], _shape_key(turned))
+            if group in uppers:
+                groups.setdefault(group, []).append((inst, turned, True))
+                continue
+        groups.setdefault((inst.kind, key), []).append((inst, outline, False))
     counters: dict[Kind, int] = {}
     types = []
     strut_part = np.full(wing.lattice.n_struts, -1, dtype=np.int64)
@@ -141,13 +169,15 @@ def build_catalog(wing: WingGeometry) -> PartCatalog:
         counters[kind] = counters.get(kind, 0) + 1
         part_id = f"{kind.value}{counters[kind]}"
         flat = _flat_part(part_id, members[0][1], radius, len(members))
-        for inst, _ in members:
+        for inst, _, _ in members:
             strut_part[inst.struts] = len(types)
         lows = np.array([m[1].polygon.bounds[:2] for m in members], dtype=np.float64)
         offsets = np.round(lows - lows[0], 9)
         offsets.setflags(write=False)
+        flipped = np.array([m[2] for m in members], dtype=bool)
+        flipped.setflags(write=False)
         types.append(PartType(flat=flat, kind=kind, instances=tuple(m[0] for m in members),
-                              offsets_mm=offsets))
+                              offsets_mm=offsets, flipped=flipped))
     return PartCatalog(types=tuple(types), strut_part=strut_part, joints=joints)
 
 

@@ -52,8 +52,9 @@ def parts_record(catalog: PartCatalog, wing: WingGeometry, sheets: Sequence[Shee
             "file": f"parts/{f.part_id}_mm.dxf",
             "instances": [{"index": i.index, "name": f"{i.kind.value}@{i.index}",
                            "transform": np.round(m, 9).tolist(),
+                           "flipped": bool(p.flipped is not None and p.flipped[n]),
                            "n_struts": int(len(i.struts))}
-                          for i, m in zip(p.instances, p.placements())],
+                          for n, (i, m) in enumerate(zip(p.instances, p.placements()))],
         })
     return {
         "units": "mm", "sheet_thickness_mm": t,
