@@ -144,9 +144,8 @@ def run_sweep(spec, params: list[str], values: list[float], *, jobs: int | None 
             _check_workers(client, scheduler)
             futures = [client.submit(sweep_point, data, base_dir, tuple(params), v, modes,
                                      airfoil_dat, allow_large, pure=False) for v in values]
-            from dask.distributed import as_completed
-
-            for k, _ in enumerate(as_completed(futures), start=1):
+            for k, future in enumerate(futures, start=1):  # no default client: wait in order
+                future.result()
                 tell(k)
             return client.gather(futures)  # in the order of futures, i.e. of values
     args = (data, base_dir, tuple(params))

@@ -73,7 +73,7 @@ def test_part_quantities_equal_parts_json_sheets_and_glb(run):
     assert [s["parts"] for s in wj] == [len(s["placements"]) for s in parts["sheets"]]
     assert bom["totals"]["parts"] == sum(q_bom.values())
     # mass: the lattice from the outlines, as the waterjet stage has it
-    assert bom["totals"]["lattice_mass_g"] == pytest.approx(run.waterjet.outline_mass_g, rel=1e-6)
+    assert bom["totals"]["lattice_mass_g"] == pytest.approx(run.waterjet.outline_mass_g, abs=5e-5)  # bom.json: 4 decimals
 
 
 def test_hardware_is_counted_from_the_joint_records(run):

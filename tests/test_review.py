@@ -333,9 +333,6 @@ def test_consistency_with_parts_json_and_bom(tmp_path):
     assert review.files[1].parts[0].same_as == "parts/P1_mm.dxf#P1"
 
 
-@pytest.mark.xfail(strict=True, reason="the generator's rib and stringer feet leave 0.23-0.45 mm"
-                   " between a cut-out and the mid-plane edge (mfg.hole-edge) since the leaner"
-                   " joints; the review shows where. Remove this mark when they are fixed")
 def test_default_template_output_is_clean_and_fast(generated, capsys):
     """The paper's wing: no error findings; the narrowest web is joints.min_feature_mm and the
     smallest inside radius machine.min_inside_radius_mm; a slot is thickness + clearance."""

@@ -138,7 +138,6 @@ class FlightLoads:
                        "max_joint_force_n": r(c.max_joint_force_n),
                        "joint_ratio": r(c.joint_ratio),
                        "buckling_factor": r(c.buckling_factor)} for c in self.cases],
-            "seconds": r(self.seconds),
         }
 
 

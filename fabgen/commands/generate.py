@@ -12,10 +12,8 @@ if TYPE_CHECKING:
     from fabgen.pipeline import GenerateResult
 
 
-#: a design-rule error in the written files makes generate exit 1. Off while the generator's
-#: own rib and stringer feet break the web rule (0.23-0.45 mm between a cut-out and the
-#: mid-plane edge since the leaner joints): the findings are printed and in review/ meanwhile
-REVIEW_ERRORS_FAIL = False
+#: a design-rule error in the written files makes generate exit 1 (the files are kept)
+REVIEW_ERRORS_FAIL = True
 
 
 def register(subparsers) -> None:

@@ -141,6 +141,9 @@ def rib_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outl
     feet_x = joints.position_mm[joints.rows_of(k, JointKind.FOOT_ON_SHEET, tied_only=True), 0]
     if len(feet_x):
         frame.append(rects(feet_x, sz.tie_r + sz.web, t / 2, sz.foot_hi))
+    loose_x = joints.position_mm[_untied_feet(joints, k), 0]
+    if len(loose_x):  # the struts' V meets the sheet face: keep a web under the opening
+        frame.append(rects(loose_x, 2 * w, t / 2, _loose_foot_top(sz)))
     tie_x = joints.position_mm[joints.rows_of(k, JointKind.ZIP_TIE), 0]
     if len(tie_x):
         frame.append(rects(tie_x, sz.tie_r + sz.web, 0.0, sz.foot_hi))
@@ -174,6 +177,18 @@ def rib_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outl
     return _finish(poly, holes, z_mid, sign)
 
 
+def _loose_foot_top(sz: JointSizes) -> float:
+    """Top of the web kept under an untied foot's opening [mm]: the minimum feature above the
+    sheet face, plus what the outline's smoothing (an opening of ``open_radius``) eats."""
+    return sz.sheet / 2 + max(sz.web, 2 * sz.open_radius) + sz.radius
+
+
+def _untied_feet(joints: JointSet, k: int) -> np.ndarray:
+    """Rows of instance ``k``'s feet on the sheet that take no tie (no foot pad of their own)."""
+    rows = joints.rows_of(k, JointKind.FOOT_ON_SHEET)
+    return rows[~joints.tied[rows]]
+
+
 def stringer_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outline:
     """A stringer half: struts, a cap between the first and last rib, crossing pads and slots
     (from the surface down to each seat, relieved at the root), foot pads and tie passages."""
@@ -190,6 +205,9 @@ def stringer_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) ->
              rects(cy, sz.pad_half, v_pad, v_top)]
     if len(feet):
         frame.append(rects(feet, sz.tie_r + sz.web, t / 2, sz.foot_hi))
+    loose = joints.position_mm[_untied_feet(joints, k), 1]
+    if len(loose):  # the struts' V meets the sheet face: keep a web under the opening
+        frame.append(rects(loose, 2 * w, t / 2, _loose_foot_top(sz)))
     half = box(-1e4, t / 2, 1e4, v_top)
     poly = as_polygon(shapely.union_all(frame).intersection(half), part, "outline")
     poly = smooth(fill_small_cutouts(poly, sz.min_hole), sz.open_radius, part,
