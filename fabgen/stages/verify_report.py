@@ -219,7 +219,8 @@ def draw_shape(path: str | Path, model, disp: np.ndarray, title: str, *,
     p = model.nodes * 1e3
     sup = np.flatnonzero(np.asarray(model.supports).any(axis=1))
     fig = plt.figure(figsize=(12, 6.4), dpi=100)
-    grid = fig.add_gridspec(2, 2, width_ratios=(3.2, 1), height_ratios=(1.6, 1))
+    grid = fig.add_gridspec(2, 2, width_ratios=(3.2, 1), height_ratios=(1.6, 1), left=0.06,
+                            right=0.98, bottom=0.13, top=0.9, wspace=0.18, hspace=0.45)
     views = ((fig.add_subplot(grid[0, 0]), (1, 0), "plan (looking down)", True),
              (fig.add_subplot(grid[1, 0]), (1, 2), "front (looking aft; z not to scale)", False),
              (fig.add_subplot(grid[:, 1]), (0, 2), "section (looking outboard)", True))
@@ -234,10 +235,13 @@ def draw_shape(path: str | Path, model, disp: np.ndarray, title: str, *,
         both = np.concatenate([before, after]).reshape(-1, 3)
         lo, hi = both.min(axis=0), both.max(axis=0)
         pad = 0.04 * max(hi[h] - lo[h], hi[v] - lo[v], 1e-9)
-        ax.set_xlim(lo[h] - pad, hi[h] + pad)
-        ax.set_ylim(lo[v] - pad, hi[v] + pad)
-        if equal:
+        if equal:  # the limits follow the data and the aspect
+            ax.update_datalim([(lo[h] - pad, lo[v] - pad), (hi[h] + pad, hi[v] + pad)])
+            ax.autoscale_view()
             ax.set_aspect("equal", adjustable="datalim")
+        else:
+            ax.set_xlim(lo[h] - pad, hi[h] + pad)
+            ax.set_ylim(lo[v] - pad, hi[v] + pad)
         if (h, v) == (1, 0):
             ax.invert_yaxis()  # leading edge up
         ax.set_xlabel(f"{names[h]} [mm]", fontsize=8)
@@ -256,8 +260,7 @@ def draw_shape(path: str | Path, model, disp: np.ndarray, title: str, *,
     fig.suptitle(f"{title}   (" + (f"mode shape, largest motion drawn as {fraction:.0%} of the"
                                    " wing" if modal else f"largest displacement {peak * 1e3:.3g}"
                                    f" mm, drawn x{scale:.3g}") + ")", fontsize=10)
-    fig.tight_layout(rect=(0, 0.04, 1, 0.97))
-    fig.savefig(path, metadata={"Software": None})
+    fig.savefig(path, metadata={"Software": None})  # fixed margins: no tight_layout pass
     plt.close(fig)
 
 
