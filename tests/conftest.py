@@ -1,7 +1,7 @@
 """Shared fixtures: each template is generated once per test run and shared by every test.
 
-``generated("dmw-2017")`` runs :func:`fabgen.pipeline.generate` on the template (with pictures
-and the checks) into a session folder the first time it is asked for, and returns the
+``generated("dmw-2017")`` runs :func:`fabgen.pipeline.generate` on the template (with the checks;
+pictures for dmw-2017 only) into a session folder the first time it is asked for, and returns the
 :class:`~fabgen.pipeline.GenerateResult`; later calls return the same run. Tests read the
 written files under ``result.output_dir`` and never write into it.
 """
@@ -27,7 +27,9 @@ def generated(tmp_path_factory):
     def run(name: str):
         if name not in runs:
             out = tmp_path_factory.mktemp(f"generated-{name}") / name
-            runs[name] = generate(load_spec(TEMPLATES / f"{name}.toml"), out)
+            # pictures for the paper's wing only: the picture tests read those
+            runs[name] = generate(load_spec(TEMPLATES / f"{name}.toml"), out,
+                                  pictures=name == "dmw-2017")
         return runs[name]
 
     return run

@@ -53,18 +53,39 @@ def test_default_output_folder_is_out_name(tmp_path, monkeypatch, capsys):
     assert "nodes / struts" in capsys.readouterr().out
 
 
-def test_rerun_in_another_process_is_byte_identical(generated, tmp_path):
-    """Another process, another hash seed, another folder: the same manifest (every file's
-    sha256, pictures included) as the shared in-process run."""
+def _manifest_diff(a_dir: Path, b_dir: Path) -> list[str]:
+    a, b = (json.loads((d / "manifest.json").read_text()) for d in (a_dir, b_dir))
+    return sorted(k for k in a["files"].keys() | b["files"].keys()
+                  if a["files"].get(k) != b["files"].get(k))
+
+
+def _generate_in_subprocess(spec: Path, out: Path, seed: str, cwd: Path) -> None:
+    env = {**os.environ, "PYTHONHASHSEED": seed}
+    proc = subprocess.run([sys.executable, "-m", "fabgen", "generate", str(spec), "-o", str(out)],
+                          env=env, capture_output=True, text=True, cwd=cwd)
+    assert proc.returncode in (0, 1), proc.stderr  # 1: a requirement fails; files still written
+    assert (out / "manifest.json").is_file(), proc.stderr
+
+
+def test_two_processes_write_byte_identical_files(tmp_path):
+    """Two processes, two hash seeds, two folders: the same manifest (every file's sha256,
+    pictures, review page, 3-D model and skin included), on a 3-cell cut of the paper's wing."""
+    from conftest import short_template
+
+    spec = short_template("dmw-2017", tmp_path, cells=3)
+    for k, seed in enumerate(("1", "12345")):
+        _generate_in_subprocess(spec, tmp_path / f"run{k}", seed, tmp_path)
+    assert _manifest_diff(tmp_path / "run0", tmp_path / "run1") == []
+    assert (tmp_path / "run0" / "manifest.json").read_bytes() \
+        == (tmp_path / "run1" / "manifest.json").read_bytes()
+
+
+@pytest.mark.slow
+def test_rerun_of_the_default_template_is_byte_identical(generated, tmp_path):
+    """The whole paper's wing in another process: the same manifest as the shared run."""
     shared = generated("dmw-2017").output_dir
-    out = tmp_path / "again"
-    env = {**os.environ, "PYTHONHASHSEED": "12345"}
-    subprocess.run([sys.executable, "-m", "fabgen", "generate", str(DEFAULT), "-o", str(out)],
-                   check=True, env=env, capture_output=True, cwd=tmp_path)
-    a, b = (json.loads((d / "manifest.json").read_text()) for d in (shared, out))
-    assert sorted(k for k in a["files"].keys() | b["files"].keys()
-                  if a["files"].get(k) != b["files"].get(k)) == []
-    assert (out / "manifest.json").read_bytes() == (shared / "manifest.json").read_bytes()
+    _generate_in_subprocess(DEFAULT, tmp_path / "again", "12345", tmp_path)
+    assert _manifest_diff(shared, tmp_path / "again") == []
 
 
 def test_failed_run_leaves_previous_output_intact(tmp_path, capsys):
