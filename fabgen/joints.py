@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fabgen.errors import SpecError
-from fabgen.lattice.cells import GRID, Family
+from fabgen.lattice.cells import GRID
 from fabgen.parts.planes import Kind, PartInstance
 from fabgen.wing import WingGeometry, foot_pad_height_mm, tie_hole_height_mm, zip_tie_radius_mm
 

@@ -13,13 +13,14 @@ bulge`` (closed, no repeated end vertex), circles ``(k, 3) float64`` ``cx, cy, r
 
 from __future__ import annotations
 
-import contextlib
 import os
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import ezdxf
 import numpy as np
+
+from fabgen.io.dxf import _fixed_meta  # one way to write DXF without time stamps
 
 #: (layer name, ACI colour) in cutting order
 LAYERS = (("PINHOLES", 5), ("OUTLINE", 1))
@@ -39,17 +40,6 @@ class LaserDrawing:
     inner: tuple[np.ndarray, ...] = ()
     circles: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     outlines: tuple[np.ndarray, ...] = ()
-
-
-@contextlib.contextmanager
-def _fixed_meta() -> Iterator[None]:
-    """ezdxf's fixed meta data (no time stamps, GUIDs or version marker) while writing."""
-    old = ezdxf.options.write_fixed_meta_data_for_testing
-    ezdxf.options.write_fixed_meta_data_for_testing = True
-    try:
-        yield
-    finally:
-        ezdxf.options.write_fixed_meta_data_for_testing = old
 
 
 def _q(a: np.ndarray) -> np.ndarray:
