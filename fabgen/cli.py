@@ -91,7 +91,10 @@ def main(argv: list[str] | None = None) -> int:
 def _terminate_as_interrupt():
     """While a command runs, SIGTERM and SIGHUP unwind like Ctrl-C (staging folders removed)."""
 
+    from fabgen import signals
+
     def raise_terminated(signum, frame):
+        signals.received.append(signum)  # kept even if this exception is swallowed
         raise Terminated(signum)
 
     wanted = [s for s in (signal.SIGTERM, getattr(signal, "SIGHUP", None)) if s is not None]

@@ -27,6 +27,9 @@ class Progress:
         self.start = time.perf_counter()
 
     def __call__(self, message: str, *, detail: bool = False) -> None:
+        from fabgen import signals
+
+        signals.check()  # every step is a checkpoint for a swallowed SIGTERM/SIGHUP
         if not self.enabled or (detail and not self.verbose):
             return
         elapsed = time.perf_counter() - self.start

@@ -32,7 +32,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from fabgen import __version__
+from fabgen import __version__, signals
 from fabgen.errors import OutputError
 
 MANIFEST = "manifest.json"
@@ -210,19 +210,24 @@ def staged_output(target: str | Path) -> Iterator[Stage]:
     while not parent.exists():
         created.append(parent)
         parent = parent.parent
+    tmp = target.parent / f".{target.name}.tmp-{os.getpid()}"
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
         remove_stale_staging(target.parent, target.name)
-        tmp = target.parent / f".{target.name}.tmp-{os.getpid()}"
         if (tmp / STAGING_MARKER).is_file():
             shutil.rmtree(tmp)
         tmp.mkdir()
         (tmp / STAGING_MARKER).write_text(f"{os.getpid()}\n", encoding="ascii")
-    except OSError as exc:
+    except BaseException as exc:  # a signal may land here too: leave nothing behind
+        if tmp.is_dir() and not any(p.name != STAGING_MARKER for p in tmp.iterdir()):
+            shutil.rmtree(tmp, ignore_errors=True)
         _remove_created(created)
-        raise _as_output_error(exc, target) from None
+        if isinstance(exc, OSError):
+            raise _as_output_error(exc, target) from None
+        raise
     try:
         yield Stage(tmp)
+        signals.check()  # a termination that was swallowed somewhere still stops the rename
         (tmp / STAGING_MARKER).unlink()
         _replace(target, tmp)
     except BaseException as exc:
