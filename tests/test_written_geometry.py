@@ -1,0 +1,350 @@
+"""The cut geometry as written, measured on the part DXFs (issue 17).
+
+Every figure here is measured on the files ``generate`` wrote, read with ezdxf and flattened by
+ezdxf's own path code (none of fabgen's DXF reader, writer or arc code), placed in the wing with
+the 4 x 4 transforms of ``parts.json``, and compared with the spec:
+
+* slots: the width of each rib and stringer slot is ``structure.sheet_thickness_mm +
+  machine.slot_clearance_mm``; the rib's slot root and the stringer's slot root are both at the
+  crossing's seat, and the two depths sum to the interlocked height (the rib pad's far end to the
+  surface, :class:`fabgen.joints.JointSet` ``pad_z_mm`` / ``surface_z_mm``);
+* material overlap at every crossing: where the two plates cross (the box of one sheet thickness
+  each way), the heights at which the rib has material and those at which the stringer has
+  material must not overlap, and together they fill the interlocked height (the parts seat);
+* kerf: with ``machine.kerf_offset_in_dxf = true`` every contour (outer contour with its slots,
+  polygon cut-outs, round holes) is the nominal one offset by half the kerf away from the
+  material, measured contour by contour against the file written with the default ``false``.
+
+The wings are 3-cell cuts of the templates, generated in-process without pictures or verify.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import NamedTuple
+
+import ezdxf
+import numpy as np
+import pytest
+import shapely
+import shapely.affinity
+from ezdxf import path as ezpath
+from shapely.geometry import LineString, Polygon, box
+
+from fabgen.joints import JointKind
+from fabgen.pipeline import generate
+from fabgen.spec import parse_spec
+
+TEMPLATES = Path(__file__).resolve().parents[1] / "templates"
+
+#: chord error when ezdxf flattens the written arcs [mm] (straight edges are exact)
+FLAT_MM = 1e-3
+#: agreement asked of a measured length with the spec [mm]: the writer drops straights shorter
+#: than 10 um between corners (fabgen.parts.flat.SHORT_STRAIGHT_MM), which can lean a slot wall
+#: by that much; twice it, and still 1/20 of the 0.38 mm clearance and the 0.44 mm bug it catches
+LENGTH_TOL_MM = 0.02
+#: how far beside a slot wall the wall's extent is measured [mm] (less than the T-bone relief)
+BESIDE_WALL_MM = 0.05
+CUT_LAYERS = ("CUT_OUTER", "CUT_INNER")  # README: the cut layers of a part DXF
+
+
+@dataclass(frozen=True)
+class Contour:
+    layer: str
+    dxftype: str
+    polygon: Polygon
+    circle: tuple[float, float, float] | None  # (cx, cy, r) [mm] of a CIRCLE
+
+
+def read_contours(path: Path) -> list[Contour]:
+    """The cut contours of a DXF in file order, flattened by ezdxf [mm]."""
+    doc = ezdxf.readfile(path)
+    assert len(doc.audit().errors) == 0
+    out = []
+    for e in doc.modelspace():
+        if e.dxf.layer not in CUT_LAYERS:
+            continue
+        pts = [(v.x, v.y) for v in ezpath.make_path(e).flattening(distance=FLAT_MM)]
+        circle = None
+        if e.dxftype() == "CIRCLE":
+            circle = (e.dxf.center.x, e.dxf.center.y, e.dxf.radius)
+        out.append(Contour(e.dxf.layer, e.dxftype(), Polygon(pts), circle))
+    return out
+
+
+def material(contours: list[Contour]) -> Polygon:
+    """A part file's material: its one outer contour minus its inner contours [mm]."""
+    (outer,) = [c.polygon for c in contours if c.layer == "CUT_OUTER"]
+    inner = [c.polygon.exterior.coords for c in contours if c.layer == "CUT_INNER"]
+    poly = Polygon(outer.exterior.coords, inner)
+    assert poly.is_valid, shapely.is_valid_reason(poly)
+    return poly
+
+
+def small_spec(name: str, cells: int = 3, **machine):
+    data = tomllib.loads((TEMPLATES / f"{name}.toml").read_text())
+    data["wing"].pop("half_span_mm", None)
+    data["wing"]["half_span_cells"] = cells
+    data.setdefault("machine", {}).update(machine)
+    return parse_spec(data, base_dir=TEMPLATES)
+
+
+def write_wing(spec, folder: Path):
+    """generate into ``folder``: (result, {instance name: (material in the DXF's (u, v), 4 x 4
+    transform to the wing)}) read from parts.json and the part files."""
+    result = generate(spec, folder, pictures=False, verify=False)
+    record = json.loads((folder / "parts.json").read_text())
+    placed = {}
+    for t in record["types"]:
+        poly = material(read_contours(folder / t["file"]))
+        for inst in t["instances"]:
+            placed[inst["name"]] = (poly, np.array(inst["transform"], dtype=float))
+    return result, placed
+
+
+@pytest.fixture(scope="module", params=["dmw-2017", "dat-naca4415"])
+def written(request, tmp_path_factory):
+    spec = small_spec(request.param)
+    result, placed = write_wing(spec, tmp_path_factory.mktemp("written") / request.param)
+    return spec, result, placed
+
+
+# ------------------------------------------------------------------------ measuring on a line
+
+
+def runs(poly: Polygon, line: LineString, axis: int) -> list[tuple[float, float]]:
+    """Material of ``poly`` along ``line``: sorted (lo, hi) intervals of coordinate ``axis``."""
+    cut = poly.intersection(line)
+    parts = getattr(cut, "geoms", [cut])
+    out = [(g.bounds[axis], g.bounds[axis + 2]) for g in parts
+           if g.geom_type == "LineString" and g.length > 1e-9]
+    return sorted(out)
+
+
+def vertical_runs(poly: Polygon, h: float) -> list[tuple[float, float]]:
+    return runs(poly, LineString([(h, -1e4), (h, 1e4)]), 1)
+
+
+def gap_around(poly: Polygon, h: float, z: float) -> float:
+    """Width of the gap in ``poly``'s material that contains (h, z), along the line at height z."""
+    r = runs(poly, LineString([(-1e4, z), (1e4, z)]), 0)
+    left = max(hi for lo, hi in r if hi <= h)
+    right = min(lo for lo, hi in r if lo >= h)
+    return right - left
+
+
+def in_plane(poly: Polygon, transform: np.ndarray, h_row: int, sign: int) -> Polygon:
+    """The part in its plane: (wing coordinate ``h_row``, sign * z) [mm]; sign = -1 turns a
+    lower half over, so that every slot is measured with the surface up."""
+    m = transform
+    assert abs(m[h_row, 1]) < 1e-12 and abs(m[2, 0]) < 1e-12  # u along the plane, v along z
+    return shapely.affinity.affine_transform(
+        poly, [m[h_row, 0], m[h_row, 1], sign * m[2, 0], sign * m[2, 1], m[h_row, 3],
+               sign * m[2, 3]])
+
+
+@dataclass(frozen=True)
+class Slot:
+    """A slot measured in the plane with the surface up [mm]: its width, its root (closed end)
+    and its open end (where the slot's walls end)."""
+
+    width: float
+    root: float
+    open_end: float
+
+
+def measure_slot(poly: Polygon, h: float, z_in: float, width: float, *, from_below: bool) -> Slot:
+    """The slot of ``poly`` at h. from_below: a rib's slot, open towards the sheet, whose root is
+    the lower end of the material the node ``z_in`` sits in; else a stringer's, open at the
+    surface, whose root is the top of the material below z_in. The walls are read on lines
+    ``BESIDE_WALL_MM`` outside the nominal ``width`` (inside the T-bone relief near the root)."""
+    centre = vertical_runs(poly, h)
+    if from_below:
+        (root,) = [lo for lo, hi in centre if lo <= z_in <= hi]
+    else:
+        root = max(hi for lo, hi in centre if hi <= z_in)
+    ends, mids = [], []
+    for side in (-1, 1):
+        wall = vertical_runs(poly, h + side * (width / 2 + BESIDE_WALL_MM))
+        if from_below:  # the wall's run just below the root (or through it, without relief)
+            run = max((r for r in wall if r[0] < root - 1e-6 and r[1] <= root + 1e-3),
+                      key=lambda r: r[1], default=None)
+            run = run or next(r for r in wall if r[0] < root < r[1])
+            ends.append(run[0])
+        else:
+            run = min((r for r in wall if r[1] > root + 1e-6 and r[0] >= root - 1e-3),
+                      key=lambda r: r[0], default=None)
+            run = run or next(r for r in wall if r[0] < root < r[1])
+            ends.append(run[1])
+        mids.append(0.5 * (run[0] + run[1]))
+    assert ends[0] == pytest.approx(ends[1], abs=LENGTH_TOL_MM), "the slot's walls end unevenly"
+    widths = [gap_around(poly, h, z) for z in mids]
+    assert widths[0] == pytest.approx(widths[1], abs=LENGTH_TOL_MM), "the slot is not straight"
+    return Slot(width=widths[0], root=root, open_end=ends[0])
+
+
+class Crossing(NamedTuple):
+    """A slot crossing, both parts in their planes with the surface up; heights turned by the
+    half's sign [mm] (the node, the seat, the surface over it, the rib pad's far end)."""
+
+    name: str
+    row: int
+    rib: Polygon
+    stringer: Polygon
+    x: float
+    y: float
+    z_node: float
+    seat: float
+    surface: float
+    pad: float
+
+
+def crossings(result, placed) -> list[Crossing]:
+    """Every slot crossing of the wing, from the in-process joint records, its parts placed by
+    the transforms of parts.json."""
+    j = result.checked.catalog.joints
+    out = []
+    for row in j.of_kind(JointKind.SLOT_CROSSING):
+        rib, stringer = j.names[j.parts[row, 0]], j.names[j.parts[row, 1]]
+        s = int(j.sign[row])
+        r_poly, r_m = placed[rib]
+        s_poly, s_m = placed[stringer]
+        x, y, z = j.position_mm[row]
+        out.append(Crossing(f"{rib} x {stringer} at ({x:.1f}, {y:.1f})", int(row),
+                            in_plane(r_poly, r_m, 0, s), in_plane(s_poly, s_m, 1, s), x, y,
+                            s * z, s * j.seat_z_mm[row], s * j.surface_z_mm[row],
+                            s * j.pad_z_mm[row]))
+    assert len(out) >= 8 and {c.name[:2] for c in out} == {"RU", "RL"}
+    return out
+
+
+# ------------------------------------------------------------------------------------ slots
+
+
+def test_slot_width_and_depths_measured_on_the_written_parts(written):
+    """Each crossing's two slots, measured: width = sheet + clearance (the spec), both roots at
+    the seat, depths summing to the interlocked height (the rib pad's far end to the surface)."""
+    spec, result, placed = written
+    width = spec.structure.sheet_thickness_mm + spec.machine.slot_clearance_mm
+    recs = result.checked.catalog.joints.records()
+    for name, row, rib, stringer, x, y, z_node, seat, surface, pad in crossings(result, placed):
+        r = measure_slot(rib, x, z_node, width, from_below=True)
+        s = measure_slot(stringer, y, z_node, width, from_below=False)
+        assert r.width == pytest.approx(width, abs=LENGTH_TOL_MM), f"rib slot width, {name}"
+        assert s.width == pytest.approx(width, abs=LENGTH_TOL_MM), f"stringer slot width, {name}"
+        assert r.root == pytest.approx(seat, abs=LENGTH_TOL_MM), f"rib slot root, {name}"
+        assert s.root == pytest.approx(seat, abs=LENGTH_TOL_MM), f"stringer slot root, {name}"
+        assert s.open_end == pytest.approx(surface, abs=LENGTH_TOL_MM), f"stringer top, {name}"
+        assert r.open_end == pytest.approx(pad, abs=LENGTH_TOL_MM), f"rib pad end, {name}"
+        rib_depth, stringer_depth = r.root - r.open_end, s.open_end - s.root
+        assert rib_depth + stringer_depth == pytest.approx(surface - pad, abs=2 * LENGTH_TOL_MM), \
+            f"slot depths do not sum to the interlocked height, {name}"
+        # and the joint records (joints.json, the BOM) say what was cut
+        rec = dict(recs[row].sizes)
+        assert rec["rib_slot_depth_mm"] == pytest.approx(rib_depth, abs=LENGTH_TOL_MM)
+        assert rec["stringer_slot_depth_mm"] == pytest.approx(stringer_depth, abs=LENGTH_TOL_MM)
+        assert rec["slot_width_mm"] == pytest.approx(r.width, abs=LENGTH_TOL_MM)
+
+
+def heights(poly: Polygon, h: float, half: float) -> shapely.Geometry:
+    """The heights at which ``poly`` has material within ``half`` of h, as intervals on a line
+    (the projection of the material in the band onto the height axis) [mm]."""
+    band = poly.intersection(box(h - half, -1e4, h + half, 1e4))
+    pieces = [g for g in getattr(band, "geoms", [band]) if g.geom_type == "Polygon"
+              and g.area > 1e-9]
+    return shapely.union_all([LineString([(0, g.bounds[1]), (0, g.bounds[3])])
+                              for g in pieces])
+
+
+def test_crossing_plates_share_no_material_and_seat(written):
+    """Where a rib and a stringer cross, the two plates occupy the box of one sheet thickness
+    each way; a point of it is in both parts when the rib has material at that height within
+    the stringer's thickness and the stringer has material at that height within the rib's.
+    So the two height sets must overlap by nothing and together fill the interlocked height."""
+    spec, result, placed = written
+    half = spec.structure.sheet_thickness_mm / 2
+    for name, _, rib, stringer, x, y, z_node, seat, surface, pad in crossings(result, placed):
+        zr = heights(rib, x, half)
+        zs = heights(stringer, y, half)
+        assert not zr.is_empty and not zs.is_empty, name
+        overlap = zr.intersection(zs).length
+        assert overlap < LENGTH_TOL_MM, f"rib and stringer overlap by {overlap:.3f} mm, {name}"
+        interlocked = LineString([(0, pad), (0, surface)])
+        filled = zr.union(zs).intersection(interlocked).length
+        assert filled == pytest.approx(surface - pad, abs=LENGTH_TOL_MM), \
+            f"a gap of {surface - pad - filled:.3f} mm at the seat, {name}"
+
+
+# ------------------------------------------------------------------------------------- kerf
+
+
+@pytest.fixture(scope="module", params=[None, 0.4], ids=["template-kerf", "kerf-0.4"])
+def kerf_pair(request, tmp_path_factory):
+    """The 3-cell paper wing written twice: nominal (the default) and with the kerf offset; with
+    the template's 0.9 mm kerf, and with 0.4 mm, where a full kerf (0.4 mm offset, under the
+    0.5 mm inside radius) is still a valid tool path that only a measurement tells from half."""
+    root = tmp_path_factory.mktemp("kerf")
+    kerf = {} if request.param is None else {"kerf_mm": request.param}
+    nominal = small_spec("dmw-2017", **kerf)
+    offset = small_spec("dmw-2017", kerf_offset_in_dxf=True, **kerf)
+    assert nominal.machine.kerf_offset_in_dxf is False  # the default
+    r0, p0 = write_wing(nominal, root / "nominal")
+    r1, p1 = write_wing(offset, root / "offset")
+    return offset, (r0, p0, root / "nominal"), (r1, p1, root / "offset")
+
+
+def offset_from_areas(nominal: Polygon, tool: Polygon, outward: bool) -> float:
+    """The offset k [mm] of a contour from its nominal one, from areas and the perimeter:
+    a closed curve offset outward by k (fillets of radius > k, total turning 2 pi) encloses
+    A + P k + pi k^2, inward A - P k + pi k^2 (Steiner)."""
+    a0, a1, p = nominal.area, tool.area, nominal.exterior.length
+    if outward:
+        return (-p + math.sqrt(p * p + 4 * math.pi * (a1 - a0))) / (2 * math.pi)
+    return (p - math.sqrt(p * p - 4 * math.pi * (a0 - a1))) / (2 * math.pi)
+
+
+def test_kerf_offset_moves_every_contour_half_a_kerf_off_the_material(kerf_pair):
+    """Contour by contour, the offset file against the nominal file: the outer contour grows by
+    kerf / 2, polygon cut-outs and round holes shrink by it; measured from area and perimeter,
+    and as the Hausdorff distance to shapely's exact round-join buffer of the nominal material."""
+    spec, (_, _, root0), (result, _, root1) = kerf_pair
+    k = spec.machine.kerf_mm / 2
+    kinds = set()
+    for p in result.checked.catalog.types:
+        nom = read_contours(root0 / "parts" / f"{p.part_id}_mm.dxf")
+        cut = read_contours(root1 / "parts" / f"{p.part_id}_mm.dxf")
+        assert [(c.layer, c.dxftype) for c in nom] == [(c.layer, c.dxftype) for c in cut]
+        grown = material(nom).buffer(k, quad_segs=64)  # chord error 1.4e-4 mm
+        expected = [grown.exterior] + list(grown.interiors)
+        for i, (a, b) in enumerate(zip(nom, cut)):
+            what = f"{p.part_id} contour {i} ({b.layer} {b.dxftype})"
+            outward = b.layer == "CUT_OUTER"
+            kinds.add((b.layer, b.dxftype))
+            assert offset_from_areas(a.polygon, b.polygon, outward) == pytest.approx(
+                k, abs=2e-3), what
+            ring = b.polygon.exterior
+            near = [e for e in expected if box(*e.bounds).intersects(box(*ring.bounds))]
+            d = min(ring.hausdorff_distance(e) for e in near)
+            assert d < LENGTH_TOL_MM, f"{what}: {d:.4f} mm from the nominal contour offset by {k} mm"
+            if b.circle is not None:
+                assert b.circle[:2] == pytest.approx(a.circle[:2], abs=1e-9), what
+                assert a.circle[2] - b.circle[2] == pytest.approx(k, abs=1e-9), what
+    assert kinds == {("CUT_OUTER", "LWPOLYLINE"), ("CUT_INNER", "LWPOLYLINE"),
+                     ("CUT_INNER", "CIRCLE")}
+
+
+def test_kerf_offset_narrows_each_slots_tool_path_by_a_kerf(kerf_pair):
+    """The slots with the offset: the tool path runs half a kerf inside each wall, so the gap
+    between the written walls is the slot width less one kerf (the jet takes it back)."""
+    spec, _, (result, placed, _) = kerf_pair
+    k = spec.machine.kerf_mm / 2
+    width = spec.structure.sheet_thickness_mm + spec.machine.slot_clearance_mm
+    for name, _, rib, stringer, x, y, z_node, *_ in crossings(result, placed):
+        r = measure_slot(rib, x, z_node, width - 2 * k, from_below=True)
+        s = measure_slot(stringer, y, z_node, width - 2 * k, from_below=False)
+        assert r.width == pytest.approx(width - 2 * k, abs=LENGTH_TOL_MM), name
+        assert s.width == pytest.approx(width - 2 * k, abs=LENGTH_TOL_MM), name
