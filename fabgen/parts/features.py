@@ -42,14 +42,29 @@ def fill_small_cutouts(poly: Polygon, min_hole_mm: float) -> Polygon:
     return Polygon(poly.exterior, keep)
 
 
-def smooth(poly: Polygon, radius_mm: float, part: str, *, close_mm: float | None = None) -> Polygon:
+def smooth(poly: Polygon, radius_mm: float, part: str, *, close_mm: float | None = None,
+           keep=None) -> Polygon:
     """Morphological opening (``radius_mm``) then closing (``close_mm``, default the same) with
     mitred joins: removes slivers and steps that leave no room for an inside-corner fillet and
     the tips of cut-outs narrower than 2 x close_mm; real corners stay sharp (the DXF writer
-    rounds them with true arcs)."""
+    rounds them with true arcs).
+
+    A mitred closing is not extensive: where it fills a cut-out's tip clipped by a straight edge
+    and erodes back, the mitre restores the tip to where its two long edges meet, taking material
+    that was there. Where that happens next to ``keep`` (a region, optional), the round closing's
+    result is used instead: the clipped tip filled up to where the cut-out is 2 x close_mm wide,
+    ending in an arc of close_mm (whole pieces, so no step is left where ``keep`` ends)."""
     r, c = radius_mm, close_mm or radius_mm
     opened = poly.buffer(-r, join_style="mitre").buffer(r, join_style="mitre")
     closed = opened.buffer(c, join_style="mitre").buffer(-c, join_style="mitre")
+    if keep is not None and opened.intersection(keep).difference(closed).area > 1e-6:
+        rounded = opened.buffer(c, quad_segs=8).buffer(-c, quad_segs=8)
+        extra = rounded.difference(closed)
+        pieces = [g for g in getattr(extra, "geoms", [extra]) if g.geom_type == "Polygon"
+                  and g.area > 1e-2 and g.intersects(keep)]  # not the crumbs [mm^2]
+        if pieces:  # the seams closed by a 1 µm closing: no needle cracks along them
+            closed = closed.union(shapely.union_all(pieces)).buffer(
+                1e-3, join_style="mitre").buffer(-1e-3, join_style="mitre")
     return as_polygon(closed, part, "smoothing")
 
 

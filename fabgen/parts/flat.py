@@ -36,6 +36,9 @@ MERGE_MM = tol.merge_mm
 #: an arc that would move the contour less than this from the sharp corner is left out [mm]
 #: (half the 1 µm output grid: below what the file can hold; e.g. turns under 5° at r = 0.5 mm)
 NEGLIGIBLE_ARC_MM = 5e-4
+#: a straight segment shorter than this between corners is dropped from a tool path [mm]
+#: (ten steps of the 1 µm output grid: shorter ones have no direction once written)
+SHORT_STRAIGHT_MM = 1e-2
 #: relative slack on the inside radius before a shrunk fillet is an error [-]
 RADIUS_RTOL = 1e-9
 
@@ -385,10 +388,12 @@ def _collapse_blocking_edge(pts: np.ndarray, geo, radius_mm: float) -> np.ndarra
 
 
 def _merge_coincident(ring: np.ndarray) -> np.ndarray:
-    """Drop zero-length segments (two fillets meeting exactly), keeping the later bulge."""
+    """Drop straight segments too short to have a direction on the output grid (two fillets
+    meeting almost exactly), keeping the later bulge: a 2 µm straight between two arcs, written
+    on the 1 µm grid, would turn any way and read back as a sharp inside corner."""
     nxt = np.roll(ring[:, :2], -1, axis=0)
     length = np.hypot(nxt[:, 0] - ring[:, 0], nxt[:, 1] - ring[:, 1])
-    keep = ~((length <= MERGE_MM) & (ring[:, 2] == 0.0))  # straight zero-length segment i -> i + 1
+    keep = ~((length <= SHORT_STRAIGHT_MM) & (ring[:, 2] == 0.0))  # short straight i -> i + 1
     return ring[keep]
 
 

@@ -161,8 +161,8 @@ def rib_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outl
     if bearing:  # the bore stays open to the mid-plane: the half ring is the tube's bearing
         poly = as_polygon(poly.difference(shapely.Point(xt, 0.0).buffer(r_in, quad_segs=16)),
                           part, "bearing bore")
-    poly = smooth(fill_small_cutouts(poly, sz.min_hole), sz.open_radius, part,
-                  close_mm=sz.min_hole / 2)
+    poly = _smooth_keeping(poly, [_relief(x, vs, -1, sz) for x, vs in zip(cx, v_seat)],
+                           sz, part)
     # slots from the sheet side up to each crossing's seat, relieved at the root
     for x, vs, vp in zip(cx, v_seat, v_pad):
         cut = shapely.union_all([slot(x, vp - 1.0, vs, sz.slot_width),
@@ -175,6 +175,28 @@ def rib_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outl
         poly = add_checked(poly, nub, part, "skin detent")
     holes = [(x, sz.tie_v, sz.tie_r) for x in np.concatenate([feet_x, tie_x])]
     return _finish(poly, holes, z_mid, sign)
+
+
+#: material kept beyond the minimum web around a slot relief [mm]
+WEB_MARGIN_MM = 0.1
+
+
+def _smooth_keeping(poly: Polygon, reliefs: list[Polygon], sz: JointSizes,
+                    part: str) -> Polygon:
+    """Small cut-outs filled and the outline smoothed, with the minimum web kept between each
+    slot relief and the cut-outs: the mitred closing can take a pad's corner (see
+    :func:`~fabgen.parts.features.smooth`); where it left less than ``web``, the material within
+    ``web + WEB_MARGIN_MM`` of that relief is put back."""
+    filled = fill_small_cutouts(poly, sz.min_hole)
+    smoothed = smooth(filled, sz.open_radius, part, close_mm=sz.min_hole / 2)
+    if not reliefs or not smoothed.interiors:
+        return smoothed
+    voids = shapely.MultiLineString([r.coords for r in smoothed.interiors])
+    near = [r for r in reliefs if r.distance(voids) < sz.web]
+    if not near:
+        return smoothed
+    guard = shapely.union_all(near).buffer(sz.web + WEB_MARGIN_MM, quad_segs=4)
+    return smooth(filled, sz.open_radius, part, close_mm=sz.min_hole / 2, keep=guard)
 
 
 def _loose_foot_top(sz: JointSizes) -> float:
@@ -210,8 +232,8 @@ def stringer_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) ->
         frame.append(rects(loose, 2 * w, t / 2, _loose_foot_top(sz)))
     half = box(-1e4, t / 2, 1e4, v_top)
     poly = as_polygon(shapely.union_all(frame).intersection(half), part, "outline")
-    poly = smooth(fill_small_cutouts(poly, sz.min_hole), sz.open_radius, part,
-                  close_mm=sz.min_hole / 2)
+    poly = _smooth_keeping(poly, [_relief(y, vs, 1, sz) for y, vs in zip(cy, v_seat)],
+                           sz, part)
     for y, vs in zip(cy, v_seat):
         cut = shapely.union_all([slot(y, v_top + 1.0, vs, sz.slot_width), _relief(y, vs, 1, sz)])
         poly = subtract_checked(poly, cut, part, f"slot at y = {y:.2f} mm")
