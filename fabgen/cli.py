@@ -97,15 +97,23 @@ def _terminate_as_interrupt():
         signals.received.append(signum)  # kept even if this exception is swallowed
         raise Terminated(signum)
 
+    def quiet_unraisable(info, _default=sys.unraisablehook):
+        # a Terminated swallowed in a __del__ or a finaliser is already recorded and raised
+        # again at the next checkpoint: no "Exception ignored" traceback for it
+        if not isinstance(info.exc_value, Terminated):
+            _default(info)
+
     wanted = [s for s in (signal.SIGTERM, getattr(signal, "SIGHUP", None)) if s is not None]
     try:
         previous = {s: signal.signal(s, raise_terminated) for s in wanted}
     except ValueError:  # not the main thread (a test runner's worker): leave signals alone
         yield
         return
+    hook, sys.unraisablehook = sys.unraisablehook, quiet_unraisable
     try:
         yield
     finally:
+        sys.unraisablehook = hook
         for s, handler in previous.items():
             signal.signal(s, handler)
 

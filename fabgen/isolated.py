@@ -28,34 +28,74 @@ def _child(conn, fn, args, kwargs) -> None:
         conn.close()
 
 
+class Pending:
+    """A call running in a forked child: :meth:`result` waits for it, :meth:`cancel` kills it.
+
+    Use it as a context manager so that the child never outlives the block (an error or Ctrl-C
+    in the parent kills it before the block is left)."""
+
+    def __init__(self, fn: Callable[..., T], args: tuple, kwargs: dict) -> None:
+        self._name = getattr(fn, "__name__", repr(fn))
+        self._proc = None
+        self._value = None
+        self._done = False
+        if "fork" not in multiprocessing.get_all_start_methods():
+            self._value, self._done = fn(*args, **kwargs), True  # no fork: run it here, now
+            return
+        ctx = multiprocessing.get_context("fork")
+        self._receive, send = ctx.Pipe(duplex=False)
+        self._proc = ctx.Process(target=_child, args=(send, fn, args, kwargs), daemon=True)
+        self._proc.start()
+        send.close()
+
+    def result(self) -> T:
+        """The call's value (waiting for it), or its exception raised here."""
+        if self._done:
+            return self._value
+        proc = self._proc
+        try:
+            try:
+                ok, value = self._receive.recv()
+            except EOFError:
+                proc.join()
+                raise RuntimeError(f"{self._name} died in its child process"
+                                   f" (exit code {proc.exitcode})") from None
+            proc.join()
+        except BaseException:
+            self.cancel()
+            raise
+        finally:
+            self._receive.close()
+        self._done = True
+        if not ok:
+            raise value
+        self._value = value
+        return value
+
+    def cancel(self) -> None:
+        """Kill the child if it still runs, and wait for it to end."""
+        if self._proc is not None and self._proc.is_alive():
+            self._proc.kill()
+            self._proc.join()
+
+    def __enter__(self) -> "Pending":
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        self.cancel()
+
+
+def start_isolated(fn: Callable[..., T], *args, **kwargs) -> Pending:
+    """Start ``fn(*args, **kwargs)`` in a forked child and return at once (see :class:`Pending`).
+    The child must not print: its output would interleave with the parent's."""
+    return Pending(fn, args, kwargs)
+
+
 def call_isolated(fn: Callable[..., T], *args, **kwargs) -> T:
     """``fn(*args, **kwargs)`` computed in a forked child process; its exception re-raised here.
 
     KeyboardInterrupt (and SIGTERM through :class:`fabgen.errors.Terminated`) in the parent kills
     the child and propagates. Without ``fork`` (not POSIX) the call runs in this process.
     """
-    if "fork" not in multiprocessing.get_all_start_methods():
-        return fn(*args, **kwargs)
-    ctx = multiprocessing.get_context("fork")
-    receive, send = ctx.Pipe(duplex=False)
-    proc = ctx.Process(target=_child, args=(send, fn, args, kwargs), daemon=True)
-    proc.start()
-    send.close()
-    try:
-        try:
-            ok, value = receive.recv()
-        except EOFError:
-            proc.join()
-            raise RuntimeError(f"{getattr(fn, '__name__', fn)} died in its child process"
-                               f" (exit code {proc.exitcode})") from None
-        proc.join()
-    except BaseException:
-        if proc.is_alive():
-            proc.kill()
-            proc.join()
-        raise
-    finally:
-        receive.close()
-    if not ok:
-        raise value
-    return value
+    with start_isolated(fn, *args, **kwargs) as job:
+        return job.result()

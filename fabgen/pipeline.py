@@ -9,6 +9,7 @@ own summaries from the returned values.
 from __future__ import annotations
 
 from collections.abc import Callable
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -139,6 +140,23 @@ def lattice_record(wing: WingGeometry) -> dict:
     }
 
 
+@contextmanager
+def _verify_report(stage, checked: CheckedWing, pictures: bool, progress: Progress):
+    """The verify report (its pictures are a third of ``generate``'s work and need nothing the
+    other stages make) written by a forked child while the parent writes the rest; the child
+    is killed if the block fails, so nothing writes into a staging folder being removed."""
+    from fabgen.isolated import start_isolated
+
+    if checked.verify is None:
+        yield None
+        return
+    from fabgen.stages.verify_report import write_verify
+
+    progress("writing the verify report (alongside)")
+    with start_isolated(write_verify, stage, checked.verify, pictures=pictures) as job:
+        yield job
+
+
 def generate(spec: WingSpecFile, output_dir: str | Path, *, progress: Progress = _quiet,
              verify: bool = True, pictures: bool = True, allow_large: bool = False) -> GenerateResult:
     """Run :func:`check_wing` and every output stage for ``spec``, atomically into ``output_dir``.
@@ -149,7 +167,8 @@ def generate(spec: WingSpecFile, output_dir: str | Path, *, progress: Progress =
     checked = check_wing(spec, verify=verify, allow_large=allow_large, progress=progress)
     wing, catalog = checked.wing, checked.catalog
     waterjet = bom = None
-    with staged_output(output_dir) as stage:
+    with staged_output(output_dir) as stage, _verify_report(
+            stage, checked, pictures, progress) as verify_job:
         stage.write_json("spec.json", spec_used(spec))
         stage.write_json("lattice.json", lattice_record(wing))
         if pictures:
@@ -180,15 +199,13 @@ def generate(spec: WingSpecFile, output_dir: str | Path, *, progress: Progress =
             bom = write_bom(stage, wing, catalog, placed=checked.model, skin=skin.skin,
                             waterjet_sheets=waterjet.sheets, film_sheets=skin.sheets,
                             pictures=pictures).bom
-        if checked.verify is not None:
-            from fabgen.stages.verify_report import write_verify
-
-            progress("writing the verify report")
-            write_verify(stage, checked.verify, pictures=pictures)
         from fabgen.stages.review_page import review_stage
 
         progress("reviewing the written cut files")
         review = review_stage(stage, pictures=pictures)
+        if verify_job is not None:
+            progress("finishing the verify report")
+            verify_job.result()
         write_manifest(stage, spec_hash=spec_hash(spec))
         files = tuple(stage.files())
     return GenerateResult(checked=checked, waterjet=waterjet, output_dir=output_dir, files=files,
