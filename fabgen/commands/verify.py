@@ -48,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
                          progress=args.say)
     result = checked.verify
     with staged_output(out) as stage:
-        files = write_verify(stage, result, pictures=not args.no_pictures)
+        files = write_verify(stage, result, pictures=not args.no_pictures, processes=2)
         write_manifest(stage, spec_hash=spec_hash(spec))
     if args.json:
         text = dumps_json(result.to_json())

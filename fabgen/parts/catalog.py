@@ -21,7 +21,7 @@ from fabgen.parts.features import round_inside_corners
 from fabgen.parts.flat import FlatPart
 from fabgen.lattice.cells import CELLS, Family
 from fabgen.mass import sheet_mass_g
-from fabgen.parts.outline import Outline, part_outline
+from fabgen.parts.outline import Outline, outline_key, part_outline
 from fabgen.parts.planes import Kind, PartInstance, decompose
 from fabgen.wing import WingGeometry
 
@@ -150,7 +150,13 @@ def build_catalog(wing: WingGeometry) -> PartCatalog:
     joints = build_joints(wing, instances)
     radius = wing.spec.machine.min_inside_radius_mm
     share = wing.spec.joints.share_mirror_types
-    outlines = [part_outline(k, joints, wing, joints.names[k]) for k in range(len(instances))]
+    known: dict[bytes, Outline] = {}  # instances that read the same inputs share one outline
+    outlines = []
+    for k in range(len(instances)):
+        key = outline_key(k, joints, wing)
+        if key not in known:
+            known[key] = part_outline(k, joints, wing, joints.names[k])
+        outlines.append(known[key])
     keys = [_shape_key(o) for o in outlines]
     uppers = {(inst.kind, key) for inst, key in zip(instances, keys) if inst.kind.is_upper}
     groups: dict[tuple[Kind, str], list[tuple[PartInstance, Outline, bool]]] = {}

@@ -270,6 +270,29 @@ def spar_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Out
     return Outline(polygon=shapely.orient_polygons(poly), round_holes=np.array(holes).reshape(-1, 3))
 
 
+_KIND_INDEX = {kind: i for i, kind in enumerate(Kind)}
+
+
+def outline_key(k: int, joints: JointSet, wing: WingGeometry) -> bytes:
+    """Everything :func:`part_outline` reads of instance ``k``, in its own part coordinates:
+    its kind, its struts, and each of its joint records (kind, tie, side, every part's kind and
+    which one ``k`` is, position and heights). Two instances with the same key have the same
+    outline (ribs of a rectangular wing: one outline for all), so it is computed once. The rest
+    it reads (the section, the sizes, the sheet's extent) is the same for the whole wing."""
+    inst = joints.instances[k]
+    rows = np.flatnonzero(np.any(joints.parts == k, axis=1))
+    kinds = np.array([[_KIND_INDEX[joints.instances[i].kind] if i >= 0 else -1, i == k]
+                      for i in joints.parts[rows].ravel()], dtype=np.float64).reshape(len(rows), -1)
+    uv = inst.frame.to_part(joints.position_mm[rows]) if len(rows) else np.zeros((0, 2))
+    cols = np.column_stack([joints.kind[rows], joints.tied[rows], joints.sign[rows], kinds, uv,
+                            joints.seat_z_mm[rows], joints.surface_z_mm[rows],
+                            joints.pad_z_mm[rows]]).astype(np.float64)
+    seg = _segments(inst, wing)
+    missing = np.isnan(cols)
+    return b"|".join([inst.kind.value.encode(), np.round(seg, 9).tobytes(), missing.tobytes(),
+                      np.round(np.where(missing, 0.0, cols), 9).tobytes()])
+
+
 def part_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outline:
     """The outline of part instance ``joints.instances[k]``, cut from its joint records."""
     kind = joints.instances[k].kind

@@ -7,6 +7,8 @@ coloured by its stress over the material strength, in the case with the highest 
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -53,7 +55,7 @@ def draw_air_loads(path: str | Path, model, loads: np.ndarray, title: str) -> No
         fig.colorbar(sm, ax=ax, shrink=0.6, label="nodal air load [N]")
     ax.set_title(f"{title}  (total {f[:, 2].sum():.3g} N up)", fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, metadata={"Software": None})
+    fig.savefig(path, metadata={"Software": None}, pil_kwargs={"compress_level": 3})
     plt.close(fig)
 
 
@@ -75,22 +77,25 @@ def draw_stress_map(path: str | Path, model, stress_pa: np.ndarray, strength_pa:
     fig.colorbar(sm, ax=ax, shrink=0.6, label="strut stress / strength [-]")
     ax.set_title(f"{title}  (largest {top:.3g})", fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, metadata={"Software": None})
+    fig.savefig(path, metadata={"Software": None}, pil_kwargs={"compress_level": 3})
     plt.close(fig)
 
 
-def flight_pictures(stage, result) -> list[str]:
-    """The two pictures for a :class:`fabgen.analysis.VerifyResult` with flight loads; returns
-    their relative paths (none without flight loads)."""
+def flight_jobs(stage, result) -> list[tuple[str, Callable[[], None]]]:
+    """The two flight pictures of a :class:`fabgen.analysis.VerifyResult` as (relative path, a
+    call that draws it); none without flight loads."""
     fl = result.flight
     if fl is None:
         return []
     model = result.frame.model
     air = fl.case("flight")
     worst = max(fl.cases, key=lambda c: c.stress_ratio)
-    draw_air_loads(stage.path("preview/verify-air-loads.png"), model, air.nodal_loads,
-                   f"{result.name}: air loads, {air.dynamic_pressure_pa:.4g} Pa, "
-                   f"{air.alpha_deg:g} deg")
-    draw_stress_map(stage.path("preview/verify-stress.png"), model, worst.element_stress_pa,
-                    fl.strength_pa, f"{result.name}: {worst.name}, stress / strength")
-    return ["preview/verify-air-loads.png", "preview/verify-stress.png"]
+    return [("preview/verify-air-loads.png",
+             partial(draw_air_loads, stage.path("preview/verify-air-loads.png"), model,
+                     air.nodal_loads, f"{result.name}: air loads, {air.dynamic_pressure_pa:.4g}"
+                     f" Pa, {air.alpha_deg:g} deg")),
+            ("preview/verify-stress.png",
+             partial(draw_stress_map, stage.path("preview/verify-stress.png"), model,
+                     worst.element_stress_pa, fl.strength_pa,
+                     f"{result.name}: {worst.name}, stress / strength"))]
+

@@ -14,6 +14,8 @@ Into a :class:`fabgen.stages.output.Stage`:
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -198,6 +200,13 @@ def _segments(model, disp: np.ndarray | None, scale: float) -> np.ndarray:
     return xyz[model.elements] * 1e3  # mm
 
 
+def _broken_line(seg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(s, 2, 2) segments as one polyline's x and y with NaN breaks: one path to draw instead of
+    one per segment (a line collection builds a path object for each)."""
+    pts = np.concatenate([seg, np.full((len(seg), 1, 2), np.nan)], axis=1).reshape(-1, 2)
+    return pts[:, 0], pts[:, 1]
+
+
 def draw_shape(path: str | Path, model, disp: np.ndarray, title: str, *,
                loaded: np.ndarray | None = None, fraction: float = 0.06,
                modal: bool = False) -> None:
@@ -209,7 +218,6 @@ def draw_shape(path: str | Path, model, disp: np.ndarray, title: str, *,
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.collections import LineCollection
     from matplotlib.lines import Line2D
 
     size = float(np.ptp(model.nodes, axis=0).max())
@@ -226,8 +234,8 @@ def draw_shape(path: str | Path, model, disp: np.ndarray, title: str, *,
              (fig.add_subplot(grid[:, 1]), (0, 2), "section (looking outboard)", True))
     names = "xyz"
     for ax, (h, v), label, equal in views:
-        ax.add_collection(LineCollection(before[:, :, [h, v]], colors="#c6dbef", linewidths=0.6))
-        ax.add_collection(LineCollection(after[:, :, [h, v]], colors="#08306b", linewidths=0.7))
+        ax.plot(*_broken_line(before[:, :, [h, v]]), color="#c6dbef", lw=0.6)
+        ax.plot(*_broken_line(after[:, :, [h, v]]), color="#08306b", lw=0.7)
         if sup.size:
             ax.plot(p[sup, h], p[sup, v], "s", color="#2ca02c", ms=3, ls="none")
         if loaded is not None and len(loaded):
@@ -260,7 +268,8 @@ def draw_shape(path: str | Path, model, disp: np.ndarray, title: str, *,
     fig.suptitle(f"{title}   (" + (f"mode shape, largest motion drawn as {fraction:.0%} of the"
                                    " wing" if modal else f"largest displacement {peak * 1e3:.3g}"
                                    f" mm, drawn x{scale:.3g}") + ")", fontsize=10)
-    fig.savefig(path, metadata={"Software": None})  # fixed margins: no tight_layout pass
+    # fixed margins: no tight_layout pass; zlib level 3 (a third of the default's time)
+    fig.savefig(path, metadata={"Software": None}, pil_kwargs={"compress_level": 3})
     plt.close(fig)
 
 
@@ -282,27 +291,47 @@ def write_frame3dd(stage, result) -> list[str]:
     return ["wing.3dd", "wing-torsion.3dd", "wing-bend.3dd"]
 
 
-def write_verify(stage, result, *, pictures: bool = True) -> list[str]:
-    """Write verify.json, verify.md, the .3dd models and preview PNGs into ``stage``."""
+def picture_jobs(stage, result) -> list[tuple[str, Callable[[], None]]]:
+    """Every verify picture as (relative path, a call that draws it): deformed shapes of the
+    bench cases, mode shapes, and the flight pictures when there are flight loads."""
+    from fabgen.stages.flight_pictures import flight_jobs
+
+    cases = {c.name: c for c in result.bench.cases}
+    jobs = []
+    for name in PLOT_CASES:
+        c = cases[name]
+        rel = f"preview/verify-{name}.png"
+        jobs.append((rel, partial(draw_shape, stage.path(rel), c.model, c.displacements,
+                                  f"{result.name}: {c.load.name}", loaded=c.loaded_nodes)))
+    for m, shape in zip(result.modes, result.mode_shapes):
+        rel = f"preview/verify-mode-{m.index}.png"
+        jobs.append((rel, partial(draw_shape, stage.path(rel), result.modal_model, shape,
+                                  f"{result.name}: mode {m.index}, {m.frequency_hz:.3g} Hz,"
+                                  f" {m.label}", modal=True)))
+    return jobs + flight_jobs(stage, result)
+
+
+def _draw_all(jobs) -> None:
+    for _, draw in jobs:
+        draw()
+
+
+def write_verify(stage, result, *, pictures: bool = True, processes: int = 1) -> list[str]:
+    """Write verify.json, verify.md, the .3dd models and preview PNGs into ``stage``; with
+    ``processes`` = 2 every other picture is drawn by a forked child (the same files)."""
+    from fabgen.isolated import start_isolated
+
     files = write_frame3dd(stage, result)
     pics = []
     if pictures:
-        cases = {c.name: c for c in result.bench.cases}
-        for name in PLOT_CASES:
-            c = cases[name]
-            rel = f"preview/verify-{name}.png"
-            draw_shape(stage.path(rel), c.model, c.displacements, f"{result.name}: {c.load.name}",
-                       loaded=c.loaded_nodes)
-            pics.append(rel)
-        for m, shape in zip(result.modes, result.mode_shapes):
-            rel = f"preview/verify-mode-{m.index}.png"
-            draw_shape(stage.path(rel), result.modal_model, shape,
-                       f"{result.name}: mode {m.index}, {m.frequency_hz:.3g} Hz, {m.label}",
-                       modal=True)
-            pics.append(rel)
-        from fabgen.stages.flight_pictures import flight_pictures
-
-        pics += flight_pictures(stage, result)
+        jobs = picture_jobs(stage, result)
+        pics = [rel for rel, _ in jobs]
+        if processes > 1 and len(jobs) > 1:
+            with start_isolated(_draw_all, jobs[1::2]) as other:
+                _draw_all(jobs[::2])
+                other.result()
+        else:
+            _draw_all(jobs)
     stage.write_json("verify.json", result.to_json())
     stage.write_text("verify.md", _markdown(result, pics))
     return files + pics + ["verify.json", "verify.md"]
