@@ -1,11 +1,15 @@
-"""Preview PNGs: drawn from the part geometry by generate; the written DXF rendered for reviews."""
+"""Preview PNGs: drawn from the part geometry by generate (fabgen.stages.raster, no matplotlib);
+the written DXF rendered for reviews."""
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import matplotlib.image as mpimg
 import numpy as np
+from PIL import Image
 from fabrication_samples import rib_part
 
 from fabgen.io.dxf import write_part_dxf
@@ -27,7 +31,7 @@ def test_render_part_png(tmp_path: Path):
 
 
 def _colour_masks(png: Path):
-    rgb = mpimg.imread(png)[..., :3]
+    rgb = np.asarray(Image.open(png).convert("RGB"), dtype=np.float64) / 255.0
     red = (rgb[..., 0] - rgb[..., 1] > 0.3) & (rgb[..., 0] - rgb[..., 2] > 0.3)  # thin lines blend
     dark = rgb.max(axis=-1) < 0.45
     return rgb, red, dark
@@ -35,7 +39,8 @@ def _colour_masks(png: Path):
 
 def test_part_preview_from_geometry(tmp_path: Path):
     """Drawn from the part itself (no DXF read back): outer contour black, cut-outs red, with a
-    title and axes in mm; a long part also gets an enlarged detail panel."""
+    title and a scale bar in mm; a long part also gets an enlarged detail panel. The same part
+    gives the same bytes."""
     from fabrication_samples import spar_sheet_part, strip_part
 
     from fabgen.stages.pictures import part_preview
@@ -45,8 +50,30 @@ def test_part_preview_from_geometry(tmp_path: Path):
         part_preview(png, part, dpi=80)
         rgb, red, dark = _colour_masks(png)
         assert np.mean(rgb > 0.95) > 0.5 and red.sum() > 50 and dark.sum() > 50
+        assert rgb.shape[1] == round(12.0 * 80)  # PREVIEW_WIDTH_IN at the dpi asked for
     # the strip (1000 x 40 mm) has a detail panel, so its picture is taller than a plain one
-    assert mpimg.imread(tmp_path / "ST01.png").shape[0] > mpimg.imread(tmp_path / "RB01.png").shape[0]
+    strip, rib = (np.asarray(Image.open(tmp_path / f"{n}.png")) for n in ("ST01", "RB01"))
+    assert strip.shape[0] > rib.shape[0]
+    again = tmp_path / "again.png"
+    part_preview(again, strip_part(), dpi=80)
+    assert again.read_bytes() == (tmp_path / "ST01.png").read_bytes()
+
+
+def test_previews_do_not_load_pyplot(tmp_path: Path):
+    """The cut-file previews are drawn by Pillow: pyplot (slow to load and draw) stays out; a
+    fresh process draws the same bytes as this one."""
+    from fabgen.stages.pictures import part_preview
+
+    code = ("import sys; sys.path.insert(0, 'tests'); from fabrication_samples import rib_part;"
+            " from fabgen.stages.pictures import part_preview;"
+            f" part_preview({str(tmp_path / 'p.png')!r}, rib_part(), dpi=60);"
+            " assert 'matplotlib.pyplot' not in sys.modules, 'pyplot loaded'")
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=Path(__file__).resolve().parents[1], timeout=120)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert (tmp_path / "p.png").stat().st_size > 1000
+    part_preview(tmp_path / "here.png", rib_part(), dpi=60)
+    assert (tmp_path / "here.png").read_bytes() == (tmp_path / "p.png").read_bytes()
 
 
 def test_sheet_preview_from_geometry(tmp_path: Path):

@@ -375,6 +375,42 @@ def test_generate_exits_1_and_keeps_files_when_its_files_break_a_rule(tmp_path, 
     assert (out / "review" / "review.json").is_file()
 
 
+def test_review_picture_png_and_svg(tmp_path):
+    """One reviewed file drawn to PNG and SVG: the same bytes twice, one SVG polyline per
+    contour, each finding circled with its rule id, the title and a scale bar."""
+    import xml.etree.ElementTree as ET
+
+    from PIL import Image
+
+    from fabgen.stages.review_page import render_file
+
+    doc = new_doc()
+    msp = doc.modelspace()
+    hole(msp, 10, 10, 0.6)  # mfg.hole
+    outer(msp, [(0, 0), (40, 0), (40, 20), (20, 20), (20, 40), (0, 40)])  # mfg.inside-radius
+    msp.add_text("P1", dxfattribs={"layer": "LABEL", "height": 3}).set_placement((10, 30))
+    _, review = findings(write(doc, tmp_path, "L_mm.dxf"))
+    (fr,) = review.files
+    render_file(fr, tmp_path / "a.png", tmp_path / "a.svg")
+    render_file(fr, tmp_path / "b.png", tmp_path / "b.svg")
+    assert (tmp_path / "a.png").read_bytes() == (tmp_path / "b.png").read_bytes()
+    assert (tmp_path / "a.svg").read_bytes() == (tmp_path / "b.svg").read_bytes()
+    ns = "{http://www.w3.org/2000/svg}"
+    root = ET.parse(tmp_path / "a.svg").getroot()
+    assert len(list(root.iter(f"{ns}polyline"))) == len(fr.contours) == 2
+    placed = [f for f in fr.findings if f.x_mm is not None]
+    assert {"mfg.hole", "mfg.inside-radius"} <= {f.rule for f in placed}
+    assert len(list(root.iter(f"{ns}circle"))) == len(placed)
+    texts = [t.text for t in root.iter(f"{ns}text")]
+    assert {"mfg.hole", "mfg.inside-radius", "P1"} <= set(texts)
+    assert any(t.startswith(str(fr.file)) and "error(s)" in t for t in texts)
+    assert any(t.endswith(" mm") and t.split()[0] in ("1", "2", "5", "10", "20") for t in texts)
+    rgb = np.asarray(Image.open(tmp_path / "a.png").convert("RGB"), dtype=np.int64)
+    assert rgb.shape[1] == 990  # 9 in at 110 dpi, as before
+    err = (rgb[..., 0] > 180) & (rgb[..., 1] < 90) & (rgb[..., 2] < 90)  # the error circles
+    assert err.sum() > 100
+
+
 # ----------------------------------------------------------------------------------------------
 # the page in headless Chromium
 

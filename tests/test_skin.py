@@ -242,6 +242,13 @@ def test_previews_and_record(made):
     pngs = sorted((root / "preview/skin").glob("*.png"))
     assert [p.name for p in pngs] == ["sheet-01.png", "strip-01.png", "strip-02.png"]
     assert all(p.stat().st_size > 5000 for p in pngs)
+    from PIL import Image
+
+    for p in pngs:  # the film yellow, its outline red, on white
+        rgb = np.asarray(Image.open(p).convert("RGB"), dtype=np.int64)
+        film = (np.abs(rgb - [0xF3, 0xD2, 0x7A]).max(axis=2) < 8).mean()
+        red = ((rgb[..., 0] > 180) & (rgb[..., 1] < 90) & (rgb[..., 2] < 90)).sum()
+        assert film > 0.05 and red > 200 and (rgb.min(axis=2) > 250).mean() > 0.2, p.name
     rec = json.loads((root / "skin.json").read_text())
     assert rec["pins"] * 2 == rec["pin_holes"] == result.skin.n_pin_holes
     assert len(rec["strips"]) == 3 and len(rec["sheets"]) == len(result.sheets) == 1

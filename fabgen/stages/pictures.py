@@ -1,13 +1,13 @@
-"""Pictures for people to look at, drawn with matplotlib (Agg): the lattice inside the wing, and
-previews of the cut parts and nested sheets.
+"""Pictures for people to look at: the lattice inside the wing (matplotlib, a 3-D view), and
+previews of the cut parts and nested sheets (:mod:`fabgen.stages.raster`, Pillow).
 
 The part and sheet previews are drawn from the geometry the DXF writer is given (the same bulge
-rings, round holes and placements; arcs flattened to a fraction of a pixel), as one
-:class:`~matplotlib.collections.LineCollection` per view: outer contours black, cut-outs and round
-holes red, the sheet edge blue, its margin dashed. Each has a title (part id, quantity, size in
-mm) and axes in mm. :func:`render_dxf_png` renders a written DXF itself through ezdxf's drawing
-add-on, for reviews and tests; it is slow and not used by ``generate``. Pictures are reproducible
-within one environment but are not golden files.
+rings, round holes and placements; arcs flattened to a fraction of a pixel): outer contours
+black, cut-outs and round holes red, the sheet edge blue, its margin dashed. Each has a title
+(part id, quantity, size in mm), a legend, a scale bar in mm and the overall size.
+:func:`render_dxf_png` renders a written DXF itself through ezdxf's drawing add-on, for reviews
+and tests; it is slow and not used by ``generate``. The previews are deterministic (the same
+geometry gives the same bytes with the same Pillow) but are not golden files.
 """
 
 from __future__ import annotations
@@ -183,53 +183,47 @@ def _placed(loop: np.ndarray, rotation_deg: float, dx_mm: float, dy_mm: float) -
     return np.column_stack([loop[:, 0] * c - loop[:, 1] * s + dx_mm, loop[:, 0] * s + loop[:, 1] * c + dy_mm])
 
 
-def _style_axes(ax, *, xlabel: str = "x [mm]", ylabel: str = "y [mm]") -> None:
-    ax.set_aspect("equal", adjustable="box")
-    ax.set_xlabel(xlabel, fontsize=9)
-    ax.set_ylabel(ylabel, fontsize=9)
-    ax.tick_params(labelsize=8)
-    ax.grid(True, color="#dddddd", linewidth=0.5)
-    ax.set_axisbelow(True)
+def _pt(dpi: float) -> float:
+    """Page pixels per typographic point at ``dpi``."""
+    return dpi / 72.0
 
 
-def _legend_handles(*, sheet: bool = False):
-    from matplotlib.lines import Line2D
-
-    h = [Line2D([], [], color=OUTER_COLOUR, linewidth=1.0, label="outer contour (CUT_OUTER)"),
-         Line2D([], [], color=INNER_COLOUR, linewidth=1.0, label="cut-outs and holes (CUT_INNER)")]
+def _legend(*, sheet: bool = False) -> list[tuple[str, str, float, bool]]:
+    entries = [("outer contour (CUT_OUTER)", OUTER_COLOUR, 1.0, False),
+               ("cut-outs and holes (CUT_INNER)", INNER_COLOUR, 1.0, False)]
     if sheet:
-        h += [Line2D([], [], color=SHEET_COLOUR, linewidth=1.0, label="sheet edge"),
-              Line2D([], [], color=SHEET_COLOUR, linewidth=0.7, linestyle="--", label="margin")]
-    return h
+        entries += [("sheet edge", SHEET_COLOUR, 1.0, False), ("margin", SHEET_COLOUR, 0.8, True)]
+    return entries
 
 
-def _draw_loops(ax, outer: Sequence[np.ndarray], inner: Sequence[np.ndarray], width: float) -> None:
-    from matplotlib.collections import LineCollection
-
-    loops = list(inner) + list(outer)
-    colours = [INNER_COLOUR] * len(inner) + [OUTER_COLOUR] * len(outer)
-    ax.add_collection(LineCollection(loops, colors=colours, linewidths=width, capstyle="round",
-                                     joinstyle="round"))
+def _draw_loops(pic, view, outer: Sequence[np.ndarray], inner: Sequence[np.ndarray],
+                width_px: float) -> None:
+    """Cut-outs red under the outer contours black, in one transform per colour."""
+    pic.polylines(view.px_many(list(inner)), colour=INNER_COLOUR, width=width_px)
+    pic.polylines(view.px_many(list(outer)), colour=OUTER_COLOUR, width=width_px)
 
 
 def part_preview(png_path: str | os.PathLike, part: FlatPart, *, kerf_offset_mm: float = 0.0,
                  dpi: int = PREVIEW_DPI, width_in: float = PREVIEW_WIDTH_IN) -> None:
-    """PNG of one part type as cut: title with id, quantity and size [mm], axes in mm.
+    """PNG of one part type as cut: title with id, quantity and size [mm], a scale bar in mm.
 
-    A part taller than wide is drawn turned 90° clockwise (its y along the page; the vertical
-    axis reads its x). A part longer than :data:`DETAIL_ASPECT` times its height gets a second
-    panel with one end enlarged (the window is marked in the full view).
+    A part taller than wide is drawn turned 90° clockwise (its y along the page). A part longer
+    than :data:`DETAIL_ASPECT` times its height gets a second panel with one end enlarged (the
+    window is marked in the full view).
     """
-    from matplotlib.patches import Rectangle
-    from matplotlib.ticker import FuncFormatter
+    from fabgen.stages.raster import Picture, View
 
     x0, y0, x1, y1 = part.outline.bounds
     w, h = x1 - x0, y1 - y0
     turned = h > w
     long_, short = max(w, h), max(min(w, h), 1e-9)
-    ax_w = width_in - 1.2  # axes width [in]
-    px_per_mm = ax_w * dpi / long_
-    if long_ / short > DETAIL_ASPECT:  # the detail panel shows 1.2 x short across 3 in
+    pt = _pt(dpi)
+    W = round(width_in * dpi)
+    margin = 0.2 * dpi
+    view_w = W - 2 * margin
+    detail = long_ / short > DETAIL_ASPECT
+    px_per_mm = view_w / long_
+    if detail:  # the detail panel shows 1.2 x short across 3 in
         px_per_mm = max(px_per_mm, 3.0 * dpi / (1.2 * short))
     outer, inner = part_loops(part, kerf_offset_mm=kerf_offset_mm,
                               tolerance_mm=min(0.05, 0.3 / px_per_mm))
@@ -240,28 +234,17 @@ def part_preview(png_path: str | os.PathLike, part: FlatPart, *, kerf_offset_mm:
     else:
         lo, hi = (x0, y0), (x1, y1)
     pad = 0.02 * long_
-    lo = (lo[0] - pad, lo[1] - pad)
-    hi = (hi[0] + pad, hi[1] + pad)
-    view_h = max(0.3, ax_w * (hi[1] - lo[1]) / (hi[0] - lo[0]))  # full view height [in]
-    detail = long_ / short > DETAIL_ASPECT
-    detail_h = 3.0 if detail else 0.0
-    top, gap, bottom = 0.75, (0.85 if detail else 0.0), 0.55
-    fig_h = top + view_h + gap + detail_h + bottom
-    plt, fig = _figure((width_in, fig_h), dpi)
-
-    def axes(y_in: float, height_in: float):
-        return fig.add_axes((0.8 / width_in, y_in / fig_h, ax_w / width_in, height_in / fig_h))
-
-    ax = axes(bottom + detail_h + gap, view_h)
-    xlabel, ylabel = ("y [mm]", "x [mm]") if turned else ("x [mm]", "y [mm]")
-    lw = 0.6 if long_ / short > 3 else 0.9
-    _draw_loops(ax, [outer], inner, lw)
-    ax.set_xlim(lo[0], hi[0])
-    ax.set_ylim(lo[1], hi[1])
-    _style_axes(ax, xlabel=xlabel, ylabel=ylabel)
-    negate = FuncFormatter(lambda v, _pos: f"{-v:g}")
-    if turned:
-        ax.yaxis.set_major_formatter(negate)
+    window = (lo[0] - pad, lo[1] - pad, hi[0] + pad, hi[1] + pad)
+    view_h = max(0.3 * dpi, view_w * (window[3] - window[1]) / (window[2] - window[0]))
+    top = 0.62 * dpi  # title and legend above
+    line = 0.3 * dpi  # a scale bar line
+    detail_h = 3.0 * dpi if detail else 0.0
+    detail_top = top + view_h + line + 0.3 * dpi
+    H = round(detail_top + detail_h + line if detail else top + view_h + line + 0.05 * dpi)
+    pic = Picture(W, H)
+    view = View.fit(window, (margin, top, W - margin, top + view_h))
+    lw = (0.6 if long_ / short > 3 else 0.9) * pt
+    _draw_loops(pic, view, [outer], inner, lw)
     title = (f"part {part.part_id}  x{part.quantity}   {w:.1f} x {h:.1f} mm   "
              f"{len(part.outline.interiors)} cut-outs, {len(part.round_holes)} round holes, "
              f"{part.area_mm2:.0f} mm²")
@@ -269,77 +252,86 @@ def part_preview(png_path: str | os.PathLike, part: FlatPart, *, kerf_offset_mm:
         title += f", tool path offset {kerf_offset_mm:g} mm"
     if turned:
         title += "  (drawn turned 90° clockwise)"
-    fig.suptitle(title, fontsize=10, y=1.0 - 0.12 / fig_h, va="top")
-    fig.legend(handles=_legend_handles(), loc="upper right", fontsize=7, ncols=2, frameon=False,
-               bbox_to_anchor=(1.0 - 0.4 / width_in, 1.0 - 0.38 / fig_h))
+    pic.text(W / 2, 0.1 * dpi, title, size=10 * pt, anchor="ma")
+    pic.legend(W - margin, 0.42 * dpi, _legend(), size=7 * pt)
+    along = "y" if turned else "x"
+    pic.scale_and_size(view, view.box[3] + 0.55 * line, (w, h), left=margin, right=W - margin,
+                       size=7.5 * pt, what="part")
     if detail:
-        axd = axes(bottom, detail_h)
-        y_lo, y_hi = lo[1] + pad - 0.1 * short, hi[1] - pad + 0.1 * short
-        span = (y_hi - y_lo) * ax_w / detail_h  # a window of the detail axes' shape
-        win = (lo[0] + pad - 0.1 * short, y_lo, lo[0] + pad - 0.1 * short + span, y_hi)
-        _draw_loops(axd, [outer], inner, 1.0)
-        axd.set_xlim(win[0], win[2])
-        axd.set_ylim(win[1], win[3])
-        _style_axes(axd, xlabel=xlabel, ylabel=ylabel)
-        if turned:
-            axd.yaxis.set_major_formatter(negate)
-        axd.set_title(f"detail, enlarged: {xlabel[0]} from {win[0]:.0f} to {win[2]:.0f} mm",
-                      fontsize=9)
-        ax.add_patch(Rectangle((win[0], win[1]), win[2] - win[0], win[3] - win[1], fill=False,
-                               edgecolor="#888888", linewidth=0.8, linestyle=":"))
-    _save(plt, fig, Path(png_path))
+        y_lo, y_hi = lo[1] - 0.1 * short, hi[1] + 0.1 * short
+        span = (y_hi - y_lo) * view_w / detail_h  # a window of the detail panel's shape
+        win = (lo[0] - 0.1 * short, y_lo, lo[0] - 0.1 * short + span, y_hi)
+        box = (margin, detail_top, W - margin, detail_top + detail_h)
+        zoom = View.fit(win, box)
+        panel = pic.clip(box)
+        _draw_loops(panel, zoom, [outer], inner, 1.0 * pt)
+        pic.rectangle(box, colour="#bbbbbb", width=0.6 * pt)
+        pic.text(W / 2, detail_top - 0.05 * dpi,
+                 f"detail, enlarged: {along} from {win[0]:.0f} to {win[2]:.0f} mm", size=9 * pt,
+                 anchor="md")
+        a, b = view.px(np.array([[win[0], win[3]], [win[2], win[1]]]))
+        pic.rectangle((a[0], a[1], b[0], b[1]), colour="#888888", width=0.8 * pt,
+                      dash=(1.5 * pt, 1.5 * pt))
+        pic.scale_bar(zoom, margin, box[3] + 0.55 * line, max_px=0.25 * view_w, size=7.5 * pt)
+    pic.write_png(png_path)
 
 
 def sheet_preview(png_path: str | os.PathLike, sheet: SheetLayout, parts_by_id: Mapping[str, FlatPart],
                   *, n_sheets: int | None = None, kerf_offset_mm: float = 0.0, dpi: int = PREVIEW_DPI,
                   width_in: float = PREVIEW_WIDTH_IN) -> None:
     """PNG of one nested sheet: every placed part labelled with its id, the sheet edge and margin,
-    a title with the sheet size, the parts on it and the utilisation; axes in mm."""
+    a title with the sheet size, the parts on it and the utilisation; a scale bar in mm."""
     from collections import Counter
 
-    from matplotlib.patches import Rectangle
+    from fabgen.stages.raster import Picture, View
 
     w, h = sheet.width_mm, sheet.height_mm
-    px_per_mm = width_in * dpi / max(w, h)
+    pt = _pt(dpi)
+    W = round(width_in * dpi)
+    margin = 0.2 * dpi
+    view_w = W - 2 * margin
+    pad = 0.01 * max(w, h)
+    window = (-pad, -pad, w + pad, h + pad)
+    px_per_mm = view_w / (w + 2 * pad)
     tolerance = min(0.1, 0.25 / px_per_mm)
-    loops = {pid: part_loops(parts_by_id[pid], kerf_offset_mm=kerf_offset_mm, tolerance_mm=tolerance)
-             for pid in sorted({p.part_id for p in sheet.placements})}
+    # each part type's loops as one array (outer first) and where each loop ends in it
+    loops = {}
+    for pid in sorted({p.part_id for p in sheet.placements}):
+        o, ins = part_loops(parts_by_id[pid], kerf_offset_mm=kerf_offset_mm, tolerance_mm=tolerance)
+        loops[pid] = (np.concatenate([o, *ins]), np.cumsum([len(o)] + [len(r) for r in ins])[:-1])
     outer, inner, labels = [], [], []
-    for pl in sheet.placements:
-        o, ins = loops[pl.part_id]
-        po = _placed(o, pl.rotation_deg, pl.dx_mm, pl.dy_mm)
+    for pl in sheet.placements:  # one transform per placement, its loops split after
+        flat, cuts = loops[pl.part_id]
+        po, *ins = np.split(_placed(flat, pl.rotation_deg, pl.dx_mm, pl.dy_mm), cuts)
         outer.append(po)
-        inner += [_placed(r, pl.rotation_deg, pl.dx_mm, pl.dy_mm) for r in ins]
+        inner += ins
         lo, hi = po.min(axis=0), po.max(axis=0)
         labels.append((pl.part_id, (lo + hi) / 2.0, hi - lo))
-    ax_w = width_in - 1.2
-    ax_h = ax_w * (h + 2 * 0.01 * max(w, h)) / (w + 2 * 0.01 * max(w, h))
-    fig_h = ax_h + 1.3
-    plt, fig = _figure((width_in, fig_h), dpi)
-    ax = fig.add_axes((0.8 / width_in, 0.55 / fig_h, ax_w / width_in, ax_h / fig_h))
-    _draw_loops(ax, outer, inner, 0.6)
-    ax.add_patch(Rectangle((0, 0), w, h, fill=False, edgecolor=SHEET_COLOUR, linewidth=1.0))
+    top, line = 0.62 * dpi, 0.32 * dpi
+    view_h = view_w * (h + 2 * pad) / (w + 2 * pad)
+    pic = Picture(W, round(top + view_h + line))
+    view = View.fit(window, (margin, top, W - margin, top + view_h))
+    _draw_loops(pic, view, outer, inner, 0.6 * pt)
     m = sheet.margin_mm
+    pic.rectangle(tuple(view.px(np.array([[0.0, h], [w, 0.0]])).ravel()), colour=SHEET_COLOUR,
+                  width=1.0 * pt)
     if m > 0:
-        ax.add_patch(Rectangle((m, m), w - 2 * m, h - 2 * m, fill=False, edgecolor=SHEET_COLOUR,
-                               linewidth=0.6, linestyle="--"))
-    for pid, (cx, cy), (bw, bh) in labels:
-        ax.text(cx, cy, pid, fontsize=7, ha="center", va="center", color="#006d2c",
-                rotation=90 if bh > 2.5 * bw else 0,
-                bbox=dict(boxstyle="round,pad=0.15", facecolor="white", edgecolor="none", alpha=0.75))
-    pad = 0.01 * max(w, h)
-    ax.set_xlim(-pad, w + pad)
-    ax.set_ylim(-pad, h + pad)
-    _style_axes(ax)
+        pic.rectangle(tuple(view.px(np.array([[m, h - m], [w - m, m]])).ravel()),
+                      colour=SHEET_COLOUR, width=0.6 * pt, dash=(3 * pt, 2 * pt))
+    centres = view.px(np.array([c for _, c, _ in labels])) if labels else np.zeros((0, 2))
+    for (pid, _, (bw, bh)), (cx, cy) in zip(labels, centres.tolist()):
+        pic.text(cx, cy, pid, size=7 * pt, colour="#006d2c", anchor="mm",
+                 vertical=bh > 2.5 * bw, halo="#ffffff")
     count = Counter(p.part_id for p in sheet.placements)
     of = f" of {n_sheets}" if n_sheets else ""
-    fig.suptitle(f"sheet {sheet.sheet_index + 1}{of}: {w:g} x {h:g} mm, margin {m:g} mm, spacing "
-                 f"{sheet.spacing_mm:g} mm; {len(sheet.placements)} parts of {len(count)} types, "
-                 f"utilisation {100 * sheet.utilisation:.1f} %", fontsize=10, y=1.0 - 0.12 / fig_h,
-                 va="top")
-    fig.legend(handles=_legend_handles(sheet=True), loc="upper right", fontsize=7, ncols=4,
-               frameon=False, bbox_to_anchor=(1.0 - 0.4 / width_in, 1.0 - 0.38 / fig_h))
-    _save(plt, fig, Path(png_path))
+    pic.text(W / 2, 0.1 * dpi,
+             f"sheet {sheet.sheet_index + 1}{of}: {w:g} x {h:g} mm, margin {m:g} mm, spacing "
+             f"{sheet.spacing_mm:g} mm; {len(sheet.placements)} parts of {len(count)} types, "
+             f"utilisation {100 * sheet.utilisation:.1f} %", size=10 * pt, anchor="ma")
+    pic.legend(W - margin, 0.42 * dpi, _legend(sheet=True), size=7 * pt)
+    pic.scale_and_size(view, view.box[3] + 0.5 * line, (w, h), left=margin, right=W - margin,
+                       size=7.5 * pt, what="sheet")
+    pic.write_png(png_path)
 
 
 def render_dxf_png(dxf_path: str | os.PathLike, png_path: str | os.PathLike, *, dpi: int = 150,

@@ -30,14 +30,11 @@ _COLOURS = {Severity.ERROR: "#d62728", Severity.WARNING: "#ff7f0e", Severity.INF
 
 
 def render_file(fr: FileReview, png: Path, svg: Path, *, dpi: float = 110.0) -> None:
-    """Draw one reviewed file with its findings marked, to PNG and SVG [mm axes]."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    matplotlib.rcParams["svg.hashsalt"] = "fabgen-review"  # the same SVG ids on every run
-    from matplotlib.collections import LineCollection
+    """Draw one reviewed file with its findings marked, to PNG and SVG (the same drawing, by
+    :mod:`fabgen.stages.raster`): cut contours (outer black, inner red), the sheet outline
+    blue, labels green, each finding circled in its severity's colour with its rule id; a
+    title, a scale bar in mm and the drawing's overall size."""
+    from fabgen.stages.raster import Picture, View
 
     inner = {"CUT_INNER", "PINHOLES", "INNER"}
     segs_in = [np.vstack([c.xy, c.xy[:1]]) if c.closed else c.xy for c in fr.contours
@@ -51,38 +48,49 @@ def render_file(fr: FileReview, png: Path, svg: Path, *, dpi: float = 110.0) -> 
         hi = np.maximum(hi, fr.sheet[2:])
     span = np.maximum(hi - lo, 1.0)
     pad = 0.03 * span.max()
-    width_in = 9.0
-    height_in = float(np.clip(width_in * span[1] / span[0], 1.5, 14.0))
-    fig, ax = plt.subplots(figsize=(width_in, height_in))
-    try:
-        if fr.sheet is not None:
-            x0, y0, x1, y1 = fr.sheet
-            ax.plot([x0, x1, x1, x0, x0], [y0, y0, y1, y1, y0], color="#4a7bd0", lw=0.8)
-        ax.add_collection(LineCollection(segs_out, colors="black", linewidths=0.5))
-        ax.add_collection(LineCollection(segs_in, colors="#c03030", linewidths=0.4))
-        for text, x, y in fr.labels:
-            ax.text(x, y, text, fontsize=5, color="green", ha="center", va="center")
-        mark = max(2.0, 0.015 * span.max())
-        for f in fr.findings:
-            if f.x_mm is None:
-                continue
+    window = (lo[0] - pad, lo[1] - pad, lo[0] + span[0] + pad, lo[1] + span[1] + pad)
+    pt = dpi / 72.0
+    W = round(9.0 * dpi)
+    margin, top, line = 0.15 * dpi, 0.3 * dpi, 0.3 * dpi
+    view_w = W - 2 * margin
+    view_h = float(np.clip(view_w * (window[3] - window[1]) / (window[2] - window[0]),
+                           0.5 * dpi, 13.0 * dpi))
+    pic = Picture(W, round(top + view_h + line))
+    view = View.fit(window, (margin, top, W - margin, top + view_h))
+    if fr.sheet is not None:
+        x0, y0, x1, y1 = fr.sheet
+        pic.rectangle(tuple(view.px(np.array([[x0, y1], [x1, y0]])).ravel()), colour="#4a7bd0",
+                      width=0.8 * pt)
+    pic.polylines(view.px_many(segs_out), colour="#000000", width=0.5 * pt)
+    pic.polylines(view.px_many(segs_in), colour="#c03030", width=0.4 * pt)
+    if fr.labels:
+        at = view.px(np.array([(x, y) for _, x, y in fr.labels], dtype=np.float64))
+        for (text, _, _), (x, y) in zip(fr.labels, at.tolist()):
+            pic.text(x, y, text, size=5 * pt, colour="#008000", anchor="mm", halo="#ffffff")
+    mark = max(2.0, 0.015 * span.max())  # [mm]
+    placed = [f for f in fr.findings if f.x_mm is not None]
+    if placed:
+        at = view.px(np.array([(f.x_mm, f.y_mm) for f in placed], dtype=np.float64))
+        r_px = max(mark * view.scale, 4.0)
+        size = 6 * pt
+        named: dict[str, list[tuple[float, float]]] = {}  # rule ids written, where [px]
+        for f, (x, y) in zip(placed, at.tolist()):
             c = _COLOURS[f.severity]
-            ax.add_patch(plt.Circle((f.x_mm, f.y_mm), mark, fill=False, color=c, lw=1.2))
-            ax.text(f.x_mm + mark, f.y_mm + mark, f.rule, fontsize=6, color=c)
-        ax.set_xlim(lo[0] - pad, hi[0] + pad)
-        ax.set_ylim(lo[1] - pad, hi[1] + pad)
-        ax.set_aspect("equal")
-        ax.set_xlabel("x [mm]")
-        ax.set_ylabel("y [mm]")
-        errors = sum(f.severity is Severity.ERROR for f in fr.findings)
-        ax.set_title(f"{fr.file}  ({errors} error(s), {len(fr.findings) - errors} other)",
-                     fontsize=8)
-        fig.tight_layout()
-        png.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(png, dpi=dpi, metadata={"Software": None})
-        fig.savefig(svg, metadata={"Date": None, "Creator": None})
-    finally:
-        plt.close(fig)
+            pic.circles(np.array([[x, y]]), r_px, colour=c, width=1.2 * pt)
+            tx, ty = x + 0.8 * r_px, y - 0.8 * r_px
+            near = named.setdefault(f.rule, [])
+            if any(abs(tx - u) < 3 * size and abs(ty - v) < 1.2 * size for u, v in near):
+                continue  # it would overprint the same id: written once
+            near.append((tx, ty))
+            pic.text(tx, ty, f.rule, size=size, colour=c, anchor="ld", halo="#ffffff")
+    errors = sum(f.severity is Severity.ERROR for f in fr.findings)
+    pic.text(W / 2, 0.08 * dpi, f"{fr.file}  ({errors} error(s), {len(fr.findings) - errors}"
+             " other)", size=8 * pt, anchor="ma")
+    pic.scale_and_size(view, view.box[3] + 0.5 * line, (hi[0] - lo[0], hi[1] - lo[1]),
+                       left=margin, right=W - margin, size=6.5 * pt)
+    png.parent.mkdir(parents=True, exist_ok=True)
+    pic.write_png(png)
+    pic.write_svg(svg)
 
 
 def _picture_name(file: str, root: Path | None) -> str:

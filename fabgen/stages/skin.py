@@ -85,50 +85,58 @@ def coupon_drawing(skin: Skin, web_mm: float) -> LaserDrawing:
 def _draw(path: Path, drawing: LaserDrawing, title: str, size_mm: tuple[float, float],
           sheet: tuple[float, float] | None = None,
           detail: tuple[float, float, float, float] | None = None) -> None:
-    """A preview PNG of a laser drawing: inner cuts blue, outlines red, size in the title (one
-    collection per layer: a sheet has hundreds of holes); ``detail`` (x0, x1, y0, y1) [mm] adds
-    an enlarged view of that window below."""
-    from matplotlib.collections import PolyCollection
+    """A preview PNG of a laser drawing: the film yellow, inner cuts blue, outlines red, size in
+    the title and a scale bar (:mod:`fabgen.stages.raster`); ``detail`` (x0, x1, y0, y1) [mm]
+    adds an enlarged view of that window below."""
+    from fabgen.stages.raster import Picture, View
 
-    from fabgen.stages.pictures import _figure, _save
-
-    w, h = size_mm
-    aspect = max(h, 1.0) / max(w, 1.0)
-    top = float(np.clip(12.0 * aspect, 2.0, 9.0)) + 0.9
-    plt, fig = _figure((12.0, top + (3.2 if detail else 0.0)))
-    frac = top / (top + (3.2 if detail else 0.0))
-    ax = fig.add_axes((0.07, 1 - frac + 0.14 * frac, 0.9, 0.72 * frac))
+    dpi = 110.0
+    pt = dpi / 72.0
+    W = round(12.0 * dpi)
+    margin = 0.2 * dpi
     outer = [flatten_bulge_ring(r, 0.05) for r in drawing.outlines]
     inner = [flatten_bulge_ring(r, 0.01) for r in drawing.inner]
-    c = np.asarray(drawing.circles).reshape(-1, 3)
-    a = np.linspace(0.0, 2 * np.pi, 17)[:-1]
-    inner += list(np.stack([c[:, :1] + c[:, 2:] * np.cos(a), c[:, 1:2] + c[:, 2:] * np.sin(a)],
-                           axis=2))
-    for axis in [ax] + ([fig.add_axes((0.07, 0.08, 0.9, 0.85 * (1 - frac)))] if detail else []):
-        axis.add_collection(PolyCollection(outer, facecolors="#f3d27a", edgecolors="red",
-                                           lw=0.6))
-        axis.add_collection(PolyCollection(inner, facecolors="white", edgecolors="blue",
-                                           lw=0.4))
-    if detail:
-        zoom = fig.axes[-1]
-        zoom.set_xlim(detail[0], detail[1])
-        zoom.set_ylim(detail[2], detail[3])
-        zoom.set_aspect("equal", adjustable="box")
-        zoom.set_title("detail: the upper end, its detent hole and the hook end (tongue)"
-                       " [mm]", fontsize=9)
+    circles = np.asarray(drawing.circles, dtype=np.float64).reshape(-1, 3)
     lo = np.min([r.min(axis=0) for r in outer], axis=0)
     hi = np.max([r.max(axis=0) for r in outer], axis=0)
     if sheet is not None:
-        ax.add_patch(plt.Rectangle((0, 0), sheet[0], sheet[1], fill=False, ec="0.5", lw=0.8))
         lo, hi = np.minimum(lo, 0.0), np.maximum(hi, sheet)
     pad = 0.02 * (hi - lo).max()
-    ax.set_xlim(lo[0] - pad, hi[0] + pad)
-    ax.set_ylim(lo[1] - pad, hi[1] + pad)
-    ax.set_aspect("equal", adjustable="box")
-    ax.set_xlabel("x [mm]")
-    ax.set_ylabel("y [mm]")
-    ax.set_title(title, fontsize=10)
-    _save(plt, fig, path)
+    window = (lo[0] - pad, lo[1] - pad, hi[0] + pad, hi[1] + pad)
+    view_w = W - 2 * margin
+    view_h = float(np.clip(view_w * (window[3] - window[1]) / (window[2] - window[0]),
+                           0.3 * dpi, 8.0 * dpi))
+    top, line = 0.42 * dpi, 0.32 * dpi
+    detail_top = top + view_h + line + 0.3 * dpi
+    detail_h = 2.8 * dpi
+    H = round(detail_top + detail_h + line if detail else top + view_h + line)
+    pic = Picture(W, H)
+    view = View.fit(window, (margin, top, W - margin, top + view_h))
+
+    def film(layer, v) -> None:
+        closed = [np.vstack([r, r[:1]]) for r in outer]
+        holes = [np.vstack([r, r[:1]]) for r in inner]
+        layer.polygons(v.px_many(closed), fill="#f3d27a", colour="#ff0000", width=0.6 * pt)
+        layer.polygons(v.px_many(holes), fill="#ffffff", colour="#0000ff", width=0.4 * pt)
+        layer.circles(v.px(circles[:, :2]), circles[:, 2] * v.scale, colour="#0000ff",
+                      width=0.4 * pt, fill="#ffffff")
+
+    film(pic, view)
+    if sheet is not None:
+        pic.rectangle(tuple(view.px(np.array([[0.0, sheet[1]], [sheet[0], 0.0]])).ravel()),
+                      colour="#808080", width=0.8 * pt)
+    pic.text(W / 2, 0.1 * dpi, title, size=10 * pt, anchor="ma")
+    pic.scale_and_size(view, view.box[3] + 0.5 * line, size_mm, left=margin, right=W - margin,
+                       size=7.5 * pt, what="sheet" if sheet is not None else "strip")
+    if detail:
+        box = (margin, detail_top, W - margin, detail_top + detail_h)
+        zoom = View.fit((detail[0], detail[2], detail[1], detail[3]), box, grow=True)
+        film(pic.clip(box), zoom)
+        pic.rectangle(box, colour="#bbbbbb", width=0.6 * pt)
+        pic.text(W / 2, detail_top - 0.05 * dpi, "detail: the upper end, its detent hole and"
+                 " the hook end (tongue)", size=9 * pt, anchor="md")
+        pic.scale_bar(zoom, margin, box[3] + 0.5 * line, max_px=0.25 * view_w, size=7.5 * pt)
+    pic.write_png(path)
 
 
 def _check_record(c: SkinCheck) -> dict:
