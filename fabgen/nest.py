@@ -210,14 +210,18 @@ def nest_parts(
         by_id=by_id, feet=feet, rots=rots, usable_w=usable_w, usable_h=usable_h,
         sheet_w=sheet_width_mm, sheet_h=sheet_height_mm, spacing=spacing_mm, margin=margin_mm,
     )
+    boxes = None
     if backend == "auto":
         boxes = _nest_rectpack(job)
         if len(boxes) <= _sheet_lower_bound(job):
             return _finish(job, boxes, "rectpack")
     if backend in ("auto", "spyrrow"):
         try:
-            return _finish(job, _nest_spyrrow(job, seed=seed, max_evaluations=max_evaluations),
-                           "spyrrow")
+            sheets = _nest_spyrrow(job, seed=seed, max_evaluations=max_evaluations,
+                                   beat=None if boxes is None else len(boxes))
+            if sheets is None:  # it cannot use fewer sheets than rectpack's layout
+                return _finish(job, boxes, "rectpack")
+            return _finish(job, sheets, "spyrrow")
         except Exception as exc:  # noqa: BLE001 - any solver failure falls back in auto mode
             if backend == "spyrrow":
                 raise
@@ -278,6 +282,11 @@ def _finish(job: _Job, sheets: list[list[Placement]], backend: str) -> list[Shee
     return out
 
 
+def _area_bound(pids: list[str], job: _Job) -> int:
+    """Fewest sheets that the instances ``pids`` can take, by area [-]."""
+    return math.ceil(_area(pids, job) / (job.usable_w * job.usable_h) - 1e-12)
+
+
 def _sheet_lower_bound(job: _Job) -> int:
     """Fewest sheets any layout can use: the footprints' area over the usable sheet area [-]."""
     area = sum(job.feet[pid].area * p.quantity for pid, p in job.by_id.items())
@@ -298,7 +307,13 @@ def _snap_rotation(r: float, rots: tuple[float, ...]) -> float:
     return best
 
 
-def _nest_spyrrow(job: _Job, *, seed: int, max_evaluations: int) -> list[list[Placement]]:
+def _nest_spyrrow(job: _Job, *, seed: int, max_evaluations: int,
+                  beat: int | None = None) -> list[list[Placement]] | None:
+    """Sheets filled one by one (first-fit-decreasing by area, each re-solved until its strip
+    fits, then grown). With ``beat`` (another layout's sheet count) it gives up, returning None,
+    as soon as it cannot use fewer sheets than that: the sheets so far plus the remaining area's
+    bound reach it, or every remaining instance failed to fit on this sheet and one more sheet
+    would reach it. The same inputs give up at the same point on any machine."""
     import time
 
     import spyrrow
@@ -341,6 +356,8 @@ def _nest_spyrrow(job: _Job, *, seed: int, max_evaluations: int) -> list[list[Pl
     usable_area = job.usable_w * job.usable_h
     sheets: list[list[Placement]] = []
     while remaining:
+        if beat is not None and len(sheets) + _area_bound(remaining, job) >= beat:
+            return None
         budget = FILL_START
         prev: list[str] | None = None
         while True:  # shrink the area budget until the sheet's strip fits
@@ -350,6 +367,8 @@ def _nest_spyrrow(job: _Job, *, seed: int, max_evaluations: int) -> list[list[Pl
             sol = solve(chosen)
             if sol.width <= job.usable_w + 1e-9:
                 break
+            if beat is not None and len(chosen) == len(remaining) and len(sheets) + 2 >= beat:
+                return None
             if len(chosen) == 1:
                 raise GeometryError(
                     f"spyrrow could not fit part {chosen[0]} on an empty sheet "

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 import shapely
 from fabrication_samples import bracket_part, rib_part, spar_sheet_part, square_part, strip_part
@@ -14,6 +15,7 @@ from fabgen.errors import GeometryError, SpecError
 from fabgen.io.dxf import write_sheet_dxf
 from fabgen.io.dxf_read import assemble_parts, read_dxf
 from fabgen.nest import nest_parts, placed_footprint, validate_layout
+from fabgen.parts.flat import FlatPart
 
 SHEET = dict(sheet_width_mm=1220.0, sheet_height_mm=610.0, spacing_mm=3.0, margin_mm=10.0)
 
@@ -179,3 +181,23 @@ def test_a_solve_that_nears_the_time_limit_is_an_error(monkeypatch):
     _slow_spyrrow(monkeypatch, 1.2, [])
     with pytest.raises(GeometryError, match="time limit"):
         nest_parts([square_part(quantity=2)], backend="spyrrow", **SHEET)
+
+
+def test_auto_stops_the_irregular_nester_once_it_cannot_use_fewer_sheets(monkeypatch):
+    """Two 70 mm squares on a 100 mm sheet: by area one sheet, in fact two. rectpack's two
+    sheets stand after at most one failed spyrrow solve (naca2412-p30's nesting took 73 s of such
+    solves for the same two sheets)."""
+    seen: list = []
+    _slow_spyrrow(monkeypatch, 0.0, seen)
+    parts = [FlatPart(part_id="SQ70", outline=box(0, 0, 70, 70), round_holes=np.zeros((0, 3)),
+                      inside_radius_mm=0.5, quantity=2)]
+    sheets = nest_parts(parts, sheet_width_mm=100, sheet_height_mm=100, spacing_mm=2,
+                        margin_mm=5)
+    assert [s.backend for s in sheets] == ["rectpack", "rectpack"]
+    assert len(seen) <= 1  # (the strip bound may rule the solve out without spyrrow)
+    check_layouts(sheets, parts)
+    # asked for by name, spyrrow still fills every sheet itself
+    seen.clear()
+    sheets = nest_parts(parts, sheet_width_mm=100, sheet_height_mm=100, spacing_mm=2,
+                        margin_mm=5, backend="spyrrow")
+    assert len(sheets) == 2 and sheets[0].backend == "spyrrow" and len(seen) >= 2
