@@ -140,20 +140,32 @@ def lattice_record(wing: WingGeometry) -> dict:
     }
 
 
+def _alongside_work(stage, wing: WingGeometry, verify: VerifyResult | None,
+                    pictures: bool) -> None:
+    """What a forked child writes while the parent writes the cut files: the lattice picture and
+    the verify report (their pictures are a third of ``generate``'s work and need nothing the
+    other stages make)."""
+    if pictures:
+        from fabgen.stages.pictures import lattice_preview
+
+        lattice_preview(stage.path("preview/lattice.png"), wing)
+    if verify is not None:
+        from fabgen.stages.verify_report import write_verify
+
+        write_verify(stage, verify, pictures=pictures)
+
+
 @contextmanager
-def _verify_report(stage, checked: CheckedWing, pictures: bool, progress: Progress):
-    """The verify report (its pictures are a third of ``generate``'s work and need nothing the
-    other stages make) written by a forked child while the parent writes the rest; the child
-    is killed if the block fails, so nothing writes into a staging folder being removed."""
+def _alongside(stage, checked: CheckedWing, pictures: bool, progress: Progress):
+    """:func:`_alongside_work` in a forked child; killed if the block fails, so that nothing
+    writes into a staging folder being removed. Yields the job, or None with nothing to do."""
     from fabgen.isolated import start_isolated
 
-    if checked.verify is None:
+    if checked.verify is None and not pictures:
         yield None
         return
-    from fabgen.stages.verify_report import write_verify
-
-    progress("writing the verify report (alongside)")
-    with start_isolated(write_verify, stage, checked.verify, pictures=pictures) as job:
+    progress("writing the verify report and the lattice picture (alongside)")
+    with start_isolated(_alongside_work, stage, checked.wing, checked.verify, pictures) as job:
         yield job
 
 
@@ -167,15 +179,10 @@ def generate(spec: WingSpecFile, output_dir: str | Path, *, progress: Progress =
     checked = check_wing(spec, verify=verify, allow_large=allow_large, progress=progress)
     wing, catalog = checked.wing, checked.catalog
     waterjet = bom = None
-    with staged_output(output_dir) as stage, _verify_report(
-            stage, checked, pictures, progress) as verify_job:
+    with staged_output(output_dir) as stage, _alongside(
+            stage, checked, pictures, progress) as alongside:
         stage.write_json("spec.json", spec_used(spec))
         stage.write_json("lattice.json", lattice_record(wing))
-        if pictures:
-            from fabgen.stages.pictures import lattice_preview
-
-            progress("drawing the lattice preview")
-            lattice_preview(stage.path("preview/lattice.png"), wing)
         if catalog is not None:
             from fabgen.stages.waterjet import write_waterjet
 
@@ -203,9 +210,9 @@ def generate(spec: WingSpecFile, output_dir: str | Path, *, progress: Progress =
 
         progress("reviewing the written cut files")
         review = review_stage(stage, pictures=pictures)
-        if verify_job is not None:
-            progress("finishing the verify report")
-            verify_job.result()
+        if alongside is not None:
+            progress("finishing the verify report and the lattice picture")
+            alongside.result()
         write_manifest(stage, spec_hash=spec_hash(spec))
         files = tuple(stage.files())
     return GenerateResult(checked=checked, waterjet=waterjet, output_dir=output_dir, files=files,
