@@ -95,14 +95,17 @@ def small_spec(name: str, cells: int = 3, **machine):
 
 def write_wing(spec, folder: Path):
     """generate into ``folder``: (result, {instance name: (material in the DXF's (u, v), 4 x 4
-    transform to the wing)}) read from parts.json and the part files."""
+    transform to the wing, (k, 3) round holes cx, cy, r)}) read from parts.json and the part
+    files."""
     result = generate(spec, folder, pictures=False, verify=False)
     record = json.loads((folder / "parts.json").read_text())
     placed = {}
     for t in record["types"]:
-        poly = material(read_contours(folder / t["file"]))
+        contours = read_contours(folder / t["file"])
+        poly = material(contours)
+        circles = np.array([c.circle for c in contours if c.circle is not None]).reshape(-1, 3)
         for inst in t["instances"]:
-            placed[inst["name"]] = (poly, np.array(inst["transform"], dtype=float))
+            placed[inst["name"]] = (poly, np.array(inst["transform"], dtype=float), circles)
     return result, placed
 
 
@@ -211,8 +214,8 @@ def crossings(result, placed) -> list[Crossing]:
     for row in j.of_kind(JointKind.SLOT_CROSSING):
         rib, stringer = j.names[j.parts[row, 0]], j.names[j.parts[row, 1]]
         s = int(j.sign[row])
-        r_poly, r_m = placed[rib]
-        s_poly, s_m = placed[stringer]
+        r_poly, r_m, _ = placed[rib]
+        s_poly, s_m, _ = placed[stringer]
         x, y, z = j.position_mm[row]
         out.append(Crossing(f"{rib} x {stringer} at ({x:.1f}, {y:.1f})", int(row),
                             in_plane(r_poly, r_m, 0, s), in_plane(s_poly, s_m, 1, s), x, y,
@@ -277,6 +280,104 @@ def test_crossing_plates_share_no_material_and_seat(written):
         filled = zr.union(zs).intersection(interlocked).length
         assert filled == pytest.approx(surface - pad, abs=LENGTH_TOL_MM), \
             f"a gap of {surface - pad - filled:.3f} mm at the seat, {name}"
+
+
+# ------------------------------------------------------------------ other joint features
+
+
+def test_written_parts_pass_the_shop_review(written):
+    """The review of the written files (fabgen.review, reading them back) finds no error: webs,
+    hole-to-edge distances, inside radii, smallest holes and slots by the machine's rules."""
+    _, result, _ = written
+    assert not result.review.errors, [f"{f.file} {f.part}: {f.message}" for f in
+                                      result.review.errors[:5]]
+
+
+def half_sign(name: str) -> int:
+    return 1 if name[1] == "U" else -1  # RU, SU upper halves; RL, SL lower
+
+
+def test_round_holes_are_the_tied_joints_tie_passages(written):
+    """Every round hole written is a cable-tie passage of a tied joint and every tied joint has
+    its passage: a rib or stringer half has one at each tied foot and nose/tail tie (along the
+    part, where the joint is), a spar sheet piece a pair beside each tied foot; the diameter is
+    the records' tie passage."""
+    _, result, placed = written
+    j = result.checked.catalog.joints
+    passage = {round(v, 9) for r in j.records() for k, v in r.sizes if k == "tie_passage_mm"}
+    assert len(passage) == 1
+    (d_tie,) = passage
+    for k, name in enumerate(j.names):
+        _, m, circles = placed[name]
+        assert np.allclose(2 * circles[:, 2], d_tie, atol=1e-3), name  # on the 1 um grid
+        feet = j.rows_of(k, JointKind.FOOT_ON_SHEET, tied_only=True)
+        if name.startswith("SP"):
+            assert len(circles) == 2 * len(feet), name
+            continue
+        rows = np.r_[feet, j.rows_of(k, JointKind.ZIP_TIE)]
+        along = 0 if name[0] == "R" else 1  # ribs run along x, stringers along y
+        h = m[along, 0] * circles[:, 0] + m[along, 1] * circles[:, 1] + m[along, 3]
+        assert np.sort(h) == pytest.approx(np.sort(j.position_mm[rows, along]), abs=1e-3), name
+
+
+def test_bearing_half_rings_are_cut_round_the_tube(written):
+    """Each rib half with a bearing holds a half ring of one strut width round the tube's bore
+    (tube diameter + 2 x clearance, empty), centred on the tube axis, and a spoke of one strut
+    width from the ring up to the surface."""
+    spec, result, placed = written
+    j = result.checked.catalog.joints
+    rows = j.of_kind(JointKind.BEARING)
+    if not spec.torque_tube.enabled:
+        assert len(rows) == 0
+        return
+    tube = spec.torque_tube
+    r_in = tube.outer_diameter_mm / 2 + tube.clearance_mm
+    w = spec.structure.strut_width_mm
+    assert len(rows) > 0
+    for row in rows:
+        x, _, z = j.position_mm[row]
+        for k in j.parts[row, :2]:
+            name = j.names[k]
+            s = half_sign(name)
+            poly, m, _ = placed[name]
+            rib = in_plane(poly, m, 0, s)
+            centre = shapely.Point(x, s * z)
+            # the ring is cut as a 64-gon (chords 0.01 mm inside the circle): measured on the
+            # ring less LENGTH_TOL_MM each side
+            ring = centre.buffer(r_in + w - LENGTH_TOL_MM, quad_segs=64).difference(
+                centre.buffer(r_in + LENGTH_TOL_MM, quad_segs=64))
+            ring = ring.intersection(box(x - 1e3, s * z, x + 1e3, s * z + 1e3))  # its half
+            missing = ring.difference(rib).area
+            assert missing < 1e-3 * ring.area, f"{name}: {missing:.3f} mm2 of the ring missing"
+            bore = centre.buffer(r_in - LENGTH_TOL_MM, quad_segs=64)
+            assert rib.intersection(bore).area < 1e-6, f"{name}: material in the bore"
+            above = s * z + r_in + w + 1.0
+            spoke = [r for r in runs(rib, LineString([(-1e4, above), (1e4, above)]), 0)
+                     if r[0] <= x <= r[1]]
+            assert len(spoke) == 1 and spoke[0][1] - spoke[0][0] == pytest.approx(
+                w, abs=LENGTH_TOL_MM), f"{name}: spoke {spoke}"
+
+
+def test_skin_detent_nubs_stand_on_the_rib_surface(written):
+    """Each rib half's skin detent record has its nub cut: the rib's top at the record's x is
+    the surface there plus the nub height, and the nub is the record's width across."""
+    _, result, placed = written
+    j = result.checked.catalog.joints
+    rows = j.of_kind(JointKind.SKIN_DETENT)
+    assert len(rows) == 2 * result.checked.wing.grid.n_span
+    recs = j.records()
+    for row in rows:
+        name = j.names[j.parts[row, 0]]
+        s = half_sign(name)
+        poly, m, _ = placed[name]
+        rib = in_plane(poly, m, 0, s)
+        size = dict(recs[row].sizes)
+        x, _, z = j.position_mm[row]
+        top = max(hi for lo, hi in vertical_runs(rib, x))
+        assert top == pytest.approx(s * z + size["height_mm"], abs=0.05), name
+        (nub,) = [r for r in runs(rib, LineString([(-1e4, top - 0.05), (1e4, top - 0.05)]), 0)
+                  if r[0] <= x <= r[1]]
+        assert nub[1] - nub[0] == pytest.approx(size["width_mm"], abs=LENGTH_TOL_MM), name
 
 
 # ------------------------------------------------------------------------------------- kerf
