@@ -6,7 +6,9 @@ for antialiasing) or as a plain SVG (one ``<polyline>`` per contour, ``<circle>`
 numbers written with two decimals: 0.01 px). A :class:`View` maps a window in mm onto a box of
 the page at one uniform scale (y up in mm, down on the page); :meth:`View.px_many` transforms
 many loops in one pass. Items are drawn in the order they were added; :meth:`Picture.clip`
-gives a layer shown only inside a box (an enlarged detail).
+gives a layer shown only inside a box (an enlarged detail). :meth:`Picture.segments` draws many
+separate lines (a frame's elements) as one item, :meth:`Picture.squares` square markers, and
+:meth:`Picture.vertical_scale_bar` the scale of a view whose vertical is stretched.
 
 Text is set in DejaVu Sans, the TrueType font matplotlib ships, so a picture renders the same on
 every machine with the same Pillow. Both outputs are deterministic: the same drawing gives the
@@ -129,6 +131,13 @@ class _Lines:
 
 
 @dataclass(frozen=True, slots=True)
+class _Segments:
+    ends: np.ndarray  # (s, 2, 2) page px
+    colour: str
+    width: float
+
+
+@dataclass(frozen=True, slots=True)
 class _Circles:
     centres: np.ndarray  # (k, 2) page px
     radii: np.ndarray  # (k,) page px
@@ -179,7 +188,7 @@ class Picture:
         self.width = int(width_px)
         self.height = int(height_px)
         self.background = background
-        self.items: list = []  # _Lines, _Circles, _Text, _Clip in drawing order
+        self.items: list = []  # _Lines, _Segments, _Circles, _Text, _Clip in drawing order
 
     # ---------------------------------------------------------------- drawing
     def polylines(self, loops_px: Sequence[np.ndarray], *, colour: str, width: float = 1.0,
@@ -191,6 +200,13 @@ class Picture:
             loops = [d for r in loops for d in dashed(r, *dash)]
         if loops:
             self.items.append(_Lines(tuple(loops), colour, float(width), None))
+
+    def segments(self, ends_px: np.ndarray, *, colour: str, width: float = 1.0) -> None:
+        """Many separate straight lines, (s, 2, 2) end points [px] (a frame's elements): one item,
+        transformed for the page in one pass; drawn in order, each as one line."""
+        ends = np.asarray(ends_px, dtype=np.float64).reshape(-1, 2, 2)
+        if len(ends):
+            self.items.append(_Segments(ends, colour, float(width)))
 
     def polygons(self, loops_px: Sequence[np.ndarray], *, fill: str, colour: str | None = None,
                  width: float = 1.0) -> None:
@@ -214,6 +230,15 @@ class Picture:
         if len(c):
             r = np.broadcast_to(np.asarray(radii_px, dtype=np.float64), (len(c),)).copy()
             self.items.append(_Circles(c, r, colour, float(width), fill))
+
+    def squares(self, centres_px: np.ndarray, side_px: float, *, fill: str,
+                colour: str | None = None, width: float = 1.0) -> None:
+        """Filled squares of ``side_px`` [px] centred on (k, 2) points [px] (markers), built for all
+        points in one pass."""
+        c = np.asarray(centres_px, dtype=np.float64).reshape(-1, 2)
+        corners = 0.5 * float(side_px) * np.array([[-1, -1], [1, -1], [1, 1], [-1, 1], [-1, -1]],
+                                                  dtype=np.float64)
+        self.polygons(list(c[:, None, :] + corners), fill=fill, colour=colour, width=width)
 
     def text(self, x_px: float, y_px: float, text: str, *, size: float, colour: str = "#000000",
              anchor: str = "la", vertical: bool = False, halo: str | None = None) -> None:
@@ -248,6 +273,23 @@ class Picture:
             self.rectangle((xe - 0.5, y_px - 0.6 * size, xe + 0.5, y_px + h / 2), fill=colour)
         self.text(x_px + length_px + 0.5 * size, y_px, f"{length_mm:g} mm", size=size,
                   colour=colour, anchor="lm")
+        return length_mm, length_px
+
+    def vertical_scale_bar(self, x_px: float, y_px: float, *, px_per_mm: float, max_px: float,
+                           size: float, colour: str = "#000000", label: str = "{} mm"
+                           ) -> tuple[float, float]:
+        """A vertical bar of a nice length (1, 2 or 5 x 10^k mm, at most ``max_px`` long) rising
+        from (x, y) [px] at ``px_per_mm`` (a view whose vertical is stretched), ``label`` (its
+        ``{}`` the length) written upright beside it; returns (length [mm], [px])."""
+        length_mm = nice_length(max_px / px_per_mm)
+        length_px = length_mm * px_per_mm
+        h = max(2.0, 0.22 * size)
+        self.rectangle((x_px - h / 2, y_px - length_px, x_px + h / 2, y_px), fill=colour)
+        for ye in (y_px - length_px, y_px):  # end ticks
+            self.rectangle((x_px - h / 2, ye - 0.5, x_px + 0.6 * size, ye + 0.5), fill=colour)
+        self.text(x_px + 0.6 * size + 0.3 * size, y_px - length_px / 2,
+                  label.format(f"{length_mm:g}"), size=size, colour=colour, anchor="ma",
+                  vertical=True)
         return length_mm, length_px
 
     def scale_and_size(self, view: View, y_px: float, size_mm: tuple[float, float], *,
@@ -326,6 +368,18 @@ def _render(img, items, k: int, ox: float, oy: float, box) -> None:
                     draw.polygon(pts, fill=it.fill)
                 if w:
                     draw.line(pts, fill=it.colour, width=w, joint="curve" if w > 3 else None)
+        elif isinstance(it, _Segments):
+            from PIL import ImageColor
+
+            w = max(1, round(it.width * k))
+            ends = it.ends
+            if box is not None:
+                x, y = ends[:, :, 0], ends[:, :, 1]
+                ends = ends[(x.max(axis=1) >= box[0]) & (x.min(axis=1) <= box[2])
+                            & (y.max(axis=1) >= box[1]) & (y.min(axis=1) <= box[3])]
+            ink = ImageColor.getrgb(it.colour)
+            for pts in ((ends - shift) * k).reshape(-1, 4).tolist():
+                draw.line(pts, fill=ink, width=w)
         elif isinstance(it, _Circles):
             w = max(1, round(it.width * k))
             for (cx, cy), r in zip(((it.centres - shift) * k).tolist(), (it.radii * k).tolist()):
@@ -351,6 +405,11 @@ def _svg_items(out: list[str], items) -> None:
             out.append(f'<g fill="{it.fill or "none"}" {stroke}>\n')
             out += [f'<{tag} points="{_points(loop)}"/>\n' for loop in it.loops]
             out.append("</g>\n")
+        elif isinstance(it, _Segments):
+            q = np.round(it.ends.reshape(-1, 4), 2) + 0.0  # no "-0.00"
+            d = " ".join(["M%.2f %.2fL%.2f %.2f"] * len(q)) % tuple(q.ravel().tolist())
+            out.append(f'<path d="{d}" fill="none" stroke="{it.colour}" '
+                       f'stroke-width="{it.width:.2f}" stroke-linecap="round"/>\n')
         elif isinstance(it, _Circles):
             stroke = (f'stroke="{it.colour}" stroke-width="{it.width:.2f}"' if it.colour
                       else 'stroke="none"')

@@ -15,6 +15,7 @@ Into a :class:`fabgen.stages.output.Stage`:
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
 
@@ -195,82 +196,222 @@ def _g(value: float | None) -> str:
     return "n/a (no parts made)" if value is None else f"{value:.4g} g"
 
 
-def _segments(model, disp: np.ndarray | None, scale: float) -> np.ndarray:
-    xyz = model.nodes if disp is None else model.nodes + scale * disp[:, :3]
-    return xyz[model.elements] * 1e3  # mm
+#: the page of a shape picture [px]
+SHAPE_WIDTH_PX = 1200
+UNDEFORMED = "#a9cbe6"
+DEFORMED = "#08306b"
+SUPPORTED = "#2ca02c"
+LOADED = "#e7298a"
+_GRID = "#e8e8e8"
+_FRAME = "#555555"
+#: line widths [px]: equal, so a zero displacement covers the undeformed lattice exactly
+_LINE_PX = 1.0
+_NAMES = "xyz"
 
 
-def _broken_line(seg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(s, 2, 2) segments as one polyline's x and y with NaN breaks: one path to draw instead of
-    one per segment (a line collection builds a path object for each)."""
-    pts = np.concatenate([seg, np.full((len(seg), 1, 2), np.nan)], axis=1).reshape(-1, 2)
-    return pts[:, 0], pts[:, 1]
+@dataclass(frozen=True, slots=True)
+class _Panel:
+    """One orthographic view: model axes ``h`` (across the page) and ``v`` (up the page; with
+    ``stretch`` < 0 down) drawn through ``view``, a :class:`fabgen.stages.raster.View` over
+    (h, v * stretch) [mm]: ``|stretch|`` is the vertical exaggeration (1: to scale)."""
+
+    label: str
+    h: int
+    v: int
+    stretch: float
+    view: object  # raster.View
+    bar: tuple[float, float, float, float]  # left x, y [px], length [mm], [px]
+    vbar: tuple[float, float, float, float] | None  # x, bottom y [px], length [mm], [px]
+
+    def px(self, xyz_mm: np.ndarray) -> np.ndarray:
+        """(..., 3) [mm] -> (..., 2) page px."""
+        p = np.asarray(xyz_mm, dtype=np.float64)
+        flat = p.reshape(-1, 3)
+        out = self.view.px(np.column_stack([flat[:, self.h], flat[:, self.v] * self.stretch]))
+        return out.reshape(p.shape[:-1] + (2,))
+
+
+def _nice_step(min_mm: float) -> float:
+    """The smallest 1, 2 or 5 x 10^k not below ``min_mm`` [mm] (> 0): a tick spacing."""
+    k = 10.0 ** np.floor(np.log10(min_mm))
+    return float(next(k * m for m in (1, 2, 5, 10) if k * m >= min_mm * (1 - 1e-12)))
+
+
+def _stretch_factor(fill: float) -> float:
+    """The vertical exaggeration drawn: the largest of 1, 1.5, 2, 2.5, 3, 4, 5, 6, 8 x 10^k
+    not above ``fill`` (what would fill the box), at least 1."""
+    if not fill > 1:
+        return 1.0
+    k = 10.0 ** np.floor(np.log10(fill))
+    return float(k * max(m for m in (1, 1.5, 2, 2.5, 3, 4, 5, 6, 8) if k * m <= fill * (1 + 1e-12)))
+
+
+def _fit_panel(label: str, h: int, v: int, lo: np.ndarray, hi: np.ndarray,
+               box: tuple[float, float, float, float], *, equal: bool, down: bool,
+               font: float) -> tuple[_Panel, tuple[float, float, float, float]]:
+    """A panel showing [lo, hi] [mm] of axes h, v in ``box`` (left, top, right, max bottom) [px]:
+    equal aspect (the box's height shrinks to the drawing, its width fills) or, with ``equal``
+    False, the vertical stretched by a round factor to fill the box; returns it and its frame."""
+    from fabgen.stages.raster import View
+
+    left, top, right, bottom = box
+    wh, wv = max(hi[h] - lo[h], 1e-9), max(hi[v] - lo[v], 1e-9)
+    if equal:
+        pad = 0.04 * max(wh, wv)
+        ph, pv = pad, pad
+    else:
+        ph, pv = 0.03 * wh, 0.08 * wv
+    wh, wv = wh + 2 * ph, wv + 2 * pv
+    s = min((right - left) / wh, (bottom - top) / wv)
+    stretch = 1.0 if equal else _stretch_factor((bottom - top) / (wv * s))
+    frame_h = min(bottom - top, wv * s * stretch)
+    sign = -1.0 if down else 1.0
+    v_lo, v_hi = sorted((sign * stretch * (lo[v] - pv), sign * stretch * (hi[v] + pv)))
+    frame = (left, top, right, top + frame_h)
+    view = View.fit((lo[h] - ph, v_lo, hi[h] + ph, v_hi), frame, grow=True)
+    bar_y = frame[3] + 2.9 * font
+    vbar = None if stretch == 1.0 else (right + 0.8 * font, frame[3], 0.0, 0.0)
+    return _Panel(label, h, v, sign * stretch, view, (left, bar_y, 0.0, 0.0), vbar), frame
+
+
+def _axes(pic, panel: _Panel, frame, font: float) -> None:
+    """Frame, light grid, ticks and tick labels in mm, the axis names and the scale bar(s)."""
+    from fabgen.stages.raster import text_width
+
+    view = panel.view
+    left, top, right, bottom = frame
+    grid, ticks = [], []
+    # across: model axis h, page px/mm = view.scale
+    step = _nice_step((text_width("-0000", font) + 1.5 * font) / view.scale)
+    for t in np.arange(np.ceil(view.x0 / step), np.floor(view.x1 / step) + 1) * step:
+        x = view.px(np.array([[t, 0.0]]))[0, 0]
+        grid.append(np.array([[x, top], [x, bottom]]))
+        ticks.append(np.array([[x, bottom], [x, bottom + 0.35 * font]]))
+        pic.text(x, bottom + 0.45 * font, f"{round(t, 9) + 0.0:g}", size=font, anchor="ma")
+    # up (or down): model axis v, page px/mm = view.scale * |stretch|
+    vs = view.scale * abs(panel.stretch)
+    step = _nice_step(2.2 * font / vs)
+    a, b = sorted((view.y0 / panel.stretch, view.y1 / panel.stretch))
+    widest = 0.0
+    for t in np.arange(np.ceil(a / step), np.floor(b / step) + 1) * step:
+        y = view.px(np.array([[view.x0, t * panel.stretch]]))[0, 1]
+        grid.append(np.array([[left, y], [right, y]]))
+        ticks.append(np.array([[left - 0.35 * font, y], [left, y]]))
+        lab = f"{round(t, 9) + 0.0:g}"
+        widest = max(widest, text_width(lab, font))
+        pic.text(left - 0.5 * font, y, lab, size=font, anchor="rm")
+    pic.polylines(grid, colour=_GRID, width=1.0)
+    pic.polylines(ticks, colour=_FRAME, width=1.0)
+    pic.text(right, panel.bar[1], f"{_NAMES[panel.h]} [mm]", size=font, anchor="rm")
+    pic.text(left - 0.5 * font - widest - 0.5 * font, (top + bottom) / 2,
+             f"{_NAMES[panel.v]} [mm]", size=font, anchor="md", vertical=True)
+    pic.text(left, top - 0.5 * font, panel.label, size=1.15 * font, anchor="ls")
+
+
+def _shape_picture(model, disp: np.ndarray, title: str, *, loaded: np.ndarray | None = None,
+                   fraction: float = 0.06, modal: bool = False):
+    """The shape picture: (:class:`fabgen.stages.raster.Picture`, its panels plan, front,
+    section, the displacement scale drawn)."""
+    from fabgen.stages.raster import Picture
+
+    nodes = np.asarray(model.nodes, dtype=np.float64)
+    size = float(np.ptp(nodes, axis=0).max())
+    peak = float(np.abs(disp[:, :3]).max())
+    scale = fraction * size / peak if peak > 0 else 0.0
+    before = nodes * 1e3  # mm
+    after = (nodes + scale * np.asarray(disp, dtype=np.float64)[:, :3]) * 1e3
+    both = np.concatenate([before, after])
+    lo, hi = both.min(axis=0), both.max(axis=0)
+    sup = np.flatnonzero(np.asarray(model.supports).any(axis=1))
+    load = np.zeros(0, dtype=np.int64) if loaded is None else np.asarray(loaded, dtype=np.int64)
+    elements = np.asarray(model.elements, dtype=np.int64)
+
+    W, font = SHAPE_WIDTH_PX, 11.0
+    left, split, right_l, right = 72.0, 790.0, 880.0, W - 16.0
+    top = 62.0
+    plan, plan_f = _fit_panel("plan (looking down; leading edge up)", 1, 0, lo, hi,
+                              (left, top, split, top + 270), equal=True, down=True, font=font)
+    ftop = plan_f[3] + 6.2 * font
+    front, front_f = _fit_panel("front (looking aft)", 1, 2, lo, hi,
+                                (left, ftop, split, ftop + 200), equal=False, down=False,
+                                font=font)
+    if front.stretch != 1.0:
+        front = _Panel(f"front (looking aft; z drawn x{front.stretch:g}, not to scale)", 1, 2,
+                       front.stretch, front.view, front.bar, front.vbar)
+    section, section_f = _fit_panel("section (looking outboard)", 0, 2, lo, hi,
+                                    (right_l, top, right, top + 340), equal=True, down=False,
+                                    font=font)
+    height = round(max(front_f[3], section_f[3] + 9 * font) + 4.4 * font)
+    pic = Picture(W, height)
+    pic.text(W / 2, 0.9 * font, f"{title}   (" + (
+        f"mode shape, largest motion drawn as {fraction:.0%} of the wing" if modal
+        else f"largest displacement {peak * 1e3:.3g} mm, drawn x{scale:.3g}") + ")",
+        size=1.3 * font, anchor="ma")
+    panels = []
+    for panel, frame in ((plan, plan_f), (front, front_f), (section, section_f)):
+        _axes(pic, panel, frame, font)
+        for xyz, colour in ((before, UNDEFORMED), (after, DEFORMED)):
+            pic.segments(panel.px(xyz[elements]), colour=colour, width=_LINE_PX)
+        if sup.size:
+            pic.squares(panel.px(after[sup]), 5.0, fill=SUPPORTED)
+        if load.size:
+            pic.circles(panel.px(after[load]), 3.2, colour=None, fill=LOADED)
+        pic.rectangle(frame, colour=_FRAME, width=1.0)
+        x, y = panel.bar[:2]
+        mm, px = pic.scale_bar(panel.view, x, y, max_px=0.25 * (frame[2] - frame[0]), size=font)
+        vbar = None
+        if panel.vbar is not None:
+            vx, vy = panel.vbar[:2]
+            vmm, vpx = pic.vertical_scale_bar(
+                vx, vy, px_per_mm=panel.view.scale * abs(panel.stretch),
+                max_px=0.6 * (frame[3] - frame[1]), size=font, label="z {} mm")
+            vbar = (vx, vy, vmm, vpx)
+        panels.append(_Panel(panel.label, panel.h, panel.v, panel.stretch, panel.view,
+                             (x, y, mm, px), vbar))
+    _shape_legend(pic, right_l, section_f[3] + 5.5 * font, font, scale, modal,
+                  bool(sup.size), bool(load.size))
+    return pic, panels, scale
+
+
+def _shape_legend(pic, x: float, y: float, font: float, scale: float, modal: bool,
+                  supports: bool, loads: bool) -> None:
+    """The key, one entry a line from (x, y) [px]: line samples and the two node markers."""
+    sample = 2.6 * font
+    entries = [("line", UNDEFORMED, "undeformed"),
+               ("line", DEFORMED, "mode shape" if modal else f"deformed (x{scale:.3g})")]
+    if supports:
+        entries.append(("square", SUPPORTED, "supported nodes"))
+    if loads:
+        entries.append(("dot", LOADED, "loaded nodes"))
+    for k, (kind, colour, label) in enumerate(entries):
+        yk = y + 1.7 * font * k
+        centre = np.array([[x + sample / 2, yk]])
+        if kind == "line":
+            pic.polylines([np.array([[x, yk], [x + sample, yk]])], colour=colour, width=2.0)
+        elif kind == "square":
+            pic.squares(centre, 7.0, fill=colour)
+        else:
+            pic.circles(centre, 4.0, colour=None, fill=colour)
+        pic.text(x + sample + 0.7 * font, yk, label, size=font, anchor="lm")
 
 
 def draw_shape(path: str | Path, model, disp: np.ndarray, title: str, *,
                loaded: np.ndarray | None = None, fraction: float = 0.06,
                modal: bool = False) -> None:
     """Deformed (dark) over undeformed (light) frame in three orthographic views — plan (span
-    y across, chord x down), front (y, z) and section (x, z) — with supports (green), loaded
-    nodes (magenta), a legend and the displacement scale; displacements scaled so the largest is
-    ``fraction`` of the model's size. 2-D line collections, one per view and state."""
-    import matplotlib
+    y across, chord x down: leading edge up), front (y, z; z exaggerated by a stated round
+    factor, with its own vertical scale bar) and section (x, z) — each with axes and a scale
+    bar in mm, supported nodes (green squares) and loaded nodes (magenta dots) where they are
+    drawn, a legend and the displacement scale in the title; displacements scaled so the
+    largest is ``fraction`` of the model's size. Drawn with :mod:`fabgen.stages.raster`
+    (Pillow; no matplotlib), the same bytes on every run.
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.lines import Line2D
-
-    size = float(np.ptp(model.nodes, axis=0).max())
-    peak = float(np.abs(disp[:, :3]).max())
-    scale = fraction * size / peak if peak > 0 else 0.0
-    before, after = _segments(model, None, 0), _segments(model, disp, scale)
-    p = model.nodes * 1e3
-    sup = np.flatnonzero(np.asarray(model.supports).any(axis=1))
-    fig = plt.figure(figsize=(12, 6.4), dpi=100)
-    grid = fig.add_gridspec(2, 2, width_ratios=(3.2, 1), height_ratios=(1.6, 1), left=0.06,
-                            right=0.98, bottom=0.13, top=0.9, wspace=0.18, hspace=0.45)
-    views = ((fig.add_subplot(grid[0, 0]), (1, 0), "plan (looking down)", True),
-             (fig.add_subplot(grid[1, 0]), (1, 2), "front (looking aft; z not to scale)", False),
-             (fig.add_subplot(grid[:, 1]), (0, 2), "section (looking outboard)", True))
-    names = "xyz"
-    for ax, (h, v), label, equal in views:
-        ax.plot(*_broken_line(before[:, :, [h, v]]), color="#c6dbef", lw=0.6)
-        ax.plot(*_broken_line(after[:, :, [h, v]]), color="#08306b", lw=0.7)
-        if sup.size:
-            ax.plot(p[sup, h], p[sup, v], "s", color="#2ca02c", ms=3, ls="none")
-        if loaded is not None and len(loaded):
-            ax.plot(p[loaded, h], p[loaded, v], "o", color="#e7298a", ms=4, ls="none")
-        both = np.concatenate([before, after]).reshape(-1, 3)
-        lo, hi = both.min(axis=0), both.max(axis=0)
-        pad = 0.04 * max(hi[h] - lo[h], hi[v] - lo[v], 1e-9)
-        if equal:  # the limits follow the data and the aspect
-            ax.update_datalim([(lo[h] - pad, lo[v] - pad), (hi[h] + pad, hi[v] + pad)])
-            ax.autoscale_view()
-            ax.set_aspect("equal", adjustable="datalim")
-        else:
-            ax.set_xlim(lo[h] - pad, hi[h] + pad)
-            ax.set_ylim(lo[v] - pad, hi[v] + pad)
-        if (h, v) == (1, 0):
-            ax.invert_yaxis()  # leading edge up
-        ax.set_xlabel(f"{names[h]} [mm]", fontsize=8)
-        ax.set_ylabel(f"{names[v]} [mm]", fontsize=8)
-        ax.tick_params(labelsize=7)
-        ax.set_title(label, fontsize=9)
-        ax.grid(True, lw=0.3, alpha=0.5)
-    handles = [Line2D([], [], color="#c6dbef", lw=1.5, label="undeformed"),
-               Line2D([], [], color="#08306b", lw=1.5,
-                      label="mode shape" if modal else f"deformed (x{scale:.3g})")]
-    if sup.size:
-        handles.append(Line2D([], [], marker="s", color="#2ca02c", ls="none", label="supported nodes"))
-    if loaded is not None and len(loaded):
-        handles.append(Line2D([], [], marker="o", color="#e7298a", ls="none", label="loaded nodes"))
-    fig.legend(handles=handles, loc="lower right", fontsize=8, ncols=2, frameon=False)
-    fig.suptitle(f"{title}   (" + (f"mode shape, largest motion drawn as {fraction:.0%} of the"
-                                   " wing" if modal else f"largest displacement {peak * 1e3:.3g}"
-                                   f" mm, drawn x{scale:.3g}") + ")", fontsize=10)
-    # fixed margins: no tight_layout pass; zlib level 3 (a third of the default's time)
-    fig.savefig(path, metadata={"Software": None}, pil_kwargs={"compress_level": 3})
-    plt.close(fig)
+    model : a frame with ``nodes`` (n, 3) [m], ``elements`` (m, 2) node indices and
+        ``supports`` (n, 6) bool; disp : (n, >= 3) [m]; loaded : node indices or None.
+    """
+    pic, _, _ = _shape_picture(model, disp, title, loaded=loaded, fraction=fraction,
+                               modal=modal)
+    pic.write_png(path)
 
 
 def write_frame3dd(stage, result) -> list[str]:
