@@ -139,7 +139,7 @@ def euler_load_factors(model: FrameModel, tension_n: np.ndarray) -> np.ndarray:
 
 
 def buckling_factors(model: FrameModel, tension_n: np.ndarray, candidates: np.ndarray,
-                     backend: str = "splu") -> np.ndarray:
+                     backend: str = "auto") -> np.ndarray:
     """Lowest positive linear buckling load factor of each of c static states [-].
 
     model : the frame with its supports; tension_n : (c, m) element axial tension of each state
@@ -181,7 +181,7 @@ def buckling_factors(model: FrameModel, tension_n: np.ndarray, candidates: np.nd
 
 
 def buckling_factor(model: FrameModel, nodal_loads: np.ndarray, candidates: np.ndarray,
-                    backend: str = "splu") -> float:
+                    backend: str = "auto") -> float:
     """Lowest positive linear buckling load factor of nodal loads (n, 6) [N, N m] on ``model``
     (with its supports); see :func:`buckling_factors`."""
     from fabgen.solver import solve_static
