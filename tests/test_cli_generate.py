@@ -59,12 +59,21 @@ def _manifest_diff(a_dir: Path, b_dir: Path) -> list[str]:
                   if a["files"].get(k) != b["files"].get(k))
 
 
-def _generate_in_subprocess(spec: Path, out: Path, seed: str, cwd: Path) -> None:
+def _start_generate(spec: Path, out: Path, seed: str, cwd: Path) -> subprocess.Popen:
     env = {**os.environ, "PYTHONHASHSEED": seed}
-    proc = subprocess.run([sys.executable, "-m", "fabgen", "generate", str(spec), "-o", str(out)],
-                          env=env, capture_output=True, text=True, cwd=cwd)
-    assert proc.returncode in (0, 1), proc.stderr  # 1: a requirement fails; files still written
-    assert (out / "manifest.json").is_file(), proc.stderr
+    return subprocess.Popen([sys.executable, "-m", "fabgen", "generate", str(spec), "-o", str(out)],
+                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            cwd=cwd)
+
+
+def _finished(proc: subprocess.Popen, out: Path) -> None:
+    _, err = proc.communicate(timeout=600)
+    assert proc.returncode in (0, 1), err  # 1: a requirement fails; files still written
+    assert (out / "manifest.json").is_file(), err
+
+
+def _generate_in_subprocess(spec: Path, out: Path, seed: str, cwd: Path) -> None:
+    _finished(_start_generate(spec, out, seed, cwd), out)
 
 
 def test_two_processes_write_byte_identical_files(tmp_path):
@@ -73,8 +82,10 @@ def test_two_processes_write_byte_identical_files(tmp_path):
     from conftest import short_template
 
     spec = short_template("dmw-2017", tmp_path, cells=3)
-    for k, seed in enumerate(("1", "12345")):
-        _generate_in_subprocess(spec, tmp_path / f"run{k}", seed, tmp_path)
+    runs = [(_start_generate(spec, tmp_path / f"run{k}", seed, tmp_path), tmp_path / f"run{k}")
+            for k, seed in enumerate(("1", "12345"))]  # side by side: the same bytes regardless
+    for proc, out in runs:
+        _finished(proc, out)
     assert _manifest_diff(tmp_path / "run0", tmp_path / "run1") == []
     assert (tmp_path / "run0" / "manifest.json").read_bytes() \
         == (tmp_path / "run1" / "manifest.json").read_bytes()

@@ -76,10 +76,13 @@ def test_sheets_hold_every_instance_without_overlap(made):
         placed += len(parts)
         (sheet,) = dxf.sheet_outlines
         inner = sheet.buffer(-wing.spec.machine.sheet_margin_mm + 1e-3)
-        for i, a in enumerate(parts):
-            assert inner.contains(a)
-            for b in parts[i + 1:]:
-                assert a.distance(b) >= wing.spec.machine.part_spacing_mm - 1e-3
+        assert shapely.contains(inner, parts).all()
+        # every pair closer than the spacing (found by a tree, then measured exactly): none
+        gap = wing.spec.machine.part_spacing_mm - 1e-3
+        i, j = shapely.STRtree(parts).query(parts, predicate="dwithin", distance=gap)
+        close = i < j
+        assert not close.any(), [(int(a), int(b), parts[a].distance(parts[b]))
+                                 for a, b in zip(i[close], j[close])][:5]
     assert placed == total
 
 

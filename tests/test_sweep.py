@@ -93,7 +93,10 @@ def dask_cluster():
         yield cluster
 
 
-@pytest.mark.parametrize("template", ["dmw-2017", "dat-naca4415"])
+@pytest.mark.parametrize("template", [
+    "dmw-2017",
+    # the .dat airfoil reaching a worker is test_sweep_point_ships_airfoil_file's business
+    pytest.param("dat-naca4415", marks=pytest.mark.slow)])
 def test_dask_scheduler_equals_local(dask_cluster, template, short):
     from fabgen.spec import load_spec
     from fabgen.sweep import run_sweep
