@@ -18,7 +18,9 @@ The fit check (:func:`fit_check`), on the placed solids:
   ``joints.fit_gap_mm`` (a deeper slot leaves a gap, a shallower one an overlap);
 * **connected**: the contact graph (parts as nodes, touching joint pairs as edges) is one piece.
 
-A failure names both part instances and the location in the wing frame [mm].
+A failure names both part instances and the location in the wing frame [mm]. The lattice nodes of
+the crossings that do not seat (:attr:`FitReport.unseated_nodes`) go to the frame model, which
+releases them (:func:`fabgen.analysis.frame.wing_frame`): there rib and stringer share no node.
 """
 
 from __future__ import annotations
@@ -31,8 +33,10 @@ import shapely
 from manifold3d import CrossSection, Manifold
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
 from shapely.geometry import Polygon
 
+from fabgen.errors import GeometryError
 from fabgen.joints import JointKind, JointSet
 from fabgen.parts.catalog import PartCatalog
 from fabgen.wing import WingGeometry
@@ -47,6 +51,8 @@ STATIONS = 16
 SEARCH_MM = 10.0
 #: segments of the torque tube's circles [-]
 TUBE_SEGMENTS = 64
+#: a slot crossing lies on its lattice node within this [mm]
+NODE_MATCH_MM = 1e-6
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -100,7 +106,12 @@ class Finding:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class FitReport:
-    """The fit check's result and its tolerances."""
+    """The fit check's result and its tolerances.
+
+    unseated_nodes : lattice node indices (ascending) of the slot crossings that do not seat (a
+        gap above the tolerance: the "not seated" findings; an overlap is a clash and still
+        bears), for the frame model to release
+    """
 
     findings: tuple[Finding, ...]
     pairs_tested: int
@@ -114,6 +125,7 @@ class FitReport:
     gap_tol_mm: float
     solid_volume_mm3: float
     outline_volume_mm3: float
+    unseated_nodes: tuple[int, ...] = ()
 
     @property
     def clashes(self) -> tuple[Finding, ...]:
@@ -137,6 +149,7 @@ class FitReport:
                 "overlap_tolerance_mm3": self.overlap_tol_mm3, "gap_tolerance_mm": self.gap_tol_mm,
                 "solid_volume_mm3": round(self.solid_volume_mm3, 3),
                 "outline_volume_mm3": round(self.outline_volume_mm3, 3),
+                "unseated_nodes": list(self.unseated_nodes),
                 "findings": [f.message() for f in self.findings]}
 
 
@@ -464,6 +477,21 @@ def _seat_gaps(placed: PlacedWing, joints: JointSet, thickness_mm: float,
     return np.where(np.isnan(gap), np.inf, gap)
 
 
+def crossing_nodes(wing: WingGeometry, joints: JointSet, rows: np.ndarray) -> np.ndarray:
+    """(k,) int64 lattice node index of each slot-crossing row: the lattice node at the joint's
+    position (the joint build puts a crossing on its node, so the match is exact to round-off)."""
+    if len(rows) == 0:
+        return np.zeros(0, np.int64)
+    dist, node = cKDTree(wing.lattice.nodes).query(joints.position_mm[rows])
+    if np.any(dist > NODE_MATCH_MM):
+        bad = int(rows[np.argmax(dist)])
+        raise GeometryError(f"slot crossing {joints.names[joints.parts[bad, 0]]} /"
+                            f" {joints.names[joints.parts[bad, 1]]} at"
+                            f" {tuple(round(float(c), 3) for c in joints.position_mm[bad])} mm"
+                            f" is {float(dist.max()):.3g} mm from the nearest lattice node")
+    return node.astype(np.int64)
+
+
 def _nearest_joint(joints: JointSet, a: int, b: int, point: np.ndarray) -> np.ndarray:
     """The position [mm] of the joint record of parts a and b nearest ``point`` (or point)."""
     both = np.any(joints.parts == a, axis=1) & np.any(joints.parts == b, axis=1)
@@ -507,6 +535,8 @@ def fit_check(wing: WingGeometry, catalog: PartCatalog,
     seat = _seat_gaps(placed, joints, t, wing.spec.structure.strut_width_mm)
     rows = joints.of_kind(JointKind.SLOT_CROSSING)
     seated = np.abs(seat) <= gap_tol
+    loose = seat > gap_tol  # a gap (an overlap is a clash: the parts still bear)
+    unseated = np.unique(crossing_nodes(wing, joints, rows[loose]))
     for r, g in zip(rows[~seated], seat[~seated]):
         if g < -gap_tol:
             continue  # an overlap: the clash check reports it
@@ -532,7 +562,8 @@ def fit_check(wing: WingGeometry, catalog: PartCatalog,
                      crossings_seated=int(seated.sum()), components=int(n_comp),
                      seconds=time.perf_counter() - t0, overlap_tol_mm3=vol_tol,
                      gap_tol_mm=gap_tol, solid_volume_mm3=solid_vol,
-                     outline_volume_mm3=outline_vol)
+                     outline_volume_mm3=outline_vol,
+                     unseated_nodes=tuple(int(v) for v in unseated))
 
 
 def manifold_clash_volumes(placed: PlacedWing, pairs: np.ndarray) -> np.ndarray:

@@ -114,7 +114,8 @@ def check_wing(spec: WingSpecFile, *, verify: bool = True, modes: int = 6,
         from fabgen.analysis import verify_wing
 
         progress("verifying stiffness, mass and modes")
-        result = verify_wing(wing, catalog=catalog, modes=modes)
+        result = verify_wing(wing, catalog=catalog, modes=modes,
+                             released_nodes=fit.unseated_nodes if fit is not None else ())
     return CheckedWing(wing=wing, catalog=catalog, parts_note=note, verify=result, model=model,
                        fit=fit)
 

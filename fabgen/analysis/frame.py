@@ -12,6 +12,15 @@ geometry layer is in mm; everything here is SI (m, N, Pa, kg).
   (:func:`fabgen.lattice.caps.surface_caps`), rolled into the part's plane like its struts.
   The paper's model has struts only (``caps=False``).
 * Nodes: the spec's rigid node radius on every lattice node (the solver's rigid end zones).
+* Released crossings (``released_nodes``, the slot crossings the fit check finds not seated,
+  :attr:`fabgen.model3d.FitReport.unseated_nodes`): the model follows the parts as cut, so a
+  crossing that does not seat is no rigid node. Each released lattice node gets a copy (same
+  place, same rigid radius, numbered right after the lattice's nodes) and every stringer-family
+  element meeting there (struts and surface caps) moves to the copy; the rib's elements, the
+  spar sheet's and any other family stay on the original. The rib and the stringer then share
+  nothing there (not even a pin: a seat gap carries no load until it closes, which a linear
+  model cannot follow). Node masses stay where they are: the lumped masses of a released node
+  go on its original, the copy has none, so the total is unchanged.
 * Torque tube (when enabled): beam elements along its axis (x = tube_axis_x, z = z_mid) with nodes
   at the root (y = 0) and at each rib station. At each rib except the tip a *bearing*: four pin-like
   spokes from the tube node to the rib diamond's four nodes (in the layer the tube runs through),
@@ -29,12 +38,12 @@ geometry layer is in mm; everything here is SI (m, N, Pa, kg).
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from fabgen.solver import FrameModel
-from fabgen.errors import GeometryError
+from fabgen.errors import GeometryError, ModelError
 from fabgen.lattice.build import lookup_nodes
 from fabgen.lattice.caps import cap_lengths_mm, surface_caps
 from fabgen.lattice.cells import GRID, Family
@@ -124,7 +133,10 @@ class WingFrame:
     model : FrameModel, no supports (each load case sets its own)
     kind : (m,) int8 :class:`ElementKind` per element; lattice struts first, in the lattice's order,
         then the surface caps, then the tube and its spokes
-    n_lattice_nodes : lattice nodes are 0..n-1 in the lattice's order; tube nodes follow
+    n_lattice_nodes : lattice nodes are 0..n-1 in the lattice's order; then the released nodes'
+        copies (``released_copies``); tube nodes follow
+    released_nodes : (r,) int64 ascending lattice nodes released (rib and stringer apart there)
+    released_copies : (r,) int64 the node each one's stringer elements moved to (n + 0..r-1)
     tube_nodes : (k,) node indices along the tube, root first (empty without a tube)
     root_nodes, tip_nodes : lattice nodes on the root (y = 0) and tip (y = span) faces
     root_rib_nodes : the first rib's lattice nodes (clamped with the root face when
@@ -170,16 +182,19 @@ class WingFrame:
     tube_mass_kg: float
     skin_mass_kg: float
     hardware_mass_kg: float
+    released_nodes: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    released_copies: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
 
     @property
     def has_tube(self) -> bool:
         return self.tube_nodes.size > 0
 
     def lattice_only(self) -> FrameModel:
-        """The lattice's struts and caps (nodes 0..n_lattice_nodes-1), no tube, no lumped mass."""
+        """The lattice's struts and caps (nodes 0..n_lattice_nodes-1 and the released nodes'
+        copies), no tube, no lumped mass."""
         m = self.model
         keep = np.isin(self.kind, (ElementKind.STRUT, ElementKind.SURFACE_CAP))
-        n = self.n_lattice_nodes
+        n = self.n_lattice_nodes + self.released_nodes.size
         per_el = {k: getattr(m, k)[keep] for k in (
             "area", "torsion_j", "inertia_y", "inertia_z", "youngs_modulus", "shear_modulus",
             "shear_area_y", "shear_area_z", "roll_rad", "density", "element_extra_mass")}
@@ -211,13 +226,50 @@ def skin_mass_kg(wing) -> float:
     return float(mass_kg(area_mm2 * spec.skin.thickness_mm, spec.skin.density_kg_m3))
 
 
+def release_nodes(n_nodes: int, elements: np.ndarray, family: np.ndarray,
+                  released_nodes) -> tuple[np.ndarray, np.ndarray]:
+    """Separate the stringer from the rib at each released node (see the module docstring).
+
+    n_nodes : lattice nodes; elements : (m, 2) int64 the lattice's struts and caps; family : (m,)
+    their :class:`Family`; released_nodes : lattice node indices (any order, repeats ignored).
+    Returns ((r,) int64 the released nodes ascending, (m, 2) int64 the elements with each
+    stringer-family end at a released node moved to its copy ``n_nodes + k``).
+    Raises ModelError for an index outside the lattice or a node that is not a crossing (no
+    stringer element, or nothing else, meets it: its copy, or what is left, would be loose).
+    """
+    released = np.unique(np.asarray(released_nodes, dtype=np.int64).reshape(-1))
+    if released.size == 0:
+        return released, elements
+    if released[0] < 0 or released[-1] >= n_nodes:
+        bad = released[(released < 0) | (released >= n_nodes)]
+        raise ModelError(f"released_nodes: {bad.tolist()} not lattice nodes (0..{n_nodes - 1})")
+    copy_of = np.full(n_nodes, -1, np.int64)
+    copy_of[released] = n_nodes + np.arange(released.size)
+    stringer = (family == Family.STRINGER)[:, None]
+    at = copy_of[elements] >= 0
+    moved = stringer & at
+    has_s = np.zeros(n_nodes, bool)
+    has_o = np.zeros(n_nodes, bool)
+    has_s[elements[moved]] = True
+    has_o[elements[~stringer & at]] = True
+    loose = released[~(has_s[released] & has_o[released])]
+    if loose.size:
+        raise ModelError(f"released_nodes: {loose.tolist()} are not crossings (a release needs a"
+                         f" stringer element and another part's element at the node)")
+    return released, np.where(moved, copy_of[elements], elements)
+
+
 def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
-               joint_node_mass_kg: np.ndarray | None = None) -> WingFrame:
+               joint_node_mass_kg: np.ndarray | None = None,
+               released_nodes=()) -> WingFrame:
     """Build the frame model of a :class:`fabgen.wing.WingGeometry` (see the module docstring).
 
     joint_node_mass_kg : (n_lattice_nodes,) [kg] the cut parts' material beyond their struts and
         caps (pads, nose, tail, bearings), lumped on the lattice nodes
         (:func:`fabgen.analysis.part_mass.joint_node_mass_kg`); None: struts and caps only.
+    released_nodes : lattice node indices of the crossings that do not seat
+        (:attr:`fabgen.model3d.FitReport.unseated_nodes`): rib and stringer share no node there
+        (:func:`release_nodes`); empty (the default): every crossing is a rigid node.
     """
     spec, lat, grid = wing.spec, wing.lattice, wing.grid
     st, mat = spec.structure, spec.material
@@ -241,6 +293,8 @@ def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
     other = fam == Family.NONE
     roll = roll_to_normal(nodes, struts, normals)
     roll[other] = 0.0
+    released, struts = release_nodes(n_lat, struts, fam, released_nodes)
+    n_rel = released.size
     s = len(struts)
     cols = {"area": np.full(s, sec["area"]), "shear_area_y": np.full(s, sec["shear_area"]),
             "shear_area_z": np.full(s, sec["shear_area"]), "torsion_j": np.full(s, sec["torsion_j"]),
@@ -249,8 +303,8 @@ def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
             "shear_modulus": np.full(s, mat.g_pa), "density": np.full(s, mat.density_kg_m3),
             "roll_rad": roll}
     elements = [struts]
-    radius = [np.full(n_lat, st.node_radius_mm * MM)]
-    all_nodes = [nodes]
+    radius = [np.full(n_lat + n_rel, st.node_radius_mm * MM)]
+    all_nodes = [nodes, nodes[released]]
     strut_mass = strut_mass_kg(lat, st.strut_width_mm, st.sheet_thickness_mm, mat.density_kg_m3)
 
     g = lat.node_grid
@@ -279,7 +333,7 @@ def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
         ribs_y = grid.rib_positions_mm() * MM
         ty = np.concatenate([[y.min()], ribs_y])
         tn = np.column_stack([np.full(ty.size, axis_x), ty, np.full(ty.size, axis_z)])
-        tube_nodes = n_lat + np.arange(ty.size)
+        tube_nodes = n_lat + n_rel + np.arange(ty.size)
         all_nodes.append(tn)
         radius.append(np.zeros(ty.size))
         tsec = tube_section(tt.outer_diameter_mm * MM, tt.wall_thickness_mm * MM)
@@ -355,4 +409,5 @@ def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
         lattice_width_m=float(np.ptp(lat_nodes[:, 0])), lattice_height_m=float(np.ptp(lat_nodes[:, 2])),
         tube_length_m=tube_length, strut_mass_kg=strut_mass, cap_mass_kg=cap_mass, joint_mass_kg=joint_mass,
         tube_mass_kg=tube_mass,
-        skin_mass_kg=skin, hardware_mass_kg=hardware)
+        skin_mass_kg=skin, hardware_mass_kg=hardware, released_nodes=released,
+        released_copies=n_lat + np.arange(n_rel))

@@ -85,6 +85,11 @@ class VerifyResult:
         return self.lattice_g + self.tube_g + self.skin_g + self.hardware_g
 
     @property
+    def released_crossings(self) -> int:
+        """How many crossings the frame model released (not seated: rib and stringer apart)."""
+        return int(self.frame.released_nodes.size)
+
+    @property
     def passed(self) -> bool:
         return all(r.passed is not False for r in self.requirements)
 
@@ -93,18 +98,26 @@ class VerifyResult:
         return tuple(r for r in self.requirements if r.passed is False)
 
     def to_json(self) -> dict:
-        """The ``verify.json`` record (SI; see the module docstring of fabgen.stages.verify_report)."""
+        """The ``verify.json`` record (SI; see the module docstring of fabgen.stages.verify_report).
+
+        ``model.released_crossings`` (the crossings not seated, released in the frame) is there
+        only when there are any, so a wing whose crossings all seat writes the same record as
+        before releases existed.
+        """
         b = self.bench
         r = lambda x: None if x is None else float(f"{x:.6g}")  # noqa: E731
+        model = {"nodes": self.frame.model.n_nodes, "elements": self.frame.model.n_elements,
+                 "lattice_struts": int((self.frame.kind == ElementKind.STRUT).sum()),
+                 "surface_caps": int((self.frame.kind == ElementKind.SURFACE_CAP).sum()),
+                 "root_fixture": self.frame.root_fixture.value,
+                 "tip_cap": None if self.frame.tip_cap is None else self.frame.tip_cap.value,
+                 "torque_tube": self.frame.has_tube}
+        if self.released_crossings:
+            model["released_crossings"] = self.released_crossings
         return {
             "name": self.name,
             "units": "SI (m, N, Pa, kg, s); masses in g where the key says so",
-            "model": {"nodes": self.frame.model.n_nodes, "elements": self.frame.model.n_elements,
-                      "lattice_struts": int((self.frame.kind == ElementKind.STRUT).sum()),
-                      "surface_caps": int((self.frame.kind == ElementKind.SURFACE_CAP).sum()),
-                      "root_fixture": self.frame.root_fixture.value,
-                      "tip_cap": None if self.frame.tip_cap is None else self.frame.tip_cap.value,
-                      "torque_tube": self.frame.has_tube},
+            "model": model,
             "mass": {"struts_g": r(self.struts_g),
                      "struts_paper_convention_g": r(self.struts_paper_convention_g),
                      "caps_g": r(self.caps_g),
@@ -150,7 +163,7 @@ def _check(name: str, value: float | None, limit: float | None, kind: str, unit:
 
 
 def verify_wing(wing, *, catalog=None, modes: int = 6, backend: str = "auto",
-                caps: bool = True, flight: bool = True) -> VerifyResult:
+                caps: bool = True, flight: bool = True, released_nodes=()) -> VerifyResult:
     """Check a :class:`fabgen.wing.WingGeometry` before cutting.
 
     catalog : the wing's :class:`~fabgen.parts.catalog.PartCatalog` when parts are made: their
@@ -159,6 +172,9 @@ def verify_wing(wing, *, catalog=None, modes: int = 6, backend: str = "auto",
     modes : number of natural modes to compute
     caps : model the parts' surface caps as beams (False: struts only, the paper's model)
     flight : run the skin patch sizing and the flight/twist load cases (:mod:`fabgen.analysis.flight`)
+    released_nodes : lattice nodes of the crossings that do not seat
+        (:attr:`fabgen.model3d.FitReport.unseated_nodes`): the frame model separates rib and
+        stringer there (:func:`fabgen.analysis.frame.wing_frame`); empty: all crossings rigid
     Raises UnstableStructureError when a load case is a mechanism.
     """
     t0 = time.perf_counter()
@@ -169,7 +185,7 @@ def verify_wing(wing, *, catalog=None, modes: int = 6, backend: str = "auto",
     joints = None
     if catalog is not None:
         joints = joint_node_mass_kg(wing, catalog, *surface_caps(wing.lattice))
-    frame = wing_frame(wing, joint_node_mass_kg=joints, caps=caps)
+    frame = wing_frame(wing, joint_node_mass_kg=joints, caps=caps, released_nodes=released_nodes)
     cases, bench = bench_cases(frame, backend=backend)
     # the paper's "passive behaviour of the lattice": root clamped, the tube free in its bearing
     modal_model = frame.model.replace(supports=cantilever_supports(frame, hold_tube=False))

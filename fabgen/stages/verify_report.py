@@ -53,6 +53,9 @@ def format_table(result) -> str:
             ("axial stiffness tube", f"{b.tube_axial_n_per_m:.3g}", "N/m", "-", "-")]),
         ("axial stiffness wing", f"{b.wing_axial_n_per_m:.3g}", "N/m", "-", "-"),
     ]
+    if result.released_crossings:
+        rows.append(("crossings not seated (released in the frame)",
+                     f"{result.released_crossings}", "-", "-", "-"))
     check = req.get("outline mass / (struts + caps)")
     if check is not None and check.passed is False:  # an internal check: shown only if it fails
         rows.append(("internal check: cut parts hold every strut and cap",
