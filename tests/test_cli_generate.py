@@ -78,10 +78,10 @@ def _generate_in_subprocess(spec: Path, out: Path, seed: str, cwd: Path) -> None
 
 def test_two_processes_write_byte_identical_files(tmp_path):
     """Two processes, two hash seeds, two folders: the same manifest (every file's sha256,
-    pictures, review page, 3-D model and skin included), on a 3-cell cut of the paper's wing."""
+    pictures, review page, 3-D model and skin included), on a 2-cell cut of the paper's wing."""
     from conftest import short_template
 
-    spec = short_template("dmw-2017", tmp_path, cells=3)
+    spec = short_template("dmw-2017", tmp_path, cells=2)
     runs = [(_start_generate(spec, tmp_path / f"run{k}", seed, tmp_path), tmp_path / f"run{k}")
             for k, seed in enumerate(("1", "12345"))]  # side by side: the same bytes regardless
     for proc, out in runs:

@@ -105,46 +105,8 @@ def test_decomposition_covers_every_strut_once(made):
         assert shapely.contains_xy(p.flat.cut_polygon(), mid[:, 0], mid[:, 1]).all(), p.part_id
 
 
-def test_rib_and_stringer_slots_interlock(made):
-    """At every rib/stringer crossing the two slots are opposed, wide enough for the sheet
-    and their depths sum to the crossing pad's height, so the parts seat (touch at the seat)
-    without overlapping material."""
-    wing, catalog, fab, root = made
-    j = JointSizes.from_wing(wing)
-    by_kind = {}
-    for p in catalog.types:
-        for inst, m in zip(p.instances, p.placements()):
-            by_kind.setdefault(inst.kind, []).append((p, inst, m))
-
-    def placed(ptype, inst, m):
-        """The type's finished outline on this instance, in the instance's own (u, v) [mm]
-        (a lower half may be its upper half's type turned over)."""
-        a = inst.frame.to_part(m[:3, :2].T + inst.frame.origin)  # images of e_u, e_v
-        b = inst.frame.to_part(m[:3, 3][None])[0]
-        return shapely.affinity.affine_transform(
-            ptype.flat.cut_polygon(), [a[0, 0], a[1, 0], a[0, 1], a[1, 1], b[0], b[1]])
-    for rib_kind, str_kind in ((Kind.RIB_UPPER, Kind.STRINGER_UPPER),
-                               (Kind.RIB_LOWER, Kind.STRINGER_LOWER)):
-        for rp, rib, rm in by_kind[rib_kind][:2]:
-            for sp, st, sm in by_kind[str_kind]:
-                x = st.frame.origin[0]
-                y = rib.frame.origin[1]
-                rib_poly = placed(rp, rib, rm)
-                str_poly = placed(sp, st, sm)
-                # material of each part along the crossing line (a vertical line in both planes)
-                line_r = shapely.LineString([(x, -1e3), (x, 1e3)])
-                line_s = shapely.LineString([(y, -1e3), (y, 1e3)])
-                zr = rib_poly.intersection(line_r)
-                zs = str_poly.intersection(line_s)
-                assert not zr.is_empty and not zs.is_empty
-                # no overlap of material along the crossing line
-                assert zr.intersection(zs).length < 1e-6, (rp.part_id, sp.part_id)
-                # together the two parts fill the crossing pad's height: no gap at the seat
-                gap = zs.union(zr).bounds
-                covered = zr.length + zs.length
-                assert covered >= (gap[3] - gap[1]) - 1e-3
-        assert j.slot_width == pytest.approx(wing.spec.structure.sheet_thickness_mm
-                                             + wing.spec.machine.slot_clearance_mm)
+# The crossings' slots (width, roots, depths) and the material overlap at each crossing are
+# measured on the written DXFs in tests/test_written_geometry.py.
 
 
 def test_outline_mass_exceeds_strut_mass(made):

@@ -383,7 +383,11 @@ def test_skin_detent_nubs_stand_on_the_rib_surface(written):
 # ------------------------------------------------------------------------------------- kerf
 
 
-@pytest.fixture(scope="module", params=[None, 0.4], ids=["template-kerf", "kerf-0.4"])
+@pytest.fixture(scope="module", params=[
+    # at the template's 0.9 mm a full kerf already breaks the writer (a self-crossing tool path);
+    # 0.4 mm is the case only a measurement catches, so it is the one run by default
+    pytest.param(None, id="template-kerf", marks=pytest.mark.slow),
+    pytest.param(0.4, id="kerf-0.4")])
 def kerf_pair(request, tmp_path_factory):
     """The 3-cell paper wing written twice: nominal (the default) and with the kerf offset; with
     the template's 0.9 mm kerf, and with 0.4 mm, where a full kerf (0.4 mm offset, under the

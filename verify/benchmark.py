@@ -13,10 +13,10 @@ review = the cut-file review, pictures = every PNG drawn outside those stages (l
 sheets, verify shapes), output = the rest: JSON, .3dd, glb/stl, manifest). A stage that a
 template does not run shows 0. The stages run one after the other in this process, so their sum
 is the work; the CLI draws the verify report and the lattice picture in a forked child beside
-the other stages, so its wall time is less. The whole-process rows run the CLI in a fresh
-interpreter (best of ``--repeat``): ``generate``, ``generate --no-pictures``, ``verify``,
-``verify --no-pictures``. Solver rows: the whole ``fabgen solve`` process on the cuboct n = 8
-cantilever (best of 3) and 10 modes of the n = 16 cantilever (``solve_modal``, in process).
+the other stages, and adds the interpreter's start and imports. The whole-process rows run the
+CLI in a fresh interpreter (best of ``--repeat``): ``generate``, ``generate --no-pictures``,
+``verify``, ``verify --no-pictures``. Solver rows: the whole ``fabgen solve`` process on the
+cuboct n = 8 cantilever (best of 3) and 10 modes of the n = 16 cantilever (``solve_modal``, in process).
 
 Times are wall seconds; the machine's load average is printed with the table, because a shared
 2-core machine can easily double them.
