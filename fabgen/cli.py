@@ -95,7 +95,8 @@ def _terminate_as_interrupt():
 
     def raise_terminated(signum, frame):
         signals.received.append(signum)  # kept even if this exception is swallowed
-        raise Terminated(signum)
+        if not signals.holding:  # else raised where the held-back step ends
+            raise Terminated(signum)
 
     def quiet_unraisable(info, _default=sys.unraisablehook):
         # a Terminated swallowed in a __del__ or a finaliser is already recorded and raised

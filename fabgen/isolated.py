@@ -13,7 +13,23 @@ import multiprocessing
 from collections.abc import Callable
 from typing import TypeVar
 
+from fabgen import signals
+
 T = TypeVar("T")
+
+
+#: children started and not yet joined or killed (see :func:`kill_children`)
+_LIVE: set = set()
+
+
+def kill_children() -> None:
+    """Kill and reap every child still running: called before a staging folder is removed, so
+    that no child can write into it (or make it again) afterwards, whatever was interrupted."""
+    for proc in list(_LIVE):
+        if proc.is_alive():
+            proc.kill()
+        proc.join()
+        _LIVE.discard(proc)
 
 
 def _child(conn, fn, args, kwargs) -> None:
@@ -44,9 +60,13 @@ class Pending:
             return
         ctx = multiprocessing.get_context("fork")
         self._receive, send = ctx.Pipe(duplex=False)
-        self._proc = ctx.Process(target=_child, args=(send, fn, args, kwargs), daemon=True)
-        self._proc.start()
-        send.close()
+        # SIGTERM / SIGHUP between the fork and the registration are held back: a run ended by
+        # one always finds the child in _LIVE and kills it before its staging folder goes
+        with signals.held_back():
+            self._proc = ctx.Process(target=_child, args=(send, fn, args, kwargs), daemon=True)
+            self._proc.start()
+            _LIVE.add(self._proc)
+            send.close()
 
     def result(self) -> T:
         """The call's value (waiting for it), or its exception raised here."""
@@ -61,6 +81,7 @@ class Pending:
                 raise RuntimeError(f"{self._name} died in its child process"
                                    f" (exit code {proc.exitcode})") from None
             proc.join()
+            _LIVE.discard(proc)
         except BaseException:
             self.cancel()
             raise
@@ -74,9 +95,11 @@ class Pending:
 
     def cancel(self) -> None:
         """Kill the child if it still runs, and wait for it to end."""
-        if self._proc is not None and self._proc.is_alive():
-            self._proc.kill()
+        if self._proc is not None:
+            if self._proc.is_alive():
+                self._proc.kill()
             self._proc.join()
+            _LIVE.discard(self._proc)
 
     def __enter__(self) -> "Pending":
         return self

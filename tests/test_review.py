@@ -346,7 +346,7 @@ def test_default_template_output_is_clean_and_fast(generated, capsys):
     elapsed = time.perf_counter() - start
     text = capsys.readouterr().out
     assert "0 error(s)" in text
-    review = review_paths([out])
+    review = result.review  # generate's own review of the same files (read back with ezdxf)
     web = review.extreme("narrowest_web_mm")[0]
     assert web == pytest.approx(max(spec.joints.min_feature_mm, spec.machine.kerf_mm), abs=2e-3)
     radius = review.extreme("inside_radius_mm")[0]

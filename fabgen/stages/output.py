@@ -34,6 +34,7 @@ from typing import Any
 
 from fabgen import __version__, signals
 from fabgen.errors import OutputError
+from fabgen.isolated import kill_children
 
 MANIFEST = "manifest.json"
 STAGING_MARKER = ".fabgen-staging"
@@ -231,6 +232,7 @@ def staged_output(target: str | Path) -> Iterator[Stage]:
         (tmp / STAGING_MARKER).unlink()
         _replace(target, tmp)
     except BaseException as exc:
+        kill_children()  # a child interrupted before its own cleanup could still write here
         shutil.rmtree(tmp, ignore_errors=True)
         _remove_created(created)
         if isinstance(exc, OSError) and not isinstance(exc, OutputError) and exc.errno in (
