@@ -121,3 +121,16 @@ def test_sweep_csv_is_headed_by_the_parameter():
     text = rows_csv([{"value": 36.2, "passed": True}], ["lattice.pitch_mm"])
     assert text.splitlines()[0].startswith("lattice.pitch_mm,")
     assert text.splitlines()[1].startswith("36.2,")
+
+
+def test_the_readme_spec_table_is_the_one_the_code_generates():
+    """Every field row of `python -m fabgen.spec` is in README.md, so the table a newcomer
+    writes a spec from never lags the code (it lacked 24 fields once)."""
+    import subprocess
+    import sys
+
+    table = subprocess.run([sys.executable, "-m", "fabgen.spec"], capture_output=True,
+                           text=True, check=True).stdout
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    missing = [row for row in table.splitlines() if row.startswith("|") and row not in readme]
+    assert missing == [], f"README.md lacks {len(missing)} rows; regenerate: python -m fabgen.spec"
