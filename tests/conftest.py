@@ -57,3 +57,35 @@ def short_template(name: str, folder: Path, cells: int = 4) -> Path:
     path = folder / f"{name}.toml"
     path.write_text(text)
     return path
+
+
+#: a two-node cantilever in Frame3DD's input format: one load case, no modes (its last line)
+CANTILEVER_3DD = """title
+2 # nodes
+1 0 0 0 0
+2 1 0 0 0
+1
+1 1 1 1 1 1 1
+1
+1 1 2 1 1 1 1 1 1 100 40 0 1
+0 0 1 1 -1
+1
+0 0 0
+1
+2 0 0 -1 0 0 0
+0
+0
+0
+0
+0
+0
+"""
+
+
+def cantilever_3dd(title: str, n_modes: int = 0) -> str:
+    """:data:`CANTILEVER_3DD` with another title and, with ``n_modes``, a modal block
+    (subspace Jacobi, consistent mass, tolerance 1e-9)."""
+    text = title + "\n" + CANTILEVER_3DD.split("\n", 1)[1]
+    if n_modes:
+        text = text[:-len("0\n")] + f"{n_modes} # modes\n1\n0\n1e-9\n0\n1\n0\n0\n0\n0\n0\n"
+    return text

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import cantilever_3dd
 
 from fabgen.cli import main
 
@@ -74,36 +75,7 @@ def test_missing_file_exit_2(tmp_path, capsys):
 DATA = Path(__file__).resolve().parent / "data" / "frame3dd"
 PORTAL = DATA / "portal_mixed.3dd"
 
-SMALL = """small cantilever, 2 modes
-2 # nodes
-1 0 0 0 0
-2 1 0 0 0
-1
-1 1 1 1 1 1 1
-1
-1 1 2 1 1 1 1 1 1 100 40 0 1
-0 0 1 1 -1
-1
-0 0 0
-1
-2 0 0 -1 0 0 0
-0
-0
-0
-0
-0
-2 # modes
-1
-0
-1e-9
-0
-1
-0
-0
-0
-0
-0
-"""
+SMALL = cantilever_3dd("small cantilever, 2 modes", n_modes=2)
 
 
 def _run(args, capsys):

@@ -158,9 +158,14 @@ def check_output_target(target: str | Path) -> Path:
         parent = parent.parent
     if not parent.is_dir():
         raise OutputError(f"{shown}: {parent} is a file, so no folder can be made below it")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise OutputError(f"{shown}: cannot write in {parent} (permission denied or read-only)")
+    _check_writable(shown, parent, parent)
     return target
+
+
+def _check_writable(shown, folder: Path, named) -> None:
+    """OutputError naming ``shown`` unless files can be made in ``folder`` (shown as ``named``)."""
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise OutputError(f"{shown}: cannot write in {named} (permission denied or read-only)")
 
 
 def _pid_alive(pid: int) -> bool:
@@ -279,8 +284,7 @@ def check_output_file(path: str | Path, *, inputs: tuple[str | Path, ...] = ()) 
     folder = resolved.parent
     if not folder.is_dir():
         raise OutputError(f"{path}: the folder {path.parent} does not exist")
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise OutputError(f"{path}: cannot write in {path.parent} (permission denied or read-only)")
+    _check_writable(path, folder, path.parent)
     return path
 
 

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import CANTILEVER_3DD
 
 from fabgen.errors import InputFileError
 from fabgen.io.frame3dd import parse_3dd, read_3dd, write_3dd
@@ -48,26 +49,7 @@ def test_reads_exB_loads():
     assert inp.model.node_mass[0] == 0.1
 
 
-GOOD = """title
-2 # nodes
-1 0 0 0 0
-2 1 0 0 0
-1
-1 1 1 1 1 1 1
-1
-1 1 2 1 1 1 1 1 1 100 40 0 1
-0 0 1 1 -1
-1
-0 0 0
-1
-2 0 0 -1 0 0 0
-0
-0
-0
-0
-0
-0
-"""
+GOOD = CANTILEVER_3DD
 
 
 def test_good_minimal_file():
