@@ -388,7 +388,9 @@ class LumpedMassSpec:
 
     skin_g: float | None = _field(None, ge=0, unit="g",
                                   doc="skin mass (default: computed from the skin strips)")
-    hardware_g: float = _field(0.0, ge=0, le=1e6, unit="g", doc="pins, zip ties, collars")
+    hardware_g: float = _field(0.0, ge=0, le=1e6, unit="g",
+                               doc="hardware beyond the joints' cable ties and pins (those are"
+                                   " counted from the joint records and sit at their joints)")
 
 
 @dataclass(**SPEC)

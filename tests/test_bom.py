@@ -101,6 +101,30 @@ def test_hardware_is_counted_from_the_joint_records(run):
                                                                           "tip cap plate")}
 
 
+def test_the_modes_carry_the_bom_s_cable_ties_and_pins_at_their_joints(run):
+    """The frame's lumped hardware is the BOM's ties and pins, each at its joint's node (the
+    modes ignored 67 g of them on the paper's wing before)."""
+    from fabgen.analysis.part_mass import hardware_node_mass_kg
+
+    wing, joints = run.checked.wing, run.checked.catalog.joints
+    hw = {h["item"]: h for h in _json(run, "bom.json")["hardware"]}
+    items = (joints.hardware[JointKind.FOOT_ON_SHEET], joints.hardware[JointKind.SKIN_PIN])
+    at_nodes = hardware_node_mass_kg(wing, joints)
+    assert at_nodes.sum() * 1e3 == pytest.approx(sum(hw[i]["mass_total_g"] for i in items))
+    # every tied joint's mass is on the node nearest it, none elsewhere
+    tied = np.flatnonzero(joints.tied & np.isin(joints.kind, [
+        list(JointKind).index(k) for k in (JointKind.FOOT_ON_SHEET, JointKind.ZIP_TIE,
+                                          JointKind.SKIN_PIN)]))
+    d = np.linalg.norm(wing.lattice.nodes[:, None, :] - joints.position_mm[tied][None], axis=2)
+    assert set(np.flatnonzero(at_nodes)) == set(np.argmin(d, axis=0).tolist())
+    from fabgen.analysis.frame import wing_frame
+
+    bare = wing_frame(wing)
+    loaded = wing_frame(wing, hardware_node_mass_kg=at_nodes)
+    assert loaded.model.node_mass.sum() - bare.model.node_mass.sum() == pytest.approx(at_nodes.sum())
+    assert loaded.hardware_mass_kg - bare.hardware_mass_kg == pytest.approx(at_nodes.sum())
+
+
 def test_every_instance_is_placed_in_exactly_one_step(run):
     from fabgen.io.mesh import read_glb
 

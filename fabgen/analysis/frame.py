@@ -30,9 +30,10 @@ geometry layer is in mm; everything here is SI (m, N, Pa, kg).
   (``torque_tube.tip_cap = "plate"``) or
   to the tip rib's four diamond nodes (``"diamond"``): spokes with the tube's full section.
 * Lumped masses (modal only): the cut parts' material beyond struts and caps at its nearest
-  node (``joint_node_mass_kg``); the skin (``lumped_mass.skin_g``, or the skin area x thickness x
-  density when None) and ``lumped_mass.hardware_g`` spread evenly over the surface nodes (the
-  lattice's top and bottom nodes).
+  node (``joint_node_mass_kg``); the cable ties and pins of the joints at their nearest nodes
+  (``hardware_node_mass_kg``); the skin (``lumped_mass.skin_g``, or the skin area x thickness x
+  density when None) and any other hardware (``lumped_mass.hardware_g``) spread evenly over the
+  surface nodes (the lattice's top and bottom nodes).
 """
 
 from __future__ import annotations
@@ -261,12 +262,16 @@ def release_nodes(n_nodes: int, elements: np.ndarray, family: np.ndarray,
 
 def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
                joint_node_mass_kg: np.ndarray | None = None,
+               hardware_node_mass_kg: np.ndarray | None = None,
                released_nodes=()) -> WingFrame:
     """Build the frame model of a :class:`fabgen.wing.WingGeometry` (see the module docstring).
 
     joint_node_mass_kg : (n_lattice_nodes,) [kg] the cut parts' material beyond their struts and
         caps (pads, nose, tail, bearings), lumped on the lattice nodes
         (:func:`fabgen.analysis.part_mass.joint_node_mass_kg`); None: struts and caps only.
+    hardware_node_mass_kg : (n_lattice_nodes,) [kg] the cable ties and pins at their joints
+        (:func:`fabgen.analysis.part_mass.hardware_node_mass_kg`), beside the spec's
+        ``lumped_mass.hardware_g`` spread over the surface nodes; None: that only.
     released_nodes : lattice node indices of the crossings that do not seat
         (:attr:`fabgen.model3d.FitReport.unseated_nodes`): rib and stringer share no node there
         (:func:`release_nodes`); empty (the default): every crossing is a rigid node.
@@ -393,6 +398,9 @@ def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
     if joint_node_mass_kg is not None:
         node_mass[:n_lat] += joint_node_mass_kg
         joint_mass = float(np.sum(joint_node_mass_kg))
+    if hardware_node_mass_kg is not None:
+        node_mass[:n_lat] += hardware_node_mass_kg
+        hardware += float(np.sum(hardware_node_mass_kg))
     model = FrameModel(nodes=all_nodes, elements=np.concatenate(elements),
                        supports=np.zeros((len(all_nodes), 6), bool),
                        node_radius=np.concatenate(radius), node_mass=node_mass,

@@ -7,6 +7,10 @@ caps buffered to the strut width, minus the round holes) is sampled on a regular
 part's own plane and every sample goes to the nearest of the part's nodes; the shares are then
 scaled so that each instance's lumped mass is exactly its outline mass minus the mass of its
 struts and caps in the frame model (never negative).
+
+The hardware the joint records take (a cable tie per tied foot and per nose or tail tie, a
+retaining pin per skin pin site; ``assembly.zip_tie_mass_g``, ``assembly.pin_mass_g``, the BOM's
+items) sits at the lattice node nearest its joint (:func:`hardware_node_mass_kg`).
 """
 
 from __future__ import annotations
@@ -75,4 +79,23 @@ def joint_node_mass_kg(wing, catalog, caps: np.ndarray, cap_family: np.ndarray) 
             wing_xyz = samples @ m[:3, :2].T + m[:3, 3]
             _, nearest = cKDTree(node_uv).query(inst.frame.to_part(wing_xyz))
             out[nodes] += extra * np.bincount(nearest, minlength=len(nodes)) / len(samples)
+    return out
+
+
+def hardware_node_mass_kg(wing, joints) -> np.ndarray:
+    """(n_lattice_nodes,) [kg]: every cable tie and retaining pin the joint records take (the
+    BOM's count), at the lattice node nearest its joint."""
+    from fabgen.joints import KINDS, JointKind
+
+    a = wing.spec.assembly
+    each_g = np.zeros(len(KINDS))
+    each_g[KINDS.index(JointKind.FOOT_ON_SHEET)] = a.zip_tie_mass_g
+    each_g[KINDS.index(JointKind.ZIP_TIE)] = a.zip_tie_mass_g
+    each_g[KINDS.index(JointKind.SKIN_PIN)] = a.pin_mass_g
+    row_g = np.where(joints.tied, each_g[joints.kind], 0.0)
+    rows = np.flatnonzero(row_g > 0)
+    out = np.zeros(wing.lattice.n_nodes)
+    if rows.size:
+        _, near = cKDTree(wing.lattice.nodes).query(joints.position_mm[rows])
+        np.add.at(out, near, row_g[rows] * 1e-3)
     return out

@@ -15,7 +15,7 @@ import numpy as np
 from fabgen.analysis.cases import BenchFigures, bench_cases, cantilever_supports
 from fabgen.analysis.flight import FlightLoads, flight_loads
 from fabgen.analysis.frame import ElementKind, WingFrame, wing_frame
-from fabgen.analysis.part_mass import joint_node_mass_kg
+from fabgen.analysis.part_mass import hardware_node_mass_kg, joint_node_mass_kg
 from fabgen.lattice.caps import surface_caps
 from fabgen.mass import sheet_mass_g
 from fabgen.analysis.modes import ModeShape, classify_modes, signed_mode_shapes
@@ -182,10 +182,12 @@ def verify_wing(wing, *, catalog=None, modes: int = 6, backend: str = "auto",
     st, mat = spec.structure, spec.material
     by_family = None if catalog is None else catalog.mass_by_family_g(st.sheet_thickness_mm,
                                                                       mat.density_kg_m3)
-    joints = None
+    joints = hardware = None
     if catalog is not None:
         joints = joint_node_mass_kg(wing, catalog, *surface_caps(wing.lattice))
-    frame = wing_frame(wing, joint_node_mass_kg=joints, caps=caps, released_nodes=released_nodes)
+        hardware = hardware_node_mass_kg(wing, catalog.joints)
+    frame = wing_frame(wing, joint_node_mass_kg=joints, hardware_node_mass_kg=hardware,
+                       caps=caps, released_nodes=released_nodes)
     cases, bench = bench_cases(frame, backend=backend)
     # the paper's "passive behaviour of the lattice": root clamped, the tube free in its bearing
     modal_model = frame.model.replace(supports=cantilever_supports(frame, hold_tube=False))

@@ -147,8 +147,9 @@ def _markdown(result, pictures: list[str]) -> str:
         "* modes: root held, the tube free to turn at the root (the lattice's passive "
         "behaviour, as in the paper); consistent mass of struts, caps and tube, plus "
         f"{_g(result.joints_g)} of joint material at its nearest nodes, "
-        f"{result.skin_g:.4g} g of skin and {result.hardware_g:.4g} g of hardware on the surface "
-        "nodes (masses on held nodes do not move).", "",
+        f"{result.skin_g:.4g} g of skin on the surface nodes and {result.hardware_g:.4g} g of"
+        " hardware (cable ties and pins at their joints' nodes, any other on the surface nodes;"
+        " masses on held nodes do not move).", "",
         *_flight_markdown(result.flight),
         "## Mass", "",
         f"* struts (node-to-node lengths x section x density): {result.struts_g:.4g} g",
