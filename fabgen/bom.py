@@ -223,6 +223,8 @@ def _tied_count(joints: JointSet, kind: JointKind) -> int:
 
 def hardware_rows(joints: JointSet, placed, spec) -> tuple[HardwareRow, ...]:
     """The hardware counted from the joint records and the 3-D wing's tube and tip cap."""
+    from fabgen.model3d import tip_cap_mass_g
+
     a = spec.assembly
     jt = spec.joints
     rows = []
@@ -255,12 +257,11 @@ def hardware_rows(joints: JointSet, placed, spec) -> tuple[HardwareRow, ...]:
                                 mass_each_g=tube.volume() * tt.density_kg_m3 * 1e-6,
                                 length_mm=float(bb[4] - bb[1])))
     if TIP_CAP in names:
-        cap = placed.solids[names.index(TIP_CAP)]
         rows.append(HardwareRow(item="tip cap plate", quantity=1,
                                 size=f"{spec.structure.sheet_thickness_mm:g} mm CFRP, the"
                                      " section with the tube hole",
-                                counted_from="the tip rib", mass_each_g=cap.volume()
-                                * spec.material.density_kg_m3 * 1e-6))
+                                counted_from="the tip rib",
+                                mass_each_g=tip_cap_mass_g(placed, spec)))
     if TUBE in names:
         rows.append(HardwareRow(item="shaft collar", quantity=2,
                                 size=f"for {spec.torque_tube.outer_diameter_mm:g} mm tube",

@@ -189,6 +189,14 @@ def _tube_solids(wing: WingGeometry, y_end: float) -> list[tuple[str, str, Manif
     return [("tube", "torque_tube", solid_tube), ("tip_cap", "tip_cap", cap)]
 
 
+def tip_cap_mass_g(placed: "PlacedWing", spec) -> float:
+    """The tip cap plate's mass [g]: its solid's volume x the parts' density (0 without one)."""
+    if "tip_cap" not in placed.names:
+        return 0.0
+    volume = placed.solids[placed.names.index("tip_cap")].volume()
+    return volume * spec.material.density_kg_m3 * 1e-6
+
+
 def place_wing(wing: WingGeometry, catalog: PartCatalog) -> PlacedWing:
     """Extrude each part type once and place every instance, plus the tube and tip cap."""
     t = wing.spec.structure.sheet_thickness_mm

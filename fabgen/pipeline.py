@@ -114,8 +114,14 @@ def check_wing(spec: WingSpecFile, *, verify: bool = True, modes: int = 6,
         from fabgen.analysis import verify_wing
 
         progress("verifying stiffness, mass and modes")
+        tip_g = 0.0
+        if model is not None and spec.torque_tube.enabled:
+            from fabgen.model3d import tip_cap_mass_g
+
+            tip_g = tip_cap_mass_g(model, spec) + spec.assembly.shaft_collar_mass_g
         result = verify_wing(wing, catalog=catalog, modes=modes,
-                             released_nodes=fit.unseated_nodes if fit is not None else ())
+                             released_nodes=fit.unseated_nodes if fit is not None else (),
+                             tip_mass_g=tip_g)
     return CheckedWing(wing=wing, catalog=catalog, parts_note=note, verify=result, model=model,
                        fit=fit)
 

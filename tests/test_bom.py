@@ -123,6 +123,15 @@ def test_the_modes_carry_the_bom_s_cable_ties_and_pins_at_their_joints(run):
     loaded = wing_frame(wing, hardware_node_mass_kg=at_nodes)
     assert loaded.model.node_mass.sum() - bare.model.node_mass.sum() == pytest.approx(at_nodes.sum())
     assert loaded.hardware_mass_kg - bare.hardware_mass_kg == pytest.approx(at_nodes.sum())
+    # the tip cap plate (the BOM's, from its solid) and its collar sit on the tube's tip node
+    from fabgen.model3d import tip_cap_mass_g
+
+    cap_g = tip_cap_mass_g(run.checked.model, wing.spec)
+    assert cap_g == pytest.approx(hw["tip cap plate"]["mass_total_g"], abs=1e-4)  # bom.json: 4 decimals
+    tipped = wing_frame(wing, tip_mass_kg=cap_g * 1e-3)
+    extra = tipped.model.node_mass - bare.model.node_mass
+    assert np.flatnonzero(extra).tolist() == [int(tipped.tube_nodes[-1])]
+    assert extra.sum() == pytest.approx(cap_g * 1e-3)
 
 
 def test_every_instance_is_placed_in_exactly_one_step(run):

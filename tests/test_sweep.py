@@ -54,16 +54,13 @@ def test_parallel_equals_serial(short):
 def test_a_sweep_point_is_what_verify_finds(short):
     """The sweep checks what ``fabgen verify`` checks: the parts are cut and weighed, their joint
     mass is in the modes, and pass/fail is the same."""
-    from fabgen.analysis import verify_wing
-    from fabgen.sweep import run_sweep
-    from fabgen.parts.catalog import parts_catalog
+    from fabgen.pipeline import check_wing
     from fabgen.spec import load_spec
-    from fabgen.pipeline import wing_from_spec
+    from fabgen.sweep import run_sweep
 
     spec = load_spec(short["dmw-2017"])
     (row,) = run_sweep(spec, ["structure.strut_width_mm"], [spec.structure.strut_width_mm], jobs=1)
-    wing = wing_from_spec(spec)
-    r = verify_wing(wing, catalog=parts_catalog(wing)[0], modes=1)
+    r = check_wing(spec, modes=1).verify  # what fabgen verify runs (parts, fit, tip cap mass)
     assert row["lattice_g"] == pytest.approx(r.outlines_g, rel=1e-9)
     assert row["flexural_modulus_pa"] == pytest.approx(r.bench.flexural_modulus_pa, rel=1e-9)
     assert row["first_frequency_hz"] == pytest.approx(r.modes[0].frequency_hz, rel=1e-9)

@@ -263,7 +263,7 @@ def release_nodes(n_nodes: int, elements: np.ndarray, family: np.ndarray,
 def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
                joint_node_mass_kg: np.ndarray | None = None,
                hardware_node_mass_kg: np.ndarray | None = None,
-               released_nodes=()) -> WingFrame:
+               tip_mass_kg: float = 0.0, released_nodes=()) -> WingFrame:
     """Build the frame model of a :class:`fabgen.wing.WingGeometry` (see the module docstring).
 
     joint_node_mass_kg : (n_lattice_nodes,) [kg] the cut parts' material beyond their struts and
@@ -272,6 +272,8 @@ def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
     hardware_node_mass_kg : (n_lattice_nodes,) [kg] the cable ties and pins at their joints
         (:func:`fabgen.analysis.part_mass.hardware_node_mass_kg`), beside the spec's
         ``lumped_mass.hardware_g`` spread over the surface nodes; None: that only.
+    tip_mass_kg : [kg] the tip cap plate and its shaft collar, on the tube's tip node (where the
+        plate joins the tube to the tip rib); counted as hardware. 0 without a tube.
     released_nodes : lattice node indices of the crossings that do not seat
         (:attr:`fabgen.model3d.FitReport.unseated_nodes`): rib and stringer share no node there
         (:func:`release_nodes`); empty (the default): every crossing is a rigid node.
@@ -401,6 +403,9 @@ def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
     if hardware_node_mass_kg is not None:
         node_mass[:n_lat] += hardware_node_mass_kg
         hardware += float(np.sum(hardware_node_mass_kg))
+    if tip_mass_kg and tt.enabled:
+        node_mass[tube_nodes[-1]] += tip_mass_kg
+        hardware += float(tip_mass_kg)
     model = FrameModel(nodes=all_nodes, elements=np.concatenate(elements),
                        supports=np.zeros((len(all_nodes), 6), bool),
                        node_radius=np.concatenate(radius), node_mass=node_mass,

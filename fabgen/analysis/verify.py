@@ -163,7 +163,8 @@ def _check(name: str, value: float | None, limit: float | None, kind: str, unit:
 
 
 def verify_wing(wing, *, catalog=None, modes: int = 6, backend: str = "auto",
-                caps: bool = True, flight: bool = True, released_nodes=()) -> VerifyResult:
+                caps: bool = True, flight: bool = True, released_nodes=(),
+                tip_mass_g: float = 0.0) -> VerifyResult:
     """Check a :class:`fabgen.wing.WingGeometry` before cutting.
 
     catalog : the wing's :class:`~fabgen.parts.catalog.PartCatalog` when parts are made: their
@@ -175,6 +176,7 @@ def verify_wing(wing, *, catalog=None, modes: int = 6, backend: str = "auto",
     released_nodes : lattice nodes of the crossings that do not seat
         (:attr:`fabgen.model3d.FitReport.unseated_nodes`): the frame model separates rib and
         stringer there (:func:`fabgen.analysis.frame.wing_frame`); empty: all crossings rigid
+    tip_mass_g : the tip cap plate and its shaft collar [g], on the tube's tip node for the modes
     Raises UnstableStructureError when a load case is a mechanism.
     """
     t0 = time.perf_counter()
@@ -187,7 +189,7 @@ def verify_wing(wing, *, catalog=None, modes: int = 6, backend: str = "auto",
         joints = joint_node_mass_kg(wing, catalog, *surface_caps(wing.lattice))
         hardware = hardware_node_mass_kg(wing, catalog.joints)
     frame = wing_frame(wing, joint_node_mass_kg=joints, hardware_node_mass_kg=hardware,
-                       caps=caps, released_nodes=released_nodes)
+                       tip_mass_kg=tip_mass_g * 1e-3, caps=caps, released_nodes=released_nodes)
     cases, bench = bench_cases(frame, backend=backend)
     # the paper's "passive behaviour of the lattice": root clamped, the tube free in its bearing
     modal_model = frame.model.replace(supports=cantilever_supports(frame, hold_tube=False))
