@@ -435,7 +435,9 @@ def assembly_steps(joints: JointSet, spec, skin=None, has_tube: bool = False) ->
                         and not np.any(cross & (joints.parts[:, 1] == s))]
             placed_str.update(new)
             rib = joints.names[r]
-            stand = (f"Stand the {side} stringer half(s) {_list(joints.names[s] for s in new)}"
+            what = "stringer cell(s)" if any(inst[s].piece >= 0 for s in new) \
+                else "stringer half(s)"
+            stand = (f"Stand the {side} {what} {_list(joints.names[s] for s in new)}"
                      f" on the spar sheet in their columns. " if new else "")
             turn = "Turn the wing over. " if side == "lower" and first else ""
             ties = ("; tie the rib's nose, tail and tied feet through both halves"

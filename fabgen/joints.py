@@ -58,8 +58,10 @@ KINDS = tuple(JointKind)
 
 
 def instance_name(inst: PartInstance) -> str:
-    """The stable name of a part instance, e.g. ``"RU@3"`` (kind prefix @ index)."""
-    return f"{inst.kind.value}@{inst.index}"
+    """The stable name of a part instance, e.g. ``"RU@3"`` (kind prefix @ index), a stringer
+    cell ``"SU@3.7"`` (its piece number after the dot)."""
+    name = f"{inst.kind.value}@{inst.index}"
+    return name if inst.piece < 0 else f"{name}.{inst.piece}"
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -344,17 +346,20 @@ def build_joints(wing: WingGeometry, instances: tuple[PartInstance, ...]) -> Joi
                      nan if pad is None else pad, np.broadcast_to(sign, (m,)).astype(np.int8),
                      np.broadcast_to(tied, (m,)).astype(bool)))
 
-    # slot crossings (and their snap-fits) at the surface nodes a rib and a stringer half share
+    # slot crossings (and their snap-fits) at the surface nodes a rib and a stringer half share;
+    # where stringer cells meet at a rib plane, the node is each cell's: a row for each
+    pairs = np.unique(np.column_stack([node, owner]), axis=0)  # (node, instance), sorted
     for rib, stringer, sign in ((Kind.RIB_UPPER, Kind.STRINGER_UPPER, 1),
                                 (Kind.RIB_LOWER, Kind.STRINGER_LOWER, -1)):
-        n = np.flatnonzero((of_node[K[rib]] >= 0) & (of_node[K[stringer]] >= 0))
-        n = n[np.lexsort((xyz[n, 0], xyz[n, 1]))]
+        mine = pairs[(inst_kind[pairs[:, 1]] == K[stringer]) & (of_node[K[rib], pairs[:, 0]] >= 0)]
+        n, s_inst = mine[:, 0], mine[:, 1]
+        order = np.lexsort((s_inst, xyz[n, 0], xyz[n, 1]))
+        n, s_inst = n[order], s_inst[order]
         v_node = sign * (xyz[n, 2] - z_mid)
         v_top = half_height_mm(wing, xyz[n, 0], sign)
         v_pad = v_node - pad_depth_mm(v_node, grid.pitch_mm, sz)
         v_seat = 0.5 * (v_pad + v_top)
-        parts = np.column_stack([of_node[K[rib], n], of_node[K[stringer], n],
-                                 np.full(len(n), -1)])
+        parts = np.column_stack([of_node[K[rib], n], s_inst, np.full(len(n), -1)])
         pos = xyz[n]
         add(JointKind.SLOT_CROSSING, parts, pos, sign, z_mid + sign * v_seat,
             z_mid + sign * v_top, z_mid + sign * v_pad)

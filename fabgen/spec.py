@@ -259,6 +259,10 @@ class JointSpec:
                             doc="tie every n-th foot of a half to the spar sheet (and its last);"
                                 " 1 ties every foot. Default CHOSEN: every other foot (the"
                                 " paper ties the spar, the snap-fits hold the crossings)")
+    stringer_cells: bool = _field(
+        True, doc="stringer halves cut as one piece per cell between neighbouring ribs (the"
+                   " paper's stringer cells, the building blocks filled in rib by rib), each piece"
+                   " ending at a rib plane under the rib's seat; false: one piece per half")
     share_mirror_types: bool = _field(
         True, doc="a lower half that is its upper half turned over (a symmetric section) is cut"
                   " from the upper half's type; right for a laminate that reads the same turned"

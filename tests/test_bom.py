@@ -13,7 +13,6 @@ import pytest
 
 from fabgen.bom import TIP_CAP, TUBE, bulge_ring_length_mm, check_order, renumbered, strip_name
 from fabgen.joints import JointKind
-from fabgen.parts.planes import Kind
 from fabgen.spec import parse_spec
 
 TEMPLATES = Path(__file__).resolve().parents[1] / "templates"
@@ -62,8 +61,7 @@ def test_part_quantities_equal_parts_json_sheets_and_glb(run):
     glb = read_glb(run.output_dir / "wing.glb")
     in_glb: dict[str, int] = {}
     for t in parts["types"]:
-        prefix = Kind[t["kind"].upper()].value
-        in_glb[t["id"]] = sum(f"{prefix}@{i['index']}" in glb for i in t["instances"])
+        in_glb[t["id"]] = sum(i["name"] in glb for i in t["instances"])
     assert in_glb == q_bom
     assert {TUBE, TIP_CAP} <= set(glb)
     strips = {p["id"]: p["quantity"] for p in bom["parts"] if p["process"] == "laser"}

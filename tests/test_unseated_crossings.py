@@ -73,7 +73,7 @@ def test_fit_report_names_the_unseated_crossings_node(short):
     # every "not seated" finding's crossing, and only those, by its lattice node
     assert node in fit.unseated_nodes
     assert fit.unseated_nodes == tuple(sorted({_lattice_node(wing, f.position_mm) for f in loose}))
-    assert len(fit.unseated_nodes) == fit.crossings - fit.crossings_seated
+    assert len(loose) == fit.crossings - fit.crossings_seated  # (two stringer cells: two rows)
     assert fit.record()["unseated_nodes"] == list(fit.unseated_nodes)
     # the crossing's node is a node both its rib and its stringer half have struts at
     lat = wing.lattice

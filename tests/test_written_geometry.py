@@ -211,14 +211,26 @@ def crossings(result, placed) -> list[Crossing]:
     the transforms of parts.json."""
     j = result.checked.catalog.joints
     out = []
-    for row in j.of_kind(JointKind.SLOT_CROSSING):
-        rib, stringer = j.names[j.parts[row, 0]], j.names[j.parts[row, 1]]
+    rows = j.of_kind(JointKind.SLOT_CROSSING)
+    # stringer cells meet at a rib plane: that crossing's slot is the two cells side by side
+    # (their end faces touch on the rib's mid-plane), so both are placed and joined, the 1 µm
+    # seam of the written files closed
+    key = [(int(j.parts[r, 0]), *np.round(j.position_mm[r], 3)) for r in rows]
+    groups: dict = {}
+    for r, k in zip(rows, key):
+        groups.setdefault(k, []).append(int(r))
+    for members in groups.values():
+        row = members[0]
+        rib = j.names[j.parts[row, 0]]
+        cells = [j.names[j.parts[r, 1]] for r in members]
         s = int(j.sign[row])
         r_poly, r_m, _ = placed[rib]
-        s_poly, s_m, _ = placed[stringer]
+        s_in = shapely.union_all([in_plane(placed[c][0], placed[c][1], 1, s) for c in cells])
+        if len(cells) > 1:
+            s_in = s_in.buffer(2e-3, join_style="mitre").buffer(-2e-3, join_style="mitre")
         x, y, z = j.position_mm[row]
-        out.append(Crossing(f"{rib} x {stringer} at ({x:.1f}, {y:.1f})", int(row),
-                            in_plane(r_poly, r_m, 0, s), in_plane(s_poly, s_m, 1, s), x, y,
+        out.append(Crossing(f"{rib} x {'+'.join(cells)} at ({x:.1f}, {y:.1f})", row,
+                            in_plane(r_poly, r_m, 0, s), s_in, x, y,
                             s * z, s * j.seat_z_mm[row], s * j.surface_z_mm[row],
                             s * j.pad_z_mm[row]))
     assert len(out) >= 8 and {c.name[:2] for c in out} == {"RU", "RL"}

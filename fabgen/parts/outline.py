@@ -230,7 +230,8 @@ def stringer_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) ->
     loose = joints.position_mm[_untied_feet(joints, k), 1]
     if len(loose):  # the struts' V meets the sheet face: keep a web under the opening
         frame.append(rects(loose, 2 * w, t / 2, _loose_foot_top(sz)))
-    half = box(-1e4, t / 2, 1e4, v_top)
+    lo, hi = inst.span_mm if inst.span_mm is not None else (-1e4, 1e4)
+    half = box(max(lo, -1e4), t / 2, min(hi, 1e4), v_top)  # a stringer cell ends at rib planes
     poly = as_polygon(shapely.union_all(frame).intersection(half), part, "outline")
     poly = _smooth_keeping(poly, [_relief(y, vs, 1, sz) for y, vs in zip(cy, v_seat)],
                            sz, part)
@@ -289,8 +290,9 @@ def outline_key(k: int, joints: JointSet, wing: WingGeometry) -> bytes:
                             joints.pad_z_mm[rows]]).astype(np.float64)
     seg = _segments(inst, wing)
     missing = np.isnan(cols)
+    span = np.array(inst.span_mm if inst.span_mm is not None else (np.nan, np.nan))
     return b"|".join([inst.kind.value.encode(), np.round(seg, 9).tobytes(), missing.tobytes(),
-                      np.round(np.where(missing, 0.0, cols), 9).tobytes()])
+                      np.round(np.where(missing, 0.0, cols), 9).tobytes(), span.tobytes()])
 
 
 def part_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outline:

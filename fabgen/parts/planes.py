@@ -87,15 +87,35 @@ class PartInstance:
     index : rib index j, stringer column i, or spar piece number
     frame : its plane
     struts : (s,) int64 indices into the lattice's struts
+    piece : a stringer cell's number along its half (``joints.stringer_cells``), else -1
+    span_mm : (lo, hi) [mm] along the part's u a piece is cut to (rib planes; +-inf at the
+        half's ends); None for a whole part
     """
 
     kind: Kind
     index: int
     frame: PlaneFrame
     struts: np.ndarray
+    piece: int = -1
+    span_mm: tuple[float, float] | None = None
 
 
 X, Y, Z = np.eye(3)
+
+
+def _stringer_cells(lat, grid, kind: Kind, index: int, frame: PlaneFrame,
+                    struts: np.ndarray) -> list[PartInstance]:
+    """A stringer half cut at the interior rib planes into one piece per cell: each strut goes
+    to the piece its midpoint lies in (a strut never crosses a rib plane: the planes run through
+    the crossing nodes)."""
+    ribs = grid.rib_positions_mm()
+    cuts = ribs[1:-1]
+    mid_y = lat.nodes[lat.struts[struts]].mean(axis=1)[:, 1]
+    piece = np.searchsorted(cuts, mid_y)
+    edges = np.concatenate([[-np.inf], cuts, [np.inf]])
+    return [PartInstance(kind=kind, index=index, frame=frame, struts=struts[piece == k],
+                         piece=int(k), span_mm=(float(edges[k]), float(edges[k + 1])))
+            for k in np.unique(piece)]
 
 
 def decompose(wing: WingGeometry) -> tuple[PartInstance, ...]:
@@ -137,8 +157,11 @@ def decompose(wing: WingGeometry) -> tuple[PartInstance, ...]:
             frame = PlaneFrame(origin=np.array([float(lat.nodes[a[s0], 0]), 0.0, 0.0]), e_u=Y,
                                e_v=Z)
             kind = Kind.STRINGER_UPPER if upper[s0] else Kind.STRINGER_LOWER
-        parts.append(PartInstance(kind=kind, index=int(plane[s0]), frame=frame,
-                                  struts=np.sort(group)))
+        if fam[s0] == Family.STRINGER and wing.spec.joints.stringer_cells:
+            parts += _stringer_cells(lat, grid, kind, int(plane[s0]), frame, np.sort(group))
+        else:
+            parts.append(PartInstance(kind=kind, index=int(plane[s0]), frame=frame,
+                                      struts=np.sort(group)))
 
     spar = np.nonzero(fam == Family.SPAR)[0]
     if len(spar):

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fabgen.isolated import call_isolated
+from fabgen.joints import instance_name
 from fabgen.mass import sheet_mass_g
 from fabgen.nest import SheetLayout, nest_parts
 from fabgen.parts.catalog import PartCatalog
@@ -50,7 +51,8 @@ def parts_record(catalog: PartCatalog, wing: WingGeometry, sheets: Sequence[Shee
             "area_mm2": round(f.area_mm2, 4), "mass_g": round(sheet_mass_g(f.area_mm2, t, rho), 5),
             "cutouts": len(f.outline.interiors), "round_holes": len(f.round_holes),
             "file": f"parts/{f.part_id}_mm.dxf",
-            "instances": [{"index": i.index, "name": f"{i.kind.value}@{i.index}",
+            "instances": [{"index": i.index, "name": instance_name(i),
+                           **({} if i.piece < 0 else {"piece": i.piece}),
                            "transform": np.round(m, 9).tolist(),
                            "flipped": bool(p.flipped is not None and p.flipped[n]),
                            "n_struts": int(len(i.struts))}
