@@ -39,6 +39,7 @@ import numpy as np
 from fabgen.errors import SpecError
 from fabgen.lattice.cells import GRID
 from fabgen.parts.planes import Kind, PartInstance
+from fabgen.tolerance import tol
 from fabgen.wing import WingGeometry, foot_pad_height_mm, tie_hole_height_mm, zip_tie_radius_mm
 
 
@@ -268,9 +269,9 @@ def _tie_station(wing: WingGeometry, sz: JointSizes, lo: float, hi: float,
     have room for the tie pad under a strut-wide cap; None when there is none."""
     if hi - lo < 2 * (sz.tie_r + sz.web):
         return None
-    half = sz.tie_r + sz.web
+    half = sz.tie_r + sz.web + tol.web_margin_mm
     xs = np.linspace(lo + half, hi - half, 200)
-    need = sz.tie_v + sz.tie_r + sz.web + sz.strut
+    need = sz.tie_v + sz.tie_r + sz.web + tol.web_margin_mm + sz.strut
     ok = np.ones_like(xs, dtype=bool)
     for dx in (-half, 0.0, half):
         for sign in (1, -1):
@@ -403,8 +404,9 @@ def build_joints(wing: WingGeometry, instances: tuple[PartInstance, ...]) -> Joi
     sec = _section(wing)
     stations = []
     if len(spans):
-        stations.append(_tie_station(wing, sz, sec.x_min, spans[0, 0] - sz.butt_margin, True))
-        stations.append(_tie_station(wing, sz, spans[-1, 1] + sz.butt_margin, sec.x_max, False))
+        # as near the edges as the tie fits: the nose and the tail are closed loops of cap
+        stations.append(_tie_station(wing, sz, sec.x_min, spans[0, 0] - sz.butt_margin, False))
+        stations.append(_tie_station(wing, sz, spans[-1, 1] + sz.butt_margin, sec.x_max, True))
     for x_tie in stations:
         if x_tie is None or not both.any():
             continue

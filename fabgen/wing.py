@@ -26,6 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fabgen.tolerance import tol
+
 from fabgen.airfoil import Airfoil, naca4
 from fabgen.errors import SpecError
 from fabgen.lattice import Family, Lattice, build_lattice, conformal_map
@@ -110,13 +112,14 @@ def tie_hole_height_mm(spec: WingSpecFile) -> float:
     t = spec.structure.sheet_thickness_mm
     r = zip_tie_radius_mm(spec)
     bend_c = jt.zip_tie_bend_radius_mm + jt.zip_tie_thickness_mm / 2  # band centreline radius
-    return t / 2 + max(_tie_web_mm(spec) + r, bend_c, r + spec.machine.slot_clearance_mm)
+    return t / 2 + max(_tie_web_mm(spec) + tol.web_margin_mm + r, bend_c,
+                       r + spec.machine.slot_clearance_mm)
 
 
 def foot_pad_height_mm(spec: WingSpecFile) -> float:
     """How far a rib or stringer half's foot pad reaches above the spar sheet's mid-plane [mm]:
     the tie passage (:func:`tie_hole_height_mm`) and a web above it."""
-    return tie_hole_height_mm(spec) + zip_tie_radius_mm(spec) + _tie_web_mm(spec)
+    return tie_hole_height_mm(spec) + zip_tie_radius_mm(spec) + _tie_web_mm(spec) + tol.web_margin_mm
 
 
 def cell_grid(spec: WingSpecFile, inset: Airfoil, section: Airfoil | None = None) -> CellGrid:

@@ -57,8 +57,13 @@ def test_verify_passes_and_writes_its_files(verified, capsys):
     assert data["torsion"]["spring_constant_nm_per_rad"] > 0
     assert set(data["axial"]) >= {"lattice_n_per_m", "tube_n_per_m", "wing_n_per_m"}
     assert len(data["modes"]) == 6
-    # default fixture (root rib clamped, tip cap plate): bending first, then bending-torsion
-    assert [m["kind"] for m in data["modes"][:3]] == ["bending", "coupled", "in-plane bending"]
+    # default fixture (root rib clamped, tip cap plate): bending first, then torsion (its
+    # torsion share sits near the dominance threshold: "coupled" when the nose and tail
+    # weigh more), then in-plane bending
+    kinds = [m["kind"] for m in data["modes"][:3]]
+    assert kinds[0] == "bending" and kinds[1] in ("torsion", "coupled")
+    assert kinds[2] == "in-plane bending"
+    assert data["modes"][1]["shares"]["torsion"] > 0.4
     for m in data["modes"]:  # each kind is the dominant share, or coupled when none dominates
         top = max(m["shares"], key=m["shares"].get)
         assert m["kind"] == top or (m["kind"] == "coupled"

@@ -29,6 +29,7 @@ from fabgen.joints import JointKind, JointSet, JointSizes, tail_end_x_mm
 from fabgen.parts.features import (add_checked, as_polygon, fill_small_cutouts, rects, slot,
                                    smooth, subtract_checked)
 from fabgen.parts.planes import Kind, PartInstance
+from fabgen.tolerance import tol
 from fabgen.wing import WingGeometry
 
 
@@ -119,18 +120,11 @@ def rib_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outl
     zone = [box(-1e4, t / 2, x_end, 1e4)]
     zone += [box(a, 0.0, min(b, x_end), 1e4) for a, b in _free_x(joints, x0 - 1, x1 + 1)]
     half = section.intersection(shapely.union_all(zone))
-    frame = [_buffer_struts(seg, w), _band(section, w).intersection(half)]
-    # nose and tail: the section ahead of the first strut and behind the last one, framed
-    ends = seg.reshape(-1, 2)
-    feet = ends[np.abs(ends[:, 1]) < 1e-6]
-    tops = ends[ends[:, 1] > 1e-6]
-    x_first, x_last = feet[:, 0].min(), feet[:, 0].max()
-    top_first = tops[np.argmin(tops[:, 0])]
-    top_last = tops[np.argmax(tops[:, 0])]
-    big = 1e4
-    nose = half.intersection(_left_of((x_first, 0.0), tuple(top_first), big))
-    tail = half.intersection(_left_of(tuple(top_last), (x_last, 0.0), big))
-    frame += [_band(nose, w), _band(tail, w)]
+    # the surface cap runs from the leading to the trailing edge; ahead of the first strut and
+    # behind the last one it is the nose and the tail, closed by the nose and tail ties' posts
+    # (below) and by the halves meeting at both edges, where the section is thinner than w
+    frame = [_buffer_struts(seg, w), _band(section, w).intersection(half),
+             _butt_corners(section, half, w, grid.pitch_mm)]
     # crossing pads under the surface nodes a stringer crosses
     cross = joints.rows_of(k, JointKind.SLOT_CROSSING)
     cx = joints.position_mm[cross, 0]
@@ -140,13 +134,13 @@ def rib_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outl
     # foot pads on the sheet, tie pads at the nose and tail butt
     feet_x = joints.position_mm[joints.rows_of(k, JointKind.FOOT_ON_SHEET, tied_only=True), 0]
     if len(feet_x):
-        frame.append(rects(feet_x, sz.tie_r + sz.web, t / 2, sz.foot_hi))
+        frame.append(rects(feet_x, sz.tie_r + sz.web + WEB_MARGIN_MM, t / 2, sz.foot_hi))
     loose_x = joints.position_mm[_untied_feet(joints, k), 0]
     if len(loose_x):  # the struts' V meets the sheet face: keep a web under the opening
         frame.append(rects(loose_x, 2 * w, t / 2, _loose_foot_top(sz)))
     tie_x = joints.position_mm[joints.rows_of(k, JointKind.ZIP_TIE), 0]
-    if len(tie_x):
-        frame.append(rects(tie_x, sz.tie_r + sz.web, 0.0, sz.foot_hi))
+    if len(tie_x):  # a post from the butt line up to the cap, with the tie's passage
+        frame.append(rects(tie_x, sz.tie_r + sz.web + WEB_MARGIN_MM, 0.0, 1e4))
     bearing = len(joints.rows_of(k, JointKind.BEARING)) > 0
     if bearing:
         tube = wing.spec.torque_tube
@@ -177,8 +171,8 @@ def rib_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outl
     return _finish(poly, holes, z_mid, sign)
 
 
-#: material kept beyond the minimum web around a slot relief [mm]
-WEB_MARGIN_MM = 0.1
+#: material kept beyond the minimum web next to a slot relief or around a tie passage [mm]
+WEB_MARGIN_MM = tol.web_margin_mm
 
 
 def _smooth_keeping(poly: Polygon, reliefs: list[Polygon], sz: JointSizes,
@@ -197,6 +191,25 @@ def _smooth_keeping(poly: Polygon, reliefs: list[Polygon], sz: JointSizes,
         return smoothed
     guard = shapely.union_all(near).buffer(sz.web + WEB_MARGIN_MM, quad_segs=4)
     return smooth(filled, sz.open_radius, part, close_mm=sz.min_hole / 2, keep=guard)
+
+
+def _butt_corners(section: Polygon, half: Polygon, w: float, reach_max: float) -> Polygon:
+    """Where the surface meets the butt line (v' = 0: the leading and trailing edges, and where
+    a cambered section's surface crosses the mid-plane) the cap would end in a wedge thinner
+    than w: there the half's own band runs along the butt line too, far enough that the cap
+    leaves the butt line by w (w / slope + w, at most ``reach_max``) [mm]."""
+    ring = section.exterior
+    hits = ring.intersection(shapely.LineString([(-1e4, 0.0), (1e4, 0.0)]))
+    points = [g for g in getattr(hits, "geoms", [hits]) if g.geom_type == "Point"]
+    band = _band(half, w)
+    pieces = []
+    for pt in points:
+        d = ring.project(pt)
+        a, b = ring.interpolate(d - 0.5 * w), ring.interpolate(d + 0.5 * w)
+        du, dv = abs(b.x - a.x), abs(b.y - a.y)
+        reach = min(reach_max, w + w * du / dv) if dv > 1e-9 else reach_max
+        pieces.append(band.intersection(box(pt.x - reach, -1.0, pt.x + reach, w)))
+    return shapely.union_all(pieces) if pieces else Polygon()
 
 
 def _loose_foot_top(sz: JointSizes) -> float:
@@ -226,7 +239,7 @@ def stringer_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) ->
     frame = [_buffer_struts(seg, w), box(y0, v_top - w, y1, v_top),
              rects(cy, sz.pad_half, v_pad, v_top)]
     if len(feet):
-        frame.append(rects(feet, sz.tie_r + sz.web, t / 2, sz.foot_hi))
+        frame.append(rects(feet, sz.tie_r + sz.web + WEB_MARGIN_MM, t / 2, sz.foot_hi))
     loose = joints.position_mm[_untied_feet(joints, k), 1]
     if len(loose):  # the struts' V meets the sheet face: keep a web under the opening
         frame.append(rects(loose, 2 * w, t / 2, _loose_foot_top(sz)))
