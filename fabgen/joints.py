@@ -13,8 +13,15 @@ Joint kinds (the paper's Fig. 16 and its assembly sequence):
   under a surface node. The slot depths sum to the interlocked height (the rib's slot from the
   sheet side up to the seat, the stringer's from the surface down to it), and each slot root has
   a T-bone relief so the mating plate bottoms out on the seat.
-* ``SNAP_FIT``: the barbed arm that retains a crossing; its bending strain on assembly is checked
-  against ``joints.allowable_strain``.
+* ``SNAP_FIT``: the barbed arm that retains a crossing. The arm is the rib's slot wall on the
+  +x side, ``snap_width`` wide, hanging from where it leaves the node's strut into the cell below
+  the node; its barb stands ``snap_barb_depth_mm`` into the stringer's plane and latches under
+  the stringer's tongue (the stringer's pad carried down beside the rib's slot, on both cells
+  at an interior rib). Pressing the rib home deflects the arm by the barb depth over its free
+  length: its bending strain is checked against ``joints.allowable_strain``. A crossing takes
+  one where the cell below the node is deep enough for the arm (and no bearing sits there),
+  every ``joints.snap_fit_every``-th along a rib half. The row's pad height is the barb's latch
+  face.
 * ``FOOT_ON_SHEET``: an upper and a lower half standing on the spar sheet at a mid-plane node,
   held by one cable tie through both halves' foot holes and the hole pair in the sheet beside
   them (the tie bends on ``joints.zip_tie_bend_radius_mm``).
@@ -79,6 +86,10 @@ class JointSizes:
     radius : inside-corner radius; open_radius : sliver removal; min_hole : smallest cut-out
     min_feature : narrowest material (at least the kerf)
     detent_w, detent_h : the skin detent nub; snap_* : snap-fit arm and barb; snap_strain [-]
+    snap_ramp : the barb's lead-in height (a 30 deg ramp from the arm face to its tip);
+    snap_flat : the barb tip's flat; snap_gap : the latch face below the stringer tongue's end
+    (half the clearance, and the rise of the latch corner's fillet where the tongue's face is);
+    tongue_half : half width of the stringer's tongue about the rib's centre plane
     butt_margin : gap between a half's butt extension and the spar sheet's edge
     """
 
@@ -104,6 +115,10 @@ class JointSizes:
     snap_width: float
     snap_barb: float
     snap_strain: float
+    snap_ramp: float
+    snap_flat: float
+    snap_gap: float
+    tongue_half: float
     butt_margin: float
 
     @classmethod
@@ -116,8 +131,12 @@ class JointSizes:
         web = max(jt.min_feature_mm, m.kerf_mm)
         tie_r = zip_tie_radius_mm(spec)
         bend_c = jt.zip_tie_bend_radius_mm + jt.zip_tie_thickness_mm / 2  # band centreline
-        snap_w = jt.snap_arm_width_mm or w
-        strain = 1.5 * snap_w * jt.snap_barb_depth_mm / snap_arm_length_mm(spec) ** 2
+        snap_w = snap_arm_width_mm(spec)
+        barb = snap_barb_depth_mm(spec)
+        strain = 1.5 * snap_w * barb / snap_arm_length_mm(spec) ** 2
+        # the latch corner's fillet (radius r) rises this much where the tongue's face is
+        off = r - c / 2
+        rise = r - math.sqrt(r * r - off * off) if off > 0 else 0.0
         return cls(strut=w, sheet=t, slot_width=t + c, clearance=c, pad_half=(t + c) / 2 + w,
                    relief_ext=max(r - c / 2 + 0.05, 1.02 * r), relief_h=2 * r + 0.1,
                    tie_r=tie_r, tie_v=tie_hole_height_mm(spec), tie_off=t / 2 + max(bend_c,
@@ -128,7 +147,10 @@ class JointSizes:
                    detent_w=max(2 * web, 2.4 * r),
                    detent_h=max(web, 4 * spec.skin.thickness_mm),
                    snap_length=snap_arm_length_mm(spec), snap_width=snap_w,
-                   snap_barb=jt.snap_barb_depth_mm, snap_strain=strain, butt_margin=c)
+                   snap_barb=barb, snap_strain=strain,
+                   snap_ramp=(c / 2 + barb) * math.sqrt(3.0), snap_flat=web / 4,
+                   snap_gap=c / 2 + rise, tongue_half=max(t / 2 + c, web + tol.web_margin_mm),
+                   butt_margin=c)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -157,7 +179,8 @@ class JointSet:
         half, sheet, lower half; tie and bearing: upper, lower rib half; skin: the rib half)
     position_mm : (n, 3) float64 [mm] in the wing frame
     seat_z_mm, surface_z_mm, pad_z_mm : (n,) float64 [mm] a crossing's seat (where the two slot
-        roots meet), the surface over it and its pad's far end; NaN for other joints
+        roots meet), the surface over it and its pad's far end (a snap-fit: its crossing's
+        seat and surface, and its barb's latch face); NaN for other joints
     sign : (n,) int8, +1 for the upper half's side, -1 for the lower
     tied : (n,) bool, the joint takes its kind's hardware (feet: every ``joints.tie_every``-th
         and each half's last; ties: all)
@@ -226,6 +249,8 @@ class JointSet:
             names = tuple(self.names[i] if i >= 0 else "tube" for i in self.parts[row]
                           if i >= 0 or kind == JointKind.BEARING and i == -2)
             sizes = common.get(kind, ())
+            if kind == JointKind.SNAP_FIT:
+                sizes = sizes + (("latch_z_mm", float(self.pad_z_mm[row])),)
             if kind == JointKind.SLOT_CROSSING:
                 sizes = sizes + (("seat_z_mm", float(self.seat_z_mm[row])),
                                  ("rib_slot_depth_mm", float(abs(self.seat_z_mm[row]
@@ -281,35 +306,119 @@ def _tie_station(wing: WingGeometry, sz: JointSizes, lo: float, hi: float,
     return float(xs[ok][-1] if from_hi else xs[ok][0])
 
 
-#: the snap-fit arm's free length unless the spec or the strain asks for more [mm]
-SNAP_ARM_DEFAULT_MM = 12.0
+#: the latch face of a snap-fit barb is this much longer than the jet's inside radius [mm]
+LATCH_BEYOND_RADIUS_MM = 0.05
+#: the least barb depth by default: 3x a waterjet's +-0.1 mm [mm]
+SNAP_BARB_MIN_MM = 0.3
+
+
+def snap_barb_depth_mm(spec) -> float:
+    """How far a snap-fit barb reaches into the stringer's plane [mm]: the spec's, else the
+    least that holds (:data:`SNAP_BARB_MIN_MM`, and a latch face from the arm to the tip,
+    half the slot clearance + the depth, :data:`LATCH_BEYOND_RADIUS_MM` longer than the
+    inside radius the jet leaves in the latch's corner)."""
+    jt, m = spec.joints, spec.machine
+    if jt.snap_barb_depth_mm is not None:
+        return jt.snap_barb_depth_mm
+    return max(SNAP_BARB_MIN_MM, m.min_inside_radius_mm + LATCH_BEYOND_RADIUS_MM
+               - m.slot_clearance_mm / 2)
+
+
+def snap_arm_width_mm(spec) -> float:
+    """The snap-fit arm's in-plane width [mm]: the spec's, else the narrowest material the
+    outline keeps (the minimum feature, at least the kerf and what the outline's smoothing
+    opens away, plus half the web margin: the arm is drawn straight, on the 1 µm grid), at
+    most the strut width. A narrow arm bends further on
+    the same strain, so it can be short enough to fit under a node."""
+    jt = spec.joints
+    if jt.snap_arm_width_mm is not None:
+        return jt.snap_arm_width_mm
+    m, w = spec.machine, spec.structure.strut_width_mm
+    opened = 2 * min(m.min_inside_radius_mm, 0.4 * w)  # the smoothing's opening diameter
+    return min(w, max(jt.min_feature_mm, m.kerf_mm, opened) + tol.web_margin_mm / 2)
 
 
 def snap_arm_length_mm(spec) -> float:
-    """The snap-fit arm's free length [mm]: the spec's, else 12 mm or, where a wide arm would
-    strain more than ``joints.allowable_strain`` at 12 mm, the shortest arm that does not
-    (rounded up to 0.5 mm)."""
+    """The snap-fit arm's free length [mm]: the spec's, else the shortest arm that bends the
+    barb depth within ``joints.allowable_strain`` (rounded up to 0.1 mm)."""
     jt = spec.joints
     if jt.snap_arm_length_mm is not None:
         return jt.snap_arm_length_mm
-    h = jt.snap_arm_width_mm or spec.structure.strut_width_mm
-    need = math.sqrt(1.5 * h * jt.snap_barb_depth_mm / jt.allowable_strain)
-    return max(SNAP_ARM_DEFAULT_MM, math.ceil(2 * need) / 2)
+    h = snap_arm_width_mm(spec)
+    need = math.sqrt(1.5 * h * snap_barb_depth_mm(spec) / jt.allowable_strain)
+    return math.ceil(10 * need - 1e-9) / 10
 
 
 def check_snap_fit(spec) -> None:
     """The snap-fit arm's bending strain on assembly, 1.5 h d / L^2 for a cantilever of width h
     deflected by the barb depth d over its length L, must not exceed ``joints.allowable_strain``."""
     jt = spec.joints
-    h = jt.snap_arm_width_mm or spec.structure.strut_width_mm
+    h = snap_arm_width_mm(spec)
+    barb = snap_barb_depth_mm(spec)
     length = snap_arm_length_mm(spec)
-    strain = 1.5 * h * jt.snap_barb_depth_mm / length ** 2
+    m = spec.machine
+    latch = m.slot_clearance_mm / 2 + barb
+    if latch < m.min_inside_radius_mm + LATCH_BEYOND_RADIUS_MM - 1e-9:
+        need = m.min_inside_radius_mm + LATCH_BEYOND_RADIUS_MM - m.slot_clearance_mm / 2
+        raise SpecError(f"joints.snap_barb_depth_mm = {barb:g}: the barb's latch face (half the"
+                        f" slot clearance + the depth, {latch:.3g} mm) is shorter than the jet's"
+                        f" inside radius machine.min_inside_radius_mm ="
+                        f" {m.min_inside_radius_mm:g} + {LATCH_BEYOND_RADIUS_MM:g} mm, which"
+                        f" rounds it away; must be >= {need:.3g} mm")
+    strain = 1.5 * h * barb / length ** 2
     if strain > jt.allowable_strain:
-        need = math.sqrt(1.5 * h * jt.snap_barb_depth_mm / jt.allowable_strain)
+        need = math.sqrt(1.5 * h * barb / jt.allowable_strain)
         raise SpecError(f"joints.snap_arm_length_mm = {length:g}: the snap-fit arm"
-                        f" ({h:g} mm wide, barb {jt.snap_barb_depth_mm:g} mm) bends to strain"
+                        f" ({h:g} mm wide, barb {barb:g} mm) bends to strain"
                         f" {strain:.4f} > joints.allowable_strain = {jt.allowable_strain:g};"
                         f" must be >= {need:.3g} mm (or a smaller barb)")
+
+
+def snap_root_mm(v_node_mm: np.ndarray, pitch_mm: float, sz: JointSizes) -> np.ndarray:
+    """(k,) height [mm] above the mid-plane where a snap-fit arm leaves its node: where the
+    inside-radius fillet between the arm's outer face and the lower edge of the strut (from a
+    node at v_node down to the foot half a pitch away) meets the arm. The arm is free below it,
+    so its free length, and the strain, are counted from there."""
+    v = np.asarray(v_node_mm, dtype=np.float64)
+    slope = v / (pitch_mm / 2)
+    corner = v - slope * (sz.slot_width / 2 + sz.snap_width) - sz.strut / 2 * np.hypot(1, slope)
+    bay = np.pi / 2 - np.arctan(slope)  # the cell's corner between arm and strut [rad]
+    return corner - sz.radius / np.tan(bay / 2)
+
+
+def _snap_fits(wing: WingGeometry, sz: JointSizes, n: np.ndarray, cells: np.ndarray,
+               rib_of: np.ndarray, v_node: np.ndarray, v_pad: np.ndarray):
+    """The crossings that take a snap-fit, from one half's crossing rows (``n`` their nodes, the
+    rows of a node adjacent; ``cells`` the stringer instance of each, ``rib_of`` the rib
+    instance per node, heights above the mid-plane [mm]): (the first crossing row of each (k,),
+    the stringer cells (k, 2) (-1 where one), latch face heights (k,) [mm]), or None. A crossing fits where the arm's
+    tip (the barb's foot) stays the clearance above the spar sheet, the barb sits below the
+    crossing pad, and no bearing ring is under the node; every ``snap_fit_every``-th fitting
+    crossing of a rib half from the leading edge takes one."""
+    every = wing.spec.joints.snap_fit_every
+    if every == 0 or len(n) == 0:
+        return None
+    node, first, count = np.unique(n, return_index=True, return_counts=True)
+    second = np.where(count > 1, cells[np.minimum(first + 1, len(n) - 1)], -1)
+    pair = np.column_stack([cells[first], second])
+    v_latch = snap_root_mm(v_node[first], wing.grid.pitch_mm, sz) - sz.snap_length
+    v_tip = v_latch - sz.snap_flat - sz.snap_ramp
+    fits = (v_tip >= sz.sheet / 2 + sz.clearance) & (v_latch + sz.snap_gap <= v_pad[first])
+    x = wing.lattice.nodes[node, 0]
+    tube = wing.spec.torque_tube
+    if tube.enabled:
+        keep_out = tube.outer_diameter_mm / 2 + tube.clearance_mm + sz.strut + sz.pad_half
+        fits &= np.abs(x - wing.grid.tube_axis_x_mm) >= keep_out
+    idx = np.flatnonzero(fits)
+    if len(idx) == 0:
+        return None
+    rib = rib_of[node[idx]]
+    order = idx[np.lexsort((x[idx], rib))]
+    rib = rib_of[node[order]]
+    start = np.r_[True, rib[1:] != rib[:-1]]
+    group_start = np.maximum.accumulate(np.where(start, np.arange(len(order)), 0))
+    chosen = np.sort(order[(np.arange(len(order)) - group_start) % every == 0])
+    return first[chosen], pair[chosen], v_latch[chosen]
 
 
 def build_joints(wing: WingGeometry, instances: tuple[PartInstance, ...]) -> JointSet:
@@ -364,7 +473,13 @@ def build_joints(wing: WingGeometry, instances: tuple[PartInstance, ...]) -> Joi
         pos = xyz[n]
         add(JointKind.SLOT_CROSSING, parts, pos, sign, z_mid + sign * v_seat,
             z_mid + sign * v_top, z_mid + sign * v_pad)
-        add(JointKind.SNAP_FIT, parts, pos, sign)
+        snap = _snap_fits(wing, sz, n, s_inst, of_node[K[rib]], v_node, v_pad)
+        if snap is not None:
+            s_rows, cells, v_latch = snap
+            node_s = n[s_rows]
+            add(JointKind.SNAP_FIT, np.column_stack([of_node[K[rib], node_s], cells]),
+                xyz[node_s], sign, z_mid + sign * v_seat[s_rows], z_mid + sign * v_top[s_rows],
+                z_mid + sign * v_latch)
 
     # feet on the spar sheet: one tie through the upper half, the sheet and the lower half
     sheet = of_node[K[Kind.SPAR_SHEET]]

@@ -16,6 +16,9 @@ The fit check (:func:`fit_check`), on the placed solids:
 * **seating**: at every slot crossing, the rib's and the stringer's material along the crossing
   line, within the mating plate's thickness, meet at the seat: their vertical gap is within
   ``joints.fit_gap_mm`` (a deeper slot leaves a gap, a shallower one an overlap);
+* **snap-fits**: every barb reaches at least half its depth into the stringer's plane, its
+  latch face just beyond the stringer tongue's end (within ``snap_gap`` + ``joints.fit_gap_mm``),
+  for each stringer cell it retains;
 * **connected**: the contact graph (parts as nodes, touching joint pairs as edges) is one piece.
 
 A failure names both part instances and the location in the wing frame [mm]. The lattice nodes of
@@ -92,7 +95,7 @@ class PlacedWing:
 class Finding:
     """One fit-check failure: what, the two parts, where [mm], and the measured value."""
 
-    what: str  # "clash", "not touching", "not seated"
+    what: str  # "clash", "not touching", "not seated", "snap-fit not engaged"
     parts: tuple[str, str]
     position_mm: tuple[float, float, float]
     value: float  # clash volume [mm^3] or gap [mm]
@@ -126,6 +129,8 @@ class FitReport:
     solid_volume_mm3: float
     outline_volume_mm3: float
     unseated_nodes: tuple[int, ...] = ()
+    snap_fits: int = 0
+    snap_fits_engaged: int = 0
 
     @property
     def clashes(self) -> tuple[Finding, ...]:
@@ -139,6 +144,7 @@ class FitReport:
         return (f"{len(self.clashes)} clashes in {self.pairs_tested} pairs (> {self.overlap_tol_mm3:g}"
                 f" mm^3), {self.joints_checked} joints checked, {self.crossings_seated}/"
                 f"{self.crossings} crossings seated (gap <= {self.gap_tol_mm:g} mm),"
+                f" {self.snap_fits_engaged}/{self.snap_fits} snap-fits engaged,"
                 f" {self.components} connected piece(s), {self.seconds:.2f} s")
 
     def record(self) -> dict:
@@ -150,6 +156,7 @@ class FitReport:
                 "solid_volume_mm3": round(self.solid_volume_mm3, 3),
                 "outline_volume_mm3": round(self.outline_volume_mm3, 3),
                 "unseated_nodes": list(self.unseated_nodes),
+                "snap_fits": self.snap_fits, "snap_fits_engaged": self.snap_fits_engaged,
                 "findings": [f.message() for f in self.findings]}
 
 
@@ -485,6 +492,53 @@ def _seat_gaps(placed: PlacedWing, joints: JointSet, thickness_mm: float,
     return np.where(np.isnan(gap), np.inf, gap)
 
 
+def _material_z(placed: PlacedWing, parts: np.ndarray, at: np.ndarray, half_u: np.ndarray,
+                z_lo: np.ndarray, z_hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The material of part instances ``parts`` (k,) in a strip of their own plane: centred on
+    the point ``at`` (k, 3) [mm] in the wing frame, ``half_u`` (k,) either side of it along the
+    part, between wing heights z_lo and z_hi (k,). Returns ((k, 2) its lowest and highest z,
+    NaN where there is none, (k,) its width along the part [mm])."""
+    inv = np.linalg.inv(placed.matrices[parts])  # wing -> type coordinates
+    uv = np.einsum("kij,kj->ki", inv, np.column_stack([at, np.ones(len(at))]))[:, :2]
+    s = placed.matrices[parts, 2, 1]  # dz / dv = +-1 (turned over)
+    v0, v1 = uv[:, 1] + s * (z_lo - at[:, 2]), uv[:, 1] + s * (z_hi - at[:, 2])
+    strips = shapely.box(uv[:, 0] - half_u, np.minimum(v0, v1), uv[:, 0] + half_u,
+                         np.maximum(v0, v1))
+    polys = np.array([placed.type_polygons[placed.type_ids[i]] for i in parts], dtype=object)
+    b = shapely.bounds(shapely.intersection(polys, strips))  # NaN where empty
+    z = at[:, [2]] + s[:, None] * (b[:, [1, 3]] - uv[:, [1]])
+    return np.sort(z, axis=1), b[:, 2] - b[:, 0]
+
+
+def snap_engagement(placed: PlacedWing, joints: JointSet,
+                    thickness_mm: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every snap-fit's barb against each stringer cell it retains, on the placed parts: the
+    tongue's end (the cell's material along the crossing line nearest the mid-plane) and the
+    rib's material inside the stringer's plane just beyond it (the barb). Returns (q,) rows,
+    (q,) the barb's reach into the stringer's plane [mm] and (q,) the gap from the tongue's end
+    to the barb's latch face [mm] (NaN: no barb there)."""
+    rows = joints.of_kind(JointKind.SNAP_FIT)
+    sz = joints.sizes
+    rr = np.repeat(rows, 2)
+    cell = joints.parts[rows, 1:3].ravel()
+    rr, cell = rr[cell >= 0], cell[cell >= 0]
+    if len(rr) == 0:
+        return rr, np.zeros(0), np.zeros(0)
+    p = joints.position_mm[rr]
+    sign = joints.sign[rr].astype(np.float64)
+    seat, latch = joints.seat_z_mm[rr], joints.pad_z_mm[rr]
+    reach = 3.0 * (sz.snap_flat + sz.snap_ramp + sz.snap_gap)
+    lo, hi = np.minimum(seat, latch - sign * reach), np.maximum(seat, latch - sign * reach)
+    z_cell, _ = _material_z(placed, cell, p, np.full(len(rr), 0.45 * thickness_mm), lo, hi)
+    end = np.where(sign > 0, z_cell[:, 0], z_cell[:, 1])  # the tongue's end
+    beyond = end - sign * reach
+    z_rib, width = _material_z(placed, joints.parts[rr, 0], p,
+                               np.full(len(rr), thickness_mm / 2 - 1e-6),
+                               np.minimum(end, beyond), np.maximum(end, beyond))
+    top = np.where(sign > 0, z_rib[:, 1], z_rib[:, 0])
+    return rr, width, sign * (end - top)
+
+
 def crossing_nodes(wing: WingGeometry, joints: JointSet, rows: np.ndarray) -> np.ndarray:
     """(k,) int64 lattice node index of each slot-crossing row: the lattice node at the joint's
     position (the joint build puts a crossing on its node, so the match is exact to round-off)."""
@@ -552,6 +606,16 @@ def fit_check(wing: WingGeometry, catalog: PartCatalog,
         findings.append(Finding(what="not seated", parts=(names[a], names[b]),
                                 position_mm=tuple(float(c) for c in joints.position_mm[r]),
                                 value=float(g)))
+    # snap-fits: each barb reaches into the stringer's plane under the tongue's end
+    snap_rows, reach, latch_gap = snap_engagement(placed, joints, t)
+    d = joints.sizes.snap_barb
+    engaged = (reach >= 0.5 * d) & (latch_gap >= -gap_tol) \
+        & (latch_gap <= joints.sizes.snap_gap + gap_tol)
+    for r, g in zip(snap_rows[~engaged], latch_gap[~engaged]):
+        a, b = joints.parts[r, :2]
+        findings.append(Finding(what="snap-fit not engaged", parts=(names[a], names[b]),
+                                position_mm=tuple(float(c) for c in joints.position_mm[r]),
+                                value=float(g) if np.isfinite(g) else float("inf")))
     # contact graph: touching joint pairs, and the tube and cap touching what they meet
     extra = pairs[(pairs >= placed.n_parts).any(axis=1)]
     _, extra_gap, _ = _pair_geometry(pr, extra, gap_tol)
@@ -571,7 +635,8 @@ def fit_check(wing: WingGeometry, catalog: PartCatalog,
                      seconds=time.perf_counter() - t0, overlap_tol_mm3=vol_tol,
                      gap_tol_mm=gap_tol, solid_volume_mm3=solid_vol,
                      outline_volume_mm3=outline_vol,
-                     unseated_nodes=tuple(int(v) for v in unseated))
+                     unseated_nodes=tuple(int(v) for v in unseated),
+                     snap_fits=len(snap_rows), snap_fits_engaged=int(engaged.sum()))
 
 
 def manifold_clash_volumes(placed: PlacedWing, pairs: np.ndarray) -> np.ndarray:

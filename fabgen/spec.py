@@ -267,16 +267,25 @@ class JointSpec:
         True, doc="a lower half that is its upper half turned over (a symmetric section) is cut"
                   " from the upper half's type; right for a laminate that reads the same turned"
                   " over, as the quasi-isotropic 0/45/90/45/0/-45/-90/-45/0 does")
-    snap_barb_depth_mm: float = _field(0.35, gt=0, le=10, unit="mm",
-                                       doc="how far a snap-fit barb stands proud of its arm"
-                                           " (the arm's deflection on assembly)")
+    snap_barb_depth_mm: float | None = _field(
+        None, gt=0, le=10, unit="mm",
+        doc="how far a snap-fit barb reaches into the stringer's plane (the arm's deflection on"
+            " assembly); default the least that holds: 0.3 mm (3x a waterjet's +-0.1 mm), and"
+            " its latch face (half the slot clearance + this) at least 0.05 mm longer than the"
+            " jet's inside radius, which rounds the latch's corner")
     snap_arm_length_mm: float | None = _field(
-        None, gt=0, le=200, unit="mm", doc="free length of the snap-fit arm; default 12 mm, or"
-                                           " the shortest arm within allowable_strain where that"
-                                           " is longer (wider struts)")
+        None, gt=0, le=200, unit="mm", doc="free length of the snap-fit arm, from where it leaves"
+                                           " the node to the barb; default the shortest arm"
+                                           " within allowable_strain (to 0.1 mm)")
     snap_arm_width_mm: float | None = _field(None, gt=0, le=50, unit="mm",
                                              doc="in-plane width of the snap-fit arm; default"
-                                                 " the strut width")
+                                                 " the narrowest the outline keeps (the minimum"
+                                                 " feature + 0.05 mm), at most the strut width")
+    snap_fit_every: int = _field(
+        1, ge=0, le=100, doc="a snap-fit at every n-th crossing of a rib half where its arm fits"
+                             " in the cell below the node (counted from the leading edge);"
+                             " 0: none. The arm hangs from the rib's crossing pad beside the"
+                             " slot and its barb latches under the stringer's tongue")
     allowable_strain: float = _field(0.006, gt=0, le=0.2,
                                      doc="largest bending strain a snap-fit arm may see [-]")
     min_feature_mm: float = _field(1.0, gt=0, le=50, unit="mm",

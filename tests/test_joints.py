@@ -10,7 +10,7 @@ import pytest
 from fabgen.errors import SpecError
 from fabgen.io.dxf import write_part_dxf
 from fabgen.io.dxf_read import assemble_parts, read_dxf
-from fabgen.joints import JointKind, check_snap_fit
+from fabgen.joints import JointKind, JointSizes, check_snap_fit
 from fabgen.parts.catalog import build_catalog
 from fabgen.pipeline import wing_from_spec
 from fabgen.spec import parse_spec
@@ -43,9 +43,16 @@ def test_records_cover_every_crossing_foot_and_rib(cut):
     j = catalog.joints
     cross = j.of_kind(JointKind.SLOT_CROSSING)
     snaps = j.of_kind(JointKind.SNAP_FIT)
-    assert len(cross) == len(snaps) > 0
-    assert np.array_equal(j.parts[cross], j.parts[snaps])
-    assert np.allclose(j.position_mm[cross], j.position_mm[snaps])
+    # a snap-fit sits on a crossing's node and joins its rib with the cells crossing there
+    assert 0 < len(snaps) < len(cross)
+    at = {(int(j.parts[r, 0]), int(j.parts[r, 1]), *np.round(j.position_mm[r], 6)): r
+          for r in cross}
+    for r in snaps:
+        for c in j.parts[r, 1:3][j.parts[r, 1:3] >= 0]:
+            row = at[(int(j.parts[r, 0]), int(c), *np.round(j.position_mm[r], 6))]
+            assert j.seat_z_mm[row] == j.seat_z_mm[r]
+        # the latch face is below the crossing's pad, on the half's side of the mid-plane
+        assert j.sign[r] * (j.pad_z_mm[row] - j.pad_z_mm[r]) > 0
     # the two slot depths sum to the interlocked height: they meet at one seat
     recs = j.records()
     for r in cross:
@@ -110,3 +117,41 @@ def test_snap_fit_strain_is_checked():
     check_snap_fit(small_spec())
     with pytest.raises(SpecError, match="joints.snap_arm_length_mm"):
         check_snap_fit(small_spec(snap_arm_length_mm=3.0))
+    # a barb whose latch face the jet's radius would round away is refused, with the least
+    with pytest.raises(SpecError, match=r"joints.snap_barb_depth_mm = 0.2: .* >= 0.36"):
+        check_snap_fit(small_spec(snap_barb_depth_mm=0.2))
+
+
+def test_default_snap_fit_is_the_shortest_arm_within_the_strain():
+    """The defaults: the narrowest arm the outline keeps, the least barb that holds, and the
+    shortest arm that bends it within the allowable strain (to 0.1 mm)."""
+    spec = small_spec()
+    sz = JointSizes.from_wing(wing_from_spec(spec))
+    assert sz.snap_width == pytest.approx(1.05)
+    assert sz.snap_barb == pytest.approx(spec.machine.min_inside_radius_mm + 0.05
+                                         - spec.machine.slot_clearance_mm / 2)
+    strain = lambda length: 1.5 * sz.snap_width * sz.snap_barb / length ** 2  # noqa: E731
+    assert strain(sz.snap_length) <= spec.joints.allowable_strain < strain(sz.snap_length - 0.1)
+    assert sz.snap_strain == pytest.approx(strain(sz.snap_length))
+
+
+@pytest.mark.parametrize("every", [0, 2])
+def test_snap_fit_every(every):
+    """0: no snap-fit; n: every n-th crossing of a rib half where the arm fits."""
+    all_ = build_joints_of(small_spec())
+    some = build_joints_of(small_spec(snap_fit_every=every))
+    n_all, n_some = (len(j.of_kind(JointKind.SNAP_FIT)) for j in (all_, some))
+    if every == 0:
+        assert n_some == 0 < n_all
+    else:
+        per_half = lambda j: np.bincount(j.parts[j.of_kind(JointKind.SNAP_FIT), 0])  # noqa
+        a, b = per_half(all_), per_half(some)
+        b = np.pad(b, (0, len(a) - len(b)))
+        assert np.array_equal(b, (a + 1) // 2)
+
+
+def build_joints_of(spec):
+    from fabgen.joints import build_joints
+    from fabgen.parts.planes import decompose
+    wing = wing_from_spec(spec)
+    return build_joints(wing, decompose(wing))

@@ -160,3 +160,69 @@ def test_glb_has_one_named_mesh_per_instance(small, tmp_path):
                            atol=1e-4)
     stl = trimesh.load(tmp_path / "wing.stl")
     assert stl.volume == pytest.approx(sum(s.volume() for s in placed.solids), rel=1e-6)
+
+
+def _upper_snap(catalog):
+    rows = catalog.joints.of_kind(JointKind.SNAP_FIT)
+    return int(rows[catalog.joints.sign[rows] > 0][0])
+
+
+def test_clean_wing_has_every_snap_fit_engaged(small):
+    wing, catalog, placed = small
+    fit = fit_check(wing, catalog, placed)
+    j = catalog.joints
+    rows = j.of_kind(JointKind.SNAP_FIT)
+    cells = int((j.parts[rows, 1:3] >= 0).sum())
+    assert fit.snap_fits == fit.snap_fits_engaged == cells > 0
+    assert "snap-fits engaged" in fit.summary()
+
+
+def test_filed_off_barb_is_not_engaged(small):
+    wing, catalog, _ = small
+    j = catalog.joints
+    r = _upper_snap(catalog)
+    k = j.parts[r, 0]  # the rib half
+    n, off = _type_of(catalog, k)
+    u = j.instances[k].frame.to_part(j.position_mm[r:r + 1])[0, 0] - off[0]
+    t = wing.spec.structure.sheet_thickness_mm
+    latch = j.pad_z_mm[r] - off[1]
+    file = shapely.box(u - t, latch - 3.0, u + j.sizes.slot_width / 2, latch + 0.05)
+    changed = _with_outline(catalog, n, catalog.types[n].flat.outline.difference(file))
+    fit = fit_check(wing, changed)
+    loose = [f for f in fit.findings if f.what == "snap-fit not engaged"]
+    # every instance of that rib type loses the barb: its cells are named at its node
+    assert any(f.parts[0] == j.names[k] and np.allclose(f.position_mm, j.position_mm[r])
+               for f in loose), [f.message() for f in loose]
+    assert fit.snap_fits_engaged == fit.snap_fits - len(loose) and not fit.ok
+
+
+def test_short_tongue_leaves_the_barb_loose(small):
+    wing, catalog, _ = small
+    j = catalog.joints
+    r = _upper_snap(catalog)
+    k = j.parts[r, 1]  # a stringer cell it retains
+    n, off = _type_of(catalog, k)
+    u = j.instances[k].frame.to_part(j.position_mm[r:r + 1])[0, 0] - off[0]
+    end = j.pad_z_mm[r] + j.sizes.snap_gap - off[1]
+    shorter = shapely.box(u - 5.0, end - 1.0, u + 5.0, end + 0.5)  # 0.5 mm off the tongue
+    changed = _with_outline(catalog, n, catalog.types[n].flat.outline.difference(shorter))
+    fit = fit_check(wing, changed)
+    loose = [f for f in fit.findings if f.what == "snap-fit not engaged"
+             and j.names[k] in f.parts]
+    assert loose and all(0.5 < f.value < 0.5 + j.sizes.snap_gap + 0.01 for f in loose), \
+        [f.message() for f in loose]
+
+
+def test_a_lifted_rib_is_held_by_its_barbs(small):
+    """The retention itself: lifting a seated rib half by more than the latch gap drives its
+    barbs into the stringer tongues (a clash at the snap-fit), where a rib without snap-fits
+    would lift free."""
+    wing, catalog, placed = small
+    j = catalog.joints
+    r = _upper_snap(catalog)
+    rib = j.names[j.parts[r, 0]]
+    lift = j.sizes.snap_gap + 0.3
+    fit = fit_check(wing, catalog, placed.moved(rib, (0.0, 0.0, lift)))
+    cells = {j.names[c] for c in j.parts[r, 1:3] if c >= 0}
+    hit = [c for c in fit.clashes if rib in c.parts and set(c.parts) - {rib} <= cells]
+    assert hit, [c.message() for c in fit.clashes]

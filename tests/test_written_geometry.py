@@ -160,11 +160,14 @@ class Slot:
     open_end: float
 
 
-def measure_slot(poly: Polygon, h: float, z_in: float, width: float, *, from_below: bool) -> Slot:
+def measure_slot(poly: Polygon, h: float, z_in: float, width: float, *, from_below: bool,
+                 snap_arm: bool = False) -> Slot:
     """The slot of ``poly`` at h. from_below: a rib's slot, open towards the sheet, whose root is
     the lower end of the material the node ``z_in`` sits in; else a stringer's, open at the
     surface, whose root is the top of the material below z_in. The walls are read on lines
-    ``BESIDE_WALL_MM`` outside the nominal ``width`` (inside the T-bone relief near the root)."""
+    ``BESIDE_WALL_MM`` outside the nominal ``width`` (inside the T-bone relief near the root).
+    snap_arm: a rib slot whose +h wall runs on as a snap-fit arm: the slot's open end is the
+    other wall's, and both widths are read where that wall is."""
     centre = vertical_runs(poly, h)
     if from_below:
         (root,) = [lo for lo, hi in centre if lo <= z_in <= hi]
@@ -184,6 +187,8 @@ def measure_slot(poly: Polygon, h: float, z_in: float, width: float, *, from_bel
             run = run or next(r for r in wall if r[0] < root < r[1])
             ends.append(run[1])
         mids.append(0.5 * (run[0] + run[1]))
+    if snap_arm:
+        ends, mids = [ends[0]] * 2, [mids[0]] * 2
     assert ends[0] == pytest.approx(ends[1], abs=LENGTH_TOL_MM), "the slot's walls end unevenly"
     widths = [gap_around(poly, h, z) for z in mids]
     assert widths[0] == pytest.approx(widths[1], abs=LENGTH_TOL_MM), "the slot is not straight"
@@ -245,9 +250,12 @@ def test_slot_width_and_depths_measured_on_the_written_parts(written):
     the seat, depths summing to the interlocked height (the rib pad's far end to the surface)."""
     spec, result, placed = written
     width = spec.structure.sheet_thickness_mm + spec.machine.slot_clearance_mm
-    recs = result.checked.catalog.joints.records()
+    j = result.checked.catalog.joints
+    recs = j.records()
+    snaps = snapped_crossings(j)
     for name, row, rib, stringer, x, y, z_node, seat, surface, pad in crossings(result, placed):
-        r = measure_slot(rib, x, z_node, width, from_below=True)
+        arm = (int(j.parts[row, 0]), *np.round(j.position_mm[row], 3)) in snaps
+        r = measure_slot(rib, x, z_node, width, from_below=True, snap_arm=arm)
         s = measure_slot(stringer, y, z_node, width, from_below=False)
         assert r.width == pytest.approx(width, abs=LENGTH_TOL_MM), f"rib slot width, {name}"
         assert s.width == pytest.approx(width, abs=LENGTH_TOL_MM), f"stringer slot width, {name}"
@@ -263,6 +271,12 @@ def test_slot_width_and_depths_measured_on_the_written_parts(written):
         assert rec["rib_slot_depth_mm"] == pytest.approx(rib_depth, abs=LENGTH_TOL_MM)
         assert rec["stringer_slot_depth_mm"] == pytest.approx(stringer_depth, abs=LENGTH_TOL_MM)
         assert rec["slot_width_mm"] == pytest.approx(r.width, abs=LENGTH_TOL_MM)
+
+
+def snapped_crossings(j) -> set:
+    """(rib instance, x, y, z) of every crossing that takes a snap-fit."""
+    return {(int(j.parts[r, 0]), *np.round(j.position_mm[r], 3))
+            for r in j.of_kind(JointKind.SNAP_FIT)}
 
 
 def heights(poly: Polygon, h: float, half: float) -> shapely.Geometry:
@@ -460,8 +474,66 @@ def test_kerf_offset_narrows_each_slots_tool_path_by_a_kerf(kerf_pair):
     spec, _, (result, placed, _) = kerf_pair
     k = spec.machine.kerf_mm / 2
     width = spec.structure.sheet_thickness_mm + spec.machine.slot_clearance_mm
-    for name, _, rib, stringer, x, y, z_node, *_ in crossings(result, placed):
-        r = measure_slot(rib, x, z_node, width - 2 * k, from_below=True)
+    snaps = snapped_crossings(result.checked.catalog.joints)
+    j = result.checked.catalog.joints
+    for name, row, rib, stringer, x, y, z_node, *_ in crossings(result, placed):
+        arm = (int(j.parts[row, 0]), *np.round(j.position_mm[row], 3)) in snaps
+        r = measure_slot(rib, x, z_node, width - 2 * k, from_below=True, snap_arm=arm)
         s = measure_slot(stringer, y, z_node, width - 2 * k, from_below=False)
         assert r.width == pytest.approx(width - 2 * k, abs=LENGTH_TOL_MM), name
         assert s.width == pytest.approx(width - 2 * k, abs=LENGTH_TOL_MM), name
+
+
+# ------------------------------------------------------------------------------- snap-fits
+
+
+def test_snap_fit_barbs_latch_under_the_tongues_on_the_written_parts(written):
+    """Every snap-fit, measured on the written files: the barb reaches the spec's depth into the
+    stringer's plane, its latch face sits the design gap below each retained cell's tongue end,
+    and the arm's measured width and free length bend the barb depth within the allowable
+    strain."""
+    spec, result, placed = written
+    j = result.checked.catalog.joints
+    sz = j.sizes
+    t = spec.structure.sheet_thickness_mm
+    rows = j.of_kind(JointKind.SNAP_FIT)
+    assert len(rows) > 0 and {int(s) for s in j.sign[rows]} == {-1, 1}
+    for r in rows:
+        s = int(j.sign[r])
+        x, y, z = j.position_mm[r]
+        rib_poly, rib_m, _ = placed[j.names[j.parts[r, 0]]]
+        rib = in_plane(rib_poly, rib_m, 0, s)
+        latch = s * j.pad_z_mm[r]
+        # the barb: the rib's material inside the stringer's plane, below the latch face
+        barb = rib.intersection(box(x - t / 2, latch - 3.0, x + t / 2, latch + sz.snap_gap))
+        assert not barb.is_empty, f"no barb at {j.names[j.parts[r, 0]]} ({x:.1f}, {y:.1f})"
+        assert barb.bounds[2] - barb.bounds[0] == pytest.approx(sz.snap_barb, abs=LENGTH_TOL_MM)
+        top = barb.bounds[3]  # the latch face (its corner fillet rises a little at the edge)
+        for c in j.parts[r, 1:3]:
+            if c < 0:
+                continue
+            cell = in_plane(placed[j.names[c]][0], placed[j.names[c]][1], 1, s)
+            # the tongue's end: the cell's lowest material in the rib's plane at the crossing
+            runs_ = [lo for lo, hi in vertical_runs(cell, y + (t / 2 - 0.01) * (1 if
+                     cell.centroid.x > y else -1)) if hi > latch]
+            end = min(runs_)
+            assert 0.0 < end - top <= sz.snap_gap + LENGTH_TOL_MM, (j.names[c], end, top)
+        # the arm: its width at mid-length and its free length beside the bay
+        u_in = x + sz.slot_width / 2
+        mid = latch + sz.snap_length / 2
+        width = gap_around_material(rib, mid, u_in + 0.01)
+        assert width == pytest.approx(sz.snap_width, abs=LENGTH_TOL_MM)
+        outside = [lo for lo, hi in vertical_runs(rib, u_in + width + 0.05) if lo > latch]
+        free = min(outside) - latch  # up to the fillet into the strut, at the outer face
+        assert free >= sz.snap_length - LENGTH_TOL_MM
+        strain = 1.5 * width * (barb.bounds[2] - barb.bounds[0]) / free ** 2
+        assert strain <= spec.joints.allowable_strain * 1.02, (j.names[j.parts[r, 0]], strain)
+
+
+def gap_around_material(poly: Polygon, h: float, u: float) -> float:
+    """Width [mm] of the material run of ``poly`` along the horizontal line v = h through u."""
+    cut = poly.intersection(LineString([(u - 50.0, h), (u + 50.0, h)]))
+    for g in getattr(cut, "geoms", [cut]):
+        if g.length > 0 and g.bounds[0] - 1e-9 <= u <= g.bounds[2] + 1e-9:
+            return g.bounds[2] - g.bounds[0]
+    raise AssertionError(f"no material at ({u}, {h})")

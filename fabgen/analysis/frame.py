@@ -267,7 +267,7 @@ def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
     """Build the frame model of a :class:`fabgen.wing.WingGeometry` (see the module docstring).
 
     joint_node_mass_kg : (n_lattice_nodes,) [kg] the cut parts' material beyond their struts and
-        caps (pads, nose, tail, bearings), lumped on the lattice nodes
+        caps (pads, snap-fits, nose, tail, bearings), lumped on the lattice nodes
         (:func:`fabgen.analysis.part_mass.joint_node_mass_kg`); None: struts and caps only.
     hardware_node_mass_kg : (n_lattice_nodes,) [kg] the cable ties and pins at their joints
         (:func:`fabgen.analysis.part_mass.hardware_node_mass_kg`), beside the spec's

@@ -77,7 +77,7 @@ class VerifyResult:
 
     @property
     def joints_g(self) -> float | None:
-        """The cut parts' material beyond struts and caps (pads, nose, tail, bearings) [g]."""
+        """The cut parts' material beyond struts and caps (pads, snap-fits, nose, tail, bearings) [g]."""
         return None if self.outlines_g is None else self.outlines_g - self.struts_g - self.caps_g
 
     @property

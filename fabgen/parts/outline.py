@@ -25,7 +25,7 @@ import shapely
 from shapely import affinity
 from shapely.geometry import Polygon, box
 
-from fabgen.joints import JointKind, JointSet, JointSizes, tail_end_x_mm
+from fabgen.joints import JointKind, JointSet, JointSizes, snap_root_mm, tail_end_x_mm
 from fabgen.parts.features import (add_checked, as_polygon, fill_small_cutouts, rects, slot,
                                    smooth, subtract_checked)
 from fabgen.parts.planes import Kind, PartInstance
@@ -129,8 +129,15 @@ def rib_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outl
     cross = joints.rows_of(k, JointKind.SLOT_CROSSING)
     cx = joints.position_mm[cross, 0]
     v_seat, v_top, v_pad = _crossing_cols(joints, cross, z_mid, sign)
+    arms = _snap_arms(joints, k, cx, v_pad, z_mid, sign, grid.pitch_mm)
+    # (two stringer cells meeting at an interior rib make two crossing rows at one node)
+    at_arm = [np.flatnonzero(np.abs(cx - a.u) < 1e-6) for a in arms]
+    snapped = np.isin(np.arange(len(cross)), np.concatenate(at_arm + [np.zeros(0, int)]))
     if len(cross):
-        frame.append(rects(cx, sz.pad_half, v_pad, v_top + w))
+        frame.append(rects(cx[~snapped], sz.pad_half, v_pad[~snapped], v_top[~snapped] + w))
+    for a in arms:  # the pad's +u wall is the arm, up into the node's strut
+        i = a.crossing
+        frame.append(box(cx[i] - sz.pad_half, v_pad[i], a.u_out, v_top[i] + w))
     # foot pads on the sheet, tie pads at the nose and tail butt
     feet_x = joints.position_mm[joints.rows_of(k, JointKind.FOOT_ON_SHEET, tied_only=True), 0]
     if len(feet_x):
@@ -158,10 +165,14 @@ def rib_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outl
     poly = _smooth_keeping(poly, [_relief(x, vs, -1, sz) for x, vs in zip(cx, v_seat)],
                            sz, part)
     # slots from the sheet side up to each crossing's seat, relieved at the root
-    for x, vs, vp in zip(cx, v_seat, v_pad):
-        cut = shapely.union_all([slot(x, vp - 1.0, vs, sz.slot_width),
-                                 _relief(x, vs, -1, sz)])
+    v_open = v_pad - 1.0
+    for a, rows in zip(arms, at_arm):
+        v_open[rows] = a.v_tip - 1.0
+    for x, vs, vo in zip(cx, v_seat, v_open):
+        cut = shapely.union_all([slot(x, vo, vs, sz.slot_width), _relief(x, vs, -1, sz)])
         poly = subtract_checked(poly, cut, part, f"slot at x = {x:.2f} mm")
+    for a in arms:  # the snap-fit arms and their barbs, cut as drawn (no smoothing)
+        poly = add_checked(poly, a.polygon, part, f"snap-fit at x = {a.u:.2f} mm")
     # skin detent: a nub on the surface near the tail, through the strip's detent holes
     for x_d in joints.position_mm[joints.rows_of(k, JointKind.SKIN_DETENT), 0]:
         v_s = float(section_top(section, x_d))
@@ -218,6 +229,46 @@ def _loose_foot_top(sz: JointSizes) -> float:
     return sz.sheet / 2 + max(sz.web, 2 * sz.open_radius) + sz.radius
 
 
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SnapArm:
+    """A snap-fit arm on a rib half, in the upper-half working frame [mm]: the crossing it
+    retains (index into the half's crossing rows), the slot's centre u, the arm's outer face,
+    where it leaves the node's strut (v_root), its tip (the barb's foot), and its polygon (the
+    arm from the crossing pad down and the barb: latch face on top, a flat, a 30 deg ramp)."""
+
+    crossing: int
+    u: float
+    u_out: float
+    v_root: float
+    v_tip: float
+    polygon: Polygon
+
+
+def _snap_arms(joints: JointSet, k: int, cx: np.ndarray, v_pad: np.ndarray, z_mid: float,
+               sign: int, pitch_mm: float) -> list[SnapArm]:
+    """The snap-fit arms of rib half ``k`` (see :mod:`fabgen.joints`, ``SNAP_FIT``)."""
+    rows = joints.rows_of(k, JointKind.SNAP_FIT)
+    sz = joints.sizes
+    out = []
+    for r in rows:
+        u = float(joints.position_mm[r, 0])
+        i = int(np.argmin(np.abs(cx - u)))
+        v_node = sign * (joints.position_mm[r, 2] - z_mid)
+        v_latch = sign * (joints.pad_z_mm[r] - z_mid)
+        v_root = float(snap_root_mm(np.array([v_node]), pitch_mm, sz)[0])
+        u_in, u_out = u + sz.slot_width / 2, u + sz.slot_width / 2 + sz.snap_width
+        u_barb = u + sz.sheet / 2 - sz.snap_barb  # the barb's tip, inside the stringer's plane
+        v_flat = v_latch - sz.snap_flat
+        v_tip = v_flat - sz.snap_ramp
+        mid = u_in + sz.snap_width / 2
+        barb = Polygon([(mid, v_latch), (u_barb, v_latch), (u_barb, v_flat), (u_in, v_tip),
+                        (mid, v_tip)])
+        arm = box(u_in, v_tip, u_out, v_pad[i] + 0.01)
+        out.append(SnapArm(crossing=i, u=u, u_out=u_out, v_root=v_root, v_tip=v_tip,
+                           polygon=arm.union(barb)))
+    return out
+
+
 def _untied_feet(joints: JointSet, k: int) -> np.ndarray:
     """Rows of instance ``k``'s feet on the sheet that take no tie (no foot pad of their own)."""
     rows = joints.rows_of(k, JointKind.FOOT_ON_SHEET)
@@ -251,6 +302,14 @@ def stringer_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) ->
     for y, vs in zip(cy, v_seat):
         cut = shapely.union_all([slot(y, v_top + 1.0, vs, sz.slot_width), _relief(y, vs, 1, sz)])
         poly = subtract_checked(poly, cut, part, f"slot at y = {y:.2f} mm")
+    # snap-fit tongues: the pad carried down beside the rib's slot, to just above the barb
+    for r in joints.rows_of(k, JointKind.SNAP_FIT):
+        y = float(joints.position_mm[r, 1])
+        i = int(np.argmin(np.abs(cy - y)))
+        v_end = sign * (joints.pad_z_mm[r] - z_mid) + sz.snap_gap
+        tongue = box(max(y - sz.tongue_half, lo), v_end, min(y + sz.tongue_half, hi),
+                     v_pad[i] + 0.01)
+        poly = add_checked(poly, tongue, part, f"snap-fit tongue at y = {y:.2f} mm")
     holes = [(y, sz.tie_v, sz.tie_r) for y in feet]
     return _finish(poly, holes, z_mid, sign)
 

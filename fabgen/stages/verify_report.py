@@ -39,7 +39,7 @@ def format_table(result) -> str:
     rows = [
         ("mass: struts (the paper's count)", f"{result.struts_g:.4g}", "g", "-", "-"),
         ("mass: surface caps", f"{result.caps_g:.4g}", "g", "-", "-"),
-        ("mass: joints (pads, nose, tail, bearings)",
+        ("mass: joints (pads, snap-fits, nose, tail, bearings)",
          "-" if result.joints_g is None else f"{result.joints_g:.4g}", "g", "-", "-"),
         ("mass: lattice " + ("as cut" if result.outlines_g is not None else "(struts + caps)"),
          f"{result.lattice_g:.4g}", "g", *limit("lattice mass")),
@@ -159,7 +159,7 @@ def _markdown(result, pictures: list[str]) -> str:
         f"* cut outlines: {_g(result.outlines_g)}"
         + ("" if result.outlines_by_family_g is None else " (" + ", ".join(
             f"{k} {v:.4g} g" for k, v in result.outlines_by_family_g.items()) + ")"),
-        f"* joint material in the outlines beyond struts and caps (pads, nose, tail, bearings): "
+        f"* joint material in the outlines beyond struts and caps (pads, snap-fits, nose, tail, bearings): "
         f"{_g(result.joints_g)}",
         f"* torque tube {result.tube_g:.4g} g, skin {result.skin_g:.4g} g, "
         f"hardware {result.hardware_g:.4g} g; modal total {result.modal_total_g:.4g} g", "",
