@@ -442,9 +442,14 @@ def assembly_steps(joints: JointSet, spec, skin=None, has_tube: bool = False) ->
             turn = "Turn the wing over. " if side == "lower" and first else ""
             ties = ("; tie the rib's nose, tail and tied feet through both halves"
                     if side == "lower" else "")
+            n_snap = int(np.sum((joints.kind == KINDS.index(JointKind.SNAP_FIT))
+                                & (joints.parts[:, 0] == r)))
+            snaps = (f" and its {n_snap} snap-fit(s) click under the stringers' tongues"
+                     if n_snap else "")
             add(f"Rib {inst[r].index + 1}, {side} half",
                 f"{turn}{stand}Push {rib} {verb} over the {side} stringer halves until its"
-                f" {len(rows)} slot crossing(s) seat and the snap-fits click{ties}.",
+                f" {len(np.unique(joints.position_mm[rows], axis=0))} slot crossing(s) seat"
+                f"{snaps}{ties}.",
                 (1, 2) if side == "upper" else (1, 2, 4),
                 [joints.names[s] for s in new] + [rib])
             first = False

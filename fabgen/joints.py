@@ -571,6 +571,27 @@ def build_joints(wing: WingGeometry, instances: tuple[PartInstance, ...]) -> Joi
                     sheet_spans_x_mm=spans)
 
 
+def snap_fit_summary(joints: JointSet, spec) -> str:
+    """One line on the snap-fits: how many at how many crossings, the arm, barb and strain, and
+    why the other crossings have none."""
+    jt = spec.joints
+    if jt.snap_fit_every == 0:
+        return "none (joints.snap_fit_every = 0)"
+    cross = joints.of_kind(JointKind.SLOT_CROSSING)
+    at = np.unique(np.column_stack([joints.parts[cross, 0], joints.position_mm[cross]]), axis=0)
+    n = len(joints.of_kind(JointKind.SNAP_FIT))
+    sz = joints.sizes
+    text = (f"{n} at {len(at)} crossings ({sz.snap_width:g} x {sz.snap_length:g} mm arm,"
+            f" {sz.snap_barb:.3g} mm barb, strain {sz.snap_strain:.2g} <="
+            f" {jt.allowable_strain:g})")
+    if n < len(at):
+        every = f", every {jt.snap_fit_every}-th of those with room" if jt.snap_fit_every > 1 \
+            else ""
+        text += (f"; {len(at) - n} crossings without one{every} (the cell under a node must"
+                 f" hold the arm and its barb above the spar sheet, clear of the bearing)")
+    return text
+
+
 def tail_end_x_mm(wing: WingGeometry, sz: JointSizes, sign: int) -> float:
     """x [mm] where a rib half's tail ends: the last station where the half is at least the
     minimum feature size tall (it butts its mirror half on the mid-plane there)."""

@@ -144,7 +144,7 @@ class FitReport:
         return (f"{len(self.clashes)} clashes in {self.pairs_tested} pairs (> {self.overlap_tol_mm3:g}"
                 f" mm^3), {self.joints_checked} joints checked, {self.crossings_seated}/"
                 f"{self.crossings} crossings seated (gap <= {self.gap_tol_mm:g} mm),"
-                f" {self.snap_fits_engaged}/{self.snap_fits} snap-fits engaged,"
+                f" {self.snap_fits_engaged}/{self.snap_fits} snap-fit latches engaged,"
                 f" {self.components} connected piece(s), {self.seconds:.2f} s")
 
     def record(self) -> dict:

@@ -174,7 +174,7 @@ def test_clean_wing_has_every_snap_fit_engaged(small):
     rows = j.of_kind(JointKind.SNAP_FIT)
     cells = int((j.parts[rows, 1:3] >= 0).sum())
     assert fit.snap_fits == fit.snap_fits_engaged == cells > 0
-    assert "snap-fits engaged" in fit.summary()
+    assert "snap-fit latches engaged" in fit.summary()
 
 
 def test_filed_off_barb_is_not_engaged(small):

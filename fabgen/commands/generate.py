@@ -61,6 +61,9 @@ def summary_rows(result: GenerateResult) -> list[tuple[str, str]]:
     rows.append(("mass from outlines", f"{fab.outline_mass_g:.1f} g"))
     if result.checked.fit is not None:
         rows.append(("fit check", result.checked.fit.summary()))
+    from fabgen.joints import snap_fit_summary
+
+    rows.append(("snap-fits", snap_fit_summary(fab.catalog.joints, spec)))
     bom = getattr(result, "bom", None)
     if bom is not None:
         t = bom.totals
