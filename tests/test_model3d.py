@@ -51,9 +51,10 @@ def _with_outline(catalog, n, poly):
     return dataclasses.replace(catalog, types=tuple(types))
 
 
-def _upper_crossing(catalog):
-    rows = catalog.joints.of_kind(JointKind.SLOT_CROSSING)
-    return int(rows[catalog.joints.sign[rows] > 0][1])
+def _upper_row(catalog, kind=JointKind.SLOT_CROSSING, nth=1):
+    """The nth joint row of ``kind`` on the upper side."""
+    rows = catalog.joints.of_kind(kind)
+    return int(rows[catalog.joints.sign[rows] > 0][nth])
 
 
 def test_clean_wing_fits(small):
@@ -74,7 +75,7 @@ def test_clean_wing_fits(small):
 def test_narrowed_slot_is_a_clash_at_its_crossing(small):
     wing, catalog, _ = small
     j = catalog.joints
-    r = _upper_crossing(catalog)
+    r = _upper_row(catalog)
     k = j.parts[r, 1]  # the stringer half
     n, off = _type_of(catalog, k)
     u = j.instances[k].frame.to_part(j.position_mm[r:r + 1])[0, 0] - off[0]
@@ -98,7 +99,7 @@ def test_narrowed_slot_is_a_clash_at_its_crossing(small):
 def test_deepened_slot_is_not_seated(small):
     wing, catalog, _ = small
     j = catalog.joints
-    r = _upper_crossing(catalog)
+    r = _upper_row(catalog)
     k = j.parts[r, 0]  # the rib half
     n, off = _type_of(catalog, k)
     u = j.instances[k].frame.to_part(j.position_mm[r:r + 1])[0, 0] - off[0]
@@ -162,11 +163,6 @@ def test_glb_has_one_named_mesh_per_instance(small, tmp_path):
     assert stl.volume == pytest.approx(sum(s.volume() for s in placed.solids), rel=1e-6)
 
 
-def _upper_snap(catalog):
-    rows = catalog.joints.of_kind(JointKind.SNAP_FIT)
-    return int(rows[catalog.joints.sign[rows] > 0][0])
-
-
 def test_clean_wing_has_every_snap_fit_engaged(small):
     wing, catalog, placed = small
     fit = fit_check(wing, catalog, placed)
@@ -180,7 +176,7 @@ def test_clean_wing_has_every_snap_fit_engaged(small):
 def test_filed_off_barb_is_not_engaged(small):
     wing, catalog, _ = small
     j = catalog.joints
-    r = _upper_snap(catalog)
+    r = _upper_row(catalog, JointKind.SNAP_FIT, 0)
     k = j.parts[r, 0]  # the rib half
     n, off = _type_of(catalog, k)
     u = j.instances[k].frame.to_part(j.position_mm[r:r + 1])[0, 0] - off[0]
@@ -199,7 +195,7 @@ def test_filed_off_barb_is_not_engaged(small):
 def test_short_tongue_leaves_the_barb_loose(small):
     wing, catalog, _ = small
     j = catalog.joints
-    r = _upper_snap(catalog)
+    r = _upper_row(catalog, JointKind.SNAP_FIT, 0)
     k = j.parts[r, 1]  # a stringer cell it retains
     n, off = _type_of(catalog, k)
     u = j.instances[k].frame.to_part(j.position_mm[r:r + 1])[0, 0] - off[0]
@@ -219,7 +215,7 @@ def test_a_lifted_rib_is_held_by_its_barbs(small):
     would lift free."""
     wing, catalog, placed = small
     j = catalog.joints
-    r = _upper_snap(catalog)
+    r = _upper_row(catalog, JointKind.SNAP_FIT, 0)
     rib = j.names[j.parts[r, 0]]
     lift = j.sizes.snap_gap + 0.3
     fit = fit_check(wing, catalog, placed.moved(rib, (0.0, 0.0, lift)))
