@@ -47,7 +47,8 @@ from fabgen.errors import SpecError
 from fabgen.lattice.cells import GRID
 from fabgen.parts.planes import Kind, PartInstance
 from fabgen.tolerance import tol
-from fabgen.wing import WingGeometry, foot_pad_height_mm, tie_hole_height_mm, zip_tie_radius_mm
+from fabgen.wing import (WingGeometry, foot_pad_height_mm, rib_cap_width_mm, tie_hole_height_mm,
+                         zip_tie_radius_mm)
 
 
 class JointKind(enum.Enum):
@@ -76,7 +77,9 @@ def instance_name(inst: PartInstance) -> str:
 class JointSizes:
     """Feature sizes of the joints, from the spec [mm].
 
-    strut : strut width w; sheet : sheet thickness t; slot_width : t + the fit clearance
+    strut : strut width w; rib_cap : width of a rib half's surface cap
+    (:func:`fabgen.wing.rib_cap_width_mm`); sheet : sheet thickness t; slot_width : t + the fit
+    clearance
     pad_half : half width of a crossing pad; relief_ext : how far a slot's T-bone relief reaches
     past each slot wall (far enough that the root fillets clear the mating plate, and at least
     the inside radius so the relief's own corners take their fillets); relief_h : its height
@@ -94,6 +97,7 @@ class JointSizes:
     """
 
     strut: float
+    rib_cap: float
     sheet: float
     slot_width: float
     clearance: float
@@ -137,7 +141,7 @@ class JointSizes:
         # the latch corner's fillet (radius r) rises this much where the tongue's face is
         off = r - c / 2
         rise = r - math.sqrt(r * r - off * off) if off > 0 else 0.0
-        return cls(strut=w, sheet=t, slot_width=t + c, clearance=c, pad_half=(t + c) / 2 + w,
+        return cls(strut=w, rib_cap=rib_cap_width_mm(spec), sheet=t, slot_width=t + c, clearance=c, pad_half=(t + c) / 2 + w,
                    relief_ext=max(r - c / 2 + 0.05, 1.02 * r), relief_h=2 * r + 0.1,
                    tie_r=tie_r, tie_v=tie_hole_height_mm(spec), tie_off=t / 2 + max(bend_c,
                                                                                    tie_r + c),
@@ -592,10 +596,23 @@ def snap_fit_summary(joints: JointSet, spec) -> str:
     return text
 
 
+def half_material_mm(wing: WingGeometry, x_mm: np.ndarray, sign: int) -> np.ndarray:
+    """(k,) how much of the part section a half holds at x [mm]: from the mid-plane to its
+    surface, or, where a cambered section lies wholly on the half's side of the mid-plane, the
+    section's own thickness."""
+    sec = _section(wing)
+    x = np.asarray(x_mm, dtype=np.float64)
+    z_mid = wing.grid.z_mid_mm
+    if sign > 0:
+        return sec.z_upper(x) - np.maximum(sec.z_lower(x), z_mid)
+    return np.minimum(sec.z_upper(x), z_mid) - sec.z_lower(x)
+
+
 def tail_end_x_mm(wing: WingGeometry, sz: JointSizes, sign: int) -> float:
-    """x [mm] where a rib half's tail ends: the last station where the half is at least the
-    minimum feature size tall (it butts its mirror half on the mid-plane there)."""
+    """x [mm] where a rib half's tail ends: the last station where the half holds at least the
+    minimum feature size of material (it butts its mirror half on the mid-plane there, or, on a
+    cambered section's trailing edge, is the whole section)."""
     sec = _section(wing)
     xs = np.linspace(sec.x_max - 0.25 * wing.spec.wing.chord_mm, sec.x_max, 2001)
-    ok = half_height_mm(wing, xs, sign) >= sz.min_feature
+    ok = half_material_mm(wing, xs, sign) >= sz.min_feature
     return float(xs[ok][-1]) if ok.any() else float(xs[0])

@@ -131,6 +131,12 @@ class StructureSpec:
                                        doc="CFRP sheet thickness = out-of-plane strut depth")
     node_radius_mm: float = _field(0.5, ge=0, le=50, unit="mm",
                                    doc="rigid zone radius at each node (solver)")
+    rib_cap_width_mm: float | None = _field(
+        None, gt=0, le=50, unit="mm",
+        doc="in-plane width of the rib halves' surface cap (the chordwise band under the skin,"
+            " nose and tail included, and its beams in the frame model); default the narrowest"
+            " band the outline keeps (the minimum feature, at least the kerf, + 0.1 mm), at"
+            " most the strut width. The stringer caps, the wing's flanges, are strut-wide")
 
 
 @dataclass(**SPEC)

@@ -105,6 +105,27 @@ def _tie_web_mm(spec: WingSpecFile) -> float:
     return max(spec.joints.min_feature_mm, spec.machine.kerf_mm)
 
 
+def rib_cap_width_mm(spec: WingSpecFile) -> float:
+    """In-plane width of the rib halves' surface cap [mm]: the spec's, else the narrowest band
+    the outline keeps (the minimum feature, at least the kerf and what the outline's smoothing
+    opens away, plus the web margin), at most the strut width. The rib caps carry the skin (a
+    few MPa); the stringer caps carry the wing's bending and stay strut-wide: the frame model's
+    E_f moves 0.1 % and its torsion 0.7 % with the rib caps 0.72 x as wide, 22 % and 17 % with
+    the stringer caps."""
+    st, m = spec.structure, spec.machine
+    if st.rib_cap_width_mm is not None:
+        return st.rib_cap_width_mm
+    opened = 2 * min(m.min_inside_radius_mm, 0.4 * st.strut_width_mm)
+    return min(st.strut_width_mm, max(_tie_web_mm(spec), opened) + tol.web_margin_mm)
+
+
+def cap_widths_mm(spec: WingSpecFile, cap_family: np.ndarray) -> np.ndarray:
+    """(c,) in-plane width [mm] of each surface cap by the plane it lies in: rib caps
+    :func:`rib_cap_width_mm`, stringer caps the strut width."""
+    return np.where(np.asarray(cap_family) == Family.RIB, rib_cap_width_mm(spec),
+                    spec.structure.strut_width_mm)
+
+
 def tie_hole_height_mm(spec: WingSpecFile) -> float:
     """Centre of a foot's tie passage above the spar sheet's mid-plane [mm]: a web below the
     hole, and room for the band to bend down to the sheet's holes on its bend radius."""

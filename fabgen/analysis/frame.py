@@ -8,8 +8,9 @@ geometry layer is in mm; everything here is SI (m, N, Pa, kg).
   ``inertia_y = w t^3 / 12`` is the out-of-plane bending inertia and ``inertia_z = t w^3 / 12`` the
   in-plane one; J by the rectangular-section series formula; shear areas 5/6 A.
 * Surface caps (``caps=True``, the default): the cap strip every rib and stringer part is cut with
-  along the skin, as beams of the strut section between the part's consecutive surface nodes
-  (:func:`fabgen.lattice.caps.surface_caps`), rolled into the part's plane like its struts.
+  along the skin, as beams between the part's consecutive surface nodes
+  (:func:`fabgen.lattice.caps.surface_caps`), rolled into the part's plane like its struts; the
+  stringer caps strut-wide, the rib caps as narrow as cut (:func:`fabgen.wing.cap_widths_mm`).
   The paper's model has struts only (``caps=False``).
 * Nodes: the spec's rigid node radius on every lattice node (the solver's rigid end zones).
 * Released crossings (``released_nodes``, the slot crossings the fit check finds not seated,
@@ -47,6 +48,7 @@ from fabgen.solver import FrameModel
 from fabgen.errors import GeometryError, ModelError
 from fabgen.lattice.build import lookup_nodes
 from fabgen.lattice.caps import cap_lengths_mm, surface_caps
+from fabgen.wing import cap_widths_mm
 from fabgen.lattice.cells import GRID, Family
 from fabgen.mass import mass_kg
 from fabgen.spec import TipCap
@@ -292,7 +294,8 @@ def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
         struts = np.concatenate([struts, cap_pairs])
         fam = np.concatenate([fam, cap_family])
         kind.append(np.full(len(cap_pairs), ElementKind.SURFACE_CAP, np.int8))
-        cap_mass = float(mass_kg(cap_lengths_mm(lat, cap_pairs).sum() * st.strut_width_mm
+        cap_w = cap_widths_mm(spec, cap_family)
+        cap_mass = float(mass_kg(np.sum(cap_lengths_mm(lat, cap_pairs) * cap_w)
                                  * st.sheet_thickness_mm, mat.density_kg_m3))
     normals = np.zeros((len(struts), 3))
     for f, axis in ((Family.STRINGER, 0), (Family.RIB, 1), (Family.SPAR, 2)):
@@ -309,6 +312,17 @@ def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
             "youngs_modulus": np.full(s, mat.youngs_modulus_pa),
             "shear_modulus": np.full(s, mat.g_pa), "density": np.full(s, mat.density_kg_m3),
             "roll_rad": roll}
+    if caps:  # the caps' sections: rib caps as narrow as cut (fabgen.wing.rib_cap_width_mm)
+        at = len(lat.struts) + np.arange(len(cap_pairs))
+        for width in np.unique(cap_w):
+            if width == st.strut_width_mm:
+                continue
+            csec = rectangle_section(width * MM, st.sheet_thickness_mm * MM)
+            rows = at[cap_w == width]
+            for col, key in (("area", "area"), ("shear_area_y", "shear_area"),
+                             ("shear_area_z", "shear_area"), ("torsion_j", "torsion_j"),
+                             ("inertia_y", "inertia_y"), ("inertia_z", "inertia_z")):
+                cols[col][rows] = csec[key]
     elements = [struts]
     radius = [np.full(n_lat + n_rel, st.node_radius_mm * MM)]
     all_nodes = [nodes, nodes[released]]

@@ -19,6 +19,7 @@ import numpy as np
 import shapely
 
 from fabgen.mass import mass_kg
+from fabgen.wing import cap_widths_mm
 from scipy.spatial import cKDTree
 
 #: sample spacing in the part plane [mm]; the nearest-node shares converge well below 1 %
@@ -26,13 +27,13 @@ SAMPLE_MM = 0.5
 
 
 def _excess_samples(outline, round_holes: np.ndarray, segments: np.ndarray,
-                    width: float) -> np.ndarray:
-    """(k, 2) grid points [mm] in ``outline`` but outside the buffered ``segments`` (s, 2, 2) and
-    the round holes (cx, cy, r)."""
+                    width: np.ndarray) -> np.ndarray:
+    """(k, 2) grid points [mm] in ``outline`` but outside the ``segments`` (s, 2, 2) buffered to
+    their widths (s,) and the round holes (cx, cy, r)."""
     x0, y0, x1, y1 = outline.bounds
     gx = np.arange(x0 + SAMPLE_MM / 2, x1, SAMPLE_MM)
     gy = np.arange(y0 + SAMPLE_MM / 2, y1, SAMPLE_MM)
-    framed = shapely.union_all(shapely.buffer(shapely.linestrings(segments), width / 2,
+    framed = shapely.union_all(shapely.buffer(shapely.linestrings(segments), np.asarray(width) / 2,
                                               cap_style="square", join_style="mitre"))
     excess = shapely.difference(outline, framed)
     shapely.prepare(excess)
@@ -53,6 +54,7 @@ def joint_node_mass_kg(wing, catalog, caps: np.ndarray, cap_family: np.ndarray) 
     kg_per_mm2 = mass_kg(st.sheet_thickness_mm, mat.density_kg_m3)
     strut_len = lat.strut_lengths()
     cap_len = np.linalg.norm(lat.nodes[caps[:, 1]] - lat.nodes[caps[:, 0]], axis=1)
+    cap_w = cap_widths_mm(wing.spec, cap_family)
     out = np.zeros(lat.n_nodes)
     for ptype in catalog.types:
         flat = ptype.flat
@@ -62,14 +64,16 @@ def joint_node_mass_kg(wing, catalog, caps: np.ndarray, cap_family: np.ndarray) 
         for inst, m in zip(ptype.instances, place):  # same shape, moved or turned over
             nodes = np.unique(lat.struts[inst.struts].ravel())
             mine = np.isin(caps, nodes).all(axis=1) & (cap_family == inst.kind.family)
-            framed_kg = (strut_len[inst.struts].sum() + cap_len[mine].sum()) * st.strut_width_mm \
-                * kg_per_mm2
+            framed_kg = (strut_len[inst.struts].sum() * st.strut_width_mm
+                         + np.sum(cap_len[mine] * cap_w[mine])) * kg_per_mm2
             extra = outline_kg - framed_kg
             node_uv = inst.frame.to_part(lat.nodes[nodes])
             if samples is None:  # the type's outline is in its first instance's coordinates
                 ends = np.concatenate([lat.struts[inst.struts], caps[mine]])
                 seg = inst.frame.to_part(lat.nodes[ends].reshape(-1, 3)).reshape(-1, 2, 2)
-                samples = _excess_samples(flat.outline, flat.round_holes, seg, st.strut_width_mm)
+                widths = np.concatenate([np.full(len(inst.struts), st.strut_width_mm),
+                                         cap_w[mine]])
+                samples = _excess_samples(flat.outline, flat.round_holes, seg, widths)
             if extra <= 0:
                 continue
             if len(samples) == 0:  # nothing outside the struts: spread evenly

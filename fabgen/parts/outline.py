@@ -123,8 +123,8 @@ def rib_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outl
     # the surface cap runs from the leading to the trailing edge; ahead of the first strut and
     # behind the last one it is the nose and the tail, closed by the nose and tail ties' posts
     # (below) and by the halves meeting at both edges, where the section is thinner than w
-    frame = [_buffer_struts(seg, w), _band(section, w).intersection(half),
-             _butt_corners(section, half, w, grid.pitch_mm)]
+    frame = [_buffer_struts(seg, w), _band(section, sz.rib_cap).intersection(half),
+             _butt_corners(section, half, sz.rib_cap, grid.pitch_mm)]
     # crossing pads under the surface nodes a stringer crosses
     cross = joints.rows_of(k, JointKind.SLOT_CROSSING)
     cx = joints.position_mm[cross, 0]
