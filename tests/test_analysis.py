@@ -185,6 +185,15 @@ def test_wing_frame_caps_and_lumped_joint_mass_add_up():
     m = framed.model
     length = np.linalg.norm(m.nodes[m.elements[caps, 1]] - m.nodes[m.elements[caps, 0]], axis=1)
     assert framed.cap_mass_kg == pytest.approx((length * m.area[caps] * m.density[caps]).sum())
+    # the caps' sections are the parts' as cut: rib caps 1.1 mm wide, stringer caps strut-wide
+    from fabgen.lattice.cells import Family
+    from fabgen.wing import rib_cap_width_mm
+    w_rib = rib_cap_width_mm(wing.spec)
+    assert w_rib == pytest.approx(1.1)
+    t = wing.spec.structure.sheet_thickness_mm
+    _, fam = surface_caps(wing.lattice)  # the caps follow the struts in this order
+    assert np.allclose(m.area[caps][fam == Family.RIB], w_rib * t * 1e-6)
+    assert np.allclose(m.area[caps][fam == Family.STRINGER], 1.524 * t * 1e-6)
     # the cut parts' mass beyond struts + caps is lumped on the nodes, and nothing is lost
     catalog = build_catalog(wing)
     joints = joint_node_mass_kg(wing, catalog, *surface_caps(wing.lattice))

@@ -537,3 +537,38 @@ def gap_around_material(poly: Polygon, h: float, u: float) -> float:
         if g.length > 0 and g.bounds[0] - 1e-9 <= u <= g.bounds[2] + 1e-9:
             return g.bounds[2] - g.bounds[0]
     raise AssertionError(f"no material at ({u}, {h})")
+
+
+def test_rib_caps_are_cut_as_wide_as_the_frame_models_them(written):
+    """Between two surface nodes a rib half is its cap alone: measured square to the surface on
+    the written part, it is structure.rib_cap_width_mm (default the narrowest band the outline
+    keeps), the width the frame model's rib-cap beams have."""
+    from fabgen.wing import rib_cap_width_mm
+
+    spec, result, placed = written
+    wing = result.checked.wing
+    want = rib_cap_width_mm(spec)
+    assert want < spec.structure.strut_width_mm
+    sec = wing.airfoil.inset(spec.skin.thickness_mm)
+    j = result.checked.catalog.joints
+    cross = j.of_kind(JointKind.SLOT_CROSSING)
+    measured = 0
+    for name in ("RU@1", "RL@1"):
+        poly, m, _ = placed[name]
+        s = 1 if name.startswith("RU") else -1
+        rib = in_plane(poly, m, 0, s)
+        xs = np.unique(np.round(j.position_mm[cross[j.parts[cross, 0] == j.names.index(name)], 0], 6))
+        for a, b in zip(xs[:-1], xs[1:]):  # half way between neighbouring crossings
+            if b - a > 1.01 * wing.grid.pitch_mm:
+                continue  # a node without a crossing between (the tube's bearing spoke)
+            x = 0.5 * (a + b)
+            z = sec.z_upper(np.array([x]))[0] if s > 0 else -sec.z_lower(np.array([x]))[0]
+            top = max(hi for lo, hi in vertical_runs(rib, x))
+            assert top == pytest.approx(z, abs=LENGTH_TOL_MM)
+            (run,) = [(lo, hi) for lo, hi in vertical_runs(rib, x) if hi == top]
+            f = sec.z_upper if s > 0 else sec.z_lower
+            dz = s * (f(np.array([x + 0.5]))[0] - f(np.array([x - 0.5]))[0])
+            square = (run[1] - run[0]) / math.hypot(1.0, dz)  # the band's width square to it
+            assert square == pytest.approx(want, abs=0.01), (name, x)
+            measured += 1
+    assert measured >= 4
