@@ -10,10 +10,14 @@ and a stringer half cross at a surface node and interlock through opposed slots 
 the node (the rib keeps the cap side, so rib caps run unbroken along the chord): the rib's slot
 runs from the sheet side up to the crossing's seat, the stringer's from the surface down to it,
 so the depths sum to the interlocked height, and both slot roots have a T-bone relief so the
-mating plate bottoms out. Halves stand on the spar sheet's faces (z_mid +- t/2), held by one
-cable tie through both halves' foot holes and the hole pair in the sheet; ahead of and behind the
-sheet and around the torque tube a rib's halves reach down to the mid-plane and butt each other
-(tied at the nose and tail). The tail runs to where a half is the minimum feature size tall.
+mating plate bottoms out. Where the cell under the node has room, the rib's slot wall runs on
+as a snap-fit arm whose barb latches under the stringer's tongue (:class:`SnapArm`). Halves
+stand on the spar sheet's faces (z_mid +- t/2), held by one cable tie through both halves' foot
+holes and the hole pair in the sheet. A rib half's surface cap (``rib_cap`` wide) runs from the
+leading to the trailing edge; ahead of and behind the sheet it is the nose and the tail, closed
+by a tie post at each end (as near the edge as the tie fits) that reaches down to the mid-plane
+and butts the mirror half, and by the halves meeting at both edges; the bearing half rings butt
+around the torque tube. The tail runs to where a half holds the minimum feature of material.
 """
 
 from __future__ import annotations
@@ -384,14 +388,6 @@ def section_top(section: Polygon, x: float) -> float:
     """Highest v of ``section`` at u = x [mm]."""
     cut = section.intersection(shapely.LineString([(x, -1e4), (x, 1e4)]))
     return float(cut.bounds[3])
-
-def _left_of(p: tuple, q: tuple, big: float) -> Polygon:
-    """The half-plane left of the directed line p -> q, as a big polygon."""
-    p, q = np.asarray(p, float), np.asarray(q, float)
-    d = (q - p) / np.linalg.norm(q - p)
-    n = np.array([-d[1], d[0]])
-    a, b = p - d * big, p + d * big
-    return Polygon([a, b, b + n * big, a + n * big])
 
 
 def _finish(poly: Polygon, holes: list, z_mid: float, sign: int) -> Outline:
