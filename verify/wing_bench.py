@@ -1,5 +1,6 @@
 """The dmw-2017 template beside the paper (Jenett et al. 2017): bench figures, modes and masses of
-fabgen's frame model with and without the parts' surface caps, and the lattice densities and
+fabgen's frame model with and without the parts' surface caps (the modes with what `fabgen
+verify` puts on the nodes: the parts' joint material, ties, pins, the tip cap and its collar), and the lattice densities and
 effective moduli of cuboct and Kelvin blocks with fabgen's counting convention. Prints Markdown
 tables (copied into verify/README.md).
 
@@ -21,7 +22,8 @@ from fabgen.lattice import build_block
 from fabgen.parts.catalog import parts_catalog
 from fabgen.solver import LoadCase, solve_static
 from fabgen.spec import RootFixture, TipCap, load_spec
-from fabgen.pipeline import wing_from_spec
+from fabgen.model3d import place_wing
+from fabgen.pipeline import tip_hardware_g, wing_from_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER_MODES = ["1.67 1st torsion", "3.76 1st bending-torsion", "4.63 1st in-plane bending",
@@ -68,11 +70,13 @@ def main() -> None:
     spec = load_spec(ROOT / "templates" / "dmw-2017.toml")
     wing = wing_from_spec(spec)
     catalog, _ = parts_catalog(wing)
+    model = place_wing(wing, catalog)
+    tip_g = tip_hardware_g(model, spec)  # as `fabgen verify`: the tip cap plate and its collar
     t0 = time.perf_counter()
-    full = verify_wing(wing, catalog=catalog)
+    full = verify_wing(wing, catalog=catalog, tip_mass_g=tip_g)
     seconds = time.perf_counter() - t0
     no_skin_spec = _with(spec, lumped_mass={"skin_g": 0.0})
-    no_skin = verify_wing(wing_from_spec(no_skin_spec), catalog=catalog)
+    no_skin = verify_wing(wing_from_spec(no_skin_spec), catalog=catalog, tip_mass_g=tip_g)
     struts = verify_wing(wing_from_spec(no_skin_spec), caps=False)
     print(f"verify of the full model: {seconds:.2f} s (parts already cut)\n")
     print("| figure | struts only (the paper's model) | struts + caps (fabgen) | paper |")
@@ -95,7 +99,10 @@ def main() -> None:
     for root, cap in (("rib", "plate"), ("rib", "diamond"), ("face", "plate"), ("face", "diamond")):
         variant = _with(spec, bench={"root_fixture": RootFixture(root)},
                         torque_tube={"tip_cap": TipCap(cap)})
-        r = verify_wing(wing_from_spec(variant), catalog=catalog, modes=4)
+        variant_wing = wing_from_spec(variant)
+        variant_parts, _ = parts_catalog(variant_wing)
+        r = verify_wing(variant_wing, catalog=variant_parts, modes=4,
+                        tip_mass_g=tip_hardware_g(place_wing(variant_wing, variant_parts), variant))
         modes = ", ".join(f"{m.frequency_hz:.3g} {m.label}" for m in r.modes)
         print(f"| {root} / {cap}{' (default)' if (root, cap) == ('rib', 'plate') else ''} "
               f"| {r.bench.flexural_modulus_pa / 1e6:.3g} | {r.bench.spring_constant_nm_per_rad:.3g} "
@@ -104,7 +111,7 @@ def main() -> None:
     for name, v, paper in (
             ("struts, node-to-node lengths", full.struts_g, "110 from struts"),
             ("struts, the paper's l = P sqrt(2)/2 each", full.struts_paper_convention_g, "110"),
-            ("surface caps (rib and stringer parts)", full.caps_g, "-"),
+            ("surface caps (stringer caps strut-wide, rib caps as cut)", full.caps_g, "-"),
             ("cut parts (outlines x thickness x density)", full.outlines_g, "102 measured"),
             ("  of which ribs / stringers / spar sheet", None, "-"),
             ("joint material beyond struts + caps", full.joints_g, "-"),
@@ -115,7 +122,7 @@ def main() -> None:
         else:
             v_txt = f"{v:.1f}"
         print(f"| {name} | {v_txt} | {paper} |")
-    print("\n| mode | struts only, no skin | fabgen (caps, parts' mass) no skin "
+    print("\n| mode | struts only, no skin | fabgen (caps, parts, ties, pins, tip cap) no skin "
           "| fabgen with skin | paper |\n|---|---|---|---|---|")
     for a, b, c, p in zip(struts.modes, no_skin.modes, full.modes, PAPER_MODES):
         cell = lambda m: f"{m.frequency_hz:.3g} Hz {m.label} ({m.shares[m.kind]:.0%})" \
