@@ -29,6 +29,7 @@ import shapely
 from shapely import affinity
 from shapely.geometry import Polygon, box
 
+from fabgen.errors import GeometryError
 from fabgen.joints import JointKind, JointSet, JointSizes, snap_root_mm, tail_end_x_mm
 from fabgen.parts.features import (add_checked, as_polygon, fill_small_cutouts, rects, slot,
                                    smooth, subtract_checked)
@@ -176,6 +177,13 @@ def rib_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outl
         cut = shapely.union_all([slot(x, vo, vs, sz.slot_width), _relief(x, vs, -1, sz)])
         poly = subtract_checked(poly, cut, part, f"slot at x = {x:.2f} mm")
     for a in arms:  # the snap-fit arms and their barbs, cut as drawn (no smoothing)
+        # the arm bends only if nothing but its root touches it: the minimum web all round
+        free = box(a.u - sz.sheet / 2, a.v_tip - sz.web, a.u_out + sz.web, a.v_root - sz.web)
+        if poly.intersection(free.difference(box(-1e4, a.v_pad, 1e4, 1e4))).area > 1e-6:
+            raise GeometryError(f"part {part}: the snap-fit arm at x = {a.u:.2f} mm runs within"
+                                f" {sz.web:g} mm of other material of the part; set"
+                                " joints.snap_fit_every = 0 or a shorter joints.snap_arm_length_mm"
+                                " (with a smaller barb)")
         poly = add_checked(poly, a.polygon, part, f"snap-fit at x = {a.u:.2f} mm")
     # skin detent: a nub on the surface near the tail, through the strip's detent holes
     for x_d in joints.position_mm[joints.rows_of(k, JointKind.SKIN_DETENT), 0]:
@@ -245,6 +253,7 @@ class SnapArm:
     u_out: float
     v_root: float
     v_tip: float
+    v_pad: float
     polygon: Polygon
 
 
@@ -269,7 +278,7 @@ def _snap_arms(joints: JointSet, k: int, cx: np.ndarray, v_pad: np.ndarray, z_mi
                         (mid, v_tip)])
         arm = box(u_in, v_tip, u_out, v_pad[i] + 0.01)
         out.append(SnapArm(crossing=i, u=u, u_out=u_out, v_root=v_root, v_tip=v_tip,
-                           polygon=arm.union(barb)))
+                           v_pad=float(v_pad[i]), polygon=arm.union(barb)))
     return out
 
 
