@@ -141,7 +141,8 @@ class JointSizes:
         # the latch corner's fillet (radius r) rises this much where the tongue's face is
         off = r - c / 2
         rise = r - math.sqrt(r * r - off * off) if off > 0 else 0.0
-        return cls(strut=w, rib_cap=rib_cap_width_mm(spec), sheet=t, slot_width=t + c, clearance=c, pad_half=(t + c) / 2 + w,
+        return cls(strut=w, rib_cap=rib_cap_width_mm(spec), sheet=t, slot_width=t + c,
+                   clearance=c, pad_half=(t + c) / 2 + w,
                    relief_ext=max(r - c / 2 + 0.05, 1.02 * r), relief_h=2 * r + 0.1,
                    tie_r=tie_r, tie_v=tie_hole_height_mm(spec), tie_off=t / 2 + max(bend_c,
                                                                                    tie_r + c),
@@ -332,8 +333,8 @@ def snap_arm_width_mm(spec) -> float:
     """The snap-fit arm's in-plane width [mm]: the spec's, else the narrowest material the
     outline keeps (the minimum feature, at least the kerf and what the outline's smoothing
     opens away, plus half the web margin: the arm is drawn straight, on the 1 µm grid), at
-    most the strut width. A narrow arm bends further on
-    the same strain, so it can be short enough to fit under a node."""
+    most the strut width. A narrow arm bends further on the same strain, so it can be short
+    enough to fit under a node."""
     jt = spec.joints
     if jt.snap_arm_width_mm is not None:
         return jt.snap_arm_width_mm
@@ -395,10 +396,10 @@ def _snap_fits(wing: WingGeometry, sz: JointSizes, n: np.ndarray, cells: np.ndar
     """The crossings that take a snap-fit, from one half's crossing rows (``n`` their nodes, the
     rows of a node adjacent; ``cells`` the stringer instance of each, ``rib_of`` the rib
     instance per node, heights above the mid-plane [mm]): (the first crossing row of each (k,),
-    the stringer cells (k, 2) (-1 where one), latch face heights (k,) [mm]), or None. A crossing fits where the arm's
-    tip (the barb's foot) stays the clearance above the spar sheet, the barb sits below the
-    crossing pad, and no bearing ring is under the node; every ``snap_fit_every``-th fitting
-    crossing of a rib half from the leading edge takes one."""
+    the stringer cells (k, 2) (-1 where one), latch face heights (k,) [mm]), or None. A
+    crossing fits where the arm's tip (the barb's foot) stays the clearance above the spar
+    sheet, the barb sits below the crossing pad, and no bearing ring is under the node; every
+    ``snap_fit_every``-th fitting crossing of a rib half from the leading edge takes one."""
     every = wing.spec.joints.snap_fit_every
     if every == 0 or len(n) == 0:
         return None

@@ -140,7 +140,8 @@ def tie_hole_height_mm(spec: WingSpecFile) -> float:
 def foot_pad_height_mm(spec: WingSpecFile) -> float:
     """How far a rib or stringer half's foot pad reaches above the spar sheet's mid-plane [mm]:
     the tie passage (:func:`tie_hole_height_mm`) and a web above it."""
-    return tie_hole_height_mm(spec) + zip_tie_radius_mm(spec) + _tie_web_mm(spec) + tol.web_margin_mm
+    return (tie_hole_height_mm(spec) + zip_tie_radius_mm(spec) + _tie_web_mm(spec)
+            + tol.web_margin_mm)
 
 
 def cell_grid(spec: WingSpecFile, inset: Airfoil, section: Airfoil | None = None) -> CellGrid:

@@ -557,7 +557,8 @@ def test_rib_caps_are_cut_as_wide_as_the_frame_models_them(written):
         poly, m, _ = placed[name]
         s = 1 if name.startswith("RU") else -1
         rib = in_plane(poly, m, 0, s)
-        xs = np.unique(np.round(j.position_mm[cross[j.parts[cross, 0] == j.names.index(name)], 0], 6))
+        mine = cross[j.parts[cross, 0] == j.names.index(name)]
+        xs = np.unique(np.round(j.position_mm[mine, 0], 6))
         for a, b in zip(xs[:-1], xs[1:]):  # half way between neighbouring crossings
             if b - a > 1.01 * wing.grid.pitch_mm:
                 continue  # a node without a crossing between (the tube's bearing spoke)

@@ -1,8 +1,8 @@
 """The dmw-2017 template beside the paper (Jenett et al. 2017): bench figures, modes and masses of
 fabgen's frame model with and without the parts' surface caps (the modes with what `fabgen
-verify` puts on the nodes: the parts' joint material, ties, pins, the tip cap and its collar), and the lattice densities and
-effective moduli of cuboct and Kelvin blocks with fabgen's counting convention. Prints Markdown
-tables (copied into verify/README.md).
+verify` puts on the nodes: the parts' joint material, ties, pins, the tip cap and its collar),
+and the lattice densities and effective moduli of cuboct and Kelvin blocks with fabgen's
+counting convention. Prints Markdown tables (copied into verify/README.md).
 
 Run: python verify/wing_bench.py
 """
