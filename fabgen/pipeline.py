@@ -210,7 +210,8 @@ def generate(spec: WingSpecFile, output_dir: str | Path, *, progress: Progress =
 
             progress("writing wing.glb and wing.stl")
             write_model3d(stage, checked.model, checked.fit, extra=skin_node(skin.skin),
-                          joints=catalog.joints)
+                          joints=catalog.joints, pictures=pictures,
+                          thickness_mm=spec.structure.sheet_thickness_mm)
         if catalog is not None:
             from fabgen.stages.bom import write_bom
 

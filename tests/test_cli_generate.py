@@ -36,7 +36,8 @@ def test_generate_writes_lattice_preview_and_manifest(generated, tmp_path):
     out = result.output_dir
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["fabgen_version"] == __version__
-    assert {"lattice.json", "preview/lattice.png", "spec.json"} <= set(manifest["files"])
+    assert {"lattice.json", "preview/lattice.png", "spec.json",
+            "preview/joints/snap-fit.png"} <= set(manifest["files"])
     assert sorted(manifest["files"]) == sorted(f for f in result.files if f != "manifest.json")
     lattice = json.loads((out / "lattice.json").read_text())
     assert len(lattice["struts"]) == len(lattice["strut_family"]) > 0

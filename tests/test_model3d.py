@@ -222,3 +222,24 @@ def test_a_lifted_rib_is_held_by_its_barbs(small):
     cells = {j.names[c] for c in j.parts[r, 1:3] if c >= 0}
     hit = [c for c in fit.clashes if rib in c.parts and set(c.parts) - {rib} <= cells]
     assert hit, [c.message() for c in fit.clashes]
+
+
+def test_snap_fit_picture_shows_both_parts_and_is_deterministic(small, tmp_path):
+    from PIL import Image
+
+    from fabgen.stages.joint_pictures import RIB_FILL, STRINGER_FILL, snap_fit_picture
+
+    wing, catalog, placed = small
+    t = wing.spec.structure.sheet_thickness_mm
+    a, b = tmp_path / "a.png", tmp_path / "b.png"
+    assert snap_fit_picture(a, placed, catalog.joints, t)
+    assert snap_fit_picture(b, placed, catalog.joints, t)
+    assert a.read_bytes() == b.read_bytes()
+    pixels = np.asarray(Image.open(a).convert("RGB")).reshape(-1, 3)
+    for fill in (RIB_FILL, STRINGER_FILL):  # both parts are drawn, each over many pixels
+        rgb = np.array([int(fill[i:i + 2], 16) for i in (1, 3, 5)])
+        assert (np.abs(pixels - rgb).sum(axis=1) < 6).sum() > 2000
+    none = dataclasses.replace(catalog.joints, kind=np.where(
+        catalog.joints.kind == list(JointKind).index(JointKind.SNAP_FIT), 0,
+        catalog.joints.kind).astype(np.int8))
+    assert not snap_fit_picture(tmp_path / "c.png", placed, none, t)

@@ -36,10 +36,13 @@ def joints_record(joints: JointSet) -> dict:
 
 def write_model3d(stage: Stage, placed: PlacedWing, fit: FitReport,
                   extra: tuple[NamedMesh, ...] = (),
-                  joints: JointSet | None = None) -> tuple[str, ...]:
+                  joints: JointSet | None = None, pictures: bool = False,
+                  thickness_mm: float | None = None) -> tuple[str, ...]:
     """Write wing.glb, wing.stl, fit.json and (given ``joints``) joints.json; return their
     names. ``extra`` meshes (the skin, :func:`fabgen.skin.skin_node`) go into wing.glb only (a
-    film surface is no solid)."""
+    film surface is no solid). With ``pictures`` (and ``joints``, ``thickness_mm``), a snap-fit
+    crossing as placed: ``preview/joints/snap-fit.png``
+    (:func:`fabgen.stages.joint_pictures.snap_fit_picture`)."""
     mesh_list = meshes(placed)
     write_glb(stage.path("wing.glb"), mesh_list + list(extra))
     write_stl(stage.path("wing.stl"), mesh_list)
@@ -47,7 +50,14 @@ def write_model3d(stage: Stage, placed: PlacedWing, fit: FitReport,
     if joints is None:
         return ("wing.glb", "wing.stl", "fit.json")
     stage.write_json("joints.json", joints_record(joints))
-    return ("wing.glb", "wing.stl", "fit.json", "joints.json")
+    names = ("wing.glb", "wing.stl", "fit.json", "joints.json")
+    if pictures and thickness_mm is not None:
+        from fabgen.stages.joint_pictures import snap_fit_picture
+
+        if snap_fit_picture(stage.path("preview/joints/snap-fit.png"), placed, joints,
+                            thickness_mm):
+            names += ("preview/joints/snap-fit.png",)
+    return names
 
 
 def report_fit(fit: FitReport, limit: int = 20) -> None:
