@@ -47,8 +47,8 @@ from fabgen.errors import SpecError
 from fabgen.lattice.cells import GRID
 from fabgen.parts.planes import Kind, PartInstance
 from fabgen.tolerance import tol
-from fabgen.wing import (WingGeometry, foot_pad_height_mm, rib_cap_width_mm, tie_hole_height_mm,
-                         zip_tie_radius_mm)
+from fabgen.wing import (WingGeometry, foot_pad_height_mm, narrowest_kept_mm, rib_cap_width_mm,
+                         smoothing_radius_mm, tie_hole_height_mm, zip_tie_radius_mm)
 
 
 class JointKind(enum.Enum):
@@ -147,7 +147,7 @@ class JointSizes:
                    tie_r=tie_r, tie_v=tie_hole_height_mm(spec), tie_off=t / 2 + max(bend_c,
                                                                                    tie_r + c),
                    web=web, foot_hi=foot_pad_height_mm(spec),
-                   radius=r, open_radius=min(r, 0.4 * w), min_hole=m.min_hole_mm,
+                   radius=r, open_radius=smoothing_radius_mm(spec), min_hole=m.min_hole_mm,
                    min_feature=web,
                    detent_w=max(2 * web, 2.4 * r),
                    detent_h=max(web, 4 * spec.skin.thickness_mm),
@@ -331,16 +331,13 @@ def snap_barb_depth_mm(spec) -> float:
 
 def snap_arm_width_mm(spec) -> float:
     """The snap-fit arm's in-plane width [mm]: the spec's, else the narrowest material the
-    outline keeps (the minimum feature, at least the kerf and what the outline's smoothing
-    opens away, plus half the web margin: the arm is drawn straight, on the 1 µm grid), at
-    most the strut width. A narrow arm bends further on the same strain, so it can be short
+    outline keeps (:func:`fabgen.wing.narrowest_kept_mm`, plus half the web margin: the arm is
+    drawn straight, on the 1 µm grid), at most the strut width. A narrow arm bends further on the same strain, so it can be short
     enough to fit under a node."""
     jt = spec.joints
     if jt.snap_arm_width_mm is not None:
         return jt.snap_arm_width_mm
-    m, w = spec.machine, spec.structure.strut_width_mm
-    opened = 2 * min(m.min_inside_radius_mm, 0.4 * w)  # the smoothing's opening diameter
-    return min(w, max(jt.min_feature_mm, m.kerf_mm, opened) + tol.web_margin_mm / 2)
+    return min(spec.structure.strut_width_mm, narrowest_kept_mm(spec) + tol.web_margin_mm / 2)
 
 
 def snap_arm_length_mm(spec) -> float:

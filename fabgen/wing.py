@@ -105,18 +105,29 @@ def _tie_web_mm(spec: WingSpecFile) -> float:
     return max(spec.joints.min_feature_mm, spec.machine.kerf_mm)
 
 
+def smoothing_radius_mm(spec: WingSpecFile) -> float:
+    """Radius [mm] of the opening that smooths a part's outline (removes slivers): the inside
+    radius, at most 0.4 x the strut width."""
+    return min(spec.machine.min_inside_radius_mm, 0.4 * spec.structure.strut_width_mm)
+
+
+def narrowest_kept_mm(spec: WingSpecFile) -> float:
+    """The narrowest material a part's outline keeps [mm]: the minimum feature, at least the
+    kerf and what the smoothing's opening removes (twice its radius)."""
+    return max(_tie_web_mm(spec), 2 * smoothing_radius_mm(spec))
+
+
 def rib_cap_width_mm(spec: WingSpecFile) -> float:
     """In-plane width of the rib halves' surface cap [mm]: the spec's, else the narrowest band
-    the outline keeps (the minimum feature, at least the kerf and what the outline's smoothing
-    opens away, plus the web margin), at most the strut width. The rib caps carry the skin (a
+    the outline keeps (:func:`narrowest_kept_mm`, plus the web margin: a curved band, its arcs
+    flattened), at most the strut width. The rib caps carry the skin (a
     few MPa); the stringer caps carry the wing's bending and stay strut-wide: the frame model's
     E_f moves 0.1 % and its torsion 0.7 % with the rib caps 0.72 x as wide, 22 % and 17 % with
     the stringer caps."""
-    st, m = spec.structure, spec.machine
+    st = spec.structure
     if st.rib_cap_width_mm is not None:
         return st.rib_cap_width_mm
-    opened = 2 * min(m.min_inside_radius_mm, 0.4 * st.strut_width_mm)
-    return min(st.strut_width_mm, max(_tie_web_mm(spec), opened) + tol.web_margin_mm)
+    return min(st.strut_width_mm, narrowest_kept_mm(spec) + tol.web_margin_mm)
 
 
 def cap_widths_mm(spec: WingSpecFile, cap_family: np.ndarray) -> np.ndarray:
