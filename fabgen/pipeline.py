@@ -85,16 +85,6 @@ def wing_from_spec(spec: WingSpecFile) -> WingGeometry:
     return build_wing(spec, load_section(spec))
 
 
-def tip_hardware_g(model: PlacedWing | None, spec: WingSpecFile) -> float:
-    """What sits on the torque tube's tip node for the modes [g]: the tip cap plate (its solid's
-    mass, as the BOM counts it) and its shaft collar; 0 without a tube or without parts."""
-    if model is None or not spec.torque_tube.enabled:
-        return 0.0
-    from fabgen.model3d import tip_cap_mass_g
-
-    return tip_cap_mass_g(model, spec) + spec.assembly.shaft_collar_mass_g
-
-
 def check_wing(spec: WingSpecFile, *, verify: bool = True, modes: int = 6,
                allow_large: bool = False, progress: Progress = _quiet) -> CheckedWing:
     """Build the wing, cut its parts where it has them and run the checks.
@@ -124,9 +114,12 @@ def check_wing(spec: WingSpecFile, *, verify: bool = True, modes: int = 6,
         from fabgen.analysis import verify_wing
 
         progress("verifying stiffness, mass and modes")
-        result = verify_wing(wing, catalog=catalog, modes=modes,
-                             released_nodes=fit.unseated_nodes if fit is not None else (),
-                             tip_mass_g=tip_hardware_g(model, spec))
+        built = None
+        if catalog is not None:
+            from fabgen.as_built import as_built
+
+            built = as_built(wing, catalog, fit, model)
+        result = verify_wing(wing, as_built=built, modes=modes)
     return CheckedWing(wing=wing, catalog=catalog, parts_note=note, verify=result, model=model,
                        fit=fit)
 

@@ -150,11 +150,16 @@ class MaterialSpec:
     poisson_ratio: float | None = _field(None, gt=-1, lt=0.5,
                                          doc="Poisson's ratio nu (default 0.3 if G not given)")
     density_kg_m3: float = _field(1600.0, gt=0, le=25000, unit="kg/m^3", doc="density")
-    strength_pa: float = _field(
+    tensile_strength_pa: float = _field(
         300e6, gt=0, le=1e11, unit="Pa",
-        doc="allowable strut stress (axial + bending), tension or compression; default CHOSEN for"
-            " quasi-isotropic CFRP: about half the laminate's ~600 MPa tensile and ~500 MPa"
-            " compressive strength, for waterjet-cut edges, notches at the joints and scatter")
+        doc="allowable tensile stress of a cut strut (axial + bending, ultimate); default CHOSEN:"
+            " a quasi-isotropic T300-class laminate's ~600 MPa scaled by the paper's coupon"
+            " modulus (27 of ~47 GPa: 345 MPa) and 0.85 for waterjet-cut edges")
+    compressive_strength_pa: float = _field(
+        150e6, gt=0, le=1e11, unit="Pa",
+        doc="allowable compressive stress of a cut strut (ultimate); default CHOSEN: the"
+            " laminate's ~500 MPa scaled by the coupon modulus (27/47: 290 MPa) and 0.5 for"
+            " fibre microbuckling at cut edges and the joints' notches (110-190 MPa likely)")
 
     @property
     def nu(self) -> float:
@@ -266,9 +271,11 @@ class JointSpec:
                                 " 1 ties every foot. Default CHOSEN: every other foot (the"
                                 " paper ties the spar, the snap-fits hold the crossings)")
     stringer_cells: bool = _field(
-        True, doc="stringer halves cut as one piece per cell between neighbouring ribs (the"
-                   " paper's stringer cells, the building blocks filled in rib by rib), each piece"
-                   " ending at a rib plane under the rib's seat; false: one piece per half")
+        False, doc="stringer halves cut as one piece per cell between neighbouring ribs (the"
+                    " paper's stringer cells), each piece butting on a rib face under the rib's"
+                    " seat; default false: one piece per half, interlocked at every rib. A cell"
+                    " only pushes on its ribs, so the caps carry no tension across them:"
+                    " verify/README.md (as built)")
     share_mirror_types: bool = _field(
         True, doc="a lower half that is its upper half turned over (a symmetric section) is cut"
                   " from the upper half's type; right for a laminate that reads the same turned"
@@ -361,19 +368,26 @@ class RequirementsSpec:
                                          doc="tip torque / servo torque (paper: 150/29)")
     target_twist_deg: float = _field(10.0, gt=0, le=90, unit="deg", doc="tip twist to reach")
     min_actuator_margin: float | None = _field(
-        None, gt=0, le=100, doc="available / needed tip torque must be at least this (not"
-                                " checked unless set: the margin is always reported)")
+        None, gt=0, le=100, doc="a tighter limit on available / needed tip torque (1 is always"
+                                " checked: an actuator that cannot reach the target twist fails)")
     max_skin_deflection_mm: float | None = _field(
         None, gt=0, unit="mm", doc="largest skin-panel deflection in flight (plate + membrane,"
                                    " the spec's pitch, the [aero] envelope's worst patch pressure)")
+    factor_of_safety: float = _field(
+        1.5, ge=1.0, le=10, doc="ultimate / limit load on struts, ties and buckling (FAR 23.2230,"
+                                " 25.303: 1.5); always checked: a strut over its allowable, a tie"
+                                " over its rating or a buckling factor below this fails")
     max_stress_ratio: float | None = _field(
-        None, gt=0, doc="largest strut stress / material.strength_pa and joint force /"
-                        " zip_tie_rating_n in the flight and twist load cases")
+        None, gt=0, le=1, doc="a tighter limit on factor_of_safety x strut stress / its"
+                              " allowable (tension or compression) and x tie load / rating in"
+                              " the flight and twist cases (1 is always checked)")
     min_buckling_factor: float | None = _field(
-        None, gt=0, doc="lowest linear buckling load factor of the flight and twist load cases")
+        None, gt=0, doc="a tighter limit on the lowest linear buckling load factor of the"
+                        " flight and twist cases (factor_of_safety is always checked)")
     zip_tie_rating_n: float = _field(
-        80.0, gt=0, le=1e6, unit="N", doc="loop tensile rating of a joint's cable tie; default"
-                                          " CHOSEN: 18 lbf, a 2.5 mm miniature nylon tie")
+        80.0, gt=0, le=1e6, unit="N", doc="loop tensile (breaking) strength of a joint's cable"
+                                          " tie, checked with factor_of_safety; default CHOSEN:"
+                                          " 18 lbf, a 2.5 mm miniature nylon tie")
 
 
 @dataclass(**SPEC)

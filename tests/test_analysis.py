@@ -170,7 +170,7 @@ def test_twisting_wing_section_has_no_bending_share():
 
 def test_wing_frame_caps_and_lumped_joint_mass_add_up():
     from fabgen.analysis.frame import ElementKind, wing_frame
-    from fabgen.analysis.part_mass import joint_node_mass_kg
+    from fabgen.part_mass import joint_node_mass_kg
     from fabgen.lattice.caps import surface_caps
     from fabgen.parts.catalog import build_catalog
     from fabgen.spec import load_spec

@@ -102,7 +102,7 @@ def test_hardware_is_counted_from_the_joint_records(run):
 def test_the_modes_carry_the_bom_s_cable_ties_and_pins_at_their_joints(run):
     """The frame's lumped hardware is the BOM's ties and pins, each at its joint's node (the
     modes ignored 67 g of them on the paper's wing before)."""
-    from fabgen.analysis.part_mass import hardware_node_mass_kg
+    from fabgen.part_mass import hardware_node_mass_kg
 
     wing, joints = run.checked.wing, run.checked.catalog.joints
     hw = {h["item"]: h for h in _json(run, "bom.json")["hardware"]}

@@ -12,7 +12,7 @@ from conftest import short_template
 from fabgen.analysis import verify_wing
 from fabgen.analysis.cases import bench_cases
 from fabgen.analysis.frame import ElementKind, wing_frame
-from fabgen.analysis.part_mass import joint_node_mass_kg
+from fabgen.part_mass import joint_node_mass_kg
 from fabgen.errors import ModelError
 from fabgen.joints import JointKind
 from fabgen.lattice.caps import surface_caps

@@ -58,13 +58,15 @@ def section_twist(nodes: np.ndarray, disp: np.ndarray) -> float:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class StaticCase:
-    """One solved load case: its model (with supports), load, displacements (n, 6) [m, rad]."""
+    """One solved load case: its model (with supports and, on an as-built frame, the springs of
+    its converged contacts), load, displacements (n, 6) [m, rad] and contact state."""
 
     name: str
     model: FrameModel
     load: LoadCase
     displacements: np.ndarray
     loaded_nodes: np.ndarray
+    contacts: object = None  # fabgen.analysis.connections.ContactState (as-built frames)
 
 
 def bend_supports(frame: WingFrame) -> np.ndarray:
@@ -149,9 +151,12 @@ def bench_cases(frame: WingFrame, backend: str = "auto") -> tuple[list[StaticCas
         drive = LoadCase(nodal=f, name="drive torque at the tip (couple)")
         drive_nodes = np.array([le, te_])
     axial = LoadCase(nodal=_nodal(n, frame.tip_nodes, 1, AXIAL_FORCE_N), name="axial (wing)")
-    (r_bend,) = solve_static(bend_model, [bend], backend=backend)
-    (r_tor,) = solve_static(cant, [torsion], backend=backend)
-    r_drive, r_ax = solve_static(driven, [drive, axial], backend=backend)
+    from fabgen.analysis.connections import solve_as_built
+
+    (r_bend,), st_bend, (bend_model,) = solve_as_built(frame, bend_model, [bend], backend)
+    (r_tor,), st_tor, (cant,) = solve_as_built(frame, cant, [torsion], backend)
+    (r_drive, r_ax), st_dr, (driven, driven_ax) = solve_as_built(frame, driven, [drive, axial],
+                                                                 backend)
     lat = frame.lattice_only()
     root = frame.root_nodes if frame.root_fixture == RootFixture.FACE else \
         np.r_[frame.root_nodes, frame.root_rib_nodes]
@@ -159,18 +164,20 @@ def bench_cases(frame: WingFrame, backend: str = "auto") -> tuple[list[StaticCas
     lat = lat.replace(supports=held[:, None].repeat(6, 1))
     nl = lat.n_nodes
     lat_case = LoadCase(nodal=_nodal(nl, frame.tip_nodes, 1, AXIAL_FORCE_N), name="axial (lattice)")
-    (r_lat,) = solve_static(lat, [lat_case], backend=backend)
+    (r_lat,), st_lat, (lat,) = solve_as_built(frame, lat, [lat_case], backend)
+    states = dict(zip(("bending", "torsion", "drive", "axial", "axial-lattice"),
+                      st_bend + st_tor + st_dr + st_lat))
     cases = [
         StaticCase(name="bending", model=bend_model, load=bend, displacements=r_bend.displacements,
-                   loaded_nodes=frame.centre_nodes),
+                   loaded_nodes=frame.centre_nodes, contacts=states.get("bending")),
         StaticCase(name="torsion", model=cant, load=torsion, displacements=r_tor.displacements,
-                   loaded_nodes=te),
+                   loaded_nodes=te, contacts=states.get("torsion")),
         StaticCase(name="drive", model=driven, load=drive, displacements=r_drive.displacements,
-                   loaded_nodes=drive_nodes),
-        StaticCase(name="axial", model=driven, load=axial, displacements=r_ax.displacements,
-                   loaded_nodes=frame.tip_nodes),
+                   loaded_nodes=drive_nodes, contacts=states.get("drive")),
+        StaticCase(name="axial", model=driven_ax, load=axial, displacements=r_ax.displacements,
+                   loaded_nodes=frame.tip_nodes, contacts=states.get("axial")),
         StaticCase(name="axial-lattice", model=lat, load=lat_case, displacements=r_lat.displacements,
-                   loaded_nodes=frame.tip_nodes),
+                   loaded_nodes=frame.tip_nodes, contacts=states.get("axial-lattice")),
     ]
     return cases, bench_figures(frame, cases)
 

@@ -37,7 +37,8 @@ from fabgen.analysis.cases import BenchFigures, cantilever_supports, section_twi
 from fabgen.analysis.frame import ElementKind, WingFrame, tube_section
 from fabgen.analysis.skin_patch import SkinPatchSizing, skin_patch_sizing
 from fabgen.analysis.strength import (axial_tension_n, buckling_factors, element_stress_pa,
-                                      joint_forces_n, rectangle_section_moduli, tube_stress_pa)
+                                      fibre_stresses_pa, joint_forces_n, pinned_euler_factors,
+                                      rectangle_section_moduli, tube_stress_pa)
 from fabgen.lattice.caps import surface_caps
 from fabgen.solver import LoadCase, solve_static
 
@@ -53,12 +54,18 @@ class LoadCaseFigures:
     air loads were computed for; torque_nm : the actuator's tip torque (nose down)
     lift_n : resultant vertical load on the half wing [N]
     tip_deflection_m, tip_twist_rad : of the tip rib
-    max_stress_pa, stress_ratio : the largest lattice element stress and it / strength;
-    max_stress_element : its element index
+    max_stress_pa, stress_ratio : the governing lattice element's fibre stress and
+    factor_of_safety x it / its allowable (tension or compression: ``stress_in_compression``);
+    max_stress_element : its element index; element_ratio : (m,) every element's ratio
     tube_stress_pa : the torque tube's largest stress (None without one)
-    max_joint_force_n, joint_ratio, max_joint_node : the largest joint force, it / zip-tie
-    rating, its node
-    buckling_factor : lowest positive linear buckling load factor (inf: nothing in compression)
+    max_joint_force_n, joint_ratio, max_joint_node : the largest tie load (as built: a tied
+    foot's band; else the joint force between families), factor_of_safety x it / the tie's
+    rating, its lattice node
+    buckling_factor : lowest positive linear buckling load factor of the frame as built (each
+    joint's rotations as its load path holds them; inf: nothing in compression)
+    critical_member, critical_pinned_factor : the lattice element with the lowest Euler factor
+    with its ends pinned, and that factor (the bound for joints that give no moment
+    continuity; 4x it with both ends fixed)
     element_stress_pa : (m,) every element's stress (lattice elements; 0 for the others)
     nodal_loads : (n, 6) the applied loads [N, N m]
     """
@@ -73,27 +80,35 @@ class LoadCaseFigures:
     tip_twist_rad: float
     max_stress_pa: float
     stress_ratio: float
+    stress_in_compression: bool
     max_stress_element: int
     tube_stress_pa: float | None
     max_joint_force_n: float
     joint_ratio: float
     max_joint_node: int
     buckling_factor: float
+    critical_member: int
+    critical_pinned_factor: float
+    element_ratio: np.ndarray
     element_stress_pa: np.ndarray
     nodal_loads: np.ndarray
+    contacts: object = None  # fabgen.analysis.connections.ContactState (as-built frames)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class FlightLoads:
     """The skin patch sizing and the flight/actuation cases of one wing.
 
-    strength_pa, zip_tie_rating_n : the allowables used; reynolds_number at the highest q;
+    tensile_strength_pa, compressive_strength_pa, zip_tie_rating_n : the allowables used (ultimate);
+    factor_of_safety : the factor on the loads; reynolds_number at the highest q;
     wing_lift_coefficient : the lifting line's CL at the highest angle; seconds : run time
     """
 
     skin: SkinPatchSizing
     cases: tuple[LoadCaseFigures, ...]
-    strength_pa: float
+    tensile_strength_pa: float
+    compressive_strength_pa: float
+    factor_of_safety: float
     zip_tie_rating_n: float
     reynolds_number: float
     wing_lift_coefficient: float
@@ -101,8 +116,22 @@ class FlightLoads:
 
     @property
     def max_stress_ratio(self) -> float:
-        """Largest of strut stress / strength and joint force / zip-tie rating over the cases."""
+        """Largest of the struts' and the ties' ratios (with the factor of safety) over the cases."""
         return max(max(c.stress_ratio, c.joint_ratio) for c in self.cases)
+
+    @property
+    def strut_case(self) -> "LoadCaseFigures":
+        """The case with the highest strut stress ratio."""
+        return max(self.cases, key=lambda c: c.stress_ratio)
+
+    @property
+    def tie_case(self) -> "LoadCaseFigures":
+        """The case with the highest tie load ratio."""
+        return max(self.cases, key=lambda c: c.joint_ratio)
+
+    @property
+    def buckling_case(self) -> "LoadCaseFigures":
+        return min(self.cases, key=lambda c: c.buckling_factor)
 
     @property
     def min_buckling_factor(self) -> float:
@@ -127,13 +156,28 @@ class FlightLoads:
                      "recommended_pitch_mm": r(s.recommended_pitch_mm)},
             "reynolds_number": r(self.reynolds_number),
             "wing_lift_coefficient": r(self.wing_lift_coefficient),
-            "strength_pa": r(self.strength_pa), "zip_tie_rating_n": r(self.zip_tie_rating_n),
+            "allowables": {
+                "tensile_strength_pa": r(self.tensile_strength_pa),
+                "compressive_strength_pa": r(self.compressive_strength_pa),
+                "zip_tie_rating_n": r(self.zip_tie_rating_n),
+                "factor_of_safety": r(self.factor_of_safety),
+                "source": "material.tensile_strength_pa / compressive_strength_pa (ultimate,"
+                          " the spec's comment gives the derivation), requirements."
+                          "zip_tie_rating_n (breaking strength), requirements.factor_of_safety"
+                          " (FAR 23.2230 / 25.303: 1.5) on every load"},
             "cases": [{"name": c.name, "dynamic_pressure_pa": r(c.dynamic_pressure_pa),
                        "alpha_deg": r(c.alpha_deg), "twist_deg": r(c.twist_deg),
                        "torque_nm": r(c.torque_nm), "lift_n": r(c.lift_n),
                        "tip_deflection_m": r(c.tip_deflection_m),
                        "tip_twist_rad": r(c.tip_twist_rad),
                        "max_stress_pa": r(c.max_stress_pa), "stress_ratio": r(c.stress_ratio),
+                       "stress_in_compression": c.stress_in_compression,
+                       "max_stress_element": c.max_stress_element,
+                       "critical_member": c.critical_member,
+                       "critical_member_pinned_factor": r(c.critical_pinned_factor),
+                       "critical_member_fixed_factor": r(4 * c.critical_pinned_factor),
+                       "opened_connections": None if c.contacts is None else
+                       int(c.contacts.opened_count),
                        "tube_stress_pa": r(c.tube_stress_pa),
                        "max_joint_force_n": r(c.max_joint_force_n),
                        "joint_ratio": r(c.joint_ratio),
@@ -196,6 +240,14 @@ def air_nodal_loads(wing, frame: WingFrame, aero: WingAero, alpha_rad: float,
     return loads
 
 
+def tie_forces_n(frame: WingFrame, state) -> np.ndarray:
+    """(k,) the band force of each tied foot (what pulls the half off the sheet; 0 while the
+    sheet pushes, or for any other connection) [N]."""
+    conn = frame.connections
+    pull = -conn.lift * state.forces[:, 2]  # the tie pulls the half back to the sheet
+    return np.where(conn.tied, np.maximum(pull, 0.0), 0.0)
+
+
 def tip_torque_loads(frame: WingFrame, torque_nm: float) -> np.ndarray:
     """(n, 6) the actuator's nose-down tip torque [N m]: on the tube's tip node, or as a couple of
     vertical forces on the tip rib's fore- and aft-most nodes without a tube."""
@@ -236,7 +288,10 @@ def flight_loads(wing, frame: WingFrame, bench: BenchFigures, *, backend: str = 
              ("flight", q, ae.max_alpha_deg, 0.0, 0.0, air),
              ("flight + twist", q, ae.max_alpha_deg, req.target_twist_deg, torque,
               air_twisted + torque_f))
-    results = solve_static(model, [LoadCase(nodal=s[5], name=s[0]) for s in specs], backend=backend)
+    from fabgen.analysis.connections import solve_as_built
+
+    results, contacts, case_models = solve_as_built(
+        frame, model, [LoadCase(nodal=s[5], name=s[0]) for s in specs], backend)
     kind = frame.kind
     lattice = np.isin(kind, (ElementKind.STRUT, ElementKind.SURFACE_CAP))
     tube = kind == ElementKind.TUBE
@@ -245,35 +300,64 @@ def flight_loads(wing, frame: WingFrame, bench: BenchFigures, *, backend: str = 
     tt = spec.torque_tube
     tsec = tube_section(tt.outer_diameter_mm * 1e-3, tt.wall_thickness_mm * 1e-3)
     tip = frame.tip_section_nodes
-    strength = spec.material.strength_pa
+    mat = spec.material
+    fos = req.factor_of_safety
     rating = req.zip_tie_rating_n
     lams = np.full(len(specs), np.inf)
-    if buckling:
-        lams = buckling_factors(model, np.stack([axial_tension_n(r.element_end_forces)
-                                                 for r in results]), lattice)
+    if buckling:  # each case on its own contact state; cases in the same state share K
+        groups: dict[int, list[int]] = {}
+        for i, m in enumerate(case_models):
+            groups.setdefault(id(m), []).append(i)
+        for members in groups.values():
+            lams[members] = buckling_factors(
+                case_models[members[0]],
+                np.stack([axial_tension_n(results[i].element_end_forces) for i in members]),
+                lattice)
     cases = []
-    for (name, qq, a_deg, tw_deg, tq, loads), res, lam in zip(specs, results, lams):
+    for ci, ((name, qq, a_deg, tw_deg, tq, loads), res, lam) in enumerate(
+            zip(specs, results, lams)):
         qf = res.element_end_forces
         stress = np.zeros(model.n_elements)
         stress[lattice] = element_stress_pa(qf[lattice], model.area[lattice], sy[lattice], sz[lattice])
-        worst = int(np.argmax(stress))
+        ten, com = (np.zeros(model.n_elements) for _ in range(2))
+        ten[lattice], com[lattice] = fibre_stresses_pa(qf[lattice], model.area[lattice],
+                                                       sy[lattice], sz[lattice])
+        ratio = fos * np.maximum(ten / mat.tensile_strength_pa, com / mat.compressive_strength_pa)
+        worst = int(np.argmax(ratio))
+        compressive = bool(com[worst] / mat.compressive_strength_pa
+                           >= ten[worst] / mat.tensile_strength_pa)
+        pinned = pinned_euler_factors(model, axial_tension_n(qf))
+        pinned[~lattice] = np.inf
+        critical = int(np.argmin(pinned))
         tube_s = None
         if tube.any():
             tube_s = float(tube_stress_pa(qf[tube], tsec["area"],
                                           tsec["inertia_y"] / (tt.outer_diameter_mm * 5e-4)).max())
-        joints = joint_forces_n(model, qf, fam)
-        jn = int(np.argmax(joints))
+        if contacts:  # the ties' bands, as the connections carry them
+            joints = tie_forces_n(frame, contacts[ci])
+        else:
+            joints = joint_forces_n(model, qf, fam)
+        jn = int(np.argmax(joints)) if joints.size else 0
         d = res.displacements
         cases.append(LoadCaseFigures(
             name=name, dynamic_pressure_pa=qq, alpha_deg=a_deg, twist_deg=tw_deg, torque_nm=tq,
             lift_n=float(loads[:, 2].sum()),
             tip_deflection_m=float(d[tip, 2].mean()),
             tip_twist_rad=section_twist(model.nodes[tip], d[tip]),
-            max_stress_pa=float(stress[worst]), stress_ratio=float(stress[worst] / strength),
+            max_stress_pa=float(com[worst] if compressive else ten[worst]),
+            stress_ratio=float(ratio[worst]), stress_in_compression=compressive,
             max_stress_element=worst, tube_stress_pa=tube_s,
-            max_joint_force_n=float(joints[jn]), joint_ratio=float(joints[jn] / rating),
-            max_joint_node=jn, buckling_factor=float(lam), element_stress_pa=stress, nodal_loads=loads))
+            max_joint_force_n=float(joints[jn]) if joints.size else 0.0,
+            joint_ratio=float(fos * joints[jn] / rating) if joints.size else 0.0,
+            critical_member=critical, critical_pinned_factor=float(pinned[critical]),
+            element_ratio=ratio,
+            max_joint_node=jn if not contacts or not joints.size else
+            int(frame.connections.node[jn]), buckling_factor=float(lam),
+            element_stress_pa=stress, nodal_loads=loads,
+            contacts=contacts[ci] if contacts else None))
     cl = float(aero.line.lift_coefficient[np.argmin(np.abs(aero.alpha_rad - alpha))])
-    return FlightLoads(skin=skin, cases=tuple(cases), strength_pa=strength, zip_tie_rating_n=rating,
+    return FlightLoads(skin=skin, cases=tuple(cases), tensile_strength_pa=mat.tensile_strength_pa,
+                       compressive_strength_pa=mat.compressive_strength_pa,
+                       factor_of_safety=fos, zip_tie_rating_n=rating,
                        reynolds_number=skin.reynolds_number, wing_lift_coefficient=cl,
                        seconds=time.perf_counter() - t0)

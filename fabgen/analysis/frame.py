@@ -187,6 +187,14 @@ class WingFrame:
     hardware_mass_kg: float
     released_nodes: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     released_copies: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    connections: object = None  # fabgen.as_built.Connections: copy k is node n_lattice_nodes + k
+    part_names: tuple = ()  # as built: the part instances' names
+    element_part: np.ndarray | None = None  # as built: (struts + caps,) part of each element
+
+    @property
+    def n_copies(self) -> int:
+        """Part nodes after the lattice's: released copies, or one per as-built connection."""
+        return self.released_copies.size if self.connections is None else len(self.connections)
 
     @property
     def has_tube(self) -> bool:
@@ -197,12 +205,14 @@ class WingFrame:
         copies), no tube, no lumped mass."""
         m = self.model
         keep = np.isin(self.kind, (ElementKind.STRUT, ElementKind.SURFACE_CAP))
-        n = self.n_lattice_nodes + self.released_nodes.size
+        n = self.n_lattice_nodes + self.n_copies
         per_el = {k: getattr(m, k)[keep] for k in (
             "area", "torsion_j", "inertia_y", "inertia_z", "youngs_modulus", "shear_modulus",
             "shear_area_y", "shear_area_z", "roll_rad", "density", "element_extra_mass")}
         return FrameModel(nodes=m.nodes[:n], elements=m.elements[keep], supports=np.zeros((n, 6), bool),
-                          node_radius=m.node_radius[:n], shear_deformation=m.shear_deformation, **per_el)
+                          node_radius=m.node_radius[:n], shear_deformation=m.shear_deformation,
+                          spring_nodes=m.spring_nodes, spring_stiffness=m.spring_stiffness,
+                          **per_el)
 
 
 def strut_mass_kg(lattice, width_mm: float, thickness_mm: float, density_kg_m3: float) -> float:
@@ -262,10 +272,23 @@ def release_nodes(n_nodes: int, elements: np.ndarray, family: np.ndarray,
     return released, np.where(moved, copy_of[elements], elements)
 
 
+def rib_node(n_lat: int, conn, as_built, nodes: np.ndarray) -> np.ndarray:
+    """``nodes`` (lattice indices, any shape) moved to the rib's own node where another part
+    keeps the lattice node (the upper rib half's where both halves meet the spar sheet)."""
+    kinds = np.array([name.split("@")[0] for name in as_built.part_names])
+    rib = np.isin(kinds[conn.joined], ("RU", "RL"))
+    upper = kinds[conn.joined] == "RU"
+    mine = np.full(n_lat, -1, np.int64)
+    for pick in (rib & ~upper, rib & upper):  # the upper half wins
+        mine[conn.node[pick]] = n_lat + np.flatnonzero(pick)
+    out = np.asarray(nodes)
+    return np.where(mine[out] >= 0, mine[out], out)
+
+
 def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
                joint_node_mass_kg: np.ndarray | None = None,
                hardware_node_mass_kg: np.ndarray | None = None,
-               tip_mass_kg: float = 0.0, released_nodes=()) -> WingFrame:
+               tip_mass_kg: float = 0.0, released_nodes=(), as_built=None) -> WingFrame:
     """Build the frame model of a :class:`fabgen.wing.WingGeometry` (see the module docstring).
 
     joint_node_mass_kg : (n_lattice_nodes,) [kg] the cut parts' material beyond their struts and
@@ -279,8 +302,21 @@ def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
     released_nodes : lattice node indices of the crossings that do not seat
         (:attr:`fabgen.model3d.FitReport.unseated_nodes`): rib and stringer share no node there
         (:func:`release_nodes`); empty (the default): every crossing is a rigid node.
+    as_built : the wing the parts make (:class:`fabgen.as_built.AsBuilt`): every part gets its
+        own node where it meets another, joined to the part keeping the lattice node by
+        springs from its load path (:mod:`fabgen.analysis.connections`; the unseated crossings
+        are among them, so ``released_nodes`` must be empty); its masses replace
+        ``joint_node_mass_kg``, ``hardware_node_mass_kg`` and ``tip_mass_kg``. None: the
+        lattice's nodes are rigid joints of every part meeting there.
     """
     spec, lat, grid = wing.spec, wing.lattice, wing.grid
+    if as_built is not None:
+        if len(released_nodes):
+            raise ModelError("released_nodes and as_built: the as-built connections release"
+                             " the unseated crossings themselves")
+        joint_node_mass_kg = as_built.joint_node_mass_kg
+        hardware_node_mass_kg = as_built.hardware_node_mass_kg
+        tip_mass_kg = as_built.tip_mass_kg
     st, mat = spec.structure, spec.material
     nodes = lat.nodes * MM
     n_lat = len(nodes)
@@ -303,8 +339,18 @@ def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
     other = fam == Family.NONE
     roll = roll_to_normal(nodes, struts, normals)
     roll[other] = 0.0
-    released, struts = release_nodes(n_lat, struts, fam, released_nodes)
-    n_rel = released.size
+    if as_built is None:
+        released, struts = release_nodes(n_lat, struts, fam, released_nodes)
+        conn = None
+        n_rel = released.size
+    else:
+        from fabgen.analysis.connections import split_nodes
+
+        conn = as_built.connections
+        struts = split_nodes(n_lat, struts, as_built.element_part[:len(struts)], conn)
+        released = np.asarray(as_built.unseated_nodes, np.int64)
+        n_rel = len(conn)
+    copy_of = conn.node if conn is not None else released  # the lattice node of each copy
     s = len(struts)
     cols = {"area": np.full(s, sec["area"]), "shear_area_y": np.full(s, sec["shear_area"]),
             "shear_area_z": np.full(s, sec["shear_area"]), "torsion_j": np.full(s, sec["torsion_j"]),
@@ -325,7 +371,7 @@ def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
                 cols[col][rows] = csec[key]
     elements = [struts]
     radius = [np.full(n_lat + n_rel, st.node_radius_mm * MM)]
-    all_nodes = [nodes, nodes[released]]
+    all_nodes = [nodes, nodes[copy_of]]
     strut_mass = strut_mass_kg(lat, st.strut_width_mm, st.sheet_thickness_mm, mat.density_kg_m3)
 
     g = lat.node_grid
@@ -341,6 +387,9 @@ def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
     tip_rib_gy = GRID * (grid.n_span - 1) + GRID // 2
     tip_section = np.flatnonzero(g[:, 1] == tip_rib_gy)
     root_rib = np.flatnonzero(g[:, 1] == GRID // 2)
+    if conn is not None:  # the fixture holds every part at the root, the axial load pulls all
+        root, tip, root_rib = (np.r_[v, n_lat + np.flatnonzero(np.isin(copy_of, v))]
+                               for v in (root, tip, root_rib))
     te = int(tip_section[np.argmax(nodes[tip_section, 0] - 1e-9 * nodes[tip_section, 2])])
     surface = np.flatnonzero((g[:, 2] == 0) | (g[:, 2] == nz))
     axis_x = grid.tube_axis_x_mm * MM
@@ -372,11 +421,15 @@ def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
         if np.any(diamond < 0):
             bad = int(np.argwhere(diamond < 0)[0, 0])
             raise GeometryError(f"rib {bad}: the torque-tube bearing diamond is missing a node")
+        if conn is not None:  # the bearing ring is the rib's: its spokes go to the rib's nodes
+            diamond = rib_node(n_lat, conn, as_built, diamond)
         spokes = np.column_stack([np.repeat(tube_nodes[1:1 + j.size], 4), diamond.reshape(-1)])
         cap = np.zeros(len(spokes), bool)
         if plate:  # the tip cap plate joins the tube's end to every node of the tip rib
             off_axis = tip_section[np.hypot(nodes[tip_section, 0] - axis_x,
                                             nodes[tip_section, 2] - axis_z) > tol]
+            if conn is not None:
+                off_axis = rib_node(n_lat, conn, as_built, off_axis)
             spokes = np.concatenate([spokes, np.column_stack(
                 [np.full(off_axis.size, tube_nodes[-1]), off_axis])])
             cap = np.r_[cap, np.ones(off_axis.size, bool)]
@@ -420,8 +473,13 @@ def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
     if tip_mass_kg and tt.enabled:
         node_mass[tube_nodes[-1]] += tip_mass_kg
         hardware += float(tip_mass_kg)
+    springs = {}
+    if conn is not None and len(conn):
+        from fabgen.analysis.connections import closed_springs
+
+        springs = closed_springs(conn, n_lat, struts, cols, sec)
     model = FrameModel(nodes=all_nodes, elements=np.concatenate(elements),
-                       supports=np.zeros((len(all_nodes), 6), bool),
+                       supports=np.zeros((len(all_nodes), 6), bool), **springs,
                        node_radius=np.concatenate(radius), node_mass=node_mass,
                        shear_deformation=shear_deformation, **cols)
     lat_nodes = nodes
@@ -437,4 +495,6 @@ def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
         tube_length_m=tube_length, strut_mass_kg=strut_mass, cap_mass_kg=cap_mass, joint_mass_kg=joint_mass,
         tube_mass_kg=tube_mass,
         skin_mass_kg=skin, hardware_mass_kg=hardware, released_nodes=released,
-        released_copies=n_lat + np.arange(n_rel))
+        released_copies=n_lat + np.arange(released.size if conn is None else 0),
+        connections=conn, part_names=() if as_built is None else tuple(as_built.part_names),
+        element_part=None if as_built is None else as_built.element_part)

@@ -50,6 +50,31 @@ def element_stress_pa(end_forces: np.ndarray, area: np.ndarray, section_modulus_
     return s.max(axis=1)
 
 
+def fibre_stresses_pa(end_forces: np.ndarray, area: np.ndarray, section_modulus_y: np.ndarray,
+                      section_modulus_z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(m,) largest tensile and (m,) largest compressive fibre stress over both ends [Pa], both
+    >= 0: N/A + |My|/Sy + |Mz|/Sz and -N/A + |My|/Sy + |Mz|/Sz (N tension positive) at the
+    section's extreme corners.
+
+    end_forces : (m, 12) local end forces (Frame3DD's Q) [N, N m]
+    """
+    ends = np.asarray(end_forces).reshape(-1, 2, 6)
+    n = np.stack([-ends[:, 0, 0], ends[:, 1, 0]], axis=1) / area[:, None]  # tension at each end
+    bend = (np.abs(ends[:, :, 4]) / section_modulus_y[:, None]
+            + np.abs(ends[:, :, 5]) / section_modulus_z[:, None])
+    return np.maximum(n + bend, 0.0).max(axis=1), np.maximum(bend - n, 0.0).max(axis=1)
+
+
+def pinned_euler_factors(model: FrameModel, tension_n: np.ndarray) -> np.ndarray:
+    """(m,) pi^2 E I_min / (L^2 C) of each compressed element with its node-to-node length L,
+    the ends pinned (C = compression [N]); inf else. The fixed-fixed bound is 4x this."""
+    comp = np.maximum(-np.asarray(tension_n), 0.0)
+    imin = np.minimum(model.inertia_y, model.inertia_z)
+    with np.errstate(divide="ignore"):
+        return np.where(comp > 0, np.pi**2 * model.youngs_modulus * imin
+                        / (model.lengths**2 * np.where(comp > 0, comp, 1.0)), np.inf)
+
+
 def tube_stress_pa(end_forces: np.ndarray, area: float, section_modulus: float) -> np.ndarray:
     """(m,) largest |N|/A + sqrt(My^2 + Mz^2)/S over both ends of round-tube elements [Pa]."""
     ends = np.asarray(end_forces).reshape(-1, 2, 6)
@@ -119,6 +144,7 @@ def subdivided(model: FrameModel, split: np.ndarray, parts: int = BUCKLING_SUBDI
         node_radius=np.concatenate([model.node_radius, np.zeros(n_new)]),
         node_mass=np.concatenate([model.node_mass, np.zeros(n_new)]),
         node_inertia=np.concatenate([model.node_inertia, np.zeros((n_new, 3))]),
+        spring_nodes=model.spring_nodes, spring_stiffness=model.spring_stiffness,
         shear_deformation=model.shear_deformation, **per_el)
     return out, origin
 

@@ -15,8 +15,6 @@ import numpy as np
 from fabgen.analysis.cases import BenchFigures, bench_cases, cantilever_supports
 from fabgen.analysis.flight import FlightLoads, flight_loads
 from fabgen.analysis.frame import ElementKind, WingFrame, wing_frame
-from fabgen.analysis.part_mass import hardware_node_mass_kg, joint_node_mass_kg
-from fabgen.lattice.caps import surface_caps
 from fabgen.mass import sheet_mass_g
 from fabgen.analysis.modes import ModeShape, classify_modes, signed_mode_shapes
 from fabgen.errors import UnstableStructureError
@@ -43,6 +41,28 @@ class Requirement:
     kind: str
     unit: str
     passed: bool | None
+    detail: str = ""  # where it is decided: the case and the member
+    physics: bool = False  # checked whether or not the spec sets a limit
+
+
+def describe_element(frame: WingFrame, element: int) -> str:
+    """'a stringer cap of SU@4 at (x, y, z) mm': what a frame element is, for a failure line."""
+    kind = ElementKind(int(frame.kind[element])).name.lower().replace("_", " ")
+    what = {"surface cap": "cap", "strut": "strut", "tube": "torque tube",
+            "bearing spoke": "bearing", "cap spoke": "tip cap"}.get(kind, kind)
+    part = ""
+    if frame.element_part is not None and element < frame.element_part.size:
+        k = int(frame.element_part[element])
+        part = f" of {frame.part_names[k]}" if k >= 0 else ""
+    mid = frame.model.nodes[frame.model.elements[element]].mean(axis=0) * 1e3
+    return f"element {element + 1}, a {what}{part} at ({mid[0]:.1f}, {mid[1]:.1f}, {mid[2]:.1f}) mm"
+
+
+def _physics(name: str, value: float, limit: float, kind: str, unit: str, detail: str
+             ) -> Requirement:
+    ok = value <= limit if kind == "max" else value >= limit
+    return Requirement(name=name, value=value, limit=limit, kind=kind, unit=unit,
+                       passed=bool(ok), detail=detail, physics=True)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -69,6 +89,7 @@ class VerifyResult:
     requirements: tuple[Requirement, ...]
     seconds: float
     flight: FlightLoads | None = None  # skin patch, flight and twist cases (None: not run)
+    modal_contacts: object = None  # the contact state the modes were solved in (as built)
 
     @property
     def lattice_g(self) -> float:
@@ -114,6 +135,14 @@ class VerifyResult:
                  "torque_tube": self.frame.has_tube}
         if self.released_crossings:
             model["released_crossings"] = self.released_crossings
+        conn = self.frame.connections
+        if conn is not None:
+            model["as_built"] = {
+                "connections": conn.count(),
+                "contacts_opened": {c.name: c.contacts.opened_by_path
+                                    for c in self.bench.cases if c.contacts is not None},
+                "modes_in_contact_state_of": None if self.modal_contacts is None else "flight",
+                "penalty": "rigid connections 1e4 x a strut's stiffness"}
         return {
             "name": self.name,
             "units": "SI (m, N, Pa, kg, s); masses in g where the key says so",
@@ -148,7 +177,9 @@ class VerifyResult:
                          "required_torque_nm": r(self.required_torque_nm),
                          "margin": r(self.actuator_margin)},
             "requirements": [{"name": q.name, "value": r(q.value), "limit": r(q.limit),
-                              "kind": q.kind, "unit": q.unit, "passed": q.passed}
+                              "kind": q.kind, "unit": q.unit, "passed": q.passed,
+                              **({"detail": q.detail} if q.detail else {}),
+                              **({"always_checked": True} if q.physics else {})}
                              for q in self.requirements],
             "flight_loads": None if self.flight is None else self.flight.to_json(),
             "passed": self.passed,
@@ -162,37 +193,37 @@ def _check(name: str, value: float | None, limit: float | None, kind: str, unit:
     return Requirement(name=name, value=value, limit=limit, kind=kind, unit=unit, passed=bool(ok))
 
 
-def verify_wing(wing, *, catalog=None, modes: int = 6, backend: str = "auto",
-                caps: bool = True, flight: bool = True, released_nodes=(),
-                tip_mass_g: float = 0.0) -> VerifyResult:
+def verify_wing(wing, *, as_built=None, modes: int = 6, backend: str = "auto",
+                caps: bool = True, flight: bool = True) -> VerifyResult:
     """Check a :class:`fabgen.wing.WingGeometry` before cutting.
 
-    catalog : the wing's :class:`~fabgen.parts.catalog.PartCatalog` when parts are made: their
-        mass is reported, checked against the frame's struts + caps, and what they weigh beyond
-        those is lumped at the nearest nodes for the modes; None: struts and caps only
+    as_built : the wing the parts make (:class:`fabgen.as_built.AsBuilt`) when parts are made:
+        the frame joins the parts by their joints' load paths (one-sided contacts solved per
+        case), the cut mass is reported and checked against the frame's struts + caps, and
+        what the parts weigh beyond those, the hardware and the tip cap are lumped on their
+        nodes for the modes; None: the lattice's nodes are rigid joints, struts and caps only
     modes : number of natural modes to compute
     caps : model the parts' surface caps as beams (False: struts only, the paper's model)
     flight : run the skin patch sizing and the flight/twist load cases (:mod:`fabgen.analysis.flight`)
-    released_nodes : lattice nodes of the crossings that do not seat
-        (:attr:`fabgen.model3d.FitReport.unseated_nodes`): the frame model separates rib and
-        stringer there (:func:`fabgen.analysis.frame.wing_frame`); empty: all crossings rigid
-    tip_mass_g : the tip cap plate and its shaft collar [g], on the tube's tip node for the modes
     Raises UnstableStructureError when a load case is a mechanism.
     """
     t0 = time.perf_counter()
     spec = wing.spec
     st, mat = spec.structure, spec.material
-    by_family = None if catalog is None else catalog.mass_by_family_g(st.sheet_thickness_mm,
-                                                                      mat.density_kg_m3)
-    joints = hardware = None
-    if catalog is not None:
-        joints = joint_node_mass_kg(wing, catalog, *surface_caps(wing.lattice))
-        hardware = hardware_node_mass_kg(wing, catalog.joints)
-    frame = wing_frame(wing, joint_node_mass_kg=joints, hardware_node_mass_kg=hardware,
-                       tip_mass_kg=tip_mass_g * 1e-3, caps=caps, released_nodes=released_nodes)
+    by_family = None if as_built is None else as_built.cut_mass_by_family_g
+    frame = wing_frame(wing, caps=caps, as_built=as_built)
     cases, bench = bench_cases(frame, backend=backend)
-    # the paper's "passive behaviour of the lattice": root clamped, the tube free in its bearing
+    fl = flight_loads(wing, frame, bench, backend=backend) if flight else None
+    # the paper's "passive behaviour of the lattice": root clamped, the tube free in its bearing;
+    # as built, the joints' contacts as the flight case leaves them (the air the wing flies in)
     modal_model = frame.model.replace(supports=cantilever_supports(frame, hold_tube=False))
+    modal_state = None
+    if fl is not None and fl.case("flight").contacts is not None:
+        from fabgen.analysis.connections import penalty_of, spring_stiffness
+
+        modal_state = fl.case("flight").contacts
+        modal_model = modal_model.replace(spring_stiffness=spring_stiffness(
+            frame.connections, modal_state.closed, *penalty_of(frame.model, frame.connections)))
     modal = solve_modal(modal_model, modes, backend=backend)
     if np.any(modal.eigenvalues < -NEGATIVE_EIGENVALUE_RTOL * max(np.abs(modal.eigenvalues).max(), 1.0)):
         raise UnstableStructureError("modal analysis found negative eigenvalues (a mechanism or"
@@ -218,16 +249,31 @@ def verify_wing(wing, *, catalog=None, modes: int = 6, backend: str = "auto",
         _check("torsional spring constant", bench.spring_constant_nm_per_rad,
                req.max_torsional_stiffness_nm_per_rad, "max", "N m/rad"),
         _check("first natural frequency", float(freqs[0]), req.min_first_frequency_hz, "min", "Hz"),
-        _check("actuator margin", margin, req.min_actuator_margin, "min", "-"),
+        _physics("actuator margin", margin, max(1.0, req.min_actuator_margin or 1.0), "min", "-",
+                 f"{available:.3g} N m available for {needed:.3g} N m at the"
+                 f" {req.target_twist_deg:g} deg target twist"),
     ]
-    fl = flight_loads(wing, frame, bench, backend=backend) if flight else None
     if fl is not None:
+        fos = req.factor_of_safety
+        sc, tc, bc = fl.strut_case, fl.tie_case, fl.buckling_case
         checks += [
             _check("skin deflection", fl.skin.panel_deflection_mm * 1e-3,
                    None if req.max_skin_deflection_mm is None else req.max_skin_deflection_mm * 1e-3,
                    "max", "m"),
-            _check("stress ratio", fl.max_stress_ratio, req.max_stress_ratio, "max", "-"),
-            _check("buckling factor", fl.min_buckling_factor, req.min_buckling_factor, "min", "-"),
+            _physics(f"strut stress x {fos:g} / allowable", sc.stress_ratio,
+                     min(1.0, req.max_stress_ratio or 1.0), "max", "-",
+                     f"{sc.name} case, {describe_element(frame, sc.max_stress_element)},"
+                     f" {sc.max_stress_pa / 1e6:.4g} MPa in"
+                     f" {'compression' if sc.stress_in_compression else 'tension'}"),
+            _physics(f"tie load x {fos:g} / rating", tc.joint_ratio,
+                     min(1.0, req.max_stress_ratio or 1.0), "max", "-",
+                     f"{tc.name} case, {tc.max_joint_force_n:.3g} N at lattice node"
+                     f" {tc.max_joint_node + 1}"),
+            _physics("buckling factor", bc.buckling_factor, max(fos, req.min_buckling_factor or 0.0),
+                     "min", "-", f"{bc.name} case; its weakest member pinned:"
+                     f" {describe_element(frame, bc.critical_member)},"
+                     f" Euler factor {bc.critical_pinned_factor:.3g} pinned,"
+                     f" {4 * bc.critical_pinned_factor:.3g} fixed"),
         ]
     if outlines_g is not None:
         ratio = outlines_g / (struts_g + caps_g)
@@ -238,9 +284,8 @@ def verify_wing(wing, *, catalog=None, modes: int = 6, backend: str = "auto",
         name=spec.name, frame=frame, bench=bench, modes=mode_list, mode_shapes=shapes,
         modal_model=modal_model, struts_g=struts_g, struts_paper_convention_g=struts_paper_g,
         caps_g=caps_g, outlines_g=outlines_g,
-        outlines_by_family_g=None if by_family is None else
-        {f.name.lower(): g for f, g in by_family.items()},
+        outlines_by_family_g=None if by_family is None else dict(by_family),
         tube_g=frame.tube_mass_kg * 1e3, skin_g=frame.skin_mass_kg * 1e3,
         hardware_g=frame.hardware_mass_kg * 1e3, actuator_torque_nm=available,
         required_torque_nm=needed, actuator_margin=margin, requirements=tuple(checks),
-        seconds=time.perf_counter() - t0, flight=fl)
+        seconds=time.perf_counter() - t0, flight=fl, modal_contacts=modal_state)

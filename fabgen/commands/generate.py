@@ -111,8 +111,10 @@ def run(args: argparse.Namespace) -> int:
         print()
         print(format_table(verify))
         if not verify.passed:
-            names = ", ".join(r.name for r in verify.failed)
-            print(f"fabgen: requirement(s) failed: {names}", file=sys.stderr)
+            from fabgen.commands.verify import failure_line
+
+            for q in verify.failed:
+                print(failure_line(q), file=sys.stderr)
             return 1
     fit = result.checked.fit
     if fit is not None and not fit.ok:

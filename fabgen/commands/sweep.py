@@ -70,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
     for r in failed:
         print(f"fabgen: point {r['value']:g}: requirement(s) failed: {r['failed_requirements']}",
               file=sys.stderr)
-    return 1 if errors else 0  # failed requirements are findings of the sweep, in its rows
+    return 1 if errors or failed else 0  # a point that fails a check fails the sweep
 
 
 def spec_to_value(spec, path: str) -> float | None:

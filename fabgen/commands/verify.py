@@ -27,6 +27,14 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
+def failure_line(q) -> str:
+    """One line for a failed check: what, its value and limit, and where (the case, the member)."""
+    what = "check failed" if q.physics else "requirement failed"
+    where = f": {q.detail}" if q.detail else ""
+    return (f"fabgen: {what}: {q.name} = {q.value:.4g} {q.unit}"
+            f" ({'max' if q.kind == 'max' else 'min'} {q.limit:.4g}){where}")
+
+
 def run(args: argparse.Namespace) -> int:
     from fabgen.errors import SpecError
     from fabgen.stages.output import check_output_file, write_output_file
@@ -60,8 +68,7 @@ def run(args: argparse.Namespace) -> int:
         print(format_table(result))
         print(f"output  {out} ({len(files)} files, {time.perf_counter() - start:.2f} s)")
     for q in result.failed:
-        print(f"fabgen: requirement failed: {q.name} = {q.value:.4g} {q.unit}"
-              f" ({'max' if q.kind == 'max' else 'min'} {q.limit:.4g})", file=sys.stderr)
+        print(failure_line(q), file=sys.stderr)
     if checked.fit is not None and not checked.fit.ok:
         from fabgen.stages.model3d import report_fit
 

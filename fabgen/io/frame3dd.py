@@ -429,6 +429,9 @@ def write_3dd(
     output: OutputSettings | None = None,
 ) -> None:
     """Write a model and its load cases as a Frame3DD ``.3dd`` file (full float64 precision)."""
+    if model.n_springs:
+        raise ModelError("Frame3DD has no zero-length springs: write the model with its"
+                         " connections resolved (fabgen.analysis.connections.frame3dd_model)")
     modal = modal or ModalSettings()
     output = output or OutputSettings()
     n, m = model.n_nodes, model.n_elements

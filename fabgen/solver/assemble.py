@@ -65,6 +65,18 @@ def _element_global(model: FrameModel, kind: str, rot: np.ndarray, sel: slice, a
     raise ValueError(f"unknown matrix kind {kind!r}")
 
 
+def _spring_triplets(model: FrameModel, dofs: DofMap, idx_dtype) -> tuple:
+    """COO triplets of the zero-length springs: +k on each node's diagonal, -k between them."""
+    comp = np.arange(6)
+    a = dofs.equation[6 * model.spring_nodes[:, :1] + comp].reshape(-1).astype(idx_dtype)
+    b = dofs.equation[6 * model.spring_nodes[:, 1:] + comp].reshape(-1).astype(idx_dtype)
+    k = model.spring_stiffness.reshape(-1)
+    nz = k > 0
+    a, b, k = a[nz], b[nz], k[nz]
+    return (np.concatenate([a, b, a, b]), np.concatenate([a, b, b, a]),
+            np.concatenate([k, k, -k, -k]))
+
+
 def assemble(
     model: FrameModel,
     dofs: DofMap,
@@ -77,7 +89,8 @@ def assemble(
 ) -> tuple[sp.csr_matrix, sp.csr_matrix | None]:
     """Assemble a global matrix in equation numbering, split into the free block and the fixed rows.
 
-    kind : "stiffness" (elastic, plus geometric when ``axial_force`` (m,) [force] is given),
+    kind : "stiffness" (elastic, plus geometric when ``axial_force`` (m,) [force] is given;
+        with the model's zero-length springs),
         "geometric", "consistent_mass" or "lumped_mass"
     node_diagonal : (n, 6) extra diagonal terms (node masses and inertias)
     Returns (A_ff (n_free, n_free) CSR, A_r (n_fixed, 6n) CSR or None).
@@ -100,6 +113,10 @@ def assemble(
         rows[out] = np.repeat(e, 12, axis=1).reshape(-1)
         cols[out] = np.tile(e, (1, 12)).reshape(-1)
         data[out] = ke.reshape(-1)
+    if kind == "stiffness" and model.n_springs:
+        sr, sc, sv = _spring_triplets(model, dofs, idx_dtype)
+        rows, cols, data = (np.concatenate([rows, sr]), np.concatenate([cols, sc]),
+                            np.concatenate([data, sv]))
     if node_diagonal is not None:
         diag = np.asarray(node_diagonal, dtype=np.float64).reshape(-1)
         nz = np.flatnonzero(diag)

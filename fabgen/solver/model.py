@@ -51,6 +51,10 @@ class FrameModel:
     supports : (n, 6) bool, True = restrained DOF
     node_radius : (n,) [length] rigid zone; the elastic stiffness uses Le = L - r1 - r2
     node_mass : (n,) [mass]; node_inertia : (n, 3) [mass length^2] (global axes), modal only
+    spring_nodes : (k, 2) int64 node pairs joined by zero-length springs (the joints between parts
+        that share a place: :mod:`fabgen.analysis.connections`); spring_stiffness : (k, 6) their
+        stiffness per global DOF (Dx Dy Dz [force/length], Rx Ry Rz [force length/rad]); the
+        spring adds k (u_b - u_a)^2 / 2 per DOF. None: no springs
     shear_deformation : Timoshenko shear terms in the element stiffness
     geometric_stiffness : include the axial-force geometric stiffness (Frame3DD's quasi-Newton)
     geometric_tol : RMS relative equilibrium error that ends the geometric iteration
@@ -73,6 +77,8 @@ class FrameModel:
     node_radius: np.ndarray | float = 0.0
     node_mass: np.ndarray | float = 0.0
     node_inertia: np.ndarray | float = 0.0
+    spring_nodes: np.ndarray | None = None
+    spring_stiffness: np.ndarray | None = None
     shear_deformation: bool = False
     geometric_stiffness: bool = False
     geometric_tol: float = 1e-9
@@ -149,6 +155,7 @@ class FrameModel:
             if np.any(value < 0) or not np.all(np.isfinite(value)):
                 raise ModelError(f"{name} must be finite and non-negative")
             object.__setattr__(self, name, _readonly(value))
+        self._check_springs(n)
         d = nodes[elements[:, 1]] - nodes[elements[:, 0]]
         lengths = np.sqrt(np.einsum("ij,ij->i", d, d))
         zero = np.flatnonzero(lengths <= 1e-12 * max(1.0, float(np.abs(nodes).max(initial=0.0))))
@@ -162,6 +169,38 @@ class FrameModel:
         if bad.size:
             raise ModelError(f"element {bad[0] + 1}: rigid node radii are longer than the element")
         object.__setattr__(self, "_lengths", _readonly(lengths))
+
+    def _check_springs(self, n: int) -> None:
+        if self.spring_nodes is None and self.spring_stiffness is None:
+            return
+        pairs = np.asarray(self.spring_nodes if self.spring_nodes is not None else np.zeros((0, 2)))
+        k = np.asarray(self.spring_stiffness if self.spring_stiffness is not None
+                       else np.zeros((0, 6)), dtype=np.float64)
+        if pairs.ndim != 2 or pairs.shape[1] != 2 or k.shape != (len(pairs), 6):
+            raise ModelError(f"spring_nodes must be (k, 2) and spring_stiffness (k, 6), got"
+                             f" {pairs.shape} and {k.shape}")
+        pairs = pairs.astype(np.int64)
+        if pairs.size and (pairs.min() < 0 or pairs.max() >= n):
+            raise ModelError(f"a spring references a node outside 1..{n}")
+        if np.any(pairs[:, 0] == pairs[:, 1]):
+            raise ModelError("a spring joins a node to itself")
+        if not np.all(np.isfinite(k)) or np.any(k < 0):
+            raise ModelError("spring stiffness must be finite and non-negative")
+        object.__setattr__(self, "spring_nodes", _readonly(pairs))
+        object.__setattr__(self, "spring_stiffness", _readonly(k))
+
+    @property
+    def n_springs(self) -> int:
+        return 0 if self.spring_nodes is None else int(self.spring_nodes.shape[0])
+
+    def spring_forces(self, displacements: np.ndarray) -> np.ndarray:
+        """(k, 6) force each spring applies to its second node [force, force length]:
+        -k (u_b - u_a) per global DOF; displacements (n, 6)."""
+        if not self.n_springs:
+            return np.zeros((0, 6))
+        d = np.asarray(displacements)
+        a, b = self.spring_nodes[:, 0], self.spring_nodes[:, 1]
+        return -self.spring_stiffness * (d[b] - d[a])
 
     @property
     def n_nodes(self) -> int:

@@ -17,6 +17,9 @@ from fabgen.solver.loads import LoadCase, equivalent_loads, scatter_element_load
 from fabgen.solver.model import DOF_NAMES, FrameModel
 
 RESIDUAL_LIMIT = 1e-6
+#: refinement steps x += K^-1 (f - K x) when a solve's residual is above the limit (a stiff
+#: penalty beside a soft part: ill-conditioned, not singular); a mechanism stays above it
+REFINEMENT_STEPS = 3
 FORCE_CHUNK = 65_536
 
 
@@ -127,6 +130,13 @@ def _solve_checked(fac: Factorization, kff, rhs: np.ndarray, dofs: DofMap) -> tu
     norm_r = np.linalg.norm(kff @ x2 - r2, axis=0)
     ok = norm_b > 0
     if ok.any():
+        res = float(np.max(norm_r[ok] / norm_b[ok]))
+    for _ in range(REFINEMENT_STEPS):  # iterative refinement: ill-conditioned, not singular
+        if res <= RESIDUAL_LIMIT:
+            break
+        x2 = x2 + fac.solve(r2 - kff @ x2).reshape(x2.shape)
+        x = x2.reshape(x.shape)
+        norm_r = np.linalg.norm(kff @ x2 - r2, axis=0)
         res = float(np.max(norm_r[ok] / norm_b[ok]))
     if res > RESIDUAL_LIMIT:
         _raise_mechanism(kff, dofs, f"relative residual ‖Kx−f‖/‖f‖ = {res:.2e} is not small")

@@ -82,17 +82,26 @@ def _flight_rows(fl, limit) -> list[tuple]:
              "mm", "-", "-"),
             ("pitch for one regular octahedron in the spar", f"{s.recommended_pitch_mm:.4g}", "mm",
              "-", "-")]
-    worst_s = max(fl.cases, key=lambda c: max(c.stress_ratio, c.joint_ratio))
-    worst_b = min(fl.cases, key=lambda c: c.buckling_factor)
+    fos = fl.factor_of_safety
+    worst_s, worst_t, worst_b = fl.strut_case, fl.tie_case, fl.buckling_case
     for c in fl.cases:
         rows += [(f"{c.name}: tip deflection / twist",
                   f"{c.tip_deflection_m * 1e3:.3g} / {np.degrees(c.tip_twist_rad):.3g}",
                   "mm / deg", "-", "-"),
-                 (f"{c.name}: strut stress / strength, joint / zip tie",
-                  f"{c.stress_ratio:.3g} / {c.joint_ratio:.3g}", "-",
-                  *(limit("stress ratio") if c is worst_s else ("-", "-"))),
-                 (f"{c.name}: buckling load factor", f"{c.buckling_factor:.3g}", "-",
+                 (f"{c.name}: {fos:g} x strut stress / allowable"
+                  f" ({'compression' if c.stress_in_compression else 'tension'})",
+                  f"{c.stress_ratio:.3g}", "-",
+                  *(limit(f"strut stress x {fos:g} / allowable") if c is worst_s
+                    else ("-", "-"))),
+                 (f"{c.name}: {fos:g} x tie load / rating",
+                  f"{c.joint_ratio:.3g}", "-",
+                  *(limit(f"tie load x {fos:g} / rating") if c is worst_t else ("-", "-"))),
+                 (f"{c.name}: buckling load factor (as built)", f"{c.buckling_factor:.3g}", "-",
                   *(limit("buckling factor") if c is worst_b else ("-", "-")))]
+    b = worst_b
+    rows.append((f"{b.name}: weakest member's Euler factor, pinned / fixed",
+                 f"{b.critical_pinned_factor:.3g} / {4 * b.critical_pinned_factor:.3g}", "-",
+                 "-", "-"))
     return rows
 
 
@@ -190,10 +199,18 @@ def _flight_markdown(fl) -> list[str]:
         f"* twist: the actuator's {tw.torque_nm:.3g} N m nose down at the tip (drive stiffness x "
         "target twist); flight + twist: the air on the wing washed out by the target twist plus "
         "that torque. Root clamped, the tube free to turn at its root.",
-        f"* strength: strut stress (|N|/A + |M|/S at the ends) over {fl.strength_pa / 1e6:.4g} MPa;"
-        f" joint force (what one part family passes to the others at a node) over the "
-        f"{fl.zip_tie_rating_n:.3g} N zip tie; buckling: linear, the near-critical struts split in"
-        " two.", ""]
+        f"* strength, with a factor of safety of {fl.factor_of_safety:g} on the loads: a strut's"
+        " largest tensile fibre stress (N/A + |M|/S at the ends) over"
+        f" {fl.tensile_strength_pa / 1e6:.4g} MPa and compressive over"
+        f" {fl.compressive_strength_pa / 1e6:.4g} MPa (material.*_strength_pa, ultimate); a"
+        " tied foot's band load (as built; else the force one part family passes to the"
+        f" others) over the {fl.zip_tie_rating_n:.3g} N tie's breaking strength; buckling:"
+        " linear, on the frame as built (each joint's rotations as its load path holds them),"
+        " the near-critical struts split in two, at least the factor of safety; the weakest"
+        " member's Euler factor with pinned ends is the bound for joints without moment"
+        " continuity, 4x it with fixed ends.",
+        "* always checked, whatever the spec's requirements: the struts, the ties, buckling and"
+        " the actuator (requirements can only tighten these).", ""]
 
 
 def _g(value: float | None) -> str:
@@ -421,18 +438,29 @@ def draw_shape(path: str | Path, model, disp: np.ndarray, title: str, *,
 def write_frame3dd(stage, result) -> list[str]:
     """wing.3dd (root clamped, tube free to turn: drive torque, axial + modes), wing-torsion.3dd
     (tube held at the root) and wing-bend.3dd (three-point bend); returns the relative paths."""
+    from fabgen.analysis.connections import frame3dd_case
     from fabgen.io.frame3dd import ModalSettings, write_3dd
 
     cases = {c.name: c for c in result.bench.cases}
-    write_3dd(stage.path("wing.3dd"), result.modal_model,
-              [cases["drive"].load, cases["axial"].load],
+    frame = result.frame
+
+    def title(text: str, state_of: str, note: str) -> str:
+        return (f"fabgen {result.name}: {text}, SI" if not note else
+                f"fabgen {result.name}: {text}, SI; as built, contacts converged for the"
+                f" {state_of} case ({note})")
+
+    model, loads, note = frame3dd_case(result.modal_model, frame, result.modal_contacts,
+                                       [cases["drive"].load, cases["axial"].load])
+    write_3dd(stage.path("wing.3dd"), model, loads,
               modal=ModalSettings(n_modes=len(result.modes), lumped=False, tol=1e-9),
-              title=f"fabgen {result.name}: cantilever, tube free at the root (drive torque, axial)"
-                    " + modes, SI")
-    write_3dd(stage.path("wing-torsion.3dd"), cases["torsion"].model, [cases["torsion"].load],
-              title=f"fabgen {result.name}: torsion bench, root and tube root clamped, SI")
-    write_3dd(stage.path("wing-bend.3dd"), cases["bending"].model, [cases["bending"].load],
-              title=f"fabgen {result.name}: three-point bend, SI")
+              title=title("cantilever, tube free at the root (drive torque, axial) + modes",
+                          "flight", note))
+    for name, file, text in (("torsion", "wing-torsion.3dd",
+                              "torsion bench, root and tube root clamped"),
+                             ("bending", "wing-bend.3dd", "three-point bend")):
+        model, loads, note = frame3dd_case(cases[name].model, frame, cases[name].contacts,
+                                           [cases[name].load])
+        write_3dd(stage.path(file), model, loads, title=title(text, name, note))
     return ["wing.3dd", "wing-torsion.3dd", "wing-bend.3dd"]
 
 

@@ -1,0 +1,223 @@
+"""The joints as the frame makes them: part nodes, springs from the load paths, one-sided contacts.
+
+With an as-built value (:class:`fabgen.as_built.AsBuilt`) every part meeting another at a
+lattice node has its own node there (:func:`split_nodes`), joined to the part keeping the node by
+a zero-length spring per global DOF (:class:`fabgen.solver.FrameModel` ``spring_*``) whose
+stiffness is its load path's (:mod:`fabgen.load_paths`):
+
+* ``RIGID`` and a closed contact: a penalty (:data:`PENALTY_FACTOR` x a strut's axial or
+  rotational stiffness: rigid to about 1e-4 of a strut's compliance);
+* ``FREE`` and an open contact: :data:`OPEN_FRACTION` of the penalty (nothing, regularised so
+  that a part held only by contacts is never singular while the contacts are sorted out);
+* an open ``CONTACT_TIE``: its tie or snap-fit spring.
+
+One-sided contacts are solved, not linearised away (:func:`solve_as_built`): every contact
+starts closed; each pass solves the linear frame, opens every closed contact that pulls
+(its part moves away from the keeper: ``separates`` x (u_joined - u_keeper) > 0) and closes
+every open one that overlaps (< 0), until nothing changes. Zero-gap contacts make the solution
+positively homogeneous in the load, so the bench's unit loads keep their meaning. Cases that
+reach the same contact state share a factorisation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from fabgen.load_paths import LOAD_PATHS, Law
+from fabgen.solver import FrameModel, LoadCase, solve_static
+
+#: the penalty stiffness of a rigid connection over the lattice elements' median stiffness
+PENALTY_FACTOR = 1e4
+#: what a FREE DOF or an open contact keeps of the penalty (regularisation, not a load path)
+OPEN_FRACTION = 1e-7
+#: passes of the contact iteration before it is reported as not converged
+MAX_PASSES = 40
+
+
+def split_nodes(n_lat: int, elements: np.ndarray, element_part: np.ndarray,
+                conn) -> np.ndarray:
+    """(m, 2) ``elements`` with every end of a part that is joined at a node (a connection's
+    ``joined``) moved to that connection's own node ``n_lat + k``."""
+    n_inst = int(max(element_part.max(initial=-1), conn.joined.max(initial=-1))) + 1
+    key = conn.node * n_inst + conn.joined
+    order = np.argsort(key)
+    part = np.repeat(element_part[:, None], 2, axis=1)
+    end_key = elements * n_inst + part
+    pos = np.minimum(np.searchsorted(key[order], end_key), len(key) - 1)
+    hit = (part >= 0) & (key[order][pos] == end_key)
+    return np.where(hit, n_lat + order[pos], elements)
+
+
+def spring_stiffness(conn, closed: np.ndarray, k_t: float, k_r: float) -> np.ndarray:
+    """(k, 6) spring stiffness of the connections in the contact state ``closed`` (k, 6)."""
+    rigid = np.array([k_t] * 3 + [k_r] * 3)[None, :]
+    law = conn.law
+    held = (law == Law.RIGID) | (((law == Law.CONTACT) | (law == Law.CONTACT_TIE)) & closed)
+    out = np.where(held, rigid, OPEN_FRACTION * rigid)
+    tie = (law == Law.CONTACT_TIE) & ~closed
+    return np.where(tie, np.maximum(conn.spring_n_per_m, OPEN_FRACTION * rigid), out)
+
+
+def closed_springs(conn, n_lat: int, elements: np.ndarray, cols: dict, sec: dict) -> dict:
+    """The FrameModel spring fields of ``conn`` with every contact closed (``wing_frame``)."""
+    k_t, k_r = _penalty_from_section(cols, sec)
+    closed = np.ones((len(conn), 6), bool)
+    return {"spring_nodes": np.column_stack([conn.node, n_lat + np.arange(len(conn))]),
+            "spring_stiffness": spring_stiffness(conn, closed, k_t, k_r)}
+
+
+def _penalty_from_section(cols: dict, sec: dict) -> tuple[float, float]:
+    """The penalty from the strut section over a nominal strut length (the frame's elements
+    are not yet placed when the springs are made): the median lattice element."""
+    e = float(np.median(cols["youngs_modulus"]))
+    # a strut of the lattice's typical length: sqrt(area) x 17 (the paper's l / w) is only a
+    # scale; the penalty is 1e4 x it, so its exact value does not matter to 1e-4
+    length = 17.0 * float(np.sqrt(sec["area"]))
+    return (PENALTY_FACTOR * e * sec["area"] / length,
+            PENALTY_FACTOR * 4 * e * min(sec["inertia_y"], sec["inertia_z"]) / length)
+
+
+def penalty_of(model: FrameModel, conn) -> tuple[float, float]:
+    """The (k_t, k_r) a frame's rigid connections were made with (read back from its springs)."""
+    law = conn.law
+    k = model.spring_stiffness
+    rigid = law == Law.RIGID
+    k_t = float(k[:, :3][rigid[:, :3]].max(initial=0.0)) or float(k[:, :3].max(initial=0.0))
+    k_r = float(k[:, 3:][rigid[:, 3:]].max(initial=0.0)) or float(k[:, 3:].max(initial=0.0))
+    return k_t, k_r
+
+
+def relative_motion(conn, n_lat: int, displacements: np.ndarray) -> np.ndarray:
+    """(k, 6) the joined part's motion relative to the keeper's at each connection."""
+    d = np.asarray(displacements)
+    return d[n_lat + np.arange(len(conn))] - d[conn.node]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ContactState:
+    """Where a case's one-sided contacts ended: ``closed`` (k, 6) bool, the passes it took,
+    whether it converged, and the connection forces (k, 6) on the joined parts [N, N m]."""
+
+    closed: np.ndarray
+    passes: int
+    converged: bool
+    forces: np.ndarray
+    opened_count: int = 0
+    opened_by_path: dict | None = None  # load-path name -> connections with a contact open
+
+    def opened(self, conn) -> np.ndarray:
+        """(k,) bool: connections with a one-sided DOF open."""
+        one = (conn.law == Law.CONTACT) | (conn.law == Law.CONTACT_TIE)
+        return np.any(one & ~self.closed, axis=1)
+
+
+def solve_as_built(frame, model: FrameModel, cases: list[LoadCase], backend: str = "auto"
+                   ) -> tuple[list, list[ContactState], list[FrameModel]]:
+    """Solve ``cases`` on ``model`` (the frame's, with its supports) with the one-sided
+    contacts of ``frame.connections`` resolved per case (see the module docstring).
+
+    Returns (results, states, models): the :class:`~fabgen.solver.StaticResult` of each case
+    in its converged state, the states, and the model with that state's springs.
+    A frame without connections is solved as it is (states empty).
+    """
+    conn = frame.connections
+    if conn is None or not len(conn):
+        return solve_static(model, cases, backend=backend), [], [model] * len(cases)
+    n_lat = frame.n_lattice_nodes
+    k_t, k_r = penalty_of(model, conn)
+    one_sided = (conn.law == Law.CONTACT) | (conn.law == Law.CONTACT_TIE)
+    sep = conn.separates.astype(np.float64)
+    n = len(cases)
+    closed = [np.ones((len(conn), 6), bool) for _ in range(n)]
+    done = [False] * n
+    passes = [0] * n
+    results: list = [None] * n
+    models: list = [None] * n
+    while not all(done):
+        todo = [i for i in range(n) if not done[i]]
+        groups: dict[bytes, list[int]] = {}
+        for i in todo:
+            groups.setdefault(np.packbits(closed[i]).tobytes(), []).append(i)
+        for members in groups.values():
+            state = closed[members[0]]
+            m = model.replace(spring_stiffness=spring_stiffness(conn, state, k_t, k_r))
+            solved = solve_static(m, [cases[i] for i in members], backend=backend)
+            for i, res in zip(members, solved):
+                passes[i] += 1
+                rel = relative_motion(conn, n_lat, res.displacements)
+                scale = max(float(np.abs(res.displacements[:, :3]).max()), 1e-300)
+                gap = sep * rel
+                new = np.where(one_sided, gap <= 1e-12 * scale, True)
+                results[i], models[i] = res, m
+                if np.array_equal(new, state) or passes[i] >= MAX_PASSES:
+                    done[i] = True
+                else:
+                    closed[i] = new
+    states = []
+    for i in range(n):
+        f = models[i].spring_forces(results[i].displacements)
+        f = f[:len(conn)] if models[i].n_springs >= len(conn) else f
+        rel = relative_motion(conn, n_lat, results[i].displacements)
+        new = np.where(one_sided, sep * rel <= 1e-12 * max(
+            float(np.abs(results[i].displacements[:, :3]).max()), 1e-300), True)
+        opened = np.any(one_sided & ~closed[i], axis=1)
+        by_path = {p.name: int(np.sum(opened & (conn.path == j)))
+                   for j, p in enumerate(LOAD_PATHS) if np.any(opened & (conn.path == j))}
+        states.append(ContactState(closed=closed[i], passes=passes[i],
+                                   converged=bool(np.array_equal(new, closed[i])), forces=f,
+                                   opened_count=int(opened.sum()), opened_by_path=by_path))
+    return results, states, models
+
+
+def frame3dd_case(model: FrameModel, frame, state: ContactState | None, loads: list[LoadCase]
+                  ) -> tuple[FrameModel, list[LoadCase], str]:
+    """:func:`frame3dd_model` with the nodal loads of ``loads`` moved onto the merged nodes."""
+    merged, remap, note = frame3dd_model(model, frame, state)
+    if remap is None:
+        return merged, loads, note
+    out = []
+    for case in loads:
+        nodal = np.zeros((merged.n_nodes, 6))
+        if case.nodal is not None:
+            np.add.at(nodal, remap, case.nodal)
+        out.append(LoadCase(nodal=nodal, name=case.name))
+    return merged, out, note
+
+
+def frame3dd_model(model: FrameModel, frame, state: ContactState | None
+                   ) -> tuple[FrameModel, np.ndarray | None, str]:
+    """``model`` as Frame3DD can read it (no springs) in a converged contact ``state``: a part
+    node whose connection holds all three translations (rigid or a closed contact) is merged
+    into the keeper's node (its rotations then held too: Frame3DD has no end releases); one
+    with an open or free translation keeps its own node and loses the spring (the free DOF
+    carries nothing; an open tie's spring is left out). Returns (model, (n,) the new index of
+    each old node or None when nothing changed, a note for the header)."""
+    conn = frame.connections
+    if conn is None or not model.n_springs:
+        return model, None, ""
+    n_lat = frame.n_lattice_nodes
+    closed = np.ones((len(conn), 6), bool) if state is None else state.closed
+    law = conn.law
+    held = (law == Law.RIGID) | (((law == Law.CONTACT) | (law == Law.CONTACT_TIE)) & closed)
+    merge = np.all(held[:, :3], axis=1)
+    n = model.n_nodes
+    target = np.arange(n)
+    copies = n_lat + np.arange(len(conn))
+    target[copies[merge]] = conn.node[merge]
+    keep = np.ones(n, bool)
+    keep[copies[merge]] = False
+    new_index = np.cumsum(keep) - 1
+    remap = new_index[target]
+    el = remap[model.elements]
+    sup = model.supports[keep]
+    merged = model.replace(
+        nodes=model.nodes[keep], elements=el, supports=sup, node_radius=model.node_radius[keep],
+        node_mass=np.bincount(remap, weights=model.node_mass, minlength=int(keep.sum())),
+        node_inertia=np.stack([np.bincount(remap, weights=model.node_inertia[:, i],
+                                           minlength=int(keep.sum())) for i in range(3)], axis=1),
+        spring_nodes=None, spring_stiffness=None)
+    note = (f"parts' connections: {int(merge.sum())} merged into rigid nodes (their translations"
+            f" held), {int((~merge).sum())} left apart (a translation open or free)")
+    return merged, remap, note

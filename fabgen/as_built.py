@@ -1,0 +1,294 @@
+"""The wing the parts make, as one frozen value for the structural check.
+
+:func:`as_built` reads the cut parts (:class:`~fabgen.parts.catalog.PartCatalog`), their joint
+records (:class:`~fabgen.joints.JointSet`) and the fit check
+(:class:`~fabgen.model3d.FitReport`) once and gives :class:`AsBuilt`: which part every frame
+element belongs to, every connection between two parts at a lattice node with its load path
+(:mod:`fabgen.load_paths`), the node masses (the parts' material beyond struts and caps, the
+hardware, the tip cap), the unseated crossings and the cut mass. ``verify``
+(:mod:`fabgen.analysis`) takes the wing and this value and imports nothing from the
+fabrication side.
+
+Connections: at a lattice node where elements of several parts end, one part keeps the node
+(the spar sheet, else the rib, else the first stringer) and each other part gets a connection
+to it. Its kind comes from the joint record that joins the two parts there:
+
+* a slot crossing of a rib half and a continuous stringer half: ``interlocked_crossing``;
+* a slot crossing where the stringer is a cell cut at this rib plane: ``butt_crossing`` (the
+  cell's side of the rib is the direction it leaves in);
+* a snap-fit at the crossing: its barb holds the seat in tension (the arm's axial stiffness);
+* a foot on the spar sheet: ``foot_on_sheet``, with the tie's band in tension where tied;
+* a crossing the fit check finds unseated: ``unseated_crossing`` (nothing is shared);
+* no record at all: ``unrecorded`` (held rigid, counted).
+
+A tied foot is held both ways (the tie is pulled tight; the force it carries is the tie's load,
+checked against its rating); a snap-fit arm holds a lifted seat with its axial stiffness (its
+width x the sheet x E over its free length).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from fabgen import load_paths as lp
+from fabgen.joints import KINDS, JointKind, JointSet
+from fabgen.lattice.caps import surface_caps
+from fabgen.lattice.cells import Family
+from fabgen.parts.planes import Kind
+
+_CODE = {name: i for i, name in enumerate(lp.SEPARATES)}
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Connections:
+    """Every connection between two parts at a lattice node (one row each).
+
+    node : (k,) lattice node; keeper, joined : (k,) part instances (the one keeping the node,
+    the one joined to it); path : (k,) int8 index into :data:`fabgen.load_paths.LOAD_PATHS`;
+    law : (k, 6) int8 :class:`~fabgen.load_paths.Law` per global DOF; separates : (k, 6) int8
+    +1 / -1 the direction along the DOF's axis in which ``joined`` leaves ``keeper`` (0 where
+    the law is two-sided); spring_n_per_m : (k, 6) the spring that holds a lifted
+    ``CONTACT_TIE`` [N/m] (0 elsewhere); tied : (k,) a foot a cable tie holds to the sheet
+    """
+
+    node: np.ndarray
+    keeper: np.ndarray
+    joined: np.ndarray
+    path: np.ndarray
+    law: np.ndarray
+    separates: np.ndarray
+    spring_n_per_m: np.ndarray
+    tied: np.ndarray  # (k,) bool: a foot held by a cable tie (its z force is the tie's load)
+    lift: np.ndarray  # (k,) int8: +1 / -1 the way a foot's half lifts off the sheet, 0 else
+
+    def __len__(self) -> int:
+        return int(self.node.size)
+
+    def count(self) -> dict[str, int]:
+        """Connections per load-path name."""
+        return {p.name: int(np.sum(self.path == i)) for i, p in enumerate(lp.LOAD_PATHS)
+                if np.any(self.path == i)}
+
+    @classmethod
+    def empty(cls) -> "Connections":
+        z = np.zeros(0, np.int64)
+        return cls(node=z, keeper=z, joined=z, path=np.zeros(0, np.int8),
+                   law=np.zeros((0, 6), np.int8), separates=np.zeros((0, 6), np.int8),
+                   spring_n_per_m=np.zeros((0, 6)), tied=np.zeros(0, bool), lift=np.zeros(0, np.int8))
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class AsBuilt:
+    """What the cut parts make, for the frame model (:mod:`fabgen.analysis.frame`).
+
+    element_part : (m,) part instance of each lattice strut, then of each surface cap (in
+    :func:`fabgen.lattice.caps.surface_caps` order); -1 where no part has it
+    part_names : instance names (``"RU@3"``)
+    connections : the joints as the frame makes them
+    joint_node_mass_kg, hardware_node_mass_kg : (n_lattice_nodes,) [kg]
+    tip_mass_kg : the tip cap plate and its shaft collar [kg]
+    unseated_nodes : (u,) lattice nodes of the crossings that do not seat
+    cut_mass_by_family_g : the cut parts' mass per family name ("rib", "stringer", "spar") [g]
+    tie_rating_n : a cable tie's loop rating (the spec's ``requirements.zip_tie_rating_n``)
+    """
+
+    element_part: np.ndarray
+    part_names: tuple[str, ...]
+    connections: Connections
+    joint_node_mass_kg: np.ndarray
+    hardware_node_mass_kg: np.ndarray
+    tip_mass_kg: float
+    unseated_nodes: np.ndarray
+    cut_mass_by_family_g: dict
+
+    @property
+    def cut_mass_g(self) -> float:
+        return float(sum(self.cut_mass_by_family_g.values()))
+
+
+def snap_stiffness_n_per_m(spec, joints: JointSet) -> float:
+    """A snap-fit arm pulled along its length [N/m]: E w t / L."""
+    sz = joints.sizes
+    return (spec.material.youngs_modulus_pa * sz.snap_width * sz.sheet * 1e-3
+            / sz.snap_length)
+
+
+def element_parts(wing, joints: JointSet) -> np.ndarray:
+    """(struts + caps,) the part instance of each lattice strut and surface cap (-1: none).
+
+    A strut is its instance's; a cap belongs to the instance of its family that has a strut at
+    both of its nodes (a stringer cell: the cell between the two ribs)."""
+    lat = wing.lattice
+    inst = joints.instances
+    strut_part = np.full(lat.n_struts, -1, np.int64)
+    for k, i in enumerate(inst):
+        strut_part[i.struts] = k
+    caps, cap_family = surface_caps(lat)
+    fam_of = np.array([i.kind.family for i in inst], np.int64)
+    has = strut_part >= 0
+    pair_node = lat.struts[has].ravel()
+    pair_part = np.repeat(strut_part[has], 2)
+    n_inst = len(inst)
+    keys = np.unique(pair_node * n_inst + pair_part)
+    node_of, part_of = keys // n_inst, keys % n_inst
+    # every (cap, instance at its first node) candidate; keep those at its second node too
+    start = np.searchsorted(node_of, caps[:, 0])
+    stop = np.searchsorted(node_of, caps[:, 0], side="right")
+    count = stop - start
+    cap_idx = np.repeat(np.arange(len(caps)), count)
+    cand = part_of[np.repeat(start, count) + (np.arange(count.sum())
+                                              - np.repeat(np.cumsum(count) - count, count))]
+    ok = np.isin(caps[cap_idx, 1] * n_inst + cand, keys) & (fam_of[cand] == cap_family[cap_idx])
+    cap_part = np.full(len(caps), -1, np.int64)
+    cap_part[cap_idx[ok][::-1]] = cand[ok][::-1]  # the first candidate wins
+    return np.concatenate([strut_part, cap_part])
+
+
+def _keeper_rank(kinds: np.ndarray) -> np.ndarray:
+    """Which part keeps a shared node: the spar sheet, then a rib half, then a stringer."""
+    rank = {Kind.SPAR_SHEET: 0, Kind.RIB_UPPER: 1, Kind.RIB_LOWER: 1, Kind.STRINGER_UPPER: 2,
+            Kind.STRINGER_LOWER: 2}
+    return np.array([rank[k] for k in kinds], np.int64)
+
+
+def connections(wing, joints: JointSet, element_part: np.ndarray,
+                unseated_nodes=()) -> Connections:
+    """The connections of every node shared by several parts (see the module docstring)."""
+    lat = wing.lattice
+    inst = joints.instances
+    n_inst = len(inst)
+    caps, _ = surface_caps(lat)
+    ends = np.concatenate([lat.struts, caps])
+    has = element_part >= 0
+    keys = np.unique(ends[has].ravel() * n_inst + np.repeat(element_part[has], 2))
+    node, part = keys // n_inst, keys % n_inst
+    kinds = [i.kind for i in inst]
+    rank = _keeper_rank(kinds)
+    # keeper per node: the lowest rank, then the lowest instance index
+    order = np.lexsort((part, rank[part], node))
+    node, part = node[order], part[order]
+    first = np.r_[True, node[1:] != node[:-1]]
+    keeper_of = np.full(lat.n_nodes, -1, np.int64)
+    keeper_of[node[first]] = part[first]
+    joined = ~first
+    c_node, c_part = node[joined], part[joined]
+    c_keep = keeper_of[c_node]
+    k = c_node.size
+    path = np.full(k, lp.path_index(lp.UNRECORDED), np.int8)
+    law = np.zeros((k, 6), np.int8)
+    sep = np.zeros((k, 6), np.int8)
+    spring = np.zeros((k, 6))
+    if k == 0:
+        return Connections.empty()
+
+    # the joint rows at lattice nodes, keyed by (node, part a, part b) both ways
+    from scipy.spatial import cKDTree
+
+    dist, at = cKDTree(lat.nodes).query(joints.position_mm)
+    on_node = dist < 1e-6
+    conn_key = (c_node * n_inst + c_keep) * n_inst + c_part
+
+    def rows_matching(kind: JointKind, a_col: int, b_col: int) -> tuple[np.ndarray, np.ndarray]:
+        """(connection index, joint row) pairs where a row of ``kind`` joins keeper (column
+        ``a_col``) and joined (``b_col``) at the connection's node."""
+        rows = np.flatnonzero((joints.kind == KINDS.index(kind)) & on_node
+                              & (joints.parts[:, a_col] >= 0) & (joints.parts[:, b_col] >= 0))
+        out_c, out_r = [], []
+        for ac, bc in ((a_col, b_col), (b_col, a_col)):
+            key = (at[rows] * n_inst + joints.parts[rows, ac]) * n_inst + joints.parts[rows, bc]
+            srt = np.argsort(conn_key, kind="stable")
+            pos = np.searchsorted(conn_key[srt], key)
+            pos = np.minimum(pos, k - 1)
+            hit = conn_key[srt][pos] == key
+            out_c.append(srt[pos[hit]])
+            out_r.append(rows[hit])
+        return np.concatenate(out_c), np.concatenate(out_r)
+
+    def put(ci: np.ndarray, path_: lp.LoadPath) -> None:
+        path[ci] = lp.path_index(path_)
+        law[ci] = [r.law for r in path_.dofs]
+
+    z_mid = wing.grid.z_mid_mm
+    side = np.sign(lat.nodes[c_node, 2] - z_mid).astype(np.int8)  # +1 upper half, -1 lower
+
+    # slot crossings: interlocked, or a butt where the stringer is a cell cut at this rib plane
+    ci, ri = rows_matching(JointKind.SLOT_CROSSING, 0, 1)
+    stringer = joints.parts[ri, 1]
+    lo = np.array([(i.span_mm or (-np.inf, np.inf))[0] for i in inst])
+    hi = np.array([(i.span_mm or (-np.inf, np.inf))[1] for i in inst])
+    y = lat.nodes[c_node[ci], 1]
+    at_lo = np.isclose(y, lo[stringer], atol=1e-6)
+    at_hi = np.isclose(y, hi[stringer], atol=1e-6)
+    butt = at_lo | at_hi
+    put(ci[~butt], lp.INTERLOCKED_CROSSING)
+    put(ci[butt], lp.BUTT_CROSSING)
+    sep[ci[butt], 1] = np.where(at_lo[butt], 1, -1)
+    sep[ci, 2] = -side[ci]  # the stringer leaves the seat toward the mid-plane
+    # snap-fits: the barb holds the seat in tension
+    k_snap = snap_stiffness_n_per_m(wing.spec, joints)
+    for col in (1, 2):
+        si, _ = rows_matching(JointKind.SNAP_FIT, 0, col)
+        law[si, 2] = lp.Law.CONTACT_TIE
+        spring[si, 2] = k_snap
+    # feet on the spar sheet (keeper: the sheet)
+    tie_foot = np.zeros(k, bool)
+    lift = np.zeros(k, np.int8)
+    for col in (0, 2):
+        fi, fr = rows_matching(JointKind.FOOT_ON_SHEET, 1, col)
+        put(fi, lp.FOOT)
+        sep[fi, 2] = 1 if col == 0 else -1  # the upper half lifts up, the lower down
+        lift[fi] = sep[fi, 2]
+        tied = joints.tied[fr]
+        law[fi[tied], 2] = lp.TIED.law
+        tie_foot[fi[tied]] = True
+    # crossings the fit check finds not seated share nothing
+    unseated = np.isin(c_node, np.asarray(unseated_nodes, np.int64))
+    fam = np.array([i.kind.family for i in inst])
+    pair_rs = unseated & (fam[c_keep] == Family.RIB) & (fam[c_part] == Family.STRINGER)
+    put(np.flatnonzero(pair_rs), lp.UNSEATED)
+    sep[pair_rs] = 0
+    unrecorded = path == lp.path_index(lp.UNRECORDED)
+    law[unrecorded] = lp.Law.RIGID
+    one_sided = (law == lp.Law.CONTACT) | (law == lp.Law.CONTACT_TIE)
+    sep[~one_sided] = 0
+    spring[law != lp.Law.CONTACT_TIE] = 0.0
+    for a in (law, sep, spring, c_node, c_keep, c_part, path):
+        a.setflags(write=False)
+    tie_foot.setflags(write=False)
+    lift.setflags(write=False)
+    return Connections(node=c_node, keeper=c_keep, joined=c_part, path=path, law=law,
+                       separates=sep, spring_n_per_m=spring, tied=tie_foot, lift=lift)
+
+
+def tip_mass_g(model, spec) -> float:
+    """What sits on the torque tube's tip node [g]: the tip cap plate (its solid's mass, as the
+    BOM counts it) and its shaft collar; 0 without a tube or without parts."""
+    if model is None or not spec.torque_tube.enabled:
+        return 0.0
+    from fabgen.model3d import tip_cap_mass_g
+
+    return tip_cap_mass_g(model, spec) + spec.assembly.shaft_collar_mass_g
+
+
+def as_built(wing, catalog, fit=None, model=None) -> AsBuilt:
+    """The :class:`AsBuilt` of ``wing`` cut as ``catalog``, fitted as ``fit`` (its unseated
+    crossings), placed as ``model`` (:class:`~fabgen.model3d.PlacedWing`, for the tip cap)."""
+    from fabgen.part_mass import hardware_node_mass_kg, joint_node_mass_kg
+
+    spec = wing.spec
+    joints = catalog.joints
+    parts = element_parts(wing, joints)
+    unseated = np.asarray(() if fit is None else fit.unseated_nodes, np.int64)
+    st, mat = spec.structure, spec.material
+    by_family = catalog.mass_by_family_g(st.sheet_thickness_mm, mat.density_kg_m3)
+    joint_kg = joint_node_mass_kg(wing, catalog, *surface_caps(wing.lattice))
+    hardware_kg = hardware_node_mass_kg(wing, joints)
+    for a in (parts, unseated, joint_kg, hardware_kg):
+        a.setflags(write=False)
+    return AsBuilt(element_part=parts, part_names=joints.names,
+                   connections=connections(wing, joints, parts, unseated),
+                   joint_node_mass_kg=joint_kg, hardware_node_mass_kg=hardware_kg,
+                   tip_mass_kg=tip_mass_g(model, spec) * 1e-3, unseated_nodes=unseated,
+                   cut_mass_by_family_g={f.name.lower(): g for f, g in by_family.items()})
