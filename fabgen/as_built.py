@@ -91,7 +91,7 @@ class AsBuilt:
     tip_mass_kg : the tip cap plate and its shaft collar [kg]
     unseated_nodes : (u,) lattice nodes of the crossings that do not seat
     cut_mass_by_family_g : the cut parts' mass per family name ("rib", "stringer", "spar") [g]
-    tie_rating_n : a cable tie's loop rating (the spec's ``requirements.zip_tie_rating_n``)
+    skin_mass_kg : the skin strips as cut (None: no strips can be made)
     """
 
     element_part: np.ndarray
@@ -102,6 +102,7 @@ class AsBuilt:
     tip_mass_kg: float
     unseated_nodes: np.ndarray
     cut_mass_by_family_g: dict
+    skin_mass_kg: float | None = None
 
     @property
     def cut_mass_g(self) -> float:
@@ -287,8 +288,16 @@ def as_built(wing, catalog, fit=None, model=None) -> AsBuilt:
     hardware_kg = hardware_node_mass_kg(wing, joints)
     for a in (parts, unseated, joint_kg, hardware_kg):
         a.setflags(write=False)
+    from fabgen.errors import GeometryError
+    from fabgen.skin import build_skin
+
+    try:
+        skin_kg = build_skin(wing, joints, check_rules=False).mass_kg
+    except GeometryError:
+        skin_kg = None
     return AsBuilt(element_part=parts, part_names=joints.names,
                    connections=connections(wing, joints, parts, unseated),
                    joint_node_mass_kg=joint_kg, hardware_node_mass_kg=hardware_kg,
                    tip_mass_kg=tip_mass_g(model, spec) * 1e-3, unseated_nodes=unseated,
-                   cut_mass_by_family_g={f.name.lower(): g for f, g in by_family.items()})
+                   cut_mass_by_family_g={f.name.lower(): g for f, g in by_family.items()},
+                   skin_mass_kg=skin_kg)

@@ -167,7 +167,7 @@ def test_bench_cases_carry_their_models_loads_and_backend(tube, monkeypatch):
     """What the verify report draws from each case (its supported model, the load and its name
     for the title, the loaded nodes), the loads the figures are per, and the caller's solver
     backend in every solve."""
-    import fabgen.analysis.cases as cases_module
+    import fabgen.analysis.connections as cases_module  # bench_cases solves through it
 
     seen = []
 
@@ -221,7 +221,7 @@ def golden_figures() -> dict:
     from fabgen.spec import load_spec
 
     r = verify_wing(wing_from_spec(load_spec(ROOT / "templates" / "dmw-2017.toml")),
-                    catalog=None, modes=3, flight=False)
+                    modes=3, flight=False)
     b = r.bench
     return {
         "model": {"nodes": r.frame.model.n_nodes, "elements": r.frame.model.n_elements},

@@ -18,9 +18,10 @@ DEFAULT = ROOT / "templates" / "dmw-2017.toml"
 def small_spec(tmp_path: Path, **wing) -> Path:
     p = tmp_path / "small.toml"
     extra = "".join(f"{k} = {v}\n" for k, v in wing.items())
-    # a 3-cell stub is far too stiff in torsion for the default actuator to twist it 10 deg
+    # a 3-cell stub cannot twist 10 deg (too stiff for the servo, its struts over their
+    # allowables): it twists 0.2 deg with a bigger servo
     p.write_text(f'name = "small"\n[wing]\nhalf_span_cells = 3\n{extra}'
-                 '[requirements]\nmin_actuator_margin = 0.01\n')
+                 '[requirements]\ntarget_twist_deg = 0.2\nservo_torque_nm = 100\n')
     return p
 
 

@@ -236,9 +236,15 @@ def test_flight_cases_on_the_paper_wing(dmw):
     fx = flight.nodal_loads[:, 0].sum()
     assert -lift * math.sin(alpha) < fx < -lift * math.sin(alpha - math.radians(6.0))
     assert flight.tip_deflection_m > 0
-    for c in fl.cases:
-        assert 0 < c.stress_ratio < 1 and 0 < c.joint_ratio < 1
+    fos = wing.spec.requirements.factor_of_safety
+    mat = wing.spec.material
+    for c in fl.cases:  # ratios carry the factor of safety (the fixture is a short wing)
+        assert 0 < c.stress_ratio < fos and 0 < c.joint_ratio < fos
         assert 1 < c.buckling_factor < 100
+        e = c.max_stress_element
+        allow = mat.compressive_strength_pa if c.stress_in_compression else mat.tensile_strength_pa
+        assert c.stress_ratio == pytest.approx(fos * c.max_stress_pa / allow, rel=1e-12)
+        assert c.element_ratio[e] == pytest.approx(c.stress_ratio, rel=1e-12)
     assert fl.max_stress_ratio == max(max(c.stress_ratio, c.joint_ratio) for c in fl.cases)
 
 
@@ -260,4 +266,4 @@ def test_a_strut_that_buckles_fails_verify(tmp_path, capsys):
     assert req["buckling factor"]["passed"] is False
     assert req["buckling factor"]["value"] < 1.0
     assert min(c["buckling_factor"] for c in record["flight_loads"]["cases"]) < 1.0
-    assert "requirement failed: buckling factor" in capsys.readouterr().err
+    assert "check failed: buckling factor" in capsys.readouterr().err  # always checked

@@ -24,7 +24,8 @@ from fabgen.limits import MAX_CELLS, check_size
 from fabgen.spec import parse_spec
 from fabgen.stages.output import STAGING_MARKER, check_output_target, staged_output
 
-STUB = 'name = "stub"\n[wing]\nhalf_span_cells = 2\n[requirements]\nmin_actuator_margin = 0.001\n'
+STUB = ('name = "stub"\n[wing]\nhalf_span_cells = 2\n[requirements]\n'  # twists 0.2 deg
+        'target_twist_deg = 0.2\nservo_torque_nm = 100\n')
 
 
 def last_err(capsys) -> str:

@@ -257,7 +257,12 @@ def test_previews_and_record(made):
 
 def test_skin_mass_feeds_the_lumped_mass(made):
     wing, _, result, _ = made
-    assert skin_mass_kg(wing) == pytest.approx(cut_skin_mass_kg(wing), rel=1e-12)
+    from fabgen.as_built import as_built
+    from fabgen.parts.catalog import parts_catalog
+
+    built = as_built(wing, parts_catalog(wing)[0])  # the as-built value carries the cut strips
+    assert skin_mass_kg(wing, built) == pytest.approx(cut_skin_mass_kg(wing), rel=1e-12)
+    assert skin_mass_kg(wing) > skin_mass_kg(wing, built)  # no parts: the film, seams and all
     # the cut strips, holes and all: within the holes' share of the film
     assert cut_skin_mass_kg(wing) == pytest.approx(result.skin.mass_kg, rel=1e-3)
     given = wing_from_spec(parse_spec({**tomllib.loads((TEMPLATES / "dmw-2017.toml")

@@ -19,7 +19,7 @@ BASE = {
     "lattice": {"pitch_mm": 36.2},
     "structure": {"strut_width_mm": 1.524, "sheet_thickness_mm": 1.524},
     "torque_tube": {"enabled": True},
-    "requirements": {"min_actuator_margin": 0.001},
+    "requirements": {"target_twist_deg": 0.2, "servo_torque_nm": 100.0},
 }
 FIELDS = [("wing", "half_span_cells"), ("wing", "chord_mm"), ("wing", "half_span_mm"),
           ("lattice", "pitch_mm"), ("lattice", "cell"), ("lattice", "layers"),

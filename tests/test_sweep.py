@@ -28,8 +28,10 @@ def test_sweep_writes_csv_and_plot(tmp_path, capsys, short):
     out = tmp_path / "sweep"
     rc = main(["sweep", str(short["dmw-2017"]), "--param", "structure.strut_width_mm", "--param",
                "structure.sheet_thickness_mm", "--values", "1.3", "1.524", "-o", str(out)])
-    assert rc == 0
+    assert rc == 1  # a 4-cell dmw-2017 fails its checks at both points: the sweep fails too
     rows = list(csv.DictReader((out / "sweep.csv").read_text().splitlines()))
+    assert all(r["passed"] == "False" and r["failed_requirements"] for r in rows)
+    assert "failed" in capsys.readouterr().err
     assert [float(r["structure.strut_width_mm+structure.sheet_thickness_mm"]) for r in rows] \
         == [1.3, 1.524]
     assert float(rows[1]["struts_g"]) > float(rows[0]["struts_g"])
@@ -124,7 +126,7 @@ def test_cli_scheduler_writes_csv_and_plot(dask_cluster, tmp_path, short):
     out = tmp_path / "sweep"
     rc = main(["sweep", str(short["dmw-2017"]), "--param", "structure.strut_width_mm", "--values", "1.3",
                "1.6", "--scheduler", dask_cluster.scheduler_address, "-o", str(out)])
-    assert rc == 0
+    assert rc == 1  # the short wing fails its checks (see test_sweep_writes_csv_and_plot)
     rows = list(csv.DictReader((out / "sweep.csv").read_text().splitlines()))
     assert [float(r["structure.strut_width_mm"]) for r in rows] == [1.3, 1.6]
     assert float(rows[1]["struts_g"]) > float(rows[0]["struts_g"])

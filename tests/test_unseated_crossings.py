@@ -171,7 +171,11 @@ def test_check_wing_reports_the_released_crossings(short, monkeypatch):
     assert res.released_crossings == 1 and res.frame.released_nodes.tolist() == [node]
     assert res.to_json()["model"]["released_crossings"] == 1
     assert "crossings not seated (released in the frame)" in format_table(res)
-    plain = verify_wing(wing, catalog=catalog, modes=1)
+    conn = res.frame.connections  # as built: the unseated crossing's connection shares nothing
+    assert conn.count().get("unseated_crossing") == int(np.sum(conn.node == node)) >= 1
+    from fabgen.as_built import as_built
+
+    plain = verify_wing(wing, as_built=as_built(wing, catalog), modes=1)
     assert "released_crossings" not in plain.to_json()["model"]
     assert "not seated" not in format_table(plain)
     assert res.bench.spring_constant_nm_per_rad <= plain.bench.spring_constant_nm_per_rad

@@ -92,6 +92,11 @@ def test_bad_spec_exits_2(tmp_path):
 
 
 def test_wing_3dd_read_back_gives_the_same_results(verified, generated):
+    """The .3dd files are the as-built frame in the contact state they name, with each
+    connection that holds its translations merged into a node (Frame3DD has no springs and no
+    end releases): read back, they solve as that exported model does, to round-off, and within
+    a few per cent of the as-built figures (the merged pins' rotations are held there)."""
+    from fabgen.analysis.connections import frame3dd_case
     from fabgen.io.frame3dd import read_3dd
     from fabgen.solver import solve_modal, solve_static
 
@@ -99,19 +104,26 @@ def test_wing_3dd_read_back_gives_the_same_results(verified, generated):
     result = generated("dmw-2017").checked.verify
     by = {c.name: c for c in result.bench.cases}
 
-    def same(file, names):
-        model, cases, modal, *_ = read_3dd(out / file)
-        for res, name in zip(solve_static(model, cases), names, strict=True):
-            ref = by[name].displacements
-            assert np.allclose(res.displacements, ref, rtol=1e-9, atol=1e-12 * np.abs(ref).max())
-        return model, modal
+    def same(file, names, model, state):
+        read, cases, modal, title, *_ = read_3dd(out / file)
+        exported, loads, note = frame3dd_case(model, result.frame, state,
+                                              [by[n].load for n in names])
+        assert note and "converged for the" in (out / file).read_text().splitlines()[0]
+        assert read.n_nodes == exported.n_nodes < model.n_nodes
+        for res, ref in zip(solve_static(read, cases), solve_static(exported, loads), strict=True):
+            assert np.allclose(res.displacements, ref.displacements, rtol=1e-9,
+                               atol=1e-12 * np.abs(ref.displacements).max())
+        return read, modal
 
-    model, modal = same("wing.3dd", ("drive", "axial"))
+    model, modal = same("wing.3dd", ("drive", "axial"), result.modal_model,
+                        result.modal_contacts)
     assert modal.n_modes == 6
     freqs = solve_modal(model, modal.n_modes).frequencies_hz
-    assert np.allclose(freqs, [m["frequency_hz"] for m in data["modes"]], rtol=1e-5)
-    same("wing-torsion.3dd", ("torsion",))
-    same("wing-bend.3dd", ("bending",))
+    built = np.array([m["frequency_hz"] for m in data["modes"]])
+    assert np.allclose(freqs[:2], built[:2], rtol=0.03)  # bending and torsion
+    assert np.all(freqs >= built * 0.99) and np.all(freqs <= built * 1.15)  # held pins: stiffer
+    same("wing-torsion.3dd", ("torsion",), by["torsion"].model, by["torsion"].contacts)
+    same("wing-bend.3dd", ("bending",), by["bending"].model, by["bending"].contacts)
 
 
 def test_fabgen_solve_reads_wing_3dd(verified, tmp_path, capsys):
@@ -119,9 +131,9 @@ def test_fabgen_solve_reads_wing_3dd(verified, tmp_path, capsys):
     _, out, data = verified
     assert main(["solve", str(out / "wing.3dd"), "--json", str(tmp_path / "s.json")]) in (0, None)
     solved = json.loads((tmp_path / "s.json").read_text())
-    assert solved["modal"]["frequencies_hz"] == pytest.approx(
-        [m["frequency_hz"] for m in data["modes"]], rel=1e-5)
+    assert solved["modal"]["frequencies_hz"][:2] == pytest.approx(  # the merged pins: see above
+        [m["frequency_hz"] for m in data["modes"]][:2], rel=0.03)
     assert main(["solve", str(out / "wing-torsion.3dd"), "--json", str(tmp_path / "t.json")]) in (0, None)
     d = json.loads((tmp_path / "t.json").read_text())["load_cases"][0]["displacements"]
     te = np.argmax(np.asarray(d)[:, 2])  # the loaded trailing-edge node moves most
-    assert np.asarray(d)[te, 2] == pytest.approx(data["torsion"]["deflection_m"], rel=1e-5)
+    assert np.asarray(d)[te, 2] == pytest.approx(data["torsion"]["deflection_m"], rel=0.03)

@@ -221,19 +221,17 @@ def strut_mass_kg(lattice, width_mm: float, thickness_mm: float, density_kg_m3: 
     return float(mass_kg(lattice.strut_lengths().sum() * width_mm * thickness_mm, density_kg_m3))
 
 
-def skin_mass_kg(wing) -> float:
-    """Skin mass [kg]: the spec's ``lumped_mass.skin_g``, else the cut strips'
-    (:func:`fabgen.skin.cut_skin_mass_kg`), else (a wing whose parts cannot be cut flat) wetted
-    area x thickness x density with area = airfoil perimeter x (span + 2 x overlap per seam).
+def skin_mass_kg(wing, as_built=None) -> float:
+    """Skin mass [kg]: the spec's ``lumped_mass.skin_g``, else the cut strips' (``as_built``'s,
+    :func:`fabgen.skin.cut_skin_mass_kg`), else (no parts, or strips that cannot be made)
+    wetted area x thickness x density with area = airfoil perimeter x (span + 2 x overlap
+    per seam).
     """
     spec = wing.spec
     if spec.lumped_mass.skin_g is not None:
         return spec.lumped_mass.skin_g * 1e-3
-    from fabgen.skin import cut_skin_mass_kg
-
-    cut = cut_skin_mass_kg(wing)
-    if cut is not None:
-        return cut
+    if as_built is not None and as_built.skin_mass_kg is not None:
+        return as_built.skin_mass_kg
     seams = max(wing.grid.n_span - 1, 0)
     area_mm2 = wing.airfoil.perimeter() * (wing.grid.span_mm + 2.0 * spec.skin.overlap_mm * seams)
     return float(mass_kg(area_mm2 * spec.skin.thickness_mm, spec.skin.density_kg_m3))
@@ -458,7 +456,7 @@ def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
         tube_mass = tube_length * tsec["area"] * tt.density_kg_m3
 
     all_nodes = np.concatenate(all_nodes)
-    skin = skin_mass_kg(wing)
+    skin = skin_mass_kg(wing, as_built)
     hardware = spec.lumped_mass.hardware_g * 1e-3
     node_mass = np.zeros(len(all_nodes))
     if surface.size:

@@ -142,7 +142,7 @@ class VerifyResult:
                 "contacts_opened": {c.name: c.contacts.opened_by_path
                                     for c in self.bench.cases if c.contacts is not None},
                 "modes_in_contact_state_of": None if self.modal_contacts is None else "flight",
-                "penalty": "rigid connections 1e4 x a strut's stiffness"}
+                "penalty": "rigid connections 1e3 x a strut's stiffness"}
         return {
             "name": self.name,
             "units": "SI (m, N, Pa, kg, s); masses in g where the key says so",
@@ -265,10 +265,12 @@ def verify_wing(wing, *, as_built=None, modes: int = 6, backend: str = "auto",
                      f"{sc.name} case, {describe_element(frame, sc.max_stress_element)},"
                      f" {sc.max_stress_pa / 1e6:.4g} MPa in"
                      f" {'compression' if sc.stress_in_compression else 'tension'}"),
-            _physics(f"tie load x {fos:g} / rating", tc.joint_ratio,
-                     min(1.0, req.max_stress_ratio or 1.0), "max", "-",
-                     f"{tc.name} case, {tc.max_joint_force_n:.3g} N at lattice node"
-                     f" {tc.max_joint_node + 1}"),
+            *([_physics(f"tie load x {fos:g} / rating", tc.joint_ratio,
+                        min(1.0, req.max_stress_ratio or 1.0), "max", "-",
+                        f"{tc.name} case, {tc.max_joint_force_n:.3g} N at lattice node"
+                        f" {tc.max_joint_node + 1}")] if frame.connections is not None else
+              [_check(f"tie load x {fos:g} / rating", tc.joint_ratio, req.max_stress_ratio,
+                      "max", "-")]),  # no parts, no ties: the joint force is a figure
             _physics("buckling factor", bc.buckling_factor, max(fos, req.min_buckling_factor or 0.0),
                      "min", "-", f"{bc.name} case; its weakest member pinned:"
                      f" {describe_element(frame, bc.critical_member)},"

@@ -21,7 +21,9 @@ def starter_spec_text(name: str) -> str:
     """The commented starter spec: every field of :func:`fabgen.spec.field_table`."""
     from fabgen.spec import field_table
 
-    active = {"name": f'"{name}"', "wing.half_span_cells": "22"}  # twists 10 deg within its allowables
+    # the paper's wing less its requirements: it flies and twists 10 deg within its allowables
+    active = {"name": f'"{name}"', "wing.half_span_cells": "22",
+              "torque_tube.wall_thickness_mm": "2.0", "torque_tube.youngs_modulus_pa": "120e9"}
     lines = ["# A fabgen wing spec. Lines starting with '#' are comments; uncomment a field to set",
              "# it. Units are in the field names' comments; lengths in mm. `fabgen generate` this",
              "# file to get the cut files, the 3-D model and the checks.", ""]

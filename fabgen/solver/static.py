@@ -136,9 +136,11 @@ def _solve_checked(fac: Factorization, kff, rhs: np.ndarray, dofs: DofMap) -> tu
             break
         x2 = x2 + fac.solve(r2 - kff @ x2).reshape(x2.shape)
         x = x2.reshape(x.shape)
+        if not np.all(np.isfinite(x2)):
+            _raise_mechanism(kff, dofs, "the solve returned non-finite displacements")
         norm_r = np.linalg.norm(kff @ x2 - r2, axis=0)
         res = float(np.max(norm_r[ok] / norm_b[ok]))
-    if res > RESIDUAL_LIMIT:
+    if not res <= RESIDUAL_LIMIT:  # NaN included
         _raise_mechanism(kff, dofs, f"relative residual ‖Kx−f‖/‖f‖ = {res:.2e} is not small")
     return x, res
 

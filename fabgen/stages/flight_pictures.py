@@ -59,14 +59,14 @@ def draw_air_loads(path: str | Path, model, loads: np.ndarray, title: str) -> No
     plt.close(fig)
 
 
-def draw_stress_map(path: str | Path, model, stress_pa: np.ndarray, strength_pa: float,
-                    title: str) -> None:
-    """Elements coloured by stress / strength (elements with zero stress drawn light)."""
+def draw_stress_map(path: str | Path, model, ratio: np.ndarray, title: str) -> None:
+    """Elements coloured by their stress ratio (the factor of safety x stress / the allowable in
+    tension or compression; elements with none drawn light)."""
     from mpl_toolkits.mplot3d.art3d import Line3DCollection
 
     plt, fig, ax = _axes(model)
     seg = model.nodes[model.elements] * 1e3
-    ratio = np.asarray(stress_pa) / strength_pa
+    ratio = np.asarray(ratio)
     on = ratio > 0
     ax.add_collection3d(Line3DCollection(seg[~on], colors="#d9d9d9", linewidths=0.4))
     top = max(float(ratio.max()), 1e-12)
@@ -74,7 +74,7 @@ def draw_stress_map(path: str | Path, model, stress_pa: np.ndarray, strength_pa:
     ax.add_collection3d(Line3DCollection(seg[on], colors=plt.get_cmap("inferno_r")(norm(ratio[on])),
                                          linewidths=1.1))
     sm = plt.cm.ScalarMappable(cmap="inferno_r", norm=norm)
-    fig.colorbar(sm, ax=ax, shrink=0.6, label="strut stress / strength [-]")
+    fig.colorbar(sm, ax=ax, shrink=0.6, label="safety factor x stress / allowable [-]")
     ax.set_title(f"{title}  (largest {top:.3g})", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, metadata={"Software": None}, pil_kwargs={"compress_level": 3})
@@ -96,6 +96,7 @@ def flight_jobs(stage, result) -> list[tuple[str, Callable[[], None]]]:
                      f" Pa, {air.alpha_deg:g} deg")),
             ("preview/verify-stress.png",
              partial(draw_stress_map, stage.path("preview/verify-stress.png"), model,
-                     worst.element_stress_pa, fl.strength_pa,
-                     f"{result.name}: {worst.name}, stress / strength"))]
+                     worst.element_ratio,
+                     f"{result.name}: {worst.name}, {fl.factor_of_safety:g} x stress /"
+                     f" allowable"))]
 
