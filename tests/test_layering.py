@@ -19,6 +19,10 @@ ENTRY = ("fabgen.cli", "fabgen.commands", "fabgen.pipeline", "fabgen.sweep")
 STAGES = ("fabgen.stages",)
 ANALYSIS = ("fabgen.analysis",)
 CODEC_WRITERS = ("fabgen.io",)
+#: the fabrication side: what verify gets only through fabgen.as_built.AsBuilt (issue 23)
+FABRICATION = ("fabgen.parts", "fabgen.joints", "fabgen.model3d", "fabgen.as_built",
+               "fabgen.part_mass", "fabgen.bom", "fabgen.skin", "fabgen.nest", "fabgen.stock",
+               "fabgen.review")
 
 #: (layer, what it must not import, why)
 RULES: tuple[tuple[str, tuple[str, ...], str], ...] = (
@@ -35,7 +39,8 @@ RULES: tuple[tuple[str, tuple[str, ...], str], ...] = (
      "sections are data; the .dat codec hands them in"),
     ("fabgen.wing", ENTRY + STAGES + ANALYSIS + CODEC_WRITERS + ("fabgen.parts",),
      "geometry takes data, not paths"),
-    ("fabgen.analysis", ENTRY + STAGES + CODEC_WRITERS, "the checks return values; stages write them"),
+    ("fabgen.analysis", ENTRY + STAGES + CODEC_WRITERS + FABRICATION,
+     "the checks return values; stages write them; verify takes the wing and its AsBuilt"),
     ("fabgen.spec", ENTRY + STAGES + ANALYSIS + CODEC_WRITERS
      + ("fabgen.parts", "fabgen.wing", "fabgen.solver", "fabgen.lattice"), "the spec is the root"),
     ("fabgen.stages", ENTRY, "stages are called by the pipeline, never the other way"),

@@ -31,7 +31,7 @@ from fabgen.solver import FrameModel, LoadCase, solve_static
 #: the penalty stiffness of a rigid connection over the lattice elements' median stiffness
 PENALTY_FACTOR = 1e3
 #: what a FREE DOF or an open contact keeps of the penalty (regularisation, not a load path)
-OPEN_FRACTION = 1e-7
+OPEN_FRACTION = 1e-10
 #: passes of the contact iteration before it is reported as not converged
 MAX_PASSES = 40
 
