@@ -103,6 +103,8 @@ class AsBuilt:
     unseated_nodes: np.ndarray
     cut_mass_by_family_g: dict
     skin_mass_kg: float | None = None
+    skin_width_mm: float | None = None  # a strip's width, twist allowance included
+    skin_bonded_strain: float | None = None  # fabgen.skin.Skin.film_strain_max
 
     @property
     def cut_mass_g(self) -> float:
@@ -292,12 +294,14 @@ def as_built(wing, catalog, fit=None, model=None) -> AsBuilt:
     from fabgen.skin import build_skin
 
     try:
-        skin_kg = build_skin(wing, joints, check_rules=False).mass_kg
+        skin = build_skin(wing, joints, check_rules=False)
     except GeometryError:
-        skin_kg = None
+        skin = None
     return AsBuilt(element_part=parts, part_names=joints.names,
                    connections=connections(wing, joints, parts, unseated),
                    joint_node_mass_kg=joint_kg, hardware_node_mass_kg=hardware_kg,
                    tip_mass_kg=tip_mass_g(model, spec) * 1e-3, unseated_nodes=unseated,
                    cut_mass_by_family_g={f.name.lower(): g for f, g in by_family.items()},
-                   skin_mass_kg=skin_kg)
+                   skin_mass_kg=None if skin is None else skin.mass_kg,
+                   skin_width_mm=None if skin is None else skin.width_mm,
+                   skin_bonded_strain=None if skin is None else skin.film_strain_max)

@@ -215,6 +215,12 @@ class SkinSpec:
                                       doc="film Young's modulus (Kapton HN datasheet: 2.5 GPa)")
     poisson_ratio: float = _field(0.34, gt=-1, lt=0.5,
                                   doc="film Poisson's ratio (Kapton HN datasheet: 0.34)")
+    pretension_n_per_m: float = _field(
+        400.0, gt=0, le=1e5, unit="N/m", doc="tension a strip is wrapped with, per metre of its"
+                                             " width; default CHOSEN: 3 MPa in 0.127 mm film"
+                                             " (0.13 % strain), firm by hand")
+    yield_strain: float = _field(0.03, gt=0, le=1, doc="film strain at yield, always checked"
+                                                       " (Kapton HN datasheet: 3 % at 23 C)")
     pin_leg_spacing_mm: float | None = _field(
         None, gt=0, le=100, unit="mm", doc="centre distance of a pin's two leg holes, which"
                                            " straddle the rib; default rib sheet thickness +"

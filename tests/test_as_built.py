@@ -288,3 +288,43 @@ def test_a_wing_that_breaks_at_its_target_twist_exits_1(tmp_path, capsys):
     assert strut["always_checked"] and strut["passed"] is False and strut["value"] > 1
     assert data["flight_loads"]["allowables"]["factor_of_safety"] == 1.5
     assert data["model"]["as_built"]["connections"]["interlocked_crossing"] > 0
+
+
+def test_a_strip_sags_as_a_tensioned_membrane():
+    """The membrane law: small loads sag as a string (q s^2 / 8 T), large ones as a stretched
+    membrane (w^3 = 3 q s^4 / 64 E t), and the root solves its own equation."""
+    from fabgen.analysis.skin_strip import membrane_deflection_m
+
+    s, T, et = 0.035, 400.0, 2.5e9 * 127e-6
+    q = 1.0
+    assert membrane_deflection_m(q, s, T, et) == pytest.approx(q * s**2 / (8 * T), rel=1e-6)
+    q = 1e6
+    assert membrane_deflection_m(q, s, 1e-6, et) == pytest.approx(
+        (3 * q * s**4 / (64 * et)) ** (1 / 3), rel=1e-6)
+    q = 2000.0
+    w = membrane_deflection_m(q, s, T, et)
+    assert 8 * w / s**2 * (T + et * 8 * w**2 / (3 * s**2)) == pytest.approx(q, rel=1e-9)
+    assert membrane_deflection_m(-5.0, s, T, et) == 0.0
+
+
+def test_the_strips_as_held_on_the_paper_wing(tmp_path):
+    """dmw-2017: pressed onto the caps the film sags a tenth of a millimetre; the wrap's
+    tension (400 N/m over the section's curvature) holds it down against the suction; the
+    film strains a few tenths of a per cent, well under Kapton's 3 % yield; slack film lifts."""
+    import dataclasses as dc
+
+    from fabgen.analysis.aero import wing_aero
+    from fabgen.analysis.skin_strip import strip_hold
+    from fabgen.pipeline import wing_from_spec
+    from fabgen.spec import load_spec
+
+    wing = wing_from_spec(load_spec(short_template("dmw-2017", tmp_path, cells=22)))
+    aero = wing_aero(wing)
+    held = strip_hold(wing, aero)
+    assert 0 < held.pressure_sag_mm < 0.2 and held.suction_lift_mm == 0.0
+    assert 0.001 < held.film_strain < 0.01 and held.yield_strain == 0.03
+    spec = wing.spec
+    slack = dc.replace(wing, spec=dc.replace(spec, skin=dc.replace(spec.skin,
+                                                                   pretension_n_per_m=5.0)))
+    loose = strip_hold(slack, aero)
+    assert loose.suction_lift_mm > 0.5 and loose.pin_pull_n > 0.1

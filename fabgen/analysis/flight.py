@@ -105,6 +105,7 @@ class FlightLoads:
     """
 
     skin: SkinPatchSizing
+    strips: object  # fabgen.analysis.skin_strip.StripHold: the skin as the strips are held
     cases: tuple[LoadCaseFigures, ...]
     tensile_strength_pa: float
     compressive_strength_pa: float
@@ -154,6 +155,7 @@ class FlightLoads:
                      "criterion_patch_mm": r(s.criterion_patch_mm),
                      "spar_fit_pitch_mm": r(s.spar_fit_pitch_mm),
                      "recommended_pitch_mm": r(s.recommended_pitch_mm)},
+            "strips": self.strips.to_json(),
             "reynolds_number": r(self.reynolds_number),
             "wing_lift_coefficient": r(self.wing_lift_coefficient),
             "allowables": {
@@ -265,7 +267,7 @@ def tip_torque_loads(frame: WingFrame, torque_nm: float) -> np.ndarray:
 
 
 def flight_loads(wing, frame: WingFrame, bench: BenchFigures, *, backend: str = "auto",
-                 buckling: bool = True) -> FlightLoads:
+                 buckling: bool = True, as_built=None) -> FlightLoads:
     """Skin patch sizing and the flight/actuation cases of ``wing`` on its ``frame``.
 
     bench : the bench figures (the drive stiffness gives the actuator's torque)
@@ -276,6 +278,10 @@ def flight_loads(wing, frame: WingFrame, bench: BenchFigures, *, backend: str = 
     ae, req = spec.aero, spec.requirements
     aero = wing_aero(wing)
     skin = skin_patch_sizing(wing, aero=aero)
+    from fabgen.analysis.skin_strip import strip_hold
+
+    strips = strip_hold(wing, aero, None if as_built is None else as_built.skin_width_mm,
+                        None if as_built is None else as_built.skin_bonded_strain)
     q = ae.max_dynamic_pressure_pa
     alpha = math.radians(ae.max_alpha_deg)
     twist = math.radians(req.target_twist_deg)
@@ -356,7 +362,7 @@ def flight_loads(wing, frame: WingFrame, bench: BenchFigures, *, backend: str = 
             element_stress_pa=stress, nodal_loads=loads,
             contacts=contacts[ci] if contacts else None))
     cl = float(aero.line.lift_coefficient[np.argmin(np.abs(aero.alpha_rad - alpha))])
-    return FlightLoads(skin=skin, cases=tuple(cases), tensile_strength_pa=mat.tensile_strength_pa,
+    return FlightLoads(skin=skin, strips=strips, cases=tuple(cases), tensile_strength_pa=mat.tensile_strength_pa,
                        compressive_strength_pa=mat.compressive_strength_pa,
                        factor_of_safety=fos, zip_tie_rating_n=rating,
                        reynolds_number=skin.reynolds_number, wing_lift_coefficient=cl,

@@ -213,7 +213,7 @@ def verify_wing(wing, *, as_built=None, modes: int = 6, backend: str = "auto",
     by_family = None if as_built is None else as_built.cut_mass_by_family_g
     frame = wing_frame(wing, caps=caps, as_built=as_built)
     cases, bench = bench_cases(frame, backend=backend)
-    fl = flight_loads(wing, frame, bench, backend=backend) if flight else None
+    fl = flight_loads(wing, frame, bench, backend=backend, as_built=as_built) if flight else None
     # the paper's "passive behaviour of the lattice": root clamped, the tube free in its bearing;
     # as built, the joints' contacts as the flight case leaves them (the air the wing flies in)
     modal_model = frame.model.replace(supports=cantilever_supports(frame, hold_tube=False))
@@ -257,9 +257,14 @@ def verify_wing(wing, *, as_built=None, modes: int = 6, backend: str = "auto",
         fos = req.factor_of_safety
         sc, tc, bc = fl.strut_case, fl.tie_case, fl.buckling_case
         checks += [
-            _check("skin deflection", fl.skin.panel_deflection_mm * 1e-3,
+            _check("skin deflection", fl.strips.sag_mm * 1e-3,
                    None if req.max_skin_deflection_mm is None else req.max_skin_deflection_mm * 1e-3,
                    "max", "m"),
+            _physics("skin film strain / yield", fl.strips.film_strain / fl.strips.yield_strain,
+                     1.0, "max", "-",
+                     f"pretension {fl.strips.pretension_strain:.3%}, sag"
+                     f" {fl.strips.sag_strain:.3%}, twist {fl.strips.twist_strain:.3%} against"
+                     f" {fl.strips.yield_strain:.3%}"),
             _physics(f"strut stress x {fos:g} / allowable", sc.stress_ratio,
                      min(1.0, req.max_stress_ratio or 1.0), "max", "-",
                      f"{sc.name} case, {describe_element(frame, sc.max_stress_element)},"

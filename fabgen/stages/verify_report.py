@@ -76,8 +76,15 @@ def _flight_rows(fl, limit) -> list[tuple]:
     if fl is None:
         return []
     s = fl.skin
-    rows = [(f"skin deflection ({s.panel_mm:.3g} mm panel, {s.panel_pressure_pa:.3g} Pa)",
-             f"{s.panel_deflection_mm:.3g}", "mm", *limit("skin deflection", 1e3)),
+    h = fl.strips
+    rows = [("skin strip sag as held: pressed in / lifted",
+             f"{h.pressure_sag_mm:.3g} / {h.suction_lift_mm:.3g}", "mm",
+             *limit("skin deflection", 1e3)),
+            ("skin strip: pull on one pin", f"{h.pin_pull_n:.3g}", "N", "-", "-"),
+            ("skin film strain / yield (pretension + sag + twist)",
+             f"{h.film_strain / h.yield_strain:.3g}", "-", *limit("skin film strain / yield")),
+            (f"skin panel on four edges ({s.panel_mm:.3g} mm, {s.panel_pressure_pa:.3g} Pa)",
+             f"{s.panel_deflection_mm:.3g}", "mm", "-", "-"),
             ("skin deflection, Navier plate (paper's Eq. 2)", f"{s.panel_navier_deflection_mm:.3g}",
              "mm", "-", "-"),
             ("pitch for one regular octahedron in the spar", f"{s.recommended_pitch_mm:.4g}", "mm",
@@ -191,7 +198,16 @@ def _flight_markdown(fl) -> list[str]:
         f"{air.dynamic_pressure_pa:.4g} Pa at {air.alpha_deg:g} deg (Re = {fl.reynolds_number:.3g},"
         f" wing CL = {fl.wing_lift_coefficient:.3g}), lumped on the surface nodes: "
         f"{air.lift_n:.3g} N up on the half wing.",
-        f"* skin: the {s.panel_mm:.3g} mm panel between the caps under {s.panel_pressure_pa:.3g} Pa"
+        f"* skin strips as held (tension {fl.strips.pretension_n_per_m:.4g} N/m): pressed onto the"
+        f" stringer caps by {fl.strips.pressure_pa:.4g} Pa they sag"
+        f" {fl.strips.pressure_sag_mm:.3g} mm over the {fl.strips.pressure_span_mm:.3g} mm between"
+        f" caps; the suction less the wrap's hold (T x curvature), {fl.strips.suction_pa:.4g} Pa at"
+        f" {fl.strips.lift_alpha_deg:.3g} deg, lifts them {fl.strips.suction_lift_mm:.3g} mm"
+        f" between pins {fl.strips.suction_span_mm:.3g} mm apart and pulls"
+        f" {fl.strips.pin_pull_n:.3g} N on a pin; film strain {fl.strips.film_strain:.3%}"
+        f" (yield {fl.strips.yield_strain:.3%}); a film bonded to the twisting surface would need"
+        f" {_pct(fl.strips.bonded_strain)}, but the strips slide, pinned on their rib lines only.",
+        f"* skin panel (the paper's sizing): the {s.panel_mm:.3g} mm panel between the caps under {s.panel_pressure_pa:.3g} Pa"
         f" (the worst patch average, {s.panel_alpha_deg:g} deg) deflects "
         f"{s.panel_deflection_mm:.3g} mm as plate + membrane, {s.panel_navier_deflection_mm:.3g} mm"
         f" as the paper's Navier plate; one regular octahedron fits the spar at "
@@ -211,6 +227,10 @@ def _flight_markdown(fl) -> list[str]:
         " continuity, 4x it with fixed ends.",
         "* always checked, whatever the spec's requirements: the struts, the ties, buckling and"
         " the actuator (requirements can only tighten these).", ""]
+
+
+def _pct(value: float | None) -> str:
+    return "n/a" if value is None else f"{value:.3%}"
 
 
 def _g(value: float | None) -> str:
