@@ -23,7 +23,8 @@ from fabgen.parts.catalog import parts_catalog
 from fabgen.solver import LoadCase, solve_static
 from fabgen.spec import RootFixture, TipCap, load_spec
 from fabgen.model3d import place_wing
-from fabgen.pipeline import tip_hardware_g, wing_from_spec
+from fabgen.as_built import as_built
+from fabgen.pipeline import wing_from_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER_MODES = ["1.67 1st torsion", "3.76 1st bending-torsion", "4.63 1st in-plane bending",
@@ -71,12 +72,12 @@ def main() -> None:
     wing = wing_from_spec(spec)
     catalog, _ = parts_catalog(wing)
     model = place_wing(wing, catalog)
-    tip_g = tip_hardware_g(model, spec)  # as `fabgen verify`: the tip cap plate and its collar
+    built = as_built(wing, catalog, None, model)  # as `fabgen verify`: the wing the parts make
     t0 = time.perf_counter()
-    full = verify_wing(wing, catalog=catalog, tip_mass_g=tip_g)
+    full = verify_wing(wing, as_built=built)
     seconds = time.perf_counter() - t0
     no_skin_spec = _with(spec, lumped_mass={"skin_g": 0.0})
-    no_skin = verify_wing(wing_from_spec(no_skin_spec), catalog=catalog, tip_mass_g=tip_g)
+    no_skin = verify_wing(wing_from_spec(no_skin_spec), as_built=built)
     struts = verify_wing(wing_from_spec(no_skin_spec), caps=False)
     print(f"verify of the full model: {seconds:.2f} s (parts already cut)\n")
     print("| figure | struts only (the paper's model) | struts + caps (fabgen) | paper |")
@@ -101,8 +102,8 @@ def main() -> None:
                         torque_tube={"tip_cap": TipCap(cap)})
         variant_wing = wing_from_spec(variant)
         variant_parts, _ = parts_catalog(variant_wing)
-        r = verify_wing(variant_wing, catalog=variant_parts, modes=4,
-                        tip_mass_g=tip_hardware_g(place_wing(variant_wing, variant_parts), variant))
+        r = verify_wing(variant_wing, modes=4, as_built=as_built(
+            variant_wing, variant_parts, None, place_wing(variant_wing, variant_parts)))
         modes = ", ".join(f"{m.frequency_hz:.3g} {m.label}" for m in r.modes)
         print(f"| {root} / {cap}{' (default)' if (root, cap) == ('rib', 'plate') else ''} "
               f"| {r.bench.flexural_modulus_pa / 1e6:.3g} | {r.bench.spring_constant_nm_per_rad:.3g} "
@@ -115,7 +116,7 @@ def main() -> None:
             ("cut parts (outlines x thickness x density)", full.outlines_g, "102 measured"),
             ("  of which ribs / stringers / spar sheet", None, "-"),
             ("joint material beyond struts + caps", full.joints_g, "-"),
-            ("torque tube (CHOSEN 12.7 x 1.0 mm)", full.tube_g, "-"),
+            ("torque tube (CHOSEN 12.7 x 2.0 mm, 120 GPa)", full.tube_g, "-"),
             ("skin (Kapton, lumped)", full.skin_g, "-")):
         if v is None:
             v_txt = " / ".join(f"{g:.1f}" for g in full.outlines_by_family_g.values())
