@@ -43,6 +43,7 @@ import numpy as np
 
 from fabgen.errors import CheckFailed
 from fabgen.joints import KINDS, JointKind, JointSet
+from fabgen.mass import sheet_mass_g
 from fabgen.parts.planes import Kind
 
 #: the paper's assembly time for its wing [s] ("Assembly time is 8 h")
@@ -203,7 +204,7 @@ def part_rows(catalog, spec, skin=None) -> tuple[PartRow, ...]:
                             material=spec.material.name, thickness_mm=t,
                             dxf=f"parts/{f.part_id}_mm.dxf", quantity=len(p.instances),
                             area_mm2=f.area_mm2, cut_length_mm=length, pierces=pierces,
-                            mass_each_g=f.area_mm2 * t * rho * 1e-6))
+                            mass_each_g=float(sheet_mass_g(f.area_mm2, t, rho))))
     if skin is not None:
         sk = spec.skin
         for i, st in enumerate(skin.types):
@@ -212,8 +213,8 @@ def part_rows(catalog, spec, skin=None) -> tuple[PartRow, ...]:
                                 material="Kapton (polyimide film)", thickness_mm=sk.thickness_mm,
                                 dxf=f"skin/strip-{i + 1:02d}_mm.dxf", quantity=st.quantity,
                                 area_mm2=st.area_mm2, cut_length_mm=length, pierces=pierces,
-                                mass_each_g=st.area_mm2 * sk.thickness_mm * sk.density_kg_m3
-                                * 1e-6))
+                                mass_each_g=float(sheet_mass_g(st.area_mm2, sk.thickness_mm,
+                                                               sk.density_kg_m3))))
     return tuple(rows)
 
 
@@ -224,8 +225,10 @@ def _tied_count(joints: JointSet, kind: JointKind) -> int:
 def hardware_rows(joints: JointSet, placed, spec) -> tuple[HardwareRow, ...]:
     """The hardware counted from the joint records and the 3-D wing's tube and tip cap."""
     from fabgen.model3d import tip_cap_mass_g
+    from fabgen.part_mass import hardware_each_g
 
     a = spec.assembly
+    each = hardware_each_g(spec)  # what the modes put on the joints' nodes too
     jt = spec.joints
     rows = []
     ties_feet = _tied_count(joints, JointKind.FOOT_ON_SHEET)
@@ -237,13 +240,13 @@ def hardware_rows(joints: JointSet, placed, spec) -> tuple[HardwareRow, ...]:
                                      " mm thick nylon",
                                 counted_from=f"{ties_feet} tied feet on the spar sheet,"
                                              f" {ties_butt} nose and tail ties",
-                                mass_each_g=a.zip_tie_mass_g))
+                                mass_each_g=each[JointKind.FOOT_ON_SHEET]))
     pins = _tied_count(joints, JointKind.SKIN_PIN)
     if pins:
         rows.append(HardwareRow(item=item[JointKind.SKIN_PIN], quantity=pins,
                                 size=f"{spec.skin.pin_diameter_mm:g} mm two-leg steel",
                                 counted_from=f"{pins} skin pin sites (2 strip holes each)",
-                                mass_each_g=a.pin_mass_g))
+                                mass_each_g=each[JointKind.SKIN_PIN]))
     names = tuple(placed.names) if placed is not None else ()
     if TUBE in names:
         tube = placed.solids[names.index(TUBE)]

@@ -86,16 +86,24 @@ def joint_node_mass_kg(wing, catalog, caps: np.ndarray, cap_family: np.ndarray) 
     return out
 
 
+def hardware_each_g(spec) -> dict:
+    """{JointKind: g} what one tied joint of each kind takes: a cable tie per tied foot and per
+    nose or tail tie, a retaining pin per skin pin site. The BOM and the modes read this."""
+    from fabgen.joints import JointKind
+
+    a = spec.assembly
+    return {JointKind.FOOT_ON_SHEET: a.zip_tie_mass_g, JointKind.ZIP_TIE: a.zip_tie_mass_g,
+            JointKind.SKIN_PIN: a.pin_mass_g}
+
+
 def hardware_node_mass_kg(wing, joints) -> np.ndarray:
     """(n_lattice_nodes,) [kg]: every cable tie and retaining pin the joint records take (the
     BOM's count), at the lattice node nearest its joint."""
-    from fabgen.joints import KINDS, JointKind
+    from fabgen.joints import KINDS
 
-    a = wing.spec.assembly
     each_g = np.zeros(len(KINDS))
-    each_g[KINDS.index(JointKind.FOOT_ON_SHEET)] = a.zip_tie_mass_g
-    each_g[KINDS.index(JointKind.ZIP_TIE)] = a.zip_tie_mass_g
-    each_g[KINDS.index(JointKind.SKIN_PIN)] = a.pin_mass_g
+    for kind, g in hardware_each_g(wing.spec).items():
+        each_g[KINDS.index(kind)] = g
     row_g = np.where(joints.tied, each_g[joints.kind], 0.0)
     rows = np.flatnonzero(row_g > 0)
     out = np.zeros(wing.lattice.n_nodes)
