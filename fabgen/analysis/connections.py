@@ -135,6 +135,7 @@ def solve_as_built(frame, model: FrameModel, cases: list[LoadCase], backend: str
     passes = [0] * n
     results: list = [None] * n
     models: list = [None] * n
+    cache: list = []  # every contact state has the same sparsity: one ordering serves them all
     while not all(done):
         todo = [i for i in range(n) if not done[i]]
         groups: dict[bytes, list[int]] = {}
@@ -143,7 +144,8 @@ def solve_as_built(frame, model: FrameModel, cases: list[LoadCase], backend: str
         for members in groups.values():
             state = closed[members[0]]
             m = model.replace(spring_stiffness=spring_stiffness(conn, state, k_t, k_r))
-            solved = solve_static(m, [cases[i] for i in members], backend=backend)
+            solved = solve_static(m, [cases[i] for i in members], backend=backend,
+                                  factor_cache=cache)
             for i, res in zip(members, solved):
                 passes[i] += 1
                 rel = relative_motion(conn, n_lat, res.displacements)

@@ -124,34 +124,93 @@ def _new_pardiso_solver():
     return s
 
 
+#: below this many equations PARDISO factorises on one MKL thread: measured here (2 cores) as
+#: fast at 10 k DOF (0.11 against 0.08-0.13 s) and faster on dmw-2017's 6 k DOF verify
+#: (buckling and modes beside OpenBLAS); at 77 k DOF the threads pay (1.1 against 2.0 s)
+ONE_THREAD_BELOW_DOF = 20_000
+
+
 class _PardisoFactorization(Factorization):
-    def __init__(self, k: sp.csr_matrix):
+    """MKL PARDISO on the upper triangle of K. Every phase is called with the same 1-based
+    index arrays (kept for the solver's life: PARDISO's numerical refactorisation reads the
+    structure its analysis saw, so the arrays must outlive it), which lets a matrix of the same
+    sparsity reuse the ordering and symbolic factorisation (``reuse``, phase 22)."""
+
+    def __init__(self, k: sp.csr_matrix, reuse: "_PardisoFactorization | None" = None,
+                 chain: bool = False):
         from pypardiso.pardiso_wrapper import PyPardisoError
 
+        self._error = PyPardisoError
         self.backend = Backend.PARDISO
         self.shape = k.shape
         upper = sp.triu(k, format="csr")
         upper.sort_indices()
         self._a = upper
-        self._solver = _new_pardiso_solver()
+        self._data = np.ascontiguousarray(upper.data, dtype=np.float64)
+        phase = 12
+        self._chain = chain
+        one_thread = chain or upper.shape[0] < ONE_THREAD_BELOW_DOF
+        if (chain and isinstance(reuse, _PardisoFactorization) and reuse._chain
+                and reuse._solver is not None
+                and reuse._a.shape == upper.shape
+                and np.array_equal(reuse._a.indptr, upper.indptr)
+                and np.array_equal(reuse._a.indices, upper.indices)):
+            # the same sparsity: keep the ordering and the symbolic factorisation, factorise
+            # the new values only; the old factorisation is spent
+            self._solver, reuse._solver = reuse._solver, None
+            self._ia, self._ja = reuse._ia, reuse._ja
+            phase = 22
+        else:
+            self._solver = _new_pardiso_solver()
+            self._ia = upper.indptr.astype(np.int32) + 1
+            self._ja = upper.indices.astype(np.int32) + 1
+        lib = self._solver.libmkl
+        # A chain (refactorised in place) runs every phase on one MKL thread, as the solves
+        # always do: PARDISO keeps per-thread buffers from its analysis, and a refactorisation
+        # on more threads after a one-thread solve crashes MKL. A small K is factorised on one
+        # thread too (ONE_THREAD_BELOW_DOF); a large one takes MKL's threads.
+        prev = lib.MKL_Set_Num_Threads_Local(1 if one_thread else 0)
         try:
             self._solver._check_A(upper)
-            self._solver.set_phase(12)
-            self._solver._call_pardiso(upper, np.zeros((upper.shape[0], 1)))
+            self._call(phase, np.zeros((upper.shape[0], 1), order="F"))
         except (PyPardisoError, ValueError) as exc:
+            self._solver = None
             raise UnstableStructureError(f"PARDISO factorization failed ({exc}): K is not positive definite") from None
-        self._error = PyPardisoError
+        finally:
+            lib.MKL_Set_Num_Threads_Local(prev)
+
+    def _call(self, phase: int, b: np.ndarray) -> np.ndarray:
+        """One PARDISO call on this matrix (b: (n, nrhs) float64, Fortran order)."""
+        import ctypes
+
+        s = self._solver
+        x = np.zeros_like(b)
+        err = ctypes.c_int32(0)
+        i32, f64 = ctypes.POINTER(ctypes.c_int32), ctypes.POINTER(ctypes.c_double)
+        s._mkl_pardiso(s.pt.ctypes.data_as(ctypes.POINTER(s._pt_type[0])),
+                       ctypes.byref(ctypes.c_int32(1)), ctypes.byref(ctypes.c_int32(1)),
+                       ctypes.byref(ctypes.c_int32(s.mtype)), ctypes.byref(ctypes.c_int32(phase)),
+                       ctypes.byref(ctypes.c_int32(self.shape[0])),
+                       self._data.ctypes.data_as(f64), self._ia.ctypes.data_as(i32),
+                       self._ja.ctypes.data_as(i32), s.perm.ctypes.data_as(i32),
+                       ctypes.byref(ctypes.c_int32(b.shape[1])), s.iparm.ctypes.data_as(i32),
+                       ctypes.byref(ctypes.c_int32(s.msglvl)), b.ctypes.data_as(f64),
+                       x.ctypes.data_as(f64), ctypes.byref(err))
+        if err.value != 0:
+            raise self._error(err.value)
+        return np.ascontiguousarray(x)
 
     def solve(self, b: np.ndarray) -> np.ndarray:
+        if self._solver is None:
+            raise RuntimeError("this PARDISO factorisation was handed on (factorize(reuse=...))")
         b = np.asarray(b, dtype=np.float64)
         bf = np.asfortranarray(b.reshape(b.shape[0], -1))
-        self._solver.set_phase(33)
         # The triangular solves run on one MKL thread: measured 2.4x faster here than MKL's
         # OpenMP threads, which spin against OpenBLAS/ARPACK between the many eigsh solves.
         lib = self._solver.libmkl
         prev = lib.MKL_Set_Num_Threads_Local(1)
         try:
-            x = self._solver._call_pardiso(self._a, bf)
+            x = self._call(33, bf)
         except self._error as exc:
             raise UnstableStructureError(f"PARDISO solve failed ({exc})") from None
         finally:
@@ -241,19 +300,25 @@ def factorize(
     near_null: np.ndarray | None = None,
     block6: bool = False,
     rtol: float = 1e-10,
+    reuse: Factorization | None = None,
+    chain: bool = False,
 ) -> Factorization:
     """Factorize the symmetric positive definite K (n x n, full storage) with the chosen backend.
 
     near_null : (n, 6) rigid-body modes for AMG (ignored by direct backends)
     block6 : the DOFs come in whole nodes of 6, so AMG may use 6x6 blocks
     rtol : relative residual for the iterative backend
+    reuse : a PARDISO factorisation no longer needed, made with ``chain``: with the same
+        sparsity its ordering and symbolic factorisation are kept and only the values
+        factorised (it cannot solve afterwards); ignored otherwise
+    chain : a PARDISO factorisation that a later one may reuse (one MKL thread throughout)
     """
     k = sp.csr_matrix(k)
     kind = resolve_backend(backend, k.shape[0])
     if k.shape[0] == 0:
         raise UnstableStructureError("every DOF is restrained: nothing to solve")
     if kind is Backend.PARDISO:
-        return _PardisoFactorization(k)
+        return _PardisoFactorization(k, reuse, chain)
     if kind is Backend.SPLU:
         return _SpluFactorization(k)
     return _AmgSolver(k, near_null, block6, rtol)

@@ -100,8 +100,10 @@ def _raise_mechanism(kff: sp.csr_matrix, dofs: DofMap, why: str) -> None:
     )
 
 
-def checked_factorize(kff: sp.csr_matrix, dofs: DofMap, model: FrameModel, backend: str) -> Factorization:
-    """Factorize K_ff, naming the free DOFs when it is singular."""
+def checked_factorize(kff: sp.csr_matrix, dofs: DofMap, model: FrameModel, backend: str,
+                      reuse: Factorization | None = None, chain: bool = False) -> Factorization:
+    """Factorize K_ff, naming the free DOFs when it is singular (``reuse``: see
+    :func:`fabgen.solver.backends.factorize`)."""
     zero = _diag_zero_dofs(kff, dofs)
     if zero.size:
         if np.all(kff.diagonal()[np.searchsorted(dofs.free, zero)] == 0.0):
@@ -112,7 +114,8 @@ def checked_factorize(kff: sp.csr_matrix, dofs: DofMap, model: FrameModel, backe
         raise UnstableStructureError(f"{why}; free DOFs: {describe_dofs(zero)}")
     try:
         return factorize(
-            kff, backend, near_null=rigid_body_modes(model, dofs) if dofs.whole_nodes else None, block6=dofs.whole_nodes
+            kff, backend, near_null=rigid_body_modes(model, dofs) if dofs.whole_nodes else None,
+            block6=dofs.whole_nodes, reuse=reuse, chain=chain,
         )
     except UnstableStructureError as exc:
         _raise_mechanism(kff, dofs, str(exc))
@@ -180,10 +183,14 @@ def _nodal_vector(model: FrameModel, case: LoadCase, eq_mech, eq_temp) -> tuple[
 
 
 def solve_static(
-    model: FrameModel, cases: list[LoadCase] | LoadCase, backend: str = "auto"
+    model: FrameModel, cases: list[LoadCase] | LoadCase, backend: str = "auto",
+    factor_cache: list | None = None,
 ) -> list[StaticResult]:
     """Solve the load cases; without geometric stiffness all cases share one factorization.
 
+    factor_cache : a list carried from solve to solve (the as-built contact passes): its last
+        factorization is refactorised in place when the sparsity is the same and the new one
+        left in it (None: nothing kept)
     Returns one :class:`StaticResult` per case, in order. Raises UnstableStructureError (naming the
     free DOFs) for a mechanism or a residual that is not small.
     """
@@ -227,7 +234,11 @@ def solve_static(
         active = np.flatnonzero(np.any(rhs != 0, axis=0))
         res = 0.0
         if active.size:
-            fac = checked_factorize(k_ff, dofs, model, backend)
+            reuse = factor_cache[-1] if factor_cache else None
+            fac = checked_factorize(k_ff, dofs, model, backend, reuse=reuse,
+                                    chain=factor_cache is not None)
+            if factor_cache is not None:
+                factor_cache[:] = [fac]
             x, res = _solve_checked(fac, k_ff, rhs[:, active], dofs)
             d_eq[:nf, active] = x
         elapsed = time.perf_counter() - t0
