@@ -969,6 +969,8 @@ def review_paths(targets: Iterable[str | Path], rules: ReviewRules | None = None
     for t in targets:
         if not t.exists():
             raise InputFileError(f"{t}: no such file or folder")
+        if not (t.is_dir() or t.is_file()):  # a FIFO or a device would block or never end
+            raise InputFileError(f"{t}: not a regular file or a folder")
     if rules is None:
         rules = ReviewRules.from_spec_dict({}, source="defaults")
         for t in targets:
@@ -992,6 +994,9 @@ def review_paths(targets: Iterable[str | Path], rules: ReviewRules | None = None
             return p.relative_to(t).as_posix() if relative and t.is_dir() else p.as_posix()
 
         for path in find_dxf(t):
+            if not path.is_file():
+                raise InputFileError(f"{path}: not a regular file (a FIFO or a device named"
+                                     " .dxf); fabgen reads only regular files")
             fr = review_drawing(read_entities(path), rules, name=rel(path), known=known)
             files.append(fr)
             findings.extend(fr.findings)

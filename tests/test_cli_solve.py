@@ -149,10 +149,11 @@ def test_output_into_a_missing_folder_is_one_line_exit_2(tmp_path, capsys, optio
     f.write_text(SMALL)
     target = tmp_path / "no" / "such" / "r.txt"
     code, out, err = _run(["solve", str(f), option, str(target)], capsys)
-    assert code == 2 and err == f"input error: {option} {target}: folder {target.parent} does not exist\n"
+    # the one output-file rule of every command (fabgen.stages.output.check_output_file)
+    assert code == 2 and err == f"output error: {target}: the folder {target.parent} does not exist\n"
     assert out == ""  # refused before any work
     code, _, err = _run(["solve", str(f), option, str(tmp_path)], capsys)
-    assert code == 2 and "is a folder, not a file" in err
+    assert code == 2 and "is a folder; give a file name" in err
 
 
 def test_frame3dd_refusals_are_warned(tmp_path, capsys):

@@ -120,11 +120,13 @@ def test_a_symlink_target_is_refused(tmp_path, stub, capsys):
 # 3. Ctrl-C reaches fabgen even when a native optimiser swallows SIGINT
 
 
-def _swallows_sigint_then_returns() -> str:
-    """Stands in for spyrrow: its own SIGINT handler ends the search early with a result."""
+def _swallows_sigint_then_returns(ready_fd: int) -> str:
+    """Stands in for spyrrow: its own SIGINT handler ends the search early with a result. Says
+    on ``ready_fd`` when the handler is in place; runs until stopped (60 s at most)."""
     stop = []
     signal.signal(signal.SIGINT, lambda *a: stop.append(1))
-    for _ in range(200):
+    os.write(ready_fd, b"x")
+    for _ in range(6000):
         if stop:
             return "early result"
         time.sleep(0.01)
@@ -132,13 +134,27 @@ def _swallows_sigint_then_returns() -> str:
 
 
 def test_ctrl_c_aborts_an_isolated_call_and_its_result_is_never_used():
+    """Deterministic: the Ctrl-C is sent once the child says its own handler is in place (a
+    pipe, not a timer), and the child would run far longer than any scheduling delay."""
     import threading
 
-    timer = threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT))
-    timer.start()
-    with pytest.raises(KeyboardInterrupt):
-        call_isolated(_swallows_sigint_then_returns)
-    timer.join()
+    read_fd, write_fd = os.pipe()
+
+    def interrupt_when_ready():
+        os.read(read_fd, 1)
+        os.kill(os.getpid(), signal.SIGINT)
+
+    thread = threading.Thread(target=interrupt_when_ready, daemon=True)
+    thread.start()
+    try:
+        start = time.monotonic()
+        with pytest.raises(KeyboardInterrupt):
+            call_isolated(_swallows_sigint_then_returns, write_fd)
+        assert time.monotonic() - start < 50  # interrupted, not run to its end
+        thread.join(10)
+    finally:
+        os.close(read_fd)
+        os.close(write_fd)
 
 
 def test_isolated_call_returns_and_raises_like_the_function():

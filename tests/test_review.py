@@ -439,8 +439,9 @@ def test_review_page_in_headless_chromium(tmp_path):
     site = tmp_path / "site"
     site.mkdir()
     files = write_review_page(Stage(site), review, root=tmp_path, glb=glb)
-    assert "review/index.html" in files and (site / "review" / "files" / "L_mm.png").is_file()
-    assert "mfg.inside-radius" in (site / "review" / "files" / "L_mm.svg").read_text()
+    pics = sorted((site / "review" / "files").glob("L_mm-*.png"))  # name + a hash of the path
+    assert "review/index.html" in files and len(pics) == 1
+    assert "mfg.inside-radius" in pics[0].with_suffix(".svg").read_text()
     page = site / "review" / "index.html"
     # Chromium logs every console message at INFO; mark errors so the log tells them apart
     hook = ("<script>(function(){const e=console.error.bind(console);console.error=function()"

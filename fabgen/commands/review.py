@@ -41,8 +41,17 @@ def run(args: argparse.Namespace) -> int:
 
         rules = ReviewRules.from_spec_dict(spec_to_dict(load_spec(args.rules)), source=args.rules)
     page = check_output_target(Path(args.page)) if args.page else None
+    if page is not None:
+        from fabgen.errors import OutputError
+
+        where = page.resolve()
+        for t in args.targets:
+            t = Path(t).resolve()
+            if t == where or where in t.parents:
+                raise OutputError(f"--page {args.page}: holds what is being reviewed ({t}); the"
+                                  " page would replace it: give another folder")
     if args.json and args.json != "-":
-        check_output_file(Path(args.json), inputs=tuple(args.targets))
+        check_output_file(Path(args.json), inputs=tuple(_input_files(args.targets)))
     review = review_paths(args.targets, rules)
     elapsed = time.perf_counter() - start
     if args.json == "-":
@@ -55,7 +64,8 @@ def run(args: argparse.Namespace) -> int:
     if args.json and args.json != "-":
         from fabgen.stages.output import write_output_file
 
-        write_output_file(Path(args.json), dumps_json(review.to_json()), inputs=tuple(args.targets))
+        write_output_file(Path(args.json), dumps_json(review.to_json()),
+                          inputs=tuple(_input_files(args.targets)))
     if page is not None:
         from fabgen.stages.output import staged_output, write_manifest
         from fabgen.stages.review_page import write_review_page
@@ -67,6 +77,18 @@ def run(args: argparse.Namespace) -> int:
                               bom=folder / "bom.json" if folder else None)
             write_manifest(stage, spec_hash="")
     return 1 if review.errors else 0
+
+
+def _input_files(targets) -> list[Path]:
+    """The files the review reads: each target file, and every DXF and spec.json in each
+    target folder (a ``--json`` file must be none of them)."""
+    out = []
+    for t in map(Path, targets):
+        if t.is_dir():
+            out += [p for p in t.rglob("*") if p.suffix.lower() == ".dxf" or p.name == "spec.json"]
+        else:
+            out.append(t)
+    return out
 
 
 def summary(review, elapsed_s: float) -> str:

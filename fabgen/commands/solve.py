@@ -36,31 +36,22 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
-def _check_output_file(option: str, name: str | None) -> None:
-    """A one-line error (exit 2) before any work when ``name`` cannot be written as a file."""
-    from pathlib import Path
+def _check_output_file(option: str, name: str | None, model: str) -> None:
+    """A one-line error (exit 2) before any work when ``name`` cannot be written as a file:
+    the one output-file rule of every command (:func:`fabgen.stages.output.check_output_file`:
+    never the model itself, never through a link, never onto a FIFO or a device); ``-`` is
+    standard output."""
+    from fabgen.stages.output import check_output_file
 
-    from fabgen.errors import InputFileError
-
-    if name is None:
+    if name is None or name == "-":
         return
-    path = Path(name)
-    parent = path.parent if str(path.parent) else Path(".")
-    if path.is_dir():
-        raise InputFileError(f"{option} {name}: is a folder, not a file")
-    if not parent.is_dir():
-        raise InputFileError(f"{option} {name}: folder {parent} does not exist")
+    check_output_file(name, inputs=(model,))
 
 
-def _write_text(option: str, name: str, text: str) -> None:
-    from pathlib import Path
+def _write_text(option: str, name: str, text: str, model: str) -> None:
+    from fabgen.stages.output import emit_output
 
-    from fabgen.errors import InputFileError
-
-    try:
-        Path(name).write_text(text, encoding="utf-8")
-    except OSError as exc:
-        raise InputFileError(f"{option} {name}: cannot write ({exc.strerror or exc})") from None
+    emit_output(name, text, inputs=(model,))
 
 
 def _check_mass(model, lumped: bool, source: str) -> None:
@@ -88,6 +79,8 @@ def _check_mass(model, lumped: bool, source: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    import builtins
+    import functools
     import dataclasses
     import json
     import sys
@@ -100,8 +93,15 @@ def run(args: argparse.Namespace) -> int:
     from fabgen.io.frame3dd import Frame3DDWarning, frame3dd_refusals, read_3dd
     from fabgen.solver import solve_static  # solve_modal (SciPy's eigensolvers) only when asked
 
-    _check_output_file("--json", args.json)
-    _check_output_file("--out", args.out)
+    from fabgen.errors import OutputError
+
+    if args.json == "-" and args.out == "-":
+        raise OutputError("--json - and --out -: only one of them can be standard output")
+    _check_output_file("--json", args.json, args.model)
+    _check_output_file("--out", args.out, args.model)
+    # standard output carries the file: the summary goes aside
+    say = functools.partial(builtins.print, file=sys.stderr) if "-" in (args.json, args.out) \
+        else builtins.print
     t0 = time.perf_counter()
     inp = read_3dd(args.model)
     model = inp.model
@@ -111,7 +111,7 @@ def run(args: argparse.Namespace) -> int:
     n_modes = inp.modal.n_modes if args.modes is None else args.modes
     with warnings.catch_warnings():
         warnings.simplefilter("always", Frame3DDWarning)
-        warnings.showwarning = lambda message, *a, **k: print(f"fabgen: warning: {message}", file=sys.stderr)
+        warnings.showwarning = lambda message, *a, **k: builtins.print(f"fabgen: warning: {message}", file=sys.stderr)
         refusals = frame3dd_refusals(inp._replace(modal=dataclasses.replace(inp.modal, n_modes=n_modes)))
         for msg in refusals:
             warnings.warn(f"{args.model}: Frame3DD would refuse this file: {msg}", Frame3DDWarning, stacklevel=2)
@@ -134,25 +134,26 @@ def run(args: argparse.Namespace) -> int:
             raise UnstableStructureError(f"{args.model}: the modal analysis returned non-finite frequencies")
     elapsed = time.perf_counter() - t0
     restrained = np.flatnonzero(model.supports.any(axis=1))
-    print(f"{inp.title}")
-    print(f"  nodes {model.n_nodes}, elements {model.n_elements}, DOF {model.n_dof} "
+    say(f"{inp.title}")
+    say(f"  nodes {model.n_nodes}, elements {model.n_elements}, DOF {model.n_dof} "
           f"({n_free} free), load cases {len(results)}")  # fmt: skip
     for i, r in enumerate(results):
         mag = np.abs(r.displacements[:, :3])
         node = int(np.argmax(mag.max(axis=1)))
-        print(f"  case {i + 1}: max |translation| {mag.max():.6g} at node {node + 1}, "
+        say(f"  case {i + 1}: max |translation| {mag.max():.6g} at node {node + 1}, "
               f"residual {r.residual:.1e}, equilibrium error {r.equilibrium_error:.1e}, "
               f"backend {r.backend}")  # fmt: skip
     if modal is not None:
-        print("  frequencies [Hz]: " + ", ".join(f"{f:.6g}" for f in modal.frequencies_hz))
-    print(f"  solve time {elapsed:.3f} s")
+        say("  frequencies [Hz]: " + ", ".join(f"{f:.6g}" for f in modal.frequencies_hz))
+    say(f"  solve time {elapsed:.3f} s")
     if args.out:
         from fabgen.io.frame3dd_out import format_out
 
         text = format_out(inp, results, modal, full_precision=not args.frame3dd_digits,
                           axial_force=axial, source=args.model)  # fmt: skip
-        _write_text("--out", args.out, text)
-        print(f"  wrote {args.out}", file=sys.stderr)
+        _write_text("--out", args.out, text, args.model)
+        if args.out != "-":
+            builtins.print(f"  wrote {args.out}", file=sys.stderr)
     if args.json:
         doc = {
             "title": inp.title,
@@ -177,6 +178,7 @@ def run(args: argparse.Namespace) -> int:
             doc["modal"] = {"frequencies_hz": modal.frequencies_hz.tolist(), "total_mass": modal.total_mass}
         if refusals:
             doc["frame3dd_refusals"] = refusals
-        _write_text("--json", args.json, json.dumps(doc, indent=1) + "\n")
-        print(f"  wrote {args.json}", file=sys.stderr)
+        _write_text("--json", args.json, json.dumps(doc, indent=1) + "\n", args.model)
+        if args.json != "-":
+            builtins.print(f"  wrote {args.json}", file=sys.stderr)
     return 0

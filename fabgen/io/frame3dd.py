@@ -161,6 +161,8 @@ def _f32(a, on: bool):
 def read_3dd(path: str | Path, *, frame3dd_precision: bool = False) -> Frame3DDInput:
     """Read a Frame3DD ``.3dd`` file. Raises InputFileError with the line number on malformed input."""
     path = Path(path)
+    if path.exists() and not path.is_file():  # a FIFO would block, a device never end
+        raise InputFileError(f"{path}: not a regular file; fabgen reads only regular files")
     try:
         text = path.read_text(encoding="utf-8", errors="replace")
     except OSError as exc:

@@ -88,26 +88,32 @@ CSV_HEADER = ("section", "id", "kind", "process", "material", "thickness_mm", "f
 
 def bom_csv(bom: Bom) -> str:
     """bom.csv: parts, hardware, sheets and totals, one table."""
+    from fabgen.stages.output import spreadsheet_safe
+
     buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(CSV_HEADER)
+    writer = csv.writer(buf, lineterminator="\n")
+
+    def put(row) -> None:  # every cell, spec text included, reaches a spreadsheet as text
+        writer.writerow([spreadsheet_safe(c) for c in row])
+
+    put(CSV_HEADER)
     for r in bom.parts:
-        w.writerow(("part", r.part_id, r.kind, r.process, r.material, f"{r.thickness_mm:g}",
+        put(("part", r.part_id, r.kind, r.process, r.material, f"{r.thickness_mm:g}",
                     r.dxf, r.quantity, f"{r.area_mm2:.2f}", f"{r.cut_length_mm:.1f}", r.pierces,
                     f"{r.mass_each_g:.3f}", f"{r.mass_total_g:.3f}", ""))
     for h in bom.hardware:
         note = h.size + (f", length {h.length_mm:.1f} mm" if h.length_mm is not None else "")
-        w.writerow(("hardware", h.item, "", "", "", "", "", h.quantity, "", "", "",
+        put(("hardware", h.item, "", "", "", "", "", h.quantity, "", "", "",
                     f"{h.mass_each_g:.3f}", f"{h.mass_total_g:.3f}",
                     f"{note}; from {h.counted_from}"))
     for s in bom.sheets:
         note = f"{s.size_mm[0]:g} x {s.size_mm[1]:g} mm, {s.parts} parts, {s.utilisation:.1%} used"
         if s.cut_time_s is not None:
             note += f", cut {s.cut_time_s / 60:.1f} min"
-        w.writerow(("sheet", Path(s.dxf).stem, s.stock, "", "", "", s.dxf, 1, "",
+        put(("sheet", Path(s.dxf).stem, s.stock, "", "", "", s.dxf, 1, "",
                     f"{s.cut_length_mm:.1f}", s.pierces, "", "", note))
     for k, v in bom.totals.items():
-        w.writerow(("total", k, "", "", "", "", "", "", "", "", "", "", "",
+        put(("total", k, "", "", "", "", "", "", "", "", "", "", "",
                     f"{v:.3f}" if isinstance(v, float) else str(v)))
     return buf.getvalue()
 

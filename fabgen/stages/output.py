@@ -24,9 +24,11 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import glob
 import hashlib
 import json
 import os
+import stat
 import shutil
 from collections.abc import Iterator
 from pathlib import Path
@@ -73,6 +75,23 @@ class Stage:
                       if rel != STAGING_MARKER)
 
 
+#: a spreadsheet reads a cell starting with one of these as a formula
+_FORMULA_START = ("=", "+", "-", "@", "\t", "\r")
+
+
+def spreadsheet_safe(value: Any) -> Any:
+    """A CSV cell a spreadsheet shows as text: a string starting like a formula (``=``, ``+``,
+    ``-``, ``@``, a tab or CR) gets a leading ``'``, unless it is a plain number (``-1.5``);
+    anything else is returned as it is."""
+    if not isinstance(value, str) or not value.startswith(_FORMULA_START):
+        return value
+    try:
+        float(value)
+        return value
+    except ValueError:
+        return "'" + value
+
+
 def _sha256(path: Path) -> str:
     h = hashlib.sha256()
     with path.open("rb") as f:
@@ -89,8 +108,8 @@ def write_manifest(stage: Stage, *, spec_hash: str, extra: dict | None = None) -
                                 "files": files, **(extra or {})})
 
 
-def _manifest_files(folder: Path) -> set[str] | None:
-    """The files ``folder``'s manifest lists, or None when it has no fabgen manifest."""
+def _manifest_files(folder: Path) -> dict | None:
+    """{name: its manifest record} of ``folder``'s fabgen manifest, or None when it has none."""
     try:
         data = json.loads((folder / MANIFEST).read_text(encoding="utf-8"))
     except (OSError, ValueError):
@@ -98,7 +117,20 @@ def _manifest_files(folder: Path) -> set[str] | None:
     if not isinstance(data, dict) or "fabgen_version" not in data \
             or not isinstance(data.get("files"), dict):
         return None
-    return set(data["files"])
+    return data["files"]
+
+
+def _as_written(path: Path, record) -> bool:
+    """Whether ``path`` is still what fabgen wrote: a regular file of the manifest's size and
+    sha256 (a DXF adjusted in CAD or an annotated BOM is the user's now)."""
+    if not isinstance(record, dict):
+        return False
+    try:
+        if not path.is_file() or path.stat().st_size != record.get("bytes"):
+            return False
+        return _sha256(path) == record.get("sha256")
+    except OSError:
+        return False
 
 
 def foreign_entries(folder: Path) -> tuple[list[str], list[str]] | None:
@@ -125,6 +157,8 @@ def foreign_entries(folder: Path) -> tuple[list[str], list[str]] | None:
                     foreign.append(rel)
             elif rel != MANIFEST and rel not in listed:
                 foreign.append(rel)
+            elif rel != MANIFEST and not _as_written(entry, listed[rel]):
+                foreign.append(f"{rel} (changed since fabgen wrote it)")
 
     walk(folder, "")
     return foreign, nested
@@ -151,8 +185,8 @@ def check_output_target(target: str | Path) -> Path:
                               f" manifest.json of fabgen's); fabgen never replaces it ({_HOW})")
         if found[0]:
             more = f" and {len(found[0]) - 1} more" if len(found[0]) > 1 else ""
-            raise OutputError(f"{shown}: holds {found[0][0]!r}{more}, which fabgen did not write;"
-                              f" fabgen never replaces it ({_HOW})")
+            raise OutputError(f"{shown}: holds {found[0][0]!r}{more}, which fabgen did not write"
+                              f" as it is; fabgen never replaces it ({_HOW})")
     parent = resolved.parent
     while not parent.exists():
         parent = parent.parent
@@ -184,7 +218,7 @@ def remove_stale_staging(parent: Path, name: str) -> list[Path]:
     Only folders holding the staging marker are touched.
     """
     removed = []
-    for folder in sorted(parent.glob(f".{name}.tmp-*")):
+    for folder in sorted(parent.glob(glob.escape(f".{name}") + ".tmp-*")):
         marker = folder / STAGING_MARKER
         try:
             pid = int(marker.read_text(encoding="ascii").strip())
@@ -269,18 +303,45 @@ def _replace(target: Path, tmp: Path) -> None:
     shutil.rmtree(old, ignore_errors=True)
 
 
+def _same_file(a: Path, b: Path) -> bool:
+    """Whether ``a`` and ``b`` are one file (device and inode, links followed)."""
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return False
+
+
+#: what fabgen names its temporary output files: ``.NAME`` + this + the writing process's PID
+TEMP_MARK = ".fabgen-tmp-"
+
+
 def check_output_file(path: str | Path, *, inputs: tuple[str | Path, ...] = ()) -> Path:
-    """``path`` as a Path when a single output file may be written there (``--json FILE``):
-    not a folder or a link, not one of the command's ``inputs``, in an existing writable
-    folder; else OutputError. An existing regular file is replaced."""
+    """``path`` as a Path when a single output file may be written there (``--json FILE``,
+    ``--out FILE``): not a symbolic link (even a dangling one), not a folder, not anything that
+    exists and is not a regular file (a FIFO, a device, a socket), not one of the command's
+    ``inputs`` (compared as files: device and inode, links followed), in an existing writable
+    folder; else OutputError. An existing regular file is replaced atomically. ``-`` (standard
+    output) is the caller's."""
     path = Path(path)
     if path.is_symlink():
-        raise OutputError(f"{path}: is a symbolic link; fabgen does not replace links")
+        raise OutputError(f"{path}: is a symbolic link; fabgen does not write through links")
     if path.is_dir():
         raise OutputError(f"{path}: is a folder; give a file name")
+    try:
+        mode = path.stat().st_mode
+    except FileNotFoundError:
+        mode = None
+    except OSError as exc:
+        raise _as_output_error(exc, path) from None
+    if mode is not None and not stat.S_ISREG(mode):
+        raise OutputError(f"{path}: exists and is not a regular file (a FIFO, a device or a"
+                          f" socket); fabgen writes only regular files")
     resolved = path.resolve()
-    if any(resolved == Path(i).resolve() for i in inputs):
-        raise OutputError(f"{path}: is an input of this command; give another file name")
+    for i in inputs:
+        i = Path(i)
+        if resolved == i.resolve() or (mode is not None and _same_file(path, i)):
+            raise OutputError(f"{path}: is an input of this command ({i}); give another file"
+                              " name")
     folder = resolved.parent
     if not folder.is_dir():
         raise OutputError(f"{path}: the folder {path.parent} does not exist")
@@ -289,12 +350,28 @@ def check_output_file(path: str | Path, *, inputs: tuple[str | Path, ...] = ()) 
 
 
 def write_output_file(path: str | Path, text: str, *, inputs: tuple[str | Path, ...] = ()) -> None:
-    """Write ``text`` to ``path`` atomically (a temporary file beside it, then a rename)."""
+    """Write ``text`` to ``path`` atomically: checked by :func:`check_output_file` (again, at
+    the moment of writing), written to a temporary file beside it (``.NAME.fabgen-tmp-PID``,
+    created exclusively), flushed to disk, renamed over it. A full disk or any other error
+    leaves the old file whole and no temporary file behind."""
     path = check_output_file(path, inputs=inputs)
-    tmp = path.parent / f".{path.name}.tmp-{os.getpid()}"
+    tmp = path.parent / f".{path.name}{TEMP_MARK}{os.getpid()}"
+    data = text.encode("utf-8")
     try:
-        tmp.write_text(text, encoding="utf-8", newline="\n")
-        tmp.replace(path)
+        with contextlib.suppress(FileNotFoundError):
+            if tmp.is_symlink() or tmp.is_file():
+                tmp.unlink()  # this process's own leftover (the PID is ours)
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0),
+                     0o644)
+        try:
+            view = memoryview(data)
+            while view:
+                view = view[os.write(fd, view):]
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+        check_output_file(path, inputs=inputs)  # nothing swapped in while we wrote
+        os.replace(tmp, path)
     except OSError as exc:
         with contextlib.suppress(OSError):
             tmp.unlink()
@@ -303,3 +380,14 @@ def write_output_file(path: str | Path, text: str, *, inputs: tuple[str | Path, 
         with contextlib.suppress(OSError):
             tmp.unlink()
         raise
+
+
+def emit_output(path: str | Path, text: str, *, inputs: tuple[str | Path, ...] = ()) -> None:
+    """:func:`write_output_file`, or standard output when ``path`` is ``-``."""
+    if str(path) == "-":
+        import sys
+
+        sys.stdout.write(text)
+        sys.stdout.flush()
+        return
+    write_output_file(path, text, inputs=inputs)

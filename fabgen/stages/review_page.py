@@ -16,8 +16,10 @@ from __future__ import annotations
 import base64
 import html
 import json
+import os
 import shutil
 from pathlib import Path
+from urllib.parse import quote
 
 import numpy as np
 
@@ -93,14 +95,31 @@ def render_file(fr: FileReview, png: Path, svg: Path, *, dpi: float = 110.0) -> 
     pic.write_svg(svg)
 
 
+def _esc(value) -> str:
+    """``value`` as text for HTML, in attributes too: quotes escaped, and bytes that are no
+    UTF-8 (a file name's) shown as U+FFFD instead of failing the page."""
+    text = str(value).encode("utf-8", "surrogateescape").decode("utf-8", "replace")
+    return html.escape(text, quote=True)
+
+
 def _picture_name(file: str, root: Path | None) -> str:
+    """``files/<name>`` of a reviewed file's pictures: its path's parts joined by ``__`` with
+    every character but letters, digits, ``.``, ``_`` and ``-`` made ``_`` (a quote, a space,
+    non-UTF-8 bytes can never reach the page's attributes), cut to 120 characters, then a short
+    hash of the whole path so that two files never share a picture."""
+    import hashlib
+    import re
+
     p = Path(file)
     if root is not None:
         try:
             p = p.relative_to(root)
         except ValueError:
             pass
-    return "files/" + "__".join(p.with_suffix("").parts).replace(" ", "_")
+    text = "__".join(p.with_suffix("").parts)
+    safe = re.sub(r"[^A-Za-z0-9._-]", "_", text)[:120]
+    digest = hashlib.sha256(os.fsencode(str(p))).hexdigest()[:8]
+    return f"files/{safe}-{digest}"
 
 
 def _bom_table(bom) -> str:
@@ -182,7 +201,7 @@ table.bom{border-collapse:collapse;font-size:13px} table.bom td,table.bom th{bor
 
 
 def _card(fr: FileReview, pic: str) -> str:
-    esc = html.escape
+    esc = _esc
     rows = []
     by_id: dict[str, list] = {}
     for p in fr.parts:
@@ -211,7 +230,9 @@ def _card(fr: FileReview, pic: str) -> str:
                     for f in shown[:40])
     more = f"<li>… {len(shown) - 40} more</li>" if len(shown) > 40 else ""
     findings = f"<ul class='findings'>{items}{more}</ul>" if shown else "<p class='info'>no findings</p>"
-    return (f"<div class='card'><a href='{pic}.svg'><img src='{pic}.png' alt='{esc(fr.file)}'>"
+    href = esc(quote(pic))
+    return (f"<div class='card'><a href='{href}.svg'><img src='{href}.png'"
+            f" alt='{esc(fr.file)}'>"
             f"</a><div><b>{esc(fr.file)}</b> ({fr.process.value}"
             f"{', sheet' if fr.is_sheet else ''})</div><table>{''.join(rows)}</table>{findings}"
             "</div>")
@@ -232,7 +253,7 @@ def write_review_page(stage: Stage, review: Review, *, root: Path | None = None,
         render_file(fr, stage.path(f"{folder}/{pic}.png"), stage.path(f"{folder}/{pic}.svg"))
         written += [f"{folder}/{pic}.png", f"{folder}/{pic}.svg"]
         cards.append(_card(fr, pic))
-    esc = html.escape
+    esc = _esc
     counts = {s: sum(f.severity is s for f in review.findings) for s in Severity}
     folder_findings = [f for f in review.findings if f.rule.startswith("consistency.")]
     summary = []

@@ -16,12 +16,15 @@ COLUMNS = ("value", "cell_columns", "struts", "struts_g", "caps_g", "lattice_g",
 def rows_csv(rows: list[dict], params: tuple[str, ...] | list[str] = ("value",)) -> str:
     """The rows as CSV; the first column is headed by the swept spec field(s), whose names carry
     their unit (e.g. ``lattice.pitch_mm``; several joined by ``+``)."""
+    from fabgen.stages.output import spreadsheet_safe
+
     buf = io.StringIO()
     first = "+".join(params)
     w = csv.DictWriter(buf, fieldnames=(first, *COLUMNS[1:]), lineterminator="\n", restval="")
     w.writeheader()
     for r in rows:
-        row = {k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()}
+        row = {k: spreadsheet_safe(f"{v:.6g}" if isinstance(v, float) else v)
+               for k, v in r.items()}
         row[first] = row.pop("value")
         w.writerow(row)
     return buf.getvalue()

@@ -1,0 +1,189 @@
+"""Issue 28: one output-file rule for every option, reruns that replace only what fabgen wrote,
+strings escaped for where they go, inputs that cannot block. Each test failed before the change.
+"""
+
+from __future__ import annotations
+
+import errno
+import json
+import os
+import shutil
+from pathlib import Path
+
+import pytest
+
+from fabgen.cli import main
+from fabgen.stages.output import TEMP_MARK, spreadsheet_safe, write_output_file
+
+ROOT = Path(__file__).resolve().parents[1]
+MODEL = ROOT / "tests" / "data" / "frame3dd" / "cuboct_cantilever_n2.3dd"
+STUB = ('name = "stub"\n[wing]\nhalf_span_cells = 2\n[requirements]\n'
+        'target_twist_deg = 0.2\nservo_torque_nm = 100\n')
+
+
+@pytest.fixture
+def model(tmp_path: Path) -> Path:
+    if not MODEL.is_file():
+        pytest.skip(f"{MODEL} missing")
+    dst = tmp_path / "model.3dd"
+    shutil.copy(MODEL, dst)
+    return dst
+
+
+def _err(capsys) -> str:
+    lines = capsys.readouterr().err.strip().splitlines()
+    return lines[-1] if lines else ""
+
+
+# 1. one output-file rule: never an input, never through a link, never onto a FIFO or a device
+
+
+@pytest.mark.parametrize("option", ["--json", "--out"])
+def test_solve_never_overwrites_its_own_model(model, option, capsys):
+    before = model.read_bytes()
+    assert main(["solve", str(model), option, str(model)]) == 2
+    assert "is an input of this command" in _err(capsys)
+    assert model.read_bytes() == before
+    # the same file by another name (a hard link) is still the model
+    twin = model.parent / "twin.json"
+    os.link(model, twin)
+    assert main(["solve", str(model), option, str(twin)]) == 2
+    assert model.read_bytes() == before
+
+
+@pytest.mark.parametrize("option", ["--json", "--out"])
+def test_solve_never_writes_through_a_link(model, option, tmp_path, capsys):
+    victim = tmp_path / "precious.txt"
+    victim.write_text("keep me")
+    link = tmp_path / "out.json"
+    link.symlink_to(victim)
+    assert main(["solve", str(model), option, str(link)]) == 2
+    assert "symbolic link" in _err(capsys) and victim.read_text() == "keep me"
+    dangling = tmp_path / "dangling.json"
+    dangling.symlink_to(tmp_path / "nowhere")
+    assert main(["solve", str(model), option, str(dangling)]) == 2
+    assert not (tmp_path / "nowhere").exists()
+
+
+def test_fifos_are_refused_never_waited_on(model, tmp_path, capsys):
+    fifo = tmp_path / "pipe.json"
+    os.mkfifo(fifo)
+    assert main(["solve", str(model), "--json", str(fifo)]) == 2  # would block if opened
+    assert "not a regular file" in _err(capsys)
+    spec = tmp_path / "stub.toml"
+    spec.write_text(STUB)
+    assert main(["verify", str(spec), "--json", str(fifo), "-o", str(tmp_path / "v")]) == 2
+    assert main(["solve", str(fifo)]) == 2  # a FIFO model
+    dxf = tmp_path / "drawing.dxf"
+    os.mkfifo(dxf)
+    assert main(["review", str(dxf)]) == 2
+    assert "not a regular file" in _err(capsys)
+    # a FIFO named .dxf inside a folder is not a drawing: passed over, never opened
+    assert main(["review", str(tmp_path)]) in (0, 2)
+
+
+def test_a_dash_is_standard_output(model, capsys):
+    assert main(["solve", str(model), "--json", "-"]) == 0
+    out = capsys.readouterr().out
+    assert json.loads(out)["load_cases"]  # only the JSON on stdout: the summary went to stderr
+    assert not (model.parent / "-").exists()
+
+
+def test_a_full_disk_leaves_the_old_file_whole(tmp_path, monkeypatch):
+    target = tmp_path / "result.json"
+    target.write_text("the old result")
+    real_write = os.write
+
+    def full(fd, data):
+        real_write(fd, bytes(data[: len(data) // 2]))
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(os, "write", full)
+    with pytest.raises(OSError, match="disk is full|No space"):
+        write_output_file(target, "x" * 10_000)
+    monkeypatch.undo()
+    assert target.read_text() == "the old result"
+    assert [p.name for p in tmp_path.iterdir()] == ["result.json"]  # no temporary file left
+    assert TEMP_MARK  # the marker the temporary files carry
+
+
+# 2. a rerun replaces only what fabgen wrote
+
+
+def _generate(spec: Path, out: Path) -> int:
+    return main(["generate", str(spec), "-o", str(out), "--no-verify", "--no-pictures", "-q"])
+
+
+def test_a_rerun_keeps_a_file_the_user_changed(tmp_path, capsys):
+    spec = tmp_path / "stub.toml"
+    spec.write_text(STUB)
+    out = tmp_path / "run"
+    assert _generate(spec, out) == 0
+    dxf = sorted((out / "parts").glob("*.dxf"))[0]
+    dxf.write_bytes(dxf.read_bytes().replace(b"CUT_OUTER", b"CUT_OUTER", 1) + b"999\nmine\n")
+    edited = dxf.read_bytes()
+    bom = out / "bom.csv"
+    bom.write_text(bom.read_text() + "my note\n")
+    assert _generate(spec, out) == 2
+    err = _err(capsys)
+    assert "changed since fabgen wrote it" in err
+    assert dxf.read_bytes() == edited and bom.read_text().endswith("my note\n")
+
+
+def test_the_review_page_never_replaces_what_it_reviews(tmp_path, capsys):
+    spec = tmp_path / "stub.toml"
+    spec.write_text(STUB)
+    out = tmp_path / "run"
+    assert _generate(spec, out) == 0
+    before = sorted(p.relative_to(out).as_posix() for p in out.rglob("*"))
+    assert main(["review", str(out), "--page", str(out)]) == 2
+    assert "holds what is being reviewed" in _err(capsys)
+    assert sorted(p.relative_to(out).as_posix() for p in out.rglob("*")) == before
+
+
+def test_stale_staging_is_found_whatever_the_name_holds(tmp_path):
+    """Glob characters in the output's name: its own stale staging folder is cleared, another
+    output's is not."""
+    from fabgen.stages.output import STAGING_MARKER, remove_stale_staging
+
+    dead = "999999"
+    mine = tmp_path / f".run[1].tmp-{dead}"
+    other = tmp_path / f".run1.tmp-{dead}"
+    for folder in (mine, other):
+        folder.mkdir()
+        (folder / STAGING_MARKER).write_text(dead)
+    removed = remove_stale_staging(tmp_path, "run[1]")
+    assert removed == [mine] and not mine.exists() and other.exists()
+
+
+# 3. every string escaped for where it goes
+
+
+def test_file_names_cannot_run_a_script_in_the_review_page(tmp_path):
+    from fabgen.stages.review_page import _esc, _picture_name
+
+    name = "parts/a' onerror='alert(1).dxf"
+    pic = _picture_name(name, None)
+    assert "'" not in pic and " " not in pic and pic.startswith("files/")
+    assert _picture_name("parts/a b.dxf", None) != _picture_name("parts/a_b.dxf", None)
+    assert "'" not in _esc(name) and "&#x27;" in _esc(name)
+    assert _esc(os.fsdecode(b"bad\xff.dxf")) == "bad\ufffd.dxf"  # non-UTF-8 bytes
+
+
+def test_spreadsheet_formulas_are_neutralised_in_csv():
+    assert spreadsheet_safe("=HYPERLINK(\"x\")") == "'=HYPERLINK(\"x\")"
+    assert spreadsheet_safe("+1+1") == "'+1+1" and spreadsheet_safe("@SUM(A1)") == "'@SUM(A1)"
+    assert spreadsheet_safe("-1.5") == "-1.5" and spreadsheet_safe("-") == "'-"
+    assert spreadsheet_safe(3) == 3 and spreadsheet_safe("CFRP") == "CFRP"
+
+
+def test_spec_text_reaches_the_bom_as_text(tmp_path):
+    import csv
+
+    spec = tmp_path / "stub.toml"
+    spec.write_text(STUB + '[material]\nname = "=cmd|\' /C calc\'!A0"\n')
+    out = tmp_path / "run"
+    assert _generate(spec, out) == 0
+    rows = list(csv.reader((out / "bom.csv").read_text().splitlines()))
+    materials = {r[4] for r in rows[1:] if r[0] == "part" and r[3] == "waterjet"}
+    assert materials == {"'=cmd|' /C calc'!A0"}
