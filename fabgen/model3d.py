@@ -483,6 +483,7 @@ def _seat_gaps(placed: PlacedWing, joints: JointSet, thickness_mm: float,
         strips = shapely.box(uv[:, 0] - half, v_ends.min(axis=1), uv[:, 0] + half,
                              v_ends.max(axis=1))
         polys = np.array([placed.type_polygons[placed.type_ids[i]] for i in k], dtype=object)
+        polys = shapely.make_valid(polys)  # an outline touching itself is measured, not a crash
         b = shapely.bounds(shapely.intersection(polys, strips))  # NaN where empty
         z = p[:, [2]] + s * (b[:, [1, 3]] - uv[:, [1]])  # back to wing z
         out.append(np.sort(z, axis=1))

@@ -685,6 +685,8 @@ def load_spec(path: str | Path) -> WingSpecFile:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise SpecError(f"{path.name}: not valid TOML ({exc})") from None
+    except RecursionError:
+        raise SpecError(f"{path.name}: not a spec (arrays or tables nested too deep)") from None
     if "name" not in data:
         stem = re.sub(r"[^A-Za-z0-9._-]+", "-", path.stem).strip("-._")[:64]
         if not stem:

@@ -9,6 +9,7 @@ Dask scheduler answers within ``SCHEDULER_CONNECT_TIMEOUT_S``, is an input error
 
 from __future__ import annotations
 
+import contextlib
 import os
 from pathlib import Path
 
@@ -97,6 +98,10 @@ def _flight_columns(fl) -> dict:
             "buckling_factor": float(fl.min_buckling_factor)}
 
 
+#: the most sweep points without ``--allow-large`` (each is a whole verify of the wing)
+MAX_POINTS = 200
+
+
 def run_sweep(spec, params: list[str], values: list[float], *, jobs: int | None = None,
               scheduler: str | None = None, modes: int = 1,
               connect_timeout_s: float | None = None, allow_large: bool = False,
@@ -123,6 +128,9 @@ def run_sweep(spec, params: list[str], values: list[float], *, jobs: int | None 
         raise SpecError(f"--modes = {modes}: must be at least 1")
     if not values:
         raise SpecError("--values: give at least one value")
+    if len(values) > MAX_POINTS and not allow_large:
+        raise ProblemTooLarge(f"--values: {len(values)} points; at most {MAX_POINTS} without"
+                              " --allow-large (each point is a whole verify)")
     for v in values:  # fail fast on a bad path or value, before any worker starts
         probe = copy.deepcopy(data)
         for p in params:
@@ -158,11 +166,29 @@ def run_sweep(spec, params: list[str], values: list[float], *, jobs: int | None 
         return rows
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
-    with ProcessPoolExecutor(max_workers=min(jobs, len(values))) as pool:
+    pool = ProcessPoolExecutor(max_workers=min(jobs, len(values)))
+    try:
         futures = [pool.submit(sweep_point, *args, v, modes, None, allow_large) for v in values]
         for k, _ in enumerate(as_completed(futures), start=1):
             tell(k)
-        return [f.result() for f in futures]
+        rows = [f.result() for f in futures]
+    except BaseException:  # Ctrl-C, SIGTERM: the queued points are cancelled, the workers end
+        _stop_pool(pool)
+        raise
+    pool.shutdown(wait=True)
+    return rows
+
+
+def _stop_pool(pool) -> None:
+    """Cancel every queued point and end the pool's workers now (not after the queue)."""
+    processes = list(getattr(pool, "_processes", {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in processes:
+        with contextlib.suppress(Exception):
+            proc.terminate()
+    for proc in processes:
+        with contextlib.suppress(Exception):
+            proc.join(timeout=5)
 
 
 def _dask_client(address: str, timeout_s: float):

@@ -187,3 +187,67 @@ def test_spec_text_reaches_the_bom_as_text(tmp_path):
     rows = list(csv.reader((out / "bom.csv").read_text().splitlines()))
     materials = {r[4] for r in rows[1:] if r[0] == "part" and r[3] == "waterjet"}
     assert materials == {"'=cmd|' /C calc'!A0"}
+
+
+# 4. one line, never a traceback
+
+
+def test_inputs_that_deserve_one_line(tmp_path, capsys):
+    deep = tmp_path / "deep.toml"
+    deep.write_text("a = " + "[" * 900 + "]" * 900 + "\n")
+    assert main(["verify", str(deep)]) == 2
+    assert "nested too deep" in _err(capsys)
+    spec = tmp_path / "stub.toml"
+    spec.write_text(STUB)
+    assert main(["verify", str(spec), "--modes", "100000"]) == 2
+    assert "--modes = 100000: must be 1 .. 50" in _err(capsys)
+    long = tmp_path / ("x" * 300)
+    assert main(["generate", str(spec), "-o", str(long), "--no-verify", "--no-pictures"]) == 2
+    assert "at most 220 bytes" in _err(capsys)
+    assert main(["solve", str(MODEL), "--json", str(tmp_path / ("y" * 300))]) == 2
+    assert "at most 220 bytes" in _err(capsys)
+    assert main(["init", str(tmp_path / "q.toml"), "--name", 'my "wing"']) == 2
+    assert _err(capsys).startswith("spec error: name = 'my \"wing\"'")
+
+
+def test_a_part_outline_touching_itself_is_measured_not_a_crash(tmp_path, capsys):
+    """structure.strut_width_mm = 1.26 (in range) made an outline GEOS calls invalid; the
+    fit check's seat measure took it down with a TopologyException."""
+    spec = tmp_path / "w.toml"
+    spec.write_text('name = "w"\n[wing]\nhalf_span_cells = 3\n[structure]\nstrut_width_mm = 1.26\n')
+    rc = main(["generate", str(spec), "-o", str(tmp_path / "o"), "--no-verify", "--no-pictures"])
+    assert rc in (0, 1)
+    assert "Traceback" not in capsys.readouterr().err
+
+
+# 5. sweeps stop
+
+
+def test_a_sweep_is_limited_and_stops_on_sigterm(tmp_path, capsys):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    spec = tmp_path / "stub.toml"
+    spec.write_text(STUB)
+    values = [str(0.3 + 0.001 * k) for k in range(201)]
+    assert main(["sweep", str(spec), "--param", "structure.node_radius_mm", "--values",
+                 *values]) == 2
+    assert "at most 200 without --allow-large" in _err(capsys)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "fabgen", "sweep", str(spec), "--param", "structure.node_radius_mm",
+         "--values", *values[:40], "--jobs", "2", "--progress", "-o", str(tmp_path / "sw")],
+        cwd=tmp_path, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    line = ""
+    while "sweep points" not in line and time.monotonic() < deadline:  # a point is done
+        line = proc.stderr.readline()
+        if not line and proc.poll() is not None:
+            break
+    proc.send_signal(signal.SIGTERM)
+    start = time.monotonic()
+    _, err = proc.communicate(timeout=60)
+    assert time.monotonic() - start < 30  # not the 38 points left (about a minute)
+    assert proc.returncode == 128 + signal.SIGTERM and "Traceback" not in err
+    assert not (tmp_path / "sw").exists()

@@ -22,7 +22,10 @@ def starter_spec_text(name: str) -> str:
     from fabgen.spec import field_table
 
     # the paper's wing less its requirements: it flies and twists 10 deg within its allowables
-    active = {"name": f'"{name}"', "wing.half_span_cells": "22",
+    import json
+
+    # a TOML basic string (JSON's escapes are TOML's): a quote in the name cannot break it
+    active = {"name": json.dumps(name, ensure_ascii=False), "wing.half_span_cells": "22",
               "torque_tube.wall_thickness_mm": "2.0", "torque_tube.youngs_modulus_pa": "120e9"}
     lines = ["# A fabgen wing spec. Lines starting with '#' are comments; uncomment a field to set",
              "# it. Units are in the field names' comments; lengths in mm. `fabgen generate` this",

@@ -27,6 +27,11 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
+#: the most natural modes ``verify`` computes (shift-invert Lanczos on the lowest; beyond a few
+#: dozen the eigenproblem grows towards a dense one of every DOF)
+MAX_MODES = 50
+
+
 def failure_line(q) -> str:
     """One line for a failed check: what, its value and limit, and where (the case, the member)."""
     what = "check failed" if q.physics else "requirement failed"
@@ -44,8 +49,9 @@ def run(args: argparse.Namespace) -> int:
     from fabgen.stages.output import check_output_target, dumps_json, staged_output, write_manifest
     from fabgen.stages.verify_report import format_table, write_verify
 
-    if args.modes < 1:
-        raise SpecError(f"--modes = {args.modes}: must be at least 1")
+    if not 1 <= args.modes <= MAX_MODES:
+        raise SpecError(f"--modes = {args.modes}: must be 1 .. {MAX_MODES} (the lowest modes"
+                        " are what a wing check needs; more is a job for fabgen solve)")
     start = time.perf_counter()
     spec = load_spec(args.spec)
     out = check_output_target(Path(args.output) if args.output

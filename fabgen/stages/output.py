@@ -42,6 +42,13 @@ MANIFEST = "manifest.json"
 STAGING_MARKER = ".fabgen-staging"
 _HOW = "choose a new or empty folder with -o, or move it away yourself"
 
+#: the longest output name: 255 bytes (the usual NAME_MAX) less fabgen's staging and temporary
+#: decorations (``.NAME.tmp-PID``, ``.NAME.fabgen-tmp-PID``, ``.NAME.old-PID``)
+MAX_NAME_BYTES = 220
+
+#: what fabgen names its temporary output files: ``.NAME`` + this + the writing process's PID
+TEMP_MARK = ".fabgen-tmp-"
+
 
 def dumps_json(data: Any) -> str:
     """Canonical JSON text (sorted keys, compact floats as repr, trailing newline)."""
@@ -169,6 +176,10 @@ def check_output_target(target: str | Path) -> Path:
     OutputError naming the place and how to proceed. Runs before any work is done."""
     target = Path(target)
     shown = os.fspath(target)
+    if len(os.fsencode(target.name)) > MAX_NAME_BYTES:
+        raise OutputError(f"{shown[:60]}...: the folder name is {len(os.fsencode(target.name))}"
+                          f" bytes; fabgen's staging name beside it must fit the file system's"
+                          f" 255: use at most {MAX_NAME_BYTES} bytes")
     if target.is_symlink():
         raise OutputError(f"{shown}: is a symbolic link; fabgen does not replace links ({_HOW})")
     if target.exists() and not target.is_dir():
@@ -311,8 +322,6 @@ def _same_file(a: Path, b: Path) -> bool:
         return False
 
 
-#: what fabgen names its temporary output files: ``.NAME`` + this + the writing process's PID
-TEMP_MARK = ".fabgen-tmp-"
 
 
 def check_output_file(path: str | Path, *, inputs: tuple[str | Path, ...] = ()) -> Path:
@@ -323,6 +332,10 @@ def check_output_file(path: str | Path, *, inputs: tuple[str | Path, ...] = ()) 
     folder; else OutputError. An existing regular file is replaced atomically. ``-`` (standard
     output) is the caller's."""
     path = Path(path)
+    if len(os.fsencode(path.name)) > MAX_NAME_BYTES:
+        raise OutputError(f"{os.fspath(path)[:60]}...: the file name is"
+                          f" {len(os.fsencode(path.name))} bytes; with fabgen's temporary name"
+                          f" beside it, use at most {MAX_NAME_BYTES} bytes")
     if path.is_symlink():
         raise OutputError(f"{path}: is a symbolic link; fabgen does not write through links")
     if path.is_dir():
