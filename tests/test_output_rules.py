@@ -251,3 +251,60 @@ def test_a_sweep_is_limited_and_stops_on_sigterm(tmp_path, capsys):
     assert time.monotonic() - start < 30  # not the 38 points left (about a minute)
     assert proc.returncode == 128 + signal.SIGTERM and "Traceback" not in err
     assert not (tmp_path / "sw").exists()
+
+
+def test_a_dead_runs_leftovers_inside_an_output_do_not_block_the_next_run(tmp_path):
+    """A SIGKILLed verify inside a generate output leaves its staging folder there (and a
+    --json write its temporary file): fabgen's own, so the next generate replaces the output."""
+    import subprocess
+    import sys
+
+    from fabgen.stages.output import STAGING_MARKER
+
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True).stdout.strip()
+    spec = tmp_path / "stub.toml"
+    spec.write_text(STUB)
+    out = tmp_path / "run"
+    assert _generate(spec, out) == 0
+    staging = out / f".verify.tmp-{dead}"
+    staging.mkdir()
+    (staging / STAGING_MARKER).write_text(dead)
+    (out / f".v.json{TEMP_MARK}{dead}").write_text("{")
+    mine = out / f".notes.tmp-{dead}"  # no marker: not fabgen's
+    assert _generate(spec, out) == 0
+    assert not staging.exists()
+    mine.mkdir()
+    assert _generate(spec, out) == 2 and mine.exists()
+
+
+def test_a_closed_pipe_ends_quietly(tmp_path):
+    import subprocess
+    import sys
+
+    spec = tmp_path / "stub.toml"
+    spec.write_text(STUB)
+    proc = subprocess.Popen([sys.executable, "-m", "fabgen", "generate", str(spec), "-o",
+                             str(tmp_path / "o"), "--no-verify", "--no-pictures"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=tmp_path)
+    proc.stdout.readline()
+    proc.stdout.close()  # `| head -1`
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=60) in (0, 141) and "Traceback" not in err
+    assert "BrokenPipeError" not in err
+
+
+def test_a_dat_title_with_dollars_is_text_in_the_lattice_picture(tmp_path):
+    dat = ROOT / "fabgen" / "templates" / "airfoils" / "naca4415-selig.dat"
+    lines = dat.read_text().splitlines()
+    lines[0] = "NACA $4415$ $\\frac{1"  # unbalanced mathtext made matplotlib raise
+    (tmp_path / "d.dat").write_text("\n".join(lines) + "\n")
+    spec = tmp_path / "d.toml"
+    spec.write_text('name = "d"\n[airfoil]\ndat_file = "d.dat"\n[wing]\nchord_mm = 250\n'
+                    'half_span_cells = 2\n[torque_tube]\nenabled = false\n')
+    from fabgen.pipeline import wing_from_spec
+    from fabgen.spec import load_spec
+    from fabgen.stages.pictures import lattice_preview
+
+    lattice_preview(tmp_path / "lattice.png", wing_from_spec(load_spec(spec)))
+    assert (tmp_path / "lattice.png").stat().st_size > 1000

@@ -140,6 +140,26 @@ def _as_written(path: Path, record) -> bool:
         return False
 
 
+def _own_leftover(entry: Path) -> bool:
+    """Whether ``entry`` is what a dead fabgen run left: a staging folder ``.NAME.tmp-PID``
+    holding the staging marker with that PID, or a temporary file ``.NAME.fabgen-tmp-PID``,
+    the PID no longer running (a SIGKILLed verify inside a generate output must not block the
+    next generate)."""
+    name = entry.name
+    if not name.startswith(".") or entry.is_symlink():
+        return False
+    head, sep, pid = name.rpartition(TEMP_MARK if TEMP_MARK in name else ".tmp-")
+    if not sep or not pid.isdigit() or int(pid) == os.getpid() or _pid_alive(int(pid)):
+        return False
+    if sep == TEMP_MARK:
+        return entry.is_file()
+    try:
+        return entry.is_dir() and (entry / STAGING_MARKER).read_text(
+            encoding="ascii").strip() == pid
+    except OSError:
+        return False
+
+
 def foreign_entries(folder: Path) -> tuple[list[str], list[str]] | None:
     """(entries fabgen did not write, nested fabgen outputs) of ``folder``, relative posix paths;
     None when ``folder`` is no fabgen output at all. Symbolic links are always foreign."""
@@ -151,6 +171,8 @@ def foreign_entries(folder: Path) -> tuple[list[str], list[str]] | None:
     def walk(d: Path, prefix: str) -> None:
         for entry in sorted(d.iterdir(), key=lambda p: p.name):
             rel = f"{prefix}{entry.name}"
+            if _own_leftover(entry):
+                continue  # a dead fabgen run's staging folder or temporary file: fabgen's
             if entry.is_symlink():
                 foreign.append(rel)
             elif entry.is_dir():

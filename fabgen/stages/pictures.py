@@ -90,7 +90,8 @@ def lattice_preview(path: str | Path, wing) -> None:
                  f" ({grid.n_chord} x {grid.n_span}), pitch {grid.pitch_mm:g} mm", fontsize=10)
 
     ax2 = fig.add_subplot(2, 1, 2)
-    ax2.plot(ring[:, 0], ring[:, 1], color="k", linewidth=1, label=foil.name)
+    shown = foil.name.replace("$", r"\$")  # a .dat title is text, never matplotlib's mathtext
+    ax2.plot(ring[:, 0], ring[:, 1], color="k", linewidth=1, label=shown)
     inner = wing.inset.outline
     ax2.plot(inner[:, 0], inner[:, 1], color="k", linewidth=0.5, linestyle=":",
              label="node surface (inset)")
