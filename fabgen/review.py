@@ -402,29 +402,46 @@ def _chain(pieces: list[tuple[int, str, np.ndarray]], gap_mm: float = 0.05):
     """Join open pieces (LINE, ARC, open polylines) end to end; (closed chains, open chains).
 
     pieces : (entity index, layer, (n, 3) xyb with the last bulge 0)
+    Each chain grows from the first piece not yet used by the earliest unused piece whose start
+    (else its end, turned round) lies within ``gap_mm`` of the chain's end, found through a
+    k-d tree of the pieces' ends: O(n log n), not a scan of every piece per step.
     """
+    from scipy.spatial import cKDTree
+
     closed, open_ = [], []
-    left = list(pieces)
-    while left:
-        idx, layer, xyb = left.pop(0)
-        chain, ids = xyb, [idx]
-        grown = True
-        while grown and np.hypot(*(chain[-1, :2] - chain[0, :2])) > gap_mm:
-            grown = False
-            for k, (j, _, other) in enumerate(left):
-                if np.hypot(*(other[0, :2] - chain[-1, :2])) <= gap_mm:
-                    chain = np.vstack([chain[:-1], other])
-                elif np.hypot(*(other[-1, :2] - chain[-1, :2])) <= gap_mm:
-                    rev = other[::-1].copy()
-                    rev[:, 2] = -np.roll(other[::-1, 2], -1)
-                    rev[-1, 2] = 0.0
-                    chain = np.vstack([chain[:-1], rev])
-                else:
-                    continue
-                ids.append(j)
-                left.pop(k)
-                grown = True
+    n = len(pieces)
+    if n == 0:
+        return closed, open_
+    starts = np.array([p[2][0, :2] for p in pieces])
+    ends = np.array([p[2][-1, :2] for p in pieces])
+    tree = cKDTree(np.vstack([starts, ends]))  # point k: piece k % n, its end if k >= n
+    used = np.zeros(n, bool)
+    for first in range(n):
+        if used[first]:
+            continue
+        used[first] = True
+        idx, layer, xyb = pieces[first]
+        segs, ids = [xyb], [idx]  # joined at the end: each but the last loses its end vertex
+        head, tail = xyb[0, :2], xyb[-1, :2]
+        while np.hypot(*(tail - head)) > gap_mm:
+            near = np.asarray(tree.query_ball_point(tail, gap_mm), dtype=np.int64)
+            cand = near % n
+            ok = ~used[cand]
+            if not ok.any():
                 break
+            k = int(cand[ok].min())
+            pts = near[ok & (cand == k)]
+            other = pieces[k][2]
+            if not np.any(pts < n):  # only its end meets the chain's end: turned round
+                rev = other[::-1].copy()
+                rev[:, 2] = -np.roll(other[::-1, 2], -1)
+                rev[-1, 2] = 0.0
+                other = rev
+            segs.append(other)
+            tail = other[-1, :2]
+            used[k] = True
+            ids.append(pieces[k][0])
+        chain = np.vstack([seg[:-1] for seg in segs[:-1]] + [segs[-1]])
         if len(chain) > 2 and np.hypot(*(chain[-1, :2] - chain[0, :2])) <= gap_mm:
             closed.append((tuple(ids), layer, chain[:-1]))
         else:

@@ -308,3 +308,64 @@ def test_a_dat_title_with_dollars_is_text_in_the_lattice_picture(tmp_path):
 
     lattice_preview(tmp_path / "lattice.png", wing_from_spec(load_spec(spec)))
     assert (tmp_path / "lattice.png").stat().st_size > 1000
+
+
+# 6. the review is bounded by its input, not by the drawing
+
+
+def _dxf(path: Path, fill) -> Path:
+    import ezdxf
+
+    doc = ezdxf.new("R2000")
+    fill(doc, doc.modelspace())
+    doc.saveas(path)
+    return path
+
+
+@pytest.mark.parametrize("name, fill, says", [
+    ("nan", lambda d, m: m.add_line((0, 0), (float("nan"), 1), dxfattribs={"layer": "CUT_OUTER"}),
+     "not a finite number"),
+    ("huge", lambda d, m: m.add_circle((0, 0), 1e9, dxfattribs={"layer": "CUT_OUTER"}),
+     "reaches 1e+09 from the origin"),
+    ("bulge", lambda d, m: m.add_lwpolyline([(0, 0, 0, 0, 1e12), (1, 0, 0, 0, 0)],
+                                            format="xyseb", close=True,
+                                            dxfattribs={"layer": "CUT_OUTER"}),
+     "from the origin"),
+])
+def test_a_small_file_describing_a_huge_drawing_is_one_line(tmp_path, name, fill, says, capsys):
+    """A few bytes asked for gigabytes to exabytes of samples (the OOM killer once ended it)."""
+    path = _dxf(tmp_path / f"{name}.dxf", fill)
+    assert main(["review", str(path)]) == 2
+    assert says in _err(capsys)
+
+
+def test_nested_blocks_and_many_lines_end(tmp_path):
+    """Ten INSERTs of a block ten deep (10^11 lines once exploded) and 5 000 loose LINEs
+    (chained by a scan of every piece per step, quadratic) end: a hang guard, not a timing."""
+    import subprocess
+    import sys
+
+    def nested(doc, msp):
+        prev = None
+        for k in range(12):
+            block = doc.blocks.new(f"B{k}")
+            if prev is None:
+                block.add_line((0, 0), (1, 1), dxfattribs={"layer": "CUT_OUTER"})
+            else:
+                for j in range(10):
+                    block.add_blockref(prev, (j, 0))
+            prev = f"B{k}"
+        msp.add_blockref(prev, (0, 0))
+
+    def lines(doc, msp):
+        import numpy as np
+
+        rng = np.random.default_rng(1)
+        for x, y in rng.uniform(0, 1000, (5000, 2)):
+            msp.add_line((x, y), (x + 1, y + 0.5), dxfattribs={"layer": "CUT_OUTER"})
+
+    for fill in (nested, lines):
+        path = _dxf(tmp_path / f"{fill.__name__}.dxf", fill)
+        proc = subprocess.run([sys.executable, "-m", "fabgen", "review", str(path)],
+                              capture_output=True, text=True, timeout=120)
+        assert proc.returncode in (1, 2) and "Traceback" not in proc.stderr

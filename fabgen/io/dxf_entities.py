@@ -8,6 +8,7 @@ binary, not DXF) is an :class:`~fabgen.errors.InputFileError` with a one-line me
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -21,6 +22,16 @@ BYLAYER = 256
 BYBLOCK = 0
 #: files larger than this are refused rather than parsed [bytes]
 MAX_FILE_BYTES = 200 * 2**20
+#: the review works on drawings within this of the origin [drawing units]: 100 m, beyond any
+#: stock sheet; a coordinate, radius or bulge arc reaching further is refused
+MAX_COORD = 1e5
+#: the most drawn length (lines, arcs, polylines, circles) in one file [drawing units]: 1 km
+#: of cut path (dmw-2017's whole sheet is 105 m); the review samples edges every 0.4 mm, so
+#: this bounds its memory to about half a gigabyte
+MAX_DRAWN_LENGTH = 1e6
+#: the most entities in one file, and the deepest block nesting an INSERT may reach
+MAX_ENTITIES = 200_000
+MAX_TEXT_CHARS = 10_000
 _BINARY_DXF_SENTINEL = b"AutoCAD Binary DXF"
 
 
@@ -133,8 +144,62 @@ def _record(index: int, e) -> EntityRecord:
     if kind in ("TEXT", "MTEXT"):
         text = e.dxf.text if kind == "TEXT" else e.plain_text()
         a = e.dxf.align_point if kind == "TEXT" and e.dxf.hasattr("align_point") else e.dxf.insert
-        return EntityRecord(**common, text=str(text), where=(float(a.x), float(a.y)))
+        text = str(text)
+        if len(text) > MAX_TEXT_CHARS:
+            text = text[:MAX_TEXT_CHARS] + f"... ({len(text)} characters)"
+        return EntityRecord(**common, text=text, where=(float(a.x), float(a.y)))
+    if kind == "INSERT":  # its block is not expanded (the review refuses blocks): no extents
+        p = e.dxf.insert
+        return EntityRecord(**common, where=(float(p.x), float(p.y)))
     return EntityRecord(**common, where=_where_of(e))
+
+
+def _drawn_extent(r: EntityRecord) -> tuple[float, float]:
+    """(the farthest reach from the origin, the drawn length) of one record [drawing units];
+    NaN when a number is not finite."""
+    if r.line is not None:
+        x0, y0, x1, y1 = r.line
+        return max(abs(x0), abs(y0), abs(x1), abs(y1)), math.hypot(x1 - x0, y1 - y0)
+    if r.circle is not None:
+        cx, cy, rad = r.circle
+        return max(abs(cx), abs(cy)) + abs(rad), 2 * math.pi * abs(rad)
+    if r.arc is not None:
+        cx, cy, rad, a0, a1 = r.arc
+        sweep = math.radians((a1 - a0) % 360.0 or 360.0)
+        return max(abs(cx), abs(cy)) + abs(rad), abs(rad) * sweep
+    if len(r.xyb):
+        xy, b = r.xyb[:, :2], r.xyb[:, 2]
+        nxt = np.roll(xy, -1, axis=0) if r.closed else np.vstack([xy[1:], xy[-1:]])
+        c = np.hypot(*(nxt - xy).T)
+        ab = np.abs(b)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            radius = np.where(ab > 1e-12, c * (1 + ab * ab) / (4 * ab), 0.0)
+            length = np.where(ab > 1e-12, radius * 4 * np.arctan(ab), c)
+        reach = float(np.abs(xy).max()) + float(radius.max(initial=0.0))
+        return reach, float(length.sum())
+    return 0.0, 0.0
+
+
+def _check_bounds(path: Path, entities: tuple[EntityRecord, ...]) -> None:
+    """Refuse, before anything is measured, a drawing whose numbers are not finite, that
+    reaches beyond :data:`MAX_COORD` or draws more than :data:`MAX_DRAWN_LENGTH`."""
+    if len(entities) > MAX_ENTITIES:
+        raise InputFileError(f"{path}: {len(entities)} entities; the review takes at most"
+                             f" {MAX_ENTITIES}")
+    total = 0.0
+    for r in entities:
+        reach, length = _drawn_extent(r)
+        if not (math.isfinite(reach) and math.isfinite(length)):
+            raise InputFileError(f"{path}: entity {r.index} ({r.dxftype} on {r.layer}) has a"
+                                 " coordinate, radius, angle or bulge that is not a finite number")
+        if reach > MAX_COORD:
+            raise InputFileError(f"{path}: entity {r.index} ({r.dxftype} on {r.layer}) reaches"
+                                 f" {reach:.3g} from the origin; the review takes drawings within"
+                                 f" {MAX_COORD:g} (100 m in mm: larger than any stock sheet)")
+        total += length
+    if total > MAX_DRAWN_LENGTH:
+        raise InputFileError(f"{path}: {total:.3g} of drawn length; the review takes at most"
+                             f" {MAX_DRAWN_LENGTH:g} (1 km in mm) per file")
 
 
 def read_entities(path: str | os.PathLike) -> DxfDrawing:
@@ -153,6 +218,7 @@ def read_entities(path: str | os.PathLike) -> DxfDrawing:
         msp = doc.modelspace()
         layer_colors = {str(layer.dxf.name): int(layer.dxf.get("color", 7)) for layer in doc.layers}
         entities = tuple(_record(i, e) for i, e in enumerate(msp))
+        _check_bounds(path, entities)
         insunits = int(doc.header["$INSUNITS"]) if "$INSUNITS" in doc.header else None
         version = str(doc.dxfversion)
     except InputFileError:
