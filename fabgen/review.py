@@ -170,10 +170,22 @@ class ReviewRules:
         of at least max(0.8 x pin diameter, 2 x kerf); no inside-radius limit (the spot is
         ~0.13 mm); a :data:`FILM_MARGIN_MM` free band on the film sheet.
         """
-        m = dict(spec.get("machine") or {})
-        st = dict(spec.get("structure") or {})
-        jt = dict(spec.get("joints") or {})
-        sk = dict(spec.get("skin") or {})
+        from fabgen.errors import InputFileError
+
+        def section(name: str) -> dict:
+            value = spec.get(name) or {}
+            if not isinstance(value, Mapping):
+                raise InputFileError(f"{source}: {name} is not a table")
+            out = dict(value)
+            for key, v in out.items():  # a rule must be a positive finite number
+                if key.endswith("_mm") and v is not None and not (
+                        isinstance(v, (int, float)) and not isinstance(v, bool)
+                        and math.isfinite(v) and v >= 0):
+                    raise InputFileError(f"{source}: {name}.{key} = {v!r}: a rule must be a"
+                                         " finite number >= 0 (it would switch a check off)")
+            return out
+
+        m, st, jt, sk = (section(k) for k in ("machine", "structure", "joints", "skin"))
         kerf = float(m.get("kerf_mm", 0.9))
         t = float(st.get("sheet_thickness_mm", 1.524))
         web = max(float(jt.get("min_feature_mm", 1.0)), kerf)
@@ -442,7 +454,9 @@ def _chain(pieces: list[tuple[int, str, np.ndarray]], gap_mm: float = 0.05):
             used[k] = True
             ids.append(pieces[k][0])
         chain = np.vstack([seg[:-1] for seg in segs[:-1]] + [segs[-1]])
-        if len(chain) > 2 and np.hypot(*(chain[-1, :2] - chain[0, :2])) <= gap_mm:
+        ring = chain[:-1]  # a closed chain encloses something: 3 vertices, or 2 with an arc
+        encloses = len(ring) >= 3 or (len(ring) == 2 and bool(np.any(ring[:, 2] != 0)))
+        if encloses and np.hypot(*(chain[-1, :2] - chain[0, :2])) <= gap_mm:
             closed.append((tuple(ids), layer, chain[:-1]))
         else:
             open_.append((tuple(ids), layer, chain))
@@ -882,7 +896,18 @@ def _bom_quantities(bom) -> dict[str, int]:
 
 
 def check_consistency(root: Path, files: Iterable[FileReview], *, rel=lambda p: p) -> list[Finding]:
-    """Part ids and quantities on the sheets, in parts.json and in bom.json agree."""
+    """Part ids and quantities on the sheets, in parts.json and in bom.json agree; a parts.json
+    or bom.json that is not shaped as fabgen writes it is one finding, not a traceback."""
+    try:
+        return _check_consistency(root, files, rel=rel)
+    except (KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:
+        return [Finding(rule="consistency.parts-json", severity=Severity.ERROR,
+                        file=rel(root / "parts.json"),
+                        message=f"parts.json or bom.json is not as fabgen writes it"
+                                f" ({type(exc).__name__}: {str(exc)[:80]})")]
+
+
+def _check_consistency(root: Path, files: Iterable[FileReview], *, rel=lambda p: p) -> list[Finding]:
     import json
 
     out: list[Finding] = []

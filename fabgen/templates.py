@@ -43,8 +43,23 @@ def copy_template(name: str, folder: Path) -> list[Path]:
     for _, dst in pairs:
         if dst.exists() or dst.is_symlink():
             raise FileExistsError(0, "exists", str(dst))
-    for s, dst in pairs:
-        dst.parent.mkdir(parents=True, exist_ok=True)
-        with open(dst, "xb") as f:  # never overwrite, even in a race
-            f.write(s.read_bytes())
+    written: list[Path] = []
+    made: list[Path] = []
+    try:
+        for s, dst in pairs:
+            if not dst.parent.exists():
+                dst.parent.mkdir(parents=True)
+                made.append(dst.parent)
+            with open(dst, "xb") as f:  # never overwrite, even in a race
+                written.append(dst)
+                f.write(s.read_bytes())
+    except BaseException:  # all or nothing: what this call wrote goes again
+        for dst in reversed(written):
+            dst.unlink(missing_ok=True)
+        for folder_made in reversed(made):
+            try:
+                folder_made.rmdir()
+            except OSError:
+                pass
+        raise
     return [dst for _, dst in pairs]

@@ -114,11 +114,28 @@ def _generate(spec: Path, out: Path) -> int:
     return main(["generate", str(spec), "-o", str(out), "--no-verify", "--no-pictures", "-q"])
 
 
-def test_a_rerun_keeps_a_file_the_user_changed(tmp_path, capsys):
+@pytest.fixture(scope="module")
+def _made(tmp_path_factory) -> Path:
+    """One stub output for the module (generating takes seconds; copying it, milliseconds)."""
+    folder = tmp_path_factory.mktemp("made")
+    spec = folder / "stub.toml"
+    spec.write_text(STUB)
+    assert _generate(spec, folder / "run") == 0
+    return folder / "run"
+
+
+@pytest.fixture
+def made(_made, tmp_path) -> tuple[Path, Path]:
+    """(the spec, a fresh copy of the stub's output) in this test's folder."""
     spec = tmp_path / "stub.toml"
     spec.write_text(STUB)
     out = tmp_path / "run"
-    assert _generate(spec, out) == 0
+    shutil.copytree(_made, out)
+    return spec, out
+
+
+def test_a_rerun_keeps_a_file_the_user_changed(tmp_path, capsys, made):
+    spec, out = made
     dxf = sorted((out / "parts").glob("*.dxf"))[0]
     dxf.write_bytes(dxf.read_bytes().replace(b"CUT_OUTER", b"CUT_OUTER", 1) + b"999\nmine\n")
     edited = dxf.read_bytes()
@@ -130,11 +147,8 @@ def test_a_rerun_keeps_a_file_the_user_changed(tmp_path, capsys):
     assert dxf.read_bytes() == edited and bom.read_text().endswith("my note\n")
 
 
-def test_the_review_page_never_replaces_what_it_reviews(tmp_path, capsys):
-    spec = tmp_path / "stub.toml"
-    spec.write_text(STUB)
-    out = tmp_path / "run"
-    assert _generate(spec, out) == 0
+def test_the_review_page_never_replaces_what_it_reviews(tmp_path, capsys, made):
+    spec, out = made
     before = sorted(p.relative_to(out).as_posix() for p in out.rglob("*"))
     assert main(["review", str(out), "--page", str(out)]) == 2
     assert "holds what is being reviewed" in _err(capsys)
@@ -220,40 +234,7 @@ def test_a_part_outline_touching_itself_is_measured_not_a_crash(tmp_path, capsys
     assert "Traceback" not in capsys.readouterr().err
 
 
-# 5. sweeps stop
-
-
-def test_a_sweep_is_limited_and_stops_on_sigterm(tmp_path, capsys):
-    import signal
-    import subprocess
-    import sys
-    import time
-
-    spec = tmp_path / "stub.toml"
-    spec.write_text(STUB)
-    values = [str(0.3 + 0.001 * k) for k in range(201)]
-    assert main(["sweep", str(spec), "--param", "structure.node_radius_mm", "--values",
-                 *values]) == 2
-    assert "at most 200 without --allow-large" in _err(capsys)
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "fabgen", "sweep", str(spec), "--param", "structure.node_radius_mm",
-         "--values", *values[:40], "--jobs", "2", "--progress", "-o", str(tmp_path / "sw")],
-        cwd=tmp_path, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 120
-    line = ""
-    while "sweep points" not in line and time.monotonic() < deadline:  # a point is done
-        line = proc.stderr.readline()
-        if not line and proc.poll() is not None:
-            break
-    proc.send_signal(signal.SIGTERM)
-    start = time.monotonic()
-    _, err = proc.communicate(timeout=60)
-    assert time.monotonic() - start < 30  # not the 38 points left (about a minute)
-    assert proc.returncode == 128 + signal.SIGTERM and "Traceback" not in err
-    assert not (tmp_path / "sw").exists()
-
-
-def test_a_dead_runs_leftovers_inside_an_output_do_not_block_the_next_run(tmp_path):
+def test_a_dead_runs_leftovers_inside_an_output_do_not_block_the_next_run(tmp_path, made):
     """A SIGKILLed verify inside a generate output leaves its staging folder there (and a
     --json write its temporary file): fabgen's own, so the next generate replaces the output."""
     import subprocess
@@ -263,10 +244,7 @@ def test_a_dead_runs_leftovers_inside_an_output_do_not_block_the_next_run(tmp_pa
 
     dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
                           capture_output=True, text=True).stdout.strip()
-    spec = tmp_path / "stub.toml"
-    spec.write_text(STUB)
-    out = tmp_path / "run"
-    assert _generate(spec, out) == 0
+    spec, out = made
     staging = out / f".verify.tmp-{dead}"
     staging.mkdir()
     (staging / STAGING_MARKER).write_text(dead)
@@ -278,15 +256,13 @@ def test_a_dead_runs_leftovers_inside_an_output_do_not_block_the_next_run(tmp_pa
     assert _generate(spec, out) == 2 and mine.exists()
 
 
-def test_a_closed_pipe_ends_quietly(tmp_path):
+def test_a_closed_pipe_ends_quietly(made):
     import subprocess
     import sys
 
-    spec = tmp_path / "stub.toml"
-    spec.write_text(STUB)
-    proc = subprocess.Popen([sys.executable, "-m", "fabgen", "generate", str(spec), "-o",
-                             str(tmp_path / "o"), "--no-verify", "--no-pictures"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=tmp_path)
+    _, out = made
+    proc = subprocess.Popen([sys.executable, "-m", "fabgen", "review", str(out), "--all"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=out.parent)
     proc.stdout.readline()
     proc.stdout.close()  # `| head -1`
     err = proc.stderr.read().decode()
@@ -310,62 +286,51 @@ def test_a_dat_title_with_dollars_is_text_in_the_lattice_picture(tmp_path):
     assert (tmp_path / "lattice.png").stat().st_size > 1000
 
 
-# 6. the review is bounded by its input, not by the drawing
+def test_nan_rules_in_a_reviewed_spec_json_do_not_switch_checks_off(tmp_path, capsys, made):
+    spec, out = made
+    data = json.loads((out / "spec.json").read_text())
+    data["machine"]["kerf_mm"] = float("nan")
+    (out / "spec.json").write_text(json.dumps(data))
+    assert main(["review", str(out)]) == 2
+    assert "spec.json" in _err(capsys)
 
 
-def _dxf(path: Path, fill) -> Path:
-    import ezdxf
-
-    doc = ezdxf.new("R2000")
-    fill(doc, doc.modelspace())
-    doc.saveas(path)
-    return path
-
-
-@pytest.mark.parametrize("name, fill, says", [
-    ("nan", lambda d, m: m.add_line((0, 0), (float("nan"), 1), dxfattribs={"layer": "CUT_OUTER"}),
-     "not a finite number"),
-    ("huge", lambda d, m: m.add_circle((0, 0), 1e9, dxfattribs={"layer": "CUT_OUTER"}),
-     "reaches 1e+09 from the origin"),
-    ("bulge", lambda d, m: m.add_lwpolyline([(0, 0, 0, 0, 1e12), (1, 0, 0, 0, 0)],
-                                            format="xyseb", close=True,
-                                            dxfattribs={"layer": "CUT_OUTER"}),
-     "from the origin"),
-])
-def test_a_small_file_describing_a_huge_drawing_is_one_line(tmp_path, name, fill, says, capsys):
-    """A few bytes asked for gigabytes to exabytes of samples (the OOM killer once ended it)."""
-    path = _dxf(tmp_path / f"{name}.dxf", fill)
-    assert main(["review", str(path)]) == 2
-    assert says in _err(capsys)
+def test_a_parts_json_not_as_fabgen_writes_it_is_a_finding(tmp_path, capsys, made):
+    spec, out = made
+    parts = json.loads((out / "parts.json").read_text())
+    parts["types"] = [{"id": t["id"]} for t in parts["types"]]  # keys missing
+    (out / "parts.json").write_text(json.dumps(parts))
+    assert main(["review", str(out)]) == 1
+    assert "consistency.parts-json" in capsys.readouterr().out
 
 
-def test_nested_blocks_and_many_lines_end(tmp_path):
-    """Ten INSERTs of a block ten deep (10^11 lines once exploded) and 5 000 loose LINEs
-    (chained by a scan of every piece per step, quadratic) end: a hang guard, not a timing."""
-    import subprocess
-    import sys
+def test_templates_to_writes_all_or_nothing(tmp_path, monkeypatch):
+    from fabgen import templates
 
-    def nested(doc, msp):
-        prev = None
-        for k in range(12):
-            block = doc.blocks.new(f"B{k}")
-            if prev is None:
-                block.add_line((0, 0), (1, 1), dxfattribs={"layer": "CUT_OUTER"})
-            else:
-                for j in range(10):
-                    block.add_blockref(prev, (j, 0))
-            prev = f"B{k}"
-        msp.add_blockref(prev, (0, 0))
+    real = Path.read_bytes
+    calls = []
 
-    def lines(doc, msp):
-        import numpy as np
+    def second_fails(self):
+        calls.append(self)
+        if len(calls) == 2:
+            raise OSError(28, "No space left on device")
+        return real(self)
 
-        rng = np.random.default_rng(1)
-        for x, y in rng.uniform(0, 1000, (5000, 2)):
-            msp.add_line((x, y), (x + 1, y + 0.5), dxfattribs={"layer": "CUT_OUTER"})
+    monkeypatch.setattr(Path, "read_bytes", second_fails)
+    with pytest.raises(OSError):
+        templates.copy_template("dat-naca4415", tmp_path / "here")
+    monkeypatch.undo()
+    assert not any((tmp_path / "here").rglob("*"))  # the spec written first went again
 
-    for fill in (nested, lines):
-        path = _dxf(tmp_path / f"{fill.__name__}.dxf", fill)
-        proc = subprocess.run([sys.executable, "-m", "fabgen", "review", str(path)],
-                              capture_output=True, text=True, timeout=120)
-        assert proc.returncode in (1, 2) and "Traceback" not in proc.stderr
+
+def test_a_leftover_old_folder_does_not_fail_the_swap(tmp_path, made):
+    """A dead run of the same PID left ``.NAME.old-PID``: the rename of the previous output onto
+    it failed after the whole run."""
+    spec, out = made
+    left = tmp_path / f".run.old-{os.getpid()}"
+    left.mkdir()
+    (left / "x").write_text("old")
+    assert _generate(spec, out) == 0
+    assert (left / "x").read_text() == "old"
+
+

@@ -206,6 +206,9 @@ def check_output_target(target: str | Path) -> Path:
         raise OutputError(f"{shown}: is a symbolic link; fabgen does not replace links ({_HOW})")
     if target.exists() and not target.is_dir():
         raise OutputError(f"{shown}: is a file, not a folder; fabgen does not replace it ({_HOW})")
+    if target.is_dir() and os.path.ismount(target):
+        raise OutputError(f"{shown}: is a mount point; fabgen replaces its output by renaming,"
+                          f" which a mount point refuses: use a folder inside it ({_HOW})")
     here = Path.cwd().resolve()
     resolved = target.resolve()
     if resolved == here or resolved in here.parents:
@@ -331,6 +334,10 @@ def _replace(target: Path, tmp: Path) -> None:
             (tmp / rel).parent.mkdir(parents=True, exist_ok=True)
             (target / rel).rename(tmp / rel)
     old = target.parent / f".{target.name}.old-{os.getpid()}"
+    n = 0
+    while old.exists() or old.is_symlink():  # a dead run's leftover of the same PID: keep it
+        n += 1
+        old = target.parent / f".{target.name}.old-{os.getpid()}-{n}"
     target.rename(old)
     tmp.rename(target)
     shutil.rmtree(old, ignore_errors=True)
