@@ -95,6 +95,9 @@ def assemble(
     node_diagonal : (n, 6) extra diagonal terms (node masses and inertias)
     Returns (A_ff (n_free, n_free) CSR, A_r (n_fixed, 6n) CSR or None).
     """
+    if (kind == "stiffness" and axial_force is None and node_diagonal is None
+            and model.n_springs and model.n_dof <= SPRING_CACHE_MAX_DOF):
+        return _with_springs(model, dofs, rot, reaction_rows)
     if rot is None:
         rot = el.local_axes(model)
     m = model.n_elements
@@ -132,6 +135,57 @@ def assemble(
     if reaction_rows:
         r = rows >= nf
         a_r = sp.coo_matrix((data[r], (rows[r] - nf, cols[r])), shape=(ndof - nf, ndof)).tocsr()
+    return a_ff, a_r
+
+
+#: models up to this size keep their elements' stiffness between solves that change only the
+#: springs (the as-built contact passes: 46 solves of one frame in a verify of dmw-2017)
+SPRING_CACHE_MAX_DOF = 50_000
+_ELEMENT_CACHE: dict[bytes, tuple] = {}
+
+
+def _fingerprint(model: FrameModel, dofs: DofMap) -> bytes:
+    """A digest of everything the elements' stiffness and its equation numbering depend on."""
+    import hashlib
+
+    h = hashlib.blake2b(digest_size=20)
+    for name in ("nodes", "elements", "area", "shear_area_y", "shear_area_z", "torsion_j",
+                 "inertia_y", "inertia_z", "roll_rad", "youngs_modulus", "shear_modulus",
+                 "node_radius"):
+        a = np.ascontiguousarray(getattr(model, name))
+        h.update(name.encode())
+        h.update(str(a.shape).encode())
+        h.update(a.tobytes())
+    h.update(np.ascontiguousarray(dofs.equation).tobytes())
+    h.update(bytes([bool(model.shear_deformation)]))
+    return h.digest()
+
+
+def _with_springs(model: FrameModel, dofs: DofMap, rot, reaction_rows: bool):
+    """The stiffness of a model with springs: its elements' part assembled once (kept for the
+    last few frames seen) plus the springs' part, which is all that changes between the as-built
+    contact passes. The same matrices as a full assembly, to round-off."""
+    key = _fingerprint(model, dofs)
+    cached = _ELEMENT_CACHE.get(key)
+    if cached is None:
+        bare = model.replace(spring_nodes=None, spring_stiffness=None)
+        cached = assemble(bare, dofs, "stiffness", rot=rot, reaction_rows=True)
+        if len(_ELEMENT_CACHE) >= 4:
+            _ELEMENT_CACHE.pop(next(iter(_ELEMENT_CACHE)))
+        _ELEMENT_CACHE[key] = cached
+    k_el, r_el = cached
+    ndof, nf = model.n_dof, dofs.n_free
+    idx_dtype = np.int32 if ndof < 2**31 - 1 else np.int64
+    rows, cols, data = _spring_triplets(model, dofs, idx_dtype)
+    keep = (rows < nf) & (cols < nf)
+    k_sp = sp.coo_matrix((data[keep], (rows[keep], cols[keep])), shape=(nf, nf)).tocsr()
+    a_ff = (k_el + k_sp).tocsr()
+    a_ff.sort_indices()
+    a_r = None
+    if reaction_rows:
+        r = rows >= nf
+        a_r = (r_el + sp.coo_matrix((data[r], (rows[r] - nf, cols[r])),
+                                    shape=(ndof - nf, ndof)).tocsr()).tocsr()
     return a_ff, a_r
 
 
