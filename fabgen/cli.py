@@ -73,6 +73,9 @@ def main(argv: list[str] | None = None) -> int:
 
     args.say = Progress(quiet=getattr(args, "quiet", False), verbose=getattr(args, "verbose", False),
                         force=getattr(args, "progress", False))
+    from fabgen import signals
+
+    signals.committed.clear()  # this command's outputs only
     try:
         with _terminate_as_interrupt():
             return int(args.func(args) or 0)
@@ -80,15 +83,25 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{exc.label}: {exc}", file=sys.stderr)
         return exc.exit_code
     except Terminated as exc:
-        print(f"fabgen: stopped by {signal.Signals(exc.signum).name}; nothing was replaced",
+        print(f"fabgen: stopped by {signal.Signals(exc.signum).name}; {_what_was_replaced()}",
               file=sys.stderr)
         return 128 + exc.signum
     except KeyboardInterrupt:
-        print("fabgen: interrupted; nothing was replaced", file=sys.stderr)
+        print(f"fabgen: interrupted; {_what_was_replaced()}", file=sys.stderr)
         return 130
     except BrokenPipeError:  # `fabgen ... | head`: the reader left; end quietly
         _silence_stdout()
         return 141  # 128 + SIGPIPE, as a shell reports a pipe's writer
+
+
+def _what_was_replaced() -> str:
+    """What a stopped command leaves: nothing replaced, or the outputs it finished before."""
+    from fabgen import signals
+
+    if not signals.committed:
+        return "nothing was replaced"
+    return ("after " + ", ".join(signals.committed) + " had been written in full (the new"
+            " output is complete)")
 
 
 def _silence_stdout() -> None:

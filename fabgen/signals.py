@@ -14,6 +14,8 @@ from collections.abc import Iterator
 from fabgen.errors import Terminated
 
 received: list[int] = []
+#: the outputs this command has renamed into place (a signal after that is reported so)
+committed: list[str] = []
 #: while > 0 the CLI's handler only records a signal (see :func:`held_back`)
 holding = 0
 
@@ -36,3 +38,32 @@ def held_back() -> Iterator[None]:
         holding -= 1
     if not holding:
         check()
+
+
+@contextlib.contextmanager
+def blocked() -> Iterator[None]:
+    """Ctrl-C, SIGTERM and SIGHUP wait until the block ends, then act as they would have: for
+    the swap of a finished output into place, which must happen whole or not at all. (Python
+    handlers that only record the signal: a thread mask would not do, since a signal sent to the
+    process may land on any of numpy's threads.)"""
+    import signal
+
+    wanted = [signal.SIGINT, signal.SIGTERM] + ([signal.SIGHUP] if hasattr(signal, "SIGHUP")
+                                                else [])
+    pending: list[int] = []
+    try:
+        old = {s: signal.signal(s, lambda signum, frame: pending.append(signum)) for s in wanted}
+    except ValueError:  # not the main thread: nothing to hold back
+        yield
+        return
+    try:
+        yield
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
+    if pending:
+        handler = old[pending[0]]
+        if callable(handler):
+            handler(pending[0], None)  # the CLI's: KeyboardInterrupt or Terminated
+        if pending[0] == signal.SIGINT:
+            raise KeyboardInterrupt

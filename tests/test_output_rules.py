@@ -334,3 +334,28 @@ def test_a_leftover_old_folder_does_not_fail_the_swap(tmp_path, made):
     assert (left / "x").read_text() == "old"
 
 
+
+
+def test_ctrl_c_during_the_swap_waits_for_it_and_says_so(tmp_path, monkeypatch, capsys, made):
+    """A Ctrl-C in the last moment replaced the output and still said "nothing was replaced"."""
+    import signal
+
+    import fabgen.stages.output as output
+
+    spec, out = made
+    real = output._replace
+
+    def interrupted_swap(target, tmp):
+        os.kill(os.getpid(), signal.SIGINT)  # arrives mid-swap: held until the swap is done
+        real(target, tmp)
+
+    monkeypatch.setattr(output, "_replace", interrupted_swap)
+    (out / "bom.csv").unlink()  # the old output lacks a file the new one has
+    manifest = json.loads((out / "manifest.json").read_text())
+    del manifest["files"]["bom.csv"]
+    (out / "manifest.json").write_text(json.dumps(manifest))
+    assert _generate(spec, out) == 130
+    err = _err(capsys)
+    assert "had been written in full" in err and str(out) in err
+    assert (out / "bom.csv").is_file()  # the new output, whole
+    assert not list(tmp_path.glob(".run.*"))

@@ -304,8 +304,10 @@ def staged_output(target: str | Path) -> Iterator[Stage]:
     try:
         yield Stage(tmp)
         signals.check()  # a termination that was swallowed somewhere still stops the rename
-        (tmp / STAGING_MARKER).unlink()
-        _replace(target, tmp)
+        with signals.blocked():  # a Ctrl-C now waits for the swap, and is reported after it
+            (tmp / STAGING_MARKER).unlink()
+            _replace(target, tmp)
+            signals.committed.append(os.fspath(target))
     except BaseException as exc:
         kill_children()  # a child interrupted before its own cleanup could still write here
         shutil.rmtree(tmp, ignore_errors=True)
