@@ -359,3 +359,26 @@ def test_ctrl_c_during_the_swap_waits_for_it_and_says_so(tmp_path, monkeypatch, 
     assert "had been written in full" in err and str(out) in err
     assert (out / "bom.csv").is_file()  # the new output, whole
     assert not list(tmp_path.glob(".run.*"))
+
+
+def test_a_verify_running_inside_an_output_survives_its_replace(tmp_path, made):
+    """``verify -o OUT/verify`` while ``generate`` replaces OUT: the generate failed after all its
+    work (the verify's staging folder counted as a stranger's). Its staging folder now moves
+    across the replace, so both runs finish."""
+    import subprocess
+    import sys
+
+    from fabgen.stages.output import STAGING_MARKER
+
+    spec, out = made
+    sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        staging = out / f".verify.tmp-{sleeper.pid}"
+        staging.mkdir()
+        (staging / STAGING_MARKER).write_text(f"{sleeper.pid}\n")
+        (staging / "verify.json").write_text("{}")
+        assert _generate(spec, out) == 0
+        assert (staging / "verify.json").read_text() == "{}"  # the same place, the new output
+    finally:
+        sleeper.kill()
+        sleeper.wait()

@@ -160,6 +160,23 @@ def _own_leftover(entry: Path) -> bool:
         return False
 
 
+def _live_staging(entry: Path) -> bool:
+    """Whether ``entry`` is another running fabgen's staging folder (``.NAME.tmp-PID`` holding
+    the marker with that PID, the PID alive): a ``verify -o OUT/verify`` while ``generate``
+    replaces OUT. It moves across the replace with the nested outputs, so its run goes on."""
+    name = entry.name
+    head, sep, pid = name.rpartition(".tmp-")
+    if not (name.startswith(".") and sep and pid.isdigit()) or entry.is_symlink():
+        return False
+    if int(pid) == os.getpid() or not _pid_alive(int(pid)):
+        return False
+    try:
+        return entry.is_dir() and (entry / STAGING_MARKER).read_text(
+            encoding="ascii").strip() == pid
+    except OSError:
+        return False
+
+
 def foreign_entries(folder: Path) -> tuple[list[str], list[str]] | None:
     """(entries fabgen did not write, nested fabgen outputs) of ``folder``, relative posix paths;
     None when ``folder`` is no fabgen output at all. Symbolic links are always foreign."""
@@ -173,6 +190,9 @@ def foreign_entries(folder: Path) -> tuple[list[str], list[str]] | None:
             rel = f"{prefix}{entry.name}"
             if _own_leftover(entry):
                 continue  # a dead fabgen run's staging folder or temporary file: fabgen's
+            if _live_staging(entry):
+                nested.append(rel)  # a fabgen run writing there now: moved across a replace
+                continue
             if entry.is_symlink():
                 foreign.append(rel)
             elif entry.is_dir():
