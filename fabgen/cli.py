@@ -92,6 +92,11 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # `fabgen ... | head`: the reader left; end quietly
         _silence_stdout()
         return 141  # 128 + SIGPIPE, as a shell reports a pipe's writer
+    except OSError as exc:  # a full standard output (> /dev/full), a disk gone: one line
+        _silence_stdout()
+        where = exc.filename or "standard output"
+        print(f"fabgen: {where}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
 
 
 def _what_was_replaced() -> str:

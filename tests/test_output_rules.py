@@ -382,3 +382,68 @@ def test_a_verify_running_inside_an_output_survives_its_replace(tmp_path, made):
     finally:
         sleeper.kill()
         sleeper.wait()
+
+
+def test_a_full_standard_output_is_one_line(model):
+    import subprocess
+    import sys
+
+    if not Path("/dev/full").exists():
+        pytest.skip("no /dev/full here")
+    with open("/dev/full", "w") as full:
+        proc = subprocess.run([sys.executable, "-m", "fabgen", "solve", str(model), "--json", "-"],
+                              stdout=full, stderr=subprocess.PIPE, text=True, timeout=60)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert "standard output: No space left on device" in proc.stderr
+
+
+def test_hostile_output_names_follow_the_rule(tmp_path):
+    """Generated names (quotes, glob characters, spaces, non-UTF-8 bytes, 300 bytes) and what
+    may already be there (nothing, a file, a folder, a link, a FIFO): solve --json ends 0 or 2,
+    writes only that name, and touches nothing else (hypothesis, derandomised)."""
+    pytest.importorskip("hypothesis")
+    from hypothesis import HealthCheck, given, settings
+    from hypothesis import strategies as st
+
+    if not MODEL.is_file():
+        pytest.skip(f"{MODEL} missing")
+    alphabet = st.sampled_from(list("ab'\" *?[]{}$;&|<>-=@\n") + ["\udcff", "é"])
+    names = st.one_of(st.text(alphabet, min_size=1, max_size=12), st.just("x" * 300))
+    there = st.sampled_from(["nothing", "file", "folder", "link", "fifo"])
+    count = [0]
+
+    @settings(max_examples=30, deadline=None, database=None, derandomize=True,
+              suppress_health_check=list(HealthCheck))
+    @given(names, there)
+    def check(name, what):
+        import os
+
+        count[0] += 1
+        if name in (".", "..") or "/" in name or "\x00" in name:
+            return
+        folder = tmp_path / f"case{count[0]}"
+        folder.mkdir()
+        victim = folder / "victim.txt"
+        victim.write_text("keep")
+        target = folder / name
+        try:
+            if what == "file":
+                target.write_text("old")
+            elif what == "folder":
+                target.mkdir()
+            elif what == "link":
+                target.symlink_to(victim)
+            elif what == "fifo":
+                os.mkfifo(target)
+        except OSError:
+            return  # the file system refuses the name itself
+        rc = main(["solve", str(MODEL), "--json", str(target)])
+        assert rc in (0, 2)
+        assert victim.read_text() == "keep"
+        if rc == 0:
+            assert what in ("nothing", "file") and json.loads(target.read_text())["load_cases"]
+        left = sorted(p.name for p in folder.iterdir())
+        assert all(TEMP_MARK not in n for n in left)
+
+    check()
+    assert count[0] > 0
