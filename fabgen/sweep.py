@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import time
 from pathlib import Path
 
 SCHEDULER_CONNECT_TIMEOUT_S = 10.0  # an unreachable --scheduler fails after this long [s]
@@ -141,9 +142,20 @@ def run_sweep(spec, params: list[str], values: list[float], *, jobs: int | None 
             raise type(exc)(f"--values {v:g}: {exc}") from None
     base_dir = str(Path(spec.base_dir).resolve())  # local workers may run in another folder
 
+    started = time.perf_counter()
+
     def tell(done: int) -> None:
-        if progress is not None:
-            progress.count("sweep points", done, len(values))
+        if progress is None:
+            return
+        progress.count("sweep points", done, len(values))
+        if done == 1 and len(values) > 1:  # the first point gives the estimate
+            each = time.perf_counter() - started
+            at_once = 1 if scheduler else min(jobs or os.cpu_count() or 1, len(values))
+            left = each * (len(values) - 1) / at_once
+            shown = f"{left:.0f} s" if left < 120 else f"{left / 60:.0f} min"
+            progress(f"about {shown} left for the other {len(values) - 1} points"
+                     f" (the first took {each:.1f} s, {at_once} at a time; Ctrl-C stops and"
+                     " keeps the points done)")
 
     if scheduler:
         airfoil_dat = spec.dat_path.read_bytes() if spec.dat_path is not None else None
@@ -160,9 +172,13 @@ def run_sweep(spec, params: list[str], values: list[float], *, jobs: int | None 
     jobs = jobs or os.cpu_count() or 1
     if jobs == 1 or len(values) == 1:
         rows = []
-        for v in values:
-            rows.append(sweep_point(*args, v, modes, None, allow_large))
-            tell(len(rows))
+        try:
+            for v in values:
+                rows.append(sweep_point(*args, v, modes, None, allow_large))
+                tell(len(rows))
+        except BaseException as exc:  # Ctrl-C, SIGTERM: the points done go with it
+            exc.sweep_done = dict(enumerate(rows))
+            raise
         return rows
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
@@ -172,8 +188,10 @@ def run_sweep(spec, params: list[str], values: list[float], *, jobs: int | None 
         for k, _ in enumerate(as_completed(futures), start=1):
             tell(k)
         rows = [f.result() for f in futures]
-    except BaseException:  # Ctrl-C, SIGTERM: the queued points are cancelled, the workers end
-        _stop_pool(pool)
+    except BaseException as exc:  # Ctrl-C, SIGTERM: the queued points are cancelled, the
+        _stop_pool(pool)  # workers end, and the points done go with the exception
+        exc.sweep_done = {i: f.result() for i, f in enumerate(futures)
+                          if f.done() and not f.cancelled() and f.exception() is None}
         raise
     pool.shutdown(wait=True)
     return rows

@@ -49,7 +49,13 @@ def test_a_sweep_is_limited_and_stops_on_sigterm(tmp_path, capsys):
     _, err = proc.communicate(timeout=60)
     assert time.monotonic() - start < 30  # not the 38 points left (about a minute)
     assert proc.returncode == 128 + signal.SIGTERM and "Traceback" not in err
-    assert not (tmp_path / "sw").exists()
+    if (tmp_path / "sw").exists():  # the points done before the signal are written
+        import csv
+
+        rows = list(csv.DictReader((tmp_path / "sw" / "sweep.csv").read_text().splitlines()))
+        assert len(rows) == 40 and any(r["error"] == "interrupted before it ran" for r in rows)
+        assert any(r["error"] != "interrupted before it ran" for r in rows)
+        assert "points done before the interrupt" in err
 
 
 # 6. the review is bounded by its input, not by the drawing

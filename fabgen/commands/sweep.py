@@ -39,28 +39,36 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from fabgen.spec import load_spec, spec_hash
-    from fabgen.stages.output import check_output_target, staged_output, write_manifest
-    from fabgen.stages.sweep import plot_sweep, rows_csv
+    from fabgen.spec import load_spec
+    from fabgen.stages.output import check_output_target
     from fabgen.sweep import run_sweep
 
     spec = load_spec(args.spec)
     out = check_output_target(Path(args.output) if args.output
                               else Path("out") / spec.name / "sweep")
     args.say(f"sweeping {', '.join(args.param)} over {len(args.values)} values")
-    rows = run_sweep(spec, args.param, list(args.values), jobs=args.jobs,
-                     scheduler=args.scheduler, modes=args.modes,
-                     allow_large=args.allow_large, progress=args.say)
+    try:
+        rows = run_sweep(spec, args.param, list(args.values), jobs=args.jobs,
+                         scheduler=args.scheduler, modes=args.modes,
+                         allow_large=args.allow_large, progress=args.say)
+    except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM (Terminated): keep the points done
+        done = getattr(exc, "sweep_done", None)
+        if not done:
+            raise
+        from fabgen import signals
+
+        signals.received.clear()  # handled here: the points done are written, then it stops
+        rows = [done.get(i) or {"value": v, "error": "interrupted before it ran", "passed": False}
+                for i, v in enumerate(args.values)]
+        _write(out, spec, args, rows)
+        print(f"fabgen: {len(done)} of {len(rows)} points done before the interrupt, in {out}",
+              file=sys.stderr)
+        raise
     columns = sorted({r["cell_columns"] for r in rows if "cell_columns" in r})
     if len(columns) > 1:  # the lattice itself changes, not only the swept field
         print(f"fabgen: warning: the wing has {' / '.join(map(str, columns))} chordwise cell columns"
               " across the sweep (see the cell_columns column)", file=sys.stderr)
-    current = spec_to_value(spec, args.param[0])
-    with staged_output(out) as stage:
-        text = rows_csv(rows, args.param)
-        stage.write_text("sweep.csv", text)
-        plot_sweep(stage.path("sweep.png"), rows, args.param[0], current)
-        write_manifest(stage, spec_hash=spec_hash(spec))
+    text = _write(out, spec, args, rows)
     sys.stdout.write(text)
     print(f"output  {out}", file=sys.stderr)
     errors = [r for r in rows if r.get("error")]
@@ -71,6 +79,21 @@ def run(args: argparse.Namespace) -> int:
         print(f"fabgen: point {r['value']:g}: requirement(s) failed: {r['failed_requirements']}",
               file=sys.stderr)
     return 1 if errors or failed else 0  # a point that fails a check fails the sweep
+
+
+def _write(out: Path, spec, args, rows: list[dict]) -> str:
+    """sweep.csv and sweep.png into ``out`` (staged); returns the CSV text."""
+    from fabgen.spec import spec_hash
+    from fabgen.stages.output import staged_output, write_manifest
+    from fabgen.stages.sweep import plot_sweep, rows_csv
+
+    current = spec_to_value(spec, args.param[0])
+    with staged_output(out) as stage:
+        text = rows_csv(rows, args.param)
+        stage.write_text("sweep.csv", text)
+        plot_sweep(stage.path("sweep.png"), rows, args.param[0], current)
+        write_manifest(stage, spec_hash=spec_hash(spec))
+    return text
 
 
 def spec_to_value(spec, path: str) -> float | None:
