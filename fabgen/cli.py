@@ -62,6 +62,17 @@ def plain_text(doc: str | None) -> str | None:
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI; returns the process exit code."""
     parser = build_parser()
+    words = sys.argv[1:] if argv is None else list(argv)
+    commands = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    if words and not words[0].startswith("-") and words[0] not in commands.choices:
+        import difflib
+
+        near = difflib.get_close_matches(words[0], list(commands.choices), n=1, cutoff=0.5)
+        near = near or [c for c in commands.choices if c.startswith(words[0])][:1]
+        hint = f"; did you mean {near[0]}?" if near else ""
+        print(f"fabgen: unknown command {words[0]!r}{hint} (commands:"
+              f" {', '.join(commands.choices)})", file=sys.stderr)
+        return 2
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse exits 2 on bad usage and 0 on --help/--version

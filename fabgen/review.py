@@ -994,6 +994,17 @@ def find_dxf(target: Path) -> list[Path]:
     return [target]
 
 
+def _output_spec(target: Path) -> Path | None:
+    """The ``spec.json`` of the fabgen output holding ``target`` (a file or a folder in it, at
+    any depth up to four levels: ``out/x/sheets`` finds ``out/x/spec.json``), or None."""
+    here = target if target.is_dir() else target.parent
+    for folder in [here, *list(here.parents)[:4]]:
+        spec = folder / "spec.json"
+        if spec.is_file():
+            return spec
+    return None
+
+
 def review_paths(targets: Iterable[str | Path], rules: ReviewRules | None = None, *,
                  relative: bool = False) -> Review:
     """Review files and output folders. Folders: every DXF in them and the consistency checks.
@@ -1016,14 +1027,13 @@ def review_paths(targets: Iterable[str | Path], rules: ReviewRules | None = None
     if rules is None:
         rules = ReviewRules.from_spec_dict({}, source="defaults")
         for t in targets:
-            spec = t / "spec.json" if t.is_dir() else t.parent / "spec.json"
-            if not spec.is_file() and not t.is_dir():
-                spec = t.parent.parent / "spec.json"
-            if spec.is_file():
+            spec = _output_spec(t)
+            if spec is not None:
+                shown = spec.as_posix()
+                if relative and t.is_dir() and spec.is_relative_to(t):
+                    shown = spec.relative_to(t).as_posix()
                 try:
                     data = json.loads(spec.read_text("utf-8"))
-                    shown = spec.relative_to(t).as_posix() if relative and t.is_dir() \
-                        else spec.as_posix()
                     rules = ReviewRules.from_spec_dict(data, source=shown)
                 except (ValueError, AttributeError, TypeError):
                     raise InputFileError(f"{spec}: not a fabgen spec.json") from None

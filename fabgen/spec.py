@@ -563,8 +563,12 @@ def _load_section(cls: type, table: Any, path: str) -> Any:
     fields = {f.name: f for f in dataclasses.fields(cls) if not f.metadata.get("internal")}
     unknown = sorted(set(table) - set(fields))
     if unknown:
+        import difflib
+
         where = f"{path}." if path else ""
-        raise SpecError(f"{where}{unknown[0]}: unknown key (allowed: {', '.join(fields)})")
+        near = difflib.get_close_matches(str(unknown[0]), list(fields), n=1, cutoff=0.6)
+        hint = f"did you mean {where}{near[0]}? " if near else ""
+        raise SpecError(f"{where}{unknown[0]}: unknown key ({hint}allowed: {', '.join(fields)})")
     values = {}
     for name, value in table.items():
         sub = f"{path}.{name}" if path else name

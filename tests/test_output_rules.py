@@ -447,3 +447,27 @@ def test_hostile_output_names_follow_the_rule(tmp_path):
 
     check()
     assert count[0] > 0
+
+
+# issue 27's first-contact items that sit beside these
+
+
+def test_did_you_mean_for_commands_and_spec_keys(tmp_path, capsys):
+    assert main(["gen", "x"]) == 2
+    assert "did you mean generate?" in _err(capsys)
+    spec = tmp_path / "typo.toml"
+    spec.write_text("[lattice]\nptich_mm = 30\n")
+    assert main(["verify", str(spec)]) == 2
+    assert "did you mean lattice.pitch_mm?" in _err(capsys)
+
+
+def test_review_of_a_subfolder_reads_the_outputs_rules(made, capsys):
+    """`review out/x/sheets` checked with the default rules while a file below it read
+    out/x/spec.json: a lab with its own kerf got a wrong 0 errors."""
+    _, out = made
+    data = json.loads((out / "spec.json").read_text())
+    data["machine"]["kerf_mm"] = 0.77
+    (out / "spec.json").write_text(json.dumps(data))
+    main(["review", str(out / "sheets")])
+    text = capsys.readouterr().out
+    assert f"rules from {(out / 'spec.json').as_posix()}" in text
