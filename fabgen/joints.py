@@ -469,7 +469,10 @@ def build_joints(wing: WingGeometry, instances: tuple[PartInstance, ...]) -> Joi
         n, s_inst = n[order], s_inst[order]
         v_node = sign * (xyz[n, 2] - z_mid)
         v_top = half_height_mm(wing, xyz[n, 0], sign)
-        v_pad = v_node - pad_depth_mm(v_node, grid.pitch_mm, sz)
+        # deep enough that the rib's slot relief (at the seat, halfway) ends the minimum web
+        # above the pad's end, where a snap-fit arm leaves it
+        v_pad = np.minimum(v_node - pad_depth_mm(v_node, grid.pitch_mm, sz),
+                           v_top - 2.0 * (sz.relief_h + sz.web + tol.web_margin_mm))
         v_seat = 0.5 * (v_pad + v_top)
         parts = np.column_stack([of_node[K[rib], n], s_inst, np.full(len(n), -1)])
         pos = xyz[n]

@@ -42,6 +42,7 @@ from shapely.geometry import Polygon
 from fabgen.errors import GeometryError
 from fabgen.joints import JointKind, JointSet
 from fabgen.parts.catalog import PartCatalog
+from fabgen.tolerance import tol
 from fabgen.wing import WingGeometry
 
 #: chord error of the flattened fillet arcs in the solids [mm]
@@ -111,9 +112,9 @@ class Finding:
 class FitReport:
     """The fit check's result and its tolerances.
 
-    unseated_nodes : lattice node indices (ascending) of the slot crossings that do not seat (a
-        gap above the tolerance: the "not seated" findings; an overlap is a clash and still
-        bears), for the frame model to release
+    unseated_nodes : lattice node indices (ascending) of every slot crossing that does not seat
+        (a gap above the tolerance, an overlap, a slot narrower than the mating sheet and its
+        clearance), for the frame model to release
     """
 
     findings: tuple[Finding, ...]
@@ -493,6 +494,41 @@ def _seat_gaps(placed: PlacedWing, joints: JointSet, thickness_mm: float,
     return np.where(np.isnan(gap), np.inf, gap)
 
 
+def slot_widths(placed: PlacedWing, joints: JointSet, rows: np.ndarray) -> np.ndarray:
+    """(c, 2) narrowest width [mm] of the rib's and the stringer's slot at each slot-crossing
+    row, as cut (the placed parts' outlines): the void about the crossing's centre line, across
+    the part at a quarter, half and three quarters of the slot's depth (from the seat towards
+    the pad's end on the rib, the surface on the stringer). What the review measures on the
+    written files: a crossing whose slot is narrower than the mating sheet and its clearance
+    does not seat, whatever the seat gap says."""
+    out = np.full((len(rows), 2), np.inf)
+    if len(rows) == 0:
+        return out
+    p = joints.position_mm[rows]
+    seat = joints.seat_z_mm[rows]
+    reach = 3.0 * joints.sizes.slot_width
+    for col, far in ((0, joints.pad_z_mm[rows]), (1, joints.surface_z_mm[rows])):
+        k = joints.parts[rows, col]
+        inv = np.linalg.inv(placed.matrices[k])  # wing -> type coordinates
+        polys = np.array([placed.type_polygons[placed.type_ids[i]] for i in k], dtype=object)
+        polys = shapely.make_valid(polys)  # an outline touching itself is measured, not a crash
+        for f in (0.25, 0.5, 0.75):
+            z = seat + f * (far - seat)
+            hom = np.column_stack([p[:, 0], p[:, 1], z, np.ones(len(p))])
+            uv = np.einsum("cij,cj->ci", inv, hom)[:, :2]
+            u0, v0 = uv[:, 0], uv[:, 1]
+            lines = shapely.linestrings(np.stack([np.column_stack([u0 - reach, v0]),
+                                                  np.column_stack([u0 + reach, v0])], axis=1))
+            void = shapely.difference(lines, polys)
+            pieces, owner = shapely.get_parts(void, return_index=True)
+            b = shapely.bounds(pieces).reshape(-1, 4)
+            holds = (b[:, 0] <= u0[owner] + 1e-6) & (b[:, 2] >= u0[owner] - 1e-6)
+            width = np.zeros(len(rows))  # no void about the centre line: no slot
+            width[owner[holds]] = (b[holds, 2] - b[holds, 0])
+            out[:, col] = np.minimum(out[:, col], width)
+    return out
+
+
 def _material_z(placed: PlacedWing, parts: np.ndarray, at: np.ndarray, half_u: np.ndarray,
                 z_lo: np.ndarray, z_hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The material of part instances ``parts`` (k,) in a strip of their own plane: centred on
@@ -597,16 +633,20 @@ def fit_check(wing: WingGeometry, catalog: PartCatalog,
                                 value=float(g)))
     seat = _seat_gaps(placed, joints, t, wing.spec.structure.strut_width_mm)
     rows = joints.of_kind(JointKind.SLOT_CROSSING)
-    seated = np.abs(seat) <= gap_tol
-    loose = seat > gap_tol  # a gap (an overlap is a clash: the parts still bear)
-    unseated = np.unique(crossing_nodes(wing, joints, rows[loose]))
-    for r, g in zip(rows[~seated], seat[~seated]):
-        if g < -gap_tol:
-            continue  # an overlap: the clash check reports it
+    widths = slot_widths(placed, joints, rows)
+    need = joints.sizes.slot_width - tol.check_slack_mm  # the review's slot rule
+    wide = (widths >= need).all(axis=1)
+    seated = (np.abs(seat) <= gap_tol) & wide
+    unseated = np.unique(crossing_nodes(wing, joints, rows[~seated]))
+    for r, g, ok, w in zip(rows[~seated], seat[~seated], wide[~seated], widths[~seated]):
         a, b = joints.parts[r, :2]
-        findings.append(Finding(what="not seated", parts=(names[a], names[b]),
-                                position_mm=tuple(float(c) for c in joints.position_mm[r]),
-                                value=float(g)))
+        where = tuple(float(c) for c in joints.position_mm[r])
+        if not ok:
+            findings.append(Finding(what="slot too narrow", parts=(names[a], names[b]),
+                                    position_mm=where, value=float(w.min())))
+        elif g > gap_tol:  # an overlap is a clash: the clash check reports it
+            findings.append(Finding(what="not seated", parts=(names[a], names[b]),
+                                    position_mm=where, value=float(g)))
     # snap-fits: each barb reaches into the stringer's plane under the tongue's end
     snap_rows, reach, latch_gap = snap_engagement(placed, joints, t)
     d = joints.sizes.snap_barb

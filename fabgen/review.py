@@ -49,13 +49,14 @@ from fabgen.contours import (arc_xyb, bulge_arcs, circle_xyb, edge_samples,
                              facing_pairs, flatten_bulges, flatten_many, inside_radii,
                              polygons_of, reverse_xyb, ring_links, signed_areas)
 from fabgen.io.dxf_entities import BYBLOCK, BYLAYER, DxfDrawing, EntityRecord
+from fabgen.tolerance import tol
 
 #: spacing of the edge samples that measure webs and slots [mm]
 SAMPLE_MM = 0.4
 #: largest angle between a slot's two walls (lead-in taper) [rad]
 SLOT_TAPER_RAD = math.radians(10.0)
 #: slack on every comparison with an allowed value: two steps of the files' 1 µm grid [mm]
-SLACK_MM = 2e-3
+SLACK_MM = tol.check_slack_mm
 #: at most this many findings of one rule per part [-]
 MAX_PER_RULE = 20
 

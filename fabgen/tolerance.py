@@ -12,12 +12,15 @@ class Tolerance:
     angle_rad : turns smaller than this are straight (collinear) [rad]
     web_margin_mm : material kept beyond a minimum web where a feature would otherwise sit
         exactly on it (the rounding to ``snap_mm`` and the fillets take a few µm) [mm]
+    check_slack_mm : what the review and the fit check forgive of a rule's limit (two steps
+        of the output grid) [mm]
     """
 
     merge_mm: float = 1e-6
     snap_mm: float = 1e-3
     angle_rad: float = 1e-9
     web_margin_mm: float = 0.1
+    check_slack_mm: float = 2e-3
 
 
 tol = Tolerance()

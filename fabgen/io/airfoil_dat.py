@@ -27,23 +27,21 @@ def _numbers(line: str) -> list[float] | None:
         return None
 
 
-def read_dat(path: str | Path) -> Airfoil:
-    """Read a Selig or Lednicer file into a unit-chord :class:`Airfoil`."""
-    path = Path(path)
-    if path.exists() and not path.is_file():
-        raise InputFileError(f"{path.name}: is not a regular file")
-    try:
-        lines = path.read_text(encoding="utf-8", errors="replace").splitlines()
-    except OSError as exc:
-        raise InputFileError(f"{path.name}: cannot read ({exc.strerror})") from None
-    if not lines:
-        raise InputFileError(f"{path.name}: empty file")
-    name = lines[0].strip() or path.stem
-    rows: list[tuple[int, list[float]]] = []
-    for lineno, line in enumerate(lines[1:], start=2):
-        if not line.strip():
-            continue
-        nums = _numbers(line)
+def _coordinate_block(path: Path, lines: list[str]) -> tuple[str, list[tuple[int, list[float]]]]:
+    """(name, numbered coordinate rows) of a file's lines. Text lines before the first number
+    line are the name (the first) and its description; text after the last coordinate line is a
+    trailing comment (many published files end with one) and is left out; text between
+    coordinate lines is an error. A file with no name line is named after its stem."""
+    numbered = [(i, line, _numbers(line)) for i, line in enumerate(lines, start=1)
+                if line.strip()]
+    first = next((k for k, (_, _, nums) in enumerate(numbered) if nums), None)
+    if first is None:
+        raise InputFileError(f"{path.name}: no coordinate lines ('x z' numbers) found")
+    head = [line.strip() for _, line, _ in numbered[:first]]
+    name = head[0] if head else path.stem
+    last = max(k for k, (_, _, nums) in enumerate(numbered) if nums)
+    rows = []
+    for lineno, _, nums in numbered[first:last + 1]:
         if nums is None or len(nums) != 2:  # the line itself is not echoed: it may be anything
             found = "text that is not a number" if nums is None else f"{len(nums)} numbers"
             raise InputFileError(f"{path.name} line {lineno}: expected two numbers 'x z', found"
@@ -52,6 +50,23 @@ def read_dat(path: str | Path) -> Airfoil:
             raise InputFileError(f"{path.name} line {lineno}: coordinates must be finite numbers"
                                  " (found nan or inf)")
         rows.append((lineno, nums))
+    return name, rows
+
+
+def read_dat(path: str | Path) -> Airfoil:
+    """Read a Selig or Lednicer file into a unit-chord :class:`Airfoil`: with or without a name
+    line, LF or CRLF, blank lines anywhere, a trailing comment; a blunt or a sharp trailing
+    edge."""
+    path = Path(path)
+    if path.exists() and not path.is_file():
+        raise InputFileError(f"{path.name}: is not a regular file")
+    try:
+        lines = path.read_text(encoding="utf-8", errors="replace").splitlines()
+    except OSError as exc:
+        raise InputFileError(f"{path.name}: cannot read ({exc.strerror})") from None
+    if not any(line.strip() for line in lines):
+        raise InputFileError(f"{path.name}: empty file")
+    name, rows = _coordinate_block(path, lines)
     if len(rows) < 6:
         raise InputFileError(f"{path.name}: expected at least 6 coordinate lines, got {len(rows)}")
     first = rows[0][1]

@@ -17,8 +17,7 @@ from shapely.geometry import Polygon
 
 from fabgen.errors import GeometryError
 from fabgen.joints import JointSet, build_joints
-from fabgen.parts.features import round_inside_corners
-from fabgen.parts.flat import FlatPart
+from fabgen.parts.flat import CrampedCorner, FlatPart
 from fabgen.lattice.cells import CELLS, Family
 from fabgen.mass import sheet_mass_g
 from fabgen.parts.outline import Outline, outline_key, part_outline
@@ -90,52 +89,70 @@ def _shape_key(outline: Outline) -> str:
     return hashlib.sha256(shapely.to_wkb(moved) + holes.tobytes()).hexdigest()
 
 
-def _open_cutouts(poly: Polygon, radius_mm: float) -> Polygon:
-    """``poly`` with only its cut-outs rounded: each cut-out opened by ``radius_mm`` (its convex
-    corners, the material's inside corners, become arcs); the exterior, with its slots, stays."""
-    holes = []
-    for ring in poly.interiors:
-        hole = Polygon(ring).buffer(-radius_mm, quad_segs=8).buffer(radius_mm, quad_segs=8)
-        if isinstance(hole, Polygon) and not hole.is_empty:
-            holes.append(hole.simplify(0.02 * radius_mm).exterior)
-    return Polygon(poly.exterior, holes)
+#: how many cramped corners one part may have repaired before it is an error
+MAX_CORNER_REPAIRS = 200
+#: closing radii tried at one cramped corner, in units of the inside radius
+REPAIR_FACTORS = (2.0, 3.0, 4.0)
+
+
+def _closed(poly: Polygon, radius_mm: float, keep_open, near=None) -> Polygon:
+    """``poly`` closed by ``radius_mm`` (round joins: every inside corner and every gap narrower
+    than two radii filled, as the jet leaves them), only within ``near`` when given, with what
+    must stay open (the slots and their reliefs, a bore) cut back out; no needle slivers."""
+    closed = poly.buffer(radius_mm, quad_segs=4).buffer(-radius_mm, quad_segs=4)
+    added = closed.difference(poly)
+    if near is not None:
+        added = added.intersection(near)
+    out = poly.union(added).simplify(0.02 * radius_mm)
+    if keep_open is not None and not keep_open.is_empty:
+        out = out.difference(keep_open)
+    # needles of material and cracks of void along the seams: a 1 µm opening and closing
+    out = out.buffer(-1e-3, join_style="mitre").buffer(1e-3, join_style="mitre")
+    out = out.buffer(1e-3, join_style="mitre").buffer(-1e-3, join_style="mitre")
+    out = shapely.make_valid(out)
+    if out.geom_type != "Polygon":
+        polys = [g for g in getattr(out, "geoms", []) if g.geom_type == "Polygon"]
+        out = max(polys, key=lambda g: g.area) if polys else poly
+    return shapely.orient_polygons(out)
 
 
 def _flat_part(part_id: str, outline: Outline, radius: float, quantity: int) -> FlatPart:
-    """The cut part; where a junction is too cramped for one tangent arc of ``radius``, the
-    cut-outs are opened by 1.5 (2.5, 4) x radius instead (polylines), and only where that is not
-    enough the whole outline is closed so (which would also narrow slots: the fit check sees
-    it)."""
+    """The cut part. Where a junction is too cramped for one tangent arc of ``radius``, the
+    outline around it alone is closed by 2 x the radius (what the jet leaves: the gaps it
+    cannot enter filled; twice the radius, so that the polyline the closing leaves takes a
+    fillet at each vertex with straights between them long enough to keep their direction on
+    the 1 µm grid), and by 3, 4 x where it is still cramped.
+    The slots, their reliefs and a bore stay as drawn (``outline.keep_open``): a repair never
+    narrows a slot. Raises the cramped corner's error when no repair helps."""
     def attempt(poly):
         flat = FlatPart(part_id=part_id, outline=poly, round_holes=outline.round_holes,
                         inside_radius_mm=radius, quantity=quantity)
         flat.bulge_rings()
         return flat
 
-    try:
-        return attempt(outline.polygon)
-    except GeometryError:
-        pass
-    for factor in (1.5, 2.5, 4.0):
-        opened = _open_cutouts(outline.polygon, factor * radius)
-        if opened.is_valid:  # a cut-out too small to open is filled
-            try:
-                return attempt(opened)
-            except GeometryError:
-                pass
-    for factor in (1.5, 2.5, 4.0):
+    poly = outline.polygon
+    tries: dict[tuple[float, float], int] = {}
+    for _ in range(MAX_CORNER_REPAIRS):
         try:
-            return attempt(round_inside_corners(outline.polygon, factor * radius, part_id))
-        except GeometryError:
-            if factor == 4.0:
-                raise  # a real design-rule violation, raised with the part id
+            return attempt(poly)
+        except CrampedCorner as exc:
+            key = (round(exc.point[0], 1), round(exc.point[1], 1))
+            n = tries.get(key, 0)
+            if n >= len(REPAIR_FACTORS):
+                raise
+            tries[key] = n + 1
+            r = REPAIR_FACTORS[n] * radius
+            poly = _closed(poly, r, outline.keep_open,
+                           near=shapely.Point(exc.point).buffer(3.0 * r, quad_segs=8))
+    return attempt(poly)
 
 
 def _turned_over(outline: Outline) -> Outline:
     """The outline seen from the other side: (u, v) -> (u, -v)."""
     holes = np.array(outline.round_holes, dtype=np.float64).reshape(-1, 3) * [1.0, -1.0, 1.0]
     poly = shapely.orient_polygons(affinity.scale(outline.polygon, 1.0, -1.0, origin=(0, 0)))
-    return Outline(polygon=poly, round_holes=holes)
+    keep = affinity.scale(outline.keep_open, 1.0, -1.0, origin=(0, 0))
+    return Outline(polygon=poly, round_holes=holes, keep_open=keep)
 
 
 _UPPER = {Kind.RIB_LOWER: Kind.RIB_UPPER, Kind.STRINGER_LOWER: Kind.STRINGER_UPPER}

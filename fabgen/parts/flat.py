@@ -43,6 +43,14 @@ SHORT_STRAIGHT_MM = 1e-2
 RADIUS_RTOL = 1e-9
 
 
+class CrampedCorner(GeometryError):
+    """An inside corner too cramped for the minimum inside radius; ``point`` is where [mm]."""
+
+    def __init__(self, message: str, point: tuple[float, float]) -> None:
+        super().__init__(message)
+        self.point = point
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class FlatPart:
     """One part type cut from flat sheet.
@@ -267,12 +275,12 @@ def fillet_ring(xy: np.ndarray, radius_mm: float, offset_mm: float, name: str) -
     bad = concave & (r_vertex < radius_mm * (1.0 - RADIUS_RTOL))
     if bad.any():
         i = int(np.flatnonzero(bad)[np.argmin(r_vertex[bad])])
-        raise GeometryError(
+        raise CrampedCorner(
             f"{name}: inside corner at ({pts[i, 0]:.3f}, {pts[i, 1]:.3f}) turns "
             f"{math.degrees(-turn[i]):.1f} deg between edges of {length[i - 1]:.3f} and "
             f"{length[i]:.3f} mm; the largest fillet that fits is {r_vertex[i]:.3f} mm, "
-            f"below the minimum inside radius {radius_mm:.3f} mm"
-        )
+            f"below the minimum inside radius {radius_mm:.3f} mm",
+            (float(pts[i, 0]), float(pts[i, 1])))
     ring = _merge_coincident(_corner_points(pts, geo, offset_mm))
     if offset_mm > 0.0 and not Polygon(flatten_bulge_ring(ring, 1e-3)).is_valid:
         raise GeometryError(f"{name}: tool path offset by {offset_mm:.3f} mm intersects itself")

@@ -40,10 +40,12 @@ from fabgen.wing import WingGeometry
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Outline:
-    """A part's cut geometry: material polygon and round holes (cx, cy, r) [mm]."""
+    """A part's cut geometry: material polygon and round holes (cx, cy, r) [mm], and what must
+    stay open whatever later repairs add (its slots with their reliefs, a bearing bore)."""
 
     polygon: Polygon
     round_holes: np.ndarray
+    keep_open: Polygon = Polygon()
 
 
 def _segments(inst: PartInstance, wing: WingGeometry) -> np.ndarray:
@@ -173,25 +175,33 @@ def rib_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outl
     v_open = v_pad - 1.0
     for a, rows in zip(arms, at_arm):
         v_open[rows] = a.v_tip - 1.0
+    keep = []
     for x, vs, vo in zip(cx, v_seat, v_open):
         cut = shapely.union_all([slot(x, vo, vs, sz.slot_width), _relief(x, vs, -1, sz)])
         poly = subtract_checked(poly, cut, part, f"slot at x = {x:.2f} mm")
+        keep.append(cut)
+    if bearing:
+        keep.append(shapely.Point(xt, 0.0).buffer(r_in, quad_segs=16))
     for a in arms:  # the snap-fit arms and their barbs, cut as drawn (no smoothing)
         # the arm bends only if nothing but its root touches it: the minimum web all round
         free = box(a.u - sz.sheet / 2, a.v_tip - sz.web, a.u_out + sz.web, a.v_root - sz.web)
-        if poly.intersection(free.difference(box(-1e4, a.v_pad, 1e4, 1e4))).area > 1e-6:
+        room = free.difference(box(-1e4, a.v_pad, 1e4, 1e4))
+        if poly.intersection(room).area > 1e-6:
             raise GeometryError(f"part {part}: the snap-fit arm at x = {a.u:.2f} mm runs within"
                                 f" {sz.web:g} mm of other material of the part; set"
                                 " joints.snap_fit_every = 0 or a shorter joints.snap_arm_length_mm"
                                 " (with a smaller barb)")
         poly = add_checked(poly, a.polygon, part, f"snap-fit at x = {a.u:.2f} mm")
+        keep.append(room.difference(a.polygon))  # the room the arm bends in
     # skin detent: a nub on the surface near the tail, through the strip's detent holes
     for x_d in joints.position_mm[joints.rows_of(k, JointKind.SKIN_DETENT), 0]:
         v_s = float(section_top(section, x_d))
         nub = box(x_d - sz.detent_w / 2, v_s - w / 2, x_d + sz.detent_w / 2, v_s + sz.detent_h)
         poly = add_checked(poly, nub, part, "skin detent")
     holes = [(x, sz.tie_v, sz.tie_r) for x in np.concatenate([feet_x, tie_x])]
-    return _finish(poly, holes, z_mid, sign)
+    if arms:  # the barbs reach into their slots
+        keep = [shapely.union_all(keep).difference(shapely.union_all([a.polygon for a in arms]))]
+    return _finish(poly, holes, z_mid, sign, keep)
 
 
 #: material kept beyond the minimum web next to a slot relief or around a tie passage [mm]
@@ -312,9 +322,11 @@ def stringer_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) ->
     poly = as_polygon(shapely.union_all(frame).intersection(half), part, "outline")
     poly = _smooth_keeping(poly, [_relief(y, vs, 1, sz) for y, vs in zip(cy, v_seat)],
                            sz, part)
+    keep = []
     for y, vs in zip(cy, v_seat):
         cut = shapely.union_all([slot(y, v_top + 1.0, vs, sz.slot_width), _relief(y, vs, 1, sz)])
         poly = subtract_checked(poly, cut, part, f"slot at y = {y:.2f} mm")
+        keep.append(cut)
     # snap-fit tongues: the pad carried down beside the rib's slot, to just above the barb
     for r in joints.rows_of(k, JointKind.SNAP_FIT):
         y = float(joints.position_mm[r, 1])
@@ -324,7 +336,7 @@ def stringer_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) ->
                      v_pad[i] + 0.01)
         poly = add_checked(poly, tongue, part, f"snap-fit tongue at y = {y:.2f} mm")
     holes = [(y, sz.tie_v, sz.tie_r) for y in feet]
-    return _finish(poly, holes, z_mid, sign)
+    return _finish(poly, holes, z_mid, sign, keep)
 
 
 def spar_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outline:
@@ -399,7 +411,8 @@ def section_top(section: Polygon, x: float) -> float:
     return float(cut.bounds[3])
 
 
-def _finish(poly: Polygon, holes: list, z_mid: float, sign: int) -> Outline:
+def _finish(poly: Polygon, holes: list, z_mid: float, sign: int,
+            keep_open: list[Polygon] = ()) -> Outline:
     """Back from the upper-half working frame to part coordinates, without needle slivers."""
     despiked = poly.buffer(-1e-3, join_style="mitre").buffer(1e-3, join_style="mitre")
     if isinstance(despiked, Polygon) and len(despiked.interiors) == len(poly.interiors):
@@ -407,4 +420,6 @@ def _finish(poly: Polygon, holes: list, z_mid: float, sign: int) -> Outline:
     poly = _unmirror(poly, z_mid, sign)
     h = np.array(holes, dtype=np.float64).reshape(-1, 3)
     h[:, 1] = z_mid + sign * h[:, 1]
-    return Outline(polygon=shapely.orient_polygons(poly), round_holes=h)
+    keep = _unmirror(shapely.union_all(list(keep_open)), z_mid, sign) if len(keep_open) \
+        else Polygon()
+    return Outline(polygon=shapely.orient_polygons(poly), round_holes=h, keep_open=keep)

@@ -108,7 +108,13 @@ def _sha256(path: Path) -> str:
 
 
 def write_manifest(stage: Stage, *, spec_hash: str, extra: dict | None = None) -> None:
-    """manifest.json: version, spec hash and every other file with its size and sha256."""
+    """manifest.json: version, spec hash and every other file with its size and sha256. Folders
+    a stage made but left empty are removed first: an empty folder is in no manifest, so it
+    would make the next run refuse the output as holding something fabgen did not write."""
+    for folder in sorted((p for p in stage.root.rglob("*") if p.is_dir() and not p.is_symlink()),
+                         key=lambda p: len(p.parts), reverse=True):
+        if not any(folder.iterdir()):
+            folder.rmdir()
     files = {name: {"sha256": _sha256(stage.root / name), "bytes": (stage.root / name).stat().st_size}
              for name in stage.files() if name != MANIFEST}
     stage.write_json(MANIFEST, {"fabgen_version": __version__, "spec_sha256": spec_hash,
