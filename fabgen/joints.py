@@ -389,13 +389,15 @@ def snap_root_mm(v_node_mm: np.ndarray, pitch_mm: float, sz: JointSizes) -> np.n
 
 
 def _snap_fits(wing: WingGeometry, sz: JointSizes, n: np.ndarray, cells: np.ndarray,
-               rib_of: np.ndarray, v_node: np.ndarray, v_pad: np.ndarray):
+               rib_of: np.ndarray, v_node: np.ndarray, v_pad: np.ndarray,
+               no_snap: np.ndarray):
     """The crossings that take a snap-fit, from one half's crossing rows (``n`` their nodes, the
     rows of a node adjacent; ``cells`` the stringer instance of each, ``rib_of`` the rib
     instance per node, heights above the mid-plane [mm]): (the first crossing row of each (k,),
     the stringer cells (k, 2) (-1 where one), latch face heights (k,) [mm]), or None. A
     crossing fits where the arm's tip (the barb's foot) stays the clearance above the spar
-    sheet, the barb sits below the crossing pad, and no bearing ring is under the node; every
+    sheet, the barb sits below the crossing pad, and no bearing ring is under the node (nor the
+    rib's outline found its slot's relief too near the arm's root: ``no_snap``); every
     ``snap_fit_every``-th fitting crossing of a rib half from the leading edge takes one."""
     every = wing.spec.joints.snap_fit_every
     if every == 0 or len(n) == 0:
@@ -406,6 +408,7 @@ def _snap_fits(wing: WingGeometry, sz: JointSizes, n: np.ndarray, cells: np.ndar
     v_latch = snap_root_mm(v_node[first], wing.grid.pitch_mm, sz) - sz.snap_length
     v_tip = v_latch - sz.snap_flat - sz.snap_ramp
     fits = (v_tip >= sz.sheet / 2 + sz.clearance) & (v_latch + sz.snap_gap <= v_pad[first])
+    fits &= ~np.isin(node, no_snap)
     x = wing.lattice.nodes[node, 0]
     tube = wing.spec.torque_tube
     if tube.enabled:
@@ -423,8 +426,12 @@ def _snap_fits(wing: WingGeometry, sz: JointSizes, n: np.ndarray, cells: np.ndar
     return first[chosen], pair[chosen], v_latch[chosen]
 
 
-def build_joints(wing: WingGeometry, instances: tuple[PartInstance, ...]) -> JointSet:
-    """All joints of a one-layer wing's part instances (vectorised over nodes)."""
+def build_joints(wing: WingGeometry, instances: tuple[PartInstance, ...],
+                 no_snap: np.ndarray | None = None) -> JointSet:
+    """All joints of a one-layer wing's part instances (vectorised over nodes). ``no_snap``:
+    lattice nodes whose crossings take no snap-fit (where a rib's outline found the arm's root
+    too near its slot's relief, :func:`fabgen.parts.outline.rib_outline`)."""
+    no_snap = np.zeros(0, np.int64) if no_snap is None else np.asarray(no_snap, np.int64)
     check_snap_fit(wing.spec)
     lat, grid = wing.lattice, wing.grid
     sz = JointSizes.from_wing(wing)
@@ -478,7 +485,7 @@ def build_joints(wing: WingGeometry, instances: tuple[PartInstance, ...]) -> Joi
         pos = xyz[n]
         add(JointKind.SLOT_CROSSING, parts, pos, sign, z_mid + sign * v_seat,
             z_mid + sign * v_top, z_mid + sign * v_pad)
-        snap = _snap_fits(wing, sz, n, s_inst, of_node[K[rib]], v_node, v_pad)
+        snap = _snap_fits(wing, sz, n, s_inst, of_node[K[rib]], v_node, v_pad, no_snap)
         if snap is not None:
             s_rows, cells, v_latch = snap
             node_s = n[s_rows]
@@ -611,9 +618,13 @@ def half_material_mm(wing: WingGeometry, x_mm: np.ndarray, sign: int) -> np.ndar
 
 def tail_end_x_mm(wing: WingGeometry, sz: JointSizes, sign: int) -> float:
     """x [mm] where a rib half's tail ends: the last station where the half holds at least the
-    minimum feature size of material (it butts its mirror half on the mid-plane there, or, on a
+    minimum feature size of material across it (it butts its mirror half on the mid-plane there, or, on a
     cambered section's trailing edge, is the whole section)."""
     sec = _section(wing)
     xs = np.linspace(sec.x_max - 0.25 * wing.spec.wing.chord_mm, sec.x_max, 2001)
-    ok = half_material_mm(wing, xs, sign) >= sz.min_feature
+    # across the material, not vertically: a tail sloping down (a cambered section's) is
+    # thinner across than its height, by the cosine of its mean slope
+    slope = 0.5 * (np.gradient(sec.z_upper(xs), xs) + np.gradient(sec.z_lower(xs), xs))
+    across = half_material_mm(wing, xs, sign) / np.hypot(1.0, slope)
+    ok = across >= sz.min_feature + tol.web_margin_mm
     return float(xs[ok][-1]) if ok.any() else float(xs[0])

@@ -702,6 +702,28 @@ def _measure_part(pid: str, shell: Contour, holes: list[Contour], rules: Process
     return PartReview(**review)
 
 
+def part_findings(flat, rules: ProcessRules, *, kerf_offset_mm: float = 0.0) -> list[Finding]:
+    """The part rules (webs, hole-to-edge, inside radii, holes, slots) on one
+    :class:`~fabgen.parts.flat.FlatPart` as it would be written (its tool-path rings with
+    ``kerf_offset_mm``), without a file: the same kernel as
+    :func:`review_drawing`, for the part builder to check what it makes."""
+    ext, ints = flat.bulge_rings(kerf_offset_mm)
+    circles = flat.tool_circles(kerf_offset_mm)
+
+    def contour(i: int, xyb: np.ndarray, radius=None) -> Contour:
+        return Contour(index=i, entities=(i,), layer="CUT", closed=True,
+                       xy=flatten_many([xyb])[0], xyb=xyb, radius_mm=radius)
+
+    shell = contour(0, ext)
+    holes = [contour(1 + i, r) for i, r in enumerate(ints)]
+    holes += [contour(1 + len(ints) + i, circle_xyb(cx, cy, r), radius=r)
+              for i, (cx, cy, r) in enumerate(circles)]
+    material = Polygon(shell.xy, [h.xy for h in holes])
+    fc = _FileCheck(flat.part_id)
+    _measure_part(flat.part_id, shell, holes, rules, fc, material)
+    return fc.findings
+
+
 def _signature(pid: str, shell: Contour, holes: list[Contour]) -> tuple:
     """What must match exactly for two parts to count as the same geometry (rotation-free):
     id, hole count, vertex and arc counts and the histogram of arc radii (0.01 mm)."""

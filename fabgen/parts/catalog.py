@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import shapely
+from scipy.spatial import cKDTree
 from shapely import affinity
 from shapely.geometry import Polygon
 
@@ -95,15 +96,16 @@ MAX_CORNER_REPAIRS = 200
 REPAIR_FACTORS = (2.0, 3.0, 4.0)
 
 
-def _closed(poly: Polygon, radius_mm: float, keep_open, near=None) -> Polygon:
+def _closed(poly: Polygon, radius_mm: float, keep_open, near=None, added=None) -> Polygon:
     """``poly`` closed by ``radius_mm`` (round joins: every inside corner and every gap narrower
     than two radii filled, as the jet leaves them), only within ``near`` when given, with what
     must stay open (the slots and their reliefs, a bore) cut back out; no needle slivers."""
-    closed = poly.buffer(radius_mm, quad_segs=4).buffer(-radius_mm, quad_segs=4)
-    added = closed.difference(poly)
+    if added is None:
+        closed = poly.buffer(radius_mm, quad_segs=4).buffer(-radius_mm, quad_segs=4)
+        added = closed.difference(poly)
     if near is not None:
         added = added.intersection(near)
-    out = poly.union(added).simplify(0.02 * radius_mm)
+    out = poly.union(added).simplify(0.02 * radius_mm) if radius_mm > 0 else poly.union(added)
     if keep_open is not None and not keep_open.is_empty:
         out = out.difference(keep_open)
     # needles of material and cracks of void along the seams: a 1 µm opening and closing
@@ -116,7 +118,32 @@ def _closed(poly: Polygon, radius_mm: float, keep_open, near=None) -> Polygon:
     return shapely.orient_polygons(out)
 
 
-def _flat_part(part_id: str, outline: Outline, radius: float, quantity: int) -> FlatPart:
+#: a gap of the outline narrower than this many slot widths that is not a slot is filled
+SLIT_SLOT_WIDTHS = 1.2
+#: a filled piece of the closing smaller than this x its radius squared is a corner's, left to
+#: the fillet (a 45 deg corner fills 1.2 R^2, a 30 deg one 2.4 R^2, a gap tapering at 10 deg far more)
+SLIT_AREA_R2 = 3.0
+
+
+def _fill_slits(poly: Polygon, gap_mm: float, keep_open) -> Polygon:
+    """``poly`` with every gap narrower than ``gap_mm`` that is not kept open filled: where a
+    cambered section's halves meet the tail, the void between two caps tapers to a slit no
+    mating part enters, a notch a shop reads as a slot too narrow for its sheet. The closing's
+    pieces that are a corner's fill (small), or lie beside what is kept open (a slot, a
+    snap-fit arm's room), are left as they are."""
+    r = gap_mm / 2.0
+    closed = poly.buffer(r, quad_segs=4).buffer(-r, quad_segs=4)
+    pieces = shapely.get_parts(closed.difference(poly))
+    slits = pieces[shapely.area(pieces) > SLIT_AREA_R2 * r * r] if len(pieces) else pieces
+    if len(slits) and keep_open is not None and not keep_open.is_empty:
+        slits = slits[shapely.distance(slits, keep_open) > 2.0 * r]  # not beside a slot, an arm
+    if len(slits) == 0:
+        return poly
+    return _closed(poly, 0.0, keep_open, added=shapely.union_all(slits))
+
+
+def _flat_part(part_id: str, outline: Outline, radius: float, quantity: int,
+               slot_width_mm: float | None = None) -> FlatPart:
     """The cut part. Where a junction is too cramped for one tangent arc of ``radius``, the
     outline around it alone is closed by 2 x the radius (what the jet leaves: the gaps it
     cannot enter filled; twice the radius, so that the polyline the closing leaves takes a
@@ -131,6 +158,8 @@ def _flat_part(part_id: str, outline: Outline, radius: float, quantity: int) -> 
         return flat
 
     poly = outline.polygon
+    if slot_width_mm is not None:  # (None: the outline as given, for tests that alter it)
+        poly = _fill_slits(poly, SLIT_SLOT_WIDTHS * slot_width_mm, outline.keep_open)
     tries: dict[tuple[float, float], int] = {}
     for _ in range(MAX_CORNER_REPAIRS):
         try:
@@ -158,22 +187,85 @@ def _turned_over(outline: Outline) -> Outline:
 _UPPER = {Kind.RIB_LOWER: Kind.RIB_UPPER, Kind.STRINGER_LOWER: Kind.STRINGER_UPPER}
 
 
+def _outlines(wing: WingGeometry, joints: JointSet) -> list[Outline]:
+    """Every instance's outline; instances that read the same inputs share one."""
+    known: dict[bytes, Outline] = {}
+    outlines = []
+    for k in range(len(joints.instances)):
+        key = outline_key(k, joints, wing)
+        if key not in known:
+            known[key] = part_outline(k, joints, wing, joints.names[k])
+        outlines.append(known[key])
+    return outlines
+
+
+#: a web finding this near a snap-fit's seat (in the rib's plane) is the arm's [mm]
+SNAP_WEB_REACH_MM = 4.0
+
+
+def _snaps_beside_thin_webs(wing: WingGeometry, catalog: "PartCatalog") -> np.ndarray:
+    """Lattice nodes of the snap-fits where the rib half as cut has a web below the minimum
+    near the arm (a steep strut brings the cell's void beside the arm up next to the slot's
+    relief): measured by the review's own kernel on the part as it will be written, so that
+    the parts and the review of their files agree."""
+    from fabgen.joints import JointKind
+    from fabgen.review import ReviewRules, part_findings
+    from fabgen.spec import spec_to_dict
+
+    joints = catalog.joints
+    rows = joints.of_kind(JointKind.SNAP_FIT)
+    if len(rows) == 0:
+        return np.zeros(0, np.int64)
+    m = wing.spec.machine
+    rules = ReviewRules.from_spec_dict(spec_to_dict(wing.spec)).waterjet
+    kerf = m.kerf_mm / 2 if m.kerf_offset_in_dxf else 0.0
+    bad = []
+    for t in catalog.types:
+        if t.kind not in (Kind.RIB_UPPER, Kind.RIB_LOWER):
+            continue
+        k0 = joints.instances.index(t.instances[0])
+        mine = rows[joints.parts[rows, 0] == k0]
+        if len(mine) == 0:
+            continue
+        webs = [f for f in part_findings(t.flat, rules, kerf_offset_mm=kerf)
+                if f.rule == "mfg.web"]
+        if not webs:
+            continue
+        at = np.array([[f.x_mm, f.y_mm] for f in webs])
+        xz = np.column_stack([joints.position_mm[mine, 0], joints.seat_z_mm[mine]])
+        if t.flipped[0]:
+            xz = xz * [1.0, -1.0]
+        near = np.min(np.hypot(xz[:, None, 0] - at[None, :, 0], xz[:, None, 1] - at[None, :, 1]),
+                      axis=1) <= SNAP_WEB_REACH_MM
+        xs = joints.position_mm[mine[near], 0]
+        members = [joints.instances.index(i) for i in t.instances]
+        bad.append(rows[np.isin(joints.parts[rows, 0], members)
+                        & np.isin(np.round(joints.position_mm[rows, 0], 6), np.round(xs, 6))])
+    if not bad or not len(np.concatenate(bad)):
+        return np.zeros(0, np.int64)
+    _, node = cKDTree(wing.lattice.nodes).query(joints.position_mm[np.concatenate(bad)])
+    return np.unique(node).astype(np.int64)
+
+
 def build_catalog(wing: WingGeometry) -> PartCatalog:
     """Decompose the wing, outline every instance and group identical ones into types.
 
     With ``joints.share_mirror_types`` a lower half that is its upper half turned over (a
     symmetric section) is cut from the upper half's type and placed flipped."""
     instances = decompose(wing)
-    joints = build_joints(wing, instances)
+    catalog = _catalog(wing, build_joints(wing, instances))
+    cramped = _snaps_beside_thin_webs(wing, catalog)
+    if len(cramped):  # once more without the snap-fits whose arm leaves a web too thin
+        catalog = _catalog(wing, build_joints(wing, instances, no_snap=cramped))
+    return catalog
+
+
+def _catalog(wing: WingGeometry, joints: JointSet) -> PartCatalog:
+    """The catalog of ``joints``' instances: outlined, grouped into types."""
+    instances = joints.instances
+    outlines = _outlines(wing, joints)
     radius = wing.spec.machine.min_inside_radius_mm
     share = wing.spec.joints.share_mirror_types
-    known: dict[bytes, Outline] = {}  # instances that read the same inputs share one outline
-    outlines = []
-    for k in range(len(instances)):
-        key = outline_key(k, joints, wing)
-        if key not in known:
-            known[key] = part_outline(k, joints, wing, joints.names[k])
-        outlines.append(known[key])
     keys = [_shape_key(o) for o in outlines]
     uppers = {(inst.kind, key) for inst, key in zip(instances, keys) if inst.kind.is_upper}
     groups: dict[tuple[Kind, str], list[tuple[PartInstance, Outline, bool]]] = {}
@@ -191,7 +283,8 @@ def build_catalog(wing: WingGeometry) -> PartCatalog:
     for (kind, _), members in groups.items():
         counters[kind] = counters.get(kind, 0) + 1
         part_id = f"{kind.value}{counters[kind]}"
-        flat = _flat_part(part_id, members[0][1], radius, len(members))
+        flat = _flat_part(part_id, members[0][1], radius, len(members),
+                          joints.sizes.slot_width)
         for inst, _, _ in members:
             strut_part[inst.struts] = len(types)
         lows = np.array([m[1].polygon.bounds[:2] for m in members], dtype=np.float64)
