@@ -72,6 +72,28 @@ class Airfoil:
 
         return Airfoil(name=self.name, upper=scale(self.upper), lower=scale(self.lower))
 
+    def resampled(self, points_per_side: int = 121) -> "Airfoil":
+        """The section through the same points, resampled by an interpolating cubic spline
+        along the outline (chord-length parameter) to ``points_per_side`` cosine-spaced points
+        per surface: a coarse file's straight chords, which facet the surface by more than a
+        strut, become a smooth curve through every given point."""
+        from scipy.interpolate import CubicSpline
+
+        out = []
+        for pts in (self.upper, self.lower):
+            s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
+            spline = CubicSpline(s, pts, bc_type="not-a-knot")
+            t = s[-1] * 0.5 * (1.0 - np.cos(np.linspace(0.0, np.pi, points_per_side)))
+            xy = spline(t)
+            xy[0], xy[-1] = pts[0], pts[-1]
+            out.append(xy)
+        return Airfoil(name=self.name, upper=_strictly_increasing(out[0]),
+                       lower=_strictly_increasing(out[1]))
+
+    def largest_gap(self) -> float:
+        """The longest straight chord between neighbouring points of the outline [mm]."""
+        return float(max(np.hypot(*np.diff(p, axis=0).T).max() for p in (self.upper, self.lower)))
+
     # -- queries -------------------------------------------------------------------------------
 
     @property

@@ -59,6 +59,24 @@ def plain_text(doc: str | None) -> str | None:
     return doc.replace("``", "'")
 
 
+def _show_fabgen_warnings() -> None:
+    """Every :class:`~fabgen.errors.FabgenWarning` as one ``fabgen: warning:`` line."""
+    import warnings
+
+    from fabgen.errors import FabgenWarning
+
+    shown = warnings.showwarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, FabgenWarning):
+            print(f"fabgen: warning: {message}", file=sys.stderr)
+        else:
+            shown(message, category, filename, lineno, file, line)
+
+    warnings.showwarning = show
+    warnings.simplefilter("always", FabgenWarning)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI; returns the process exit code."""
     parser = build_parser()
@@ -87,6 +105,7 @@ def main(argv: list[str] | None = None) -> int:
     from fabgen import signals
 
     signals.committed.clear()  # this command's outputs only
+    _show_fabgen_warnings()
     try:
         with _terminate_as_interrupt():
             return int(args.func(args) or 0)

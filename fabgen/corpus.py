@@ -40,6 +40,17 @@ class Case:
     tube: bool
 
     @property
+    def thickness(self) -> float | None:
+        """The section's largest thickness / chord [-], None when the file does not read."""
+        from fabgen.errors import FabgenError
+        from fabgen.io.airfoil_dat import read_dat
+
+        try:
+            return read_dat(self.dat).max_thickness()[1]
+        except FabgenError:
+            return None
+
+    @property
     def label(self) -> str:
         tube = "tube" if self.tube else "no tube"
         return (f"{self.dat.stem} c={self.chord_mm:g} P={self.pitch_mm:g} n={self.span_cells}"
@@ -163,3 +174,52 @@ def run_case(case: Case, *, verify: bool = False) -> Outcome:
 def summary(outcomes: list[Outcome]) -> dict[str, int]:
     """{status: count}."""
     return dict(Counter(o.status for o in outcomes))
+
+
+def write_report(outcomes: list[Outcome], path: Path) -> None:
+    """``verify/airfoils.md``: the counts, the refusals by field, and one row per case."""
+    Path(path).write_text(report(outcomes), encoding="utf-8")
+
+
+def report(outcomes: list[Outcome]) -> str:
+    """The corpus table as Markdown (see :func:`write_report`)."""
+    counts = summary(outcomes)
+    sensible = [o for o in outcomes if (o.case.thickness or 0) >= 0.10
+                and (o.case.thickness or 1) <= 0.18]
+    n_ref = sum(o.status == "refused" for o in sensible)
+    fields = Counter(o.field for o in outcomes if o.status == "refused")
+    lines = [
+        "# fabgen over real airfoils (issue 24)",
+        "",
+        "Written by `python verify/airfoils.py --verify` (or `python -m pytest -m slow"
+        " tests/test_airfoil_corpus.py`): every section of `tests/data/airfoils/` (53 UIUC"
+        " files, see its SOURCE.md) at six of the 32 chord x pitch x tube combinations"
+        f" ({', '.join(f'{c:g}' for c in CHORDS_MM)} mm chord; {', '.join(f'{p:g}' for p in PITCHES_MM)}"
+        f" mm pitch; {' or '.join(str(n) for n in SPAN_CELLS)} cells of half span; the tube"
+        " the largest stock size no wider than a third of the pitch), plus the cases the issue"
+        " reported. `built`: 0 clashes, every crossing seated, every snap-fit engaged, the review"
+        " of its own cut files 0 errors. `refused`: a spec error before anything is written,"
+        " naming the field. `defect`: anything else. Mass: the cut lattice parts; E_f: the"
+        " as-built flexural modulus (when run with --verify); s: wall time of the case on the"
+        " machine that wrote the table.",
+        "",
+        f"**{len(outcomes)} cases: {counts.get('built', 0)} built, {counts.get('refused', 0)}"
+        f" refused, {counts.get('defect', 0)} defects.** Sensible cases (10-18 % thick):"
+        f" {len(sensible)}, {n_ref} refused ({100.0 * n_ref / max(len(sensible), 1):.1f} %).",
+        "",
+        "Refusals by field: " + (", ".join(f"`{f}` {n}" for f, n in fields.most_common())
+                                 or "none") + ".",
+        "",
+        "| section | t/c | chord mm | P mm | cells | tube | result | mass g | E_f MPa | s |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for o in outcomes:
+        c = o.case
+        res = o.status if o.status == "built" else f"{o.status}: {o.reason}"
+        mass = "" if o.mass_g is None else f"{o.mass_g:.1f}"
+        ef = "" if o.flexural_mpa is None else f"{o.flexural_mpa:.1f}"
+        t = "" if c.thickness is None else f"{100 * c.thickness:.1f} %"
+        lines.append(f"| {c.dat.stem} | {t} | {c.chord_mm:g} | {c.pitch_mm:g} | {c.span_cells} |"
+                     f" {'yes' if c.tube else 'no'} | {res.replace('|', '/')} | {mass} | {ef} |"
+                     f" {o.seconds:.1f} |")
+    return "\n".join(lines) + "\n"

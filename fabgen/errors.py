@@ -75,3 +75,8 @@ class Terminated(KeyboardInterrupt):
     def __init__(self, signum: int) -> None:
         super().__init__(signum)
         self.signum = signum
+
+
+class FabgenWarning(UserWarning):
+    """Something fabgen changed or assumed on the user's behalf (a coarse airfoil resampled);
+    the CLI prints it as one ``fabgen: warning:`` line on stderr."""

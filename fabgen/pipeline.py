@@ -73,11 +73,51 @@ def load_section(spec: WingSpecFile) -> Airfoil:
         from fabgen.io.airfoil_dat import read_dat
 
         try:
-            return read_dat(spec.dat_path).scaled(spec.wing.chord_mm)
+            foil = read_dat(spec.dat_path).scaled(spec.wing.chord_mm)
         except GeometryError as exc:
             raise InputFileError(f"{spec.dat_path.name}: not a valid airfoil outline ({exc})"
                                  ) from None
+        return _fine_enough(foil, spec)
     return naca_section(spec)
+
+
+#: fewer points per surface than this do not describe a section [-]
+MIN_POINTS_PER_SIDE = 8
+#: a file's straight chords may lie this far off the smooth curve through its points before
+#: the section is resampled (the fit check's gap tolerance) [mm]
+FACET_MM = 0.05
+
+
+def _fine_enough(foil: Airfoil, spec: WingSpecFile) -> Airfoil:
+    """A ``.dat`` section as the parts can follow it: refused with fewer than
+    :data:`MIN_POINTS_PER_SIDE` points a surface; resampled (a spline through its points, with a
+    warning saying so) where its straight chords are longer than a strut is wide and lie more
+    than :data:`FACET_MM` off that spline, so that the caps follow a curve, not facets."""
+    import warnings
+
+    from fabgen.errors import FabgenWarning, InputFileError
+
+    name = spec.dat_path.name
+    n = min(len(foil.upper), len(foil.lower))
+    if n < MIN_POINTS_PER_SIDE:
+        raise InputFileError(f"{name}: {n} points on a surface; a section needs at least"
+                             f" {MIN_POINTS_PER_SIDE} per surface (use a finer file, e.g. from"
+                             " the UIUC database)")
+    gap, strut = foil.largest_gap(), spec.structure.strut_width_mm
+    if gap <= strut:
+        return foil
+    fine = foil.resampled(spec.airfoil.points_per_side)
+    x = np.linspace(foil.x_min, foil.x_max, 4001)
+    facet = float(max(np.abs(fine.z_upper(x) - foil.z_upper(x)).max(),
+                      np.abs(fine.z_lower(x) - foil.z_lower(x)).max()))
+    if facet <= FACET_MM:
+        return foil
+    warnings.warn(f"{name}: {len(foil.upper)} + {len(foil.lower)} points, chords up to"
+                  f" {gap:.1f} mm at {spec.wing.chord_mm:g} mm chord (> the {strut:g} mm strut),"
+                  f" its straight chords {facet:.2f} mm off the curve through them: resampled"
+                  f" by a cubic spline through its points to {spec.airfoil.points_per_side} per"
+                  " surface", FabgenWarning, stacklevel=2)
+    return fine
 
 
 def wing_from_spec(spec: WingSpecFile) -> WingGeometry:

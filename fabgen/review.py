@@ -705,10 +705,14 @@ def _measure_part(pid: str, shell: Contour, holes: list[Contour], rules: Process
 def part_findings(flat, rules: ProcessRules, *, kerf_offset_mm: float = 0.0) -> list[Finding]:
     """The part rules (webs, hole-to-edge, inside radii, holes, slots) on one
     :class:`~fabgen.parts.flat.FlatPart` as it would be written (its tool-path rings with
-    ``kerf_offset_mm``), without a file: the same kernel as
+    ``kerf_offset_mm``, on the files' 1 µm grid as the writer puts it), without a file: the
+    same kernel as
     :func:`review_drawing`, for the part builder to check what it makes."""
+    from fabgen.io.dxf import quantised_ring
+
     ext, ints = flat.bulge_rings(kerf_offset_mm)
-    circles = flat.tool_circles(kerf_offset_mm)
+    ext, ints = quantised_ring(ext, flat.part_id), [quantised_ring(r, flat.part_id) for r in ints]
+    circles = np.round(flat.tool_circles(kerf_offset_mm), 3)
 
     def contour(i: int, xyb: np.ndarray, radius=None) -> Contour:
         return Contour(index=i, entities=(i,), layer="CUT", closed=True,

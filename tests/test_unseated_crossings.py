@@ -179,3 +179,34 @@ def test_check_wing_reports_the_released_crossings(short, monkeypatch):
     assert "released_crossings" not in plain.to_json()["model"]
     assert "not seated" not in format_table(plain)
     assert res.bench.spring_constant_nm_per_rad <= plain.bench.spring_constant_nm_per_rad
+
+
+def test_a_slot_narrower_than_its_clearance_is_unseated_as_the_review_says(short):
+    """Issue 24: the fit check measures each crossing's slot as the review measures the file:
+    a stringer slot left 1.6 mm wide (wider than the 1.524 mm rib, so nothing clashes, but
+    below sheet + clearance 1.904 mm) is no seated crossing, and its node is listed."""
+    _, wing, catalog = short
+    j = catalog.joints
+    rows = j.of_kind(JointKind.SLOT_CROSSING)
+    r = int(rows[j.sign[rows] > 0][1])
+    k = j.parts[r, 1]  # the stringer half
+    inst = j.instances[k]
+    n, off = next((n, t.offsets_mm[m]) for n, t in enumerate(catalog.types)
+                  for m, other in enumerate(t.instances) if other is inst)
+    t = catalog.types[n]
+    u = inst.frame.to_part(j.position_mm[r:r + 1])[0, 0] - off[0]
+    w = j.sizes.slot_width
+    lo, hi = j.seat_z_mm[r] + j.sizes.relief_h + 0.05 - off[1], j.surface_z_mm[r] + 5.0 - off[1]
+    walls = shapely.union_all([shapely.box(u + w / 2 - 0.152, lo, u + w / 2 + 0.01, hi),
+                               shapely.box(u - w / 2 - 0.01, lo, u - w / 2 + 0.152, hi)])
+    flat = _flat_part(t.part_id, Outline(polygon=t.flat.outline.union(walls),
+                                         round_holes=t.flat.round_holes),
+                      t.flat.inside_radius_mm, t.flat.quantity)
+    types = list(catalog.types)
+    types[n] = dataclasses.replace(t, flat=flat)
+    fit = fit_check(wing, dataclasses.replace(catalog, types=tuple(types)))
+    narrow = [f for f in fit.findings if f.what == "slot too narrow"]
+    assert narrow and not fit.clashes and not fit.ok
+    assert all(1.55 < f.value < 1.65 for f in narrow)
+    assert _lattice_node(wing, j.position_mm[r]) in fit.unseated_nodes
+    assert fit.crossings_seated == fit.crossings - len(narrow)

@@ -14,7 +14,7 @@ from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from fabgen.corpus import Outcome, corpus_cases, issue_cases, run_case
+from fabgen.corpus import corpus_cases, issue_cases, run_case, write_report
 
 ROOT = Path(__file__).resolve().parents[1]
 CORPUS = ROOT / "tests" / "data" / "airfoils"
@@ -43,25 +43,8 @@ def main(argv=None) -> int:
     counts = Counter(o.status for o in outcomes)
     print(dict(counts))
     if a.only is None:
-        Path(a.out).write_text(report(outcomes), encoding="utf-8")
+        write_report(outcomes, Path(a.out))
     return 0 if counts.get("defect", 0) == 0 else 1
-
-
-def report(outcomes: list[Outcome]) -> str:
-    return "\n".join(_table(outcomes)) + "\n"
-
-
-def _table(outcomes):
-    yield "| section | chord mm | P mm | cells | tube | result | mass g | E_f MPa | s |"
-    yield "|---|---|---|---|---|---|---|---|---|"
-    for o in outcomes:
-        c = o.case
-        res = o.status if o.status == "built" else f"{o.status}: {o.reason}"
-        mass = "" if o.mass_g is None else f"{o.mass_g:.1f}"
-        ef = "" if o.flexural_mpa is None else f"{o.flexural_mpa:.1f}"
-        yield (f"| {c.dat.stem} | {c.chord_mm:g} | {c.pitch_mm:g} | {c.span_cells} |"
-               f" {'yes' if c.tube else 'no'} | {res.replace('|', '/')} | {mass} | {ef} |"
-               f" {o.seconds:.1f} |")
 
 
 if __name__ == "__main__":

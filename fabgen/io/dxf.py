@@ -214,6 +214,12 @@ def _cos_sin_deg(rotation_deg: float) -> tuple[float, float]:
     return math.cos(a), math.sin(a)
 
 
+def quantised_ring(ring: np.ndarray, name: str) -> np.ndarray:
+    """(m, 3) ``x, y, bulge`` of ``ring`` exactly as a part file holds it (1 µm grid, arcs
+    keeping their radius, collapsed segments dropped): what the review reads back."""
+    return np.array(_quantised_xyb(ring, name), dtype=np.float64).reshape(-1, 3)
+
+
 def _quantised_xyb(ring: np.ndarray, name: str) -> list[tuple[float, float, float]]:
     """Ring vertices on the 1 µm grid; segments that collapse are dropped."""
     n = len(ring)

@@ -142,15 +142,25 @@ def _fill_slits(poly: Polygon, gap_mm: float, keep_open) -> Polygon:
     return _closed(poly, 0.0, keep_open, added=shapely.union_all(slits))
 
 
+#: the review findings a local closing repairs: a corner too sharp for the jet, a gap below the
+#: kerf, a notch a shop would read as a slot too narrow for its sheet, a cut-out too small
+REPAIRABLE = ("mfg.inside-radius", "mfg.below-kerf", "mfg.slot", "mfg.hole")
+
+
 def _flat_part(part_id: str, outline: Outline, radius: float, quantity: int,
-               slot_width_mm: float | None = None) -> FlatPart:
+               slot_width_mm: float | None = None, rules=None,
+               kerf_offset_mm: float = 0.0) -> FlatPart:
     """The cut part. Where a junction is too cramped for one tangent arc of ``radius``, the
     outline around it alone is closed by 2 x the radius (what the jet leaves: the gaps it
     cannot enter filled; twice the radius, so that the polyline the closing leaves takes a
     fillet at each vertex with straights between them long enough to keep their direction on
-    the 1 µm grid), and by 3, 4 x where it is still cramped.
-    The slots, their reliefs and a bore stay as drawn (``outline.keep_open``): a repair never
-    narrows a slot. Raises the cramped corner's error when no repair helps."""
+    the 1 µm grid), and by 3, 4 x where it is still cramped. With the waterjet ``rules``, the
+    part as it will be written is reviewed by the review's own kernel
+    (:func:`fabgen.review.part_findings`) and each :data:`REPAIRABLE` finding is closed so
+    too, around it alone; the findings left are kept with the part (``_memo["part_review"]``).
+    The slots, their reliefs, the snap-fit arms' room and a bore stay as drawn
+    (``outline.keep_open``): a repair never narrows a slot. Raises the cramped corner's error
+    when no repair helps."""
     def attempt(poly):
         flat = FlatPart(part_id=part_id, outline=poly, round_holes=outline.round_holes,
                         inside_radius_mm=radius, quantity=quantity)
@@ -161,18 +171,45 @@ def _flat_part(part_id: str, outline: Outline, radius: float, quantity: int,
     if slot_width_mm is not None:  # (None: the outline as given, for tests that alter it)
         poly = _fill_slits(poly, SLIT_SLOT_WIDTHS * slot_width_mm, outline.keep_open)
     tries: dict[tuple[float, float], int] = {}
+
+    def repair(point, error) -> Polygon | None:
+        key = (round(point[0], 1), round(point[1], 1))
+        n = tries.get(key, 0)
+        if n >= len(REPAIR_FACTORS):
+            if error is not None:
+                raise error
+            return None
+        tries[key] = n + 1
+        r = REPAIR_FACTORS[n] * radius
+        return _closed(poly, r, outline.keep_open,
+                       near=shapely.Point(point).buffer(3.0 * r, quad_segs=8))
+
+    good = None  # the last part whose tool path could be reviewed
     for _ in range(MAX_CORNER_REPAIRS):
         try:
-            return attempt(poly)
+            flat = attempt(poly)
         except CrampedCorner as exc:
-            key = (round(exc.point[0], 1), round(exc.point[1], 1))
-            n = tries.get(key, 0)
-            if n >= len(REPAIR_FACTORS):
-                raise
-            tries[key] = n + 1
-            r = REPAIR_FACTORS[n] * radius
-            poly = _closed(poly, r, outline.keep_open,
-                           near=shapely.Point(exc.point).buffer(3.0 * r, quad_segs=8))
+            poly = repair(exc.point, exc)
+            continue
+        if rules is None:
+            return flat
+        from fabgen.review import part_findings
+
+        try:
+            findings = part_findings(flat, rules, kerf_offset_mm=kerf_offset_mm)
+        except GeometryError:  # a repair's tool path offset crosses itself: the one before
+            return good if good is not None else flat
+        good = flat
+        repaired = None
+        for f in findings:
+            if f.rule in REPAIRABLE and f.x_mm is not None:
+                repaired = repair((f.x_mm, f.y_mm), None)
+                if repaired is not None:
+                    break
+        if repaired is None:
+            flat._memo["part_review"] = tuple(findings)
+            return flat
+        poly = repaired
     return attempt(poly)
 
 
@@ -199,6 +236,8 @@ def _outlines(wing: WingGeometry, joints: JointSet) -> list[Outline]:
     return outlines
 
 
+#: how many times the catalog is built again without snap-fits found beside a thin web
+SNAP_PASSES = 3
 #: a web finding this near a snap-fit's seat (in the rib's plane) is the arm's [mm]
 SNAP_WEB_REACH_MM = 4.0
 
@@ -216,9 +255,7 @@ def _snaps_beside_thin_webs(wing: WingGeometry, catalog: "PartCatalog") -> np.nd
     rows = joints.of_kind(JointKind.SNAP_FIT)
     if len(rows) == 0:
         return np.zeros(0, np.int64)
-    m = wing.spec.machine
     rules = ReviewRules.from_spec_dict(spec_to_dict(wing.spec)).waterjet
-    kerf = m.kerf_mm / 2 if m.kerf_offset_in_dxf else 0.0
     bad = []
     for t in catalog.types:
         if t.kind not in (Kind.RIB_UPPER, Kind.RIB_LOWER):
@@ -227,8 +264,10 @@ def _snaps_beside_thin_webs(wing: WingGeometry, catalog: "PartCatalog") -> np.nd
         mine = rows[joints.parts[rows, 0] == k0]
         if len(mine) == 0:
             continue
-        webs = [f for f in part_findings(t.flat, rules, kerf_offset_mm=kerf)
-                if f.rule == "mfg.web"]
+        found = t.flat._memo.get("part_review")
+        if found is None:
+            found = part_findings(t.flat, rules)
+        webs = [f for f in found if f.rule == "mfg.web"]
         if not webs:
             continue
         at = np.array([[f.x_mm, f.y_mm] for f in webs])
@@ -254,16 +293,25 @@ def build_catalog(wing: WingGeometry) -> PartCatalog:
     symmetric section) is cut from the upper half's type and placed flipped."""
     instances = decompose(wing)
     catalog = _catalog(wing, build_joints(wing, instances))
-    cramped = _snaps_beside_thin_webs(wing, catalog)
-    if len(cramped):  # once more without the snap-fits whose arm leaves a web too thin
-        catalog = _catalog(wing, build_joints(wing, instances, no_snap=cramped))
+    dropped = np.zeros(0, np.int64)
+    for _ in range(SNAP_PASSES):  # again without the snap-fits whose arm leaves a web too thin
+        cramped = np.setdiff1d(_snaps_beside_thin_webs(wing, catalog), dropped)
+        if not len(cramped):
+            break
+        dropped = np.union1d(dropped, cramped)
+        catalog = _catalog(wing, build_joints(wing, instances, no_snap=dropped))
     return catalog
 
 
 def _catalog(wing: WingGeometry, joints: JointSet) -> PartCatalog:
     """The catalog of ``joints``' instances: outlined, grouped into types."""
+    from fabgen.review import ReviewRules
+    from fabgen.spec import spec_to_dict
+
     instances = joints.instances
     outlines = _outlines(wing, joints)
+    # the nominal part is reviewed: its shape must not depend on machine.kerf_offset_in_dxf
+    rules = ReviewRules.from_spec_dict(spec_to_dict(wing.spec)).waterjet
     radius = wing.spec.machine.min_inside_radius_mm
     share = wing.spec.joints.share_mirror_types
     keys = [_shape_key(o) for o in outlines]
@@ -284,7 +332,7 @@ def _catalog(wing: WingGeometry, joints: JointSet) -> PartCatalog:
         counters[kind] = counters.get(kind, 0) + 1
         part_id = f"{kind.value}{counters[kind]}"
         flat = _flat_part(part_id, members[0][1], radius, len(members),
-                          joints.sizes.slot_width)
+                          joints.sizes.slot_width, rules=rules)
         for inst, _, _ in members:
             strut_part[inst.struts] = len(types)
         lows = np.array([m[1].polygon.bounds[:2] for m in members], dtype=np.float64)

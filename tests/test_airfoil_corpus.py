@@ -1,0 +1,151 @@
+"""Parts for any reasonable wing (issue 24): real sections as users have their files, and a
+fixed sample of the corpus (tests/data/airfoils, 53 UIUC sections) built clean; the whole corpus
+under ``-m slow`` (it writes verify/airfoils.md)."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fabgen.airfoil import Airfoil
+from fabgen.corpus import Case, corpus_cases, issue_cases, run_case
+from fabgen.errors import FabgenWarning, InputFileError
+from fabgen.io.airfoil_dat import read_dat, write_dat
+
+CORPUS = Path(__file__).resolve().parent / "data" / "airfoils"
+
+
+@pytest.fixture(scope="module")
+def corpus():
+    if not CORPUS.is_dir() or not any(CORPUS.glob("*.dat")):
+        pytest.skip(f"the airfoil corpus is missing: {CORPUS}")
+    return CORPUS
+
+
+def test_every_corpus_file_reads_as_a_section(corpus):
+    files = sorted(corpus.glob("*.dat"))
+    assert len(files) >= 40
+    for p in files:
+        f = read_dat(p)
+        assert f.upper[0, 0] == pytest.approx(0.0, abs=1e-9) and f.chord == pytest.approx(1.0)
+        x = np.linspace(0.05, 0.95, 19)
+        assert np.all(f.z_upper(x) > f.z_lower(x)), p.name
+        assert 0.05 < f.max_thickness()[1] < 0.25, p.name
+    # files without a name line are named after their stem, not their first coordinates
+    assert read_dat(corpus / "s1223.dat").name == "s1223"
+    assert read_dat(corpus / "e387.dat").name == "e387"
+    assert read_dat(corpus / "clarky.dat").name == "CLARK Y AIRFOIL"
+
+
+def _forms(foil: Airfoil, tmp_path: Path) -> dict[str, Path]:
+    """One section written the ways users have it."""
+    sel = tmp_path / "sel.dat"
+    write_dat(sel, foil)
+    led = tmp_path / "led.dat"
+    write_dat(led, foil, fmt="lednicer")
+    text, ltext = sel.read_text(), led.read_text()
+    body = "\n".join(text.splitlines()[1:]) + "\n"
+    forms = {"selig": sel, "lednicer": led}
+    for name, content in {
+        "crlf": text.replace("\n", "\r\n"),
+        "no-name": body,
+        "trailing-blank": text + "\n\n",
+        "trailing-comment": text + "\nsmoothed coordinates, UIUC\n",
+        "description": "MY FOIL\nfrom a colleague, 2019\n" + body,
+        "lednicer-crlf": ltext.replace("\n", "\r\n"),
+        "lednicer-no-blank": "\n".join(l for l in ltext.splitlines() if l.strip()) + "\n",
+    }.items():
+        p = tmp_path / f"{name}.dat"
+        p.write_bytes(content.encode())
+        forms[name] = p
+    return forms
+
+
+def test_selig_lednicer_crlf_blank_and_comment_lines_read_the_same(corpus, tmp_path):
+    for stem in ("clarky", "hs1712", "naca2412"):  # sharp and blunt trailing edges
+        foil = read_dat(corpus / f"{stem}.dat")
+        for form, path in _forms(foil, tmp_path).items():
+            got = read_dat(path)
+            assert np.allclose(got.upper, foil.upper, atol=1e-7), (stem, form)
+            assert np.allclose(got.lower, foil.lower, atol=1e-7), (stem, form)
+        assert read_dat(tmp_path / "no-name.dat").name == "no-name"
+
+
+def test_text_between_coordinates_and_too_few_points_are_refused(tmp_path):
+    p = tmp_path / "bad.dat"
+    p.write_text("FOIL\n1 0\n0.5 0.05\nnot a number\n0 0\n0.5 -0.05\n1 0\n")
+    with pytest.raises(InputFileError, match="line 4"):
+        read_dat(p)
+    from fabgen.pipeline import load_section
+    from fabgen.spec import parse_spec
+
+    coarse = tmp_path / "coarse.dat"  # 4 points a surface
+    coarse.write_text("COARSE\n1 0\n0.6 0.06\n0.2 0.05\n0 0\n0.2 -0.04\n0.6 -0.03\n1 0\n")
+    spec = parse_spec({"name": "c", "airfoil": {"dat_file": str(coarse)},
+                       "wing": {"half_span_cells": 3}}, base_dir=tmp_path)
+    with pytest.raises(InputFileError, match="at least 8 per surface"):
+        load_section(spec)
+
+
+def test_a_coarse_file_is_resampled_through_its_points_with_a_warning(corpus, tmp_path):
+    from fabgen.pipeline import load_section
+    from fabgen.spec import parse_spec
+
+    spec = parse_spec({"name": "g", "airfoil": {"dat_file": str(corpus / "goe387.dat")},
+                       "wing": {"chord_mm": 400, "half_span_cells": 3}}, base_dir=corpus)
+    with pytest.warns(FabgenWarning, match="goe387.dat: 17 \\+ 17 points.*resampled"):
+        foil = load_section(spec)
+    given = read_dat(corpus / "goe387.dat").scaled(400.0)
+    assert len(foil.upper) == spec.airfoil.points_per_side
+    assert foil.largest_gap() < 10.0
+    # a curve through every given point
+    assert np.allclose(foil.z_upper(given.upper[:, 0]), given.upper[:, 1], atol=0.05)
+    assert np.allclose(foil.z_lower(given.lower[:, 0]), given.lower[:, 1], atol=0.05)
+    fine = parse_spec({"name": "f", "airfoil": {"dat_file": str(corpus / "s1223.dat")},
+                       "wing": {"chord_mm": 200, "half_span_cells": 3}}, base_dir=corpus)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", FabgenWarning)  # 301 points: no warning
+        load_section(fine)
+
+
+def _sample(corpus: Path) -> list[Case]:
+    """The issue's sections at their chords and pitches (3 cells of span: the sections are what
+    matters), and a blunt and a reflexed section with the tube."""
+    out = [Case(dat=c.dat, chord_mm=c.chord_mm, pitch_mm=c.pitch_mm, span_cells=3,
+                tube=c.tube) for c in issue_cases(corpus)]
+    out += [Case(dat=corpus / "hs1712.dat", chord_mm=300.0, pitch_mm=30.0, span_cells=3,
+                 tube=True),
+            Case(dat=corpus / "e325.dat", chord_mm=400.0, pitch_mm=36.2, span_cells=3,
+                 tube=True)]
+    return out
+
+
+def test_a_sample_of_real_sections_builds_clean(corpus):
+    """NACA 2412 at 250 mm chord (72 clashes before), Clark Y at the paper's sizes with and
+    without the tube, S1223 without a name line, a blunt and a reflexed section: 0 clashes,
+    every crossing seated, every snap-fit engaged, the review of the cut files 0 errors."""
+    bad = [o for o in map(run_case, _sample(corpus)) if o.status != "built"]
+    assert not bad, "\n".join(f"{o.case.label}: {o.status}: {o.reason}" for o in bad)
+
+
+@pytest.mark.slow
+def test_the_whole_corpus_builds_clean_or_is_refused_naming_a_field(corpus):
+    from concurrent.futures import ProcessPoolExecutor
+    from functools import partial
+
+    from fabgen.corpus import write_report
+
+    cases = issue_cases(corpus) + corpus_cases(corpus)
+    with ProcessPoolExecutor(2) as pool:
+        outcomes = list(pool.map(partial(run_case, verify=True), cases))
+    write_report(outcomes, Path(__file__).resolve().parents[1] / "verify" / "airfoils.md")
+    defects = [o for o in outcomes if o.status == "defect"]
+    assert not defects, "\n".join(f"{o.case.label}: {o.reason}" for o in defects[:20])
+    refused = [o for o in outcomes if o.status == "refused"]
+    assert all(o.field for o in refused)
+    sensible = [o for o in outcomes if o.case.thickness is not None
+                and 0.10 <= o.case.thickness <= 0.18]
+    assert sum(o.status == "refused" for o in sensible) <= 0.10 * len(sensible)
