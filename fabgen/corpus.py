@@ -133,10 +133,17 @@ def run_case(case: Case, *, verify: bool = False) -> Outcome:
         return Outcome(case=case, status=status, reason=(reason.splitlines() or [""])[0][:240],
                        seconds=time.perf_counter() - t0, **kw)
 
+    import warnings
+
+    from fabgen.errors import FabgenWarning
+
     try:
         spec = parse_spec(case_spec(case), base_dir=case.dat.parent)
-        with tempfile.TemporaryDirectory(prefix="fabgen-corpus-") as tmp:
+        with tempfile.TemporaryDirectory(prefix="fabgen-corpus-") as tmp, \
+                warnings.catch_warnings(record=True) as said:
+            warnings.simplefilter("always", FabgenWarning)
             result = generate(spec, Path(tmp) / "out", verify=verify, pictures=False)
+        resampled = any(issubclass(w.category, FabgenWarning) for w in said)
     except (SpecError, InputFileError) as exc:
         m = _FIELD.match(str(exc))
         if m is None:
@@ -168,7 +175,8 @@ def run_case(case: Case, *, verify: bool = False) -> Outcome:
         problems.append(f"no parts: {result.checked.parts_note}")
     if problems:
         return done("defect", "; ".join(problems), mass_g=mass, flexural_mpa=ef)
-    return done("built", "", mass_g=mass, flexural_mpa=ef)
+    return done("built", "resampled (a coarse file)" if resampled else "", mass_g=mass,
+                flexural_mpa=ef)
 
 
 def summary(outcomes: list[Outcome]) -> dict[str, int]:
@@ -215,7 +223,7 @@ def report(outcomes: list[Outcome]) -> str:
     ]
     for o in outcomes:
         c = o.case
-        res = o.status if o.status == "built" else f"{o.status}: {o.reason}"
+        res = f"{o.status}: {o.reason}" if o.reason else o.status
         mass = "" if o.mass_g is None else f"{o.mass_g:.1f}"
         ef = "" if o.flexural_mpa is None else f"{o.flexural_mpa:.1f}"
         t = "" if c.thickness is None else f"{100 * c.thickness:.1f} %"

@@ -557,7 +557,7 @@ def build_joints(wing: WingGeometry, instances: tuple[PartInstance, ...],
         parts = np.column_stack([half[jj.ravel()], np.full((jj.size, 2), -1)])
         add(JointKind.SKIN_PIN, parts, pos, sign)
         x_end = tail_end_x_mm(wing, sz, sign)
-        x_d = x_end - sz.detent_w / 2 - sz.min_feature
+        x_d = _detent_x_mm(wing, sz, sign, x_end - sz.detent_w / 2 - sz.min_feature)
         z_d = z_mid + sign * float(half_height_mm(wing, np.array([x_d]), sign)[0])
         m = int(have.sum())
         pos = np.column_stack([np.full(m, x_d), y_rib[have], np.full(m, z_d)])
@@ -616,15 +616,44 @@ def half_material_mm(wing: WingGeometry, x_mm: np.ndarray, sign: int) -> np.ndar
     return np.minimum(sec.z_upper(x), z_mid) - sec.z_lower(x)
 
 
+def _detent_x_mm(wing: WingGeometry, sz: JointSizes, sign: int, x_max: float) -> float:
+    """x [mm] of a rib half's skin detent: as near the tail as ``x_max``, where the half holds
+    its cap and a strut of material under the nub (a cambered section's half thins to nothing
+    at its tail, and a nub on that wedge would stand apart from the part)."""
+    xs = np.linspace(_section(wing).max_thickness()[0], x_max, 1601)
+    ok = half_material_mm(wing, xs, sign) >= sz.rib_cap + sz.strut + tol.web_margin_mm
+    return float(xs[ok][-1]) if ok.any() else float(x_max)
+
+
+def nose_start_x_mm(wing: WingGeometry, sz: JointSizes, sign: int) -> float:
+    """x [mm] where a rib half's nose starts: -inf where the half reaches the leading edge
+    (its material grows past the minimum feature within a strut width of it), else the first
+    station from which it holds the minimum feature across it: a cambered section's upper
+    half (or a reflexed one's lower) starts where its surface leaves the mid-plane, in a wedge
+    too thin to cut at its tip."""
+    sec = _section(wing)
+    xs = np.linspace(sec.x_min, sec.max_thickness()[0], 4001)
+    slope = np.maximum(np.abs(np.gradient(sec.z_upper(xs), xs)),
+                       np.abs(np.gradient(sec.z_lower(xs), xs)))
+    across = half_material_mm(wing, xs, sign) / np.hypot(1.0, slope)
+    ok = across >= sz.min_feature + tol.web_margin_mm
+    if not ok.any():
+        return float(xs[-1])
+    first = float(xs[ok][0])
+    return -np.inf if first <= sec.x_min + sz.strut else first
+
+
 def tail_end_x_mm(wing: WingGeometry, sz: JointSizes, sign: int) -> float:
     """x [mm] where a rib half's tail ends: the last station where the half holds at least the
     minimum feature size of material across it (it butts its mirror half on the mid-plane there, or, on a
     cambered section's trailing edge, is the whole section)."""
     sec = _section(wing)
-    xs = np.linspace(sec.x_max - 0.25 * wing.spec.wing.chord_mm, sec.x_max, 2001)
-    # across the material, not vertically: a tail sloping down (a cambered section's) is
-    # thinner across than its height, by the cosine of its mean slope
-    slope = 0.5 * (np.gradient(sec.z_upper(xs), xs) + np.gradient(sec.z_lower(xs), xs))
+    # from the thickest station aft: a cambered section's half can end well before the tail
+    xs = np.linspace(sec.max_thickness()[0], sec.x_max, 4001)
+    # across the material, not vertically: a wedge between a sloping surface and the butt line
+    # (or the other surface) is thinner across than its height, by the cosine of the steeper
+    slope = np.maximum(np.abs(np.gradient(sec.z_upper(xs), xs)),
+                       np.abs(np.gradient(sec.z_lower(xs), xs)))
     across = half_material_mm(wing, xs, sign) / np.hypot(1.0, slope)
     ok = across >= sz.min_feature + tol.web_margin_mm
     return float(xs[ok][-1]) if ok.any() else float(xs[0])

@@ -78,7 +78,8 @@ class AirfoilSpec:
                                           " series: give their coordinates as dat_file)")
     dat_file: str | None = _field(None, doc="Selig or Lednicer .dat file, relative to the spec file")
     points_per_side: int = _field(121, ge=21, le=2001,
-                                  doc="points per surface (cosine spacing) for NACA sections")
+                                  doc="points per surface (cosine spacing) for NACA sections and"
+                                      " for a coarse .dat file resampled by a spline")
 
 
 @dataclass(**SPEC)

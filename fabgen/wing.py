@@ -211,10 +211,32 @@ def cell_grid(spec: WingSpecFile, inset: Airfoil, section: Airfoil | None = None
     hi = centre
     while hi + 1 < len(ks) and ok[hi + 1]:
         hi += 1
+    if hi == lo and spec.torque_tube.enabled and n == 1:
+        raise SpecError(
+            f"lattice.pitch_mm = {p:g}: the section holds only the spar column of cells here"
+            f" (the one the torque tube runs through), so no stringer or spar sheet joins the"
+            f" ribs; use pitch_mm <= {_pitch_for_two_columns(spec, inset, section):.3g} or"
+            " torque_tube.enabled = false")
     k_first = ks[lo]
     return CellGrid(x0_mm=float(x_spar + (k_first - 0.5) * p), pitch_mm=p,
                     n_chord=int(hi - lo + 1), n_span=spec.half_span_cells,
                     spar_column=int(-k_first), z_mid_mm=z_mid, n_layers=n)
+
+
+def _pitch_for_two_columns(spec: WingSpecFile, inset: Airfoil, section: Airfoil) -> float:
+    """The largest pitch [mm] (on a 0.1 mm step, down to a third of the spec's) at which the
+    section holds a second column of cells beside the spar column."""
+    from dataclasses import replace
+
+    p = spec.lattice.pitch_mm
+    for q in np.arange(np.floor(10 * p) / 10 - 0.1, p / 3, -0.1):
+        trial = replace(spec, lattice=replace(spec.lattice, pitch_mm=float(q)))
+        try:
+            if cell_grid(trial, inset, section).n_chord >= 2:
+                return float(q)
+        except SpecError:
+            continue
+    return p / 3
 
 
 def cell_labels(spec: WingSpecFile, grid: CellGrid) -> tuple[np.ndarray, list[str]]:

@@ -21,7 +21,10 @@ def as_polygon(geom, part: str, feature: str) -> Polygon:
         if len(pieces) == 1:
             geom = pieces[0]
         else:
-            raise GeometryError(f"part {part}: {feature} leaves {len(pieces)} separate pieces")
+            where = ", ".join(f"{g.area:.3g} mm^2 at x {g.bounds[0]:.1f}-{g.bounds[2]:.1f}"
+                              for g in pieces[:3])
+            raise GeometryError(f"part {part}: {feature} leaves {len(pieces)} separate pieces"
+                                f" ({where})")
     if geom.geom_type == "GeometryCollection":
         polys = [g for g in geom.geoms if g.geom_type == "Polygon" and g.area > 1e-6]
         if len(polys) != 1:
@@ -65,7 +68,16 @@ def smooth(poly: Polygon, radius_mm: float, part: str, *, close_mm: float | None
         if pieces:  # the seams closed by a 1 µm closing: no needle cracks along them
             closed = closed.union(shapely.union_all(pieces)).buffer(
                 1e-3, join_style="mitre").buffer(-1e-3, join_style="mitre")
+    if isinstance(closed, MultiPolygon):  # crumbs the opening cut off a thin neck: not part
+        pieces = sorted(closed.geoms, key=lambda g: g.area, reverse=True)  # of the part
+        if sum(g.area for g in pieces[1:]) <= CRUMB_MM2:
+            closed = pieces[0]
     return as_polygon(closed, part, "smoothing")
+
+
+#: material the smoothing may separate from a part and leave out (a tip beyond a neck too
+#: thin to cut) [mm^2]
+CRUMB_MM2 = 5.0
 
 
 def round_inside_corners(poly: Polygon, radius_mm: float, part: str) -> Polygon:

@@ -30,7 +30,8 @@ from shapely import affinity
 from shapely.geometry import Polygon, box
 
 from fabgen.errors import GeometryError
-from fabgen.joints import JointKind, JointSet, JointSizes, snap_root_mm, tail_end_x_mm
+from fabgen.joints import (JointKind, JointSet, JointSizes, nose_start_x_mm, snap_root_mm,
+                           tail_end_x_mm)
 from fabgen.parts.features import (add_checked, as_polygon, fill_small_cutouts, rects, slot,
                                    smooth, subtract_checked)
 from fabgen.parts.planes import Kind, PartInstance
@@ -122,16 +123,19 @@ def rib_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outl
     w, t = sz.strut, sz.sheet
     section = _mirror(_surface_section(wing), z_mid, sign)
     x_end = tail_end_x_mm(wing, sz, sign)
+    x_start = max(nose_start_x_mm(wing, sz, sign), -1e4)
     x0, x1 = section.bounds[0], section.bounds[2]
     # the half: above the sheet, and down to the mid-plane where no sheet is (the butt line)
-    zone = [box(-1e4, t / 2, x_end, 1e4)]
-    zone += [box(a, 0.0, min(b, x_end), 1e4) for a, b in _free_x(joints, x0 - 1, x1 + 1)]
+    zone = [box(x_start, t / 2, x_end, 1e4)]
+    zone += [box(max(a, x_start), 0.0, min(b, x_end), 1e4)
+             for a, b in _free_x(joints, x0 - 1, x1 + 1) if min(b, x_end) > max(a, x_start)]
     half = section.intersection(shapely.union_all(zone))
     # the surface cap runs from the leading to the trailing edge; ahead of the first strut and
     # behind the last one it is the nose and the tail, closed by the nose and tail ties' posts
     # (below) and by the halves meeting at both edges, where the section is thinner than w
     frame = [_buffer_struts(seg, w), _band(section, sz.rib_cap).intersection(half),
-             _butt_corners(section, half, sz.rib_cap, grid.pitch_mm)]
+             _butt_corners(section, half, sz.rib_cap, grid.pitch_mm),
+             _solid_ends(wing, sz, sign, half)]
     # crossing pads under the surface nodes a stringer crosses
     cross = joints.rows_of(k, JointKind.SLOT_CROSSING)
     cx = joints.position_mm[cross, 0]
@@ -243,6 +247,27 @@ def _butt_corners(section: Polygon, half: Polygon, w: float, reach_max: float) -
         reach = min(reach_max, w + w * du / dv) if dv > 1e-9 else reach_max
         pieces.append(band.intersection(box(pt.x - reach, -1.0, pt.x + reach, w)))
     return shapely.union_all(pieces) if pieces else Polygon()
+
+
+def _solid_ends(wing: WingGeometry, sz: JointSizes, sign: int, half: Polygon) -> Polygon:
+    """The half solid behind the lattice where it is too thin to hold two caps
+    and a void a slot's width and more between them: there the caps' void would be a slit no
+    jet leaves clean, open at a blunt trailing edge, which cuts the lower cap off the part."""
+    from fabgen.joints import half_material_mm
+
+    grid = wing.grid
+    x_hi = grid.x0_mm + grid.n_chord * grid.pitch_mm
+    sec = wing.airfoil
+    xs = np.linspace(sec.x_min, sec.x_max, 2001)
+    thin = (half_material_mm(wing, xs, sign) < 2.0 * sz.rib_cap + 1.2 * sz.slot_width) \
+        & (xs > x_hi)
+    if not thin.any():
+        return Polygon()
+    step = xs[1] - xs[0]
+    edges = np.flatnonzero(np.diff(np.r_[False, thin, False].astype(np.int8)))
+    boxes = [box(xs[a] - step, -1e4, xs[b - 1] + step, 1e4) for a, b in zip(edges[::2],
+                                                                          edges[1::2])]
+    return shapely.union_all(boxes).intersection(half)
 
 
 def _loose_foot_top(sz: JointSizes) -> float:
