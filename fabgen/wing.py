@@ -155,7 +155,8 @@ def foot_pad_height_mm(spec: WingSpecFile) -> float:
             + tol.web_margin_mm)
 
 
-def cell_grid(spec: WingSpecFile, inset: Airfoil, section: Airfoil | None = None) -> CellGrid:
+def cell_grid(spec: WingSpecFile, inset: Airfoil, section: Airfoil | None = None, *,
+              _probe: bool = False) -> CellGrid:
     """Choose the populated chordwise columns (a contiguous run around the spar column).
 
     inset : the airfoil the nodes lie on; section : the one the parts fill (the airfoil less the
@@ -211,12 +212,13 @@ def cell_grid(spec: WingSpecFile, inset: Airfoil, section: Airfoil | None = None
     hi = centre
     while hi + 1 < len(ks) and ok[hi + 1]:
         hi += 1
-    if hi == lo and spec.torque_tube.enabled and n == 1:
+    if hi == lo and n == 1 and not _probe:
+        why = (" (the one the torque tube runs through), so no stringer or spar sheet joins the"
+               " ribs" if spec.torque_tube.enabled else
+               ": one cell deep, its frame is a mechanism, not a wing box")
         raise SpecError(
             f"lattice.pitch_mm = {p:g}: the section holds only the spar column of cells here"
-            f" (the one the torque tube runs through), so no stringer or spar sheet joins the"
-            f" ribs; use pitch_mm <= {_pitch_for_two_columns(spec, inset, section):.3g} or"
-            " torque_tube.enabled = false")
+            f"{why}; use pitch_mm <= {_pitch_for_two_columns(spec, inset, section):.3g}")
     k_first = ks[lo]
     return CellGrid(x0_mm=float(x_spar + (k_first - 0.5) * p), pitch_mm=p,
                     n_chord=int(hi - lo + 1), n_span=spec.half_span_cells,
@@ -232,7 +234,7 @@ def _pitch_for_two_columns(spec: WingSpecFile, inset: Airfoil, section: Airfoil)
     for q in np.arange(np.floor(10 * p) / 10 - 0.1, p / 3, -0.1):
         trial = replace(spec, lattice=replace(spec.lattice, pitch_mm=float(q)))
         try:
-            if cell_grid(trial, inset, section).n_chord >= 2:
+            if cell_grid(trial, inset, section, _probe=True).n_chord >= 2:
                 return float(q)
         except SpecError:
             continue

@@ -471,3 +471,16 @@ def test_review_of_a_subfolder_reads_the_outputs_rules(made, capsys):
     main(["review", str(out / "sheets")])
     text = capsys.readouterr().out
     assert f"rules from {(out / 'spec.json').as_posix()}" in text
+
+
+def test_a_folder_a_stage_left_empty_is_not_left_to_block_the_next_run(tmp_path):
+    """A picture not drawn (no snap-fit crossing to show) left an empty preview/joints/ that
+    the manifest did not list, and the next generate refused the output as holding it."""
+    from fabgen.stages.output import Stage, foreign_entries, write_manifest
+
+    stage = Stage(tmp_path)
+    stage.write_text("a/b.txt", "x")
+    stage.path("preview/joints/snap-fit.png")  # the folder made, the file never written
+    write_manifest(stage, spec_hash="")
+    assert not (tmp_path / "preview").exists()
+    assert foreign_entries(tmp_path) == ([], [])
