@@ -144,7 +144,7 @@ def _fill_slits(poly: Polygon, gap_mm: float, keep_open) -> Polygon:
 
 #: the review findings a local closing repairs: a corner too sharp for the jet, a gap below the
 #: kerf, a notch a shop would read as a slot too narrow for its sheet, a cut-out too small
-REPAIRABLE = ("mfg.inside-radius", "mfg.below-kerf", "mfg.slot", "mfg.hole")
+REPAIRABLE = ("mfg.inside-radius", "mfg.below-kerf", "mfg.slot", "mfg.hole", "mfg.hole-edge")
 
 
 def _flat_part(part_id: str, outline: Outline, radius: float, quantity: int,
