@@ -203,6 +203,9 @@ def rib_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outl
         nub = box(x_d - sz.detent_w / 2, v_s - w / 2, x_d + sz.detent_w / 2, v_s + sz.detent_h)
         poly = add_checked(poly, nub, part, "skin detent")
     holes = [(x, sz.tie_v, sz.tie_r) for x in np.concatenate([feet_x, tie_x])]
+    # the spar sheet's place under the half: no repair may fill it
+    keep += [box(a - sz.butt_margin, -1e4, b + sz.butt_margin, t / 2)
+             for a, b in joints.sheet_spans_x_mm]
     if arms:  # the barbs reach into their slots
         keep = [shapely.union_all(keep).difference(shapely.union_all([a.polygon for a in arms]))]
     return _finish(poly, holes, z_mid, sign, keep)
@@ -361,6 +364,7 @@ def stringer_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) ->
                      v_pad[i] + 0.01)
         poly = add_checked(poly, tongue, part, f"snap-fit tongue at y = {y:.2f} mm")
     holes = [(y, sz.tie_v, sz.tie_r) for y in feet]
+    keep.append(box(-1e4, -1e4, 1e4, t / 2))  # the spar sheet's place under the half
     return _finish(poly, holes, z_mid, sign, keep)
 
 
