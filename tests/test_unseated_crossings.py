@@ -36,16 +36,27 @@ def _deepened(catalog, r: int, by_mm: float = 0.5):
     """The catalog with the rib slot of crossing row ``r`` cut ``by_mm`` deeper (in its type's
     outline, so every instance of that type gets it: as tests/test_model3d.py does)."""
     j = catalog.joints
-    k = j.parts[r, 0]
-    inst = j.instances[k]
+    w = j.sizes.slot_width
+
+    def deepen(outline, u, off):
+        return outline.difference(shapely.box(u - w / 2, j.seat_z_mm[r] - 0.1 - off[1],
+                                              u + w / 2, j.seat_z_mm[r] + by_mm - off[1]))
+
+    return _edited(catalog, r, 0, deepen)
+
+
+def _edited(catalog, r: int, col: int, change):
+    """The catalog with the type outline of crossing row ``r``'s part ``col`` (0 rib, 1
+    stringer) replaced by ``change(outline, u, offset)``: u the crossing's place along the
+    type's outline [mm], offset the instance's place relative to the type's (every instance of
+    the type gets the change)."""
+    j = catalog.joints
+    inst = j.instances[j.parts[r, col]]
     n, off = next((n, t.offsets_mm[m]) for n, t in enumerate(catalog.types)
                   for m, other in enumerate(t.instances) if other is inst)
     t = catalog.types[n]
     u = inst.frame.to_part(j.position_mm[r:r + 1])[0, 0] - off[0]
-    w = j.sizes.slot_width
-    deeper = shapely.box(u - w / 2, j.seat_z_mm[r] - 0.1 - off[1], u + w / 2,
-                         j.seat_z_mm[r] + by_mm - off[1])
-    flat = _flat_part(t.part_id, Outline(polygon=t.flat.outline.difference(deeper),
+    flat = _flat_part(t.part_id, Outline(polygon=change(t.flat.outline, u, off),
                                          round_holes=t.flat.round_holes),
                       t.flat.inside_radius_mm, t.flat.quantity)
     types = list(catalog.types)
@@ -189,22 +200,16 @@ def test_a_slot_narrower_than_its_clearance_is_unseated_as_the_review_says(short
     j = catalog.joints
     rows = j.of_kind(JointKind.SLOT_CROSSING)
     r = int(rows[j.sign[rows] > 0][1])
-    k = j.parts[r, 1]  # the stringer half
-    inst = j.instances[k]
-    n, off = next((n, t.offsets_mm[m]) for n, t in enumerate(catalog.types)
-                  for m, other in enumerate(t.instances) if other is inst)
-    t = catalog.types[n]
-    u = inst.frame.to_part(j.position_mm[r:r + 1])[0, 0] - off[0]
     w = j.sizes.slot_width
-    lo, hi = j.seat_z_mm[r] + j.sizes.relief_h + 0.05 - off[1], j.surface_z_mm[r] + 5.0 - off[1]
-    walls = shapely.union_all([shapely.box(u + w / 2 - 0.152, lo, u + w / 2 + 0.01, hi),
-                               shapely.box(u - w / 2 - 0.01, lo, u - w / 2 + 0.152, hi)])
-    flat = _flat_part(t.part_id, Outline(polygon=t.flat.outline.union(walls),
-                                         round_holes=t.flat.round_holes),
-                      t.flat.inside_radius_mm, t.flat.quantity)
-    types = list(catalog.types)
-    types[n] = dataclasses.replace(t, flat=flat)
-    fit = fit_check(wing, dataclasses.replace(catalog, types=tuple(types)))
+    lo = j.seat_z_mm[r] + j.sizes.relief_h + 0.05
+    hi = j.surface_z_mm[r] + 5.0
+
+    def narrow(outline, u, off):  # both walls 0.152 mm in: 1.6 mm left of the stringer's slot
+        return outline.union(shapely.union_all([
+            shapely.box(u + w / 2 - 0.152, lo - off[1], u + w / 2 + 0.01, hi - off[1]),
+            shapely.box(u - w / 2 - 0.01, lo - off[1], u - w / 2 + 0.152, hi - off[1])]))
+
+    fit = fit_check(wing, _edited(catalog, r, 1, narrow))
     narrow = [f for f in fit.findings if f.what == "slot too narrow"]
     assert narrow and not fit.clashes and not fit.ok
     assert all(1.55 < f.value < 1.65 for f in narrow)
