@@ -297,9 +297,10 @@ def sheet_rows(waterjet_sheets, film_sheets, rows: tuple[PartRow, ...],
 # ------------------------------------------------------------------------ assembly order
 
 
-def strip_name(rib: int) -> str:
-    """The instance name of the skin strip over rib ``rib``."""
-    return f"skin@{rib:02d}"
+def strip_name(rib: int, piece: int = 0, pieces: int = 1) -> str:
+    """The instance name of the skin strip over rib ``rib`` (of its piece ``piece`` of
+    ``pieces``, counted from the lower trailing edge): :attr:`fabgen.skin.Strip.name`."""
+    return f"skin@{rib:02d}" + (f".{piece + 1}" if pieces > 1 else "")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -322,8 +323,9 @@ def _graph(joints: JointSet, skin=None, has_tube: bool = False) -> _Graph:
     if has_tube:
         names += [TUBE, TIP_CAP]
     if skin is not None:
-        names += [strip_name(s.rib) for s in skin.strips]
-        rib_strip = {s.rib: strip_name(s.rib) for s in skin.strips}
+        names += [s.name for s in skin.strips]
+        for s in skin.strips:
+            rib_strip.setdefault(s.rib, []).append(s.name)
     inst = joints.instances
     row_parts = []
     before = []
@@ -336,8 +338,7 @@ def _graph(joints: JointSet, skin=None, has_tube: bool = False) -> _Graph:
         got = tuple(joints.names[i] if i >= 0 else TUBE for i in idx
                     if i >= 0 or (i == -2 and has_tube))
         if kind in skin_kinds:
-            strip = rib_strip.get(inst[idx[0]].index)
-            got = got + ((strip,) if strip else ())
+            got = got + tuple(rib_strip.get(inst[idx[0]].index, ()))
         row_parts.append(got)
         if kind == k_cross:
             before.append((joints.names[idx[1]], joints.names[idx[0]],
@@ -360,8 +361,11 @@ def _graph(joints: JointSet, skin=None, has_tube: bool = False) -> _Graph:
         for s in skin.strips:
             for nb in (s.rib - 1, s.rib + 1):
                 if nb in layer and layer[nb] < layer[s.rib]:
-                    before.append((strip_name(nb), strip_name(s.rib),
-                                   "the upper-layer strip laps over the lower strip's edge", -1))
+                    before += [(n, s.name, "the upper-layer strip laps over the lower strip's"
+                                " edge", -1) for n in rib_strip[nb]]
+            if s.piece > 0:
+                before.append((rib_strip[s.rib][s.piece - 1], s.name, "a splice's piece nearer"
+                               " the leading edge laps over the piece before it", -1))
     return _Graph(names=tuple(names), row_parts=tuple(row_parts), before=tuple(before))
 
 
@@ -478,11 +482,16 @@ def assembly_steps(joints: JointSet, spec, skin=None, has_tube: bool = False) ->
     if skin is not None:
         layer = {s.rib: skin.by_id()[s.type_id].layer for s in skin.strips}
         for lay, word in ((0, "lower"), (1, "upper")):
-            strips = [strip_name(s.rib) for s in skin.strips if layer[s.rib] == lay]
+            strips = [s.name for s in skin.strips if layer[s.rib] == lay]
+            spliced = any(s.pieces > 1 for s in skin.strips if layer[s.rib] == lay)
+            splice = (" A spliced strip goes on piece by piece from the lower trailing edge,"
+                      " each piece lapped over the one before at its splice pin."
+                      if spliced else "")
             if strips:
                 add(f"Skin, {word} layer", f"Wrap the {word}-layer strips {_list(strips)} round"
                     " their ribs from the trailing edge, catch each hook end on the tail"
-                    " detent and set the retaining pins.", (6,), strips)
+                    f" detent and set the retaining pins.{splice}", (6,), strips)
+
     # every joint row is made at the step its last part goes in; stringer feet at the tie step
     where = {}
     for n, step in enumerate(plan):

@@ -21,6 +21,14 @@ Choices made here (all lengths in mm, in the wing frame of :mod:`fabgen.wing`):
   over its half's nub; the upper end runs on past the trailing edge as the **hook end**, a
   tongue that folds round the trailing edge and reaches the lower nub with a hole of its own, so
   the nub holds the strip's small free end there with the lower end.
+* **Splices**: a strip longer than the film sheet (less its margins) is cut in pieces that
+  lap ``skin.splice_lap_mm`` over a pin site, the lap centred on it, so one pin goes through
+  both pieces' hole pairs. The splice sites are the fewest that fit the sheet, on the lower
+  surface and aft of the nose where they can (the pressure side presses a lap onto the frame;
+  the suction side would lift it), the longest piece as short as it can be. Each piece laps
+  over the piece before it along the wrap: the one nearer the leading edge lies outside, so on
+  the lower surface its edge faces aft, downstream. A strip that cannot be pieced (pin sites
+  further apart than the sheet) is a SpecError naming ``skin.sheet_length_mm``.
 * **Pin holes**: at every pin site of the strip's rib (the rib's ``SKIN_PIN`` joint records), a
   hole pair whose legs straddle the rib: centre distance ``skin.pin_leg_spacing_mm`` (default
   rib sheet thickness + pin diameter: the legs grip the rib's faces), holes of the pin diameter
@@ -48,6 +56,7 @@ Laser design rules (FABRICATION.md section 2): hole-to-hole and hole-to-edge at 
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -66,6 +75,12 @@ LAYER_NAMES = ("lower", "upper")
 TONGUE_ROOT_FILLET = 1.0
 #: quantum of the twist allowance added to a strip's width [mm]
 ALLOWANCE_STEP_MM = 0.01
+#: free band along the film sheet's edges (tape or vacuum hold-down) [mm]
+FILM_MARGIN_MM = 5.0
+#: most pieces one strip is cut in
+MAX_PIECES = 4
+#: splice sites ahead of this fraction of the chord from the leading edge are avoided [-]
+SPLICE_NOSE_FRACTION = 0.15
 
 
 # ------------------------------------------------------------------------------ layer curves
@@ -167,14 +182,18 @@ class StripType:
     """One cut strip shape, in its own flat frame: u along the strip [mm] from its lower
     (trailing-edge) end, v across it [mm], v = 0 on the rib.
 
-    type_id : ``"S01"`` ...; layer : LOWER / UPPER; quantity : strips of this type
-    v_min_mm, v_max_mm : the strip's edges; body_mm : the unrolled section (its layer's arc
-    length); tongue_mm : the hook end's length past the upper end
+    type_id : ``"S01"`` ...; layer : LOWER / UPPER; quantity : strips (pieces) of this type
+    v_min_mm, v_max_mm : the strip's edges; body_mm : the unrolled section it covers (its
+    layer's arc length for a whole strip); tongue_mm : the hook end's length past the upper
+    end (0 on a piece that does not reach it)
+    u_start_mm : the section arc length of its u = 0 (0 for a whole strip or a first piece)
+    piece, pieces : which piece of its strip it is (0-based) and how many there are
+    shared_pins : pin sites it shares with the piece before it (the splice's: 0 or 1)
     outline : (n, 3) float64 closed ring x = u, y = v, bulge [mm] (counter-clockwise)
     holes : tuple of (k, 3) closed bulge rings, clockwise (slots and detent holes)
     circles : (m, 3) float64 [mm] round holes cx, cy, r
-    pin_u_mm : (p,) u of each pin site's hole pair; detent_u_mm : (3,) u of the lower end's,
-        the upper end's and the tongue's detent hole
+    pin_u_mm : (p,) u of each pin site's hole pair; detent_u_mm : (k,) u of its detent holes
+        (a whole strip: the lower end's, the upper end's and the tongue's)
     area_mm2 : film area as cut (holes removed) [mm^2]
     """
 
@@ -191,6 +210,10 @@ class StripType:
     pin_u_mm: np.ndarray
     detent_u_mm: np.ndarray
     area_mm2: float
+    u_start_mm: float = 0.0
+    piece: int = 0
+    pieces: int = 1
+    shared_pins: int = 0
 
     @property
     def length_mm(self) -> float:
@@ -216,13 +239,22 @@ class StripType:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Strip:
-    """One strip on the wing: its rib (index, y [mm]), its type and whether it is the type's
-    mirror image (v -> -v, the film turned over)."""
+    """One strip (or one piece of a spliced strip) on the wing: its rib (index, y [mm]), its
+    type, whether it is the type's mirror image (v -> -v, the film turned over) and which piece
+    of how many it is."""
 
     rib: int
     y_rib_mm: float
     type_id: str
     mirrored: bool
+    piece: int = 0
+    pieces: int = 1
+
+    @property
+    def name(self) -> str:
+        """Its instance name: ``skin@03``, or ``skin@03.1``, ``skin@03.2`` for the pieces of a
+        spliced strip (from the lower trailing edge)."""
+        return f"skin@{self.rib:02d}" + (f".{self.piece + 1}" if self.pieces > 1 else "")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -264,8 +296,20 @@ class Skin:
 
     @property
     def n_pin_holes(self) -> int:
+        """Holes cut for pin legs (a splice's pin goes through two pieces: four holes)."""
         by = self.by_id()
         return int(sum(len(by[s.type_id].pin_u_mm) * 2 for s in self.strips))
+
+    @property
+    def n_pins(self) -> int:
+        """Retaining pins: one per pin site."""
+        by = self.by_id()
+        return int(sum(len(by[s.type_id].pin_u_mm) - by[s.type_id].shared_pins
+                       for s in self.strips))
+
+    @property
+    def spliced(self) -> bool:
+        return any(s.pieces > 1 for s in self.strips)
 
     @property
     def area_mm2(self) -> float:
@@ -322,7 +366,11 @@ def _rects(u: np.ndarray, v: np.ndarray, length: np.ndarray, width: float) -> np
 def _outline(body: float, v_min: float, v_max: float, tongue: float, w_t: float,
              r_f: float) -> np.ndarray:
     """The strip's counter-clockwise outline: the body [0, body] x [v_min, v_max] and the tongue
-    (width w_t, round tip) past u = body, filleted (r_f) at its root [mm, bulge]."""
+    (width w_t, round tip) past u = body, filleted (r_f) at its root [mm, bulge]; a piece
+    without the tongue is the body's rectangle."""
+    if tongue <= 0:
+        return np.array([[0.0, v_min, 0.0], [body, v_min, 0.0], [body, v_max, 0.0],
+                         [0.0, v_max, 0.0]])
     b90 = math.tan(math.pi / 8)
     h = w_t / 2
     tip = body + tongue - h
@@ -330,6 +378,75 @@ def _outline(body: float, v_min: float, v_max: float, tongue: float, w_t: float,
         [0.0, v_min, 0.0], [body, v_min, 0.0], [body, -h - r_f, -b90],
         [body + r_f, -h, 0.0], [tip, -h, 1.0], [tip, h, 0.0], [body + r_f, h, -b90],
         [body, h + r_f, 0.0], [body, v_max, 0.0], [0.0, v_max, 0.0]])
+
+
+def splice_sites(u_pin: np.ndarray, ok: np.ndarray, worse: np.ndarray, length_mm: float,
+                 usable_mm: float, lap_mm: float) -> tuple[np.ndarray, float]:
+    """Where to cut a strip ``length_mm`` long (body and hook end) into pieces no longer than
+    ``usable_mm``, each splice a lap ``lap_mm`` long centred on a pin site.
+
+    u_pin : (p,) the pin sites' arc lengths [mm]; ok : (p,) bool, the sites a lap may sit on
+    (clear of the detents and of the other holes); worse : (p,) int, how much a site is to be
+    avoided (2: the upper surface, 1: the nose, 0: neither). The fewest pieces win, then the
+    least ``worse`` summed over the sites, then the shortest longest piece.
+    Returns (the chosen sites' arc lengths [mm] (k,), sorted, empty for one piece; the longest
+    piece [mm]); ``(None, shortest longest piece over MAX_PIECES pieces)`` when nothing fits.
+    """
+    if length_mm <= usable_mm:
+        return np.empty(0), float(length_mm)
+    sites = np.flatnonzero(ok)
+    best_long = math.inf
+    for k in range(1, MAX_PIECES):
+        combos = np.array(list(itertools.combinations(sites, k)), dtype=np.int64).reshape(-1, k)
+        if len(combos) == 0:
+            break
+        cut = u_pin[combos]
+        edges = np.column_stack([np.zeros(len(cut)), cut, np.full(len(cut), length_mm)])
+        pieces = np.diff(edges, axis=1) + lap_mm
+        pieces[:, [0, -1]] -= lap_mm / 2
+        longest = pieces.max(axis=1)
+        best_long = min(best_long, float(longest.min()))
+        fits = longest <= usable_mm
+        if fits.any():
+            score = worse[combos].sum(axis=1)
+            i = np.flatnonzero(fits)
+            i = i[np.lexsort((longest[i], score[i]))[0]]
+            return np.sort(cut[i]), float(longest[i])
+    return None, best_long
+
+
+def _splices(c: LayerCurve, u_pin: np.ndarray, pin_xyz: np.ndarray, up_pin: np.ndarray,
+             det_u: np.ndarray, det_l: np.ndarray, length_mm: float, wing: WingGeometry,
+             rib: int, refuse: bool = True) -> np.ndarray:
+    """The splice sites [mm] (arc lengths, sorted; empty when the strip fits the film sheet) of
+    a strip ``length_mm`` long (body and hook end) with pin sites at ``u_pin`` (sorted) and
+    detent holes at ``det_u`` (lengths ``det_l``): :func:`splice_sites` over the sites whose
+    lap keeps the laser's web from every other hole; a SpecError when none fits (``refuse``;
+    else one piece)."""
+    sk = wing.spec.skin
+    usable = sk.sheet_length_mm - 2 * FILM_MARGIN_MM
+    lap, web, d = sk.splice_lap_mm, sk.min_web_mm, sk.pin_diameter_mm
+    order = np.argsort(c.project(pin_xyz[:, [0, 2]], up_pin))
+    x_pin = pin_xyz[order, 0]
+    upper = np.asarray(up_pin)[order]
+    # a lap's ends (u +- lap / 2) stay a web clear of the other pin holes and the detents
+    ends = u_pin[:, None] + np.array([-lap / 2, lap / 2])[None, :]
+    gap_pins = np.abs(ends[:, :, None] - u_pin[None, None, :]) - d / 2
+    gap_dets = np.abs(ends[:, :, None] - det_u[None, None, :]) - det_l[None, None, :] / 2
+    ok = (gap_pins.min(axis=(1, 2)) >= web) & (gap_dets.min(axis=(1, 2)) >= web)
+    ok &= (ends[:, 0] > web) & (ends[:, 1] < c.length_mm - web)
+    x_le, chord = wing.airfoil.x_min, wing.airfoil.x_max - wing.airfoil.x_min
+    worse = np.where(upper, 2, np.where(x_pin < x_le + SPLICE_NOSE_FRACTION * chord, 1, 0))
+    cuts, longest = splice_sites(u_pin, ok, worse, length_mm, usable, lap)
+    if cuts is None and not refuse:
+        return np.empty(0)
+    if cuts is None:
+        need = longest + 2 * FILM_MARGIN_MM
+        raise SpecError(f"skin.sheet_length_mm = {sk.sheet_length_mm:g}: rib {rib}'s strip is"
+                        f" {length_mm:.1f} mm long and cannot be spliced at its pin sites into"
+                        f" {MAX_PIECES} pieces that fit; use sheet_length_mm >= {need:.1f}"
+                        f" ({FILM_MARGIN_MM:g} mm margins) or a smaller chord")
+    return cuts
 
 
 def build_skin(wing: WingGeometry, joints: JointSet, *, check_rules: bool = True) -> Skin:
@@ -346,6 +463,11 @@ def build_skin(wing: WingGeometry, joints: JointSet, *, check_rules: bool = True
         raise SpecError(f"skin.pin_diameter_mm = {d_pin:g}: below the laser kerf"
                         f" (skin.laser_kerf_mm = {kerf:g})")
     s_leg = leg_spacing_mm(wing)
+    lap = sk.splice_lap_mm
+    if check_rules and lap < d_pin + 2 * web:
+        raise SpecError(f"skin.splice_lap_mm = {lap:g}: the splice's pin holes need a web each"
+                        f" side; must be >= {d_pin + 2 * web:g} (skin.pin_diameter_mm + 2 x"
+                        " skin.min_web_mm)")
     curves = (layer_curve(wing, LOWER), layer_curve(wing, UPPER))
     axis = np.array([grid.tube_axis_x_mm, grid.z_mid_mm])
     rate = twist_rate_rad_mm(wing)
@@ -411,24 +533,40 @@ def build_skin(wing: WingGeometry, joints: JointSet, *, check_rules: bool = True
         slotted |= bool(np.any(grow > 0))
         g_pin, g_det = grow[:len(u_pin)], grow[len(u_pin):]
         tongue = u_det[lo] + (l_det[lo] + g_det[2]) / 2 + w_t / 2
-        uu = np.repeat(u_pin, 2)
-        vv = np.tile([-s_leg / 2, s_leg / 2], len(u_pin))
-        gg = np.repeat(g_pin, 2)
-        rnd = gg == 0
-        circles = np.column_stack([uu[rnd], vv[rnd], np.full(int(rnd.sum()), d_pin / 2)])
-        holes = list(_stadia(uu[~rnd], vv[~rnd], d_pin + gg[~rnd], d_pin)) \
-            + list(_rects(det_u, np.zeros(3), det_l + g_det, t_rib))
+        cuts = _splices(c, u_pin, joints.position_mm[rows], up_pin, det_u, det_l + g_det,
+                        body + tongue, wing, rib=j, refuse=check_rules)
         key_m = (layer, round(-v_max, 6), round(-v_min, 6))
         key = (layer, round(v_min, 6), round(v_max, 6))
         mirrored = key_m < key and abs(v_min + v_max) > 1e-9
         key = key_m if mirrored else key
-        shapes.setdefault(key, dict(layer=layer, v_min=key[1], v_max=key[2], body=body,
-                                    tongue=tongue, circles=circles, holes=holes, pin_u=u_pin,
-                                    det_u=det_u, w_t=w_t, r_f=r_f))
-        groups.setdefault(key, []).append((j, mirrored))
+        bounds = np.concatenate([[0.0], cuts, [body]])
+        n_pieces = len(cuts) + 1
+        for k in range(n_pieces):
+            a = bounds[k] - (lap / 2 if k > 0 else 0.0)
+            b = bounds[k + 1] + (lap / 2 if k < n_pieces - 1 else 0.0)
+            last = k == n_pieces - 1
+            on = (u_pin >= a - 1e-9) & (u_pin <= b + 1e-9)
+            on_det = (det_u >= a - 1e-9) & ((det_u <= b + 1e-9) | last)
+            uu = np.repeat(u_pin[on] - a, 2)
+            vv = np.tile([-s_leg / 2, s_leg / 2], int(on.sum()))
+            gg = np.repeat(g_pin[on], 2)
+            rnd = gg == 0
+            circles = np.column_stack([uu[rnd], vv[rnd], np.full(int(rnd.sum()), d_pin / 2)])
+            holes = list(_stadia(uu[~rnd], vv[~rnd], d_pin + gg[~rnd], d_pin)) \
+                + list(_rects(det_u[on_det] - a, np.zeros(int(on_det.sum())),
+                              (det_l + g_det)[on_det], t_rib))
+            pkey = (*key, k, n_pieces)
+            shapes.setdefault(pkey, dict(layer=layer, v_min=key[1], v_max=key[2], body=b - a,
+                                         tongue=tongue if last else 0.0, circles=circles,
+                                         holes=holes, pin_u=u_pin[on] - a,
+                                         det_u=det_u[on_det] - a, w_t=w_t, r_f=r_f,
+                                         u_start=a, piece=k, pieces=n_pieces,
+                                         shared=int(k > 0)))
+            groups.setdefault(pkey, []).append((j, mirrored))
 
     types, strips = [], []
-    for i, (key, members) in enumerate(sorted(groups.items(), key=lambda kv: kv[1][0][0])):
+    for i, (key, members) in enumerate(sorted(groups.items(),
+                                              key=lambda kv: (kv[1][0][0], kv[0][3]))):
         sh = shapes[key]
         outline = _outline(sh["body"], sh["v_min"], sh["v_max"], sh["tongue"], sh["w_t"],
                            sh["r_f"])
@@ -441,13 +579,14 @@ def build_skin(wing: WingGeometry, joints: JointSet, *, check_rules: bool = True
                        v_min_mm=sh["v_min"], v_max_mm=sh["v_max"], body_mm=sh["body"],
                        tongue_mm=sh["tongue"], outline=outline, holes=tuple(sh["holes"]),
                        circles=circles, pin_u_mm=sh["pin_u"], detent_u_mm=sh["det_u"],
-                       area_mm2=float(area))
+                       area_mm2=float(area), u_start_mm=float(sh["u_start"]),
+                       piece=sh["piece"], pieces=sh["pieces"], shared_pins=sh["shared"])
         if check_rules:
             check_laser_rules(st, wing)
         types.append(st)
         strips += [Strip(rib=j, y_rib_mm=float((j + 0.5) * P), type_id=st.type_id,
-                         mirrored=m) for j, m in members]
-    strips.sort(key=lambda s: s.rib)
+                         mirrored=m, piece=st.piece, pieces=st.pieces) for j, m in members]
+    strips.sort(key=lambda s: (s.rib, s.piece))
     return Skin(types=tuple(types), strips=tuple(strips), curves=curves,
                 twist_rate_rad_mm=rate, axis_xz_mm=(float(axis[0]), float(axis[1])),
                 leg_spacing_mm=s_leg, pin_diameter_mm=d_pin, width_mm=width,
@@ -507,24 +646,36 @@ def wrap(skin: Skin, strip: Strip, u_mm: np.ndarray, v_mm: np.ndarray,
     the wing twisted linearly to ``twist_deg`` at the tip.
 
     The film rides on its layer's mid-surface unsheared: a point at offset v sits at section
-    arc length u - theta' p(u) v (the slide) on the section at y_rib + v / k(u), turned by the
-    twist there. The hook end (u > body) lies folded back along the lower surface, one film
-    thickness outside it.
+    arc length u_start + u - theta' p v (the slide) on the section at y_rib + v / k, turned by
+    the twist there. The hook end (u > body on the piece that has it) lies folded back along
+    the lower surface, one film thickness outside it.
     """
     st = skin.by_id()[strip.type_id]
-    c = skin.curves[st.layer]
     u = np.asarray(u_mm, dtype=np.float64).ravel()
     v = np.asarray(v_mm, dtype=np.float64).ravel() * (-1.0 if strip.mirrored else 1.0)
+    tongue = (u > st.body_mm) & (st.tongue_mm > 0)
+    return wrap_section(skin, st.layer, strip.y_rib_mm, np.where(tongue, u - st.body_mm,
+                                                                  u + st.u_start_mm),
+                        v, twist_deg, folded=tongue)
+
+
+def wrap_section(skin: Skin, layer: int, y_rib_mm: float, sigma_mm: np.ndarray, v_mm: np.ndarray,
+                 twist_deg: float = 0.0, folded: np.ndarray | bool = False) -> np.ndarray:
+    """(k, 3) wing-frame points [mm] of film at section arc length sigma and wing-frame offset v
+    from rib line y_rib on ``layer`` (:func:`wrap` without a strip's frame); ``folded``: the
+    hook end, sigma measured back from the trailing edge, one film thickness outside."""
+    c = skin.curves[layer]
+    uu = np.asarray(sigma_mm, dtype=np.float64).ravel()
+    v = np.asarray(v_mm, dtype=np.float64).ravel()
+    tongue = np.broadcast_to(np.asarray(folded, dtype=bool), uu.shape)
     axis = np.asarray(skin.axis_xz_mm)
     rate = math.radians(twist_deg) / skin.span_mm
-    tongue = u > st.body_mm
-    uu = np.where(tongue, u - st.body_mm, u)
     p, q = _geometry_terms(c, uu, axis)
     sigma = uu - rate * p * v * np.where(tongue, -1.0, 1.0)
     pt, tan = c.at(sigma)
     normal = np.column_stack([-tan[:, 1], tan[:, 0]])  # outward: left of the clockwise path
     pt = pt + np.where(tongue, skin.thickness_mm, 0.0)[:, None] * normal
-    y = strip.y_rib_mm + v / np.sqrt(1 + (rate * q) ** 2)
+    y = y_rib_mm + v / np.sqrt(1 + (rate * q) ** 2)
     th = rate * y
     r = pt - axis
     cs, sn = np.cos(th), np.sin(th)
@@ -613,45 +764,56 @@ def check_skin(skin: Skin, joints: JointSet, wing: WingGeometry,
     err = 0.0
     n_sites = n_pairs = 0
     leg_room = np.inf
-    for strip in skin.strips:
-        st = by[strip.type_id]
-        pairs = _hole_pairs(st)
-        sgn = -1.0 if strip.mirrored else 1.0
-        mid = wrap(skin, strip, pairs[:, 0], pairs[:, 1], twist_deg)
-        sites = sites_all[pin_rib == strip.rib]
+    ribs = sorted({s.rib for s in skin.strips})
+    for rib in ribs:
+        sites = sites_all[pin_rib == rib]
         n_sites += len(sites)
-        n_pairs += len(pairs)
+        mids, normals = [], []
+        for strip in (s for s in skin.strips if s.rib == rib):
+            st = by[strip.type_id]
+            pairs = _hole_pairs(st)
+            sgn = -1.0 if strip.mirrored else 1.0
+            n_pairs += len(pairs)
+            mids.append(wrap(skin, strip, pairs[:, 0], pairs[:, 1], twist_deg))
+            normals.append(_normals(skin, strip, pairs[:, 0], pairs[:, 1], twist_deg))
+            for s in (-1.0, 1.0):
+                legs = wrap(skin, strip, pairs[:, 0],
+                            pairs[:, 1] + s * sgn * skin.leg_spacing_mm / 2, twist_deg)
+                room = np.abs(legs[:, 1] - strip.y_rib_mm) - skin.pin_diameter_mm / 2 - t_rib / 2
+                leg_room = min(leg_room, float(room.min()))
+        mid, n = np.vstack(mids), np.vstack(normals)
         d = sites[:, None, :] - mid[None, :, :]
-        near = np.argmin(np.linalg.norm(d, axis=2), axis=1)
-        dv = d[np.arange(len(sites)), near]
-        n = _normals(skin, strip, pairs[near, 0], pairs[near, 1], twist_deg)
-        tang = dv - np.einsum("ij,ij->i", dv, n)[:, None] * n
-        err = max(err, float(np.linalg.norm(tang, axis=1).max()))
-        for s in (-1.0, 1.0):
-            legs = wrap(skin, strip, pairs[:, 0], pairs[:, 1] + s * sgn * skin.leg_spacing_mm / 2,
-                        twist_deg)
-            room = np.abs(legs[:, 1] - strip.y_rib_mm) - skin.pin_diameter_mm / 2 - t_rib / 2
-            leg_room = min(leg_room, float(room.min()))
+        dist = np.linalg.norm(d, axis=2)
+        # every site has a pair over it, and every pair (a splice's two too) sits on a site
+        for i_site, i_pair in ((np.arange(len(sites)), np.argmin(dist, axis=1)),
+                               (np.argmin(dist, axis=0), np.arange(len(mid)))):
+            dv = d[i_site, i_pair]
+            tang = dv - np.einsum("ij,ij->i", dv, n[i_pair])[:, None] * n[i_pair]
+            err = max(err, float(np.linalg.norm(tang, axis=1).max()))
     overlap, steps = np.inf, []
-    for a, b in zip(skin.strips[:-1], skin.strips[1:]):
+    # a spliced strip's pieces share their edges: the seams are the whole sections'
+    whole = [next(s for s in skin.strips if s.rib == rib) for rib in ribs]
+    for a, b in zip(whole[:-1], whole[1:]):
         sa, sb = by[a.type_id], by[b.type_id]
         ca, cb = skin.curves[sa.layer], skin.curves[sb.layer]
         # the surface on the layers' own points (dense round the nose), not the cut ends at
         # the trailing edge, which slide past each other by the slide there
         end = 2.0 + skin.seam_slide_max_mm
-        u_a = ca.s[(ca.s > end) & (ca.s < sa.body_mm - end)]
+        u_a = ca.s[(ca.s > end) & (ca.s < ca.length_mm - end)]
         pa, _ = ca.at(u_a)
         u_b = cb.project(pa, u_a > ca.s_le)
-        u_line = cb.s[(cb.s > end / 2) & (cb.s < sb.body_mm - end / 2)]
-        sga, sgb = (-1.0 if a.mirrored else 1.0), (-1.0 if b.mirrored else 1.0)
-        edge_a = wrap(skin, a, u_a, np.full_like(u_a, sga * _wing_edges(sa, a)[1]), twist_deg)
-        edge_b = wrap(skin, b, u_b, np.full_like(u_b, sgb * _wing_edges(sb, b)[0]), twist_deg)
+        u_line = cb.s[(cb.s > end / 2) & (cb.s < cb.length_mm - end / 2)]
+        edge_a = wrap_section(skin, sa.layer, a.y_rib_mm, u_a,
+                              np.full_like(u_a, _wing_edges(sa, a)[1]), twist_deg)
+        edge_b = wrap_section(skin, sb.layer, b.y_rib_mm, u_b,
+                              np.full_like(u_b, _wing_edges(sb, b)[0]), twist_deg)
         overlap = min(overlap, float((edge_a[:, 1] - edge_b[:, 1]).min()))
         # the step: both films at the seam's middle station; each point of one to the other
         # film's section line there (the films slide along each other as the wing twists)
         half = (b.y_rib_mm - a.y_rib_mm) / 2
-        pa3 = wrap(skin, a, u_a, np.full_like(u_a, sga * half), twist_deg)
-        pb3 = wrap(skin, b, u_line, np.full_like(u_line, -sgb * half), twist_deg)
+        pa3 = wrap_section(skin, sa.layer, a.y_rib_mm, u_a, np.full_like(u_a, half), twist_deg)
+        pb3 = wrap_section(skin, sb.layer, b.y_rib_mm, u_line, np.full_like(u_line, -half),
+                           twist_deg)
         steps.append(_to_polyline(pa3, pb3))
     st_all = np.concatenate(steps) if steps else np.zeros(1)
     return SkinCheck(twist_deg=float(twist_deg), pin_error_max_mm=err, pin_sites=n_sites,
@@ -662,7 +824,8 @@ def check_skin(skin: Skin, joints: JointSet, wing: WingGeometry,
 
 def skin_meshes(skin: Skin, *, twist_deg: float = 0.0, columns: int = 5) -> list:
     """The strips as surface meshes on the wing (their mid-surfaces), one
-    :class:`~fabgen.io.mesh.NamedMesh` per strip named ``skin@NN`` (kind ``skin_lower`` /
+    :class:`~fabgen.io.mesh.NamedMesh` per strip (piece) named as :attr:`Strip.name` (kind
+ ``skin_lower`` /
     ``skin_upper``), for ``wing.glb``'s skin node."""
     from fabgen.io.mesh import NamedMesh
 
@@ -671,11 +834,14 @@ def skin_meshes(skin: Skin, *, twist_deg: float = 0.0, columns: int = 5) -> list
     for strip in skin.strips:
         st = by[strip.type_id]
         c = skin.curves[st.layer]
-        u = np.concatenate([c.s, st.body_mm + np.linspace(0.0, st.tongue_mm, 6)[1:]])
+        inside = (c.s > st.u_start_mm) & (c.s < st.u_start_mm + st.body_mm)
+        u = np.concatenate([[0.0], c.s[inside] - st.u_start_mm, [st.body_mm]])
+        if st.tongue_mm > 0:
+            u = np.concatenate([u, st.body_mm + np.linspace(0.0, st.tongue_mm, 6)[1:]])
         on_tongue = u > st.body_mm
         lo, hi = st.v_min_mm, st.v_max_mm
         vs = np.linspace(0.0, 1.0, columns)
-        h = -float(st.outline[4, 1])  # the tongue's half width
+        h = -float(st.outline[4, 1]) if st.tongue_mm > 0 else 0.0  # the tongue's half width
         v = np.where(on_tongue[:, None], (2 * vs[None, :] - 1) * h, lo + vs[None, :] * (hi - lo))
         uu = np.repeat(u[:, None], columns, axis=1)
         pts = wrap(skin, strip, uu.ravel(), v.ravel(), twist_deg)
@@ -684,7 +850,7 @@ def skin_meshes(skin: Skin, *, twist_deg: float = 0.0, columns: int = 5) -> list
         i = i.ravel()
         faces = np.concatenate([np.column_stack([i, i + columns, i + 1]),
                                 np.column_stack([i + 1, i + columns, i + columns + 1])])
-        out.append(NamedMesh(name=f"skin@{strip.rib:02d}", kind=f"skin_{LAYER_NAMES[st.layer]}",
+        out.append(NamedMesh(name=strip.name, kind=f"skin_{LAYER_NAMES[st.layer]}",
                              vertices=pts, faces=faces.astype(np.int64)))
     return out
 

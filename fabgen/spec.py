@@ -237,6 +237,10 @@ class SkinSpec:
     sheet_length_mm: float = _field(914.4, gt=0, le=20000, unit="mm",
                                     doc="film sheet length (default 36 in cut from the roll,"
                                         " a 36 x 24 in CO2 laser bed)")
+    splice_lap_mm: float = _field(12.0, gt=0, le=200, unit="mm",
+                                  doc="a strip longer than the film sheet is cut in pieces that"
+                                      " lap this far over a pin site (one pin through both),"
+                                      " on the lower surface where it can")
 
 
 @dataclass(**SPEC)

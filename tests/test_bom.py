@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fabgen.bom import TIP_CAP, TUBE, bulge_ring_length_mm, check_order, renumbered, strip_name
+from fabgen.bom import TIP_CAP, TUBE, bulge_ring_length_mm, check_order, renumbered
 from fabgen.joints import JointKind
 from fabgen.spec import parse_spec
 
@@ -139,7 +139,7 @@ def test_every_instance_is_placed_in_exactly_one_step(run):
     placed = [p for s in steps for p in s.parts]
     assert len(placed) == len(set(placed))
     glb = set(read_glb(run.output_dir / "wing.glb")) - {"skin"}
-    strips = {strip_name(s["rib"]) for s in _json(run, "skin.json")["strips"]}
+    strips = {s["name"] for s in _json(run, "skin.json")["strips"]}
     assert set(placed) == glb | strips
     joints = run.checked.catalog.joints
     made = np.sort(np.concatenate([s.joints for s in steps]))

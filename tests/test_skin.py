@@ -1,6 +1,7 @@
 """The Kapton skin (fabgen.skin, fabgen.stages.skin, fabgen.io.laser_dxf), on a 3-cell cut of
 dmw-2017: strips read back from the written laser DXFs and wrapped back onto the wing."""
 
+import json
 import math
 import tomllib
 from pathlib import Path
@@ -307,8 +308,64 @@ def test_holes_are_slotted_where_the_twist_slides_them(tmp_path):
         == len(st.holes)
 
 
-def test_a_strip_longer_than_the_film_sheet_is_a_spec_error(tmp_path):
-    wing = wing_from_spec(small_spec(sheet_length_mm=600.0))
+def test_a_strip_longer_than_the_film_sheet_is_spliced_at_a_pin_site(tmp_path, made):
+    """dmw-2017's strips (about 640 mm) on a 400 mm film sheet: each strip is cut in pieces that
+    fit, read back from their DXFs; they lap over a lower-surface pin site, one pin through
+    both pieces' hole pairs, and wrapped back the pieces cover the section end to end."""
+    whole_wing, _, whole, _ = made
+    sheet = 400.0
+    wing = wing_from_spec(small_spec(sheet_length_mm=sheet))
     joints = build_joints(wing, decompose(wing))
-    with pytest.raises(SpecError, match=r"skin\.sheet_length_mm = 600: strip S01 is 6\d\d\.\d"):
+    result = write_skin(Stage(tmp_path), wing, joints, pictures=False)
+    skin = result.skin
+    lap = wing.spec.skin.splice_lap_mm
+    pins = joints.of_kind(JointKind.SKIN_PIN)
+    assert skin.spliced and skin.n_pins == len(pins) == whole.skin.n_pins
+    by = skin.by_id()
+    for i, st in enumerate(skin.types):
+        _, ents = _entities(tmp_path / f"skin/strip-{i + 1:02d}_mm.dxf")
+        ring = np.array([e for e in ents if e.dxf.layer == "OUTLINE"][0].get_points("xyb"))
+        length = ring[:, 0].max() - ring[:, 0].min()
+        assert length <= sheet - 10.0 + 1e-6
+        assert st.pieces >= 2
+    for rib in range(3):
+        pieces = [s for s in skin.strips if s.rib == rib]
+        assert [p.piece for p in pieces] == list(range(len(pieces))) and len(pieces) >= 2
+        types = [by[p.type_id] for p in pieces]
+        assert types[0].u_start_mm == 0.0 and types[-1].tongue_mm > 0
+        assert all(t.tongue_mm == 0 for t in types[:-1])
+        c = skin.curves[types[0].layer]
+        for a, b in zip(types[:-1], types[1:]):
+            # the lap: lap_mm long, centred on a pin site both pieces hold, on the lower surface
+            assert a.u_start_mm + a.body_mm - b.u_start_mm == pytest.approx(lap)
+            splice = b.u_start_mm + lap / 2
+            assert np.min(np.abs(a.pin_u_mm + a.u_start_mm - splice)) < 1e-6
+            assert np.min(np.abs(b.pin_u_mm + b.u_start_mm - splice)) < 1e-6
+            assert splice < c.s_le
+        assert types[-1].u_start_mm + types[-1].body_mm == pytest.approx(c.length_mm)
+        assert {p.name for p in pieces} == {f"skin@{rib:02d}.{k + 1}" for k in range(len(pieces))}
+    for twist in (0.0, wing.spec.requirements.target_twist_deg):
+        c = check_skin(skin, joints, wing, twist)
+        assert c.pin_sites == len(pins) and c.pin_pairs == len(pins) + sum(
+            p.piece > 0 for p in skin.strips)
+        assert c.pin_error_max_mm < 0.1
+    assert result.checks[0].overlap_min_mm == pytest.approx(whole.checks[0].overlap_min_mm)
+    # the film: the whole strips' plus the laps (and the splice pins' extra holes)
+    n_laps = sum(p.piece > 0 for p in skin.strips)
+    hole = math.pi * (wing.spec.skin.pin_diameter_mm / 2) ** 2
+    lap_area = sum(lap * by[p.type_id].width_mm - 2 * hole for p in skin.strips if p.piece > 0)
+    assert skin.area_mm2 == pytest.approx(whole.skin.area_mm2 + lap_area, rel=1e-6)
+    assert n_laps == 3 * (len(skin.strips) // 3 - 1)
+    rec = json.loads((tmp_path / "skin.json").read_text())
+    assert rec["pins"] == len(pins) and rec["splice"]["spliced"] is True
+
+
+def test_a_sheet_too_short_for_any_splice_is_a_spec_error(tmp_path):
+    wing = wing_from_spec(small_spec(sheet_length_mm=60.0))
+    joints = build_joints(wing, decompose(wing))
+    with pytest.raises(SpecError, match=r"skin\.sheet_length_mm = 60: rib 0's strip is 6\d\d\.\d mm"
+                                        r".*use sheet_length_mm >= \d+"):
         write_skin(Stage(tmp_path), wing, joints, pictures=False)
+    wing = wing_from_spec(small_spec(sheet_length_mm=400.0, splice_lap_mm=2.0))
+    with pytest.raises(SpecError, match=r"skin\.splice_lap_mm = 2: .* must be >= 2\.7"):
+        build_skin(wing, joints)

@@ -272,14 +272,19 @@ def picture_lines(placed, wing, skin=None) -> dict[str, tuple[list[np.ndarray], 
         by = skin.by_id()
         for s in skin.strips:
             st = by[s.type_id]
-            xz = skin.curves[st.layer].xz
-            xz = xz[np.linspace(0, len(xz) - 1, min(len(xz), 120)).round().astype(int)]
+            c = skin.curves[st.layer]
+            u = c.s[(c.s > st.u_start_mm) & (c.s < st.u_start_mm + st.body_mm)]
+            u = np.concatenate([[st.u_start_mm], u[np.linspace(0, len(u) - 1, min(len(u), 120))
+                                                   .round().astype(int)] if len(u) else u,
+                                [st.u_start_mm + st.body_mm]])
+            xz, _ = c.at(u)
+
             edges = [s.y_rib_mm + (-v if s.mirrored else v) for v in (st.v_min_mm, st.v_max_mm)]
             ring = np.concatenate([np.column_stack([xz[:, 0], np.full(len(xz), edges[0]),
                                                     xz[:, 1]]),
                                    np.column_stack([xz[::-1, 0], np.full(len(xz), edges[1]),
                                                     xz[::-1, 1]])])
-            out[strip_name(s.rib)] = ([_closed(ring)], "skin")
+            out[s.name] = ([_closed(ring)], "skin")
     return out
 
 

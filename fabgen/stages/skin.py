@@ -22,13 +22,11 @@ from fabgen.io.laser_dxf import LaserDrawing, merge, transform_circles, transfor
 from fabgen.joints import JointSet
 from fabgen.nest import SheetLayout, nest_parts
 from fabgen.parts.flat import FlatPart, flatten_bulge_ring
-from fabgen.skin import LAYER_NAMES, TONGUE_ROOT_FILLET, Skin, SkinCheck, StripType, \
-    build_skin, check_skin
+from fabgen.skin import FILM_MARGIN_MM, LAYER_NAMES, TONGUE_ROOT_FILLET, Skin, SkinCheck, \
+    StripType, build_skin, check_skin
 from fabgen.stages.output import Stage
 from fabgen.wing import WingGeometry
 
-#: free band along the film sheet's edges (tape or vacuum hold-down) [mm]
-FILM_MARGIN_MM = 5.0
 #: the coupon's hole diameters [mm] (FABRICATION.md: 0.6 / 0.7 / 0.8 mm and a 10 mm square)
 COUPON_HOLES_MM = (0.6, 0.7, 0.8)
 COUPON_SQUARE_MM = 10.0
@@ -56,9 +54,10 @@ def strip_drawing(st: StripType, rotation_deg: float = 0.0, dx_mm: float = 0.0,
 
 def nest_part(st: StripType, radius_mm: float) -> FlatPart:
     """The strip's footprint for the nester (body and tongue, sharp tip) [mm]."""
-    h = -float(st.outline[4, 1])
-    shape = box(0.0, st.v_min_mm, st.body_mm, st.v_max_mm).union(
-        box(st.body_mm - 1.0, -h, st.length_mm, h))
+    shape = box(0.0, st.v_min_mm, st.body_mm, st.v_max_mm)
+    if st.tongue_mm > 0:
+        h = -float(st.outline[4, 1])
+        shape = shape.union(box(st.body_mm - 1.0, -h, st.length_mm, h))
     return FlatPart(part_id=st.type_id, outline=shape, inside_radius_mm=radius_mm,
                     quantity=st.quantity)
 
@@ -156,11 +155,15 @@ def skin_record(skin: Skin, checks, sheets, wing: WingGeometry) -> dict:
         "wrap": "one strip per rib from the trailing edge along the lower surface, round the"
                 " leading edge, over the upper surface to the trailing edge; the upper end's"
                 " tongue (hook end) folds round the trailing edge onto the lower detent",
+        "splice": {"lap_mm": sk.splice_lap_mm, "spliced": skin.spliced,
+                   "how": "a strip longer than the film sheet is cut in pieces that lap over a"
+                          " pin site, one pin through both; the piece nearer the leading edge"
+                          " (along the wrap) lies outside"},
         "layers": {"lower": "even ribs, on the frame (mid-surface airfoil - t/2)",
                    "upper": "odd ribs, on the lower strips (mid-surface airfoil + t/2)"},
         "width_mm": round(skin.width_mm, 6), "twist_allowance_mm": skin.allowance_mm,
         "pin_leg_spacing_mm": skin.leg_spacing_mm, "pin_diameter_mm": skin.pin_diameter_mm,
-        "pin_holes": skin.n_pin_holes, "pins": skin.n_pin_holes // 2,
+        "pin_holes": skin.n_pin_holes, "pins": skin.n_pins,
         "slide": {"twist_rate_deg_per_m": round(np.degrees(skin.twist_rate_rad_mm) * 1e3, 6),
                   "at_holes_max_mm": round(skin.pin_slide_max_mm, 6),
                   "slotted": skin.slotted, "zero": "on each rib's line (v = 0): a section"
@@ -170,6 +173,7 @@ def skin_record(skin: Skin, checks, sheets, wing: WingGeometry) -> dict:
                   "film_strain_to_follow_max": round(skin.film_strain_max, 6)},
         "types": [{"id": t.type_id, "file": f"skin/strip-{i + 1:02d}_mm.dxf",
                    "layer": LAYER_NAMES[t.layer], "quantity": t.quantity,
+                   "piece": [t.piece + 1, t.pieces], "u_start_mm": round(t.u_start_mm, 4),
                    "length_mm": round(t.length_mm, 4), "body_mm": round(t.body_mm, 4),
                    "tongue_mm": round(t.tongue_mm, 4),
                    "v_mm": [round(t.v_min_mm, 4), round(t.v_max_mm, 4)],
@@ -177,8 +181,8 @@ def skin_record(skin: Skin, checks, sheets, wing: WingGeometry) -> dict:
                    "area_mm2": round(t.area_mm2, 3),
                    "mass_g": round(t.area_mm2 * sk.thickness_mm * sk.density_kg_m3 * 1e-6, 5)}
                   for i, t in enumerate(skin.types)],
-        "strips": [{"rib": s.rib, "y_mm": round(s.y_rib_mm, 6), "type": s.type_id,
-                    "mirrored": s.mirrored} for s in skin.strips],
+        "strips": [{"name": s.name, "rib": s.rib, "y_mm": round(s.y_rib_mm, 6),
+                    "type": s.type_id, "mirrored": s.mirrored} for s in skin.strips],
         "mass_g": round(skin.mass_kg * 1e3, 4), "area_mm2": round(skin.area_mm2, 2),
         "checks": [_check_record(c) for c in checks],
         "sheets": [{"file": f"skin/sheet-{s.sheet_index + 1:02d}_mm.dxf",
@@ -207,11 +211,15 @@ def write_skin(stage: Stage, wing: WingGeometry, joints: JointSet, *, pictures: 
         write_laser_dxf(stage.path(rel), drawing)
         files.append(rel)
         if pictures:
+            piece = f", piece {st.piece + 1} of {st.pieces}" if st.pieces > 1 else ""
             _draw(stage.path(f"preview/skin/strip-{i + 1:02d}.png"), drawing,
-                  f"strip type {st.type_id} ({LAYER_NAMES[st.layer]} layer) x {st.quantity}:"
-                  f" {st.length_mm:.2f} x {st.width_mm:.2f} mm, {len(st.pin_u_mm)} pin sites,"
-                  f" {st.n_holes} holes", (st.length_mm, st.width_mm),
-                  detail=(st.body_mm - 40.0, st.length_mm + 2.0, -7.0, 7.0))
+                  f"strip type {st.type_id} ({LAYER_NAMES[st.layer]} layer{piece}) x"
+                  f" {st.quantity}: {st.length_mm:.2f} x {st.width_mm:.2f} mm,"
+                  f" {len(st.pin_u_mm)} pin sites, {st.n_holes} holes",
+                  (st.length_mm, st.width_mm),
+                  detail=(st.body_mm - 40.0, st.length_mm + 2.0, -7.0, 7.0)
+                  if st.tongue_mm > 0 else None)
+
     say(f"nesting {len(skin.strips)} skin strips on {sk.sheet_length_mm:g} x"
         f" {sk.sheet_width_mm:g} mm film sheets")
     radius = TONGUE_ROOT_FILLET * sk.min_web_mm
