@@ -42,6 +42,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import shapely
 
 from fabgen.errors import SpecError
 from fabgen.lattice.cells import GRID
@@ -293,6 +294,19 @@ def pad_depth_mm(v_node_mm: np.ndarray, pitch_mm: float, sz: JointSizes) -> np.n
     return sz.pad_half * slope + sz.strut / 2 * np.hypot(1, slope) + 1.5 * sz.strut
 
 
+def _tie_room(wing: WingGeometry, sz: JointSizes, x_mm: np.ndarray) -> np.ndarray:
+    """(k,) bool: a tie hole at x [mm] on both halves (at the mid-plane +- ``tie_v``) keeps the
+    minimum web and its margin, and a strut-wide cap, to the section's surface all round."""
+    ring = _section(wing).polygon().exterior
+    z_mid = wing.grid.z_mid_mm
+    x = np.asarray(x_mm, dtype=np.float64)
+    ok = np.ones(len(x), dtype=bool)
+    for sign in (1, -1):
+        centres = shapely.points(np.column_stack([x, np.full(len(x), z_mid + sign * sz.tie_v)]))
+        ok &= shapely.distance(centres, ring) >= sz.tie_r + sz.web + tol.web_margin_mm + sz.strut
+    return ok
+
+
 def _tie_station(wing: WingGeometry, sz: JointSizes, lo: float, hi: float,
                  from_hi: bool) -> float | None:
     """x [mm] of a nose (from_hi: nearest ``hi``) or tail tie in [lo, hi] where both halves
@@ -306,8 +320,11 @@ def _tie_station(wing: WingGeometry, sz: JointSizes, lo: float, hi: float,
     for dx in (-half, 0.0, half):
         for sign in (1, -1):
             ok &= half_height_mm(wing, xs + dx, sign) >= need
+    ok &= _tie_room(wing, sz, xs)  # across: a round nose curves closer to it than its height
     if not ok.any():
+
         return None
+
     return float(xs[ok][-1] if from_hi else xs[ok][0])
 
 
@@ -506,6 +523,15 @@ def build_joints(wing: WingGeometry, instances: tuple[PartInstance, ...],
         along = g[n, 0] // GRID if upper == Kind.RIB_UPPER else g[n, 1] // GRID
         last = grid.n_chord if upper == Kind.RIB_UPPER else grid.n_span
         tied = (along % every == 0) | (along == last)
+        if upper == Kind.RIB_UPPER and len(n):
+            # a rib foot's tie needs its web all round inside the section: at a round nose
+            # (a drooped one most) the surface curves closer to the hole than its height; the
+            # first foot with room is tied instead
+            room = _tie_room(wing, sz, xyz[n, 0])
+            if room.any():
+                tied = (tied | (along == along[room].min())) & room
+            else:
+                tied &= room
         add(JointKind.FOOT_ON_SHEET,
             np.column_stack([of_node[K[upper], n], sheet[n], of_node[K[lower], n]]), xyz[n], 1,
             tied=tied)
@@ -643,10 +669,11 @@ def nose_start_x_mm(wing: WingGeometry, sz: JointSizes, sign: int) -> float:
     return -np.inf if first <= sec.x_min + sz.strut else first
 
 
-def tail_end_x_mm(wing: WingGeometry, sz: JointSizes, sign: int) -> float:
-    """x [mm] where a rib half's tail ends: the last station where the half holds at least the
-    minimum feature size of material across it (it butts its mirror half on the mid-plane there, or, on a
-    cambered section's trailing edge, is the whole section)."""
+def _held_to_x_mm(wing: WingGeometry, sz: JointSizes, sign: int,
+                  whole_from_x: float = np.inf) -> tuple[float, bool]:
+    """x [mm] of the last station of the run, from the thickest station aft, where a half
+    holds at least the minimum feature of material across it (the whole section aft of
+    ``whole_from_x``), and whether it holds that much again further aft."""
     sec = _section(wing)
     # from the thickest station aft: a cambered section's half can end well before the tail
     xs = np.linspace(sec.max_thickness()[0], sec.x_max, 4001)
@@ -654,6 +681,31 @@ def tail_end_x_mm(wing: WingGeometry, sz: JointSizes, sign: int) -> float:
     # (or the other surface) is thinner across than its height, by the cosine of the steeper
     slope = np.maximum(np.abs(np.gradient(sec.z_upper(xs), xs)),
                        np.abs(np.gradient(sec.z_lower(xs), xs)))
-    across = half_material_mm(wing, xs, sign) / np.hypot(1.0, slope)
-    ok = across >= sz.min_feature + tol.web_margin_mm
-    return float(xs[ok][-1]) if ok.any() else float(xs[0])
+    held = np.where(xs >= whole_from_x, sec.z_upper(xs) - sec.z_lower(xs),
+                    half_material_mm(wing, xs, sign))
+    ok = held / np.hypot(1.0, slope) >= sz.min_feature + tol.web_margin_mm
+    if ok.all():
+        return float(xs[-1]), False
+    first_thin = int(np.argmin(ok))  # the run ends there: a tail that thickens again aft of a
+    return float(xs[max(first_thin - 1, 0)]), bool(ok[first_thin:].any())  # neck: see below
+
+
+def tail_takeover_x_mm(wing: WingGeometry, sz: JointSizes, sign: int) -> float | None:
+    """x [mm] from which a rib half holds the whole section to its tail, across the mid-plane,
+    or None. Where the other half thins below the minimum feature and the tail then droops
+    (or rises) through the mid-plane onto the other side (an aft-loaded, supercritical
+    section's cusp), the other half's tail would be a separate piece beyond a neck too thin
+    to cut: the other half ends at the neck and this one carries the whole tail."""
+    (own, _), (other, again) = _held_to_x_mm(wing, sz, sign), _held_to_x_mm(wing, sz, -sign)
+    return float(other) if again and own > other + 1e-6 else None
+
+
+def tail_end_x_mm(wing: WingGeometry, sz: JointSizes, sign: int) -> float:
+    """x [mm] where a rib half's tail ends: the last station of the run from the thickest
+    station aft where the half holds at least the minimum feature size of material across it
+    (it butts its mirror half on the mid-plane there, or, on a cambered section's trailing
+    edge, is the whole section; past :func:`tail_takeover_x_mm` it is the whole section)."""
+    take = tail_takeover_x_mm(wing, sz, sign)
+    return _held_to_x_mm(wing, sz, sign, np.inf if take is None else take)[0]
+
+

@@ -96,15 +96,19 @@ MAX_CORNER_REPAIRS = 200
 REPAIR_FACTORS = (2.0, 3.0, 4.0)
 
 
-def _closed(poly: Polygon, radius_mm: float, keep_open, near=None, added=None) -> Polygon:
+def _closed(poly: Polygon, radius_mm: float, keep_open, near=None, added=None,
+            room=None) -> Polygon:
     """``poly`` closed by ``radius_mm`` (round joins: every inside corner and every gap narrower
-    than two radii filled, as the jet leaves them), only within ``near`` when given, with what
-    must stay open (the slots and their reliefs, a bore) cut back out; no needle slivers."""
+    than two radii filled, as the jet leaves them), only within ``near`` and ``room`` when
+    given, with what must stay open (the slots and their reliefs, a bore) cut back out; no
+    needle slivers."""
     if added is None:
         closed = poly.buffer(radius_mm, quad_segs=4).buffer(-radius_mm, quad_segs=4)
         added = closed.difference(poly)
     if near is not None:
         added = added.intersection(near)
+    if room is not None:  # never across the butt line into the other half, nor out of the skin
+        added = added.intersection(room)
     out = poly.union(added).simplify(0.02 * radius_mm) if radius_mm > 0 else poly.union(added)
     if keep_open is not None and not keep_open.is_empty:
         out = out.difference(keep_open)
@@ -125,7 +129,7 @@ SLIT_SLOT_WIDTHS = 1.2
 SLIT_AREA_R2 = 3.0
 
 
-def _fill_slits(poly: Polygon, gap_mm: float, keep_open) -> Polygon:
+def _fill_slits(poly: Polygon, gap_mm: float, keep_open, room=None) -> Polygon:
     """``poly`` with every gap narrower than ``gap_mm`` that is not kept open filled: where a
     cambered section's halves meet the tail, the void between two caps tapers to a slit no
     mating part enters, a notch a shop reads as a slot too narrow for its sheet. The closing's
@@ -139,12 +143,13 @@ def _fill_slits(poly: Polygon, gap_mm: float, keep_open) -> Polygon:
         slits = slits[shapely.distance(slits, keep_open) > 2.0 * r]  # not beside a slot, an arm
     if len(slits) == 0:
         return poly
-    return _closed(poly, 0.0, keep_open, added=shapely.union_all(slits))
+    return _closed(poly, 0.0, keep_open, added=shapely.union_all(slits), room=room)
 
 
 #: the review findings a local closing repairs: a corner too sharp for the jet, a gap below the
 #: kerf, a notch a shop would read as a slot too narrow for its sheet, a cut-out too small
-REPAIRABLE = ("mfg.inside-radius", "mfg.below-kerf", "mfg.slot", "mfg.hole", "mfg.hole-edge")
+REPAIRABLE = ("mfg.inside-radius", "mfg.below-kerf", "mfg.slot", "mfg.hole", "mfg.hole-edge",
+              "mfg.web")
 
 
 def _flat_part(part_id: str, outline: Outline, radius: float, quantity: int,
@@ -169,7 +174,8 @@ def _flat_part(part_id: str, outline: Outline, radius: float, quantity: int,
 
     poly = outline.polygon
     if slot_width_mm is not None:  # (None: the outline as given, for tests that alter it)
-        poly = _fill_slits(poly, SLIT_SLOT_WIDTHS * slot_width_mm, outline.keep_open)
+        poly = _fill_slits(poly, SLIT_SLOT_WIDTHS * slot_width_mm, outline.keep_open,
+                           outline.room)
     tries: dict[tuple[float, float], int] = {}
 
     def repair(point, error) -> Polygon | None:
@@ -181,7 +187,7 @@ def _flat_part(part_id: str, outline: Outline, radius: float, quantity: int,
             return None
         tries[key] = n + 1
         r = REPAIR_FACTORS[n] * radius
-        return _closed(poly, r, outline.keep_open,
+        return _closed(poly, r, outline.keep_open, room=outline.room,
                        near=shapely.Point(point).buffer(3.0 * r, quad_segs=8))
 
     good = None  # the last part whose tool path could be reviewed
@@ -218,7 +224,10 @@ def _turned_over(outline: Outline) -> Outline:
     holes = np.array(outline.round_holes, dtype=np.float64).reshape(-1, 3) * [1.0, -1.0, 1.0]
     poly = shapely.orient_polygons(affinity.scale(outline.polygon, 1.0, -1.0, origin=(0, 0)))
     keep = affinity.scale(outline.keep_open, 1.0, -1.0, origin=(0, 0))
-    return Outline(polygon=poly, round_holes=holes, keep_open=keep)
+    room = None if outline.room is None else affinity.scale(outline.room, 1.0, -1.0,
+                                                            origin=(0, 0))
+    return Outline(polygon=poly, round_holes=holes, keep_open=keep, room=room)
+
 
 
 _UPPER = {Kind.RIB_LOWER: Kind.RIB_UPPER, Kind.STRINGER_LOWER: Kind.STRINGER_UPPER}

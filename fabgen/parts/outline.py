@@ -31,7 +31,7 @@ from shapely.geometry import Polygon, box
 
 from fabgen.errors import GeometryError
 from fabgen.joints import (JointKind, JointSet, JointSizes, nose_start_x_mm, snap_root_mm,
-                           tail_end_x_mm)
+                           tail_end_x_mm, tail_takeover_x_mm)
 from fabgen.parts.features import (add_checked, as_polygon, fill_small_cutouts, rects, slot,
                                    smooth, subtract_checked)
 from fabgen.parts.planes import Kind, PartInstance
@@ -41,12 +41,15 @@ from fabgen.wing import WingGeometry
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Outline:
-    """A part's cut geometry: material polygon and round holes (cx, cy, r) [mm], and what must
-    stay open whatever later repairs add (its slots with their reliefs, a bearing bore)."""
+    """A part's cut geometry: material polygon and round holes (cx, cy, r) [mm], what must
+    stay open whatever later repairs add (its slots with their reliefs, a bearing bore), and
+    the region its material may take at all (``room``: a rib half's share of the section, a
+    stringer half's; None: anywhere), which no repair crosses."""
 
     polygon: Polygon
     round_holes: np.ndarray
     keep_open: Polygon = Polygon()
+    room: Polygon | None = None
 
 
 def _segments(inst: PartInstance, wing: WingGeometry) -> np.ndarray:
@@ -127,6 +130,10 @@ def rib_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outl
     x0, x1 = section.bounds[0], section.bounds[2]
     # the half: above the sheet, and down to the mid-plane where no sheet is (the butt line)
     zone = [box(x_start, t / 2, x_end, 1e4)]
+    take = tail_takeover_x_mm(wing, sz, sign)
+    if take is not None:  # the other half ends at a thin neck: this one holds the whole tail
+        zone.append(box(take, -1e4, x_end, 1e4))
+
     zone += [box(max(a, x_start), 0.0, min(b, x_end), 1e4)
              for a, b in _free_x(joints, x0 - 1, x1 + 1) if min(b, x_end) > max(a, x_start)]
     half = section.intersection(shapely.union_all(zone))
@@ -174,7 +181,7 @@ def rib_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outl
         poly = as_polygon(poly.difference(shapely.Point(xt, 0.0).buffer(r_in, quad_segs=16)),
                           part, "bearing bore")
     poly = _smooth_keeping(poly, [_relief(x, vs, -1, sz) for x, vs in zip(cx, v_seat)],
-                           sz, part)
+                           sz, part, ties=np.concatenate([feet_x, tie_x]))
     # slots from the sheet side up to each crossing's seat, relieved at the root
     v_open = v_pad - 1.0
     for a, rows in zip(arms, at_arm):
@@ -208,28 +215,32 @@ def rib_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outl
              for a, b in joints.sheet_spans_x_mm]
     if arms:  # the barbs reach into their slots
         keep = [shapely.union_all(keep).difference(shapely.union_all([a.polygon for a in arms]))]
-    return _finish(poly, holes, z_mid, sign, keep)
+    return _finish(poly, holes, z_mid, sign, keep, room=half)
 
 
 #: material kept beyond the minimum web next to a slot relief or around a tie passage [mm]
 WEB_MARGIN_MM = tol.web_margin_mm
 
 
-def _smooth_keeping(poly: Polygon, reliefs: list[Polygon], sz: JointSizes,
-                    part: str) -> Polygon:
+def _smooth_keeping(poly: Polygon, reliefs: list[Polygon], sz: JointSizes, part: str,
+                    ties: np.ndarray = np.zeros(0)) -> Polygon:
     """Small cut-outs filled and the outline smoothed, with the minimum web kept between each
-    slot relief and the cut-outs: the mitred closing can take a pad's corner (see
-    :func:`~fabgen.parts.features.smooth`); where it left less than ``web``, the material within
-    ``web + WEB_MARGIN_MM`` of that relief is put back."""
+    slot relief and the cut-outs and round each tie hole (``ties``: (k,) u of the holes at
+    ``sz.tie_v``): the mitred closing can take a pad's corner, or run a strut V's opening down
+    into a foot pad (see :func:`~fabgen.parts.features.smooth`); where it left less than
+    ``web``, the material within ``web + WEB_MARGIN_MM`` of that relief or hole is put back."""
     filled = fill_small_cutouts(poly, sz.min_hole)
     smoothed = smooth(filled, sz.open_radius, part, close_mm=sz.min_hole / 2)
-    if not reliefs or not smoothed.interiors:
+    guards = []
+    if reliefs and smoothed.interiors:
+        voids = shapely.MultiLineString([r.coords for r in smoothed.interiors])
+        guards += [r for r in reliefs if r.distance(voids) < sz.web]
+    discs = shapely.buffer(shapely.points(np.column_stack([ties, np.full(len(ties), sz.tie_v)])),
+                           sz.tie_r + sz.web, quad_segs=8) if len(ties) else []
+    guards += [d for d in discs if not smoothed.contains(d) and filled.contains(d)]
+    if not guards:
         return smoothed
-    voids = shapely.MultiLineString([r.coords for r in smoothed.interiors])
-    near = [r for r in reliefs if r.distance(voids) < sz.web]
-    if not near:
-        return smoothed
-    guard = shapely.union_all(near).buffer(sz.web + WEB_MARGIN_MM, quad_segs=4)
+    guard = shapely.union_all(guards).buffer(sz.web + WEB_MARGIN_MM, quad_segs=4)
     return smooth(filled, sz.open_radius, part, close_mm=sz.min_hole / 2, keep=guard)
 
 
@@ -349,7 +360,8 @@ def stringer_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) ->
     half = box(max(lo, -1e4), t / 2, min(hi, 1e4), v_top)  # a stringer cell ends at rib planes
     poly = as_polygon(shapely.union_all(frame).intersection(half), part, "outline")
     poly = _smooth_keeping(poly, [_relief(y, vs, 1, sz) for y, vs in zip(cy, v_seat)],
-                           sz, part)
+                           sz, part, ties=np.asarray(feet, dtype=np.float64))
+
     keep = []
     for y, vs in zip(cy, v_seat):
         cut = shapely.union_all([slot(y, v_top + 1.0, vs, sz.slot_width), _relief(y, vs, 1, sz)])
@@ -365,7 +377,7 @@ def stringer_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) ->
         poly = add_checked(poly, tongue, part, f"snap-fit tongue at y = {y:.2f} mm")
     holes = [(y, sz.tie_v, sz.tie_r) for y in feet]
     keep.append(box(-1e4, -1e4, 1e4, t / 2))  # the spar sheet's place under the half
-    return _finish(poly, holes, z_mid, sign, keep)
+    return _finish(poly, holes, z_mid, sign, keep, room=half)
 
 
 def spar_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outline:
@@ -441,7 +453,7 @@ def section_top(section: Polygon, x: float) -> float:
 
 
 def _finish(poly: Polygon, holes: list, z_mid: float, sign: int,
-            keep_open: list[Polygon] = ()) -> Outline:
+            keep_open: list[Polygon] = (), room: Polygon | None = None) -> Outline:
     """Back from the upper-half working frame to part coordinates, without needle slivers."""
     despiked = poly.buffer(-1e-3, join_style="mitre").buffer(1e-3, join_style="mitre")
     if isinstance(despiked, Polygon) and len(despiked.interiors) == len(poly.interiors):
@@ -451,4 +463,6 @@ def _finish(poly: Polygon, holes: list, z_mid: float, sign: int,
     h[:, 1] = z_mid + sign * h[:, 1]
     keep = _unmirror(shapely.union_all(list(keep_open)), z_mid, sign) if len(keep_open) \
         else Polygon()
-    return Outline(polygon=shapely.orient_polygons(poly), round_holes=h, keep_open=keep)
+    return Outline(polygon=shapely.orient_polygons(poly), round_holes=h, keep_open=keep,
+                   room=None if room is None else _unmirror(room, z_mid, sign))
+
