@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from fabgen.airfoil import Airfoil
-from fabgen.corpus import Case, corpus_cases, issue_cases, run_case
+from fabgen.corpus import Case, case_spec, corpus_cases, issue_cases, run_case
 from fabgen.errors import FabgenWarning, InputFileError
 from fabgen.io.airfoil_dat import read_dat, write_dat
 
@@ -169,3 +169,61 @@ def test_a_chord_holding_only_the_spar_column_is_refused_with_a_pitch_that_works
         works = float(re.search(r"use pitch_mm <= ([\d.]+)", str(err.value)).group(1))
         data["lattice"]["pitch_mm"] = works
         assert wing_from_spec(parse_spec(data, base_dir=corpus)).grid.n_chord >= 2
+
+
+def _wing(corpus, stem: str, chord: float, pitch: float, tube: bool = False):
+    from fabgen.parts.planes import decompose
+    from fabgen.joints import build_joints
+    from fabgen.pipeline import wing_from_spec
+    from fabgen.spec import parse_spec
+
+    case = Case(dat=corpus / f"{stem}.dat", chord_mm=chord, pitch_mm=pitch, span_cells=3,
+                tube=tube)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FabgenWarning)
+        wing = wing_from_spec(parse_spec(case_spec(case), base_dir=corpus))
+    return wing, build_joints(wing, decompose(wing))
+
+
+def test_a_cusped_tail_is_held_whole_by_the_half_that_reaches_it(corpus):
+    """SC(2)-0714 at 300 mm: the lower half thins to a 0.1 mm neck at x = 266 mm and the tail
+    then droops wholly below the mid-plane. The lower half ends ahead of the neck and the upper
+    half holds the whole tail, across the mid-plane, to the trailing edge; NACA 23012's upper
+    half, which thins to nothing and stays so, hands nothing over."""
+    from fabgen.joints import half_material_mm, tail_end_x_mm, tail_takeover_x_mm
+
+    wing, joints = _wing(corpus, "sc20714", 300.0, 25.0)
+    sz = joints.sizes
+    lower_end = tail_end_x_mm(wing, sz, -1)
+    assert tail_takeover_x_mm(wing, sz, -1) is None
+    assert tail_takeover_x_mm(wing, sz, 1) == pytest.approx(lower_end)
+    xs = np.linspace(lower_end, 266.0, 50)
+    assert half_material_mm(wing, xs, -1).min() < sz.min_feature  # the neck is behind it
+    assert tail_end_x_mm(wing, sz, 1) > 295.0  # the upper half runs to the trailing edge
+    assert half_material_mm(wing, np.array([295.0]), 1)[0] < 0  # where the tail is below
+    wing, joints = _wing(corpus, "naca23012", 400.0, 45.0, tube=True)
+    assert tail_takeover_x_mm(wing, joints.sizes, 1) is None
+    assert tail_takeover_x_mm(wing, joints.sizes, -1) is None
+
+
+def test_rib_feet_are_tied_only_where_the_tie_keeps_its_web_inside_the_section(corpus):
+    """SC(2)-0714 at 300 mm, P = 25: the first column face is 2.5 mm behind its drooped, round
+    nose, too close for a tie hole's web; the next foot is tied instead."""
+    import shapely
+
+    from fabgen.joints import JointKind
+
+    wing, joints = _wing(corpus, "sc20714", 300.0, 25.0, tube=True)
+    sz = joints.sizes
+    feet = joints.of_kind(JointKind.FOOT_ON_SHEET)
+    rib = np.array([joints.instances[joints.parts[r, 0]].kind.name.startswith("RIB")
+                    for r in feet])
+    x = joints.position_mm[feet[rib], 0]
+    tied = joints.tied[feet[rib]]
+    ring = wing.airfoil.inset(wing.spec.skin.thickness_mm).polygon().exterior
+    z = wing.grid.z_mid_mm
+    room = np.min([shapely.distance(shapely.points(np.column_stack(
+        [x, np.full(len(x), z + s * sz.tie_v)])), ring) for s in (1, -1)], axis=0)
+    assert x.min() < 5.0 and not tied[x == x.min()].any()
+    assert np.all(room[tied] >= sz.tie_r + sz.web + sz.strut)
+    assert tied[x == np.unique(x)[1]].all()
