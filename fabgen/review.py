@@ -724,6 +724,12 @@ def part_findings(flat, rules: ProcessRules, *, kerf_offset_mm: float = 0.0) -> 
               for i, (cx, cy, r) in enumerate(circles)]
     material = Polygon(shell.xy, [h.xy for h in holes])
     fc = _FileCheck(flat.part_id)
+    polys = polygons_of([c.xy for c in [shell, *holes]])  # as the review's topology sees them
+    for k in np.flatnonzero(~shapely.is_valid(polys)):
+        reason = shapely.is_valid_reason(polys[k])
+        fc.add("contour.self-intersection", Severity.ERROR,
+               f"contour {k} crosses itself ({reason.split('[')[0]})",
+               at=_reason_point(reason) or tuple(polys[k].exterior.coords[0]))
     _measure_part(flat.part_id, shell, holes, rules, fc, material)
     return fc.findings
 

@@ -24,6 +24,7 @@ from fabgen.mass import sheet_mass_g
 from fabgen.parts.outline import Outline, outline_key, part_outline
 from fabgen.parts.planes import Kind, PartInstance, decompose
 from fabgen.wing import WingGeometry
+from fabgen.tolerance import tol
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -146,10 +147,15 @@ def _fill_slits(poly: Polygon, gap_mm: float, keep_open, room=None) -> Polygon:
     return _closed(poly, 0.0, keep_open, added=shapely.union_all(slits), room=room)
 
 
+#: findings of material too thin: where closing does not help, the material round the point is
+#: grown by the shortfall (+ the web margin) x these factors, within THICKEN_REACH_MM of it
+THIN = ("mfg.web", "mfg.hole-edge")
+THICKEN_FACTORS = (1.0, 2.0)
+THICKEN_REACH_MM = 3.0
 #: the review findings a local closing repairs: a corner too sharp for the jet, a gap below the
 #: kerf, a notch a shop would read as a slot too narrow for its sheet, a cut-out too small
 REPAIRABLE = ("mfg.inside-radius", "mfg.below-kerf", "mfg.slot", "mfg.hole", "mfg.hole-edge",
-              "mfg.web")
+              "mfg.web", "contour.self-intersection")
 
 
 def _flat_part(part_id: str, outline: Outline, radius: float, quantity: int,
@@ -178,14 +184,20 @@ def _flat_part(part_id: str, outline: Outline, radius: float, quantity: int,
                            outline.room)
     tries: dict[tuple[float, float], int] = {}
 
-    def repair(point, error) -> Polygon | None:
+    def repair(point, error, short_mm: float = 0.0) -> Polygon | None:
         key = (round(point[0], 1), round(point[1], 1))
         n = tries.get(key, 0)
-        if n >= len(REPAIR_FACTORS):
+        thicken = len(THICKEN_FACTORS) if short_mm > 0 else 0
+        if n >= len(REPAIR_FACTORS) + thicken:
             if error is not None:
                 raise error
             return None
         tries[key] = n + 1
+        if n >= len(REPAIR_FACTORS):  # the closings did not help: grow the thin material
+            grow = THICKEN_FACTORS[n - len(REPAIR_FACTORS)] * (short_mm + tol.web_margin_mm)
+            added = poly.buffer(grow, join_style="mitre").difference(poly)
+            return _closed(poly, 0.0, outline.keep_open, added=added, room=outline.room,
+                           near=shapely.Point(point).buffer(THICKEN_REACH_MM, quad_segs=8))
         r = REPAIR_FACTORS[n] * radius
         return _closed(poly, r, outline.keep_open, room=outline.room,
                        near=shapely.Point(point).buffer(3.0 * r, quad_segs=8))
@@ -209,7 +221,9 @@ def _flat_part(part_id: str, outline: Outline, radius: float, quantity: int,
         repaired = None
         for f in findings:
             if f.rule in REPAIRABLE and f.x_mm is not None:
-                repaired = repair((f.x_mm, f.y_mm), None)
+                short = (f.allowed - f.measured if f.rule in THIN and f.allowed is not None
+                         and f.measured is not None else 0.0)
+                repaired = repair((f.x_mm, f.y_mm), None, short)
                 if repaired is not None:
                     break
         if repaired is None:

@@ -205,17 +205,19 @@ def rib_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outl
         poly = add_checked(poly, a.polygon, part, f"snap-fit at x = {a.u:.2f} mm")
         keep.append(room.difference(a.polygon))  # the room the arm bends in
     # skin detent: a nub on the surface near the tail, through the strip's detent holes
+    room = half
     for x_d in joints.position_mm[joints.rows_of(k, JointKind.SKIN_DETENT), 0]:
         v_s = float(section_top(section, x_d))
         nub = box(x_d - sz.detent_w / 2, v_s - w / 2, x_d + sz.detent_w / 2, v_s + sz.detent_h)
         poly = add_checked(poly, nub, part, "skin detent")
+        room = room.union(nub.buffer(sz.detent_w, join_style="mitre"))  # its roots' fillets
     holes = [(x, sz.tie_v, sz.tie_r) for x in np.concatenate([feet_x, tie_x])]
     # the spar sheet's place under the half: no repair may fill it
     keep += [box(a - sz.butt_margin, -1e4, b + sz.butt_margin, t / 2)
              for a, b in joints.sheet_spans_x_mm]
     if arms:  # the barbs reach into their slots
         keep = [shapely.union_all(keep).difference(shapely.union_all([a.polygon for a in arms]))]
-    return _finish(poly, holes, z_mid, sign, keep, room=half)
+    return _finish(poly, holes, z_mid, sign, keep, room=room)
 
 
 #: material kept beyond the minimum web next to a slot relief or around a tie passage [mm]
