@@ -128,6 +128,16 @@ class SheetRow:
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
+class Move:
+    """How one part goes in: its instance name, its type, and the unit vector it travels along
+    into its seat (wing frame; None for a film strip, wrapped round the section)."""
+
+    part: str
+    type_id: str
+    direction: tuple[float, float, float] | None
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
 class Step:
     """One assembly step.
 
@@ -135,6 +145,9 @@ class Step:
     parts : the part instances it places, in order (``"RU@3"``, ``"tube"``, ``"skin@03"``)
     joints : (k,) int64 joint rows (:class:`~fabgen.joints.JointSet`) it makes
     hardware : ((item, quantity), ...) what it uses; time_s : the estimated time [s]
+    moves : one :class:`Move` per part placed, in order; wing_up : the wing's up direction
+    during the step (wing frame); fixture : what holds the work (``"build stand"``: the spar
+    sheet clamped at its ends, nothing under the wing; ``"board"``: a flat board under it)
     """
 
     number: int
@@ -145,6 +158,9 @@ class Step:
     joints: np.ndarray
     hardware: tuple[tuple[str, int], ...]
     time_s: float
+    moves: tuple[Move, ...] = ()
+    wing_up: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    fixture: str = "build stand"
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -156,6 +172,7 @@ class Bom:
     sheets: tuple[SheetRow, ...]
     steps: tuple[Step, ...]
     totals: dict
+    problems: tuple[str, ...] = ()  # why the order cannot be carried out on the solids
 
     @property
     def assembly_time_s(self) -> float:
@@ -407,17 +424,38 @@ def _list(names) -> str:
     return ", ".join(names) if len(names) <= 8 else ", ".join(names[:6]) + f", ... ({len(names)})"
 
 
-def assembly_steps(joints: JointSet, spec, skin=None, has_tube: bool = False) -> tuple[Step, ...]:
-    """The assembly order, rib by rib (see the module docstring); every joint row is made in
-    exactly one step and every part instance placed in exactly one."""
+#: the way each kind of part goes in [unit vector, wing frame]: the upper halves down onto the
+#: sheet, the lower halves up to it, the tube in from the root, the tip cap onto its end
+DIRECTION = {Kind.SPAR_SHEET: (0.0, 0.0, -1.0), Kind.RIB_UPPER: (0.0, 0.0, -1.0),
+             Kind.STRINGER_UPPER: (0.0, 0.0, -1.0), Kind.RIB_LOWER: (0.0, 0.0, 1.0),
+             Kind.STRINGER_LOWER: (0.0, 0.0, 1.0)}
+TUBE_DIRECTION, TIP_CAP_DIRECTION = (0.0, 1.0, 0.0), (0.0, -1.0, 0.0)
+
+
+def _moves(parts, direction: dict[str, tuple | None], types: dict[str, str]) -> tuple[Move, ...]:
+    return tuple(Move(part=p, type_id=types.get(p, p), direction=direction[p]) for p in parts)
+
+
+def assembly_steps(joints: JointSet, spec, skin=None, has_tube: bool = False,
+                   types: dict[str, str] | None = None) -> tuple[Step, ...]:
+    """The assembly order (see the module docstring), in the build stand, wing up: the spar
+    sheet, the tube, then rib by rib from the root both halves with their stringer cells, each
+    rib tied as it goes on; the tip cap, the fuselage, the skin. Every joint row is made in
+    exactly one step (the one whose parts complete it) and every part instance placed in
+    exactly one, with its move (``types``: instance name -> part type id)."""
+    types = types or {}
     inst = joints.instances
-    graph = _graph(joints, skin, has_tube)
     k = {kind: KINDS.index(kind) for kind in KINDS}
     by_kind: dict[Kind, list[int]] = {}
     for i, p in enumerate(inst):
         by_kind.setdefault(p.kind, []).append(i)
     for v in by_kind.values():
         v.sort(key=lambda i: inst[i].index)
+    direction: dict[str, tuple | None] = {joints.names[i]: DIRECTION[p.kind]
+                                          for i, p in enumerate(inst)}
+    direction[TUBE], direction[TIP_CAP] = TUBE_DIRECTION, TIP_CAP_DIRECTION
+    if skin is not None:
+        direction.update({s.name: None for s in skin.strips})
     plan: list[dict] = []  # title, action, paper, parts, extra_s, hardware extra
 
     def add(title, action, paper, parts, extra_s=0.0, extra_hw=()):
@@ -425,54 +463,62 @@ def assembly_steps(joints: JointSet, spec, skin=None, has_tube: bool = False) ->
                          extra_s=extra_s, extra_hw=tuple(extra_hw)))
 
     sheets = [joints.names[i] for i in by_kind.get(Kind.SPAR_SHEET, [])]
-    add("Spar sheet", f"Lay the spar sheet piece(s) {_list(sheets)} flat on the building board,"
-        " upper side up; the halves stand on them.", (1,), sheets)
+    add("Spar sheet", f"Clamp the spar sheet piece(s) {_list(sheets)} flat in the build stand"
+        " by their root and tip ends, upper side up, both faces open: the halves stand on"
+        " them from above and below.", (1,), sheets)
+    if has_tube:
+        n_b = len(joints.of_kind(JointKind.BEARING))
+        add("Torque tube", "Slide the torque tube in from the root along the spar sheet's tube"
+            f" gap and hold it in the stand's root and tip collars: it is the spine the {n_b}"
+            " bearing halves close round.", (4,), [TUBE])
     cross = joints.kind == k[JointKind.SLOT_CROSSING]
-    for side, rib_kind, str_kind, verb in (
-            ("upper", Kind.RIB_UPPER, Kind.STRINGER_UPPER, "down"),
-            ("lower", Kind.RIB_LOWER, Kind.STRINGER_LOWER, "down")):
-        placed_str: set[int] = set()
-        first = True
-        for r in by_kind.get(rib_kind, []):
-            rows = np.flatnonzero(cross & (joints.parts[:, 0] == r))
+    ribs = sorted({inst[r].index for r in by_kind.get(Kind.RIB_UPPER, [])
+                   + by_kind.get(Kind.RIB_LOWER, [])})
+    placed_str: set[int] = set()
+    for n_rib, j in enumerate(ribs):
+        parts, words = [], []
+        for side, rib_kind, str_kind, verb in (
+                ("upper", Kind.RIB_UPPER, Kind.STRINGER_UPPER, "down"),
+                ("lower", Kind.RIB_LOWER, Kind.STRINGER_LOWER, "up")):
+            rib = next((r for r in by_kind.get(rib_kind, []) if inst[r].index == j), None)
+            if rib is None:
+                continue
+            rows = np.flatnonzero(cross & (joints.parts[:, 0] == rib))
             new = [int(s) for s in dict.fromkeys(joints.parts[rows, 1].tolist())
                    if int(s) not in placed_str]
-            if first:  # stringer halves that no rib crosses still go in with the first rib
+            if n_rib == 0:  # stringer halves that no rib crosses still go in with the first rib
                 new += [s for s in by_kind.get(str_kind, []) if s not in new
                         and not np.any(cross & (joints.parts[:, 1] == s))]
             placed_str.update(new)
-            rib = joints.names[r]
             what = "stringer cell(s)" if any(inst[s].piece >= 0 for s in new) \
                 else "stringer half(s)"
-            stand = (f"Stand the {side} {what} {_list(joints.names[s] for s in new)}"
-                     f" on the spar sheet in their columns. " if new else "")
-            turn = "Turn the wing over. " if side == "lower" and first else ""
-            ties = ("; tie the rib's nose, tail and tied feet through both halves"
-                    if side == "lower" else "")
-            n_snap = int(np.sum((joints.kind == KINDS.index(JointKind.SNAP_FIT))
-                                & (joints.parts[:, 0] == r)))
-            snaps = (f" and its {n_snap} snap-fit(s) click under the stringers' tongues"
+            n_snap = int(np.sum((joints.kind == k[JointKind.SNAP_FIT])
+                                & (joints.parts[:, 0] == rib)))
+            snaps = (f", its {n_snap} snap-fit(s) clicking under the stringers' tongues"
                      if n_snap else "")
-            add(f"Rib {inst[r].index + 1}, {side} half",
-                f"{turn}{stand}Push {rib} {verb} over the {side} stringer halves until its"
-                f" {len(np.unique(joints.position_mm[rows], axis=0))} slot crossing(s) seat"
-                f"{snaps}{ties}.",
-                (1, 2) if side == "upper" else (1, 2, 4),
-                [joints.names[s] for s in new] + [rib])
-            first = False
-        for s in by_kind.get(str_kind, []):
+            hold = "stand" if side == "upper" else "hold"
+            where = "on" if side == "upper" else "up against"
+            stand = (f"{hold.capitalize()} the {side} {what}"
+                     f" {_list(joints.names[s] for s in new)} {where} the spar sheet; " if new
+                     else "")
+            words.append(f"{stand}push {joints.names[rib]} {verb} over them until its"
+                         f" {len(np.unique(joints.position_mm[rows], axis=0))} slot crossing(s)"
+                         f" seat{snaps}")
+            parts += [joints.names[s] for s in new] + [joints.names[rib]]
+        tube = " closing its bearing round the tube" if has_tube else ""
+        add(f"Rib {j + 1}", ". ".join(w[0].upper() + w[1:] for w in words) + f"{tube}. Then tie"
+            " the rib's tied feet through the upper half, the sheet and the lower half, its nose"
+            " and tail through both halves, and the new stringer cells' tied feet to the sheet"
+            " before the next rib closes the bay.", (1, 2, 4), parts)
+    for kind in (Kind.STRINGER_UPPER, Kind.STRINGER_LOWER):
+        for s in by_kind.get(kind, []):
             if s not in placed_str:  # no rib of this side: place it on its own
-                add(f"Stringer {joints.names[s]}", f"Stand {joints.names[s]} on the spar sheet.",
-                    (2,), [joints.names[s]])
-    add("Tie the stringers to the spar", "Tie every stringer half's tied feet to the spar"
-        " sheet: one cable tie through the upper half, the sheet's hole pair and the lower"
-        " half.", (4,), [])
+                add(f"Stringer {joints.names[s]}", f"Stand {joints.names[s]} on the spar sheet"
+                    " and tie its feet.", (2, 4), [joints.names[s]])
     if has_tube:
-        n_b = len(joints.of_kind(JointKind.BEARING))
-        add("Torque tube", f"Slide the torque tube in from the root through the {n_b} rib"
-            " bearings.", (4,), [TUBE])
-        add("Tip cap", "Fit the tip cap plate on the tip rib over the tube and bolt it to a"
-            " shaft collar clamped on the tube.", (4,), [TIP_CAP], extra_hw=(("shaft collar", 1),))
+        add("Tip cap", "Slide the tip cap plate onto the tube's end against the tip rib and"
+            " bolt it to a shaft collar clamped on the tube.", (4,), [TIP_CAP],
+            extra_hw=(("shaft collar", 1),))
         add("Fuselage", "Tie the root to the fuselage and clamp the drive arm's shaft collar on"
             " the tube.", (5,), [], extra_s=spec.assembly.fuselage_s,
             extra_hw=(("shaft collar", 1),))
@@ -491,21 +537,14 @@ def assembly_steps(joints: JointSet, spec, skin=None, has_tube: bool = False) ->
                 add(f"Skin, {word} layer", f"Wrap the {word}-layer strips {_list(strips)} round"
                     " their ribs from the trailing edge, catch each hook end on the tail"
                     f" detent and set the retaining pins.{splice}", (6,), strips)
-
-    # every joint row is made at the step its last part goes in; stringer feet at the tie step
+    graph = _graph(joints, skin, has_tube)
+    # every joint row is made at the step its last part goes in
     where = {}
     for n, step in enumerate(plan):
         for p in step["parts"]:
             where[p] = n
-    tie_step = next(n for n, s in enumerate(plan) if s["title"] == "Tie the stringers to the spar")
-    stringer_kinds = (Kind.STRINGER_UPPER, Kind.STRINGER_LOWER)
-    made = np.zeros(len(joints), dtype=np.int64)
-    for row in range(len(joints)):
-        made[row] = max(where[p] for p in graph.row_parts[row])
-        if (joints.kind[row] == k[JointKind.FOOT_ON_SHEET]
-                and inst[joints.parts[row, 0] if joints.parts[row, 0] >= 0
-                         else joints.parts[row, 2]].kind in stringer_kinds):
-            made[row] = max(made[row], tie_step)
+    made = np.array([max(where[p] for p in graph.row_parts[row]) for row in range(len(joints))],
+                    dtype=np.int64)
     steps = []
     for n, s in enumerate(plan):
         rows = np.flatnonzero(made == n)
@@ -515,7 +554,8 @@ def assembly_steps(joints: JointSet, spec, skin=None, has_tube: bool = False) ->
             hw[item] = hw.get(item, 0) + q
         steps.append(Step(number=n + 1, paper=s["paper"], title=s["title"], action=s["action"],
                           parts=s["parts"], joints=rows, hardware=tuple(sorted(hw.items())),
-                          time_s=_step_time_s(spec, joints, s["parts"], rows, s["extra_s"])))
+                          time_s=_step_time_s(spec, joints, s["parts"], rows, s["extra_s"]),
+                          moves=_moves(s["parts"], direction, types)))
     return tuple(steps)
 
 
@@ -579,11 +619,22 @@ def renumbered(steps) -> tuple[Step, ...]:
     return tuple(replace(s, number=n + 1) for n, s in enumerate(steps))
 
 
+def instance_types(catalog, skin=None) -> dict[str, str]:
+    """Instance name -> part type id, for every cut part (and strip, tube and tip cap)."""
+    joints = catalog.joints
+    name = {id(inst): joints.names[k] for k, inst in enumerate(joints.instances)}
+    out = {name[id(inst)]: t.part_id for t in catalog.types for inst in t.instances}
+    if skin is not None:
+        out.update({s.name: s.type_id for s in skin.strips})
+    out.update({TUBE: TUBE, TIP_CAP: TIP_CAP})
+    return out
+
+
 # ---------------------------------------------------------------------------------- all
 
 
 def build_bom(spec, catalog, *, placed=None, skin=None, waterjet_sheets=(),
-              film_sheets=()) -> Bom:
+              film_sheets=(), wing=None) -> Bom:
     """The BOM, sheets, totals and the checked assembly order.
 
     catalog : the cut parts; placed : the 3-D wing (:class:`~fabgen.model3d.PlacedWing`; the
@@ -594,8 +645,14 @@ def build_bom(spec, catalog, *, placed=None, skin=None, waterjet_sheets=(),
     rows = part_rows(catalog, spec, skin)
     hardware = hardware_rows(joints, placed, spec)
     sheets = sheet_rows(waterjet_sheets, film_sheets, rows, spec)
-    steps = assembly_steps(joints, spec, skin, has_tube)
+    steps = assembly_steps(joints, spec, skin, has_tube, types=instance_types(catalog, skin))
     require_buildable(steps, joints, skin, has_tube)
+    problems = ()
+    if placed is not None and wing is not None:  # the order replayed on the solids
+        from fabgen.buildability import replay
+
+        problems = replay(steps, placed, wing, joints, _graph(joints, skin, has_tube).row_parts,
+                          skin)
     lattice_g = sum(r.mass_total_g for r in rows if r.process == "waterjet")
     skin_g = sum(r.mass_total_g for r in rows if r.process == "laser")
     hardware_g = sum(h.mass_total_g for h in hardware)
@@ -616,4 +673,5 @@ def build_bom(spec, catalog, *, placed=None, skin=None, waterjet_sheets=(),
         "steps": len(steps), "assembly_time_s": float(sum(s.time_s for s in steps)),
         "paper_assembly_time_s": PAPER_ASSEMBLY_S,
     }
-    return Bom(parts=rows, hardware=hardware, sheets=sheets, steps=steps, totals=totals)
+    return Bom(parts=rows, hardware=hardware, sheets=sheets, steps=steps, totals=totals,
+               problems=problems)

@@ -166,7 +166,7 @@ def test_reordering_dependent_steps_is_caught(run):
         return check_order(renumbered(s), joints, skin, True)
 
     # the second rib before the first, which brings in the stringer halves it slots onto
-    rib1, rib2 = title["Rib 1, upper half"], title["Rib 2, upper half"]
+    rib1, rib2 = title["Rib 1"], title["Rib 2"]
     problems = swapped(rib1, rib2)
     assert any("needs SU@" in p for p in problems)
     assert any("RU@1 before SU@" in p and "slide through" in p for p in problems)
@@ -238,6 +238,97 @@ def test_bom_outputs_are_reproducible(run, tmp_path):
     res = write_bom(Stage(tmp_path / "bom"), checked.wing, checked.catalog,
                     placed=checked.model, skin=skin.skin, waterjet_sheets=run.waterjet.sheets,
                     film_sheets=skin.sheets, pictures=True)
-    assert len(res.files) == 4 + len(run.bom.steps)
+    assert len(res.files) == 5 + len(run.bom.steps)
     for rel in res.files:
         assert (tmp_path / "bom" / rel).read_bytes() == (run.output_dir / rel).read_bytes(), rel
+
+
+def _replay(run, steps):
+    from fabgen.bom import _graph
+    from fabgen.buildability import replay
+
+    joints = run.checked.catalog.joints
+    skin = _skin(run)
+    return replay(renumbered(steps), run.checked.model, run.checked.wing, joints,
+                  _graph(joints, skin, True).row_parts, skin)
+
+
+def test_assembly_json_moves_every_part_and_the_replay_passes(run):
+    rec = _json(run, "assembly.json")
+    assert rec["buildable"] is True and rec["problems"] == [] and run.bom.problems == ()
+    assert [s["number"] for s in rec["steps"]] == [s.number for s in run.bom.steps]
+    for step, s in zip(rec["steps"], run.bom.steps):
+        assert [m["part"] for m in step["moves"]] == list(s.parts)  # one move per part, in order
+        assert step["fixture"] == "build stand" and step["wing_up"] == [0.0, 0.0, 1.0]
+        assert [j["row"] for j in step["joints"]] == [int(r) for r in s.joints]
+        for m in step["moves"]:
+            d = m["direction"]
+            assert (d is None) == m["part"].startswith("skin@")
+            assert d is None or sorted(map(abs, d)) == [0.0, 0.0, 1.0]
+            assert m["type"] == rec["instance_types"][m["part"]]
+    types = {r["id"] for r in _json(run, "bom.json")["parts"]} | {"tube", "tip_cap"}
+    assert {t for kit in rec["kits"].values() for t in kit} <= types
+    assert set(rec["kits"]) == {f"Rib {j + 1}" for j in range(3)}
+    # the tube goes in first, as the spine, and every rib is tied in its own step
+    titles = [s.title for s in run.bom.steps]
+    assert titles.index("Torque tube") < titles.index("Rib 1")
+    joints = run.checked.catalog.joints
+    ties = joints.of_kind(JointKind.ZIP_TIE)
+    for s in run.bom.steps:
+        if s.title.startswith("Rib "):
+            rib = int(s.title.split()[1]) - 1
+            mine = [r for r in ties if joints.instances[joints.parts[r, 0]].index == rib]
+            assert set(mine) <= set(s.joints.tolist())
+    md = (run.output_dir / "assembly.md").read_text()
+    assert "Kits, rib by rib" in md and "never turned over" in md and "(RU1, down)" in md
+
+
+def test_breaking_the_order_is_caught_on_the_solids(run):
+    """Each way the issue found the old order could not be carried out is caught, by name."""
+    steps = list(run.bom.steps)
+    title = {s.title: k for k, s in enumerate(steps)}
+    k = title["Rib 1"]
+    mv = steps[k].moves
+    rib = next(q for q, m in enumerate(mv) if m.part == "RU@0")
+    # a part inserted through another: the upper rib half pushed up from below the sheet
+    bad = list(mv)
+    bad[rib] = replace(mv[rib], direction=(0.0, 0.0, 1.0))
+    s = list(steps)
+    s[k] = replace(steps[k], moves=tuple(bad))
+    problems = _replay(run, s)
+    assert any("RU@0 (RU1) moving along (0, 0, 1) passes through SP@" in p for p in problems)
+    # a stringer half stood after the rib whose closed slot it would pass
+    cell = next(q for q, m in enumerate(mv) if m.part.startswith("SU@"))
+    order = list(mv)
+    su = order.pop(cell)
+    order.insert(rib, su)
+    s = list(steps)
+    s[k] = replace(steps[k], moves=tuple(order))
+    assert any(f"{su.part} ({su.type_id}) moving along (0, 0, -1) passes through RU@0" in p
+               for p in _replay(run, s))
+    # the old order: on a board, the upper halves loose on the sheet, the wing turned over,
+    # the lower halves and every tie, then the tube slid through the bearings
+    ribs = [x for x in steps if x.title.startswith("Rib ")]
+    first = steps.index(ribs[0])
+    down = (0.0, 0.0, -1.0)
+    tube = [x for x in steps if x.title == "Torque tube"]
+    old = [replace(x, fixture="board") for x in steps[:first] if x.title != "Torque tube"]
+    old += [replace(x, moves=tuple(m for m in x.moves if m.direction[2] < 0),
+                    joints=x.joints[:0], fixture="board") for x in ribs]
+    old += [replace(x, moves=tuple(m for m in x.moves if m.direction[2] > 0), wing_up=down,
+                    fixture="board") for x in ribs]
+    old += [replace(x, wing_up=down, fixture="board") for x in tube + steps[first + len(ribs):]]
+    problems = _replay(run, old)
+    assert any("turns the wing over with" in p and "held by nothing but gravity" in p
+               for p in problems)
+    assert any("tie hole(s) cannot be reached from open space, the first in RU@" in p
+               for p in problems)
+    assert any("the tube slides through 6 bearing half(s) already in place" in p
+               for p in problems)
+    # the middle rib's ties left until the skin is on: its holes are out of sight
+    skin_steps = [x for x in steps if x.title.startswith("Skin")]
+    mid = steps[title["Rib 2"]]
+    late = replace(mid, title="Tie rib 2", moves=(), joints=mid.joints)
+    s = [replace(x, joints=x.joints[:0]) if x is mid else x for x in steps
+         if not x.title.startswith("Skin")] + skin_steps + [late]
+    assert any("Tie rib 2" in p and "cannot be reached" in p for p in _replay(run, s))

@@ -122,4 +122,10 @@ def run(args: argparse.Namespace) -> int:
 
         report_fit(fit)
         return 1
+    if result.bom is not None and result.bom.problems:
+        for p in result.bom.problems[:20]:
+            print(f"fabgen: assembly order: {p}", file=sys.stderr)
+        print(f"fabgen: the assembly order cannot be carried out ({len(result.bom.problems)}"
+              f" problem(s)); see {out / 'assembly.json'}", file=sys.stderr)
+        return 1
     return 1 if review_failed else 0

@@ -82,6 +82,52 @@ def bom_record(bom: Bom) -> dict:
     }
 
 
+def rib_kits(bom: Bom) -> dict[str, dict[str, int]]:
+    """Per rib step, the part types it takes and how many of each."""
+    kits = {}
+    for s in bom.steps:
+        if s.title.startswith("Rib "):
+            kit: dict[str, int] = {}
+            for m in s.moves:
+                kit[m.type_id] = kit.get(m.type_id, 0) + 1
+            kits[s.title] = dict(sorted(kit.items()))
+    return kits
+
+
+def assembly_record(bom: Bom, joints) -> dict:
+    """assembly.json: the order as moves a technician (or a robot) carries out, wing frame,
+    with what each step makes and uses, and whether the replay on the solids passed."""
+    from fabgen.joints import KINDS
+
+    types: dict[str, str] = {}
+    for s in bom.steps:
+        types.update({m.part: m.type_id for m in s.moves})
+    kits = rib_kits(bom)
+    return {
+        "units": "mm", "frame": "wing: x chordwise from the leading edge, y spanwise from the"
+                                " root, z up",
+        "buildable": not bom.problems, "problems": list(bom.problems),
+        "checked": ["every part moves along its direction from clear air to its seat without"
+                    " passing through a part in place (a snap-fit's barb by its depth only)",
+                    "after every step every part is held (fixture, a joint made, or gravity"
+                    " into a seat in the step's orientation)",
+                    "every tie hole of a tie made in a step is in sight from open space",
+                    "the tube goes in before the bearings that close round it"],
+        "instance_types": dict(sorted(types.items())),
+        "kits": kits,
+        "steps": [{"number": s.number, "title": s.title, "paper_steps": list(s.paper),
+                   "fixture": s.fixture, "wing_up": list(s.wing_up),
+                   "moves": [{"part": m.part, "type": m.type_id,
+                              "direction": None if m.direction is None else list(m.direction)}
+                             for m in s.moves],
+                   "joints": [{"row": int(r), "kind": KINDS[joints.kind[r]].value,
+                               "at_mm": [_r(float(v), 3) for v in joints.position_mm[r]]}
+                              for r in s.joints],
+                   "hardware": {i: q for i, q in s.hardware}, "time_s": _r(s.time_s, 1)}
+                  for s in bom.steps],
+    }
+
+
 CSV_HEADER = ("section", "id", "kind", "process", "material", "thickness_mm", "file", "quantity",
               "area_mm2", "cut_length_mm", "pierces", "mass_each_g", "mass_total_g", "note")
 
@@ -160,13 +206,33 @@ def _doc(bom: Bom, name: str, pictures: dict[int, str]) -> list[tuple]:
     out.append(("p", "The paper's sequence: " + "; ".join(f"({k}) {v}" for k, v in
                                                          PAPER_STEPS.items())
                 + ". Times are estimates from the spec's [assembly] hand times."))
+    out.append(("p", "Everything is built in a build stand: the spar sheet pieces clamped flat"
+                     " by their root and tip ends and the torque tube held coaxial in the same"
+                     " stand, nothing under the wing, so both faces stay open and the wing is"
+                     " never turned over. Each rib goes on with its stringer cells and is tied"
+                     " at once. "
+                + ("The order is replayed on the 3-D parts (assembly.json): every part moves"
+                   " in from clear air without passing through a placed part, every placed"
+                   " part is held after every step, every tie hole is in sight when it is"
+                   " tied, and the tube is the spine the bearings close round."
+                   if not bom.problems else
+                   f"The replay of this order on the 3-D parts FAILS ({len(bom.problems)}"
+                   " problem(s)): " + "; ".join(bom.problems[:5]) + ".")))
+    kits = rib_kits(bom)
+    if kits:
+        out.append(("h", 3, "Kits, rib by rib"))
+        out.append(("table", ("step", "part types (quantity)"),
+                    [(title, ", ".join(f"{t} x {q}" for t, q in sorted(kit.items())))
+                     for title, kit in kits.items()]))
     for s in bom.steps:
         out.append(("h", 3, f"Step {s.number}: {s.title} ({_hm(s.time_s)})"))
         out.append(("p", s.action + " Paper step " + ", ".join(f"({p})" for p in s.paper)
                     + "."))
         items = []
-        if s.parts:
-            items.append(f"parts ({len(s.parts)}): {', '.join(s.parts)}")
+        if s.moves:
+            items.append(f"parts ({len(s.moves)}), in this order: "
+                         + ", ".join(f"{m.part} ({m.type_id}{_way(m.direction)})"
+                                     for m in s.moves))
         if len(s.joints):
             items.append(f"joints made: {len(s.joints)}")
         for item, q in s.hardware:
@@ -176,6 +242,15 @@ def _doc(bom: Bom, name: str, pictures: dict[int, str]) -> list[tuple]:
             out.append(("img", pictures[s.number], f"step {s.number}: the sub-assembly after it,"
                                                    " new parts in colour"))
     return out
+
+
+def _way(direction) -> str:
+    """A move's direction in words."""
+    if direction is None:
+        return ", wrapped"
+    words = {(0, 0, -1): "down", (0, 0, 1): "up", (0, 1, 0): "in from the root",
+             (0, -1, 0): "in from the tip", (1, 0, 0): "aft", (-1, 0, 0): "forward"}
+    return ", " + words.get(tuple(int(round(v)) for v in direction), str(direction))
 
 
 def _markdown(blocks) -> str:
@@ -379,10 +454,11 @@ def write_bom(stage: Stage, wing, catalog, *, placed=None, skin=None, waterjet_s
               film_sheets=(), pictures: bool = True) -> BomResult:
     """Write bom.csv, bom.json, assembly.md, assembly.html and assembly/step-NN.png."""
     bom = build_bom(wing.spec, catalog, placed=placed, skin=skin,
-                    waterjet_sheets=waterjet_sheets, film_sheets=film_sheets)
-    files = ["bom.csv", "bom.json", "assembly.md", "assembly.html"]
+                    waterjet_sheets=waterjet_sheets, film_sheets=film_sheets, wing=wing)
+    files = ["bom.csv", "bom.json", "assembly.json", "assembly.md", "assembly.html"]
     stage.write_text("bom.csv", bom_csv(bom))
     stage.write_json("bom.json", bom_record(bom))
+    stage.write_json("assembly.json", assembly_record(bom, catalog.joints))
     pics: dict[int, str] = {}
     images: dict[str, bytes] = {}
     if pictures and placed is not None:
