@@ -88,10 +88,38 @@ class PartRow:
     cut_length_mm: float
     pierces: int
     mass_each_g: float
+    looks_like: tuple[tuple[str, float], ...] = ()  # (type id, outline distance [mm]) < 0.5 mm
 
     @property
     def mass_total_g(self) -> float:
         return self.mass_each_g * self.quantity
+
+
+#: two types of one kind whose outlines lie within this of each other could be swapped [mm]
+LOOK_ALIKE_MM = 0.5
+
+
+def look_alikes(catalog) -> dict[str, tuple[tuple[str, float], ...]]:
+    """For each part type, the types of its kind a technician could take it for: outlines of
+    the same size within :data:`LOOK_ALIKE_MM` everywhere (Hausdorff distance of the finished
+    parts, each at its own lower-left corner) [mm]."""
+    import shapely
+
+    polys = [shapely.affinity.translate(t.flat.cut_polygon(0.05), *(-np.array(
+        t.flat.cut_polygon(0.05).bounds[:2]))) for t in catalog.types]
+    size = np.array([np.subtract(p.bounds[2:], p.bounds[:2]) for p in polys]).reshape(-1, 2)
+    kind = np.array([t.kind.value for t in catalog.types])
+    near = (np.abs(size[:, None, :] - size[None, :, :]).max(axis=2) <= LOOK_ALIKE_MM) \
+        & (kind[:, None] == kind[None, :])
+    np.fill_diagonal(near, False)
+    out: dict[str, list] = {}
+    for i, j in zip(*np.nonzero(np.triu(near))):
+        d = float(shapely.hausdorff_distance(polys[i], polys[j]))
+        if d <= LOOK_ALIKE_MM:
+            a, b = catalog.types[i].part_id, catalog.types[j].part_id
+            out.setdefault(a, []).append((b, d))
+            out.setdefault(b, []).append((a, d))
+    return {k: tuple(v) for k, v in out.items()}
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -214,6 +242,7 @@ def part_rows(catalog, spec, skin=None) -> tuple[PartRow, ...]:
     t = spec.structure.sheet_thickness_mm
     rho = spec.material.density_kg_m3
     rows = []
+    alike = look_alikes(catalog)
     for p in catalog.types:
         f = p.flat
         length, pierces = _flat_cut(f)
@@ -221,7 +250,8 @@ def part_rows(catalog, spec, skin=None) -> tuple[PartRow, ...]:
                             material=spec.material.name, thickness_mm=t,
                             dxf=f"parts/{f.part_id}_mm.dxf", quantity=len(p.instances),
                             area_mm2=f.area_mm2, cut_length_mm=length, pierces=pierces,
-                            mass_each_g=float(sheet_mass_g(f.area_mm2, t, rho))))
+                            mass_each_g=float(sheet_mass_g(f.area_mm2, t, rho)),
+                            looks_like=alike.get(f.part_id, ())))
     if skin is not None:
         sk = spec.skin
         for i, st in enumerate(skin.types):

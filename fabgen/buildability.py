@@ -22,10 +22,12 @@ step by step, in the order the parts go in (:attr:`fabgen.bom.Step.moves`):
 * **Ties.** Both faces of every tie hole of a tie made in the step can be reached by a straight
   tool path from outside: from a point just beyond each face, one of the 26 lattice directions
   runs out of the wing through free space (the placed solids and skin strips voxelised at
-  :data:`VOXEL_MM`, grown by half a voxel's diagonal, so a gap narrower than about two voxels
-  is closed). On a ``"board"`` the board closes everything beyond it and the work is reached
-  from above only; in the build stand from both sides. A porous truss connects every cell to
-  the outside somewhere; a tie is made with a tool and an eye on it.
+  :data:`VOXEL_MM`, grown in their planes by half a voxel's diagonal, so a gap narrower than
+  about two voxels is closed). On a ``"board"`` the board closes everything beyond it and the
+  work is reached from above only; in the build stand from both sides. A porous truss connects
+  every cell to the outside somewhere; a tie is made with a tool and an eye on it. This is
+  line of sight, not hand room: a hole seen only through a gap (the sheet's tube gap, past the
+  sheet's edge) counts as reachable.
 * **Tube.** The tube goes in before any bearing half is placed (the halves then close round it);
   a tube slid in later would pass bearings whose halves are located only by their ties.
 
@@ -40,6 +42,7 @@ import numpy as np
 import shapely
 
 from fabgen.joints import KINDS, JointKind, JointSet
+from fabgen.parts.features import swept
 
 #: voxel edge of the free-space model for the tie check [mm]
 VOXEL_MM = 2.0
@@ -93,18 +96,6 @@ def _footprint(pr, b: int, na: int, slab, plane_a: tuple[int, int], narrow: floa
     return [_rect(nb, e0, e1, common, g[k], g[k + 2], plane_a) for g in bounds]
 
 
-def _swept(geom, shift: np.ndarray):
-    """The exact Minkowski sum of a polygon and the segment [0, shift] (2-D)."""
-    moved = shapely.affinity.translate(geom, *shift)
-    pieces = [geom, moved]
-    for poly in shapely.get_parts(geom):
-        for ring in [poly.exterior, *poly.interiors]:
-            c = np.asarray(ring.coords)
-            quads = np.stack([c[:-1], c[1:], c[1:] + shift, c[:-1] + shift, c[:-1]], axis=1)
-            pieces.append(shapely.union_all(shapely.polygons(quads)))
-    return shapely.union_all(pieces)
-
-
 def move_clashes(pr, boxes: np.ndarray, a: int, placed: list[int], direction,
                  travel_mm: float, barb: dict[int, float]) -> list[tuple[int, np.ndarray]]:
     """The placed prisms that part ``a`` passes through as it travels ``travel_mm`` along
@@ -141,7 +132,7 @@ def move_clashes(pr, boxes: np.ndarray, a: int, placed: list[int], direction,
                 obstacle = shapely.clip_by_rect(obstacle, *reach)
                 if obstacle.is_empty:
                     continue
-                obstacle = _swept(obstacle, shift)
+                obstacle = swept(obstacle, shift)
         else:
             rects = _footprint(pr, b, na, slab, plane_a, barb.get(b, 0.0))
             if rects is None:
@@ -292,7 +283,7 @@ class FreeSpace:
         e0, e1 = pr.extent[a]
         jn = np.arange(lo[n_ax], hi[n_ax])
         cn = self.centre(jn, n_ax)
-        jn = jn[(cn > e0 - h / 2 - grow / 2) & (cn < e1 + h / 2 + grow / 2)]
+        jn = jn[(cn > e0 - h / 2) & (cn < e1 + h / 2)]  # every voxel the plate reaches into
         gu, gv = np.nonzero(inside)
         idx = [None, None, None]
         idx[u] = np.repeat(iu[gu], len(jn))
@@ -322,11 +313,13 @@ class FreeSpace:
                       np.repeat(iz[gz], len(jy))] = True
 
     def in_sight(self, points: np.ndarray, board: tuple[int, float, bool] | None = None,
-                 up=(0.0, 0.0, 1.0)) -> np.ndarray:
+                 up=(0.0, 0.0, 1.0), away: np.ndarray | None = None) -> np.ndarray:
         """(k,) bool: each point [mm] sees out of the grid along one of the 26 lattice
         directions through free voxels (a straight tool path from outside); ``board`` (axis,
         where, below): a board there, beyond which nothing is open, and the work reached from
-        above it only (directions with a part along ``up``, the wing's up)."""
+        above it only (directions with a part along ``up``, the wing's up); ``away`` (k, 3):
+        a unit vector per point, off the face it is beside (a point whose voxel the grown solids
+        cover starts a voxel further along it)."""
         h = VOXEL_MM
         dirs = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)
                          if (i, j, k) != (0, 0, 0)], dtype=np.float64)
@@ -334,7 +327,10 @@ class FreeSpace:
         if board is not None:
             dirs = dirs[dirs @ np.asarray(up, dtype=np.float64) > 1e-9]
         shape = np.array(self.shape)
-        p = np.asarray(points, dtype=np.float64)
+        q0 = np.asarray(points, dtype=np.float64)
+        step = np.zeros_like(q0) if away is None else np.asarray(away, dtype=np.float64) * h
+        p = np.concatenate([q0, q0 + step])
+        owner = np.tile(np.arange(len(q0)), 2)
         start = np.clip(np.floor((p - self.origin) / h).astype(int), 0, shape - 1)
         free = ~self.occupied[tuple(start.T)]
         ok = np.zeros(len(p), dtype=bool)
@@ -353,17 +349,19 @@ class FreeSpace:
                 ax, at, below = board
                 hit |= (q[..., ax] <= at) if below else (q[..., ax] >= at)
             ok[todo] = ~np.any(hit, axis=1)
-        return ok
+            ok[np.isin(owner, owner[ok])] = True  # one start that sees out is enough
+        return np.bincount(owner, weights=ok, minlength=len(q0)) > 0
 
 
 def tie_exits(joints: JointSet, rows: np.ndarray, pr, index: dict[str, int],
-              reach_mm: float) -> tuple[np.ndarray, list[tuple[int, str]]]:
+              reach_mm: float) -> tuple[np.ndarray, list[tuple[int, str]], np.ndarray]:
     """The points [mm] just beyond both faces of every tie hole of the tie rows ``rows`` (feet
-    tied on the sheet, nose and tail ties), with (row, part) for each."""
+    tied on the sheet, nose and tail ties), with (row, part) for each, and the unit vector off
+    the face for each."""
     sz = joints.sizes
     k_foot, k_tie = KINDS.index(JointKind.FOOT_ON_SHEET), KINDS.index(JointKind.ZIP_TIE)
     z_mid = None
-    pts, who = [], []
+    pts, who, off = [], [], []
     for row in rows:
         kind = int(joints.kind[row])
         if not ((kind == k_foot and joints.tied[row]) or kind == k_tie):
@@ -385,7 +383,9 @@ def tie_exits(joints: JointSet, rows: np.ndarray, pr, index: dict[str, int],
                 p[n_ax] += s * (sz.sheet / 2 + reach_mm)
                 pts.append(p)
                 who.append((int(row), name))
-    return np.array(pts, dtype=np.float64).reshape(-1, 3), who
+                off.append(np.eye(3)[n_ax] * s)
+    return (np.array(pts, dtype=np.float64).reshape(-1, 3), who,
+            np.array(off, dtype=np.float64).reshape(-1, 3))
 
 
 # ------------------------------------------------------------------------------ replay
@@ -469,14 +469,14 @@ def replay(steps, placed, wing, joints: JointSet, row_parts, skin=None) -> tuple
         if (present & ~held).any():
             problems.append(f"{label}: {int((present & ~held).sum())} part(s) held by nothing"
                             f" after it: {_few(names, present & ~held)}")
-        pts, who = tie_exits(joints, np.asarray(step.joints), pr, index, TIE_REACH_MM)
+        pts, who, away = tie_exits(joints, np.asarray(step.joints), pr, index, TIE_REACH_MM)
         if len(pts):
             board = None
             if step.fixture == "board":
                 solid_present = present[:n_solid]
                 board = ((2, float(boxes[solid_present, 2].min()), True) if up[2] > 0
                          else (2, float(boxes[solid_present, 5].max()), False))
-            ok = space.in_sight(pts, board, up)
+            ok = space.in_sight(pts, board, up, away)
             bad = sorted({w for w, good in zip(who, ok) if not good})
             if bad:
                 row, part = bad[0]

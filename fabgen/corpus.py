@@ -166,6 +166,9 @@ def run_case(case: Case, *, verify: bool = False) -> Outcome:
     if review is not None and review.errors:
         rules = Counter(f.rule for f in review.errors)
         problems.append("review: " + ", ".join(f"{n} {r}" for r, n in sorted(rules.items())))
+    if result.bom is not None and result.bom.problems:
+        problems.append(f"assembly: {len(result.bom.problems)} problem(s), the first:"
+                        f" {result.bom.problems[0]}")
     catalog, st = result.checked.catalog, spec.structure
     mass = None if catalog is None else sum(catalog.mass_by_family_g(
         st.sheet_thickness_mm, spec.material.density_kg_m3).values())
@@ -206,7 +209,8 @@ def report(outcomes: list[Outcome]) -> str:
         f" mm pitch; {' or '.join(str(n) for n in SPAN_CELLS)} cells of half span; the tube"
         " the largest stock size no wider than a third of the pitch), plus the cases the issue"
         " reported. `built`: 0 clashes, every crossing seated, every snap-fit engaged, the review"
-        " of its own cut files 0 errors. `refused`: a spec error before anything is written,"
+        " of its own cut files 0 errors, and its assembly order replays on the 3-D parts"
+        " (`fabgen.buildability`). `refused`: a spec error before anything is written,"
         " naming the field. `defect`: anything else. Mass: the cut lattice parts; E_f: the"
         " as-built flexural modulus (when run with --verify); s: wall time of the case on the"
         " machine that wrote the table.",

@@ -184,6 +184,9 @@ class MachineSpec:
 
     kerf_mm: float = _field(0.9, gt=0, le=10, unit="mm", doc="waterjet kerf (design-rule checks)")
     kerf_offset_in_dxf: bool = _field(False, doc="offset contours by half the kerf in the DXF")
+    etch_ids: bool = _field(True, doc="each part's type id as single-stroke text on the ETCH"
+                                      " layer (ACI 3), where the part holds it; leave the layer"
+                                      " unassigned in CAM to skip it")
     min_inside_radius_mm: float = _field(0.5, gt=0, le=20, unit="mm",
                                          doc="smallest inside corner radius the jet can cut")
     slot_clearance_mm: float = _field(0.38, ge=0, le=5, unit="mm",
@@ -237,6 +240,8 @@ class SkinSpec:
     sheet_length_mm: float = _field(914.4, gt=0, le=20000, unit="mm",
                                     doc="film sheet length (default 36 in cut from the roll,"
                                         " a 36 x 24 in CO2 laser bed)")
+    score_ids: bool = _field(True, doc="each strip's type id as single-stroke text on the"
+                                       " SCORE layer (ACI 3), scored, not cut, before the holes")
     splice_lap_mm: float = _field(12.0, gt=0, le=200, unit="mm",
                                   doc="a strip longer than the film sheet is cut in pieces that"
                                       " lap this far over a pin site (one pin through both),"

@@ -116,3 +116,51 @@ def test_outline_mass_exceeds_strut_mass(made):
     struts_g = lat.strut_lengths().sum() * s.strut_width_mm * s.sheet_thickness_mm \
         * wing.spec.material.density_kg_m3 * 1e-6
     assert fab.outline_mass_g >= 0.95 * struts_g
+
+
+def _etch(path):
+    import ezdxf
+
+    return [np.array(e.get_points("xy")) for e in ezdxf.readfile(path).modelspace()
+            if e.dxf.layer == "ETCH"]
+
+
+def test_every_part_carries_its_id_etched_inside_its_material(made, tmp_path):
+    """Read back from parts/*.dxf: each type's id in single strokes on ETCH (ACI 3, open
+    polylines), every stroke inside the part with the mark's margin; each sheet carries one mark
+    per instance; `machine.etch_ids = false` leaves the layer out."""
+    import json
+
+    import ezdxf
+
+    from fabgen.io.dxf import write_part_dxf
+    from fabgen.parts.stroke_font import GLYPHS, text_size
+    from fabgen.parts.marks import MARK_MARGIN_MM
+
+    wing, catalog, fab, root = made
+    rec = {t["id"]: t["mark"] for t in json.loads((root / "parts.json").read_text())["types"]}
+    for p in catalog.types:
+        path = root / "parts" / f"{p.part_id}_mm.dxf"
+        doc = ezdxf.readfile(path)
+        etch = [e for e in doc.modelspace() if e.dxf.layer == "ETCH"]
+        assert rec[p.part_id]["etched"] is True, p.part_id  # every template part has room
+        strokes = [np.array(e.get_points("xy")) for e in etch]
+        assert len(strokes) == sum(len(GLYPHS[c]) for c in p.part_id)
+        assert all(e.dxf.color == 3 and not e.closed for e in etch)
+        assert doc.layers.get("ETCH").color == 3
+        material = p.flat.cut_polygon(0.01)
+        pts = np.vstack(strokes)
+        d = shapely.distance(shapely.points(pts), material.boundary)
+        assert shapely.contains_xy(material, pts[:, 0], pts[:, 1]).all(), p.part_id
+        assert d.min() >= MARK_MARGIN_MM - 1e-3, p.part_id
+        w, h = text_size(p.part_id, rec[p.part_id]["height_mm"])
+        x, y = rec[p.part_id]["at_mm"]
+        ink = np.sort(np.ptp(pts, axis=0))  # within the mark's box, its full height
+        assert ink[0] == pytest.approx(h, abs=2e-3) and ink[1] <= w + 2e-3
+        assert np.abs(pts - [x, y]).max() <= max(w, h) / 2 + 2e-3
+    for s in fab.sheets:
+        n = len(_etch(root / "sheets" / f"sheet-{s.sheet_index + 1:02d}_mm.dxf"))
+        assert n == sum(sum(len(GLYPHS[c]) for c in pl.part_id) for pl in s.placements)
+    p = catalog.types[0]
+    write_part_dxf(tmp_path / "plain.dxf", p.flat, etch=False)
+    assert _etch(tmp_path / "plain.dxf") == []

@@ -202,19 +202,23 @@ def test_laser_dxf_layers_colours_and_order_in_ezdxf_and_gdal(made):
         doc, ents = _entities(path)
         assert doc.dxfversion == "AC1015" and doc.header["$INSUNITS"] == 4
         names = [layer.dxf.name for layer in doc.layers if layer.dxf.name not in ("0", "Defpoints")]
-        assert names == ["PINHOLES", "OUTLINE"]
+        order = ["SCORE", "PINHOLES", "OUTLINE"]
+        # the strips carry their id, scored first; the coupon has none
+        assert names == (order[1:] if path.name == "coupon_mm.dxf" else order)
         assert doc.layers.get("PINHOLES").color == 5 and doc.layers.get("OUTLINE").color == 1
         layers = [e.dxf.layer for e in ents]
-        assert layers == sorted(layers, key=["PINHOLES", "OUTLINE"].index)  # holes first
-        assert all(e.dxf.color == (5 if e.dxf.layer == "PINHOLES" else 1) for e in ents)
-        assert all(e.closed for e in ents if e.dxftype() == "LWPOLYLINE")
+        assert layers == sorted(layers, key=order.index)  # marks, then holes, then outlines
+        colour = {"SCORE": 3, "PINHOLES": 5, "OUTLINE": 1}
+        assert all(e.dxf.color == colour[e.dxf.layer] for e in ents)
+        assert all(e.closed == (e.dxf.layer != "SCORE") for e in ents
+                   if e.dxftype() == "LWPOLYLINE")
         assert doc.audit().has_errors is False
         # GDAL's DXF driver reads the same entities in the same order
         _, _, wkb, (gdal_layers, styles) = read(path, sql="SELECT Layer, OGR_STYLE FROM"
                                                 " entities", sql_dialect="OGRSQL")
         assert list(gdal_layers) == layers
-        assert set(zip(gdal_layers, styles)) == {("PINHOLES", "PEN(c:#0000ff)"),
-                                                 ("OUTLINE", "PEN(c:#ff0000)")}
+        assert set(zip(gdal_layers, styles)) - {("SCORE", "PEN(c:#00ff00)")} == {
+            ("PINHOLES", "PEN(c:#0000ff)"), ("OUTLINE", "PEN(c:#ff0000)")}
         geoms = shapely.from_wkb(wkb)
         outline = [g for g, lay in zip(geoms, gdal_layers) if lay == "OUTLINE"]
         ring = outline[0]
@@ -369,3 +373,25 @@ def test_a_sheet_too_short_for_any_splice_is_a_spec_error(tmp_path):
     wing = wing_from_spec(small_spec(sheet_length_mm=400.0, splice_lap_mm=2.0))
     with pytest.raises(SpecError, match=r"skin\.splice_lap_mm = 2: .* must be >= 2\.7"):
         build_skin(wing, joints)
+
+
+def test_every_strip_carries_its_id_scored_inside_the_film(made):
+    """Read back: each strip type's id in single strokes on SCORE, inside the film as cut with
+    the mark's margin, and once per strip on the film sheets."""
+    from fabgen.parts.stroke_font import GLYPHS
+    from fabgen.parts.marks import MARK_MARGIN_MM
+
+    _, _, result, root = made
+    for i, st in enumerate(result.skin.types):
+        _, ents = _entities(root / f"skin/strip-{i + 1:02d}_mm.dxf")
+        strokes = [np.array(e.get_points("xy")) for e in ents if e.dxf.layer == "SCORE"]
+        assert len(strokes) == sum(len(GLYPHS[c]) for c in st.type_id)
+        pts = np.vstack(strokes)
+        film = st.polygon()
+        assert shapely.contains_xy(film, pts[:, 0], pts[:, 1]).all()
+        assert shapely.distance(shapely.points(pts), film.boundary).min() >= MARK_MARGIN_MM - 1e-3
+    by = result.skin.by_id()
+    for s in result.sheets:
+        _, ents = _entities(root / f"skin/sheet-{s.sheet_index + 1:02d}_mm.dxf")
+        n = sum(e.dxf.layer == "SCORE" for e in ents)
+        assert n == sum(sum(len(GLYPHS[c]) for c in by[p.part_id].type_id) for p in s.placements)

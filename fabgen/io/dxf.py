@@ -6,7 +6,9 @@ Conventions (``../shared/FABRICATION.md`` §1, §4):
 * Cut geometry is closed LWPOLYLINEs with bulges (true arcs) and CIRCLEs, nothing else.
   ``CUT_INNER`` (ACI 1) holds cut-outs and round holes, ``CUT_OUTER`` (ACI 7) the outer contour;
   the colour is set on each entity too. Within a part the inner contours come first.
-* The part id is TEXT on ``LABEL`` (never cut); a nested sheet has its outline on ``SHEET``.
+* The part id is TEXT on ``LABEL`` (never cut), and single-stroke polylines on ``ETCH`` (ACI 3,
+  open; etched or scribed, not cut through; first in the part) where the part holds them; a
+  nested sheet has its outline on ``SHEET``.
 * Nominal geometry by default; ``kerf_offset_mm`` (half kerf) moves the tool path away from the
   material instead (see :mod:`fabgen.parts.flat`).
 * Deterministic: coordinates rounded to :data:`QUANTUM_MM`, fixed header metadata, sorted CLASSES.
@@ -44,9 +46,11 @@ LAYER_CUT_INNER = "CUT_INNER"
 LAYER_CUT_OUTER = "CUT_OUTER"
 LAYER_LABEL = "LABEL"
 LAYER_SHEET = "SHEET"
+LAYER_ETCH = "ETCH"
 CUT_LAYERS = (LAYER_CUT_INNER, LAYER_CUT_OUTER)
-#: ACI colour of each layer (inner red, outer white/black, label green, sheet blue)
-LAYER_COLOURS = {LAYER_CUT_INNER: 1, LAYER_CUT_OUTER: 7, LAYER_LABEL: 3, LAYER_SHEET: 5}
+#: ACI colour of each layer (inner red, outer white/black, label and etch green, sheet blue)
+LAYER_COLOURS = {LAYER_CUT_INNER: 1, LAYER_CUT_OUTER: 7, LAYER_LABEL: 3, LAYER_SHEET: 5,
+                 LAYER_ETCH: 3}
 
 #: check every file's extents against ezdxf's full bounding-box pass (slow; the tests set it)
 CHECK_EXTENTS = False
@@ -76,7 +80,7 @@ def _q(v: float) -> float:
 def _new_doc() -> ezdxf.document.Drawing:
     doc = ezdxf.new("R2000", units=ezdxf.units.MM, setup=False)
     doc.header["$MEASUREMENT"] = 1
-    for name in (LAYER_CUT_INNER, LAYER_CUT_OUTER, LAYER_LABEL, LAYER_SHEET):
+    for name in (LAYER_ETCH, LAYER_CUT_INNER, LAYER_CUT_OUTER, LAYER_LABEL, LAYER_SHEET):
         doc.layers.add(name, color=LAYER_COLOURS[name])
     return doc
 
@@ -279,8 +283,19 @@ def _add_part(
     dx_mm: float = 0.0,
     dy_mm: float = 0.0,
     label: tuple[float, float, float] | None = None,
+    etch: bool = False,
 ) -> None:
-    """Write one part instance: inner contours, round holes, outer contour, label."""
+    """Write one part instance: its id etched (``etch``), inner contours, round holes, outer
+    contour, label."""
+    mark = part.id_mark() if etch else None
+    for i, stroke in enumerate(mark.strokes() if mark is not None else ()):
+        pts = _transform(np.column_stack([stroke, np.zeros(len(stroke))]), rotation_deg, dx_mm,
+                         dy_mm)
+        xy = np.round(pts[:, :2], _DECIMALS) + 0.0
+        e = msp.add_lwpolyline(xy.tolist(), format="xy", close=False,
+                               dxfattribs={"layer": LAYER_ETCH,
+                                           "color": LAYER_COLOURS[LAYER_ETCH]})
+        extents.maybe(e, xy.min(axis=0), xy.max(axis=0))
     ext, ints = part.bulge_rings(kerf_offset_mm)
     circles = part.tool_circles(kerf_offset_mm)
     for i, ring in enumerate(ints):
@@ -319,15 +334,17 @@ def _readable(rotation_deg: float) -> float:
     return r - 180.0 if 90.0 < r <= 270.0 else (r - 360.0 if r > 270.0 else r)
 
 
-def write_part_dxf(path: str | os.PathLike, part: FlatPart, *, kerf_offset_mm: float = 0.0) -> None:
+def write_part_dxf(path: str | os.PathLike, part: FlatPart, *, kerf_offset_mm: float = 0.0,
+                   etch: bool = False) -> None:
     """Write one part type, 1:1 in part-local coordinates, to ``path`` (use a ``_mm.dxf`` name).
 
     kerf_offset_mm : tool-path offset away from the material (half the kerf) [mm]; 0 = nominal
+    etch : its id as single-stroke text on ``ETCH`` (:meth:`FlatPart.id_mark`)
     """
     with _fixed_meta():
         doc = _new_doc()
         extents = _Extents()
-        _add_part(doc.modelspace(), part, extents, kerf_offset_mm=kerf_offset_mm)
+        _add_part(doc.modelspace(), part, extents, kerf_offset_mm=kerf_offset_mm, etch=etch)
         _save(doc, path, extents)
 
 
@@ -337,6 +354,7 @@ def write_sheet_dxf(
     parts_by_id: Mapping[str, FlatPart],
     *,
     kerf_offset_mm: float = 0.0,
+    etch: bool = False,
 ) -> None:
     """Write one nested sheet: every placed instance, plus the sheet outline on ``SHEET``.
 
@@ -370,5 +388,6 @@ def write_sheet_dxf(
                 dx_mm=pl.dx_mm,
                 dy_mm=pl.dy_mm,
                 label=labels[pl.part_id],
+                etch=etch,
             )
         _save(doc, path, extents)

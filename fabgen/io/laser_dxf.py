@@ -1,7 +1,9 @@
 """Laser DXF codec (FABRICATION.md section 2): film parts for a CO2 laser.
 
-Layers, in this order in the layer table and in the file: ``PINHOLES`` (ACI 5, blue: every inner
-cut, so the laser cuts them first) then ``OUTLINE`` (ACI 1, red: the outer contours). Colours are
+Layers, in this order in the layer table and in the file: ``SCORE`` (ACI 3, green: open
+single-stroke polylines, the strips' id marks, scored at low power, not cut through; only where
+there are marks), ``PINHOLES`` (ACI 5, blue: every inner cut, so the laser cuts them next) then
+``OUTLINE`` (ACI 1, red: the outer contours). Colours are
 set on every entity as well, because laser software maps colour to operation. R2000, units mm
 (``$INSUNITS = 4``), closed LWPOLYLINEs with bulges for arcs and CIRCLEs, coordinates on a 1 µm
 grid, default lineweight (hairline). Deterministic: fixed meta data (set before ``ezdxf.new``),
@@ -24,6 +26,8 @@ from fabgen.io.dxf import _fixed_meta  # one way to write DXF without time stamp
 
 #: (layer name, ACI colour) in cutting order
 LAYERS = (("PINHOLES", 5), ("OUTLINE", 1))
+#: the marks' layer, processed first (a score, not a cut)
+SCORE_LAYER = ("SCORE", 3)
 #: output grid [mm]
 GRID_MM = 1e-3
 
@@ -35,11 +39,13 @@ class LaserDrawing:
     inner : closed bulge rings cut first (slots, detent holes, inner squares)
     circles : (k, 3) round holes cx, cy, r [mm], cut first
     outlines : closed bulge rings of the parts' outer contours, cut last
+    marks : open (k, 2) polylines [mm] scored before anything is cut (id marks)
     """
 
     inner: tuple[np.ndarray, ...] = ()
     circles: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     outlines: tuple[np.ndarray, ...] = ()
+    marks: tuple[np.ndarray, ...] = ()
 
 
 def _q(a: np.ndarray) -> np.ndarray:
@@ -60,13 +66,19 @@ def _arc_extremes(ring: np.ndarray) -> np.ndarray:
 
 
 def write_laser_dxf(path: str | os.PathLike, drawing: LaserDrawing) -> None:
-    """Write ``drawing`` to ``path``: inner cuts (PINHOLES) first, then outlines (OUTLINE)."""
+    """Write ``drawing`` to ``path``: marks (SCORE) first, inner cuts (PINHOLES), then outlines
+    (OUTLINE)."""
     with _fixed_meta():
         doc = ezdxf.new("R2000", units=ezdxf.units.MM, setup=False)
-        for name, colour in LAYERS:
+        for name, colour in ((SCORE_LAYER,) if drawing.marks else ()) + LAYERS:
             doc.layers.add(name, color=colour)
         msp = doc.modelspace()
         pts = []
+        for line in drawing.marks:
+            xy = _q(line)
+            msp.add_lwpolyline(xy.tolist(), format="xy", close=False,
+                               dxfattribs={"layer": SCORE_LAYER[0], "color": SCORE_LAYER[1]})
+            pts.append(xy)
         (hole_layer, hole_colour), (out_layer, out_colour) = LAYERS
         for ring in drawing.inner:
             r = np.column_stack([_q(ring[:, :2]), ring[:, 2]])
@@ -119,4 +131,5 @@ def merge(drawings: Sequence[LaserDrawing]) -> LaserDrawing:
     circles = [np.asarray(d.circles).reshape(-1, 3) for d in drawings]
     return LaserDrawing(inner=tuple(r for d in drawings for r in d.inner),
                         circles=np.vstack(circles) if circles else np.zeros((0, 3)),
-                        outlines=tuple(r for d in drawings for r in d.outlines))
+                        outlines=tuple(r for d in drawings for r in d.outlines),
+                        marks=tuple(m for d in drawings for m in d.marks))

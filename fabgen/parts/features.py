@@ -122,3 +122,16 @@ def rects(centres: np.ndarray, half_u: float, v_lo: np.ndarray | float,
     v_lo = np.broadcast_to(v_lo, centres.shape)
     v_hi = np.broadcast_to(v_hi, centres.shape)
     return shapely.union_all(shapely.box(centres - half_u, v_lo, centres + half_u, v_hi))
+
+
+def swept(geom, shift) -> Polygon:
+    """The exact Minkowski sum of a polygon (or several) and the segment [0, shift] (2-D):
+    the region it passes through as it moves by ``shift`` [mm]."""
+    shift = np.asarray(shift, dtype=np.float64)
+    pieces = [geom, shapely.affinity.translate(geom, *shift)]
+    for poly in shapely.get_parts(geom):
+        for ring in [poly.exterior, *poly.interiors]:
+            c = np.asarray(ring.coords)
+            quads = np.stack([c[:-1], c[1:], c[1:] + shift, c[:-1] + shift, c[:-1]], axis=1)
+            pieces.append(shapely.union_all(shapely.polygons(quads)))
+    return shapely.union_all(pieces)

@@ -115,6 +115,16 @@ class FlatPart:
 
     # ------------------------------------------------------------------ derived geometry
 
+    def id_mark(self):
+        """Where this part's id is etched (:func:`fabgen.parts.marks.place_mark`, in the part's
+        frame), or None where it has no room; computed once per part."""
+        if "id_mark" not in self._memo:
+            from fabgen.parts.marks import MARK_MARGIN_MM, place_mark
+
+            self._memo["id_mark"] = place_mark(self.cut_polygon(tolerance_mm=0.01),
+                                               self.label_text, MARK_MARGIN_MM)
+        return self._memo["id_mark"]
+
     @property
     def label_text(self) -> str:
         """Text written on the LABEL layer: ``label`` or, when empty, ``part_id``."""

@@ -63,7 +63,9 @@ def bom_record(bom: Bom) -> dict:
                    "thickness_mm": r.thickness_mm, "dxf": r.dxf, "quantity": r.quantity,
                    "area_mm2": _r(r.area_mm2), "cut_length_mm": _r(r.cut_length_mm),
                    "pierces": r.pierces, "mass_g": _r(r.mass_each_g, 4),
-                   "mass_total_g": _r(r.mass_total_g, 4)} for r in bom.parts],
+                   "mass_total_g": _r(r.mass_total_g, 4),
+                   "looks_like": [{"id": t, "outline_distance_mm": _r(d, 3)}
+                                  for t, d in r.looks_like]} for r in bom.parts],
         "hardware": [{"item": h.item, "quantity": h.quantity, "size": h.size,
                       "counted_from": h.counted_from, "mass_g": _r(h.mass_each_g, 4),
                       "mass_total_g": _r(h.mass_total_g, 4),
@@ -128,6 +130,14 @@ def assembly_record(bom: Bom, joints) -> dict:
     }
 
 
+def _alike(r) -> str:
+    """A part row's look-alike warning ("" for none)."""
+    if not r.looks_like:
+        return ""
+    return ("looks like " + ", ".join(f"{t} ({d:.2f} mm)" for t, d in r.looks_like)
+            + ": tell them apart by the etched id")
+
+
 CSV_HEADER = ("section", "id", "kind", "process", "material", "thickness_mm", "file", "quantity",
               "area_mm2", "cut_length_mm", "pierces", "mass_each_g", "mass_total_g", "note")
 
@@ -146,7 +156,7 @@ def bom_csv(bom: Bom) -> str:
     for r in bom.parts:
         put(("part", r.part_id, r.kind, r.process, r.material, f"{r.thickness_mm:g}",
                     r.dxf, r.quantity, f"{r.area_mm2:.2f}", f"{r.cut_length_mm:.1f}", r.pierces,
-                    f"{r.mass_each_g:.3f}", f"{r.mass_total_g:.3f}", ""))
+                    f"{r.mass_each_g:.3f}", f"{r.mass_total_g:.3f}", _alike(r)))
     for h in bom.hardware:
         note = h.size + (f", length {h.length_mm:.1f} mm" if h.length_mm is not None else "")
         put(("hardware", h.item, "", "", "", "", "", h.quantity, "", "", "",
@@ -185,10 +195,11 @@ def _doc(bom: Bom, name: str, pictures: dict[int, str]) -> list[tuple]:
                      f" (the paper: {_hm(t['paper_assembly_time_s'])})."))
     out.append(("h", 2, "Parts"))
     out.append(("table", ("id", "kind", "process", "thickness mm", "file", "qty", "area mm²",
-                          "cut mm", "pierces", "g each", "g total"),
+                          "cut mm", "pierces", "g each", "g total", "note"),
                 [(r.part_id, r.kind, r.process, f"{r.thickness_mm:g}", r.dxf, str(r.quantity),
                   f"{r.area_mm2:.0f}", f"{r.cut_length_mm:.0f}", str(r.pierces),
-                  f"{r.mass_each_g:.2f}", f"{r.mass_total_g:.2f}") for r in bom.parts]))
+                  f"{r.mass_each_g:.2f}", f"{r.mass_total_g:.2f}", _alike(r))
+                 for r in bom.parts]))
     out.append(("h", 2, "Hardware"))
     out.append(("table", ("item", "qty", "size", "counted from", "g each", "g total"),
                 [(h.item, str(h.quantity), h.size + (f", {h.length_mm:.1f} mm long"

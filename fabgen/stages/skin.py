@@ -43,13 +43,25 @@ class SkinResult:
     files: tuple[str, ...]
 
 
+def strip_mark(st: StripType):
+    """Where a strip type's id is scored (:func:`fabgen.parts.marks.place_mark` on the film as
+    cut), or None."""
+    from fabgen.parts.marks import MARK_MARGIN_MM, place_mark
+
+    return place_mark(st.polygon(), st.type_id, MARK_MARGIN_MM)
+
+
 def strip_drawing(st: StripType, rotation_deg: float = 0.0, dx_mm: float = 0.0,
-                  dy_mm: float = 0.0) -> LaserDrawing:
-    """A strip type's cuts, placed [mm]."""
+                  dy_mm: float = 0.0, mark=None) -> LaserDrawing:
+    """A strip type's cuts, placed [mm], with its id ``mark`` scored (a :class:`Mark`)."""
+    strokes = mark.strokes() if mark is not None else []
+    marks = tuple(transform_ring(np.column_stack([s, np.zeros(len(s))]), rotation_deg, dx_mm,
+                                 dy_mm)[:, :2] for s in strokes)
     return LaserDrawing(inner=tuple(transform_ring(h, rotation_deg, dx_mm, dy_mm)
                                     for h in st.holes),
                         circles=transform_circles(st.circles, rotation_deg, dx_mm, dy_mm),
-                        outlines=(transform_ring(st.outline, rotation_deg, dx_mm, dy_mm),))
+                        outlines=(transform_ring(st.outline, rotation_deg, dx_mm, dy_mm),),
+                        marks=marks)
 
 
 def nest_part(st: StripType, radius_mm: float) -> FlatPart:
@@ -205,9 +217,10 @@ def write_skin(stage: Stage, wing: WingGeometry, joints: JointSet, *, pictures: 
     checks = (check_skin(skin, joints, wing, 0.0),
               check_skin(skin, joints, wing, wing.spec.requirements.target_twist_deg))
     files = []
+    marks = {st.type_id: strip_mark(st) if sk.score_ids else None for st in skin.types}
     for i, st in enumerate(skin.types):
         rel = f"skin/strip-{i + 1:02d}_mm.dxf"
-        drawing = strip_drawing(st)
+        drawing = strip_drawing(st, mark=marks[st.type_id])
         write_laser_dxf(stage.path(rel), drawing)
         files.append(rel)
         if pictures:
@@ -238,8 +251,8 @@ def write_skin(stage: Stage, wing: WingGeometry, joints: JointSet, *, pictures: 
                         rotations_deg=(0.0, 180.0))
     for s in sheets:
         rel = f"skin/sheet-{s.sheet_index + 1:02d}_mm.dxf"
-        drawing = merge([strip_drawing(by[p.part_id], p.rotation_deg, p.dx_mm, p.dy_mm)
-                         for p in s.placements])
+        drawing = merge([strip_drawing(by[p.part_id], p.rotation_deg, p.dx_mm, p.dy_mm,
+                                       marks[p.part_id]) for p in s.placements])
         write_laser_dxf(stage.path(rel), drawing)
         files.append(rel)
         if pictures:

@@ -37,6 +37,16 @@ def outline_mass_g(catalog: PartCatalog, wing: WingGeometry) -> float:
                                               wing.spec.material.density_kg_m3).values()))
 
 
+def _mark_record(flat) -> dict:
+    """Where the part's id is etched (ETCH layer), or why it is not."""
+    m = flat.id_mark()
+    if m is None:
+        return {"text": flat.label_text, "etched": False,
+                "why": "no room for a 1 mm mark with its margin: tell it by the BOM"}
+    return {"text": m.text, "etched": True, "at_mm": [m.x_mm, m.y_mm],
+            "height_mm": m.height_mm, "reads": "upwards" if m.vertical else "across"}
+
+
 def parts_record(catalog: PartCatalog, wing: WingGeometry, sheets: Sequence[SheetLayout]) -> dict:
     """parts.json: every part type, its instances and where they sit in the wing."""
     t = wing.spec.structure.sheet_thickness_mm
@@ -51,6 +61,7 @@ def parts_record(catalog: PartCatalog, wing: WingGeometry, sheets: Sequence[Shee
             "area_mm2": round(f.area_mm2, 4), "mass_g": round(sheet_mass_g(f.area_mm2, t, rho), 5),
             "cutouts": len(f.outline.interiors), "round_holes": len(f.round_holes),
             "file": f"parts/{f.part_id}_mm.dxf",
+            "mark": _mark_record(f) if wing.spec.machine.etch_ids else None,
             "instances": [{"index": i.index, "name": instance_name(i),
                            **({} if i.piece < 0 else {"piece": i.piece}),
                            "transform": np.round(m, 9).tolist(),
@@ -88,7 +99,7 @@ def write_waterjet(stage: Stage, wing: WingGeometry, catalog: PartCatalog, *,
     by_id = catalog.by_id()
     for part_id, flat in by_id.items():
         rel = f"parts/{part_id}_mm.dxf"
-        write_part_dxf(stage.path(rel), flat, kerf_offset_mm=kerf)
+        write_part_dxf(stage.path(rel), flat, kerf_offset_mm=kerf, etch=m.etch_ids)
         files.append(rel)
         if pictures:
             part_preview(stage.path(f"preview/parts/{part_id}.png"), flat, kerf_offset_mm=kerf)
@@ -100,7 +111,7 @@ def write_waterjet(stage: Stage, wing: WingGeometry, catalog: PartCatalog, *,
                         margin_mm=m.sheet_margin_mm)
     for s in sheets:
         rel = f"sheets/sheet-{s.sheet_index + 1:02d}_mm.dxf"
-        write_sheet_dxf(stage.path(rel), s, by_id, kerf_offset_mm=kerf)
+        write_sheet_dxf(stage.path(rel), s, by_id, kerf_offset_mm=kerf, etch=m.etch_ids)
         files.append(rel)
         if pictures:
             sheet_preview(stage.path(f"preview/sheets/sheet-{s.sheet_index + 1:02d}.png"), s,

@@ -1,0 +1,41 @@
+"""Id marks (fabgen.parts.marks, fabgen.parts.stroke_font): single-stroke text placed where the
+material holds it with a margin all round."""
+
+import numpy as np
+import pytest
+import shapely
+
+from fabgen.parts.stroke_font import GLYPHS, stroke_text, text_size
+from fabgen.parts.marks import place_mark
+
+
+def test_the_font_sets_every_id_character_in_its_box():
+    for text in ("RU1", "RL12", "SU10", "SL7", "SP2", "S01", "T-3.5", "0123456789"):
+        w, h = text_size(text, 2.0)
+        strokes = stroke_text(text, 2.0, (5.0, -3.0))
+        pts = np.vstack(strokes)  # the ink within the text's box, its full height
+        assert np.all(pts >= [5.0 - w / 2 - 1e-9, -3.0 - h / 2 - 1e-9])
+        assert np.all(pts <= [5.0 + w / 2 + 1e-9, -3.0 + h / 2 + 1e-9])
+        assert np.ptp(pts[:, 1]) == pytest.approx(h) and np.ptp(pts[:, 0]) > w - 0.7
+        turned = np.vstack(stroke_text(text, 2.0, (0.0, 0.0), vertical=True))
+        assert np.ptp(turned[:, 0]) == pytest.approx(h) and np.ptp(turned[:, 1]) <= w + 1e-9
+    assert set("RULSPC0123456789") <= set(GLYPHS)
+    with pytest.raises(ValueError, match="no 'Q'"):
+        stroke_text("Q1", 2.0)
+
+
+def test_a_mark_fits_whole_with_its_margin_or_is_not_placed():
+    # a 40 x 10 mm plate with a 6 mm hole in its middle: the mark goes beside the hole
+    plate = shapely.box(0, 0, 40, 10).difference(shapely.Point(20, 5).buffer(3))
+    m = place_mark(plate, "SU10", 0.5)
+    assert m is not None and m.height_mm == 3.0 and not m.vertical
+    pts = np.vstack(m.strokes())
+    w, h = text_size("SU10", m.height_mm)
+    box = shapely.box(m.x_mm - w / 2 - 0.5, m.y_mm - h / 2 - 0.5, m.x_mm + w / 2 + 0.5,
+                      m.y_mm + h / 2 + 0.5)
+    assert plate.contains(box) and shapely.contains_xy(plate, pts[:, 0], pts[:, 1]).all()
+    # a tall narrow web takes it upright, smaller; a strut-thin one takes none
+    web = shapely.box(0, 0, 3.0, 30.0)
+    m = place_mark(web, "SU10", 0.5)
+    assert m is not None and m.vertical and m.height_mm <= 2.0
+    assert place_mark(shapely.box(0, 0, 1.5, 30.0), "SU10", 0.5) is None
