@@ -252,6 +252,9 @@ def generate(spec: WingSpecFile, output_dir: str | Path, *, progress: Progress =
             bom = write_bom(stage, wing, catalog, placed=checked.model, skin=skin.skin,
                             waterjet_sheets=waterjet.sheets, film_sheets=skin.sheets,
                             pictures=pictures).bom
+            from fabgen.stages.shop import write_shop
+
+            write_shop(stage, wing, catalog, bom, waterjet.sheets, skin.skin)
         from fabgen.stages.review_page import review_stage
 
         progress("reviewing the written cut files")

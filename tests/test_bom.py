@@ -331,3 +331,25 @@ def test_breaking_the_order_is_caught_on_the_solids(run):
     s = [replace(x, joints=x.joints[:0]) if x is mid else x for x in steps
          if not x.title.startswith("Skin")] + skin_steps + [late]
     assert any("Tie rib 2" in p and "cannot be reached" in p for p in _replay(run, s))
+
+
+def test_shop_sheet_counts_the_pierces_the_sheets_have(run):
+    """shop.md: the sheets and layers named, the pierces split by where they are, and their sum
+    the BOM's count over the waterjet sheets."""
+    import re
+
+    text = (run.output_dir / "shop.md").read_text()
+    wj = [s for s in run.bom.sheets if s.stock == "waterjet"]
+    for s in run.bom.sheets:
+        assert f"`{s.dxf}`" in text
+    for layer in ("ETCH", "CUT_INNER", "CUT_OUTER", "SCORE", "PINHOLES", "OUTLINE"):
+        assert f"`{layer}`" in text
+    m = re.search(r"Pierces: (\d+) on (\d+) parts: (\d+) for the outer contours .*?, (\d+) inside"
+                  r" cut-outs with room .*?, (\d+) inside cut-outs narrower than that, and (\d+)"
+                  r" inside round holes of ([\d.]+) mm", text)
+    total, parts, outer, roomy, narrow, round_ = (int(g) for g in m.groups()[:6])
+    assert total == sum(s.pierces for s in wj) == outer + roomy + narrow + round_
+    assert parts == outer == sum(s.parts for s in wj)
+    tie_d = 2 * run.checked.catalog.joints.sizes.tie_r
+    assert float(m.group(7)) == pytest.approx(tie_d, abs=1e-3)
+    assert "backing board" in text and "drilled after cutting" in text

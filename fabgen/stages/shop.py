@@ -1,0 +1,105 @@
+"""``shop.md``: the job sheet that goes to the waterjet and laser operators with the files.
+
+Everything on it is counted from the package: the sheets and their files, the layers and what
+each is for, the kerf to apply, the pierces and where they are (inside a cut-out with room for a
+lead-in, or inside a small round hole that has none), the smallest parts on the bed, and the cut
+times of the BOM's model. The pierce advice follows FABRICATION.md (piercing is where an abrasive
+jet delaminates CFRP: a backing board, a low-pressure or dynamic pierce, pierce in the scrap of a
+cut-out and lead in; drill the small holes after cutting where the jet has no room).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import shapely
+
+from fabgen.stages.output import Stage
+
+#: a cut-out whose inscribed circle is at least this wide holds a pierce and a lead-in [mm]
+#: (FABRICATION.md, piercing CFRP: about 3 mm, a judgement)
+LEAD_IN_ROOM_MM = 3.0
+#: a part smaller than this both ways may tip into the slats when cut free [mm]
+SMALL_PART_MM = 30.0
+
+
+def _cutout_room_mm(flat) -> np.ndarray:
+    """(k,) inscribed-circle diameter of each polygon cut-out of a part [mm]."""
+    holes = [shapely.Polygon(r) for r in flat.outline.interiors]  # the round holes apart
+    return np.array([2.0 * h.exterior.distance(shapely.ops.polylabel(h, tolerance=0.02))
+                     for h in holes], dtype=np.float64)
+
+
+def shop_sheet(wing, catalog, bom, waterjet_sheets, skin=None) -> str:
+    """The job sheet as Markdown."""
+    spec = wing.spec
+    m, sk = spec.machine, spec.skin
+    by_id = catalog.by_id()
+    wj = [s for s in bom.sheets if s.stock == "waterjet"]
+    film = [s for s in bom.sheets if s.stock == "film"]
+    count = {t.part_id: len(t.instances) for t in catalog.types}
+    round_d = sorted({round(2 * float(r), 3) for f in by_id.values() for r in f.round_holes[:, 2]})
+    n_round = sum(len(f.round_holes) * count[pid] for pid, f in by_id.items())
+    small_cut, roomy_cut = 0, 0
+    for pid, f in by_id.items():
+        room = _cutout_room_mm(f)
+        small_cut += int(np.sum(room < LEAD_IN_ROOM_MM)) * count[pid]
+        roomy_cut += int(np.sum(room >= LEAD_IN_ROOM_MM)) * count[pid]
+    n_parts = sum(count.values())
+    pierces = n_parts + n_round + small_cut + roomy_cut
+    sizes = {pid: np.subtract(f.outline.bounds[2:], f.outline.bounds[:2])
+             for pid, f in by_id.items()}
+    small = sum(count[pid] for pid, s in sizes.items() if max(s) < SMALL_PART_MM)
+    kerf = ("the DXF is already offset by half the kerf: cut on the line" if m.kerf_offset_in_dxf
+            else f"the DXF is nominal: apply the kerf in CAM ({m.kerf_mm:g} mm,"
+                 " outside the outer contours, inside the cut-outs)")
+    lines = [f"# {spec.name}: shop job sheet", "",
+             "Written by fabgen from this package; the DXF files are the drawing, this sheet the"
+             " instructions that go with them.", "",
+             "## Waterjet", "",
+             f"* Stock: {spec.material.name}, {spec.structure.sheet_thickness_mm:g} mm, "
+             f"{len(wj)} sheet(s) of {m.sheet_length_mm:g} x {m.sheet_width_mm:g} mm"
+             f" ({m.sheet_margin_mm:g} mm margin, {m.part_spacing_mm:g} mm between parts).",
+             f"* Files: {', '.join(f'`{s.dxf}`' for s in wj)} (one DXF per part type in"
+             " `parts/` for recuts). R2000, millimetres.",
+             "* Layers, in this order: `ETCH` (ACI 3): the part's id as single-stroke text, an"
+             " etch or scribe pass, never through; leave it unassigned to skip it. `CUT_INNER`"
+             " (ACI 1): cut-outs and holes, cut before the outer contour. `CUT_OUTER` (ACI 7): the"
+             " outer contours, last. `LABEL` and `SHEET`: annotation, never cut.",
+             f"* Kerf: {kerf}.",
+             f"* Pierces: {pierces} on {n_parts} parts: {n_parts} for the outer contours (start in"
+             f" the sheet's scrap and lead in), {roomy_cut} inside cut-outs with room for a"
+             f" {LEAD_IN_ROOM_MM:g} mm pierce and lead-in (pierce in the cut-out's scrap),"
+             f" {small_cut} inside cut-outs narrower than that, and {n_round} inside round"
+             f" holes of {', '.join(f'{d:g}' for d in round_d) or '-'} mm. Piercing is where an"
+             " abrasive jet delaminates CFRP: cut on a backing board (MDF or plywood) with a"
+             " low-pressure or dynamic pierce; the round holes, too small for a lead-in, may"
+             f" instead be drilled after cutting ({', '.join(f'{d:g}' for d in round_d) or '-'}"
+             " mm drills).",
+             f"* Small parts: {small} of {n_parts} parts are under {SMALL_PART_MM:g} mm both ways"
+             " and fabgen draws no tabs: cut on a fine slat bed or a sacrificial board, or tab"
+             " them in CAM.",
+             f"* Time (the BOM's estimate: cut length at {m.cut_speed_mm_min:g} mm/min and"
+             f" {m.pierce_time_s:g} s a pierce, not slowed on tight arcs: allow more): "
+             + "; ".join(f"`{s.dxf}` {s.cut_length_mm / 1000:.2f} m, {s.pierces} pierces,"
+                         f" {s.cut_time_s / 60:.0f} min" for s in wj) + ".",
+             "* The review (`review/index.html`) lists the narrowest webs and smallest holes"
+             " against the machine rules the package was checked with.", ""]
+    if film:
+        lines += ["## Laser (skin film)", "",
+                  f"* Stock: Kapton film {sk.thickness_mm:g} mm, {len(film)} sheet(s) of"
+                  f" {sk.sheet_length_mm:g} x {sk.sheet_width_mm:g} mm.",
+                  f"* Files: {', '.join(f'`{s.dxf}`' for s in film)}; `skin/coupon_mm.dxf`"
+                  " first: cut it and check the pin holes take the pins and the square measures"
+                  " 10 mm before the strips.",
+                  "* Layers, in this order: `SCORE` (ACI 3): the strip's id, a low-power score,"
+                  " not through. `PINHOLES` (ACI 5): pin holes, slots and detent holes, cut"
+                  " before the outline. `OUTLINE` (ACI 1): the strips' outlines, last.",
+                  f"* Kerf: drawn nominal; the rules assume a {sk.laser_kerf_mm:g} mm kerf and"
+                  f" {sk.min_web_mm:g} mm of film between cuts.", ""]
+    return "\n".join(lines)
+
+
+def write_shop(stage: Stage, wing, catalog, bom, waterjet_sheets, skin=None) -> str:
+    """Write shop.md; returns its name."""
+    stage.write_text("shop.md", shop_sheet(wing, catalog, bom, waterjet_sheets, skin) + "\n")
+    return "shop.md"
