@@ -49,8 +49,6 @@ VOXEL_MM = 2.0
 #: where a tie's end is looked for beyond a tie hole's face: clear of the face's grown voxels
 #: (half a voxel's diagonal and half a voxel) by half a millimetre [mm]
 TIE_REACH_MM = VOXEL_MM * (0.5 + 0.5 * 2 ** 0.5) + 0.5
-#: interference area below this is contact, not a clash [mm^2]
-AREA_TOL_MM2 = 1e-4
 #: slack on a barb's stated depth [mm]
 BARB_SLACK_MM = 0.02
 
@@ -97,9 +95,12 @@ def _footprint(pr, b: int, na: int, slab, plane_a: tuple[int, int], narrow: floa
 
 
 def move_clashes(pr, boxes: np.ndarray, a: int, placed: list[int], direction,
-                 travel_mm: float, barb: dict[int, float]) -> list[tuple[int, np.ndarray]]:
+                 travel_mm: float, barb: dict[int, float],
+                 area_tol_mm2: float) -> list[tuple[int, np.ndarray]]:
     """The placed prisms that part ``a`` passes through as it travels ``travel_mm`` along
-    ``direction`` into its seat, with where [mm]; ``barb``: obstacle -> barb depth allowed."""
+    ``direction`` into its seat, with where [mm]; ``barb``: obstacle -> barb depth allowed;
+    an interference of less than ``area_tol_mm2`` in A's plane is contact (the fit check's
+    overlap tolerance over the plate's thickness: what the seated parts may share)."""
     axis, sign = _axis_of(direction)
     lo, hi = boxes[a, :3].copy(), boxes[a, 3:].copy()  # A's box over its travel
     if sign > 0:
@@ -145,7 +146,7 @@ def move_clashes(pr, boxes: np.ndarray, a: int, placed: list[int], direction,
             if not shapely.intersects(shapely.box(*box_a), obstacle):
                 continue
         inter = shapely.intersection(pr.polys[a], obstacle)
-        if not inter.is_empty and inter.area > AREA_TOL_MM2:
+        if not inter.is_empty and inter.area > area_tol_mm2:
             c = inter.centroid
             where = np.full(3, np.nan)
             where[plane_a[0]], where[plane_a[1]] = c.x, c.y
@@ -414,6 +415,7 @@ def replay(steps, placed, wing, joints: JointSet, row_parts, skin=None) -> tuple
     fixture_kinds = {"spar_sheet", "torque_tube"}
     fixed_kind = np.array([k in fixture_kinds for k in placed.kinds] + [False] * (n - n_solid))
     space = FreeSpace(pr, boxes)
+    area_tol = wing.spec.joints.fit_overlap_mm3 / wing.spec.structure.sheet_thickness_mm
     present = np.zeros(n, dtype=bool)
     touch = contacts(joints, row_parts, index)
     made = np.zeros(len(joints), dtype=bool)
@@ -448,7 +450,7 @@ def replay(steps, placed, wing, joints: JointSet, row_parts, skin=None) -> tuple
                 placed_ids = [int(b) for b in np.flatnonzero(present[:n_solid])]
                 barb = {b: d for (x, b), d in barbs.items() if x == a}
                 for b, where in move_clashes(pr, boxes, a, placed_ids, mv.direction, travel,
-                                             barb):
+                                             barb, area_tol):
                     problems.append(f"{label}: {mv.part} ({mv.type_id}) moving along"
                                     f" {_vec(mv.direction)} passes through {names[b]} at"
                                     f" ({where[0]:.1f}, {where[1]:.1f}, {where[2]:.1f}) mm")
