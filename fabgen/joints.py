@@ -627,6 +627,17 @@ def snap_fit_summary(joints: JointSet, spec) -> str:
             else ""
         text += (f"; {len(at) - n} crossings without one{every} (the cell under a node must"
                  f" hold the arm and its barb above the spar sheet, clear of the bearing)")
+    # what they retain, counted by part: a stringer part latched by one or more snap-fits
+    stringers = np.flatnonzero([i.kind in (Kind.STRINGER_UPPER, Kind.STRINGER_LOWER)
+                                for i in joints.instances])
+    snap = joints.of_kind(JointKind.SNAP_FIT)
+    latched = np.isin(stringers, joints.parts[snap, 1])
+    feet = joints.of_kind(JointKind.FOOT_ON_SHEET)
+    tied_rows = feet[joints.tied[feet]]
+    tied = np.isin(stringers, joints.parts[tied_rows][:, [0, 2]])
+    text += (f"; they latch {int(latched.sum())} of the {len(stringers)} stringer parts;"
+             f" {int((~latched & ~tied).sum())} stringer part(s) have neither a snap-fit nor a"
+             " tied foot (held only by the slots of the tied ribs they cross)")
     return text
 
 

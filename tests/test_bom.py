@@ -353,3 +353,17 @@ def test_shop_sheet_counts_the_pierces_the_sheets_have(run):
     tie_d = 2 * run.checked.catalog.joints.sizes.tie_r
     assert float(m.group(7)) == pytest.approx(tie_d, abs=1e-3)
     assert "backing board" in text and "drilled after cutting" in text
+
+
+def test_snap_fit_retention_is_counted_by_distinct_parts(run):
+    import re
+
+    from fabgen.joints import snap_fit_summary
+
+    joints = run.checked.catalog.joints
+    text = snap_fit_summary(joints, run.checked.wing.spec)
+    m = re.search(r"they latch (\d+) of the (\d+) stringer parts; (\d+) stringer part", text)
+    snap = joints.of_kind(JointKind.SNAP_FIT)
+    assert int(m.group(1)) == len(set(joints.parts[snap, 1].tolist()))
+    n_str = sum(i.kind.name.startswith("STRINGER") for i in joints.instances)
+    assert int(m.group(2)) == n_str and 0 <= int(m.group(3)) <= n_str
