@@ -290,8 +290,14 @@ def hardware_rows(joints: JointSet, placed, spec) -> tuple[HardwareRow, ...]:
                                 mass_each_g=each[JointKind.FOOT_ON_SHEET]))
     pins = _tied_count(joints, JointKind.SKIN_PIN)
     if pins:
+        sk, sz = spec.skin, joints.sizes
+        spacing = (sk.pin_leg_spacing_mm if sk.pin_leg_spacing_mm is not None
+                   else spec.structure.sheet_thickness_mm + sk.pin_diameter_mm)
+        # through two films (a seam's overlap, or a splice) and down the rib cap's faces
+        legs = 4 * sk.thickness_mm + sz.rib_cap + 1.0
         rows.append(HardwareRow(item=item[JointKind.SKIN_PIN], quantity=pins,
-                                size=f"{spec.skin.pin_diameter_mm:g} mm two-leg steel",
+                                size=f"{sk.pin_diameter_mm:g} mm two-leg steel, legs at"
+                                     f" {spacing:g} mm centres, at least {legs:.1f} mm long",
                                 counted_from=f"{pins} skin pin sites (2 strip holes each)",
                                 mass_each_g=each[JointKind.SKIN_PIN]))
     names = tuple(placed.names) if placed is not None else ()

@@ -395,3 +395,16 @@ def test_every_strip_carries_its_id_scored_inside_the_film(made):
         _, ents = _entities(root / f"skin/sheet-{s.sheet_index + 1:02d}_mm.dxf")
         n = sum(e.dxf.layer == "SCORE" for e in ents)
         assert n == sum(sum(len(GLYPHS[c]) for c in by[p.part_id].type_id) for p in s.placements)
+
+
+def test_the_coupon_holds_the_leg_pairs_and_the_detent_hole_as_drawn(made):
+    _, _, result, root = made
+    _, ents = _entities(root / "skin/coupon_mm.dxf")
+    rects = [np.array(e.get_points("xyb")) for e in ents
+             if e.dxftype() == "LWPOLYLINE" and e.dxf.layer == "PINHOLES"]
+    sizes = sorted(tuple(np.round(np.ptp(r[:, :2], axis=0), 3)) for r in rects)
+    det = next(h for st in result.skin.types for h in st.holes if not np.any(h[:, 2]))
+    assert tuple(np.round(np.ptp(det[:, :2], axis=0), 3)) in sizes  # the strips' detent hole
+    assert (10.0, 10.0) in sizes
+    circles = [e for e in ents if e.dxftype() == "CIRCLE"]
+    assert len(circles) == 9  # a leg pair and a single hole of each of 3 diameters

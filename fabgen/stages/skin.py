@@ -76,7 +76,8 @@ def nest_part(st: StripType, radius_mm: float) -> FlatPart:
 
 def coupon_drawing(skin: Skin, web_mm: float) -> LaserDrawing:
     """A test coupon: a leg-hole pair of each coupon diameter at the design leg spacing, a
-    single hole of each, and a 10 mm square, in one film rectangle [mm]."""
+    single hole of each, a 10 mm square, and the strips' detent hole as drawn (to try on a
+    rib's nub), in one film rectangle [mm]."""
     s = skin.leg_spacing_mm
     pitch = max(s + 1.0, 4.0) + 2 * web_mm
     circles = []
@@ -88,9 +89,17 @@ def coupon_drawing(skin: Skin, web_mm: float) -> LaserDrawing:
     y_sq = 2.0
     square = np.array([[x_sq, y_sq, 0.0], [x_sq, y_sq + a, 0.0], [x_sq + a, y_sq + a, 0.0],
                        [x_sq + a, y_sq, 0.0]])  # clockwise: an inner cut
-    w, h = x_sq + a + 2 * web_mm + 2.0, y_sq + a + 2.0
+    inner = [square]
+    x_end = x_sq + a
+    detent = next((h for st in skin.types for h in st.holes if not np.any(h[:, 2])), None)
+    if detent is not None:  # the first detent hole of the strips, moved beside the square
+        lo, hi = detent[:, :2].min(axis=0), detent[:, :2].max(axis=0)
+        shift = np.array([x_end + 2 * web_mm + 1.0, y_sq + a / 2]) - [lo[0], (lo[1] + hi[1]) / 2]
+        inner.append(np.column_stack([detent[:, :2] + shift, detent[:, 2]]))
+        x_end = x_end + 2 * web_mm + 1.0 + (hi[0] - lo[0])
+    w, h = x_end + 2 * web_mm + 2.0, y_sq + a + 2.0
     outline = np.array([[0.0, 0.0, 0.0], [w, 0.0, 0.0], [w, h, 0.0], [0.0, h, 0.0]])
-    return LaserDrawing(inner=(square,), circles=np.array(circles), outlines=(outline,))
+    return LaserDrawing(inner=tuple(inner), circles=np.array(circles), outlines=(outline,))
 
 
 def _draw(path: Path, drawing: LaserDrawing, title: str, size_mm: tuple[float, float],
