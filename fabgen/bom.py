@@ -237,8 +237,9 @@ def _strip_cut(st) -> tuple[float, int]:
     return length, 1 + len(st.holes) + len(st.circles)
 
 
-def part_rows(catalog, spec, skin=None) -> tuple[PartRow, ...]:
-    """One row per waterjet part type, then per skin strip type."""
+def part_rows(catalog, spec, skin=None, extra=()) -> tuple[PartRow, ...]:
+    """One row per waterjet part type (``extra``: (flat part, kind) outside the catalog: the
+    tip cap), then per skin strip type."""
     t = spec.structure.sheet_thickness_mm
     rho = spec.material.density_kg_m3
     rows = []
@@ -252,6 +253,13 @@ def part_rows(catalog, spec, skin=None) -> tuple[PartRow, ...]:
                             area_mm2=f.area_mm2, cut_length_mm=length, pierces=pierces,
                             mass_each_g=float(sheet_mass_g(f.area_mm2, t, rho)),
                             looks_like=alike.get(f.part_id, ())))
+    for f, kind in extra:
+        length, pierces = _flat_cut(f)
+        rows.append(PartRow(part_id=f.part_id, kind=kind, process="waterjet",
+                            material=spec.material.name, thickness_mm=t,
+                            dxf=f"parts/{f.part_id}_mm.dxf", quantity=1, area_mm2=f.area_mm2,
+                            cut_length_mm=length, pierces=pierces,
+                            mass_each_g=float(sheet_mass_g(f.area_mm2, t, rho))))
     if skin is not None:
         sk = spec.skin
         for i, st in enumerate(skin.types):
@@ -271,7 +279,6 @@ def _tied_count(joints: JointSet, kind: JointKind) -> int:
 
 def hardware_rows(joints: JointSet, placed, spec) -> tuple[HardwareRow, ...]:
     """The hardware counted from the joint records and the 3-D wing's tube and tip cap."""
-    from fabgen.model3d import tip_cap_mass_g
     from fabgen.part_mass import hardware_each_g
 
     a = spec.assembly
@@ -312,12 +319,6 @@ def hardware_rows(joints: JointSet, placed, spec) -> tuple[HardwareRow, ...]:
                                              ", root to the tip cap's outer face",
                                 mass_each_g=tube.volume() * tt.density_kg_m3 * 1e-6,
                                 length_mm=float(bb[4] - bb[1])))
-    if TIP_CAP in names:
-        rows.append(HardwareRow(item="tip cap plate", quantity=1,
-                                size=f"{spec.structure.sheet_thickness_mm:g} mm CFRP, the"
-                                     " section with the tube hole",
-                                counted_from="the tip rib",
-                                mass_each_g=tip_cap_mass_g(placed, spec)))
     if TUBE in names:
         rows.append(HardwareRow(item="shaft collar", quantity=2,
                                 size=f"for {spec.torque_tube.outer_diameter_mm:g} mm tube",
@@ -662,7 +663,9 @@ def instance_types(catalog, skin=None) -> dict[str, str]:
     out = {name[id(inst)]: t.part_id for t in catalog.types for inst in t.instances}
     if skin is not None:
         out.update({s.name: s.type_id for s in skin.strips})
-    out.update({TUBE: TUBE, TIP_CAP: TIP_CAP})
+    from fabgen.parts.tip_cap import TIP_CAP_ID
+
+    out.update({TUBE: TUBE, TIP_CAP: TIP_CAP_ID})
     return out
 
 
@@ -678,7 +681,12 @@ def build_bom(spec, catalog, *, placed=None, skin=None, waterjet_sheets=(),
     """
     joints = catalog.joints
     has_tube = placed is not None and TUBE in placed.names
-    rows = part_rows(catalog, spec, skin)
+    extra = ()
+    if has_tube and wing is not None:  # the tip cap is a cut part (fabgen.parts.tip_cap)
+        from fabgen.parts.tip_cap import tip_cap_part
+
+        extra = ((tip_cap_part(wing), "tip_cap"),)
+    rows = part_rows(catalog, spec, skin, extra)
     hardware = hardware_rows(joints, placed, spec)
     sheets = sheet_rows(waterjet_sheets, film_sheets, rows, spec)
     steps = assembly_steps(joints, spec, skin, has_tube, types=instance_types(catalog, skin))
@@ -689,7 +697,9 @@ def build_bom(spec, catalog, *, placed=None, skin=None, waterjet_sheets=(),
 
         problems = replay(steps, placed, wing, joints, _graph(joints, skin, has_tube).row_parts,
                           skin)
-    lattice_g = sum(r.mass_total_g for r in rows if r.process == "waterjet")
+    lattice_g = sum(r.mass_total_g for r in rows if r.process == "waterjet"
+                    and r.kind != "tip_cap")
+    cap_g = sum(r.mass_total_g for r in rows if r.kind == "tip_cap")
     skin_g = sum(r.mass_total_g for r in rows if r.process == "laser")
     hardware_g = sum(h.mass_total_g for h in hardware)
     wj = [s for s in sheets if s.stock == "waterjet"]
@@ -699,8 +709,8 @@ def build_bom(spec, catalog, *, placed=None, skin=None, waterjet_sheets=(),
         "strip_types": sum(r.process == "laser" for r in rows),
         "strips": sum(r.quantity for r in rows if r.process == "laser"),
         "hardware_items": sum(h.quantity for h in hardware),
-        "lattice_mass_g": lattice_g, "skin_mass_g": skin_g, "hardware_mass_g": hardware_g,
-        "mass_g": lattice_g + skin_g + hardware_g,
+        "lattice_mass_g": lattice_g, "tip_cap_mass_g": cap_g, "skin_mass_g": skin_g,
+        "hardware_mass_g": hardware_g, "mass_g": lattice_g + cap_g + skin_g + hardware_g,
         "waterjet_sheets": len(wj), "film_sheets": len(sheets) - len(wj),
         "waterjet_cut_length_mm": sum(s.cut_length_mm for s in wj),
         "waterjet_pierces": sum(s.pierces for s in wj),

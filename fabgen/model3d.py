@@ -19,7 +19,8 @@ The fit check (:func:`fit_check`), on the placed solids:
 * **snap-fits**: every barb reaches at least half its depth into the stringer's plane, its
   latch face just beyond the stringer tongue's end (within ``snap_gap`` + ``joints.fit_gap_mm``),
   for each stringer cell it retains;
-* **connected**: the contact graph (parts as nodes, touching joint pairs as edges) is one piece.
+* **connected**: the contact graph (parts as nodes, touching joint pairs as edges, and the
+  shaft collar that joins the tip cap to the tube) is one piece.
 
 A failure names both part instances and the location in the wing frame [mm]. The lattice nodes of
 the crossings that do not seat (:attr:`FitReport.unseated_nodes`) go to the frame model, which
@@ -189,10 +190,11 @@ def _tube_solids(wing: WingGeometry, y_end: float) -> list[tuple[str, str, Manif
     # (u, v, w) -> (x, y, z) = (xt + u, w, zt - v): the tube's axis along +y (a rotation)
     solid_tube = ring.extrude(length).transform(np.array([[1.0, 0, 0, xt], [0, 0, 1.0, 0.0],
                                                           [0, -1.0, 0, zt]]))
-    section = wing.airfoil.inset(wing.spec.skin.thickness_mm).polygon()
-    hole = shapely.Point(xt, zt).buffer(r_o, quad_segs=TUBE_SEGMENTS // 4)
-    # the plate in (x, z) = (u, v), its thickness from y_end to y_end + t: y = y_end + t - w
-    cap = CrossSection(_rings(section.difference(hole))).extrude(t)
+    from fabgen.parts.tip_cap import tip_cap_part
+
+    # the cut part (fabgen.parts.tip_cap) in (x, z) = (u, v), its thickness from y_end to
+    # y_end + t: y = y_end + t - w
+    cap = CrossSection(_rings(tip_cap_part(wing).cut_polygon(ARC_TOLERANCE_MM))).extrude(t)
     cap = cap.transform(np.array([[1.0, 0, 0, 0], [0, 0, -1.0, y_end + t], [0, 1.0, 0, 0]]))
     return [("tube", "torque_tube", solid_tube), ("tip_cap", "tip_cap", cap)]
 
@@ -284,10 +286,10 @@ def _prisms(wing: WingGeometry, placed: PlacedWing) -> _Prisms:
             circle = shapely.Point(xt, zt).buffer(r_o, quad_segs=TUBE_SEGMENTS // 4)
             poly = circle.difference(shapely.Point(xt, zt).buffer(
                 r_o - tube.wall_thickness_mm, quad_segs=TUBE_SEGMENTS // 4))
-        else:
-            hole = shapely.Point(xt, zt).buffer(tube.outer_diameter_mm / 2,
-                                                quad_segs=TUBE_SEGMENTS // 4)
-            poly = wing.airfoil.inset(wing.spec.skin.thickness_mm).polygon().difference(hole)
+        else:  # the tip cap: its cut part's outline
+            from fabgen.parts.tip_cap import tip_cap_part
+
+            poly = tip_cap_part(wing).cut_polygon(ARC_TOLERANCE_MM)
         polys.append(poly)
         axes.append([0, 2])
         normal.append(1)
@@ -661,6 +663,8 @@ def fit_check(wing: WingGeometry, catalog: PartCatalog,
     extra = pairs[(pairs >= placed.n_parts).any(axis=1)]
     _, extra_gap, _ = _pair_geometry(pr, extra, gap_tol)
     e = np.concatenate([jpairs[touching], extra[extra_gap <= gap_tol]])
+    if "tube" in names and "tip_cap" in names:  # the shaft collar bolted to the cap grips it
+        e = np.concatenate([e, [[names.index("tube"), names.index("tip_cap")]]])
     n = len(names)
     graph = coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n, n))
     n_comp, _ = connected_components(graph, directed=False)

@@ -214,6 +214,20 @@ def _alongside(stage, checked: CheckedWing, pictures: bool, progress: Progress):
         yield job
 
 
+def tip_cap_extra(wing, model) -> tuple:
+    """The tip cap as a part outside the catalog, placed as in the 3-D wing: ((flat, kind,
+    instance name, 4 x 4 from its (u, v, w centred) to the wing frame),) or ()."""
+    from fabgen.parts.tip_cap import tip_cap_part
+
+    if model is None or "tip_cap" not in model.names:
+        return ()
+    bb = model.solids[model.names.index("tip_cap")].bounding_box()
+    # (u, v, w) -> (x, y, z) = (u, y_mid - w, v), as the solid lies (a rotation)
+    m = np.array([[1.0, 0, 0, 0], [0, 0, -1.0, (bb[1] + bb[4]) / 2], [0, 1.0, 0, 0],
+                  [0, 0, 0, 1.0]])
+    return ((tip_cap_part(wing), "tip_cap", "tip_cap", m),)
+
+
 def generate(spec: WingSpecFile, output_dir: str | Path, *, progress: Progress = _quiet,
              verify: bool = True, pictures: bool = True, allow_large: bool = False) -> GenerateResult:
     """Run :func:`check_wing` and every output stage for ``spec``, atomically into ``output_dir``.
@@ -232,7 +246,8 @@ def generate(spec: WingSpecFile, output_dir: str | Path, *, progress: Progress =
             from fabgen.stages.waterjet import write_waterjet
 
             progress(f"writing {len(catalog.types)} part types")
-            waterjet = write_waterjet(stage, wing, catalog, progress=progress, pictures=pictures)
+            waterjet = write_waterjet(stage, wing, catalog, progress=progress, pictures=pictures,
+                                      extra=tip_cap_extra(wing, checked.model))
             from fabgen.stages.skin import write_skin
 
             progress("writing the skin strips")

@@ -265,6 +265,13 @@ class TorqueTubeSpec:
     density_kg_m3: float = _field(1550.0, gt=0, le=25000, unit="kg/m^3", doc="tube density")
     tip_cap: TipCap = _field(TipCap.PLATE, doc="tube-to-tip joint in the frame model: plate (every"
                              " tip-rib node) or diamond (the four bearing nodes)")
+    collar_bolt_hole_mm: float = _field(3.4, gt=0, le=50, unit="mm",
+                                        doc="the tip cap's two holes for the bolts of the shaft"
+                                            " collar it is bolted to (CHOSEN: M3 clearance)")
+    collar_bolt_circle_mm: float | None = _field(
+        None, gt=0, le=1000, unit="mm",
+        doc="centre distance of those two holes, either side of the tube along the chord;"
+            " default the tube diameter + 4 x the hole: check it against your collar")
 
 
 @dataclass(**SPEC)

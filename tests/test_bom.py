@@ -86,7 +86,11 @@ def test_hardware_is_counted_from_the_joint_records(run):
     pins = len(joints.of_kind(JointKind.SKIN_PIN))
     assert hw[joints.hardware[JointKind.SKIN_PIN]]["quantity"] == pins
     assert _json(run, "skin.json")["pin_holes"] == 2 * pins  # two legs, two holes per pin
-    assert hw["shaft collar"]["quantity"] == 2 and hw["tip cap plate"]["quantity"] == 1
+    assert hw["shaft collar"]["quantity"] == 2 and "tip cap plate" not in hw
+    # the tip cap is a cut part now, nested and filed with the rest
+    (cap,) = [p for p in _json(run, "bom.json")["parts"] if p["kind"] == "tip_cap"]
+    assert cap["quantity"] == 1 and cap["dxf"] == "parts/TC1_mm.dxf"
+    assert (run.output_dir / cap["dxf"]).is_file()
     placed = run.checked.model
     bb = placed.solids[placed.names.index(TUBE)].bounding_box()
     assert hw["torque tube"]["length_mm"] == pytest.approx(bb[4] - bb[1], abs=1e-3)
@@ -95,8 +99,7 @@ def test_hardware_is_counted_from_the_joint_records(run):
     for s in steps:
         for item, q in s.hardware:
             used[item] = used.get(item, 0) + q
-    assert used == {h: v["quantity"] for h, v in hw.items() if h not in ("torque tube",
-                                                                          "tip cap plate")}
+    assert used == {h: v["quantity"] for h, v in hw.items() if h != "torque tube"}
 
 
 def test_the_modes_carry_the_bom_s_cable_ties_and_pins_at_their_joints(run):
@@ -121,11 +124,13 @@ def test_the_modes_carry_the_bom_s_cable_ties_and_pins_at_their_joints(run):
     loaded = wing_frame(wing, hardware_node_mass_kg=at_nodes)
     assert loaded.model.node_mass.sum() - bare.model.node_mass.sum() == pytest.approx(at_nodes.sum())
     assert loaded.hardware_mass_kg - bare.hardware_mass_kg == pytest.approx(at_nodes.sum())
-    # the tip cap plate (the BOM's, from its solid) and its collar sit on the tube's tip node
+    # the tip cap plate (the BOM's cut part, the solid's volume) and its collar sit on the
+    # tube's tip node
     from fabgen.model3d import tip_cap_mass_g
 
     cap_g = tip_cap_mass_g(run.checked.model, wing.spec)
-    assert cap_g == pytest.approx(hw["tip cap plate"]["mass_total_g"], abs=1e-4)  # bom.json: 4 decimals
+    (cap,) = [p for p in _json(run, "bom.json")["parts"] if p["kind"] == "tip_cap"]
+    assert cap_g == pytest.approx(cap["mass_total_g"], rel=1e-3)  # the solid's arcs flattened
     tipped = wing_frame(wing, tip_mass_kg=cap_g * 1e-3)
     extra = tipped.model.node_mass - bare.model.node_mass
     assert np.flatnonzero(extra).tolist() == [int(tipped.tube_nodes[-1])]
@@ -212,8 +217,8 @@ def test_assembly_documents_and_pictures(run):
     t = run.bom.totals
     assert t["steps"] == len(steps) and t["assembly_time_s"] == pytest.approx(
         sum(s.time_s for s in steps))
-    assert t["mass_g"] == pytest.approx(t["lattice_mass_g"] + t["skin_mass_g"]
-                                        + t["hardware_mass_g"])
+    assert t["mass_g"] == pytest.approx(t["lattice_mass_g"] + t["tip_cap_mass_g"]
+                                        + t["skin_mass_g"] + t["hardware_mass_g"])
     assert t["waterjet_cut_time_s"] > 0
 
 
@@ -346,12 +351,15 @@ def test_shop_sheet_counts_the_pierces_the_sheets_have(run):
         assert f"`{layer}`" in text
     m = re.search(r"Pierces: (\d+) on (\d+) parts: (\d+) for the outer contours .*?, (\d+) inside"
                   r" cut-outs with room .*?, (\d+) inside cut-outs narrower than that, and (\d+)"
-                  r" inside round holes of ([\d.]+) mm", text)
+                  r" inside round holes of ([\d., ]+) mm", text)
     total, parts, outer, roomy, narrow, round_ = (int(g) for g in m.groups()[:6])
     assert total == sum(s.pierces for s in wj) == outer + roomy + narrow + round_
     assert parts == outer == sum(s.parts for s in wj)
     tie_d = 2 * run.checked.catalog.joints.sizes.tie_r
-    assert float(m.group(7)) == pytest.approx(tie_d, abs=1e-3)
+    sizes = [float(v) for v in m.group(7).split(",")]
+    assert any(d == pytest.approx(tie_d, abs=1e-3) for d in sizes)  # the tie holes
+    hole = run.checked.wing.spec.torque_tube.collar_bolt_hole_mm
+    assert any(d == pytest.approx(hole) for d in sizes)  # the tip cap's collar bolt holes
     assert "backing board" in text and "drilled after cutting" in text
 
 

@@ -68,7 +68,8 @@ def test_pyogrio_reads_the_same_parts(made):
 
 def test_sheets_hold_every_instance_without_overlap(made):
     wing, catalog, fab, root = made
-    total = sum(p.flat.quantity for p in catalog.types)
+    # the lattice's parts and the tip cap, cut with them
+    total = sum(p.flat.quantity for p in catalog.types) + int(wing.spec.torque_tube.enabled)
     placed = 0
     for s in fab.sheets:
         dxf = read_dxf(root / "sheets" / f"sheet-{s.sheet_index + 1:02d}_mm.dxf")

@@ -69,9 +69,9 @@ def summary_rows(result: GenerateResult) -> list[tuple[str, str]]:
         t = bom.totals
         rows.append(("BOM", f"{t['parts']} cut parts, {t['strips']} skin strips; "
                      + ", ".join(f"{h.quantity} {h.item}" for h in bom.hardware)))
-        rows.append(("BOM mass", f"lattice {t['lattice_mass_g']:.1f} g + skin"
-                     f" {t['skin_mass_g']:.1f} g + hardware {t['hardware_mass_g']:.1f} g ="
-                     f" {t['mass_g']:.1f} g"))
+        rows.append(("BOM mass", f"lattice {t['lattice_mass_g']:.1f} g + tip cap"
+                     f" {t['tip_cap_mass_g']:.1f} g + skin {t['skin_mass_g']:.1f} g + hardware"
+                     f" {t['hardware_mass_g']:.1f} g = {t['mass_g']:.1f} g"))
         rows.append(("waterjet cut", f"{t['waterjet_cut_length_mm'] / 1000:.1f} m,"
                      f" {t['waterjet_pierces']} pierces, about"
                      f" {t['waterjet_cut_time_s'] / 3600:.1f} h"))

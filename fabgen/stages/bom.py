@@ -186,7 +186,8 @@ def _doc(bom: Bom, name: str, pictures: dict[int, str]) -> list[tuple]:
     out: list[tuple] = [("h", 1, f"{name}: bill of materials and assembly")]
     out.append(("p", f"{t['parts']} cut parts of {t['part_types']} types, {t['strips']} skin"
                      f" strips, {t['hardware_items']} hardware items. Mass: lattice"
-                     f" {t['lattice_mass_g']:.1f} g (cut outlines) + skin {t['skin_mass_g']:.1f} g"
+                     f" {t['lattice_mass_g']:.1f} g (cut outlines) + tip cap"
+                     f" {t['tip_cap_mass_g']:.1f} g + skin {t['skin_mass_g']:.1f} g"
                      f" (strips) + hardware {t['hardware_mass_g']:.1f} g = {t['mass_g']:.1f} g."
                      f" Waterjet: {t['waterjet_sheets']} sheet(s),"
                      f" {t['waterjet_cut_length_mm'] / 1000:.2f} m of cut,"

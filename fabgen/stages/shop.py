@@ -34,9 +34,15 @@ def shop_sheet(wing, catalog, bom, waterjet_sheets, skin=None) -> str:
     spec = wing.spec
     m, sk = spec.machine, spec.skin
     by_id = catalog.by_id()
+    if any(r.kind == "tip_cap" for r in bom.parts):  # cut and nested with the lattice's parts
+        from fabgen.parts.tip_cap import tip_cap_part
+
+        cap = tip_cap_part(wing)
+        by_id[cap.part_id] = cap
     wj = [s for s in bom.sheets if s.stock == "waterjet"]
     film = [s for s in bom.sheets if s.stock == "film"]
     count = {t.part_id: len(t.instances) for t in catalog.types}
+    count.update({pid: 1 for pid in by_id if pid not in count})
     round_d = sorted({round(2 * float(r), 3) for f in by_id.values() for r in f.round_holes[:, 2]})
     n_round = sum(len(f.round_holes) * count[pid] for pid, f in by_id.items())
     small_cut, roomy_cut = 0, 0

@@ -47,8 +47,11 @@ def _mark_record(flat) -> dict:
             "height_mm": m.height_mm, "reads": "upwards" if m.vertical else "across"}
 
 
-def parts_record(catalog: PartCatalog, wing: WingGeometry, sheets: Sequence[SheetLayout]) -> dict:
-    """parts.json: every part type, its instances and where they sit in the wing."""
+def parts_record(catalog: PartCatalog, wing: WingGeometry, sheets: Sequence[SheetLayout],
+                 extra=()) -> dict:
+    """parts.json: every part type, its instances and where they sit in the wing (``extra``:
+    (flat part, kind, instance name, 4 x 4 placement) of the parts outside the lattice's
+    catalog: the tip cap)."""
     t = wing.spec.structure.sheet_thickness_mm
     rho = wing.spec.material.density_kg_m3
     types = []
@@ -69,6 +72,17 @@ def parts_record(catalog: PartCatalog, wing: WingGeometry, sheets: Sequence[Shee
                            "n_struts": int(len(i.struts))}
                           for n, (i, m) in enumerate(zip(p.instances, p.placements()))],
         })
+    for f, kind, name, m in extra:
+        minx, miny, maxx, maxy = f.outline.bounds
+        types.append({
+            "id": f.part_id, "kind": kind, "quantity": 1,
+            "size_mm": [round(maxx - minx, 3), round(maxy - miny, 3)],
+            "area_mm2": round(f.area_mm2, 4), "mass_g": round(sheet_mass_g(f.area_mm2, t, rho), 5),
+            "cutouts": len(f.outline.interiors), "round_holes": len(f.round_holes),
+            "file": f"parts/{f.part_id}_mm.dxf",
+            "mark": _mark_record(f) if wing.spec.machine.etch_ids else None,
+            "instances": [{"name": name, "transform": np.round(m, 9).tolist(), "flipped": False,
+                           "n_struts": 0}]})
     return {
         "units": "mm", "sheet_thickness_mm": t,
         "transform": "4x4 matrix from the type's DXF coordinates (u, v, w) to the wing frame"
@@ -87,8 +101,10 @@ def parts_record(catalog: PartCatalog, wing: WingGeometry, sheets: Sequence[Shee
 
 def write_waterjet(stage: Stage, wing: WingGeometry, catalog: PartCatalog, *,
                    progress: Callable[[str], None] | None = None,
-                   pictures: bool = True) -> WaterjetResult:
-    """Write parts/<id>_mm.dxf, sheets/sheet-NN_mm.dxf, their previews and parts.json."""
+                   pictures: bool = True, extra=()) -> WaterjetResult:
+    """Write parts/<id>_mm.dxf, sheets/sheet-NN_mm.dxf, their previews and parts.json;
+    ``extra``: the parts outside the catalog, cut and nested with it (see
+    :func:`parts_record`)."""
     from fabgen.io.dxf import write_part_dxf, write_sheet_dxf
     from fabgen.stages.pictures import part_preview, sheet_preview
 
@@ -97,6 +113,7 @@ def write_waterjet(stage: Stage, wing: WingGeometry, catalog: PartCatalog, *,
     kerf = m.kerf_mm / 2 if m.kerf_offset_in_dxf else 0.0
     files = []
     by_id = catalog.by_id()
+    by_id.update({f.part_id: f for f, *_ in extra})
     for part_id, flat in by_id.items():
         rel = f"parts/{part_id}_mm.dxf"
         write_part_dxf(stage.path(rel), flat, kerf_offset_mm=kerf, etch=m.etch_ids)
@@ -116,6 +133,6 @@ def write_waterjet(stage: Stage, wing: WingGeometry, catalog: PartCatalog, *,
         if pictures:
             sheet_preview(stage.path(f"preview/sheets/sheet-{s.sheet_index + 1:02d}.png"), s,
                           by_id, n_sheets=len(sheets), kerf_offset_mm=kerf)
-    stage.write_json("parts.json", parts_record(catalog, wing, sheets))
+    stage.write_json("parts.json", parts_record(catalog, wing, sheets, extra))
     return WaterjetResult(catalog=catalog, sheets=tuple(sheets),
                           outline_mass_g=outline_mass_g(catalog, wing), files=tuple(files))
