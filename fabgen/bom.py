@@ -351,12 +351,6 @@ def sheet_rows(waterjet_sheets, film_sheets, rows: tuple[PartRow, ...],
 # ------------------------------------------------------------------------ assembly order
 
 
-def strip_name(rib: int, piece: int = 0, pieces: int = 1) -> str:
-    """The instance name of the skin strip over rib ``rib`` (of its piece ``piece`` of
-    ``pieces``, counted from the lower trailing edge): :attr:`fabgen.skin.Strip.name`."""
-    return f"skin@{rib:02d}" + (f".{piece + 1}" if pieces > 1 else "")
-
-
 @dataclass(frozen=True, slots=True, kw_only=True)
 class _Graph:
     """The joint graph as the order check needs it.

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import shapely
 
-from fabgen.bom import PAPER_STEPS, TIP_CAP, TUBE, Bom, build_bom, strip_name
+from fabgen.bom import PAPER_STEPS, TIP_CAP, TUBE, Bom, build_bom
 from fabgen.stages.output import Stage
 
 #: picture size [in] and resolution [1/in]
