@@ -28,9 +28,24 @@ def collar_bolt_circle_mm(wing: WingGeometry) -> float:
             else tt.outer_diameter_mm + 4 * tt.collar_bolt_hole_mm)
 
 
+#: the last wings' tip caps (strong references: an entry is this very wing's), so that the 3-D
+#: wing, the cut files, the BOM and the job sheet share one part and its review
+_MADE: list[tuple[WingGeometry, FlatPart | None]] = []
+
+
 def tip_cap_part(wing: WingGeometry) -> FlatPart | None:
     """The tip cap plate (None without a tube); a SpecError naming the field when its holes do
-    not fit the section with the minimum web round them."""
+    not fit the section with the minimum web round them. Made once per wing."""
+    for w, part in _MADE:
+        if w is wing:
+            return part
+    part = _make(wing)
+    _MADE.append((wing, part))
+    del _MADE[:-4]
+    return part
+
+
+def _make(wing: WingGeometry) -> FlatPart | None:
     spec = wing.spec
     tt = spec.torque_tube
     if not tt.enabled:
@@ -59,5 +74,13 @@ def tip_cap_part(wing: WingGeometry) -> FlatPart | None:
                             f" bolt hole at x = {x:.1f} mm leaves less than {web:g} mm (joints.min_feature_mm"
                             " and a margin) to the tube's bore or the section; set"
                             " collar_bolt_circle_mm (or a smaller collar_bolt_hole_mm)")
-    return FlatPart(part_id=TIP_CAP_ID, outline=poly, round_holes=holes,
-                    inside_radius_mm=spec.machine.min_inside_radius_mm, quantity=1)
+    # reviewed and repaired as the lattice's parts are (a cramped nose is closed locally)
+    from fabgen.parts.catalog import _flat_part
+    from fabgen.parts.outline import Outline
+    from fabgen.review import ReviewRules
+    from fabgen.spec import spec_to_dict
+
+    rules = ReviewRules.from_spec_dict(spec_to_dict(spec)).waterjet
+    outline = Outline(polygon=shapely.orient_polygons(poly), round_holes=np.array(holes),
+                      keep_open=bore, room=section)
+    return _flat_part(TIP_CAP_ID, outline, spec.machine.min_inside_radius_mm, 1, rules=rules)
