@@ -48,7 +48,7 @@ from fabgen.errors import SpecError
 from fabgen.lattice.cells import GRID
 from fabgen.parts.planes import Kind, PartInstance
 from fabgen.tolerance import tol
-from fabgen.wing import (WingGeometry, foot_pad_height_mm, narrowest_kept_mm, rib_cap_width_mm,
+from fabgen.wing import (WingGeometry, foot_pad_height_mm, machine_web_mm, rib_cap_width_mm,
                          smoothing_radius_mm, tie_hole_height_mm, zip_tie_radius_mm)
 
 
@@ -81,14 +81,16 @@ class JointSizes:
     strut : strut width w; rib_cap : width of a rib half's surface cap
     (:func:`fabgen.wing.rib_cap_width_mm`); sheet : sheet thickness t; slot_width : t + the fit
     clearance
-    pad_half : half width of a crossing pad; relief_ext : how far a slot's T-bone relief reaches
+    pad_half : half width of a crossing pad (a strut, and a web beside the slot's relief);
+    relief_ext : how far a slot's T-bone relief reaches
     past each slot wall (far enough that the root fillets clear the mating plate, and at least
     the inside radius so the relief's own corners take their fillets); relief_h : its height
     tie_r : radius of a cable-tie passage (round hole); tie_v : its centre above the sheet's
     centre plane (foot holes) or the butt line (nose and tail); tie_off : sheet holes' centres
     from the mating plate's centre plane; web : material around a tie passage
     radius : inside-corner radius; open_radius : sliver removal; min_hole : smallest cut-out
-    min_feature : narrowest material (at least the kerf)
+    min_feature : narrowest material the outlines keep (at least the kerf); machine_web : the
+    machine's (:func:`fabgen.wing.machine_web_mm`), a snap-fit arm's and its room's
     detent_w, detent_h : the skin detent nub; snap_* : snap-fit arm and barb; snap_strain [-]
     snap_ramp : the barb's lead-in height (a 30 deg ramp from the arm face to its tip);
     snap_flat : the barb tip's flat; snap_gap : the latch face below the stringer tongue's end
@@ -114,6 +116,7 @@ class JointSizes:
     open_radius: float
     min_hole: float
     min_feature: float
+    machine_web: float
     detent_w: float
     detent_h: float
     snap_length: float
@@ -142,14 +145,15 @@ class JointSizes:
         # the latch corner's fillet (radius r) rises this much where the tongue's face is
         off = r - c / 2
         rise = r - math.sqrt(r * r - off * off) if off > 0 else 0.0
+        relief_ext = max(r - c / 2 + 0.05, 1.02 * r)
         return cls(strut=w, rib_cap=rib_cap_width_mm(spec), sheet=t, slot_width=t + c,
-                   clearance=c, pad_half=(t + c) / 2 + w,
-                   relief_ext=max(r - c / 2 + 0.05, 1.02 * r), relief_h=2 * r + 0.1,
+                   clearance=c, pad_half=(t + c) / 2 + max(w, relief_ext + web),
+                   relief_ext=relief_ext, relief_h=2 * r + 0.1,
                    tie_r=tie_r, tie_v=tie_hole_height_mm(spec), tie_off=t / 2 + max(bend_c,
                                                                                    tie_r + c),
                    web=web, foot_hi=foot_pad_height_mm(spec),
                    radius=r, open_radius=smoothing_radius_mm(spec), min_hole=m.min_hole_mm,
-                   min_feature=web,
+                   min_feature=web, machine_web=machine_web_mm(spec),
                    detent_w=max(2 * web, 2.4 * r),
                    detent_h=max(web, 4 * spec.skin.thickness_mm),
                    snap_length=snap_arm_length_mm(spec), snap_width=snap_w,
@@ -347,14 +351,15 @@ def snap_barb_depth_mm(spec) -> float:
 
 
 def snap_arm_width_mm(spec) -> float:
-    """The snap-fit arm's in-plane width [mm]: the spec's, else the narrowest material the
-    outline keeps (:func:`fabgen.wing.narrowest_kept_mm`, plus half the web margin: the arm is
-    drawn straight, on the 1 µm grid), at most the strut width. A narrow arm bends further on the same strain, so it can be short
+    """The snap-fit arm's in-plane width [mm]: the spec's, else the machine's narrowest
+    material (:func:`fabgen.wing.machine_web_mm`, plus half the web margin: the arm is drawn
+    straight, on the 1 µm grid; a flexure, narrower than the outlines' webs), at most the strut
+    width. A narrow arm bends further on the same strain, so it can be short
     enough to fit under a node."""
     jt = spec.joints
     if jt.snap_arm_width_mm is not None:
         return jt.snap_arm_width_mm
-    return min(spec.structure.strut_width_mm, narrowest_kept_mm(spec) + tol.web_margin_mm / 2)
+    return min(spec.structure.strut_width_mm, machine_web_mm(spec) + tol.web_margin_mm / 2)
 
 
 def snap_arm_length_mm(spec) -> float:

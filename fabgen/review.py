@@ -57,6 +57,9 @@ SAMPLE_MM = 0.4
 SLOT_TAPER_RAD = math.radians(10.0)
 #: slack on every comparison with an allowed value: two steps of the files' 1 µm grid [mm]
 SLACK_MM = tol.check_slack_mm
+#: a web warns only this far below the design's width: a strut drawn at it measures a few
+#: 10 µm under it across a flattened arc or a fillet's tangent [mm]
+DESIGN_WEB_SLACK_MM = 0.05
 #: at most this many findings of one rule per part [-]
 MAX_PER_RULE = 20
 
@@ -130,8 +133,10 @@ def _r(v: float | None, nd: int = 4) -> float | None:
 class ProcessRules:
     """The limits of one process [mm].
 
-    min_web_mm : narrowest material between two cut edges
+    min_web_mm : narrowest material between two cut edges (an error below it: the machine's)
     min_hole_edge_mm : narrowest material between a cut-out and the outer contour
+    design_web_mm : the webs and ligaments the design keeps; a warning below it (a flexure
+        such as a snap-fit arm is drawn narrower on purpose)
     min_inside_radius_mm : smallest material-side concave radius (0: any)
     min_hole_mm : smallest cut-out, as the diameter of its inscribed circle
     kerf_mm : cut width; a void narrower than this cannot be cut
@@ -142,6 +147,7 @@ class ProcessRules:
     process: Process
     min_web_mm: float
     min_hole_edge_mm: float
+    design_web_mm: float
     min_inside_radius_mm: float
     min_hole_mm: float
     kerf_mm: float
@@ -189,9 +195,10 @@ class ReviewRules:
         m, st, jt, sk = (section(k) for k in ("machine", "structure", "joints", "skin"))
         kerf = float(m.get("kerf_mm", 0.9))
         t = float(st.get("sheet_thickness_mm", 1.524))
-        web = max(float(jt.get("min_feature_mm", 1.0)), kerf)
+        web = max(float(m.get("min_web_mm", jt.get("min_feature_mm", 1.0))), kerf)
+        design = max(float(jt.get("min_feature_mm", 1.5)), web)
         waterjet = ProcessRules(
-            process=Process.WATERJET, min_web_mm=web, min_hole_edge_mm=web,
+            process=Process.WATERJET, min_web_mm=web, min_hole_edge_mm=web, design_web_mm=design,
             min_inside_radius_mm=float(m.get("min_inside_radius_mm", 0.5)),
             min_hole_mm=max(float(m.get("min_hole_mm", 1.8)), 2.0 * kerf), kerf_mm=kerf,
             slot_width_mm=t + float(m.get("slot_clearance_mm", 0.38)), thickness_mm=t,
@@ -203,7 +210,7 @@ class ReviewRules:
         lweb = float(sk.get("min_web_mm", 1.0))
         pin = float(sk.get("pin_diameter_mm", 0.7))
         laser = ProcessRules(
-            process=Process.LASER, min_web_mm=lweb, min_hole_edge_mm=lweb,
+            process=Process.LASER, min_web_mm=lweb, min_hole_edge_mm=lweb, design_web_mm=lweb,
             min_inside_radius_mm=0.0, min_hole_mm=max(0.8 * pin, 2.0 * lkerf), kerf_mm=lkerf,
             slot_width_mm=None, thickness_mm=float(sk.get("thickness_mm", 0.127)),
             sheet_width_mm=float(sk.get("sheet_width_mm", 304.8)),
@@ -633,6 +640,14 @@ def _measure_part(pid: str, shell: Contour, holes: list[Contour], rules: Process
             j = bad[c]
             fc.add(rule, Severity.ERROR, f"{kind} {d[j]:.3f} mm < {allowed:.3f} mm", part=pid,
                    at=tuple(mid[j]), measured=float(d[j]), allowed=allowed)
+        thin = np.flatnonzero((d >= allowed - SLACK_MM)
+                              & (d < rules.design_web_mm - DESIGN_WEB_SLACK_MM))
+        for c in _spread(d[thin], mid[thin]):
+            j = thin[c]
+            fc.add(rule, Severity.WARNING, f"{kind} {d[j]:.3f} mm < the design's"
+                   f" {rules.design_web_mm:.3f} mm (joints.min_feature_mm; the machine's"
+                   f" {allowed:.3f} mm holds): fragile unless it is a flexure", part=pid,
+                   at=tuple(mid[j]), measured=float(d[j]), allowed=rules.design_web_mm)
     if review.get("hole_edge_mm") is not None and (review.get("narrowest_web_mm") is None
                                                    or review["hole_edge_mm"] < review["narrowest_web_mm"]):
         review["narrowest_web_mm"], review["narrowest_web_at"] = review["hole_edge_mm"], hole_edge_at

@@ -193,6 +193,16 @@ class MachineSpec:
                                       doc="slot width = sheet thickness + this")
     min_hole_mm: float = _field(1.8, gt=0, le=50, unit="mm",
                                 doc="smallest cut-out (inscribed diameter) allowed")
+    min_web_mm: float = _field(1.0, gt=0, le=50, unit="mm",
+                               doc="the machine's narrowest material between two cut edges (at"
+                                   " least the kerf is used): the review's error limit; the"
+                                   " outlines keep joints.min_feature_mm, and only a snap-fit"
+                                   " arm, a flexure, is drawn this narrow")
+    cut_tolerance_mm: float = _field(
+        0.13, ge=0, le=5, unit="mm",
+        doc="a cut feature's size (a hole's diameter, a slot's width, a barb's reach) is within"
+            " +- this of the drawing (FABRICATION.md: +-0.005 in local); the tie holes, the"
+            " snap-fits and the tolerance stacks are sized for it")
     sheet_width_mm: float = _field(610.0, gt=0, le=10000, unit="mm", doc="stock sheet width")
     sheet_length_mm: float = _field(1220.0, gt=0, le=20000, unit="mm", doc="stock sheet length")
     part_spacing_mm: float = _field(3.0, ge=0, le=100, unit="mm", doc="gap between nested parts")
@@ -287,8 +297,10 @@ class JointSpec:
                                          doc="cable-tie band thickness")
     zip_tie_bend_radius_mm: float = _field(1.0, ge=0, le=50, unit="mm",
                                            doc="smallest inside radius the tie band bends on")
-    zip_tie_clearance_mm: float = _field(0.1, ge=0, le=5, unit="mm",
-                                         doc="passage diameter over the band's diagonal")
+    zip_tie_clearance_mm: float = _field(0.2, ge=0, le=5, unit="mm",
+                                         doc="passage diameter over the band's diagonal, at"
+                                             " the smallest hole machine.cut_tolerance_mm"
+                                             " allows (the hole is drawn the tolerance larger)")
     tie_every: int = _field(2, ge=1, le=100,
                             doc="tie every n-th foot of a half to the spar sheet (and its last);"
                                 " 1 ties every foot. Default CHOSEN: every other foot (the"
@@ -324,9 +336,12 @@ class JointSpec:
                              " slot and its barb latches under the stringer's tongue")
     allowable_strain: float = _field(0.006, gt=0, le=0.2,
                                      doc="largest bending strain a snap-fit arm may see [-]")
-    min_feature_mm: float = _field(1.0, gt=0, le=50, unit="mm",
-                                   doc="narrowest material a cut part may have (at least the"
-                                       " kerf is used)")
+    min_feature_mm: float = _field(1.5, gt=0, le=50, unit="mm",
+                                   doc="narrowest material the outlines keep: ligaments round"
+                                       " holes, caps, pads, webs (at least the kerf is used); the"
+                                       " review warns below it. Default CHOSEN: 1.5 mm, the"
+                                       " issue-25 shop rule (5 x kerf / 3 of the"
+                                       " +-0.13 mm tolerance would leave 1.24 mm)")
     fit_gap_mm: float = _field(0.05, ge=0, le=5, unit="mm",
                                doc="fit check: largest gap between the parts of a joint, and"
                                    " the seating tolerance of a crossing")

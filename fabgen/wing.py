@@ -93,16 +93,24 @@ class WingGeometry:
 
 def zip_tie_radius_mm(spec: WingSpecFile) -> float:
     """Radius of a cable-tie passage (a round hole) [mm]: the tie's band (``joints.zip_tie_width_mm``
-    x ``zip_tie_thickness_mm``) passes on its diagonal with ``zip_tie_clearance_mm``, and never
-    below the machine's smallest hole."""
-    jt = spec.joints
+    x ``zip_tie_thickness_mm``) passes on its diagonal with ``zip_tie_clearance_mm`` in the
+    smallest hole the cut tolerance allows (drawn ``machine.cut_tolerance_mm`` larger), and
+    never below the machine's smallest hole. The defaults give 2.69 + 0.2 + 0.13 = 3.02 mm."""
+    jt, m = spec.joints, spec.machine
     diagonal = math.hypot(jt.zip_tie_width_mm, jt.zip_tie_thickness_mm)
-    return max(spec.machine.min_hole_mm, diagonal + jt.zip_tie_clearance_mm) / 2
+    return max(m.min_hole_mm, diagonal + jt.zip_tie_clearance_mm + m.cut_tolerance_mm) / 2
 
 
 def _tie_web_mm(spec: WingSpecFile) -> float:
     """Material left around a tie passage [mm]: the minimum feature size, at least the kerf."""
     return max(spec.joints.min_feature_mm, spec.machine.kerf_mm)
+
+
+def machine_web_mm(spec: WingSpecFile) -> float:
+    """The machine's narrowest material [mm] (``machine.min_web_mm``, at least the kerf and
+    what the smoothing's opening removes): the review's error limit, and a snap-fit arm's
+    width, the one flexure drawn narrower than ``joints.min_feature_mm``."""
+    return max(spec.machine.min_web_mm, spec.machine.kerf_mm, 2 * smoothing_radius_mm(spec))
 
 
 def smoothing_radius_mm(spec: WingSpecFile) -> float:

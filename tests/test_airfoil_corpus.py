@@ -207,8 +207,10 @@ def test_a_cusped_tail_is_held_whole_by_the_half_that_reaches_it(corpus):
 
 
 def test_rib_feet_are_tied_only_where_the_tie_keeps_its_web_inside_the_section(corpus):
-    """SC(2)-0714 at 300 mm, P = 25: the first column face is 2.5 mm behind its drooped, round
-    nose, too close for a tie hole's web; the next foot is tied instead."""
+    """SC(2)-0714 at 300 mm, P = 25, a drooped, round nose: a foot is tied only where its tie
+    hole keeps its web and a strut inside the section; a first column face without that room
+    is passed over for the next one (with 1.5 mm webs the half now starts at the column that
+    holds them)."""
     import shapely
 
     from fabgen.joints import JointKind
@@ -224,6 +226,8 @@ def test_rib_feet_are_tied_only_where_the_tie_keeps_its_web_inside_the_section(c
     z = wing.grid.z_mid_mm
     room = np.min([shapely.distance(shapely.points(np.column_stack(
         [x, np.full(len(x), z + s * sz.tie_v)])), ring) for s in (1, -1)], axis=0)
-    assert x.min() < 5.0 and not tied[x == x.min()].any()
     assert np.all(room[tied] >= sz.tie_r + sz.web + sz.strut)
-    assert tied[x == np.unique(x)[1]].all()
+    first = np.unique(x)[:2]  # the first column face without room is passed over, not dropped
+    assert tied[np.isin(x, first)].any()
+    assert not (room[x == x.min()] >= sz.tie_r + sz.web + sz.strut).all() \
+        or tied[x == x.min()].all()

@@ -185,11 +185,12 @@ def test_wing_frame_caps_and_lumped_joint_mass_add_up():
     m = framed.model
     length = np.linalg.norm(m.nodes[m.elements[caps, 1]] - m.nodes[m.elements[caps, 0]], axis=1)
     assert framed.cap_mass_kg == pytest.approx((length * m.area[caps] * m.density[caps]).sum())
-    # the caps' sections are the parts' as cut: rib caps 1.1 mm wide, stringer caps strut-wide
+    # the caps' sections are the parts' as cut: rib caps the 1.5 mm design web + 0.1 mm, at
+    # most the strut (1.524 mm), stringer caps strut-wide
     from fabgen.lattice.cells import Family
     from fabgen.wing import rib_cap_width_mm
     w_rib = rib_cap_width_mm(wing.spec)
-    assert w_rib == pytest.approx(1.1)
+    assert w_rib == pytest.approx(1.524)
     t = wing.spec.structure.sheet_thickness_mm
     _, fam = surface_caps(wing.lattice)  # the caps follow the struts in this order
     assert np.allclose(m.area[caps][fam == Family.RIB], w_rib * t * 1e-6)

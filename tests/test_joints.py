@@ -84,23 +84,49 @@ def test_zip_tie_passages_admit_the_tie(cut):
     for part_id, path in files.items():
         circles = [c.circle for c in read_dxf(path).contours if c.circle is not None]
         for cx, cy, r in circles:
-            assert 2 * r >= band + jt.zip_tie_clearance_mm - 2e-3, part_id  # 1 um grid
+            assert 2 * r >= band + jt.zip_tie_clearance_mm + wing.spec.machine.cut_tolerance_mm \
+                - 2e-3, part_id  # 1 um grid
+            assert 2 * r >= 3.0 - 2e-3  # the shop-safe default
             assert 2 * r >= wing.spec.machine.min_hole_mm
         n += len(circles)
     assert n > 0
 
 
 def test_every_feature_is_at_least_the_minimum_feature_size(cut):
-    """No material narrower than the minimum feature (at least the kerf) in any written part:
-    opening the read-back outline by half that size moves no point of it further than that
-    (a sliver would vanish and leave its length behind)."""
+    """No material narrower than the machine's minimum (at least the kerf) in any written
+    part, and none narrower than the design's web (joints.min_feature_mm) but the snap-fit
+    arms, the flexures: opening the read-back outline by half that size moves no point of it
+    further than that (a sliver would vanish and leave its length behind), and what the
+    design's opening takes away lies on an arm."""
+    import shapely
+    from shapely import affinity
+
+    from fabgen.parts.catalog import _outlines
+    from fabgen.wing import machine_web_mm
+
     wing, catalog, files = cut
-    size = max(wing.spec.joints.min_feature_mm, wing.spec.machine.kerf_mm)
-    r = 0.49 * size
+    outlines = _outlines(wing, catalog.joints)
+    design = max(wing.spec.joints.min_feature_mm, wing.spec.machine.kerf_mm)
+    assert design >= 1.5  # the shop-safe default
+    arms = 0
     for part_id, path in files.items():
         (poly,) = assemble_parts(read_dxf(path))
+        r = 0.49 * machine_web_mm(wing.spec)
         opened = poly.buffer(-r, join_style="mitre").buffer(r, join_style="mitre")
         assert poly.hausdorff_distance(opened) <= r + 1e-3, part_id
+        t = next(t for t in catalog.types if t.part_id == part_id)
+        flex = outlines[catalog.joints.instances.index(t.instances[0])].flexures
+        if t.flipped is not None and t.flipped[0]:
+            flex = affinity.scale(flex, 1.0, -1.0, origin=(0, 0))
+        r = 0.49 * design
+        lost = poly.difference(poly.buffer(-r, join_style="mitre").buffer(r, join_style="mitre"))
+        for piece in getattr(lost, "geoms", [lost]):
+            if piece.area < 0.05:  # a corner's trim (a thin web loses ~1 mm² a mm of it)
+                continue
+            on_arm = piece.intersection(flex.buffer(r)).area >= 0.95 * piece.area
+            assert on_arm, (part_id, piece.representative_point())
+            arms += 1
+    assert arms > 0  # the arms are the flexures found
 
 
 def test_tail_runs_to_the_trailing_edge(cut):

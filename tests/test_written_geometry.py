@@ -548,7 +548,7 @@ def test_rib_caps_are_cut_as_wide_as_the_frame_models_them(written):
     spec, result, placed = written
     wing = result.checked.wing
     want = rib_cap_width_mm(spec)
-    assert want < spec.structure.strut_width_mm
+    assert want <= spec.structure.strut_width_mm
     sec = wing.airfoil.inset(spec.skin.thickness_mm)
     j = result.checked.catalog.joints
     cross = j.of_kind(JointKind.SLOT_CROSSING)

@@ -158,6 +158,23 @@ REPAIRABLE = ("mfg.inside-radius", "mfg.below-kerf", "mfg.slot", "mfg.hole", "mf
               "mfg.web", "contour.self-intersection")
 
 
+#: how many webs below the design's (warnings, not errors) one part may have grown
+MAX_WEB_GROWTHS = 40
+#: a thin-web warning this near a flexure (a snap-fit arm) is the flexure's own width [mm]
+FLEXURE_REACH_MM = 0.3
+
+
+def _repairable(finding, flexures) -> bool:
+    """An error of a :data:`REPAIRABLE` rule, or a web or ligament below the design's width
+    (a warning) that is not at a flexure."""
+    if finding.rule not in REPAIRABLE:
+        return False
+    if finding.severity.value == "error":
+        return True
+    return finding.rule in THIN and (flexures is None or not flexures.contains(
+        shapely.Point(finding.x_mm, finding.y_mm)))
+
+
 def _flat_part(part_id: str, outline: Outline, radius: float, quantity: int,
                slot_width_mm: float | None = None, rules=None,
                kerf_offset_mm: float = 0.0) -> FlatPart:
@@ -179,6 +196,8 @@ def _flat_part(part_id: str, outline: Outline, radius: float, quantity: int,
         return flat
 
     poly = outline.polygon
+    flexures = outline.flexures.buffer(FLEXURE_REACH_MM) if not outline.flexures.is_empty \
+        else None
     if slot_width_mm is not None:  # (None: the outline as given, for tests that alter it)
         poly = _fill_slits(poly, SLIT_SLOT_WIDTHS * slot_width_mm, outline.keep_open,
                            outline.room)
@@ -202,12 +221,18 @@ def _flat_part(part_id: str, outline: Outline, radius: float, quantity: int,
         return _closed(poly, r, outline.keep_open, room=outline.room,
                        near=shapely.Point(point).buffer(3.0 * r, quad_segs=8))
 
-    good = None  # the last part whose tool path could be reviewed
+    good, good_findings = None, ()  # the last part whose tool path could be reviewed
+    grown = 0  # webs below the design's grown so far (a repair no error asked for)
     for _ in range(MAX_CORNER_REPAIRS):
         try:
             flat = attempt(poly)
         except CrampedCorner as exc:
-            poly = repair(exc.point, exc)
+            try:
+                poly = repair(exc.point, exc)
+            except CrampedCorner:
+                if grown and good is not None:  # growing a web cramped a corner: before it
+                    return _reviewed(good, good_findings)
+                raise
             continue
         if rules is None:
             return flat
@@ -217,20 +242,35 @@ def _flat_part(part_id: str, outline: Outline, radius: float, quantity: int,
             findings = part_findings(flat, rules, kerf_offset_mm=kerf_offset_mm)
         except GeometryError:  # a repair's tool path offset crosses itself: the one before
             return good if good is not None else flat
-        good = flat
+        good, good_findings = flat, tuple(findings)
         repaired = None
         for f in findings:
-            if f.rule in REPAIRABLE and f.x_mm is not None:
-                short = (f.allowed - f.measured if f.rule in THIN and f.allowed is not None
-                         and f.measured is not None else 0.0)
+            if f.x_mm is None or not _repairable(f, flexures):
+                continue
+            error = f.severity.value == "error"
+            if not error and grown >= MAX_WEB_GROWTHS:
+                continue
+            short = (f.allowed - f.measured if f.rule in THIN and f.allowed is not None
+                     and f.measured is not None else 0.0)
+            try:
                 repaired = repair((f.x_mm, f.y_mm), None, short)
-                if repaired is not None:
-                    break
+            except shapely.errors.GEOSException:
+                if error:
+                    raise
+                repaired = None
+            if repaired is not None:
+                grown += not error
+                break
         if repaired is None:
-            flat._memo["part_review"] = tuple(findings)
-            return flat
+            return _reviewed(flat, findings)
         poly = repaired
-    return attempt(poly)
+    return _reviewed(good, good_findings) if good is not None else attempt(poly)
+
+
+def _reviewed(flat: FlatPart, findings) -> FlatPart:
+    """The part, with the review's findings on it kept (``_memo["part_review"]``)."""
+    flat._memo["part_review"] = tuple(findings)
+    return flat
 
 
 def _turned_over(outline: Outline) -> Outline:
@@ -240,7 +280,8 @@ def _turned_over(outline: Outline) -> Outline:
     keep = affinity.scale(outline.keep_open, 1.0, -1.0, origin=(0, 0))
     room = None if outline.room is None else affinity.scale(outline.room, 1.0, -1.0,
                                                             origin=(0, 0))
-    return Outline(polygon=poly, round_holes=holes, keep_open=keep, room=room)
+    return Outline(polygon=poly, round_holes=holes, keep_open=keep, room=room,
+                   flexures=affinity.scale(outline.flexures, 1.0, -1.0, origin=(0, 0)))
 
 
 
@@ -290,7 +331,7 @@ def _snaps_beside_thin_webs(wing: WingGeometry, catalog: "PartCatalog") -> np.nd
         found = t.flat._memo.get("part_review")
         if found is None:
             found = part_findings(t.flat, rules)
-        webs = [f for f in found if f.rule == "mfg.web"]
+        webs = [f for f in found if f.rule == "mfg.web" and f.severity.value == "error"]
         if not webs:
             continue
         at = np.array([[f.x_mm, f.y_mm] for f in webs])
@@ -350,6 +391,7 @@ def _catalog(wing: WingGeometry, joints: JointSet) -> PartCatalog:
                 groups.setdefault(group, []).append((inst, turned, True))
                 continue
         groups.setdefault((inst.kind, key), []).append((inst, outline, False))
+    groups = _merge_same_outlines(groups, same_outline_mm(wing.spec), share)
     counters: dict[Kind, int] = {}
     types = []
     strut_part = np.full(wing.lattice.n_struts, -1, dtype=np.int64)
@@ -369,6 +411,66 @@ def _catalog(wing: WingGeometry, joints: JointSet) -> PartCatalog:
         types.append(PartType(flat=flat, kind=kind, instances=tuple(m[0] for m in members),
                               offsets_mm=offsets, flipped=flipped))
     return PartCatalog(types=tuple(types), strut_part=strut_part, joints=joints)
+
+
+def same_outline_mm(spec) -> float:
+    """Two outlines this close everywhere are one part type [mm]: the cut tolerance, at most
+    the fit check's seating tolerance (an instance cut from its neighbour's type still seats
+    within it)."""
+    return min(spec.machine.cut_tolerance_mm, spec.joints.fit_gap_mm)
+
+
+def _at_origin(outline: Outline) -> tuple[Polygon, np.ndarray]:
+    """The outline's material and round holes moved to put its lower-left corner at 0, 0."""
+    x0, y0 = outline.polygon.bounds[:2]
+    holes = np.asarray(outline.round_holes, dtype=np.float64).reshape(-1, 3) - [x0, y0, 0.0]
+    return affinity.translate(outline.polygon, -x0, -y0), holes[np.lexsort(holes.T[::-1])]
+
+
+def _same_outline(a: tuple[Polygon, np.ndarray], b: tuple[Polygon, np.ndarray],
+                  within_mm: float) -> bool:
+    """Whether two outlines at their origins are the same part within ``within_mm``: as many
+    cut-outs and round holes, sizes, every boundary point (densified Hausdorff distance) and
+    every hole within it."""
+    (pa, ha), (pb, hb) = a, b
+    if len(pa.interiors) != len(pb.interiors) or ha.shape != hb.shape:
+        return False
+    if np.max(np.abs(np.subtract(pa.bounds, pb.bounds))) > within_mm:
+        return False
+    if len(ha) and np.max(np.abs(ha - hb)) > within_mm:
+        return False
+    return float(shapely.hausdorff_distance(pa.boundary, pb.boundary, densify=0.05)) <= within_mm
+
+
+def _merge_same_outlines(groups: dict, within_mm: float, share: bool) -> dict:
+    """Groups of instances whose outlines are the same part within ``within_mm`` folded into
+    the first of them (same kind; a lower half into an upper type turned over when mirror
+    types are shared): a technician cannot tell such types apart, so they are one type."""
+    if within_mm <= 0:
+        return groups
+    keys = list(groups)
+    shapes = {k: _at_origin(groups[k][0][1]) for k in keys}
+    out: dict = {}
+    for key in keys:
+        kind = key[0]
+        members = groups[key]
+        into = None
+        for rep in out:
+            if rep[0] is kind and _same_outline(shapes[key], shapes[rep], within_mm):
+                into = rep
+                break
+        if into is None and share and kind in _UPPER and not members[0][2]:
+            turned = _at_origin(_turned_over(members[0][1]))
+            for rep in out:
+                if rep[0] is _UPPER[kind] and _same_outline(turned, shapes[rep], within_mm):
+                    into = rep
+                    members = [(inst, _turned_over(o), not f) for inst, o, f in members]
+                    break
+        if into is None:
+            out[key] = list(members)
+        else:
+            out[into].extend(members)
+    return out
 
 
 def flat_parts_reason(wing: WingGeometry) -> str | None:

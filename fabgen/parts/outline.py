@@ -44,12 +44,14 @@ class Outline:
     """A part's cut geometry: material polygon and round holes (cx, cy, r) [mm], what must
     stay open whatever later repairs add (its slots with their reliefs, a bearing bore), and
     the region its material may take at all (``room``: a rib half's share of the section, a
-    stringer half's; None: anywhere), which no repair crosses."""
+    stringer half's; None: anywhere), which no repair crosses, and its flexures (the snap-fit
+    arms, drawn narrower than the design's webs on purpose: no repair grows them)."""
 
     polygon: Polygon
     round_holes: np.ndarray
     keep_open: Polygon = Polygon()
     room: Polygon | None = None
+    flexures: Polygon = Polygon()
 
 
 def _segments(inst: PartInstance, wing: WingGeometry) -> np.ndarray:
@@ -153,9 +155,11 @@ def rib_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outl
     snapped = np.isin(np.arange(len(cross)), np.concatenate(at_arm + [np.zeros(0, int)]))
     if len(cross):
         frame.append(rects(cx[~snapped], sz.pad_half, v_pad[~snapped], v_top[~snapped] + w))
-    for a in arms:  # the pad's +u wall is the arm, up into the node's strut
-        i = a.crossing
+    for a in arms:  # the pad's +u wall is the arm, up into the node's strut; above the
+        i = a.crossing  # arm's root the wall is the pad's again, a web beside the slot's relief
         frame.append(box(cx[i] - sz.pad_half, v_pad[i], a.u_out, v_top[i] + w))
+        frame.append(box(cx[i], max(a.v_root + sz.radius + sz.machine_web, v_pad[i]),
+                         cx[i] + sz.pad_half, v_top[i] + w))
     # foot pads on the sheet, tie pads at the nose and tail butt
     feet_x = joints.position_mm[joints.rows_of(k, JointKind.FOOT_ON_SHEET, tied_only=True), 0]
     if len(feet_x):
@@ -195,15 +199,19 @@ def rib_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outl
         keep.append(shapely.Point(xt, 0.0).buffer(r_in, quad_segs=16))
     for a in arms:  # the snap-fit arms and their barbs, cut as drawn (no smoothing)
         # the arm bends only if nothing but its root touches it: the minimum web all round
-        free = box(a.u - sz.sheet / 2, a.v_tip - sz.web, a.u_out + sz.web, a.v_root - sz.web)
+        free = box(a.u - sz.sheet / 2, a.v_tip - sz.machine_web, a.u_out + sz.machine_web,
+                   a.v_root - sz.machine_web)
         room = free.difference(box(-1e4, a.v_pad, 1e4, 1e4))
         if poly.intersection(room).area > 1e-6:
             raise GeometryError(f"part {part}: the snap-fit arm at x = {a.u:.2f} mm runs within"
-                                f" {sz.web:g} mm of other material of the part; set"
+                                f" {sz.machine_web:g} mm of other material of the part; set"
                                 " joints.snap_fit_every = 0 or a shorter joints.snap_arm_length_mm"
                                 " (with a smaller barb)")
         poly = add_checked(poly, a.polygon, part, f"snap-fit at x = {a.u:.2f} mm")
-        keep.append(room.difference(a.polygon))  # the room the arm bends in
+        # the room the arm bends in, open up to its root: no repair shortens the arm
+        bend = box(a.u_out, a.v_tip - sz.machine_web, a.u_out + sz.machine_web,
+                   a.v_root + sz.radius)
+        keep.append(room.union(bend.difference(poly)).difference(a.polygon))
     # skin detent: a nub on the surface near the tail, through the strip's detent holes
     room = half
     for x_d in joints.position_mm[joints.rows_of(k, JointKind.SKIN_DETENT), 0]:
@@ -217,7 +225,10 @@ def rib_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outl
              for a, b in joints.sheet_spans_x_mm]
     if arms:  # the barbs reach into their slots
         keep = [shapely.union_all(keep).difference(shapely.union_all([a.polygon for a in arms]))]
-    return _finish(poly, holes, z_mid, sign, keep, room=room)
+    # the flexures: each arm with its barb, and the slot wall it continues up to the cap
+    flexures = [a.polygon.union(box(a.u_out - sz.snap_width, a.v_pad, a.u_out,
+                                    v_top[a.crossing] + w)) for a in arms]
+    return _finish(poly, holes, z_mid, sign, keep, room=room, flexures=flexures)
 
 
 #: material kept beyond the minimum web next to a slot relief or around a tie passage [mm]
@@ -455,7 +466,8 @@ def section_top(section: Polygon, x: float) -> float:
 
 
 def _finish(poly: Polygon, holes: list, z_mid: float, sign: int,
-            keep_open: list[Polygon] = (), room: Polygon | None = None) -> Outline:
+            keep_open: list[Polygon] = (), room: Polygon | None = None,
+            flexures: list[Polygon] = ()) -> Outline:
     """Back from the upper-half working frame to part coordinates, without needle slivers."""
     despiked = poly.buffer(-1e-3, join_style="mitre").buffer(1e-3, join_style="mitre")
     if isinstance(despiked, Polygon) and len(despiked.interiors) == len(poly.interiors):
@@ -465,6 +477,9 @@ def _finish(poly: Polygon, holes: list, z_mid: float, sign: int,
     h[:, 1] = z_mid + sign * h[:, 1]
     keep = _unmirror(shapely.union_all(list(keep_open)), z_mid, sign) if len(keep_open) \
         else Polygon()
+    flex = _unmirror(shapely.union_all(list(flexures)), z_mid, sign) if len(flexures) \
+        else Polygon()
     return Outline(polygon=shapely.orient_polygons(poly), round_holes=h, keep_open=keep,
-                   room=None if room is None else _unmirror(room, z_mid, sign))
+                   room=None if room is None else _unmirror(room, z_mid, sign),
+                   flexures=flex)
 
