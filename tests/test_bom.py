@@ -206,7 +206,8 @@ def test_assembly_documents_and_pictures(run):
         assert f"Step {s.number}: {s.title}" in md and f"Step {s.number}: {s.title}" in page
         assert (out / f"assembly/step-{s.number:02d}.png").is_file()
         assert f"](assembly/step-{s.number:02d}.png)" in md
-    assert page.count("data:image/png;base64,") == len(steps)
+    assert page.count("data:image/png;base64,") == len(steps) + len(list(
+        (out / "assembly").glob("joint-*.png")))  # the joint close-ups (tests/test_closeups.py)
     assert "src=\"http" not in page and "assembly/step-" not in page.split("<body>")[1]
     png = (out / "assembly/step-02.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and b"tEXt" not in png and b"tIME" not in png
@@ -243,7 +244,7 @@ def test_bom_outputs_are_reproducible(run, tmp_path):
     res = write_bom(Stage(tmp_path / "bom"), checked.wing, checked.catalog,
                     placed=checked.model, skin=skin.skin, waterjet_sheets=run.waterjet.sheets,
                     film_sheets=skin.sheets, pictures=True)
-    assert len(res.files) == 5 + len(run.bom.steps)
+    assert len([f for f in res.files if "/joint-" not in f]) == 5 + len(run.bom.steps)
     for rel in res.files:
         assert (tmp_path / "bom" / rel).read_bytes() == (run.output_dir / rel).read_bytes(), rel
 

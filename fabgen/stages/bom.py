@@ -6,9 +6,11 @@ assembly.html are rendered from one list of blocks, so they hold the same text; 
 the pictures (self-contained). A step picture is the sub-assembly after that step drawn from
 the placed parts of the 3-D wing (each outline, cut-outs and holes through its placement; the
 tube, tip cap and skin strips from their geometry) in one fixed view from behind the trailing
-edge, above the root: parts already in place grey, the step's new parts in their kind's colour.
-All segments are projected once (numpy) and each picture is two
-:class:`~matplotlib.collections.LineCollection` on one reused figure.
+edge, above the root, the wing turned as the step has it (``wing_up``): parts already in place
+grey, the step's new parts in their kind's colour, the cable ties the step makes marked in
+orange. All segments are projected once per orientation (numpy) and each picture is a few lines
+on one reused figure. The first step of each kind of joint also shows a close-up of that joint
+drawn from the placed parts (assembly/joint-*.png, :mod:`fabgen.stages.joint_pictures`).
 """
 
 from __future__ import annotations
@@ -179,9 +181,11 @@ def _hm(seconds: float) -> str:
     return f"{m // 60} h {m % 60:02d} min"
 
 
-def _doc(bom: Bom, name: str, pictures: dict[int, str]) -> list[tuple]:
+def _doc(bom: Bom, name: str, pictures: dict[int, str],
+         closeups: dict[int, list[tuple[str, str]]] | None = None) -> list[tuple]:
     """The assembly document as blocks: ("h", level, text), ("p", text),
-    ("table", header, rows), ("img", file, alt), ("ul", items)."""
+    ("table", header, rows), ("img", file, alt), ("ul", items); ``closeups``: per step, the
+    joint close-ups (file, caption) shown after its picture."""
     t = bom.totals
     out: list[tuple] = [("h", 1, f"{name}: bill of materials and assembly")]
     out.append(("p", f"{t['parts']} cut parts of {t['part_types']} types, {t['strips']} skin"
@@ -253,6 +257,8 @@ def _doc(bom: Bom, name: str, pictures: dict[int, str]) -> list[tuple]:
         if s.number in pictures:
             out.append(("img", pictures[s.number], f"step {s.number}: the sub-assembly after it,"
                                                    " new parts in colour"))
+        for file, caption in (closeups or {}).get(s.number, ()):
+            out.append(("img", file, caption))
     return out
 
 
@@ -388,7 +394,9 @@ def _palette():
     """A PIL palette image: white, the line colours and grey levels for the title's text."""
     from PIL import Image
 
-    hexes = ["#ffffff", "#000000", OLD_COLOUR, *NEW_COLOURS.values()]
+    from fabgen.stages.joint_pictures import TIE_COLOUR
+
+    hexes = ["#ffffff", "#000000", OLD_COLOUR, *NEW_COLOURS.values(), TIE_COLOUR]
     rgb = [tuple(int(h[i:i + 2], 16) for i in (1, 3, 5)) for h in hexes]
     rgb += [(g, g, g) for g in range(32, 255, 32)]
     flat = [c for col in rgb for c in col]
@@ -407,36 +415,55 @@ def _save_png(fig, path: Path, palette) -> None:
 
 
 def draw_steps(paths: dict[int, Path], bom: Bom,
-               lines: dict[str, tuple[list[np.ndarray], str]]) -> None:
+               lines: dict[str, tuple[list[np.ndarray], str]],
+               ties: dict[int, np.ndarray] | None = None) -> None:
     """Write one PNG per step in ``paths`` (step number -> file): the sub-assembly after the
-    step, its new parts in colour. The parts in place are kept as a raster background that each
-    step adds its parts to in grey (blitting), so a picture costs only its new parts."""
+    step, its new parts in colour, the cable ties it makes (``ties``: step number -> (k, 3)
+    [mm]) marked, the wing turned as the step has it (``wing_up``). The parts in place are kept
+    as a raster background that each step adds its parts to in grey (blitting), so a picture
+    costs only its new parts; a step that turns the wing redraws the background."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from fabgen.stages.joint_pictures import TIE_COLOUR
+    from fabgen.stages.pictures import side_up, turned_view
+
     palette = _palette()
-    right, up = _view_basis()
-    flat = {n: _flat(v[0], right, up) for n, v in lines.items()}
-    allpts = np.concatenate(list(flat.values()))
-    lo, hi = np.nanmin(allpts, axis=0), np.nanmax(allpts, axis=0)
-    pad = 0.02 * (hi - lo).max()
+    ties = ties or {}
     fig = plt.figure(figsize=PICTURE_IN, dpi=PICTURE_DPI)
     try:
         ax = fig.add_axes((0.01, 0.01, 0.98, 0.9))
-        ax.set_xlim(lo[0] - pad, hi[0] + pad)
-        ax.set_ylim(lo[1] - pad, hi[1] + pad)
         ax.set_aspect("equal")
         ax.set_axis_off()
         (old,) = ax.plot([], [], color=OLD_COLOUR, linewidth=0.5, antialiased=False)
         new = {key: ax.plot([], [], color=colour, linewidth=1.0, antialiased=False)[0]
                for key, colour in NEW_COLOURS.items()}
+        (tie,) = ax.plot([], [], linestyle="none", marker="s", markersize=3.6, color=TIE_COLOUR,
+                         markeredgecolor="#000000", markeredgewidth=0.6, antialiased=False)
         title = ax.set_title("", fontsize=9)
+        side = fig.text(0.01, 0.02, "", fontsize=7, color="#606060")
         canvas = fig.canvas
-        canvas.draw()
-        background = canvas.copy_from_bbox(fig.bbox)
+        basis, flat, present, background = None, {}, [], None
         for step in bom.steps:
+            turn = turned_view(*_view_basis(), step.wing_up)
+            if basis is None or not np.allclose(np.ravel(turn), np.ravel(basis)):
+                basis = turn  # (re)start the background in this orientation
+                flat = {n: _flat(v[0], *basis) for n, v in lines.items()}
+                allpts = np.concatenate(list(flat.values()))
+                lo, hi = np.nanmin(allpts, axis=0), np.nanmax(allpts, axis=0)
+                pad = 0.02 * (hi - lo).max()
+                ax.set_xlim(lo[0] - pad, hi[0] + pad)
+                ax.set_ylim(lo[1] - pad, hi[1] + pad)
+                title.set_text("")
+                side.set_text(side_up(step.wing_up))  # drawn once into the background
+                canvas.draw()
+                if present:
+                    xy = np.concatenate([flat[p] for p in present])
+                    old.set_data(xy[:, 0], xy[:, 1])
+                    ax.draw_artist(old)
+                background = canvas.copy_from_bbox(fig.bbox)
             fresh = [p for p in step.parts if p in flat]
             if step.number in paths:
                 for key, line in new.items():
@@ -445,8 +472,14 @@ def draw_steps(paths: dict[int, Path], bom: Bom,
                         xy = np.concatenate(got)
                         line.set_data(xy[:, 0], xy[:, 1])
                         ax.draw_artist(line)
+                at = ties.get(step.number, np.zeros((0, 3)))
+                if len(at):
+                    tie.set_data(at @ basis[0], at @ basis[1])
+                    ax.draw_artist(tie)
+                bits = ([f"+{len(fresh)} part(s)"] if fresh else []) + (
+                    [f"{len(at)} ties"] if len(at) else [])
                 title.set_text(f"step {step.number}: {step.title}"
-                               + (f" (+{len(fresh)} part(s))" if fresh else ""))
+                               + (f" ({', '.join(bits)})" if bits else ""))
                 ax.draw_artist(title)
                 _save_png(fig, paths[step.number], palette)
                 canvas.restore_region(background)
@@ -455,6 +488,7 @@ def draw_steps(paths: dict[int, Path], bom: Bom,
                 old.set_data(xy[:, 0], xy[:, 1])
                 ax.draw_artist(old)
                 background = canvas.copy_from_bbox(fig.bbox)
+                present += fresh
     finally:
         plt.close(fig)
 
@@ -472,14 +506,21 @@ def write_bom(stage: Stage, wing, catalog, *, placed=None, skin=None, waterjet_s
     stage.write_json("bom.json", bom_record(bom))
     stage.write_json("assembly.json", assembly_record(bom, catalog.joints))
     pics: dict[int, str] = {}
+    closeups: dict[int, list[tuple[str, str]]] = {}
     images: dict[str, bytes] = {}
     if pictures and placed is not None:
         pics = {s.number: f"assembly/step-{s.number:02d}.png" for s in bom.steps}
+        from fabgen.stages.joint_pictures import draw_closeups
+        from fabgen.stages.pictures import tie_positions
+
         draw_steps({n: stage.path(rel) for n, rel in pics.items()}, bom,
-                   picture_lines(placed, wing, skin))
-        images = {rel: stage.path(rel).read_bytes() for rel in pics.values()}
-        files += list(pics.values())
-    blocks = _doc(bom, wing.spec.name, pics)
+                   picture_lines(placed, wing, skin),
+                   {s.number: tie_positions(catalog.joints, s.joints) for s in bom.steps})
+        closeups = draw_closeups(stage.path, bom.steps, placed, catalog.joints, wing, skin)
+        shown = list(pics.values()) + [f for c in closeups.values() for f, _ in c]
+        images = {rel: stage.path(rel).read_bytes() for rel in shown}
+        files += shown
+    blocks = _doc(bom, wing.spec.name, pics, closeups)
     stage.write_text("assembly.md", _markdown(blocks))
     stage.write_text("assembly.html", _html(blocks, images, f"{wing.spec.name}: assembly"))
     return BomResult(bom=bom, files=tuple(files))

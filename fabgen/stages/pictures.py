@@ -359,3 +359,49 @@ def render_dxf_png(dxf_path: str | os.PathLike, png_path: str | os.PathLike, *, 
     scale = max_size_in / max(w, h, 1e-9)
     size = (max(1.0, w * scale), max(1.0, h * scale))
     draw_mpl.qsave(msp, os.fspath(png_path), bg="#FFFFFF", dpi=dpi, size_inches=size)
+
+
+# ------------------------------------------------------------------------- assembly steps
+
+
+def turned_view(right: np.ndarray, up: np.ndarray, wing_up) -> tuple[np.ndarray, np.ndarray]:
+    """The picture's (right, up) unit vectors in the wing frame when the wing is turned so that
+    its ``wing_up`` (3,) points up in the room (the camera stays put): the shortest turn, a half
+    turn about the span (y) when the wing is upside down."""
+    w = np.asarray(wing_up, dtype=np.float64)
+    w = w / np.linalg.norm(w)
+    z = np.array([0.0, 0.0, 1.0])
+    axis = np.cross(w, z)
+    s, c = np.linalg.norm(axis), float(w @ z)
+    if s < 1e-12:
+        rot = np.eye(3) if c > 0 else np.diag([-1.0, 1.0, -1.0])
+    else:
+        k = axis / s
+        kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+        rot = np.eye(3) + s * kx + (1 - c) * (kx @ kx)  # Rodrigues: wing -> room
+    # a wing point p shows at (rot p) . right = p . (rot^T right)
+    return rot.T @ np.asarray(right, dtype=np.float64), rot.T @ np.asarray(up, dtype=np.float64)
+
+
+def side_up(wing_up) -> str:
+    """The orientation of a step in words."""
+    w = np.asarray(wing_up, dtype=np.float64)
+    if w[2] > 0.99 * np.linalg.norm(w):
+        return "upper side up"
+    if w[2] < -0.99 * np.linalg.norm(w):
+        return "turned over, lower side up"
+    return "turned, up = (" + ", ".join(f"{v:g}" for v in w) + ")"
+
+
+def tie_positions(joints, rows) -> np.ndarray:
+    """(k, 3) [mm] where the cable ties made by joint ``rows`` are (tied feet on the spar
+    sheet, nose and tail ties): each tie's centre in the wing frame."""
+    from fabgen.joints import KINDS, JointKind
+
+    rows = np.asarray(rows, dtype=np.int64)
+    if len(rows) == 0:
+        return np.zeros((0, 3))
+    foot, tie = KINDS.index(JointKind.FOOT_ON_SHEET), KINDS.index(JointKind.ZIP_TIE)
+    k = joints.kind[rows]
+    made = rows[((k == foot) & joints.tied[rows]) | (k == tie)]
+    return np.asarray(joints.position_mm[made], dtype=np.float64).reshape(-1, 3)
