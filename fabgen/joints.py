@@ -94,7 +94,7 @@ class JointSizes:
     detent_w, detent_h : the skin detent nub; snap_* : snap-fit arm and barb; snap_strain [-]
     snap_ramp : the barb's lead-in height (a 30 deg ramp from the arm face to its tip);
     snap_flat : the barb tip's flat; snap_gap : the latch face below the stringer tongue's end
-    (half the clearance, and the rise of the latch corner's fillet where the tongue's face is);
+    (half the clearance; the latch face is square to the arm, its corner's radius in a pocket);
     tongue_half : half width of the stringer's tongue about the rib's centre plane
     butt_margin : gap between a half's butt extension and the spar sheet's edge
     """
@@ -142,9 +142,6 @@ class JointSizes:
         snap_w = snap_arm_width_mm(spec)
         barb = snap_barb_depth_mm(spec)
         strain = 1.5 * snap_w * barb / snap_arm_length_mm(spec) ** 2
-        # the latch corner's fillet (radius r) rises this much where the tongue's face is
-        off = r - c / 2
-        rise = r - math.sqrt(r * r - off * off) if off > 0 else 0.0
         relief_ext = max(r - c / 2 + 0.05, 1.02 * r)
         return cls(strut=w, rib_cap=rib_cap_width_mm(spec), sheet=t, slot_width=t + c,
                    clearance=c, pad_half=(t + c) / 2 + max(w, relief_ext + web),
@@ -159,7 +156,7 @@ class JointSizes:
                    snap_length=snap_arm_length_mm(spec), snap_width=snap_w,
                    snap_barb=barb, snap_strain=strain,
                    snap_ramp=(c / 2 + barb) * math.sqrt(3.0), snap_flat=web / 4,
-                   snap_gap=c / 2 + rise, tongue_half=max(t / 2 + c, web + tol.web_margin_mm),
+                   snap_gap=c / 2, tongue_half=max(t / 2 + c, web + tol.web_margin_mm),
                    butt_margin=c)
 
 
@@ -398,6 +395,50 @@ def check_snap_fit(spec) -> None:
                         f" must be >= {need:.3g} mm (or a smaller barb)")
 
 
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SnapWorstCase:
+    """A snap-fit at the extremes of the slot's play, the stock's thickness and the cut
+    (:func:`snap_worst_case`) [mm, -].
+
+    latch_face_mm : the square latch face, from the arm's face to the barb's tip (half the
+        slot clearance + the barb; the cut moves both edges alike, so it keeps it)
+    engagement_nominal_mm : what the barb holds under a centred stringer of nominal thickness
+    engagement_min_mm : the least: the stringer against the far slot wall, the sheet thin by
+        its tolerance, the slot wide by the cut tolerance (<= 0: it may not latch at all)
+    deflection_max_mm : the most the arm bends going on: the stringer against the arm's side,
+        the whole latch face
+    strain_max : the arm's bending strain then, with the arm wide by the cut tolerance
+    allowable : ``joints.allowable_strain``
+    """
+
+    latch_face_mm: float
+    engagement_nominal_mm: float
+    engagement_min_mm: float
+    deflection_max_mm: float
+    strain_max: float
+    allowable: float
+
+    @property
+    def latches(self) -> bool:
+        return self.engagement_min_mm > 0 and self.strain_max <= self.allowable
+
+
+def snap_worst_case(spec) -> SnapWorstCase:
+    """The snap-fit's latch face, engagement and strain at the worst case of the slot's
+    clearance c, the sheet's thickness tolerance dt and the cut tolerance tau, for a barb b on
+    an arm h wide and L long: latch face c/2 + b; least engagement b - c/2 - dt - tau; most
+    deflection c/2 + b, at strain 1.5 (h + tau) (c/2 + b) / L^2."""
+    m, jt = spec.machine, spec.joints
+    c, tau = m.slot_clearance_mm, m.cut_tolerance_mm
+    dt = spec.structure.sheet_thickness_tolerance_mm
+    b, h, length = snap_barb_depth_mm(spec), snap_arm_width_mm(spec), snap_arm_length_mm(spec)
+    face = c / 2 + b
+    return SnapWorstCase(latch_face_mm=face, engagement_nominal_mm=b,
+                         engagement_min_mm=b - c / 2 - dt - tau, deflection_max_mm=face,
+                         strain_max=1.5 * (h + tau) * face / length ** 2,
+                         allowable=jt.allowable_strain)
+
+
 def snap_root_mm(v_node_mm: np.ndarray, pitch_mm: float, sz: JointSizes) -> np.ndarray:
     """(k,) height [mm] above the mid-plane where a snap-fit arm leaves its node: where the
     inside-radius fillet between the arm's outer face and the lower edge of the strut (from a
@@ -624,9 +665,16 @@ def snap_fit_summary(joints: JointSet, spec) -> str:
     at = np.unique(np.column_stack([joints.parts[cross, 0], joints.position_mm[cross]]), axis=0)
     n = len(joints.of_kind(JointKind.SNAP_FIT))
     sz = joints.sizes
+    worst = snap_worst_case(spec)
     text = (f"{n} at {len(at)} crossings ({sz.snap_width:g} x {sz.snap_length:g} mm arm,"
             f" {sz.snap_barb:.3g} mm barb, strain {sz.snap_strain:.2g} <="
-            f" {jt.allowable_strain:g})")
+            f" {jt.allowable_strain:g}; a square latch face of {worst.latch_face_mm:.2f} mm;"
+            f" at the worst case of the slot's play, the sheet's +-"
+            f"{spec.structure.sheet_thickness_tolerance_mm:g} mm and the cut's +-"
+            f"{spec.machine.cut_tolerance_mm:g} mm it holds {worst.engagement_min_mm:.2f} mm"
+            f"{' (it may not latch: the ties hold the cells)' if worst.engagement_min_mm <= 0 else ''}"
+            f" and strains {worst.strain_max:.2%} going on"
+            f"{' > the allowable' if worst.strain_max > worst.allowable else ''})")
     if n < len(at):
         every = f", every {jt.snap_fit_every}-th of those with room" if jt.snap_fit_every > 1 \
             else ""

@@ -130,6 +130,11 @@ class StructureSpec:
     strut_width_mm: float = _field(1.524, ge=0.1, le=50, unit="mm", doc="in-plane strut width")
     sheet_thickness_mm: float = _field(1.524, ge=0.1, le=50, unit="mm",
                                        doc="CFRP sheet thickness = out-of-plane strut depth")
+    sheet_thickness_tolerance_mm: float = _field(
+        0.127, ge=0, le=5, unit="mm",
+        doc="the sheet is this much thicker or thinner than sheet_thickness_mm anywhere"
+            " (default CHOSEN: +-0.005 in, common for 0.06 in CFRP plate; a measured sheet"
+            " is better): the snap-fits' worst case and the tolerance stacks use it")
     node_radius_mm: float = _field(0.5, ge=0, le=50, unit="mm",
                                    doc="rigid zone radius at each node (solver)")
     rib_cap_width_mm: float | None = _field(

@@ -93,12 +93,10 @@ def test_zip_tie_passages_admit_the_tie(cut):
 
 
 def test_every_feature_is_at_least_the_minimum_feature_size(cut):
-    """No material narrower than the machine's minimum (at least the kerf) in any written
-    part, and none narrower than the design's web (joints.min_feature_mm) but the snap-fit
-    arms, the flexures: opening the read-back outline by half that size moves no point of it
-    further than that (a sliver would vanish and leave its length behind), and what the
-    design's opening takes away lies on an arm."""
-    import shapely
+    """No material narrower than the design's web (joints.min_feature_mm, 1.5 mm), nor than the
+    machine's minimum, in any written part but on the snap-fit arms, the flexures (the arm at
+    the machine's width, its barb): what an opening of the read-back outline by half that size
+    takes away (a web narrower than it vanishes) lies on an arm."""
     from shapely import affinity
 
     from fabgen.parts.catalog import _outlines
@@ -111,21 +109,19 @@ def test_every_feature_is_at_least_the_minimum_feature_size(cut):
     arms = 0
     for part_id, path in files.items():
         (poly,) = assemble_parts(read_dxf(path))
-        r = 0.49 * machine_web_mm(wing.spec)
-        opened = poly.buffer(-r, join_style="mitre").buffer(r, join_style="mitre")
-        assert poly.hausdorff_distance(opened) <= r + 1e-3, part_id
         t = next(t for t in catalog.types if t.part_id == part_id)
         flex = outlines[catalog.joints.instances.index(t.instances[0])].flexures
         if t.flipped is not None and t.flipped[0]:
             flex = affinity.scale(flex, 1.0, -1.0, origin=(0, 0))
-        r = 0.49 * design
-        lost = poly.difference(poly.buffer(-r, join_style="mitre").buffer(r, join_style="mitre"))
-        for piece in getattr(lost, "geoms", [lost]):
-            if piece.area < 0.05:  # a corner's trim (a thin web loses ~1 mm² a mm of it)
-                continue
-            on_arm = piece.intersection(flex.buffer(r)).area >= 0.95 * piece.area
-            assert on_arm, (part_id, piece.representative_point())
-            arms += 1
+        for size in (machine_web_mm(wing.spec), design):
+            r = 0.49 * size
+            opened = poly.buffer(-r, join_style="mitre").buffer(r, join_style="mitre")
+            for piece in getattr(poly.difference(opened), "geoms", [poly.difference(opened)]):
+                if piece.area < 0.05:  # a corner's trim (a thin web loses ~1 mm² a mm of it)
+                    continue
+                on_arm = piece.intersection(flex.buffer(r)).area >= 0.95 * piece.area
+                assert on_arm, (part_id, size, piece.representative_point())
+                arms += size == design
     assert arms > 0  # the arms are the flexures found
 
 

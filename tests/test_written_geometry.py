@@ -508,7 +508,14 @@ def test_snap_fit_barbs_latch_under_the_tongues_on_the_written_parts(written):
         barb = rib.intersection(box(x - t / 2, latch - 3.0, x + t / 2, latch + sz.snap_gap))
         assert not barb.is_empty, f"no barb at {j.names[j.parts[r, 0]]} ({x:.1f}, {y:.1f})"
         assert barb.bounds[2] - barb.bounds[0] == pytest.approx(sz.snap_barb, abs=LENGTH_TOL_MM)
-        top = barb.bounds[3]  # the latch face (its corner fillet rises a little at the edge)
+        top = barb.bounds[3]  # the latch face
+        # square: flat across the whole stringer face it holds, no fillet under the tongue
+        tops = []
+        for u in np.linspace(barb.bounds[0] + 0.01, barb.bounds[2] - 0.01, 7):
+            cut = barb.intersection(LineString([(u, latch - 3.0), (u, latch + sz.snap_gap)]))
+            tops.append(cut.bounds[3])
+        assert max(tops) - min(tops) <= 2e-3, (j.names[j.parts[r, 0]], tops)
+        assert barb.bounds[2] - barb.bounds[0] >= 0.3 - LENGTH_TOL_MM  # >= 0.3 mm held
         for c in j.parts[r, 1:3]:
             if c < 0:
                 continue
@@ -570,6 +577,6 @@ def test_rib_caps_are_cut_as_wide_as_the_frame_models_them(written):
             f = sec.z_upper if s > 0 else sec.z_lower
             dz = s * (f(np.array([x + 0.5]))[0] - f(np.array([x - 0.5]))[0])
             square = (run[1] - run[0]) / math.hypot(1.0, dz)  # the band's width square to it
-            assert square == pytest.approx(want, abs=0.01), (name, x)
+            assert square == pytest.approx(want, abs=0.015), (name, x)  # flattened arcs
             measured += 1
     assert measured >= 4

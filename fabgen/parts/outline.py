@@ -199,7 +199,7 @@ def rib_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outl
         keep.append(shapely.Point(xt, 0.0).buffer(r_in, quad_segs=16))
     for a in arms:  # the snap-fit arms and their barbs, cut as drawn (no smoothing)
         # the arm bends only if nothing but its root touches it: the minimum web all round
-        free = box(a.u - sz.sheet / 2, a.v_tip - sz.machine_web, a.u_out + sz.machine_web,
+        free = box(a.u - sz.sheet / 2, a.v_tip - sz.machine_web, a.u_wide + sz.machine_web,
                    a.v_root - sz.machine_web)
         room = free.difference(box(-1e4, a.v_pad, 1e4, 1e4))
         if poly.intersection(room).area > 1e-6:
@@ -317,6 +317,14 @@ class SnapArm:
     v_tip: float
     v_pad: float
     polygon: Polygon
+    u_wide: float  # the tip's outer face, beside the latch pocket
+
+
+def latch_pocket_radius_mm(sz: JointSizes) -> float:
+    """Radius of the round pocket cut into a snap-fit arm above its latch face [mm]: a little
+    over the jet's inside radius, so that the jet cuts it round and leaves the latch face's
+    corner at the arm square."""
+    return 1.1 * sz.radius
 
 
 def _snap_arms(joints: JointSet, k: int, cx: np.ndarray, v_pad: np.ndarray, z_mid: float,
@@ -338,9 +346,18 @@ def _snap_arms(joints: JointSet, k: int, cx: np.ndarray, v_pad: np.ndarray, z_mi
         mid = u_in + sz.snap_width / 2
         barb = Polygon([(mid, v_latch), (u_barb, v_latch), (u_barb, v_flat), (u_in, v_tip),
                         (mid, v_tip)])
-        arm = box(u_in, v_tip, u_out, v_pad[i] + 0.01)
+        # the latch face stays square to the arm: the jet's inside radius goes into a round
+        # pocket in the arm above it, and the arm's tip is as much wider outside
+        r_p = latch_pocket_radius_mm(sz)
+        u_wide = u_out + r_p
+        pocket = shapely.Point(u_in, v_latch + r_p).buffer(r_p, quad_segs=16)
+        tip = box(u_out - 0.01, v_tip, u_wide, v_latch + 2 * r_p)  # (1.1 mm: 0.3 % stiffer)
+        taper = Polygon([(u_out - 0.01, v_latch + 2 * r_p), (u_wide, v_latch + 2 * r_p),
+                         (u_out - 0.01, v_latch + 3 * r_p)])
+        arm = shapely.union_all([box(u_in, v_tip, u_out, v_pad[i] + 0.01), barb, tip, taper])
         out.append(SnapArm(crossing=i, u=u, u_out=u_out, v_root=v_root, v_tip=v_tip,
-                           v_pad=float(v_pad[i]), polygon=arm.union(barb)))
+                           v_pad=float(v_pad[i]), polygon=arm.difference(pocket),
+                           u_wide=u_wide))
     return out
 
 
