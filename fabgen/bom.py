@@ -11,8 +11,9 @@ Nothing here is typed in: every quantity is counted from the model.
   gripping the tube at the tip cap, one at the drive end in the fuselage). Masses of bought items
   come from ``[assembly]``.
 * **Sheets**: every nested waterjet and film sheet with its utilisation, cut length and pierces;
-  the waterjet cut time is ``cut length / machine.cut_speed_mm_min + pierces x
-  machine.pierce_time_s``.
+  the waterjet cut time is the tool path at ``machine.cut_speed_mm_min``, slowed on arcs
+  tighter than ``machine.slow_arc_radius_mm`` (:func:`feed_time_s`), + pierces x
+  ``machine.pierce_time_s``.
 * **Assembly order** (:func:`assembly_steps`): numbered steps following the paper's sequence
   ("(1) snap fit and zip tie rib on stringer, (2) fill in rib with appropriate stringer cells,
   (3) repeat until all ribs are in place, (4) zip tie top and bottom spar, (5) zip tie to
@@ -74,7 +75,8 @@ class PartRow:
     kind : part kind name (``rib_upper`` ... ``spar_sheet``, ``skin_strip``); process :
     ``waterjet`` or ``laser``; thickness_mm [mm]; dxf : the part's DXF file in the output
     area_mm2 : finished area of one [mm^2]; cut_length_mm : tool path of one [mm] (arcs true);
-    pierces : closed contours of one [-]; mass_each_g [g]
+    pierces : closed contours of one [-]; mass_each_g [g]; feed_time_s : the jet's time along
+    one's tool path, slowed on tight arcs (:func:`feed_time_s`; waterjet parts) [s]
     """
 
     part_id: str
@@ -89,6 +91,7 @@ class PartRow:
     pierces: int
     mass_each_g: float
     looks_like: tuple[tuple[str, float], ...] = ()  # (type id, outline distance [mm]) < 0.5 mm
+    feed_time_s: float = 0.0
 
     @property
     def mass_total_g(self) -> float:
@@ -210,24 +213,48 @@ class Bom:
 # ------------------------------------------------------------------------ geometry sums
 
 
-def bulge_ring_length_mm(ring: np.ndarray) -> float:
-    """Length of a closed bulge ring (x, y, bulge) [mm], arcs as true arcs."""
+def bulge_segments_mm(ring: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(n,) length [mm] and (n,) radius [mm] (inf for a straight) of each segment of a closed
+    bulge ring (x, y, bulge), arcs as true arcs."""
     xy = np.asarray(ring, dtype=np.float64)[:, :2]
     b = np.asarray(ring, dtype=np.float64)[:, 2]
     c = np.hypot(*(np.roll(xy, -1, axis=0) - xy).T)
     sweep = 4.0 * np.arctan(np.abs(b))
     arc = (b != 0.0) & (c > 0.0)
     out = c.copy()
-    out[arc] = c[arc] * (sweep[arc] / 2.0) / np.sin(sweep[arc] / 2.0)  # r |sweep|
-    return float(np.sum(out))
+    radius = np.full(len(c), np.inf)
+    half = np.sin(sweep[arc] / 2.0)
+    out[arc] = c[arc] * (sweep[arc] / 2.0) / half  # r |sweep|
+    radius[arc] = c[arc] / (2.0 * half)
+    return out, radius
 
 
-def _flat_cut(flat) -> tuple[float, int]:
-    """Cut length [mm] and pierces of one waterjet part as drawn (nominal geometry)."""
+def bulge_ring_length_mm(ring: np.ndarray) -> float:
+    """Length of a closed bulge ring (x, y, bulge) [mm], arcs as true arcs."""
+    return float(np.sum(bulge_segments_mm(ring)[0]))
+
+
+#: the feed on an arc of radius r is the straight feed x max(this, r / machine.slow_arc_radius_mm)
+MIN_FEED_FRACTION = 0.2
+
+
+def feed_time_s(lengths_mm: np.ndarray, radii_mm: np.ndarray, machine) -> float:
+    """The time [s] to cut these segments: the straight feed ``machine.cut_speed_mm_min``,
+    slowed on an arc of radius r below ``machine.slow_arc_radius_mm`` to r / that radius of it
+    (at least :data:`MIN_FEED_FRACTION`): a jet lags on a tight arc and CAM slows it there."""
+    frac = np.clip(np.asarray(radii_mm) / machine.slow_arc_radius_mm, MIN_FEED_FRACTION, 1.0)
+    return float(np.sum(np.asarray(lengths_mm) / frac)) / machine.cut_speed_mm_min * 60.0
+
+
+def _flat_cut(flat, machine) -> tuple[float, int, float]:
+    """Cut length [mm], pierces and feed time [s] of one waterjet part as drawn (nominal)."""
     ext, ints = flat.bulge_rings()
-    length = bulge_ring_length_mm(ext) + sum(bulge_ring_length_mm(r) for r in ints)
-    length += float(np.sum(2 * math.pi * flat.round_holes[:, 2]))
-    return length, 1 + len(ints) + len(flat.round_holes)
+    segs = [bulge_segments_mm(r) for r in (ext, *ints)]
+    r_hole = flat.round_holes[:, 2]
+    lengths = np.concatenate([s[0] for s in segs] + [2 * math.pi * r_hole])
+    radii = np.concatenate([s[1] for s in segs] + [r_hole])
+    return float(lengths.sum()), 1 + len(ints) + len(flat.round_holes), \
+        feed_time_s(lengths, radii, machine)
 
 
 def _strip_cut(st) -> tuple[float, int]:
@@ -246,19 +273,20 @@ def part_rows(catalog, spec, skin=None, extra=()) -> tuple[PartRow, ...]:
     alike = look_alikes(catalog)
     for p in catalog.types:
         f = p.flat
-        length, pierces = _flat_cut(f)
+        length, pierces, feed_s = _flat_cut(f, spec.machine)
         rows.append(PartRow(part_id=f.part_id, kind=p.kind.name.lower(), process="waterjet",
                             material=spec.material.name, thickness_mm=t,
                             dxf=f"parts/{f.part_id}_mm.dxf", quantity=len(p.instances),
                             area_mm2=f.area_mm2, cut_length_mm=length, pierces=pierces,
+                            feed_time_s=feed_s,
                             mass_each_g=float(sheet_mass_g(f.area_mm2, t, rho)),
                             looks_like=alike.get(f.part_id, ())))
     for f, kind in extra:
-        length, pierces = _flat_cut(f)
+        length, pierces, feed_s = _flat_cut(f, spec.machine)
         rows.append(PartRow(part_id=f.part_id, kind=kind, process="waterjet",
                             material=spec.material.name, thickness_mm=t,
                             dxf=f"parts/{f.part_id}_mm.dxf", quantity=1, area_mm2=f.area_mm2,
-                            cut_length_mm=length, pierces=pierces,
+                            cut_length_mm=length, pierces=pierces, feed_time_s=feed_s,
                             mass_each_g=float(sheet_mass_g(f.area_mm2, t, rho))))
     if skin is not None:
         sk = spec.skin
@@ -339,8 +367,8 @@ def sheet_rows(waterjet_sheets, film_sheets, rows: tuple[PartRow, ...],
         for s in sheets or ():
             length = float(sum(by_id[p.part_id].cut_length_mm for p in s.placements))
             pierces = int(sum(by_id[p.part_id].pierces for p in s.placements))
-            time_s = (length / m.cut_speed_mm_min * 60.0 + pierces * m.pierce_time_s
-                      if stock == "waterjet" else None)
+            time_s = (sum(by_id[p.part_id].feed_time_s for p in s.placements)
+                      + pierces * m.pierce_time_s if stock == "waterjet" else None)
             out.append(SheetRow(stock=stock, dxf=f"{folder}/sheet-{s.sheet_index + 1:02d}_mm.dxf",
                                 size_mm=(s.width_mm, s.height_mm), utilisation=s.utilisation,
                                 parts=len(s.placements), cut_length_mm=length, pierces=pierces,

@@ -213,9 +213,13 @@ class MachineSpec:
     part_spacing_mm: float = _field(3.0, ge=0, le=100, unit="mm", doc="gap between nested parts")
     sheet_margin_mm: float = _field(10.0, ge=0, le=500, unit="mm", doc="edge margin on a sheet")
     cut_speed_mm_min: float = _field(
-        1000.0, gt=0, le=1e5, unit="mm/min",
-        doc="waterjet feed along the cut for the BOM's cut-time estimate; default CHOSEN: a"
-            " quality-edge feed for 1.5 mm CFRP slowed by the many small radii")
+        1500.0, gt=0, le=1e5, unit="mm/min",
+        doc="waterjet feed along a straight cut for the BOM's cut-time estimate; default"
+            " CHOSEN: a quality-edge feed for 1.5 mm CFRP")
+    slow_arc_radius_mm: float = _field(
+        5.0, gt=0, le=1000, unit="mm",
+        doc="arcs tighter than this are cut slower, at radius / this of the feed (at least"
+            " 0.2 of it): fillets and tie holes; default CHOSEN")
     pierce_time_s: float = _field(3.0, ge=0, le=600, unit="s",
                                   doc="time per pierce (one per closed contour) in the cut-time"
                                       " estimate; default CHOSEN: low-pressure pierce of CFRP")
