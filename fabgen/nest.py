@@ -11,8 +11,10 @@ few rectangular sheets as it can and returns one :class:`SheetLayout` per sheet.
 * ``"auto"``: rectpack when its layout already uses the fewest sheets possible (the sheet count of
   the area bound: no nester can use fewer, so sheets and utilisation are as good as spyrrow's),
   else spyrrow, falling back to rectpack (with a warning) if spyrrow fails. spyrrow preprocesses
-  every part type for several seconds per solve, so this saves most of the nesting time on the
-  usual one- or two-sheet jobs.
+  every part type for half a second per solve, so this saves most of the nesting time on the
+  usual one- or two-sheet jobs. spyrrow skips a solve only where no layout can fit
+  (:func:`_strip_lower_bound`: the areas, and the cross-sections, not the boxes, of the parts
+  that must cross a middle line of the sheet: interlocking parts share rows their boxes cannot).
 
 Determinism: the result never depends on wall-clock time or machine speed. rectpack is exact
 integer arithmetic; spyrrow runs with one worker, a fixed ``seed`` and the work bounded by
@@ -24,6 +26,10 @@ faster machine would have improved.
 Every layout is re-validated with shapely (:func:`validate_layout`): each footprint inside the sheet
 minus its margin, and every pair of parts at least ``spacing_mm`` apart.
 
+Rotations: ``rotations_deg`` for every part, ``part_rotations_deg`` per part id where a part may
+turn less (a part whose laminate direction is fixed: 0 and 180 deg, a half turn keeps it), in every
+backend.
+
 Placement convention: the placed part is the part-local geometry rotated by ``rotation_deg``
 (counter-clockwise, about the part-local origin) and then translated by ``(dx_mm, dy_mm)``; the
 sheet spans ``[0, width_mm] × [0, height_mm]``.
@@ -34,7 +40,7 @@ from __future__ import annotations
 import math
 import warnings
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -45,6 +51,8 @@ from shapely.geometry import Polygon, box
 from fabgen.errors import GeometryError, SpecError
 from fabgen.parts.flat import FlatPart
 
+#: a cross-section (:func:`_min_chord`) is taken this much short, for rounding [mm]
+CHORD_TOL_MM = 1e-6
 #: slack allowed on containment and gap checks [mm]
 VALIDATION_TOL_MM = 1e-3
 #: extra separation asked of the irregular nester, so validation passes with margin [mm]
@@ -64,6 +72,11 @@ GROW_SOLVES = 10
 #: second instead of several, with no loss measured on the test sets.
 SPYRROW_ITER_NO_IMPROVEMENT = 50
 SPYRROW_STRIKES = 2
+#: spyrrow simplifies each part's footprint, only ever growing it, by at most this fraction of its
+#: area (sparrow's default 0.001; the shape given stays the one validated). On long filleted
+#: parts (naca2412-p30's 59 instances, 600 mm stringers of 1000 vertices) a solve takes 7.5 s
+#: instead of 21 s for a strip 0.2 % longer; a 100-instance sample set: the same two sheets.
+SPYRROW_SIMPLIFY = 0.01
 BACKENDS = ("auto", "spyrrow", "rectpack")
 #: spyrrow's own time limit per solve [s]: so large that it never binds (solves take seconds);
 #: the evaluation budget bounds the work. 80 % of it goes to exploration, 20 % to compression.
@@ -165,6 +178,7 @@ def nest_parts(
     backend: str = "auto",
     seed: int = 0,
     rotations_deg: Sequence[float] = (0.0, 90.0, 180.0, 270.0),
+    part_rotations_deg: Mapping[str, Sequence[float]] | None = None,
     max_evaluations: int = 20_000,
 ) -> list[SheetLayout]:
     """Nest ``part.quantity`` instances of every part on sheets.
@@ -176,6 +190,8 @@ def nest_parts(
     backend : ``"auto"``, ``"spyrrow"`` or ``"rectpack"``
     seed : random seed of the irregular nester
     rotations_deg : allowed rotations, multiples of 90 [deg]
+    part_rotations_deg : part id -> its allowed rotations instead of ``rotations_deg``, multiples
+        of 90 [deg] (e.g. ``(0, 180)``: the part keeps its direction on the sheet)
     max_evaluations : work budget of one spyrrow solve (bounds its work; deterministic)
 
     Returns the sheets in order; raises :class:`GeometryError` when a part does not fit the usable
@@ -189,13 +205,17 @@ def nest_parts(
             raise SpecError(f"{name} must be > 0, got {v}")
     if not (spacing_mm >= 0 and margin_mm >= 0):
         raise SpecError(f"spacing_mm and margin_mm must be >= 0, got {spacing_mm}, {margin_mm}")
-    rots = tuple(sorted({float(r) % 360.0 for r in rotations_deg})) or (0.0,)
-    if any(r % 90.0 for r in rots):
-        raise SpecError(f"rotations_deg must be multiples of 90, got {tuple(rotations_deg)}")
     ids = [p.part_id for p in parts]
     dupes = sorted(k for k, n in Counter(ids).items() if n > 1)
     if dupes:
         raise SpecError(f"part ids must be unique, repeated: {dupes}")
+    own = dict(part_rotations_deg or {})
+    unknown = sorted(set(own) - set(ids))
+    if unknown:
+        raise SpecError(f"part_rotations_deg names parts that are not nested: {unknown}")
+    default = _rotation_set(rotations_deg, "rotations_deg")
+    rots = {pid: _rotation_set(own[pid], f"part_rotations_deg[{pid!r}]") if pid in own else default
+            for pid in ids}
     usable_w = sheet_width_mm - 2.0 * margin_mm
     usable_h = sheet_height_mm - 2.0 * margin_mm
     if usable_w <= 0 or usable_h <= 0:
@@ -203,12 +223,14 @@ def nest_parts(
     by_id = {p.part_id: p for p in parts}
     feet = {p.part_id: p.footprint(FOOTPRINT_TOL_MM) for p in parts}
     for p in parts:
-        _check_fits(p.part_id, feet[p.part_id], rots, usable_w, usable_h, sheet_width_mm, sheet_height_mm, margin_mm)
+        _check_fits(p.part_id, feet[p.part_id], rots[p.part_id], usable_w, usable_h, sheet_width_mm,
+                    sheet_height_mm, margin_mm)
     if not parts:
         return []
     job = _Job(
         by_id=by_id, feet=feet, rots=rots, usable_w=usable_w, usable_h=usable_h,
         sheet_w=sheet_width_mm, sheet_h=sheet_height_mm, spacing=spacing_mm, margin=margin_mm,
+        crossings=_crossings(feet, rots, usable_w, usable_h, spacing_mm),
     )
     boxes = None
     if backend == "auto":
@@ -237,13 +259,22 @@ def nest_parts(
 class _Job:
     by_id: dict[str, FlatPart]
     feet: dict[str, Polygon]
-    rots: tuple[float, ...]
+    rots: dict[str, tuple[float, ...]]  # part id -> allowed rotations [deg]
     usable_w: float
     usable_h: float
     sheet_w: float
     sheet_h: float
     spacing: float
     margin: float
+    crossings: dict[str, tuple[float, float]]  # part id -> see :func:`_crossings` [mm]
+
+
+def _rotation_set(rotations_deg: Sequence[float], name: str) -> tuple[float, ...]:
+    """Sorted distinct rotations in [0, 360) [deg]; :class:`SpecError` unless multiples of 90."""
+    rots = tuple(sorted({float(r) % 360.0 for r in rotations_deg})) or (0.0,)
+    if any(r % 90.0 for r in rots):
+        raise SpecError(f"{name} must be multiples of 90, got {tuple(rotations_deg)}")
+    return rots
 
 
 def _check_fits(part_id, foot, rots, uw, uh, sw, sh, margin) -> None:
@@ -259,12 +290,15 @@ def _check_fits(part_id, foot, rots, uw, uh, sw, sh, margin) -> None:
 
 
 def _finish(job: _Job, sheets: list[list[Placement]], backend: str) -> list[SheetLayout]:
-    """Number instances, compute utilisation and validate every sheet."""
+    """Number instances, compute utilisation and validate every sheet (and every rotation)."""
     counters: Counter[str] = Counter()
     out = []
     for k, pls in enumerate(sheets):
         numbered = []
         for p in sorted(pls, key=lambda p: (p.part_id, p.dx_mm, p.dy_mm, p.rotation_deg)):
+            if p.rotation_deg not in job.rots[p.part_id]:
+                raise GeometryError(f"{backend} turned part {p.part_id} by {p.rotation_deg} deg;"
+                                    f" allowed are {job.rots[p.part_id]}")
             numbered.append(Placement(part_id=p.part_id, instance_index=counters[p.part_id],
                                       rotation_deg=p.rotation_deg, dx_mm=p.dx_mm, dy_mm=p.dy_mm))
             counters[p.part_id] += 1
@@ -328,7 +362,7 @@ def _nest_spyrrow(job: _Job, *, seed: int, max_evaluations: int,
             return _Infeasible  # skip a solve that cannot fit
         counts = Counter(pids)
         items = [
-            spyrrow.Item(pid, shapes[pid], demand=n, allowed_orientations=list(job.rots))
+            spyrrow.Item(pid, shapes[pid], demand=n, allowed_orientations=list(job.rots[pid]))
             for pid, n in sorted(counts.items())
         ]
         inst = spyrrow.StripPackingInstance("sheet", strip_height=job.usable_h, items=items)
@@ -341,6 +375,7 @@ def _nest_spyrrow(job: _Job, *, seed: int, max_evaluations: int,
             min_items_separation=job.spacing + SEPARATION_PAD_MM if job.spacing > 0 else None,
             iter_no_imprv_limit=SPYRROW_ITER_NO_IMPROVEMENT,
             strike_limit=SPYRROW_STRIKES,
+            poly_simpl_tolerance=SPYRROW_SIMPLIFY,
         )
         t0 = time.perf_counter()
         sol = inst.solve(cfg)
@@ -378,7 +413,8 @@ def _nest_spyrrow(job: _Job, *, seed: int, max_evaluations: int,
             prev = chosen
         chosen, sol = _grow(chosen, sol, remaining, job, solve, usable_area)
         sheets.append([
-            Placement(part_id=it.id, instance_index=0, rotation_deg=_snap_rotation(it.rotation, job.rots),
+            Placement(part_id=it.id, instance_index=0,
+                      rotation_deg=_snap_rotation(it.rotation, job.rots[it.id]),
                       dx_mm=float(it.translation[0]) + job.margin, dy_mm=float(it.translation[1]) + job.margin)
             for it in sol.placed_items
         ])
@@ -428,29 +464,101 @@ class _Infeasible:
 
 
 def _strip_lower_bound(pids: list[str], job: _Job) -> float:
-    """A strip length no layout of ``pids`` can beat [mm].
+    """A strip length no layout of ``pids`` can beat [mm]; ``inf`` when they cannot share a sheet.
 
-    Area bound, and the bound from items taller than half the strip in every orientation that
-    fits: no two of them can sit side by side across the strip, so their lengths add up.
+    The area bound, and two bounds from the parts' cross-sections (:func:`_crossings`): every part
+    taller than half the strip in each orientation that fits crosses the strip's middle line, so
+    the widths they cut from that line (each at least its narrowest in-window cross-section, plus
+    the spacing) add up along the strip; every part longer than half the sheet likewise crosses
+    the sheet's middle line across the strip, so their cross-sections there must fit its height.
+    Cross-sections, not bounding boxes: parts that interlock (a stringer's teeth, the end tabs of
+    two stringers laid end to end) share a row that their boxes could not.
     """
     s = job.spacing
     bound = sum(job.feet[p].area for p in pids) / job.usable_h
-    tall = 0.0  # summed length of items that cannot share a column
-    long_ = 0.0  # summed height of items that cannot share a row on a sheet
+    tall = 0.0  # summed cross-sections of the parts that all cross the strip's middle
+    long_ = 0.0  # summed cross-sections of the parts that all cross the sheet's middle
     for pid in pids:
-        x0, y0, x1, y1 = job.feet[pid].bounds
-        w, h = x1 - x0, y1 - y0
-        options = [(w, h) if int(r) // 90 % 2 == 0 else (h, w) for r in job.rots]
-        fitting = [(a, b) for a, b in options if b <= job.usable_h and a <= job.usable_w]
-        if not fitting:
+        across, along = job.crossings[pid]
+        if not math.isfinite(across):
             return math.inf
-        if all(2.0 * b + s > job.usable_h for _, b in fitting):
-            tall += min(a for a, _ in fitting) + s
-        if all(2.0 * a + s > job.usable_w for a, _ in fitting):
-            long_ += min(b for _, b in fitting) + s
-    if long_ - s > job.usable_h:
+        tall += along
+        long_ += across
+    if long_ - s > job.usable_h + 1e-9:
         return math.inf
     return max(bound, tall - s)
+
+
+def _crossings(feet: dict[str, Polygon], rots: dict[str, tuple[float, ...]], usable_w: float,
+               usable_h: float, spacing: float) -> dict[str, tuple[float, float]]:
+    """Per part, what it must take of the sheet's middle lines wherever it lies [mm].
+
+    ``(across, along)``: ``across`` is the length a part longer than half the usable width in
+    every orientation that fits cuts from the vertical line through the sheet's middle (its
+    narrowest vertical cross-section over the positions that line can take on the part, plus
+    the spacing; 0 for other parts; ``inf`` when no orientation fits); ``along`` the same for a
+    part taller than half the usable height and the horizontal middle line. Positions: a part
+    of extent ``a`` > ``L / 2`` lying anywhere in ``[0, L]`` meets the middle line ``L / 2`` at
+    ``[a - L / 2, L / 2]`` from its own start; a half turn mirrors the part and that window alike.
+    """
+    s = spacing
+    out = {}
+    for pid, foot in feet.items():
+        x0, y0, x1, y1 = foot.bounds
+        w, h = x1 - x0, y1 - y0
+        across, along = [], []
+        for turned in sorted({int(r) // 90 % 2 for r in rots[pid]}):
+            a, b = (h, w) if turned else (w, h)  # extent along the sheet's x, and its y
+            if a > usable_w + 1e-9 or b > usable_h + 1e-9:
+                continue
+            # vertical lines on the turned part are horizontal lines on the part as drawn
+            across.append(_min_chord(foot, turned, a - usable_w / 2, usable_w / 2) + s
+                          if 2.0 * a > usable_w else 0.0)
+            along.append(_min_chord(foot, 1 - turned, b - usable_h / 2, usable_h / 2) + s
+                         if 2.0 * b > usable_h else 0.0)
+        out[pid] = (min(across), min(along)) if across else (math.inf, math.inf)
+    return out
+
+
+def _min_chord(poly: Polygon, axis: int, lo: float, hi: float) -> float:
+    """Shortest cross-section of a hole-free polygon [mm]: the least total length of its
+    intersection with the lines ``x = t`` (``axis`` 0) or ``y = t`` (``axis`` 1) for ``t`` from
+    ``lo`` to ``hi`` after its lower bound along ``axis`` [mm] (0 where the window is empty).
+
+    Exact: between two vertex coordinates the set of edges a line crosses is fixed, so the
+    cross-section is linear there (the sum of the upper edges' heights minus the lower edges');
+    its least value is at an end of one of those pieces, both ends evaluated on the piece's own
+    edges (the one-sided limits beside a vertical edge), each height interpolated on its edge.
+    """
+    if hi < lo:
+        return 0.0
+    xy = np.asarray(poly.exterior.coords, dtype=np.float64)
+    if axis == 1:
+        xy = xy[:, ::-1]
+    xy = xy - xy.min(axis=0)
+    a, b = xy[:-1], xy[1:]
+    turn = np.sign(np.sum(a[:, 0] * b[:, 1] - b[:, 0] * a[:, 1]))  # +1 counter-clockwise
+    keep = b[:, 0] != a[:, 0]  # a vertical edge is crossed by no line of its own x
+    a, b = a[keep], b[keep]
+    sign = -np.sign(b[:, 0] - a[:, 0]) * turn  # run in +x on a counter-clockwise ring: lower
+    e0, e1 = np.minimum(a[:, 0], b[:, 0]), np.maximum(a[:, 0], b[:, 0])
+    cuts = np.unique(np.concatenate([e0, e1, [lo, hi]]))
+    i0, i1 = np.searchsorted(cuts, e0), np.searchsorted(cuts, e1)  # edge spans pieces i0 .. i1 - 1
+    n = i1 - i0
+    edge = np.repeat(np.arange(len(a)), n)
+    piece = i0[edge] + np.arange(len(edge)) - np.repeat(np.cumsum(n) - n, n)
+    t0, t1 = cuts[piece], cuts[piece + 1]
+    inside = (t0 >= lo) & (t1 <= hi)
+    if not inside.any():
+        return 0.0
+    edge, piece, t0, t1 = edge[inside], piece[inside], t0[inside], t1[inside]
+    ea, eb = a[edge], b[edge]
+    run = eb[:, 0] - ea[:, 0]
+    ends = []
+    for t in (t0, t1):
+        y = ea[:, 1] + (t - ea[:, 0]) / run * (eb[:, 1] - ea[:, 1])
+        ends.append(np.bincount(piece, weights=sign[edge] * y, minlength=len(cuts))[np.unique(piece)])
+    return max(float(np.minimum(*ends).min()) - CHORD_TOL_MM, 0.0)
 
 
 def _area(pids: list[str], job: _Job) -> float:
@@ -469,44 +577,51 @@ def _first_fit(remaining: list[str], job: _Job, area_budget: float) -> list[str]
 
 
 def _nest_rectpack(job: _Job) -> list[list[Placement]]:
+    """Bounding boxes, MaxRects best-short-side-fit, each box into the open sheet that fits it
+    best (rectpack's offline best-bin-fit, largest area first). A box turns only where its part
+    may both lie and stand; one that may only stand (quarter turns only) goes in turned."""
     import rectpack
 
     scale = 1000.0  # integer µm: rectpack is exact on integers
     s = job.spacing
     bin_w = int(math.floor((job.usable_w + s) * scale))
     bin_h = int(math.floor((job.usable_h + s) * scale))
-    allow_rot = any(r % 180.0 for r in job.rots)
-    packer = rectpack.newPacker(
-        mode=rectpack.PackingMode.Offline,
-        pack_algo=rectpack.MaxRectsBssf,
-        sort_algo=rectpack.SORT_AREA,
-        rotation=allow_rot,
-    )
-    packer.add_bin(bin_w, bin_h, count=float("inf"))
-    sizes = {}
     insts = _instances(job)
+    sizes, standing, free = {}, {}, {}
     for k, pid in enumerate(insts):
         x0, y0, x1, y1 = job.feet[pid].bounds
-        w = int(math.ceil((x1 - x0 + s) * scale))
-        h = int(math.ceil((y1 - y0 + s) * scale))
-        sizes[k] = (w, h)
-        packer.add_rect(w, h, rid=k)
-    packer.pack()
-    by_bin: dict[int, list[Placement]] = {}
-    placed = 0
-    for b, x, y, w, h, rid in packer.rect_list():
-        pid = insts[rid]
-        w0, h0 = sizes[rid]
-        turned = (w, h) != (w0, h0)
-        rot = 90.0 if turned else 0.0
-        if rot not in job.rots:  # only 90 or 270 allowed, or only 0 or 180
-            rot = 270.0 if turned else 180.0
-        fx0, fy0, _, _ = affinity.rotate(job.feet[pid], rot, origin=(0.0, 0.0)).bounds
-        by_bin.setdefault(b, []).append(Placement(
-            part_id=pid, instance_index=0, rotation_deg=rot,
-            dx_mm=job.margin + x / scale - fx0, dy_mm=job.margin + y / scale - fy0,
-        ))
-        placed += 1
-    if placed != len(insts):
-        raise GeometryError(f"rectpack placed {placed} of {len(insts)} instances")
-    return [by_bin[b] for b in sorted(by_bin)]
+        w, h = int(math.ceil((x1 - x0 + s) * scale)), int(math.ceil((y1 - y0 + s) * scale))
+        quarters = {int(r) // 90 % 2 for r in job.rots[pid]}
+        standing[k], free[k] = quarters == {1}, len(quarters) == 2
+        sizes[k] = (h, w) if standing[k] else (w, h)
+    bins: list = []
+    for k in sorted(sizes, key=lambda k: sizes[k][0] * sizes[k][1], reverse=True):  # stable
+        w, h = sizes[k]
+        best = None
+        for b in bins:
+            b.rot = free[k]
+            fit = b.fitness(w, h)
+            if fit is not None and (best is None or fit < best[0]):
+                best = (fit, b)
+        if best is None:
+            best = (None, rectpack.MaxRectsBssf(bin_w, bin_h, rot=free[k]))
+            bins.append(best[1])
+        best[1].rot = free[k]
+        if not best[1].add_rect(w, h, rid=k):
+            raise GeometryError(f"rectpack could not place part {insts[k]} on an empty sheet")
+    by_bin: list[list[Placement]] = []
+    for b in bins:
+        sheet = []
+        for r in b:
+            pid = insts[r.rid]
+            quarter = ((r.width, r.height) != sizes[r.rid]) != standing[r.rid]
+            rot = next(a for a in job.rots[pid] if int(a) // 90 % 2 == quarter)  # 0 or 90 first
+            fx0, fy0, _, _ = affinity.rotate(job.feet[pid], rot, origin=(0.0, 0.0)).bounds
+            sheet.append(Placement(
+                part_id=pid, instance_index=0, rotation_deg=rot,
+                dx_mm=job.margin + r.x / scale - fx0, dy_mm=job.margin + r.y / scale - fy0,
+            ))
+        by_bin.append(sheet)
+    if sum(map(len, by_bin)) != len(insts):
+        raise GeometryError(f"rectpack placed {sum(map(len, by_bin))} of {len(insts)} instances")
+    return by_bin

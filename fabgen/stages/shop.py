@@ -29,6 +29,31 @@ def _cutout_room_mm(flat) -> np.ndarray:
                      for h in holes], dtype=np.float64)
 
 
+def _fibre_direction_line(catalog, machine) -> str:
+    """Which parts keep one fibre direction on the sheets (those with snap-fit arms, nested at a
+    half turn at most: :func:`~fabgen.stages.waterjet.arm_rotations_deg`) and the laminate
+    direction their arms run along there."""
+    from fabgen.stages.waterjet import arm_direction_deg, arm_rotations_deg, snap_arm_parts
+
+    fixed = snap_arm_parts(catalog)
+    if not fixed:
+        return ("* Fibre direction: no part carries snap-fit arms; every part may be turned by a"
+                " quarter turn (`parts.json`: each placement's rotation).")
+    count = {t.part_id: len(t.instances) for t in catalog.types}
+    by_id = catalog.by_id()
+    turns = arm_rotations_deg([by_id[pid] for pid in fixed], machine)
+    along = arm_direction_deg(turns)
+    length = f"{machine.sheet_length_mm:g} mm length (the DXF's x axis)"
+    edge = {0.0: f"along the sheet's {length}",
+            90.0: f"across the sheet, along its {machine.sheet_width_mm:g} mm width, at 90 deg to"
+                  f" its {length}"}.get(along, f"at {along:g} deg to the sheet's {length}")
+    return (f"* Fibre direction: the {sum(count[p] for p in fixed)} parts with snap-fit arms"
+            f" ({', '.join(fixed)}) are nested at {' or '.join(f'{r:g}' for r in turns)}"
+            f" deg only, so every arm runs {edge}: lay each sheet with the laminate's 0 deg along"
+            " its length. The other parts may be turned by a quarter turn (`parts.json`: each"
+            " placement's rotation).")
+
+
 def shop_sheet(wing, catalog, bom, waterjet_sheets, skin=None) -> str:
     """The job sheet as Markdown."""
     spec = wing.spec
@@ -55,6 +80,7 @@ def shop_sheet(wing, catalog, bom, waterjet_sheets, skin=None) -> str:
     sizes = {pid: np.subtract(f.outline.bounds[2:], f.outline.bounds[:2])
              for pid, f in by_id.items()}
     small = sum(count[pid] for pid, s in sizes.items() if max(s) < SMALL_PART_MM)
+    grain = _fibre_direction_line(catalog, m)
     kerf = ("the DXF is already offset by half the kerf: cut on the line" if m.kerf_offset_in_dxf
             else f"the DXF is nominal: apply the kerf in CAM ({m.kerf_mm:g} mm,"
                  " outside the outer contours, inside the cut-outs)")
@@ -72,6 +98,7 @@ def shop_sheet(wing, catalog, bom, waterjet_sheets, skin=None) -> str:
              " (ACI 1): cut-outs and holes, cut before the outer contour. `CUT_OUTER` (ACI 7): the"
              " outer contours, last. `LABEL` and `SHEET`: annotation, never cut.",
              f"* Kerf: {kerf}.",
+             grain,
              f"* Pierces: {pierces} on {n_parts} parts: {n_parts} for the outer contours (start in"
              f" the sheet's scrap and lead in), {roomy_cut} inside cut-outs with room for a"
              f" {LEAD_IN_ROOM_MM:g} mm pierce and lead-in (pierce in the cut-out's scrap),"
@@ -84,8 +111,9 @@ def shop_sheet(wing, catalog, bom, waterjet_sheets, skin=None) -> str:
              f"* Small parts: {small} of {n_parts} parts are under {SMALL_PART_MM:g} mm both ways"
              " and fabgen draws no tabs: cut on a fine slat bed or a sacrificial board, or tab"
              " them in CAM.",
-             f"* Time (the BOM's estimate: cut length at {m.cut_speed_mm_min:g} mm/min and"
-             f" {m.pierce_time_s:g} s a pierce, not slowed on tight arcs: allow more): "
+             f"* Time (the BOM's estimate: {m.cut_speed_mm_min:g} mm/min on straights,"
+             f" slowed on arcs under {m.slow_arc_radius_mm:g} mm radius to radius /"
+             f" {m.slow_arc_radius_mm:g} of it, and {m.pierce_time_s:g} s a pierce): "
              + "; ".join(f"`{s.dxf}` {s.cut_length_mm / 1000:.2f} m, {s.pierces} pierces,"
                          f" {s.cut_time_s / 60:.0f} min" for s in wj) + ".",
              "* The review (`review/index.html`) lists the narrowest webs and smallest holes"

@@ -12,12 +12,56 @@ from dataclasses import dataclass
 import numpy as np
 
 from fabgen.isolated import call_isolated
-from fabgen.joints import instance_name
+from fabgen.joints import JointKind, instance_name
 from fabgen.mass import sheet_mass_g
-from fabgen.nest import SheetLayout, nest_parts
+from fabgen.nest import FOOTPRINT_TOL_MM, SheetLayout, nest_parts
 from fabgen.parts.catalog import PartCatalog
 from fabgen.stages.output import Stage
 from fabgen.wing import WingGeometry
+
+
+#: the rotations on the sheet of a part that carries snap-fit arms [deg]: a half turn keeps the
+#: direction its arms run along the laminate, a quarter turn would not
+ARM_ROTATIONS_DEG = (0.0, 180.0)
+#: the direction a snap-fit arm runs in its part's drawing, from the drawing's x axis (the chord)
+#: [deg]: the arm hangs from its crossing's pad along v, the rib's height
+#: (:func:`fabgen.parts.outline._snap_arms`)
+ARM_AXIS_DEG = 90.0
+
+
+def snap_arm_parts(catalog: PartCatalog) -> tuple[str, ...]:
+    """Ids of the part types that carry snap-fit arms (the rib half of a ``SNAP_FIT`` joint,
+    ``parts[r, 0]``), in catalog order: every instance of a type has its outline, arms included."""
+    joints = catalog.joints
+    ribs = {joints.names[k] for k in joints.parts[joints.of_kind(JointKind.SNAP_FIT), 0].tolist()
+            if k >= 0}
+    return tuple(t.part_id for t in catalog.types
+                 if any(instance_name(i) in ribs for i in t.instances))
+
+
+def arm_rotations_deg(parts, machine) -> tuple[float, ...]:
+    """The rotations the parts with snap-fit arms (``parts``) may take [deg]:
+    :data:`ARM_ROTATIONS_DEG`, or those a quarter turn on where one of them fits the sheet only
+    turned (a sheet longer across than along): one direction for all of them either way."""
+    usable = (machine.sheet_length_mm - 2 * machine.sheet_margin_mm,
+              machine.sheet_width_mm - 2 * machine.sheet_margin_mm)
+
+    def fits(flat, turned: bool) -> bool:
+        x0, y0, x1, y1 = flat.footprint(FOOTPRINT_TOL_MM).bounds
+        size = (y1 - y0, x1 - x0) if turned else (x1 - x0, y1 - y0)
+        return size[0] <= usable[0] + 1e-9 and size[1] <= usable[1] + 1e-9
+
+    if not all(fits(f, False) for f in parts) and all(fits(f, True) for f in parts):
+        return tuple((r + 90.0) % 360.0 for r in ARM_ROTATIONS_DEG)
+    return ARM_ROTATIONS_DEG  # (the nester names a part that fits neither way)
+
+
+def arm_direction_deg(rotations_deg=ARM_ROTATIONS_DEG) -> float:
+    """The laminate direction the snap-fit arms run along on a sheet, from the sheet's length
+    (its x axis, the nester's) [deg, 0 .. 180), for parts nested at ``rotations_deg`` (a half
+    turn apart at most: the same direction at each)."""
+    (direction,) = {(ARM_AXIS_DEG + r) % 180.0 for r in rotations_deg}
+    return direction
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -122,10 +166,13 @@ def write_waterjet(stage: Stage, wing: WingGeometry, catalog: PartCatalog, *,
             part_preview(stage.path(f"preview/parts/{part_id}.png"), flat, kerf_offset_mm=kerf)
     say(f"nesting {catalog.n_instances} parts on {m.sheet_length_mm:g} x {m.sheet_width_mm:g} mm"
         " sheets")
+    # the parts with snap-fit arms keep one fibre direction: a half turn at most
+    arms = snap_arm_parts(catalog)
+    turns = arm_rotations_deg([by_id[pid] for pid in arms], m)
     # in a child process: spyrrow's own Ctrl-C handler must not end the search early unseen
     sheets = call_isolated(nest_parts, list(by_id.values()), sheet_width_mm=m.sheet_length_mm,
                         sheet_height_mm=m.sheet_width_mm, spacing_mm=m.part_spacing_mm,
-                        margin_mm=m.sheet_margin_mm)
+                        margin_mm=m.sheet_margin_mm, part_rotations_deg=dict.fromkeys(arms, turns))
     for s in sheets:
         rel = f"sheets/sheet-{s.sheet_index + 1:02d}_mm.dxf"
         write_sheet_dxf(stage.path(rel), s, by_id, kerf_offset_mm=kerf, etch=m.etch_ids)
