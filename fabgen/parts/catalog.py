@@ -391,7 +391,9 @@ def _catalog(wing: WingGeometry, joints: JointSet) -> PartCatalog:
                 groups.setdefault(group, []).append((inst, turned, True))
                 continue
         groups.setdefault((inst.kind, key), []).append((inst, outline, False))
-    groups = _merge_same_outlines(groups, same_outline_mm(wing.spec), share)
+    jt = wing.spec.joints
+    groups = _merge_same_outlines(groups, same_outline_mm(wing.spec), share,
+                                  jt.fit_overlap_mm3 / wing.spec.structure.sheet_thickness_mm)
     counters: dict[Kind, int] = {}
     types = []
     strut_part = np.full(wing.lattice.n_struts, -1, dtype=np.int64)
@@ -428,10 +430,12 @@ def _at_origin(outline: Outline) -> tuple[Polygon, np.ndarray]:
 
 
 def _same_outline(a: tuple[Polygon, np.ndarray], b: tuple[Polygon, np.ndarray],
-                  within_mm: float) -> bool:
-    """Whether two outlines at their origins are the same part within ``within_mm``: as many
-    cut-outs and round holes, sizes, every boundary point (densified Hausdorff distance) and
-    every hole within it."""
+                  within_mm: float, extra_mm2: float) -> bool:
+    """Whether outline ``b`` (at its origin) can be cut from type ``a``: as many cut-outs and
+    round holes, sizes, every boundary point (densified Hausdorff distance) and every hole
+    within ``within_mm``, and ``a`` has no more than ``extra_mm2`` of material where ``b`` has
+    none (what could clash where ``b`` sits: a shallower slot; a deeper one only leaves a gap
+    within the seating tolerance)."""
     (pa, ha), (pb, hb) = a, b
     if len(pa.interiors) != len(pb.interiors) or ha.shape != hb.shape:
         return False
@@ -439,10 +443,13 @@ def _same_outline(a: tuple[Polygon, np.ndarray], b: tuple[Polygon, np.ndarray],
         return False
     if len(ha) and np.max(np.abs(ha - hb)) > within_mm:
         return False
-    return float(shapely.hausdorff_distance(pa.boundary, pb.boundary, densify=0.05)) <= within_mm
+    if float(shapely.hausdorff_distance(pa.boundary, pb.boundary, densify=0.05)) > within_mm:
+        return False
+    return float(pa.difference(pb).area) <= extra_mm2
 
 
-def _merge_same_outlines(groups: dict, within_mm: float, share: bool) -> dict:
+def _merge_same_outlines(groups: dict, within_mm: float, share: bool,
+                         extra_mm2: float) -> dict:
     """Groups of instances whose outlines are the same part within ``within_mm`` folded into
     the first of them (same kind; a lower half into an upper type turned over when mirror
     types are shared): a technician cannot tell such types apart, so they are one type."""
@@ -456,13 +463,14 @@ def _merge_same_outlines(groups: dict, within_mm: float, share: bool) -> dict:
         members = groups[key]
         into = None
         for rep in out:
-            if rep[0] is kind and _same_outline(shapes[key], shapes[rep], within_mm):
+            if rep[0] is kind and _same_outline(shapes[rep], shapes[key], within_mm, extra_mm2):
                 into = rep
                 break
         if into is None and share and kind in _UPPER and not members[0][2]:
             turned = _at_origin(_turned_over(members[0][1]))
             for rep in out:
-                if rep[0] is _UPPER[kind] and _same_outline(turned, shapes[rep], within_mm):
+                if rep[0] is _UPPER[kind] and _same_outline(shapes[rep], turned, within_mm,
+                                                                extra_mm2):
                     into = rep
                     members = [(inst, _turned_over(o), not f) for inst, o, f in members]
                     break

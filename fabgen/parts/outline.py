@@ -320,11 +320,11 @@ class SnapArm:
     u_wide: float  # the tip's outer face, beside the latch pocket
 
 
-def latch_pocket_radius_mm(sz: JointSizes) -> float:
-    """Radius of the round pocket cut into a snap-fit arm above its latch face [mm]: a little
-    over the jet's inside radius, so that the jet cuts it round and leaves the latch face's
-    corner at the arm square."""
-    return 1.1 * sz.radius
+def latch_pocket_mm(sz: JointSizes) -> tuple[float, float]:
+    """Depth into the arm and height [mm] of the pocket cut above a snap-fit's latch face: a
+    little over one and two of the jet's inside radii, so that its two inner corners take
+    their fillets and the latch face runs flat to the arm's face."""
+    return 1.05 * sz.radius, 2.1 * sz.radius
 
 
 def _snap_arms(joints: JointSet, k: int, cx: np.ndarray, v_pad: np.ndarray, z_mid: float,
@@ -346,14 +346,15 @@ def _snap_arms(joints: JointSet, k: int, cx: np.ndarray, v_pad: np.ndarray, z_mi
         mid = u_in + sz.snap_width / 2
         barb = Polygon([(mid, v_latch), (u_barb, v_latch), (u_barb, v_flat), (u_in, v_tip),
                         (mid, v_tip)])
-        # the latch face stays square to the arm: the jet's inside radius goes into a round
-        # pocket in the arm above it, and the arm's tip is as much wider outside
-        r_p = latch_pocket_radius_mm(sz)
-        u_wide = u_out + r_p
-        pocket = shapely.Point(u_in, v_latch + r_p).buffer(r_p, quad_segs=16)
-        tip = box(u_out - 0.01, v_tip, u_wide, v_latch + 2 * r_p)  # (1.1 mm: 0.3 % stiffer)
-        taper = Polygon([(u_out - 0.01, v_latch + 2 * r_p), (u_wide, v_latch + 2 * r_p),
-                         (u_out - 0.01, v_latch + 3 * r_p)])
+        # the latch face stays square to the arm: the jet's inside radii go into a pocket
+        # cut into the arm above it (its two inner corners take the fillets), and the arm's
+        # tip is as much wider outside
+        depth, height = latch_pocket_mm(sz)
+        u_wide = u_out + depth
+        pocket = box(u_in - 0.01, v_latch, u_in + depth, v_latch + height)
+        top = v_latch + height + depth  # the web beside the pocket's corners, then a taper
+        tip = box(u_out - 0.01, v_tip, u_wide, top)  # (1.6 mm of 9.8: the arm 0.5 % stiffer)
+        taper = Polygon([(u_out - 0.01, top), (u_wide, top), (u_out - 0.01, top + depth)])
         arm = shapely.union_all([box(u_in, v_tip, u_out, v_pad[i] + 0.01), barb, tip, taper])
         out.append(SnapArm(crossing=i, u=u, u_out=u_out, v_root=v_root, v_tip=v_tip,
                            v_pad=float(v_pad[i]), polygon=arm.difference(pocket),
