@@ -308,6 +308,24 @@ def _tie_room(wing: WingGeometry, sz: JointSizes, x_mm: np.ndarray) -> np.ndarra
     return ok
 
 
+def _no_tie_room(wing: WingGeometry, sz: JointSizes, x_mm: np.ndarray) -> str:
+    """The refusal when no rib foot has room for its tie: the field, and a value that works."""
+    ring = _section(wing).polygon().exterior
+    z_mid = wing.grid.z_mid_mm
+    x = np.asarray(x_mm, dtype=np.float64)
+    room = np.min([shapely.distance(shapely.points(np.column_stack(
+        [x, np.full(len(x), z_mid + s * sz.tie_v)])), ring) for s in (1, -1)], axis=0)
+    web = math.floor(100 * (room.max() - sz.tie_r - tol.web_margin_mm - sz.strut)) / 100
+    spec = wing.spec
+    text = (f"joints.min_feature_mm = {spec.joints.min_feature_mm:g}: no rib foot has room for"
+            f" its {2 * sz.tie_r:.2f} mm tie hole with that web and a strut-wide cap inside"
+            f" the section (at most {room.max():.2f} mm from the hole's centre to the surface);")
+    if web >= machine_web_mm(spec):
+        return text + f" must be <= {web:g} (the ribs' halves would be held by nothing)"
+    return text + (" a thicker section, a longer wing.chord_mm or a smaller"
+                   " joints.zip_tie_width_mm")
+
+
 def _tie_station(wing: WingGeometry, sz: JointSizes, lo: float, hi: float,
                  from_hi: bool) -> float | None:
     """x [mm] of a nose (from_hi: nearest ``hi``) or tail tie in [lo, hi] where both halves
@@ -494,8 +512,11 @@ def build_joints(wing: WingGeometry, instances: tuple[PartInstance, ...],
     """All joints of a one-layer wing's part instances (vectorised over nodes). ``no_snap``:
     lattice nodes whose crossings take no snap-fit (where a rib's outline found the arm's root
     too near its slot's relief, :func:`fabgen.parts.outline.rib_outline`)."""
+    from fabgen.stacks import check_stacks
+
     no_snap = np.zeros(0, np.int64) if no_snap is None else np.asarray(no_snap, np.int64)
     check_snap_fit(wing.spec)
+    check_stacks(wing.spec)
     lat, grid = wing.lattice, wing.grid
     sz = JointSizes.from_wing(wing)
     z_mid = grid.z_mid_mm
@@ -574,10 +595,9 @@ def build_joints(wing: WingGeometry, instances: tuple[PartInstance, ...],
             # (a drooped one most) the surface curves closer to the hole than its height; the
             # first foot with room is tied instead
             room = _tie_room(wing, sz, xyz[n, 0])
-            if room.any():
-                tied = (tied | (along == along[room].min())) & room
-            else:
-                tied &= room
+            if not room.any():
+                raise SpecError(_no_tie_room(wing, sz, xyz[n, 0]))
+            tied = (tied | (along == along[room].min())) & room
         add(JointKind.FOOT_ON_SHEET,
             np.column_stack([of_node[K[upper], n], sheet[n], of_node[K[lower], n]]), xyz[n], 1,
             tied=tied)

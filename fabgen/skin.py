@@ -67,6 +67,7 @@ from shapely.geometry import Polygon
 from fabgen.errors import GeometryError, SpecError
 from fabgen.joints import JointKind, JointSet
 from fabgen.parts.flat import bulge_ring_area, flatten_bulge_ring
+from fabgen.stacks import detent_clearance_mm
 from fabgen.wing import WingGeometry
 
 LOWER, UPPER = 0, 1
@@ -336,10 +337,19 @@ def twist_rate_rad_mm(wing: WingGeometry, twist_deg: float | None = None) -> flo
     return math.radians(deg) / wing.grid.span_mm
 
 
+def default_leg_spacing_mm(spec) -> float:
+    """A pin's leg spacing by default [mm]: the rib, the pin and the tolerances of both (the
+    sheet's thickness, the laser's holes): the legs clear the thickest rib."""
+    sk = spec.skin
+    return (spec.structure.sheet_thickness_mm + sk.pin_diameter_mm
+            + spec.structure.sheet_thickness_tolerance_mm + sk.laser_tolerance_mm)
+
+
 def leg_spacing_mm(wing: WingGeometry) -> float:
     """Centre distance of a pin's two leg holes [mm] (checked: the legs straddle the rib)."""
     sk, t_rib = wing.spec.skin, wing.spec.structure.sheet_thickness_mm
-    s = sk.pin_leg_spacing_mm if sk.pin_leg_spacing_mm is not None else t_rib + sk.pin_diameter_mm
+    s = sk.pin_leg_spacing_mm if sk.pin_leg_spacing_mm is not None \
+        else default_leg_spacing_mm(wing.spec)
     if s < t_rib + sk.pin_diameter_mm - 1e-9:
         raise SpecError(f"skin.pin_leg_spacing_mm = {s:g}: the pin's legs must straddle the"
                         f" {t_rib:g} mm rib; must be >= {t_rib + sk.pin_diameter_mm:g}"
@@ -486,7 +496,8 @@ def build_skin(wing: WingGeometry, joints: JointSet, *, check_rules: bool = True
     dets = joints.of_kind(JointKind.SKIN_DETENT)
     rib_of = np.array([inst.index for inst in joints.instances], dtype=np.int64)
     sz = joints.sizes
-    w_t = t_rib + 2 * web  # the tongue: the detent hole and a web each side
+    d_clear = detent_clearance_mm(wing.spec)  # the detent hole round the nub, a side
+    w_t = t_rib + 2 * d_clear + 2 * web  # the tongue: the detent hole and a web each side
     r_f = TONGUE_ROOT_FILLET * web
     groups: dict[tuple, list[tuple[int, bool]]] = {}
     shapes: dict[tuple, dict] = {}
@@ -511,7 +522,7 @@ def build_skin(wing: WingGeometry, joints: JointSet, *, check_rules: bool = True
                                np.column_stack([x_d + sz.detent_w / 2, dpos[:, 2]])])
         u_ends = c.project(ends, np.concatenate([d_up, d_up])).reshape(2, -1)
         u_det = u_ends.mean(axis=0)
-        l_det = np.abs(u_ends[1] - u_ends[0])
+        l_det = np.abs(u_ends[1] - u_ends[0]) + 2 * d_clear
         lo, hi = int(np.flatnonzero(~d_up)[0]), int(np.flatnonzero(d_up)[0])
         body = c.length_mm
         # the tongue's hole meets the lower nub: folded back, it lies u_det[lo] from the TE
@@ -554,7 +565,7 @@ def build_skin(wing: WingGeometry, joints: JointSet, *, check_rules: bool = True
             circles = np.column_stack([uu[rnd], vv[rnd], np.full(int(rnd.sum()), d_pin / 2)])
             holes = list(_stadia(uu[~rnd], vv[~rnd], d_pin + gg[~rnd], d_pin)) \
                 + list(_rects(det_u[on_det] - a, np.zeros(int(on_det.sum())),
-                              (det_l + g_det)[on_det], t_rib))
+                              (det_l + g_det)[on_det], t_rib + 2 * d_clear))
             pkey = (*key, k, n_pieces)
             shapes.setdefault(pkey, dict(layer=layer, v_min=key[1], v_max=key[2], body=b - a,
                                          tongue=tongue if last else 0.0, circles=circles,

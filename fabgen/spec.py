@@ -247,7 +247,13 @@ class SkinSpec:
     pin_leg_spacing_mm: float | None = _field(
         None, gt=0, le=100, unit="mm", doc="centre distance of a pin's two leg holes, which"
                                            " straddle the rib; default rib sheet thickness +"
-                                           " pin diameter (the legs grip the rib's faces)")
+                                           " pin diameter + the sheet's thickness tolerance +"
+                                           " laser_tolerance_mm (the legs clear the thickest"
+                                           " rib)")
+    laser_tolerance_mm: float = _field(
+        0.05, ge=0, le=5, unit="mm",
+        doc="a laser-cut film hole's size and place are within +- this; default CHOSEN:"
+            " a CO2 laser on 0.127 mm polyimide")
     min_web_mm: float = _field(1.0, gt=0, le=50, unit="mm",
                                doc="laser rule: film left between two holes or a hole and an"
                                    " edge (FABRICATION.md: ~5 x kerf + heat-affected zone)")

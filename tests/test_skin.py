@@ -96,14 +96,18 @@ def test_strip_length_is_the_layer_arc_plus_the_hook_end(made):
         assert len(outline) == 1
         ring = np.array(outline[0].get_points("xyb"))
         # x extent of the cut outline, the tongue's round tip included (bulge apex)
-        length = ring[:, 0].max() - ring[:, 0].min() + (t_rib / 2 + web)
+        from fabgen.stacks import detent_clearance_mm
+
+        d_clear = detent_clearance_mm(wing.spec)  # the detent hole's clearance round the nub
+        tip = t_rib / 2 + d_clear + web  # the tongue's round tip
+        length = ring[:, 0].max() - ring[:, 0].min() + tip
         arc = _layer_arc_mm(wing, st.layer)
         # the hook end: from the TE back to the lower detent, half the nub, the tip's web
         t = wing.spec.skin.thickness_mm
         lower = wing.airfoil.polygon().buffer(-t / 2 if st.layer == LOWER else t / 2,
                                               join_style="mitre", mitre_limit=1e3)
         tail = lower.exterior.intersection(shapely.box(x_d, -100, wing.airfoil.x_max, -1e-9))
-        hook = tail.length + sz.detent_w / 2 + t_rib / 2 + web
+        hook = tail.length + sz.detent_w / 2 + d_clear + tip
         assert length == pytest.approx(arc + hook, abs=0.1)
         assert st.body_mm == pytest.approx(arc, abs=0.1)
 

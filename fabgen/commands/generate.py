@@ -64,6 +64,10 @@ def summary_rows(result: GenerateResult) -> list[tuple[str, str]]:
     from fabgen.joints import snap_fit_summary
 
     rows.append(("snap-fits", snap_fit_summary(fab.catalog.joints, spec)))
+    from fabgen.stacks import stacks_summary
+
+    rows.append(("tolerance stacks", stacks_summary(spec) + " (clearance, nominal (worst"
+                                                          " least to most))"))
     bom = getattr(result, "bom", None)
     if bom is not None:
         t = bom.totals

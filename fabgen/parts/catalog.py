@@ -356,15 +356,46 @@ def build_catalog(wing: WingGeometry) -> PartCatalog:
     With ``joints.share_mirror_types`` a lower half that is its upper half turned over (a
     symmetric section) is cut from the upper half's type and placed flipped."""
     instances = decompose(wing)
-    catalog = _catalog(wing, build_joints(wing, instances))
     dropped = np.zeros(0, np.int64)
-    for _ in range(SNAP_PASSES):  # again without the snap-fits whose arm leaves a web too thin
+    catalog = None
+    for _ in range(SNAP_PASSES):
+        joints = build_joints(wing, instances, no_snap=dropped)
+        try:
+            catalog = _catalog(wing, joints)
+        except CrampedCorner as exc:  # again without a snap-fit whose arm cramps a corner
+            near = _snaps_near(wing, joints, exc.point)
+            if not len(np.setdiff1d(near, dropped)):
+                raise
+            dropped = np.union1d(dropped, near)
+            continue
+        # again without the snap-fits whose arm leaves a web too thin
         cramped = np.setdiff1d(_snaps_beside_thin_webs(wing, catalog), dropped)
         if not len(cramped):
-            break
+            return catalog
         dropped = np.union1d(dropped, cramped)
-        catalog = _catalog(wing, build_joints(wing, instances, no_snap=dropped))
-    return catalog
+    return catalog if catalog is not None else _catalog(wing, build_joints(
+        wing, instances, no_snap=dropped))
+
+
+def _snaps_near(wing: WingGeometry, joints: JointSet, point) -> np.ndarray:
+    """Lattice nodes of the snap-fits whose arm is within :data:`SNAP_WEB_REACH_MM` of a rib
+    part's point (u, v) [mm] (either side up: the part may be a lower half's turned type)."""
+    from fabgen.joints import JointKind
+
+    rows = joints.of_kind(JointKind.SNAP_FIT)
+    if len(rows) == 0:
+        return np.zeros(0, np.int64)
+    x, z = joints.position_mm[rows, 0], joints.pad_z_mm[rows]
+    u, v = point
+    d = np.minimum(np.hypot(x - u, z - v), np.hypot(x - u, -z - v))
+    seat = np.minimum(np.hypot(x - u, joints.seat_z_mm[rows] - v),
+                      np.hypot(x - u, -joints.seat_z_mm[rows] - v))
+    near = rows[(np.minimum(d, seat) <= joints.sizes.snap_length + SNAP_WEB_REACH_MM)
+                & (np.abs(x - u) <= SNAP_WEB_REACH_MM)]
+    if not len(near):
+        return np.zeros(0, np.int64)
+    _, node = cKDTree(wing.lattice.nodes).query(joints.position_mm[near])
+    return np.unique(node).astype(np.int64)
 
 
 def _catalog(wing: WingGeometry, joints: JointSet) -> PartCatalog:

@@ -76,8 +76,9 @@ def smooth(poly: Polygon, radius_mm: float, part: str, *, close_mm: float | None
 
 
 #: material the smoothing may separate from a part and leave out (a tip beyond a neck too
-#: thin to cut) [mm^2]
-CRUMB_MM2 = 5.0
+#: thin to cut; 5 mm^2 with 1 mm webs, 12 with the 1.5 mm default: e325's nose at 200 mm
+#: chord leaves 5.1) [mm^2]
+CRUMB_MM2 = 12.0
 
 
 def round_inside_corners(poly: Polygon, radius_mm: float, part: str) -> Polygon:
