@@ -409,21 +409,23 @@ def _pair_geometry(pr: _Prisms, pairs: np.ndarray, grow: float):
             coords.append(np.where(first, 0, 1))  # the polygon coordinate of the common axis
         ia = _intervals(strips[0], coords[0], solid=grow <= 0)
         ib = _intervals(strips[1], coords[1], solid=grow <= 0)
-        hits = []
+        hits = []  # (q, lo, hi): each sub-interval of the common axis where both have material
         for q, row in enumerate(d):
             over, g, mid = _interval_gap(ia[q], ib[q])
             gap[row] = g
             if over > 1e-6 and grow <= 0:
-                hits.append((q, max(ia[q][:, 0].min(), ib[q][:, 0].min()),
-                             min(ia[q][:, 1].max(), ib[q][:, 1].max())))
+                lo = np.maximum(ia[q][:, None, 0], ib[q][None, :, 0]).ravel()
+                hi = np.minimum(ia[q][:, None, 1], ib[q][None, :, 1]).ravel()
+                hits += [(q, a, b) for a, b in zip(lo, hi) if b - a > 1e-9]
             p = np.full(3, np.nan)
             p[na[q]] = pr.extent[i[row]].mean()
             p[nb[q]] = pr.extent[j[row]].mean()
             p[common[q]] = mid
             where[row] = p
         if hits:
-            # volume = integral of len_A(c) len_B(c) over the overlap: midpoint rule on
-            # STATIONS stations, len from the area of a thin slice (one vectorised call)
+            # volume = integral of len_A(c) len_B(c) over each overlap: midpoint rule on
+            # STATIONS stations a sub-interval, len from the area of a thin slice (one
+            # vectorised call); stations over the overlaps only, so a thin one is never missed
             q = np.array([h[0] for h in hits])
             lo_c = np.array([h[1] for h in hits])
             hi_c = np.array([h[2] for h in hits])
@@ -440,7 +442,7 @@ def _pair_geometry(pr: _Prisms, pairs: np.ndarray, grow: float):
                 geoms = np.repeat(strip[q], STATIONS)
                 sl = shapely.intersection(geoms, shapely.box(x0, y0, x1, y1))
                 lens.append(shapely.area(sl).reshape(-1, STATIONS) / (2 * eps))
-            vol[d[q]] = np.sum(lens[0] * lens[1], axis=1) * (hi_c - lo_c) / STATIONS
+            np.add.at(vol, d[q], np.sum(lens[0] * lens[1], axis=1) * (hi_c - lo_c) / STATIONS)
     return vol, gap, where
 
 
