@@ -21,7 +21,7 @@ from fabgen.joints import JointSet, build_joints
 from fabgen.parts.flat import CrampedCorner, FlatPart
 from fabgen.lattice.cells import CELLS, Family
 from fabgen.mass import sheet_mass_g
-from fabgen.parts.outline import Outline, outline_key, part_outline
+from fabgen.parts.outline import Outline, SnapArmBlocked, outline_key, part_outline
 from fabgen.parts.planes import Kind, PartInstance, decompose
 from fabgen.wing import WingGeometry
 from fabgen.tolerance import tol
@@ -302,6 +302,8 @@ def _outlines(wing: WingGeometry, joints: JointSet) -> list[Outline]:
 
 #: how many times the catalog is built again without snap-fits found beside a thin web
 SNAP_PASSES = 3
+#: more passes for arms with no room to bend (each drops that arm on every rib)
+BLOCKED_ARM_PASSES = 12
 #: a web finding this near a snap-fit's seat (in the rib's plane) is the arm's [mm]
 SNAP_WEB_REACH_MM = 4.0
 
@@ -358,12 +360,16 @@ def build_catalog(wing: WingGeometry) -> PartCatalog:
     instances = decompose(wing)
     dropped = np.zeros(0, np.int64)
     catalog = None
-    for _ in range(SNAP_PASSES):
+    for _ in range(SNAP_PASSES + BLOCKED_ARM_PASSES):
         joints = build_joints(wing, instances, no_snap=dropped)
         try:
             catalog = _catalog(wing, joints)
-        except CrampedCorner as exc:  # again without a snap-fit whose arm cramps a corner
-            near = _snaps_near(wing, joints, exc.point)
+        except (CrampedCorner, SnapArmBlocked) as exc:  # again without that snap-fit
+            if isinstance(exc, SnapArmBlocked):  # and the same arm on every other rib
+                near = np.unique(np.concatenate([_snaps_at(wing, joints, p)
+                                                 for p in exc.positions_mm]))
+            else:  # one whose arm cramps a corner
+                near = _snaps_near(wing, joints, exc.point)
             if not len(np.setdiff1d(near, dropped)):
                 raise
             dropped = np.union1d(dropped, near)
@@ -375,6 +381,18 @@ def build_catalog(wing: WingGeometry) -> PartCatalog:
         dropped = np.union1d(dropped, cramped)
     return catalog if catalog is not None else _catalog(wing, build_joints(
         wing, instances, no_snap=dropped))
+
+
+def _snaps_at(wing: WingGeometry, joints: JointSet, position_mm) -> np.ndarray:
+    """Lattice nodes of the snap-fits at this chordwise place and height on any rib [mm]."""
+    from fabgen.joints import JointKind
+
+    rows = joints.of_kind(JointKind.SNAP_FIT)
+    p = joints.position_mm[rows]
+    same = rows[(np.abs(p[:, 0] - position_mm[0]) < 1e-6)
+                & (np.abs(p[:, 2] - position_mm[2]) < 1e-6)]
+    _, node = cKDTree(wing.lattice.nodes).query(joints.position_mm[same])
+    return np.unique(np.atleast_1d(node)).astype(np.int64)
 
 
 def _snaps_near(wing: WingGeometry, joints: JointSet, point) -> np.ndarray:

@@ -197,16 +197,18 @@ def rib_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outl
         keep.append(cut)
     if bearing:
         keep.append(shapely.Point(xt, 0.0).buffer(r_in, quad_segs=16))
-    for a in arms:  # the snap-fit arms and their barbs, cut as drawn (no smoothing)
-        # the arm bends only if nothing but its root touches it: the minimum web all round
-        free = box(a.u - sz.sheet / 2, a.v_tip - sz.machine_web, a.u_wide + sz.machine_web,
-                   a.v_root - sz.machine_web)
-        room = free.difference(box(-1e4, a.v_pad, 1e4, 1e4))
-        if poly.intersection(room).area > 1e-6:
-            raise GeometryError(f"part {part}: the snap-fit arm at x = {a.u:.2f} mm runs within"
-                                f" {sz.machine_web:g} mm of other material of the part; set"
-                                " joints.snap_fit_every = 0 or a shorter joints.snap_arm_length_mm"
-                                " (with a smaller barb)")
+    rooms = [box(a.u - sz.sheet / 2, a.v_tip - sz.machine_web, a.u_wide + sz.machine_web,
+                 a.v_root - sz.machine_web).difference(box(-1e4, a.v_pad, 1e4, 1e4))
+             for a in arms]
+    # an arm bends only if nothing but its root touches it: the minimum web all round
+    blocked = [a for a, room in zip(arms, rooms) if poly.intersection(room).area > 1e-6]
+    if blocked:
+        raise SnapArmBlocked(f"part {part}: the snap-fit arm at x = {blocked[0].u:.2f} mm runs"
+                             f" within {sz.machine_web:g} mm of other material of the part;"
+                             " set joints.snap_fit_every = 0 or a shorter"
+                             " joints.snap_arm_length_mm (with a smaller barb)",
+                             positions_mm=joints.position_mm[[a.row for a in blocked]])
+    for a, room in zip(arms, rooms):  # the snap-fit arms and their barbs, cut as drawn
         poly = add_checked(poly, a.polygon, part, f"snap-fit at x = {a.u:.2f} mm")
         # the room the arm bends in, open up to its root: no repair shortens the arm
         bend = box(a.u_out, a.v_tip - sz.machine_web, a.u_out + sz.machine_web,
@@ -311,6 +313,7 @@ class SnapArm:
     arm from the crossing pad down and the barb: latch face on top, a flat, a 30 deg ramp)."""
 
     crossing: int
+    row: int  # its joint row
     u: float
     u_out: float
     v_root: float
@@ -318,6 +321,14 @@ class SnapArm:
     v_pad: float
     polygon: Polygon
     u_wide: float  # the tip's outer face, beside the latch pocket
+
+
+class SnapArmBlocked(GeometryError):
+    """A snap-fit arm that has no room to bend: the part is built again without it."""
+
+    def __init__(self, message: str, positions_mm: np.ndarray) -> None:
+        super().__init__(message)
+        self.positions_mm = np.asarray(positions_mm, dtype=np.float64).reshape(-1, 3)
 
 
 def latch_pocket_mm(sz: JointSizes) -> tuple[float, float]:
@@ -356,7 +367,7 @@ def _snap_arms(joints: JointSet, k: int, cx: np.ndarray, v_pad: np.ndarray, z_mi
         tip = box(u_out - 0.01, v_tip, u_wide, top)  # (1.6 mm of 9.8: the arm 0.5 % stiffer)
         taper = Polygon([(u_out - 0.01, top), (u_wide, top), (u_out - 0.01, top + depth)])
         arm = shapely.union_all([box(u_in, v_tip, u_out, v_pad[i] + 0.01), barb, tip, taper])
-        out.append(SnapArm(crossing=i, u=u, u_out=u_out, v_root=v_root, v_tip=v_tip,
+        out.append(SnapArm(crossing=i, row=int(r), u=u, u_out=u_out, v_root=v_root, v_tip=v_tip,
                            v_pad=float(v_pad[i]), polygon=arm.difference(pocket),
                            u_wide=u_wide))
     return out
