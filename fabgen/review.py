@@ -196,7 +196,9 @@ class ReviewRules:
         kerf = float(m.get("kerf_mm", 0.9))
         t = float(st.get("sheet_thickness_mm", 1.524))
         web = max(float(m.get("min_web_mm", jt.get("min_feature_mm", 1.0))), kerf)
-        design = max(float(jt.get("min_feature_mm", 1.5)), web)
+        # the design's web, at most the struts the spec asks for (a 1.3 mm strut is chosen)
+        design = max(min(float(jt.get("min_feature_mm", 1.5)),
+                         float(st.get("strut_width_mm", 1.524))), web)
         waterjet = ProcessRules(
             process=Process.WATERJET, min_web_mm=web, min_hole_edge_mm=web, design_web_mm=design,
             min_inside_radius_mm=float(m.get("min_inside_radius_mm", 0.5)),
