@@ -276,6 +276,15 @@ def _page(dpi: int):
     return Picture(W, H), W, H, dpi / 72.0
 
 
+def _captions(pic, views, captions, H: int, dpi: int, pt: float) -> None:
+    """Each view's caption above it, and a scale bar under the first view [px]."""
+    for view, what in zip(views, captions):
+        pic.text((view.box[0] + view.box[2]) / 2, view.box[1] - 0.06 * dpi, what, size=8 * pt,
+                 anchor="md")
+    pic.scale_bar(views[0], views[0].box[0], H - 0.22 * dpi,
+                  max_px=views[0].box[2] - views[0].box[0], size=7 * pt)
+
+
 def _titles(pic, W: int, dpi: int, pt: float, title: str, sub: str, legend) -> None:
     pic.text(W / 2, 0.07 * dpi, title, size=9.5 * pt, anchor="ma")
     pic.text(W / 2, 0.3 * dpi, sub, size=7.5 * pt, anchor="ma")
@@ -394,12 +403,8 @@ def rib_closeup(path, pr, placed: PlacedWing, joints: JointSet, row: int,
     _draw_slab(pic, views[2], pr, placed.kinds, near, (1, 2), 0, c_lo, c_hi, pt)
     _annotate(pic, views[1], labels_rib, pt)
     _annotate(pic, views[2], labels_str, pt)
-    for view, what in zip(views, ("going on (seat dashed)", "seated: in the rib's plane",
-                                  "in the stringer's plane")):
-        pic.text((view.box[0] + view.box[2]) / 2, view.box[1] - 0.06 * dpi, what, size=8 * pt,
-                 anchor="md")
-    pic.scale_bar(views[0], views[0].box[0], H - 0.22 * dpi,
-                  max_px=views[0].box[2] - views[0].box[0], size=7 * pt)
+    _captions(pic, views, ("going on (seat dashed)", "seated: in the rib's plane",
+                           "in the stringer's plane"), H, dpi, pt)
     names = joints.names
     title = (f"rib half onto its stringer: {names[rib]} onto {' + '.join(names[c] for c in cells)}"
              f" at x = {x:.1f}, y = {y:.1f} mm")
@@ -523,12 +528,8 @@ def tie_closeup(path, pr, placed: PlacedWing, joints: JointSet, row: int, wing,
     _annotate(pic, views[0], labels_cut, pt)
     _annotate(pic, views[1], labels_top, pt)
     axis = "xy"[along]
-    for view, what in zip(views, (f"section across the halves at {axis} = {f:.1f} mm",
-                                  "from above (the lower half hidden)")):
-        pic.text((view.box[0] + view.box[2]) / 2, view.box[1] - 0.06 * dpi, what, size=8 * pt,
-                 anchor="md")
-    pic.scale_bar(views[0], views[0].box[0], H - 0.22 * dpi,
-                  max_px=views[0].box[2] - views[0].box[0], size=7 * pt)
+    _captions(pic, views, (f"section across the halves at {axis} = {f:.1f} mm",
+                           "from above (the lower half hidden)"), H, dpi, pt)
     names = joints.names
     halves = " and ".join(names[k] for k in (upper, lower) if k >= 0)
     title = (f"foot tie: {halves} on {names[sheet]} at x = {p[0]:.1f}, y = {p[1]:.1f} mm")
@@ -656,10 +657,8 @@ def pin_closeup(path, pr, placed: PlacedWing, joints: JointSet, row: int, skin, 
     pic.circles(view.px(crown), d / 2 * view.scale, colour=None, fill=PIN_COLOUR)
     _annotate(pic, views[0], labels_cut, pt)
     _annotate(pic, views[1], labels_top, pt)
-    for v, what in zip(views, (f"section across the rib at x = {p[0]:.1f} mm", "from above")):
-        pic.text((v.box[0] + v.box[2]) / 2, v.box[1] - 0.06 * dpi, what, size=8 * pt, anchor="md")
-    pic.scale_bar(views[0], views[0].box[0], H - 0.22 * dpi,
-                  max_px=views[0].box[2] - views[0].box[0], size=7 * pt)
+    _captions(pic, views, (f"section across the rib at x = {p[0]:.1f} mm", "from above"),
+              H, dpi, pt)
     title = (f"skin pin: {strip_name} pinned to {joints.names[rib]} at x = {p[0]:.1f},"
              f" y = {p[1]:.1f} mm")
     sub = (f"{d:g} mm two-leg pin, legs at {skin.leg_spacing_mm:.2f} mm centres either side of the"
@@ -718,11 +717,8 @@ def tip_cap_closeup(path, pr, placed: PlacedWing, wing, dpi: int = CLOSEUP_DPI) 
                z_cut + SECTION_MM / 2, pt)
     _annotate(pic, views[0], labels_out, pt)
     _annotate(pic, views[1], labels_cut, pt)
-    for v, what in zip(views, (f"from outboard (y = {y1:.1f} mm)",
-                               f"section through the tube at z = {z_cut:.1f} mm")):
-        pic.text((v.box[0] + v.box[2]) / 2, v.box[1] - 0.06 * dpi, what, size=8 * pt, anchor="md")
-    pic.scale_bar(views[0], views[0].box[0], H - 0.22 * dpi,
-                  max_px=views[0].box[2] - views[0].box[0], size=7 * pt)
+    _captions(pic, views, (f"from outboard (y = {y1:.1f} mm)",
+                           f"section through the tube at z = {z_cut:.1f} mm"), H, dpi, pt)
     title = f"tip cap on the tube at y = {y0:.1f} to {y1:.1f} mm"
     sub = (f"{tt.outer_diameter_mm:g} mm tube through the cap's bore ({tt.clearance_mm:g} mm"
            f" clearance); the shaft collar clamped on the tube bolts through the two"
