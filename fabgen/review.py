@@ -830,6 +830,7 @@ def review_drawing(drawing: DxfDrawing, rules: ReviewRules, *, name: str | None 
             if part_ids[best] is None:
                 part_ids[best] = labels[lab][0]
     stem = re.sub(r"_mm$", "", Path(name).stem)
+    labelled = [pid is not None for pid in part_ids]
     for k in range(len(shells)):
         if part_ids[k] is None:
             part_ids[k] = stem if len(shells) == 1 else f"{stem}#{k + 1}"
@@ -838,7 +839,8 @@ def review_drawing(drawing: DxfDrawing, rules: ReviewRules, *, name: str | None 
     for k, s in enumerate(shells):
         holes = [closed[h] for h in holes_of[int(s)]]
         sig = _signature(part_ids[k], closed[s], holes)
-        ref = _same_as(known, sig, materials[k])
+        # an unlabelled part (a cut-only CAM sheet) is known by its shape alone
+        ref = _same_as(known, sig if labelled[k] else (None, *sig[1:]), materials[k])
         if ref is not None:
             m = materials[k]
             minx, miny, maxx, maxy = m.bounds
@@ -848,9 +850,10 @@ def review_drawing(drawing: DxfDrawing, rules: ReviewRules, *, name: str | None 
                                     cut_length_mm=float(shapely.length(m)), same_as=ref))
             continue
         parts.append(_measure_part(part_ids[k], closed[s], holes, prules, fc, materials[k]))
-        known.setdefault(sig, []).append((float(materials[k].area),
-                                          float(shapely.length(materials[k])),
-                                          f"{name}#{part_ids[k]}"))
+        seen = (float(materials[k].area), float(shapely.length(materials[k])),
+                f"{name}#{part_ids[k]}")
+        known.setdefault(sig, []).append(seen)
+        known.setdefault((None, *sig[1:]), []).append(seen)
     # sheets
     sheet_box = None
     for e in drawing.entities:

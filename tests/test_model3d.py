@@ -149,6 +149,10 @@ def test_glb_has_one_named_mesh_per_instance(small, tmp_path):
     names = sorted(scene.graph.nodes_geometry)
     assert names == sorted(catalog.joints.names + ("tube", "tip_cap"))
     assert len(scene.geometry) == len(names)
+    # glTF's convention: metres, +Y up; the wing's x stays x, its span runs along -Z
+    lo, hi = scene.bounds
+    span_m = placed.solids[placed.names.index("tube")].bounding_box()[4] * 1e-3
+    assert hi[1] - lo[1] < 0.1 and -lo[2] == pytest.approx(span_m, rel=1e-4)
     # every instance mesh sits where its solid is, with the same volume
     for name in catalog.joints.names[:5]:
         transform, geom = scene.graph[name]
@@ -156,9 +160,20 @@ def test_glb_has_one_named_mesh_per_instance(small, tmp_path):
         mesh.apply_transform(transform)
         solid = placed.solids[placed.names.index(name)]
         assert mesh.is_watertight
-        assert mesh.volume == pytest.approx(solid.volume(), rel=1e-5)  # float32 in GLB
-        assert np.allclose(mesh.bounds.ravel(), np.array(solid.bounding_box())[[0, 1, 2, 3, 4, 5]],
-                           atol=1e-4)
+        assert mesh.volume * 1e9 == pytest.approx(solid.volume(), rel=1e-5)  # m^3, float32
+        x0, y0, z0, x1, y1, z1 = solid.bounding_box()
+        wing_box = np.array([[x0, z0, -y1], [x1, z1, -y0]]) * 1e-3  # (x, z, -y) in m
+        assert np.allclose(mesh.bounds, wing_box, atol=1e-7)
+    # one root node records the wing's own axes and the way back to them
+    import struct
+
+    blob = (tmp_path / "wing.glb").read_bytes()
+    tree = json.loads(blob[20:20 + struct.unpack("<I", blob[12:16])[0]])
+    root = tree["nodes"][tree["scenes"][0]["nodes"][0]]
+    assert root["name"] == "wing" and len(root["children"]) == len(names)
+    assert root["extras"]["units"] == "m" and root["extras"]["up"] == "+Y"
+    back = np.array(root["extras"]["wing_mm_from_gltf_m"])
+    assert np.allclose(back[:3, :3] @ [0.0, 0.0, -1.0], [0.0, 1000.0, 0.0])  # -Z is span
     stl = trimesh.load(tmp_path / "wing.stl")
     assert stl.volume == pytest.approx(sum(s.volume() for s in placed.solids), rel=1e-6)
 

@@ -284,9 +284,10 @@ def _add_part(
     dy_mm: float = 0.0,
     label: tuple[float, float, float] | None = None,
     etch: bool = False,
+    cut_only: bool = False,
 ) -> None:
     """Write one part instance: its id etched (``etch``), inner contours, round holes, outer
-    contour, label."""
+    contour, label (none when ``cut_only``)."""
     mark = part.id_mark() if etch else None
     for i, stroke in enumerate(mark.strokes() if mark is not None else ()):
         pts = _transform(np.column_stack([stroke, np.zeros(len(stroke))]), rotation_deg, dx_mm,
@@ -315,6 +316,8 @@ def _add_part(
             extents.maybe(e, c - rq, c + rq)
     _add_ring(msp, _transform(ext, rotation_deg, dx_mm, dy_mm), LAYER_CUT_OUTER,
               f"part {part.part_id} exterior", extents)
+    if cut_only:
+        return
     lx, ly, h = label if label is not None else _label_anchor(part)
     (tx, ty, _), = _transform(np.array([[lx, ly, 0.0]]), rotation_deg, dx_mm, dy_mm)
     text = msp.add_text(
@@ -355,12 +358,15 @@ def write_sheet_dxf(
     *,
     kerf_offset_mm: float = 0.0,
     etch: bool = False,
+    cut_only: bool = False,
 ) -> None:
     """Write one nested sheet: every placed instance, plus the sheet outline on ``SHEET``.
 
     sheet : placements from :func:`fabgen.nest.nest_parts` (sheet corner at the origin) [mm, deg]
     parts_by_id : part types by ``part_id``
     kerf_offset_mm : tool-path offset away from the material (half the kerf) [mm]; 0 = nominal
+    cut_only : the file a CAM takes as it is: only the layers the machine processes
+        (``CUT_INNER``, ``CUT_OUTER`` and ``ETCH`` when ``etch``), no sheet outline, no labels
     """
     missing = sorted({p.part_id for p in sheet.placements} - set(parts_by_id))
     if missing:
@@ -370,12 +376,13 @@ def write_sheet_dxf(
         doc = _new_doc()
         msp = doc.modelspace()
         w, h = _q(sheet.width_mm), _q(sheet.height_mm)
-        msp.add_lwpolyline(
-            [(0.0, 0.0), (w, 0.0), (w, h), (0.0, h)],
-            format="xy",
-            close=True,
-            dxfattribs={"layer": LAYER_SHEET, "color": LAYER_COLOURS[LAYER_SHEET]},
-        )
+        if not cut_only:
+            msp.add_lwpolyline(
+                [(0.0, 0.0), (w, 0.0), (w, h), (0.0, h)],
+                format="xy",
+                close=True,
+                dxfattribs={"layer": LAYER_SHEET, "color": LAYER_COLOURS[LAYER_SHEET]},
+            )
         extents = _Extents()
         extents.exact(np.array([[0.0, 0.0], [w, h]]))
         for pl in sheet.placements:
@@ -389,5 +396,6 @@ def write_sheet_dxf(
                 dy_mm=pl.dy_mm,
                 label=labels[pl.part_id],
                 etch=etch,
+                cut_only=cut_only,
             )
         _save(doc, path, extents)

@@ -146,7 +146,9 @@ def parts_record(catalog: PartCatalog, wing: WingGeometry, sheets: Sequence[Shee
 def write_waterjet(stage: Stage, wing: WingGeometry, catalog: PartCatalog, *,
                    progress: Callable[[str], None] | None = None,
                    pictures: bool = True, extra=()) -> WaterjetResult:
-    """Write parts/<id>_mm.dxf, sheets/sheet-NN_mm.dxf, their previews and parts.json;
+    """Write parts/<id>_mm.dxf, sheets/sheet-NN_mm.dxf (annotated: the sheet's outline and the
+    part labels), sheets/cut/sheet-NN_mm.dxf (the same cuts alone, for CAM), their previews and
+    parts.json;
     ``extra``: the parts outside the catalog, cut and nested with it (see
     :func:`parts_record`)."""
     from fabgen.io.dxf import write_part_dxf, write_sheet_dxf
@@ -176,7 +178,10 @@ def write_waterjet(stage: Stage, wing: WingGeometry, catalog: PartCatalog, *,
     for s in sheets:
         rel = f"sheets/sheet-{s.sheet_index + 1:02d}_mm.dxf"
         write_sheet_dxf(stage.path(rel), s, by_id, kerf_offset_mm=kerf, etch=m.etch_ids)
-        files.append(rel)
+        cam = f"sheets/cut/sheet-{s.sheet_index + 1:02d}_mm.dxf"
+        write_sheet_dxf(stage.path(cam), s, by_id, kerf_offset_mm=kerf, etch=m.etch_ids,
+                        cut_only=True)
+        files += [rel, cam]
         if pictures:
             sheet_preview(stage.path(f"preview/sheets/sheet-{s.sheet_index + 1:02d}.png"), s,
                           by_id, n_sheets=len(sheets), kerf_offset_mm=kerf)
