@@ -85,6 +85,9 @@ def _verify_point(data: dict, base_dir: str, value: float, modes: int,
             "specific_drive_stiffness_nm_per_rad_per_kg": float(b.drive_stiffness_nm_per_rad / kg),
             "first_frequency_hz": float(r.modes[0].frequency_hz), "first_mode": r.modes[0].label,
             **_flight_columns(r.flight),
+            "actuator_margin": float(r.actuator_margin),
+            "checks": [[q.name, q.value, q.limit, q.kind, q.unit, q.passed]
+                       for q in r.requirements if q.limit is not None and q.value is not None],
             "passed": bool(r.passed),
             "failed_requirements": "; ".join(q.name for q in r.failed), "error": ""}
 
@@ -132,14 +135,56 @@ def run_sweep(spec, params: list[str], values: list[float], *, jobs: int | None 
     if len(values) > MAX_POINTS and not allow_large:
         raise ProblemTooLarge(f"--values: {len(values)} points; at most {MAX_POINTS} without"
                               " --allow-large (each point is a whole verify)")
-    for v in values:  # fail fast on a bad path or value, before any worker starts
+    for p in params:  # a field that is not in the spec is bad usage: fail before any work
+        check_param_path(spec, p)
+    refused = {}  # a value this wing cannot take is a row with its reason, not a lost sweep
+    for i, v in enumerate(values):
         probe = copy.deepcopy(data)
         for p in params:
             set_param(probe, p, v)
         try:
             check_size(parse_spec(probe, base_dir=spec.base_dir), allow_large=allow_large)
         except (SpecError, ProblemTooLarge) as exc:
-            raise type(exc)(f"--values {v:g}: {exc}") from None
+            refused[i] = {"value": v, "error": f"cannot be built: {exc}".splitlines()[0],
+                          "passed": False}
+    todo = [i for i in range(len(values)) if i not in refused]
+    try:
+        done = _run_points(spec, data, params, [values[i] for i in todo], jobs=jobs,
+                           scheduler=scheduler, modes=modes,
+                           connect_timeout_s=connect_timeout_s, allow_large=allow_large,
+                           progress=progress)
+    except BaseException as exc:  # the points done, by their index in ``values``
+        if hasattr(exc, "sweep_done"):
+            exc.sweep_done = {**refused, **{todo[k]: r for k, r in exc.sweep_done.items()}}
+        raise
+    rows = dict(refused)
+    rows.update(zip(todo, done))
+    return [rows[i] for i in range(len(values))]
+
+
+def check_param_path(spec, path: str) -> None:
+    """SpecError unless ``path`` (dotted) names a field of the spec, with the nearest names."""
+    import dataclasses
+    import difflib
+
+    from fabgen.errors import SpecError
+
+    node = spec
+    for k in path.split("."):
+        names = [f.name for f in dataclasses.fields(node)] if dataclasses.is_dataclass(node) \
+            else []
+        if k not in names:
+            near = difflib.get_close_matches(k, names, n=1)
+            hint = f"; did you mean {path.rsplit(k, 1)[0]}{near[0]}?" if near else ""
+            raise SpecError(f"--param {path}: the spec has no field {k!r}{hint}")
+        node = getattr(node, k)
+
+
+def _run_points(spec, data: dict, params: list[str], values: list[float], *, jobs, scheduler,
+                modes: int, connect_timeout_s, allow_large: bool, progress) -> list[dict]:
+    """:func:`sweep_point` for every value, in order (locally or on a Dask cluster)."""
+    if not values:
+        return []
     base_dir = str(Path(spec.base_dir).resolve())  # local workers may run in another folder
 
     started = time.perf_counter()

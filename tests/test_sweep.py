@@ -78,9 +78,14 @@ def test_bad_param_exits_2(tmp_path, short):
 
 def assert_rows_equal(a: list[dict], b: list[dict]) -> None:
     assert [list(r) for r in a] == [list(r) for r in b]
+    def same(x):  # floats to 1e-9 (ARPACK's last digits vary between processes)
+        if isinstance(x, float):
+            return pytest.approx(x, rel=1e-9)
+        return [same(y) for y in x] if isinstance(x, list) else x
+
     for ra, rb in zip(a, b):
         for k, v in ra.items():
-            assert rb[k] == (pytest.approx(v, rel=1e-9) if isinstance(v, float) else v), k
+            assert rb[k] == same(v), k
 
 
 @pytest.fixture(scope="module")
@@ -206,3 +211,47 @@ def test_scheduler_without_dask_names_the_install(monkeypatch, short):
     with pytest.raises(SpecError, match="dask"):
         run_sweep(load_spec(short["dmw-2017"]), ["structure.node_radius_mm"], [0.5],
                   scheduler="tcp://127.0.0.1:1")
+
+
+def test_an_infeasible_value_is_a_row_with_its_reason(tmp_path, capsys, short):
+    """`--values 25 30 36` on pitch once refused the whole sweep for one value the wing could
+    not take; now that point is a row naming why, the others run, and the sweep exits 1."""
+    out = tmp_path / "sweep"
+    rc = main(["sweep", str(short["dmw-2017"]), "--param", "structure.strut_width_mm",
+               "--values", "-1", "1.3:1.5:0.2", "-o", str(out)])
+    assert rc == 1
+    rows = list(csv.DictReader((out / "sweep.csv").read_text().splitlines()))
+    assert [float(r["structure.strut_width_mm"]) for r in rows] == [-1.0, 1.3, 1.5]
+    assert rows[0]["error"].startswith("cannot be built:") and "strut_width_mm" in rows[0]["error"]
+    assert rows[0]["passed"] == "False"
+    assert all(not r["error"] and r["actuator_margin"] for r in rows[1:])
+    assert "point -1 failed: cannot be built" in capsys.readouterr().err
+    assert (out / "sweep.png").stat().st_size > 1000
+
+
+def test_values_take_ranges():
+    from fabgen.commands.sweep import parse_values
+    from fabgen.errors import SpecError
+
+    assert parse_values(["25", "30:36:2", "1:2:0.5"]) == [25, 30, 32, 34, 36, 1, 1.5, 2]
+    assert parse_values(["0.1:0.3:0.1"]) == [0.1, 0.2, 0.3]  # the float steps reach STOP
+    for bad in ("1:2", "2:1:0.5", "1:2:0", "x", "1:nan:1"):
+        with pytest.raises(SpecError):
+            parse_values([bad])
+
+
+def test_sweep_plot_shows_every_criterion(tmp_path):
+    from fabgen.stages.sweep import _criteria, plot_sweep
+
+    rows = [{"value": v, "flexural_modulus_pa": 1e8, "spring_constant_nm_per_rad": 10.0,
+             "drive_stiffness_nm_per_rad": 12.0, "specific_flexural_modulus_pa_per_kg": 1e9,
+             "specific_spring_constant_nm_per_rad_per_kg": 100.0,
+             "specific_drive_stiffness_nm_per_rad_per_kg": 120.0,
+             "checks": [["mass", 0.2 + v / 16, 0.3, "max", "kg", 0.2 + v / 16 <= 0.3],
+                        ["first frequency", 2.0, 1.0, "min", "Hz", True]]}
+            for v in (0.0, 1.0, 2.0)] + [{"value": 3.0, "error": "cannot be built: x"}]
+    crit = _criteria(rows)
+    assert list(crit) == ["mass", "first frequency"]
+    assert [p[3] for p in crit["mass"][2]] == [True, True, False]
+    plot_sweep(tmp_path / "s.png", rows, "x.y_mm", marker=1.0)
+    assert (tmp_path / "s.png").stat().st_size > 1000

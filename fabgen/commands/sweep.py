@@ -28,7 +28,8 @@ def register(subparsers) -> None:
     p.add_argument("spec", help="wing spec (TOML)")
     p.add_argument("--param", action="append", required=True, metavar="PATH",
                    help="dotted spec field, e.g. structure.strut_width_mm (repeatable)")
-    p.add_argument("--values", nargs="+", type=float, required=True, metavar="V")
+    p.add_argument("--values", nargs="+", required=True, metavar="V",
+                   help="values, or ranges START:STOP:STEP (STOP included), e.g. 25 30:40:2")
     p.add_argument("-o", "--output", metavar="DIR", help="output folder (default out/<name>/sweep/)")
     p.add_argument("--jobs", type=int, default=None, help="local worker processes (default: cores)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="Dask distributed scheduler address")
@@ -43,6 +44,7 @@ def run(args: argparse.Namespace) -> int:
     from fabgen.stages.output import check_output_target
     from fabgen.sweep import run_sweep
 
+    args.values = parse_values(args.values)
     spec = load_spec(args.spec)
     out = check_output_target(Path(args.output) if args.output
                               else Path("out") / spec.name / "sweep")
@@ -94,6 +96,37 @@ def _write(out: Path, spec, args, rows: list[dict]) -> str:
         plot_sweep(stage.path("sweep.png"), rows, args.param[0], current)
         write_manifest(stage, spec_hash=spec_hash(spec))
     return text
+
+
+def parse_values(tokens: list[str]) -> list[float]:
+    """``--values`` as numbers: each token a number or a range START:STOP:STEP, STOP included
+    where the steps reach it (to 1e-9 of a step); SpecError names a token that is neither."""
+    import math
+
+    from fabgen.errors import SpecError
+
+    out: list[float] = []
+    for tok in tokens:
+        parts = tok.split(":")
+        try:
+            nums = [float(p) for p in parts]
+        except ValueError:
+            raise SpecError(f"--values {tok}: not a number or a range START:STOP:STEP") from None
+        if not all(math.isfinite(v) for v in nums):
+            raise SpecError(f"--values {tok}: values must be finite")
+        if len(nums) == 1:
+            out.append(nums[0])
+            continue
+        if len(nums) != 3:
+            raise SpecError(f"--values {tok}: a range is START:STOP:STEP")
+        start, stop, step = nums
+        if step <= 0 or stop < start:
+            raise SpecError(f"--values {tok}: a range needs STEP > 0 and STOP >= START")
+        n = math.floor((stop - start) / step + 1e-9)
+        if n > 10_000:
+            raise SpecError(f"--values {tok}: {n + 1} points; at most 10001 in one range")
+        out += [round(start + k * step, 12) for k in range(n + 1)]
+    return out
 
 
 def spec_to_value(spec, path: str) -> float | None:
