@@ -49,5 +49,16 @@ def test_review_knows_the_cam_sheets_parts_by_shape(generated):
     assert not [x for f in cam for x in f.findings if x.severity.name == "ERROR"]
 
 
-if __name__ == "__main__":  # pragma: no cover
-    pytest.main([__file__])
+
+def test_each_verify_md_says_which_command_wrote_it(generated, tmp_path):
+    from fabgen.stages.output import Stage
+    from fabgen.stages.verify_report import write_verify
+
+    run = generated("dmw-2017")
+    text = (run.output_dir / "verify.md").read_text()
+    assert "Written by `fabgen generate`" in text.splitlines()[2]
+    write_verify(Stage(tmp_path), run.checked.verify, pictures=False)  # as `fabgen verify` does
+    mine = (tmp_path / "verify.md").read_text().splitlines()
+    assert "Written by `fabgen verify`" in mine[2]
+    # the rest is the same report: the same check
+    assert mine[3:12] == text.splitlines()[3:12]

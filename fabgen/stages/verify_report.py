@@ -117,7 +117,16 @@ def _ratio_limit(q, result) -> tuple[str, str]:
     return f">= {q.limit:.3g}", "pass" if q.passed else "FAIL"
 
 
-def _markdown(result, pictures: list[str]) -> str:
+#: what each command's verify.md says of itself
+_WRITTEN_BY = {
+    "generate": "Written by `fabgen generate` with the package: the parts as cut, fitted and"
+                " tied, checked with them.",
+    "verify": "Written by `fabgen verify`: the same check `fabgen generate` runs (the parts as"
+              " cut, fitted and tied), without writing the package.",
+}
+
+
+def _markdown(result, pictures: list[str], command: str = "verify") -> str:
     rows = format_table(result).splitlines()
     cells = [r.split("  ") for r in rows]
     table = []
@@ -137,6 +146,7 @@ def _markdown(result, pictures: list[str]) -> str:
            and fr.tip_cap.value == "plate" else "the tube joined to the tip rib's four diamond nodes")
     lines = [
         f"# Verification: {result.name}", "",
+        _WRITTEN_BY[command], "",
         "Frame model of the wing's own lattice (the parts' nodes, struts and surface caps), "
         "SI units.",
         f"{result.frame.model.n_nodes} nodes, {result.frame.model.n_elements} elements "
@@ -509,9 +519,12 @@ def _draw_all(jobs) -> None:
         draw()
 
 
-def write_verify(stage, result, *, pictures: bool = True, processes: int = 1) -> list[str]:
+def write_verify(stage, result, *, pictures: bool = True, processes: int = 1,
+                 command: str = "verify") -> list[str]:
     """Write verify.json, verify.md, the .3dd models and preview PNGs into ``stage``; with
-    ``processes`` = 2 every other picture is drawn by a forked child (the same files)."""
+    ``processes`` = 2 every other picture is drawn by a forked child (the same files).
+    ``command``: the fabgen command writing it, named in verify.md's first lines so that two
+    reports in one output tree (``generate``'s and a later ``verify``'s) say which is which."""
     from fabgen.isolated import start_isolated
 
     files = write_frame3dd(stage, result)
@@ -526,5 +539,5 @@ def write_verify(stage, result, *, pictures: bool = True, processes: int = 1) ->
         else:
             _draw_all(jobs)
     stage.write_json("verify.json", result.to_json())
-    stage.write_text("verify.md", _markdown(result, pics))
+    stage.write_text("verify.md", _markdown(result, pics, command))
     return files + pics + ["verify.json", "verify.md"]
