@@ -20,13 +20,73 @@ import sys
 from fabgen import __version__
 from fabgen.errors import FabgenError, Terminated
 
-COMMAND_MODULES = ("generate", "verify", "sweep", "solve", "templates", "init", "review")
+COMMAND_MODULES = ("generate", "verify", "sweep", "solve", "templates", "init", "review",
+                   "completion")
+
+#: examples shown at the end of each command's --help
+EXAMPLES = {
+    "generate": ("fabgen generate templates/dmw-2017.toml",
+                 "fabgen generate my-wing.toml -o out/try-1 --no-pictures"),
+    "verify": ("fabgen verify my-wing.toml",
+               "fabgen verify my-wing.toml --json - --no-pictures | python -m json.tool"),
+    "sweep": ("fabgen sweep my-wing.toml --param lattice.pitch_mm --values 30:40:2",
+              "fabgen sweep my-wing.toml --param structure.strut_width_mm"
+              " --param structure.sheet_thickness_mm --values 1.3 1.524"),
+    "solve": ("fabgen solve model.3dd --out model.out",
+              "fabgen solve -i model.3dd -o model.out      (Frame3DD's own flags)",
+              "fabgen solve model.3dd --json - --modes 6"),
+    "review": ("fabgen review out/dmw-2017",
+               "fabgen review part_mm.dxf --rules my-wing.toml --json -"),
+    "templates": ("fabgen templates", "fabgen templates dmw-2017 --to ."),
+    "init": ("fabgen init my-wing.toml --name my-wing",),
+    "completion": ("fabgen completion bash > ~/.local/share/bash-completion/completions/fabgen",
+                   'eval "$(fabgen completion zsh)"      (in ~/.zshrc)',
+                   "fabgen completion fish > ~/.config/fish/completions/fabgen.fish"),
+}
+
+#: each command's exit codes (every command: 130 on Ctrl-C, 128 + N on signal N)
+EXIT_CODES = {
+    "generate": ("0  the package is written and every check passed",
+                 "1  the package is written, but a check failed: a requirement or the physics,"
+                 " the fit check, the assembly order or a design rule (see review/index.html)",
+                 "2  bad spec, bad input file, bad usage, or an output place fabgen may not use"),
+    "verify": ("0  every requirement and physics check passed",
+               "1  a requirement or physics check failed, or the structure is unstable",
+               "2  bad spec, bad input file, bad usage or output place"),
+    "sweep": ("0  every point ran and passed",
+              "1  a point failed a check or could not be built (its row in sweep.csv says why)",
+              "2  bad usage: a field not in the spec, a bad value or range, a bad scheduler"),
+    "solve": ("0  solved", "1  the structure is unstable (a mechanism or no supports)",
+              "2  bad input file (or .csv input, not supported), bad usage or output place"),
+    "review": ("0  no design-rule errors (warnings may be printed)",
+               "1  a design rule is broken", "2  a file that is not a DXF fabgen can read"),
+    "templates": ("0  listed or copied", "2  an unknown template, or a file already there"),
+    "init": ("0  written", "2  the file is already there, or bad usage"),
+    "completion": ("0  the script printed", "2  an unknown shell"),
+}
+
+
+def _epilog(name: str) -> str:
+    """The examples and exit codes at the end of a command's --help."""
+    import textwrap
+
+    codes = [*EXIT_CODES.get(name, ()), "130 Ctrl-C; 128 + N signal N (an output folder is left"
+                                        " as it was, or written in full)"]
+    lines = ["examples:", *(f"  {e}" for e in EXAMPLES.get(name, ())), "", "exit codes:",
+             *(textwrap.fill(c, width=88, initial_indent="  ", subsequent_indent="       ")
+               for c in codes)]
+    return "\n".join(lines)
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="fabgen",
         description="Discretely assembled CFRP lattice wings: cut files, BOM, 3D model, frame check.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="start here:\n  fabgen templates                         the bundled specs\n"
+               "  fabgen generate templates/dmw-2017.toml  the whole package into out/dmw-2017/\n"
+               "  fabgen init my-wing.toml                 a commented spec of your own\n"
+               "\n'fabgen COMMAND --help' gives each command's options, examples and exit codes.",
     )
     parser.add_argument("--version", action="version", version=f"fabgen {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
@@ -38,9 +98,10 @@ def build_parser() -> argparse.ArgumentParser:
                 raise
             continue
         module.register(subparsers)
-    for sub in subparsers.choices.values():
+    for name, sub in subparsers.choices.items():
         sub.description = plain_text(sub.description)
         sub.formatter_class = argparse.RawDescriptionHelpFormatter
+        sub.epilog = _epilog(name)
         out = sub.add_argument_group("progress")
         out.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
         out.add_argument("-v", "--verbose", action="store_true", help="progress with detail")

@@ -587,7 +587,9 @@ def _check_value(path: str, value: Any, hint: Any, meta: dict) -> Any:
         return _check_number(path, value, meta, want_int=False)
     if hint is str:
         if not isinstance(value, str):
-            raise SpecError(f"{path} = {_fmt(value)}: must be a string")
+            quoted = f' (quote it: {path.rpartition(".")[2]} = "{value}")' \
+                if isinstance(value, (int, float)) and not isinstance(value, bool) else ""
+            raise SpecError(f"{path} = {_fmt(value)}: must be a string{quoted}")
         pattern = meta.get("pattern")
         if pattern is not None:
             if not re.fullmatch(pattern, value):
@@ -721,6 +723,15 @@ def parse_spec(data: dict, *, base_dir: str | Path = ".") -> WingSpecFile:
     return spec
 
 
+def _toml_hint(text: str) -> str:
+    """A hint for the TOML slips a wing spec invites: a NACA code or a name without quotes."""
+    m = re.search(r"^\s*(naca|name|cell|dat_file)\s*=\s*([^\"'\s#][^#\n]*?)\s*(#.*)?$", text,
+                  re.MULTILINE)
+    if m is None:
+        return ""
+    return f"; text values are quoted in TOML: {m.group(1)} = \"{m.group(2)}\""
+
+
 def load_spec(path: str | Path) -> WingSpecFile:
     """Read and validate a TOML spec file. ``name`` defaults to the file stem."""
     path = Path(path)
@@ -735,7 +746,7 @@ def load_spec(path: str | Path) -> WingSpecFile:
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise SpecError(f"{path.name}: not valid TOML ({exc})") from None
+        raise SpecError(f"{path.name}: not valid TOML ({exc}){_toml_hint(text)}") from None
     except RecursionError:
         raise SpecError(f"{path.name}: not a spec (arrays or tables nested too deep)") from None
     if "name" not in data:

@@ -6,6 +6,8 @@ from __future__ import annotations
 from collections import Counter
 
 import ezdxf
+import re
+
 import pytest
 
 
@@ -62,3 +64,61 @@ def test_each_verify_md_says_which_command_wrote_it(generated, tmp_path):
     assert "Written by `fabgen verify`" in mine[2]
     # the rest is the same report: the same check
     assert mine[3:12] == text.splitlines()[3:12]
+
+
+def test_every_commented_line_of_init_is_a_valid_spec_when_uncommented():
+    """`# dat_file =   (not set)` was invalid TOML once uncommented."""
+    import re
+    import tomllib
+
+    from fabgen.commands.init import starter_spec_text
+    from fabgen.spec import parse_spec
+
+    lines = starter_spec_text("w").splitlines()
+    settable = [i for i, ln in enumerate(lines) if re.match(r"# [a-z_]+ = ", ln)]
+    assert len(settable) > 80
+    for i in settable:
+        edited = list(lines)
+        edited[i] = lines[i][2:]
+        if "instead of half_span_cells" in lines[i]:
+            edited = [ln for ln in edited if not ln.startswith("half_span_cells =")]
+        data = tomllib.loads("\n".join(edited))  # valid TOML, every one
+        if lines[i].startswith("# dat_file"):
+            continue  # needs its file (and naca commented out): valid TOML is what it can be
+        parse_spec(data)  # and a valid spec
+
+
+def test_unquoted_text_values_get_a_hint(tmp_path):
+    from fabgen.errors import SpecError
+    from fabgen.spec import load_spec
+
+    for text, hint in (('[airfoil]\nnaca = 0015\n', 'naca = "0015"'),
+                       ('[airfoil]\nnaca = 2412\n', 'naca = "2412"'),
+                       ('name = my wing\n', 'name = "my wing"')):
+        (tmp_path / "s.toml").write_text(text)
+        with pytest.raises(SpecError, match=re.escape(hint)):
+            load_spec(tmp_path / "s.toml")
+
+
+def test_help_has_examples_and_exit_codes_and_completion_scripts(capsys):
+    import subprocess
+
+    from fabgen.cli import EXAMPLES, build_parser, main
+    from fabgen.commands.completion import script
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction")
+    for name, p in sub.choices.items():
+        text = p.format_help()
+        assert "examples:" in text and "exit codes:" in text and "  0  " in text, name
+        assert EXAMPLES[name], name
+    assert main(["completion", "bash"]) == 0
+    bash = capsys.readouterr().out
+    assert "complete -o filenames" in bash and "lattice.pitch_mm" in bash
+    probe = ('source /dev/stdin <<< "$S"; COMP_WORDS=(fabgen sweep s.toml --param lattice.pi);'
+             ' COMP_CWORD=4; _fabgen; echo "${COMPREPLY[@]}"')
+    got = subprocess.run(["bash", "-c", probe], env={"S": bash, "PATH": "/usr/bin:/bin"},
+                         capture_output=True, text=True)
+    assert got.stdout.split() == ["lattice.pitch_mm"]
+    assert "bashcompinit" in script("zsh", parser)
+    assert "__fish_seen_subcommand_from sweep" in script("fish", parser)

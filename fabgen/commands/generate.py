@@ -108,6 +108,17 @@ def run(args: argparse.Namespace) -> int:
         print(f"fabgen: the written cut files break {len(result.review.errors)} design rule(s);"
               f" see {out / 'review' / 'index.html'}", file=sys.stderr)
         review_failed = REVIEW_ERRORS_FAIL
+    rc = _checks_rc(result, out, review_failed)
+    opened = [(out / "review" / "index.html", "the results, every part and the 3-D view"),
+              (out / "assembly.html", "the build, step by step")]
+    shown = [f"{path} ({what})" for path, what in opened if path.is_file()]
+    if shown and not args.quiet:
+        print(f"open next: {'; '.join(shown)}", file=sys.stderr)
+    return rc
+
+
+def _checks_rc(result, out: Path, review_failed: bool) -> int:
+    """Print the verify table and every failed check; 1 when one failed, else 0."""
     verify = result.checked.verify
     if verify is not None:
         from fabgen.stages.verify_report import format_table
