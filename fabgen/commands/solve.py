@@ -1,11 +1,12 @@
 """``fabgen solve MODEL.3dd [--json FILE] [--out FILE] [--modes N] [--backend ...]``: static (+ modal)
-analysis of a Frame3DD input file.
+analysis of a Frame3DD input file; ``fabgen solve -i MODEL.3dd -o FILE.out`` as Frame3DD's own flags.
 
 ``--json`` writes displacements, reactions, element end forces, the equilibrium residuals and the
-frequencies; ``--out`` writes Frame3DD's own text output format (:mod:`fabgen.io.frame3dd_out`).
-Before solving, everything Frame3DD itself would refuse in the file is printed as a
-``fabgen: warning:`` line (:func:`fabgen.io.frame3dd.frame3dd_refusals`): fabgen solves such files,
-Frame3DD does not.
+frequencies (:mod:`fabgen.io.frame3dd_report`); ``--out`` writes Frame3DD's own text output format
+(:mod:`fabgen.io.frame3dd_out`) and, when the input's ``dx`` is > 0, Frame3DD's internal-force
+files beside it (:mod:`fabgen.io.frame3dd_internal`). Before solving, everything Frame3DD itself
+would refuse in the file is printed as a ``fabgen: warning:`` line
+(:func:`fabgen.io.frame3dd.frame3dd_refusals`): fabgen solves such files, Frame3DD does not.
 """
 
 from __future__ import annotations
@@ -13,30 +14,40 @@ from __future__ import annotations
 import argparse
 
 BACKENDS = ("auto", "pardiso", "splu", "amg")
-END_FORCE_ORDER = ("Nx1", "Vy1", "Vz1", "Txx1", "Myy1", "Mzz1", "Nx2", "Vy2", "Vz2", "Txx2", "Myy2", "Mzz2")
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "solve",
         help="solve a Frame3DD .3dd frame model (static load cases, optional modes)",
-        description="Static analysis of every load case of a Frame3DD .3dd file, plus modes when asked "
-        "for in the file or with --modes. Results are in the file's own units. Anything Frame3DD would "
-        "refuse in the file is reported as a warning.",
+        description="Static analysis of every load case of a Frame3DD .3dd file (or of Frame3DD's\n"
+        "spreadsheet .csv input), plus modes when asked for in the file or with --modes. Results are\n"
+        "in the file's own units. Anything Frame3DD would refuse in the file is reported as a warning.\n"
+        "\n"
+        "With --out, when the file's dx (the x-axis increment for internal forces) is > 0, the .out\n"
+        "holds Frame3DD's peak internal forces, and Frame3DD's internal-force files are written\n"
+        "beside it, one per load case: OUT.if01, OUT.if02, ... (OUT: the name up to its last '.';\n"
+        "none when --out is -). Not written: Frame3DD's plot files (.plt and the mesh and mode-shape\n"
+        "data its gnuplot scripts read), its spreadsheet (_out.CSV) and Matlab (.m) outputs.",
     )
-    p.add_argument("model", help="Frame3DD input file (.3dd)")
+    source = p.add_mutually_exclusive_group(required=True)
+    source.add_argument("model", nargs="?", help="Frame3DD input file (.3dd, or a spreadsheet .csv)")
+    source.add_argument("-i", dest="input", metavar="IN", help="the input file, as Frame3DD's -i (same as MODEL)")
     p.add_argument("--json", metavar="FILE", help="write displacements, reactions, element end forces, "
                    "equilibrium residuals and frequencies as JSON")
-    p.add_argument("--out", metavar="FILE", help="write Frame3DD's text output format (.out): the same "
-                   "sections and columns, results with 17 significant digits")
-    p.add_argument("--frame3dd-digits", action="store_true", help="with --out: print results with "
-                   "Frame3DD's own fixed-point formats (6 decimals for displacements, 3 for forces)")
+    p.add_argument("-o", "--out", metavar="FILE", help="write Frame3DD's text output format (.out; -o as "
+                   "Frame3DD's): the same sections and columns, results with 17 significant digits, input "
+                   "values Frame3DD's fixed formats would lose (|v| < 0.001 in a %%.3f column, e.g. an SI "
+                   "node radius) as %%.3e; and the internal-force files OUT.ifNN when dx > 0")
+    p.add_argument("--frame3dd-digits", action="store_true", help="with --out: print everything with "
+                   "Frame3DD's own fixed-point formats, digit for digit (6 decimals for displacements, 3 "
+                   "for forces, even where a small SI value prints as 0.0), and %%14.6e in the .ifNN files")
     p.add_argument("--modes", type=int, metavar="N", help="number of modes (overrides the file; 0 = none)")
     p.add_argument("--backend", choices=BACKENDS, default="auto", help="sparse solver backend (default: auto)")
     p.set_defaults(func=run)
 
 
-def _check_output_file(option: str, name: str | None, model: str) -> None:
+def _check_output_file(name: str | None, model: str) -> None:
     """A one-line error (exit 2) before any work when ``name`` cannot be written as a file:
     the one output-file rule of every command (:func:`fabgen.stages.output.check_output_file`:
     never the model itself, never through a link, never onto a FIFO or a device); ``-`` is
@@ -46,12 +57,6 @@ def _check_output_file(option: str, name: str | None, model: str) -> None:
     if name is None or name == "-":
         return
     check_output_file(name, inputs=(model,))
-
-
-def _write_text(option: str, name: str, text: str, model: str) -> None:
-    from fabgen.stages.output import emit_output
-
-    emit_output(name, text, inputs=(model,))
 
 
 def _check_mass(model, lumped: bool, source: str) -> None:
@@ -78,107 +83,97 @@ def _check_mass(model, lumped: bool, source: str) -> None:
                          f"{describe_dofs(dofs.free[zero], limit=4)}")
 
 
+def _solve_modes(model, n_modes: int, inp, backend: str, axial, source: str):
+    import numpy as np
+
+    from fabgen.errors import UnstableStructureError
+    from fabgen.solver import solve_modal  # SciPy's eigensolvers only when asked
+
+    _check_mass(model, inp.modal.lumped, source)
+    try:
+        modal = solve_modal(model, n_modes, lumped=inp.modal.lumped, shift=inp.modal.shift,
+                            backend=backend, axial_force=axial)  # fmt: skip
+    except (np.linalg.LinAlgError, ArithmeticError, RuntimeError) as exc:
+        if isinstance(exc, UnstableStructureError):
+            raise
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise UnstableStructureError(f"{source}: the modal analysis failed ({first})") from None
+    if not np.all(np.isfinite(modal.frequencies_hz)):
+        raise UnstableStructureError(f"{source}: the modal analysis returned non-finite frequencies")
+    return modal
+
+
 def run(args: argparse.Namespace) -> int:
     import builtins
-    import functools
     import dataclasses
-    import json
+    import functools
     import sys
     import time
     import warnings
 
-    import numpy as np
-
-    from fabgen.errors import InputFileError, UnstableStructureError
+    from fabgen.errors import InputFileError, OutputError
+    from fabgen.io import frame3dd_internal as fi
     from fabgen.io.frame3dd import Frame3DDWarning, frame3dd_refusals, read_3dd
-    from fabgen.solver import solve_static  # solve_modal (SciPy's eigensolvers) only when asked
+    from fabgen.io.frame3dd_report import format_json, summary_lines
+    from fabgen.solver import solve_static
+    from fabgen.stages.output import emit_output
 
-    from fabgen.errors import OutputError
-
+    source = args.model if args.model is not None else args.input
     if args.json == "-" and args.out == "-":
         raise OutputError("--json - and --out -: only one of them can be standard output")
-    _check_output_file("--json", args.json, args.model)
-    _check_output_file("--out", args.out, args.model)
+    _check_output_file(args.json, source)
+    _check_output_file(args.out, source)
     # standard output carries the file: the summary goes aside
     say = functools.partial(builtins.print, file=sys.stderr) if "-" in (args.json, args.out) \
         else builtins.print
+    note = functools.partial(builtins.print, file=sys.stderr)
     t0 = time.perf_counter()
-    inp = read_3dd(args.model)
+    inp = read_3dd(source)
     model = inp.model
     n_free = int((~model.supports).sum())
     if args.modes is not None and not 0 <= args.modes <= n_free:
-        raise InputFileError(f"--modes {args.modes}: must be 0 .. {n_free} (the free DOFs of {args.model})")
+        raise InputFileError(f"--modes {args.modes}: must be 0 .. {n_free} (the free DOFs of {source})")
     n_modes = inp.modal.n_modes if args.modes is None else args.modes
+    internal_files = []
+    if args.out and fi.wanted(inp.output.dx):
+        if args.out == "-":
+            note("  internal-force files (.ifNN) not written: --out is standard output")
+        else:
+            internal_files = [fi.internal_force_path(args.out, lc + 1) for lc in range(len(inp.cases))]
+            for path in internal_files:
+                _check_output_file(str(path), source)
     with warnings.catch_warnings():
         warnings.simplefilter("always", Frame3DDWarning)
-        warnings.showwarning = lambda message, *a, **k: builtins.print(f"fabgen: warning: {message}", file=sys.stderr)
+        warnings.showwarning = lambda message, *a, **k: note(f"fabgen: warning: {message}")
         refusals = frame3dd_refusals(inp._replace(modal=dataclasses.replace(inp.modal, n_modes=n_modes)))
         for msg in refusals:
-            warnings.warn(f"{args.model}: Frame3DD would refuse this file: {msg}", Frame3DDWarning, stacklevel=2)
+            warnings.warn(f"{source}: Frame3DD would refuse this file: {msg}", Frame3DDWarning, stacklevel=2)
     results = solve_static(model, inp.cases, backend=args.backend) if inp.cases else []
-    modal = None
     axial = results[-1].stiffness_axial_force if results else None
-    if n_modes > 0:
-        from fabgen.solver import solve_modal
-
-        _check_mass(model, inp.modal.lumped, args.model)
-        try:
-            modal = solve_modal(model, n_modes, lumped=inp.modal.lumped, shift=inp.modal.shift,
-                                backend=args.backend, axial_force=axial)  # fmt: skip
-        except (np.linalg.LinAlgError, ArithmeticError, RuntimeError) as exc:
-            if isinstance(exc, UnstableStructureError):
-                raise
-            first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-            raise UnstableStructureError(f"{args.model}: the modal analysis failed ({first})") from None
-        if not np.all(np.isfinite(modal.frequencies_hz)):
-            raise UnstableStructureError(f"{args.model}: the modal analysis returned non-finite frequencies")
-    elapsed = time.perf_counter() - t0
-    restrained = np.flatnonzero(model.supports.any(axis=1))
-    say(f"{inp.title}")
-    say(f"  nodes {model.n_nodes}, elements {model.n_elements}, DOF {model.n_dof} "
-          f"({n_free} free), load cases {len(results)}")  # fmt: skip
-    for i, r in enumerate(results):
-        mag = np.abs(r.displacements[:, :3])
-        node = int(np.argmax(mag.max(axis=1)))
-        say(f"  case {i + 1}: max |translation| {mag.max():.6g} at node {node + 1}, "
-              f"residual {r.residual:.1e}, equilibrium error {r.equilibrium_error:.1e}, "
-              f"backend {r.backend}")  # fmt: skip
-    if modal is not None:
-        say("  frequencies [Hz]: " + ", ".join(f"{f:.6g}" for f in modal.frequencies_hz))
-    say(f"  solve time {elapsed:.3f} s")
+    modal = _solve_modes(model, n_modes, inp, args.backend, axial, source) if n_modes > 0 else None
+    for line in summary_lines(inp, results, modal, time.perf_counter() - t0):
+        say(line)
     if args.out:
         from fabgen.io.frame3dd_out import format_out
 
-        text = format_out(inp, results, modal, full_precision=not args.frame3dd_digits,
-                          axial_force=axial, source=args.model)  # fmt: skip
-        _write_text("--out", args.out, text, args.model)
+        full = not args.frame3dd_digits
+        internal = None
+        if fi.wanted(inp.output.dx):
+            internal = [fi.internal_forces(model, c, r, inp.output.dx) for c, r in zip(inp.cases, results)]
+        text = format_out(inp, results, modal, full_precision=full, axial_force=axial, source=source,
+                          internal=internal)  # fmt: skip
+        emit_output(args.out, text, inputs=(source,))
         if args.out != "-":
-            builtins.print(f"  wrote {args.out}", file=sys.stderr)
+            note(f"  wrote {args.out}")
+        for lc, path in enumerate(internal_files):
+            emit_output(path, fi.format_internal_force_file(
+                model, internal[lc], title=inp.title, name=str(path), load_case=lc + 1,
+                n_cases=len(inp.cases), full_precision=full), inputs=(source,))  # fmt: skip
+        if internal_files:
+            more = f" .. {internal_files[-1].name}" if len(internal_files) > 1 else ""
+            note(f"  wrote {internal_files[0]}{more} (internal forces)")
     if args.json:
-        doc = {
-            "title": inp.title,
-            "units": "the .3dd file's own (force, length, mass, time consistent)",
-            "element_nodes": (model.elements + 1).tolist(),
-            "end_force_order": list(END_FORCE_ORDER),
-            "end_forces_note": "local axes; the forces the nodes apply to the element ends (Frame3DD's "
-            "convention: Nx1 > 0 is compression, Nx2 > 0 tension)",
-            "load_cases": [
-                {
-                    "displacements": r.displacements.tolist(),
-                    "reactions": [[int(j) + 1, *map(float, r.reactions[j])] for j in restrained],
-                    "element_end_forces": r.element_end_forces.tolist(),
-                    "residual": float(r.residual),
-                    "rms_equilibrium_error": float(r.equilibrium_error),
-                    "geometric_iterations": int(r.iterations),
-                }
-                for r in results
-            ],
-        }
-        if modal is not None:
-            doc["modal"] = {"frequencies_hz": modal.frequencies_hz.tolist(), "total_mass": modal.total_mass}
-        if refusals:
-            doc["frame3dd_refusals"] = refusals
-        _write_text("--json", args.json, json.dumps(doc, indent=1) + "\n", args.model)
+        emit_output(args.json, format_json(inp, results, modal, refusals), inputs=(source,))
         if args.json != "-":
-            builtins.print(f"  wrote {args.json}", file=sys.stderr)
+            note(f"  wrote {args.json}")
     return 0

@@ -1,8 +1,10 @@
 """Read and write Frame3DD's plain-text ``.3dd`` input format.
 
 The layout is Frame3DD's ``template.3dd``: a title line, then numbers read in order, section by
-section; ``#`` starts a comment, commas and semicolons are ignored. Units are whatever the file
-uses (the solver is unit-agnostic). Node and element ids in the file are 1-based; the model is 0-based.
+section; ``#`` starts a comment, commas, semicolons and double quotes are blanks, as in Frame3DD,
+so that Frame3DD's spreadsheet input (``.csv``: the same rows, one number a cell, comments in
+quoted cells) reads as well. Units are whatever the file uses (the solver is unit-agnostic). Node
+and element ids in the file are 1-based; the model is 0-based.
 
 ``read_3dd(path)`` returns a :class:`Frame3DDInput` (model, cases, modal, title, output), which
 also unpacks as a tuple. ``frame3dd_precision=True`` rounds the values Frame3DD stores as 32-bit
@@ -75,7 +77,9 @@ class Frame3DDWarning(UserWarning):
     """The input is one fabgen solves but Frame3DD refuses (see :func:`frame3dd_refusals`)."""
 
 
-_NUMBER = re.compile(r"[^\s,;]+")
+#: a number: Frame3DD reads commas, semicolons and double quotes as blanks (``getline_no_comment``),
+#: which is also how it reads its spreadsheet (.csv) input: the cells of a .csv export
+_NUMBER = re.compile(r'[^\s,;"]+')
 
 
 class _Tokens:
@@ -184,7 +188,8 @@ def _element_loads(tk, what: str, name: str, max_count: int, n_el: int, width: i
 def parse_3dd(text: str, *, source: str = "<string>", frame3dd_precision: bool = False) -> Frame3DDInput:
     """Parse the text of a ``.3dd`` file (see :func:`read_3dd`)."""
     p32 = frame3dd_precision
-    title = text.splitlines()[0].strip() if text.strip() else ""
+    # the title line as a spreadsheet exports it ("title",,,,) reads as the title
+    title = text.splitlines()[0].strip().rstrip(",; \t").replace('"', "").strip() if text.strip() else ""
     tk = _Tokens(text, source)
 
     notes: list[str] = []

@@ -6,26 +6,33 @@ script that reads Frame3DD's ``.out`` reads fabgen's:
 
 * the input echo (node data and restraints, element data, each load case's counts, nodal plus
   equivalent nodal loads, uniform, trapezoidal, point and temperature loads, prescribed
-  displacements) always in Frame3DD's own formats (``%14.6f`` coordinates, ``%6.1f`` areas, ...);
+  displacements) in Frame3DD's own formats (``%14.6f`` coordinates, ``%6.1f`` areas, ...; but see
+  *Precision*);
 * per load case: node displacements (nodes with any non-zero displacement), element end forces
   (two rows per element, local axes, ``c``/``t`` after the axial force), reactions (restrained
-  nodes), the RMS relative equilibrium error;
+  nodes), the RMS relative equilibrium error and, when the input's ``dx`` is > 0, the peak
+  internal forces along each element (:mod:`fabgen.io.frame3dd_internal`);
 * the modal results: total and structural mass, the diagonal of the mass matrix (restrained DOFs
   show the trace of the free-DOF mass, as Frame3DD writes), the frequencies and periods, the
   participation factors, the mass-normalised mode shapes and the Sturm check line.
 
 **Precision.** With ``full_precision=True`` (``fabgen solve --out``) every *result* number is
 written with 17 significant digits (``%24.16e``) where Frame3DD prints fixed point: displacements
-(Frame3DD ``%11.6f``), end forces (``%10.3f``), reactions (``%11.3f``), frequencies and periods
-(``%f``), the equilibrium error, masses and mode shapes; and Frame3DD's "0.0" for
-``|D| < 1e-8`` and ``|Q| < 1e-4`` is not applied. Whitespace-separated readers see the same
-columns; fixed-column readers need ``full_precision=False`` (``--frame3dd-digits``), which prints
-Frame3DD's own formats digit for digit. The input echo uses Frame3DD's formats in both modes (the
-``.3dd`` holds the full values).
+(Frame3DD ``%11.6f``), end forces (``%10.3f``), reactions (``%11.3f``), peak internal forces
+(``%10.3f``), frequencies and periods (``%f``), the equilibrium error, masses and mode shapes; and
+Frame3DD's "0.0" for ``|D| < 1e-8`` and ``|Q| < 1e-4`` is not applied. Whitespace-separated readers
+see the same columns; fixed-column readers need ``full_precision=False`` (``--frame3dd-digits``),
+which prints Frame3DD's own formats digit for digit. The input echo uses Frame3DD's formats in
+both modes (the ``.3dd`` holds the full values), except that with ``full_precision=True`` a
+non-zero input value the fixed format would print as 0 or without a single significant digit
+(``|v| < 10^-decimals``: an SI node radius 0.0005 m that ``%8.3f`` shows as ``0.001``, an area
+2.3e-6 m^2 that ``%6.1f`` shows as ``0.0``) is printed ``%.3e``.
 
-Not written: the peak internal-force section (Frame3DD writes it when ``dx > 0``), the matrix
-condensation results and the plot files. Frame3DD's "M A T R I X  I T E R A T I O N S" line holds
-0: fabgen's eigen-solvers (dense LAPACK, shift-invert Lanczos) do not iterate a subspace.
+Not written here: the internal-force files (``.if01`` ...; :mod:`fabgen.io.frame3dd_internal`
+formats them, ``fabgen solve`` writes them beside the ``.out``), the matrix condensation results
+and the plot files (``.plt``, the mesh and mode-shape data for Frame3DD's gnuplot scripts).
+Frame3DD's "M A T R I X  I T E R A T I O N S" line holds 0: fabgen's eigen-solvers (dense LAPACK,
+shift-invert Lanczos) do not iterate a subspace.
 
 :func:`parse_out` reads either file (Frame3DD's or fabgen's) into plain arrays.
 """
@@ -85,7 +92,25 @@ class _Numbers:
         return f"{v:.16e}" if self.full else f"{v:f}"
 
 
-def _echo_input(out: list[str], inp, n_restrained: int, nodal_mech: list[np.ndarray]) -> None:
+class _Echo:
+    """Input-echo formats: Frame3DD's fixed point; with ``keep_small`` a non-zero value that the
+    fixed format would print as 0 or without one significant digit (|v| < 10^-decimals: an SI
+    radius 0.0005 as ``0.001``, an area 2.3e-6 m^2 as ``0.0``) is printed ``%.3e`` instead."""
+
+    def __init__(self, keep_small: bool):
+        self.keep_small = keep_small
+
+    def __call__(self, v: float, width: int, decimals: int) -> str:
+        v = float(v)
+        if self.keep_small and v != 0.0 and abs(v) < 10.0**-decimals:
+            return f"{v:{width}.3e}"
+        return f"{v:{width}.{decimals}f}"
+
+    def cells(self, values, width: int, decimals: int) -> str:
+        return "".join(" " + self(v, width, decimals) for v in values)
+
+
+def _echo_input(out: list[str], inp, n_restrained: int, nodal_mech: list[np.ndarray], fx: _Echo) -> None:
     model, cases = inp.model, inp.cases
     f32 = lambda a: np.asarray(a, dtype=np.float64).astype(np.float32).astype(np.float64)  # noqa: E731
     out.append(f"{model.n_nodes:5d} NODES          {n_restrained:5d} FIXED NODES    "
@@ -95,25 +120,23 @@ def _echo_input(out: list[str], inp, n_restrained: int, nodal_mech: list[np.ndar
     out.append("  Node       X              Y              Z         radius  Fx Fy Fz Mx My Mz")
     r = f32(model.node_radius)
     for j in range(model.n_nodes):
-        x, y, z = model.nodes[j]
         flags = " ".join(f"{int(s):2d}" for s in model.supports[j])
-        out.append(f"{j + 1:5d} {x:14.6f} {y:14.6f} {z:14.6f} {r[j]:8.3f}  {flags}")
+        out.append(f"{j + 1:5d}{fx.cells(model.nodes[j], 14, 6)} {fx(r[j], 8, 3)}  {flags}")
     out.append("F R A M E   E L E M E N T   D A T A\t\t\t\t\t(local)")
     out.append("  Elmnt  J1    J2     Ax   Asy   Asz    Jxx     Iyy     Izz       E       G roll  density")
     props = [f32(getattr(model, n)) for n in ("area", "shear_area_y", "shear_area_z", "torsion_j", "inertia_y",
                                               "inertia_z", "youngs_modulus", "shear_modulus", "density")]
+    widths = ((6, 1), (5, 1), (5, 1), (6, 1), (7, 1), (7, 1), (8, 1), (7, 1))
     roll = np.degrees(model.roll_rad)
     for e in range(model.n_elements):
-        ax, asy, asz, jx, iy, iz, E, G, d = (p[e] for p in props)
         n1, n2 = model.elements[e] + 1
-        out.append(f"{e + 1:5d} {n1:5d} {n2:5d} {ax:6.1f} {asy:5.1f} {asz:5.1f}"
-                   f" {jx:6.1f} {iy:7.1f} {iz:7.1f} {E:8.1f} {G:7.1f} {roll[e]:3.0f} {d:8.2e}")  # fmt: skip
+        cells = "".join(" " + fx(p[e], w, d) for p, (w, d) in zip(props, widths))
+        out.append(f"{e + 1:5d} {n1:5d} {n2:5d}{cells} {fx(roll[e], 3, 0)} {props[8][e]:8.2e}")
     out.append(f"  {'Include' if model.shear_deformation else 'Neglect'} shear deformations.")
     out.append(f"  {'Include' if model.geometric_stiffness else 'Neglect'} geometric stiffness.")
     for lc, case in enumerate(cases):
         out += ["", f"L O A D   C A S E   {lc + 1}   O F   {len(cases)}  ... ", ""]
-        g = case.gravity
-        gs = [" 0.0 " if v == 0 else f" {v:.3f} " for v in g]
+        gs = [" 0.0 " if v == 0 else f" {fx(v, 0, 3)} " for v in case.gravity]
         out.append(f"   Gravity X = {gs[0]}   Gravity Y = {gs[1]}   Gravity Z = {gs[2]}")
         n_f = int(np.count_nonzero(np.any(case.nodal != 0, axis=1))) if case.nodal is not None else 0
         n_d = int(np.count_nonzero(np.any(case.prescribed != 0, axis=1))) if case.prescribed is not None else 0
@@ -127,35 +150,35 @@ def _echo_input(out: list[str], inp, n_restrained: int, nodal_mech: list[np.ndar
             out.append("  Node        Fx          Fy          Fz          Mxx         Myy         Mzz")
             fm = nodal_mech[lc]
             for j in np.flatnonzero(np.any(fm != 0, axis=1)):
-                out.append(f" {j + 1:5d}" + "".join(f" {v:11.3f}" for v in fm[j]))
+                out.append(f" {j + 1:5d}" + fx.cells(fm[j], 11, 3))
         if n_u:
             out.append(" U N I F O R M   L O A D S\t\t\t\t\t\t(local)")
             out.append("  Elmnt       Ux               Uy               Uz")
             for e, v in zip(case.uniform_elements, f32(case.uniform_loads)):
-                out.append(f" {e + 1:5d}" + "".join(f" {x:16.8f}" for x in v))
+                out.append(f" {e + 1:5d}" + fx.cells(v, 16, 8))
         if n_w:
             out.append(" T R A P E Z O I D A L   L O A D S\t\t\t\t\t(local)")
             out.append("  Elmnt       x1               x2               W1               W2")
             for e, v in zip(case.trapezoid_elements, f32(case.trapezoid_loads)):
                 for axis, row in zip("xyz", v):
-                    out.append(f" {e + 1:5d}" + "".join(f" {x:16.8f}" for x in row) + f"  ({axis})")
+                    out.append(f" {e + 1:5d}" + fx.cells(row, 16, 8) + f"  ({axis})")
         if n_p:
             out.append(" C O N C E N T R A T E D   P O I N T   L O A D S\t\t\t\t(local)")
             out.append("  Elmnt       Px          Py          Pz          x")
             for e, v in zip(case.point_elements, f32(case.point_loads)):
-                out.append(f" {e + 1:5d}" + "".join(f" {x:11.3f}" for x in v))
+                out.append(f" {e + 1:5d}" + fx.cells(v, 11, 3))
         if n_t:
             out.append(" T E M P E R A T U R E   C H A N G E S\t\t\t\t\t(local)")
             out.append("  Elmnt     coef      hy        hz        Ty+       Ty-       Tz+       Tz-")
             for e, v in zip(case.temperature_elements, f32(case.temperature_loads)):
-                out.append(f" {e + 1:5d} {v[0]:9.2e}" + "".join(f" {x:9.3f}" for x in v[1:]))
+                out.append(f" {e + 1:5d} {v[0]:9.2e}" + fx.cells(v[1:], 9, 3))
         if n_d:
             out.append("")
             out.append(" P R E S C R I B E D   D I S P L A C E M E N T S                        (global)")
             out.append("  Node        Dx          Dy          Dz          Dxx         Dyy         Dzz")
             dp = f32(case.prescribed)
             for j in np.flatnonzero(np.any(dp != 0, axis=1)):
-                out.append(f" {j + 1:5d}" + "".join(f" {v:11.3f}" for v in dp[j]))
+                out.append(f" {j + 1:5d}" + fx.cells(dp[j], 11, 3))
     out += ["", "E L A S T I C   S T I F F N E S S   A N A L Y S I S   via  L D L'  decomposition", ""]
 
 
@@ -284,21 +307,27 @@ def _modal(out: list[str], inp, modal, axial_force, num: _Numbers) -> None:
 
 
 def format_out(inp, results, modal=None, *, full_precision: bool = True, axial_force=None,
-               source: str = "") -> str:  # fmt: skip
+               source: str = "", internal=None) -> str:  # fmt: skip
     """The text of a Frame3DD ``.out`` file for ``inp`` (a :class:`~fabgen.io.frame3dd.Frame3DDInput`),
     its static results (one per load case) and an optional :class:`~fabgen.solver.ModalResult`.
 
     full_precision : results with 17 significant digits (see the module docstring) instead of
-        Frame3DD's fixed-point formats
+        Frame3DD's fixed-point formats; it also prints ``%.3e`` the input values that Frame3DD's
+        fixed formats would lose (an SI node radius 0.0005, a section area 2.3e-6)
     axial_force : (m,) [force] the tension in the stiffness the modes used (for the Sturm check)
+    internal : one :class:`~fabgen.io.frame3dd_internal.InternalForces` per load case, for the
+        peak internal-force sections; computed here when None and the input's ``dx`` asks for them
     """
     from fabgen import __version__
+    from fabgen.io import frame3dd_internal as fi
     from fabgen.solver import elements as el
     from fabgen.solver.loads import equivalent_loads, scatter_element_loads
 
     model = inp.model
     num = _Numbers(full_precision)
     rot = el.local_axes(model)
+    if internal is None and fi.wanted(inp.output.dx):
+        internal = [fi.internal_forces(model, c, r, inp.output.dx, rot) for c, r in zip(inp.cases, results)]
     nodal_mech = []
     for case in inp.cases:
         mech, _temp = equivalent_loads(model, case, rot)
@@ -322,9 +351,11 @@ def format_out(inp, results, modal=None, *, full_precision: bool = True, axial_f
         _RULE,
     ]
     n_restrained = int(np.count_nonzero(model.supports.any(axis=1)))
-    _echo_input(out, inp, n_restrained, nodal_mech)
+    _echo_input(out, inp, n_restrained, nodal_mech, _Echo(keep_small=full_precision))
     for lc, res in enumerate(results):
         _static(out, model, lc, len(results), res, num)
+        if internal is not None:
+            out += fi.peak_section(internal[lc], full_precision)
     if modal is not None:
         _modal(out, inp, modal, axial_force, num)
     out.append("\f")  # Frame3DD ends its .out with a form feed line
@@ -349,6 +380,8 @@ class OutLoadCase:
     end_nodes : (m, 2) int, the 1-based node of each printed end
     reactions : (k, 7) rows of 1-based node id and Fx Fy Fz Mxx Myy Mzz (restrained nodes)
     rms_equilibrium_error : the printed RMS relative equilibrium error
+    peak_max, peak_min : (m, 6) the peak internal forces Nx Vy Vz Txx Myy Mzz along each element
+        (local), or None where the file has no peak-force section (``dx`` = -1)
     """
 
     displacements: np.ndarray
@@ -356,6 +389,8 @@ class OutLoadCase:
     end_nodes: np.ndarray
     reactions: np.ndarray
     rms_equilibrium_error: float
+    peak_max: np.ndarray | None = None
+    peak_min: np.ndarray | None = None
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -407,6 +442,18 @@ def _rows(lines: list[str], i: int, width: int, source: str) -> tuple[list[list[
     return rows, i
 
 
+def _peaks(lines: list[str], i: int, n_el: int, source: str) -> tuple[np.ndarray, np.ndarray, int]:
+    """The rows ``elmnt max|min Nx Vy Vz Txx Myy Mzz`` from line ``i``: (max (m, 6), min (m, 6), next i)."""
+    peak = {"max": np.zeros((n_el, 6)), "min": np.zeros((n_el, 6))}
+    while i < len(lines):
+        tok = lines[i].split()
+        if len(tok) != 8 or not tok[0].isdigit() or tok[1] not in peak or not 1 <= int(tok[0]) <= n_el:
+            break
+        peak[tok[1]][int(tok[0]) - 1] = _floats(tok[2:], source, i + 1)
+        i += 1
+    return peak["max"], peak["min"], i
+
+
 def parse_out(text: str, *, source: str = "<string>") -> Frame3DDOutput:
     """Parse the text of a Frame3DD ``.out`` file (or fabgen's, :func:`format_out`)."""
     lines = text.splitlines()
@@ -453,6 +500,8 @@ def parse_out(text: str, *, source: str = "<string>") -> Frame3DDOutput:
         elif ln.startswith("R M S    R E L A T I V E"):
             cur["rms_equilibrium_error"] = _floats([ln.rsplit(":", 1)[1].strip()], source, i + 1)[0]
             i += 1
+        elif ln.startswith("P E A K   F R A M E   E L E M E N T   I N T E R N A L   F O R C E S"):
+            cur["peak_max"], cur["peak_min"], i = _peaks(lines, i + 2, n_el, source)
         elif ln.startswith("M O D A L   A N A L Y S I S"):
             finish()
             modal = _parse_modal(lines, i + 1, n_nodes, source)

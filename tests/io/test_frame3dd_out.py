@@ -40,9 +40,9 @@ def _exact_frequencies(frame3dd_out: Path):
 def test_out_matches_frame3dd_section_by_section(model, frame3dd_out, tmp_path):
     """Same load cases, rows and columns; values within Frame3DD's printed digits.
 
-    Frame3DD prints displacements %11.6f, end forces %10.3f, reactions %11.3f, frequencies %f, and
-    keeps sections as 32-bit floats (~1e-7 relative): half a unit of the last digit + 2e-7 of the
-    largest value in the section.
+    Frame3DD prints displacements %11.6f, end forces and peak internal forces %10.3f, reactions
+    %11.3f, frequencies %f, and keeps sections as 32-bit floats (~1e-7 relative): half a unit of
+    the last digit + 2e-7 of the largest value in the section.
     """
     out = tmp_path / "fabgen.out"
     assert main(["solve", str(model), "--out", str(out)]) == 0
@@ -60,6 +60,11 @@ def test_out_matches_frame3dd_section_by_section(model, frame3dd_out, tmp_path):
         r_tol = 0.5e-3 + 1e-9 + 2e-7 * np.abs(b.reactions[:, 1:]).max(initial=0.0)
         np.testing.assert_allclose(a.reactions[:, 1:], b.reactions[:, 1:], rtol=0, atol=r_tol, err_msg="reactions")
         assert a.rms_equilibrium_error < 1e-5  # geometric-stiffness cases stop at the modal tolerance
+        assert (a.peak_max is None) == (b.peak_max is None)  # the peak forces are there when dx > 0
+        if b.peak_max is not None:
+            p_tol = 0.5e-3 + 1e-9 + 2e-7 * max(np.abs(b.peak_max).max(), np.abs(b.peak_min).max())
+            np.testing.assert_allclose(a.peak_max, b.peak_max, rtol=0, atol=p_tol, err_msg="peak internal forces")
+            np.testing.assert_allclose(a.peak_min, b.peak_min, rtol=0, atol=p_tol, err_msg="peak internal forces")
     assert (ours.modal is None) == (theirs.modal is None)
     if ours.modal is None:
         return
