@@ -3,6 +3,7 @@ the written DXF rendered for reviews."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -64,12 +65,15 @@ def test_previews_do_not_load_pyplot(tmp_path: Path):
     fresh process draws the same bytes as this one."""
     from fabgen.stages.pictures import part_preview
 
-    code = ("import sys; sys.path.insert(0, 'tests'); from fabrication_samples import rib_part;"
+    code = ("import sys; from fabrication_samples import rib_part;"
             " from fabgen.stages.pictures import part_preview;"
             f" part_preview({str(tmp_path / 'p.png')!r}, rib_part(), dpi=60);"
             " assert 'matplotlib.pyplot' not in sys.modules, 'pyplot loaded'")
+    tests = str(Path(__file__).resolve().parent)  # the samples' folder, as pytest's pythonpath
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+        [tests, *filter(None, [os.environ.get("PYTHONPATH")])])}
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         cwd=Path(__file__).resolve().parents[1], timeout=120)
+                         cwd=Path(__file__).resolve().parents[1], timeout=120, env=env)
     assert run.returncode == 0, run.stderr[-2000:]
     assert (tmp_path / "p.png").stat().st_size > 1000
     part_preview(tmp_path / "here.png", rib_part(), dpi=60)
