@@ -122,3 +122,63 @@ def test_help_has_examples_and_exit_codes_and_completion_scripts(capsys):
     assert got.stdout.split() == ["lattice.pitch_mm"]
     assert "bashcompinit" in script("zsh", parser)
     assert "__fish_seen_subcommand_from sweep" in script("fish", parser)
+
+
+def test_the_readmes_figures_are_what_generate_writes(generated):
+    """The README's paragraph on the default wing, held to the files generate writes for it."""
+    import json
+    from pathlib import Path
+
+    from fabgen.joints import snap_arm_length_mm, snap_arm_width_mm, snap_barb_depth_mm
+    from fabgen.spec import load_spec
+
+    run = generated("dmw-2017")
+    out = run.output_dir
+    readme = " ".join((Path(__file__).resolve().parents[1] / "README.md").read_text().split())
+    parts = json.loads((out / "parts.json").read_text())
+    types = {t["id"]: t for t in parts["types"]}
+    n = sum(t["quantity"] for t in types.values())
+    util = round(100 * parts["sheets"][0]["utilisation"])
+    mass = json.loads((out / "verify.json").read_text())["mass"]["lattice_g"]
+    su = types["SU1"]["size_mm"][0]
+    sp1, sp2 = types["SP1"]["size_mm"], types["SP2"]["size_mm"]
+    expect = [f"RU1 x{types['RU1']['quantity']}", f"({su:.1f} mm stringer halves)",
+              f"SP1 {sp1[0]:.1f} x {sp1[1]:.1f} mm", f"SP2 {sp2[0]:.1f} x {sp2[1]:.1f} mm",
+              f"{n} parts of {len(types)} types on {len(parts['sheets'])}".replace(" 1", " one"),
+              f"({util} % utilisation)", f"weighs {mass:.1f} g"]
+    spec = load_spec(Path(__file__).resolve().parents[1] / "templates" / "dmw-2017.toml")
+    joints = json.loads((out / "joints.json").read_text())
+    holes = {round(j["sizes"]["tie_passage_mm"], 2) for j in joints["joints"]
+             if j["kind"] == "zip_tie"}
+    expect.append(f"through {min(holes):.2f} mm holes")
+    expect.append(f"an arm ({snap_arm_width_mm(spec):.2f} x {snap_arm_length_mm(spec):.1f} mm,"
+                  f" bent {snap_barb_depth_mm(spec):.2f} mm")
+    fit = json.loads((out / "fit.json").read_text())
+    expect += [f"{fit['clashes']} clashes, {fit['crossings_seated']}/{fit['crossings']} crossings"
+               f" seated, {fit['snap_fits_engaged']}/{fit['snap_fits']} snap-fit latches engaged"]
+    skin = json.loads((out / "skin.json").read_text())
+    lengths = " / ".join(f"{v:.1f}" for v in sorted({round(t["length_mm"], 1)
+                                                    for t in skin["types"]}))
+    expect += [f"{skin['strips'] if isinstance(skin['strips'], int) else len(skin['strips'])}"
+               f" strips of {len(skin['types'])} types ({lengths} x {skin['width_mm']:.2f} mm)",
+               f"{skin['pins']} pins ({skin['pin_holes']} holes)", f"{skin['mass_g']:.1f} g of film"]
+    missing = [e for e in expect if e not in readme]
+    assert not missing, f"README.md's default-wing figures are stale: {missing}"
+
+
+def test_generate_into_a_pipe_that_closes_ends_quietly(tmp_path):
+    """`fabgen generate spec.toml | head -1` once ended in a BrokenPipeError traceback."""
+    import subprocess
+    import sys
+
+    from conftest import short_template
+
+    spec = short_template("dmw-2017", tmp_path, cells=2)
+    proc = subprocess.Popen([sys.executable, "-m", "fabgen", "generate", str(spec), "-o",
+                             str(tmp_path / "o"), "--no-pictures", "--no-verify"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=tmp_path)
+    first = proc.stdout.readline()
+    proc.stdout.close()  # `| head -1`
+    err = proc.stderr.read().decode()
+    assert first and proc.wait(timeout=300) in (0, 1, 141), err[-2000:]
+    assert "Traceback" not in err and "BrokenPipeError" not in err

@@ -83,9 +83,28 @@ def resolve_backend(backend: "Backend | str", n: int) -> Backend:
     if n <= AUTO_DIRECT_MAX_DOF:
         if pardiso_available():
             return Backend.PARDISO
+        _suggest_pardiso(n)
         if n <= SPLU_MAX_AUTO_DOF:
             return Backend.SPLU
     return Backend.AMG
+
+
+#: free DOFs above which SuperLU is clearly slower than PARDISO (SPARSE_SOLVERS.md: 3.4 s
+#: against about 0.6 s at 40k), and fabgen says how to get PARDISO
+SUGGEST_PARDISO_DOF = 30_000
+_suggested: list[bool] = []
+
+
+def _suggest_pardiso(n: int) -> None:
+    """Once per process, on a big system without pypardiso: the extra that installs it."""
+    if n < SUGGEST_PARDISO_DOF or _suggested:
+        return
+    from fabgen.errors import FabgenWarning
+
+    _suggested.append(True)
+    warnings.warn(FabgenWarning(f"{n} DOF solved with SciPy's SuperLU; pip install"
+                                " \"fabgen[fast]\" (MKL PARDISO) solves systems this size several"
+                                " times faster"), stacklevel=3)
 
 
 class Factorization:
