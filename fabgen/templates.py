@@ -26,9 +26,30 @@ def template_summaries() -> list[tuple[str, str]]:
                 break
             lines.append(line.lstrip("# ").strip())
         text = " ".join(lines)
-        first = re.split(r"(?<=\.)\s", text, maxsplit=1)[0] if text else ""
+        first = first_sentence(text)
         out.append((path.stem, first))
     return out
+
+
+#: abbreviations a citation uses, after which a full stop does not end the sentence
+_ABBREVIATIONS = {"al", "et", "vol", "no", "pp", "eq", "fig", "ref", "mater", "struct", "soc",
+                  "j", "int", "proc", "conf", "trans", "eng", "sci", "vs", "e.g", "i.e", "cf"}
+
+
+def first_sentence(text: str) -> str:
+    """The text up to the first full stop that ends a sentence: not one after an abbreviation
+    of a citation (``Smart Mater. Struct.``, ``et al.``), an initial or inside brackets."""
+    depth = 0
+    for i, ch in enumerate(text):
+        depth += (ch in "([") - (ch in ")]")
+        if ch != "." or depth > 0 or (i + 1 < len(text) and not text[i + 1].isspace()):
+            continue
+        word = re.findall(r"[A-Za-z.]+$", text[:i])
+        w = word[0].lower().strip(".") if word else ""
+        if w in _ABBREVIATIONS or len(w) == 1:
+            continue
+        return text[:i + 1]
+    return text
 
 
 def copy_template(name: str, folder: Path) -> list[Path]:

@@ -182,3 +182,14 @@ def test_generate_into_a_pipe_that_closes_ends_quietly(tmp_path):
     err = proc.stderr.read().decode()
     assert first and proc.wait(timeout=300) in (0, 1, 141), err[-2000:]
     assert "Traceback" not in err and "BrokenPipeError" not in err
+
+
+def test_template_summaries_keep_their_citations_whole():
+    from fabgen.templates import first_sentence, template_summaries
+
+    assert first_sentence("A wing: Cramer et al., Smart Mater. Struct. 2019, 4.27 m. Next.") \
+        == "A wing: Cramer et al., Smart Mater. Struct. 2019, 4.27 m."
+    assert first_sentence("Big (Jenett et al. 2017). Then.") == "Big (Jenett et al. 2017)."
+    summaries = dict(template_summaries())
+    assert summaries["madcat-2019-scale"].endswith("per wing.")
+    assert all(s.endswith(".") for s in summaries.values())
