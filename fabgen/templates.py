@@ -45,8 +45,8 @@ def first_sentence(text: str) -> str:
         if ch != "." or depth > 0 or (i + 1 < len(text) and not text[i + 1].isspace()):
             continue
         word = re.findall(r"[A-Za-z.]+$", text[:i])
-        w = word[0].lower().strip(".") if word else ""
-        if w in _ABBREVIATIONS or len(w) == 1:
+        w = word[0].strip(".") if word else ""
+        if w.lower() in _ABBREVIATIONS or (len(w) == 1 and w.isupper()):  # J. Smith
             continue
         return text[:i + 1]
     return text
