@@ -270,13 +270,15 @@ def generate(spec: WingSpecFile, output_dir: str | Path, *, progress: Progress =
             from fabgen.stages.shop import write_shop
 
             write_shop(stage, wing, catalog, bom, waterjet.sheets, skin.skin)
-        from fabgen.stages.review_page import review_stage
+        from fabgen.stages.review_page import review_page_stage, review_stage
 
         progress("reviewing the written cut files")
-        review = review_stage(stage, pictures=pictures)
+        review = review_stage(stage, pictures=pictures, page=False)
         if alongside is not None:
             progress("finishing the verify report and the lattice picture")
             alongside.result()
+        if pictures:  # the page shows verify.json, which the child has now written
+            review_page_stage(stage, review)
         write_manifest(stage, spec_hash=spec_hash(spec))
         files = tuple(stage.files())
     return GenerateResult(checked=checked, waterjet=waterjet, output_dir=output_dir, files=files,

@@ -1,13 +1,10 @@
 """fabgen review: broken DXFs written with plain ezdxf are caught by the right rule at the right
-place; unreadable files are one-line input errors; the default template's own files are clean;
-the review page loads in headless Chromium and its 3-D view draws."""
+place; unreadable files are one-line input errors; the default template's own files are clean.
+The review page (index.html, its 3-D view in headless Chromium): tests/test_review_page.py."""
 
 from __future__ import annotations
 
 import math
-import os
-import shutil
-import subprocess
 import time
 from pathlib import Path
 
@@ -411,95 +408,3 @@ def test_review_picture_png_and_svg(tmp_path):
     assert rgb.shape[1] == 990  # 9 in at 110 dpi, as before
     err = (rgb[..., 0] > 180) & (rgb[..., 1] < 90) & (rgb[..., 2] < 90)  # the error circles
     assert err.sum() > 100
-
-
-# ----------------------------------------------------------------------------------------------
-# the page in headless Chromium
-
-
-def _chromium() -> str | None:
-    for name in ("chromium", "chromium-browser", "google-chrome"):
-        if shutil.which(name):
-            return shutil.which(name)
-    return None
-
-
-def test_review_page_in_headless_chromium(tmp_path):
-    chromium = _chromium()
-    if chromium is None:
-        pytest.skip("needs Debian's chromium (apt-get install -y chromium) for the page test")
-    from fabgen.stages.output import Stage
-    from fabgen.stages.review_page import write_review_page
-
-    # a small GLB: one box, written by hand
-    glb = tmp_path / "wing.glb"
-    glb.write_bytes(_box_glb())
-    doc = new_doc()
-    outer(doc.modelspace(), [(0, 0), (40, 0), (40, 20), (20, 20), (20, 40), (0, 40)])
-    part = write(doc, tmp_path, "L_mm.dxf")
-    review = review_paths([part], RULES)
-    site = tmp_path / "site"
-    site.mkdir()
-    files = write_review_page(Stage(site), review, root=tmp_path, glb=glb)
-    pics = sorted((site / "review" / "files").glob("L_mm-*.png"))  # name + a hash of the path
-    assert "review/index.html" in files and len(pics) == 1
-    assert "mfg.inside-radius" in pics[0].with_suffix(".svg").read_text()
-    page = site / "review" / "index.html"
-    # Chromium logs every console message at INFO; mark errors so the log tells them apart
-    hook = ("<script>(function(){const e=console.error.bind(console);console.error=function()"
-            "{e('PAGE-CONSOLE-ERROR',...arguments)};window.addEventListener('error',function(ev)"
-            "{e('PAGE-CONSOLE-ERROR',ev.message)})})();</script>")
-    page.write_text(page.read_text().replace("<head>", "<head>" + hook, 1))
-    shot = tmp_path / "review-page.png"
-    cmd = [chromium, "--headless=new", "--no-sandbox", "--disable-gpu-sandbox",
-           "--use-gl=angle", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-           "--enable-logging=stderr", "--v=0", "--window-size=1200,1000",
-           "--virtual-time-budget=8000", f"--screenshot={shot}", page.as_uri()]
-    run = subprocess.run(cmd, capture_output=True, text=True, timeout=120,
-                         env={**os.environ, "HOME": str(tmp_path)})
-    log = run.stderr
-    (tmp_path / "chromium.log").write_text(log)
-    assert shot.is_file(), log[-2000:]
-    errors = [ln for ln in log.splitlines() if "PAGE-CONSOLE-ERROR" in ln or "Uncaught" in ln]
-    assert not errors, "\n".join(errors)
-    import matplotlib.image as mpimg
-
-    img = mpimg.imread(shot)[..., :3]
-    # the viewer box sits below the summary; look for shaded pixels that are not the page
-    # background (white) nor the viewer's clear colour (#f4f4f0)
-    clear = np.array([0xF4, 0xF4, 0xF0]) / 255.0
-    box = img[150:700, 20:1000]
-    far_from_bg = (np.abs(box - clear).max(axis=2) > 0.08) & (box.min(axis=2) < 0.9)
-    assert far_from_bg.mean() > 0.01, "the 3-D view drew nothing"
-
-
-def _box_glb() -> bytes:
-    """A 100 x 60 x 20 mm box as a minimal glTF 2.0 binary (positions + indices)."""
-    import json
-    import struct
-
-    x, y, z = 100.0, 60.0, 20.0
-    v = np.array([[0, 0, 0], [x, 0, 0], [x, y, 0], [0, y, 0],
-                  [0, 0, z], [x, 0, z], [x, y, z], [0, y, z]], dtype=np.float32)
-    f = np.array([[0, 2, 1], [0, 3, 2], [4, 5, 6], [4, 6, 7], [0, 1, 5], [0, 5, 4],
-                  [1, 2, 6], [1, 6, 5], [2, 3, 7], [2, 7, 6], [3, 0, 4], [3, 4, 7]],
-                 dtype=np.uint16)
-    bin_ = v.tobytes() + f.tobytes()
-    bin_ += b"\x00" * (-len(bin_) % 4)
-    gltf = {"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}],
-            "nodes": [{"mesh": 0}],
-            "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1,
-                                        "material": 0}]}],
-            "materials": [{"pbrMetallicRoughness": {"baseColorFactor": [0.2, 0.3, 0.8, 1.0],
-                                                   "metallicFactor": 0.0}}],
-            "buffers": [{"byteLength": len(bin_)}],
-            "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": v.nbytes},
-                            {"buffer": 0, "byteOffset": v.nbytes, "byteLength": f.nbytes}],
-            "accessors": [{"bufferView": 0, "componentType": 5126, "count": 8, "type": "VEC3",
-                           "min": v.min(axis=0).tolist(), "max": v.max(axis=0).tolist()},
-                          {"bufferView": 1, "componentType": 5123, "count": f.size,
-                           "type": "SCALAR"}]}
-    js = json.dumps(gltf).encode()
-    js += b" " * (-len(js) % 4)
-    body = struct.pack("<I4s", len(js), b"JSON") + js + struct.pack("<I4s", len(bin_), b"BIN\x00") + bin_
-    return struct.pack("<4sII", b"glTF", 2, 12 + len(body)) + body

@@ -72,11 +72,21 @@ def run(args: argparse.Namespace) -> int:
 
         folder = next((Path(t) for t in args.targets if Path(t).is_dir()), None)
         with staged_output(page) as stage:
-            write_review_page(stage, review, folder=".",
-                              glb=folder / "wing.glb" if folder else None,
-                              bom=folder / "bom.json" if folder else None)
+            write_review_page(stage, review, folder=".", root=folder, source=folder,
+                              source_href=_href(folder, page))
             write_manifest(stage, spec_hash="")
     return 1 if review.errors else 0
+
+
+def _href(folder: Path | None, page: Path) -> str:
+    """The reviewed output folder as a relative URL from the page folder (its links to
+    assembly.html, verify.md, ...)."""
+    import os
+    from urllib.parse import quote
+
+    if folder is None:
+        return "."
+    return quote(Path(os.path.relpath(folder.resolve(), page.resolve())).as_posix())
 
 
 def _input_files(targets) -> list[Path]:

@@ -1,20 +1,25 @@
-"""The review page: every reviewed DXF drawn with its findings, one HTML page, the 3-D wing.
+"""The review page: the package's one page, review/index.html, written from an output's records.
 
-Writes, under ``review/`` of an output stage:
+Writes, under ``review/`` of an output stage (or the folder ``fabgen review --page`` names):
 
 * ``files/<file>.png`` and ``files/<file>.svg``: each DXF's cut contours (outer black, inner
   red), its labels, the sheet outline, and each finding marked by a circle and its rule id;
-* ``index.html``: a thumbnail of every part and sheet with its size, area, cut length, measured
-  web / inside radius / hole / slot and findings; the BOM table when ``bom.json`` exists; the
-  wing from ``wing.glb`` in an interactive 3-D view that works offline (three.js r147 vendored
-  in ``fabgen/stages/vendor/three``, MIT; the model is embedded as base64 in ``wing-glb.js``,
-  since a page opened from disk may not fetch files).
+* ``index.html``: a status line (requirements, fit check, buildability, the cut files' review;
+  red only where something fails), the wing in 3-D (:mod:`.review_page_viewer`), the verify
+  requirements with pass/fail (verify.json), the fit check's counts and every finding
+  (fit.json), the assembly order replayed on the 3-D parts and its steps (assembly.json, with a
+  link to assembly.html), the review's findings, the BOM as tables (:mod:`.review_page_bom`)
+  and a card per reviewed file in natural order (:mod:`.review_page_cards`). Every finding links
+  its parts to their cards (instance ``RU@3`` -> type ``RU1`` from parts.json) and to the 3-D
+  view. The same records and review give the same bytes.
+* ``vendor/`` and ``wing-glb.js``: three.js r147 (vendored in ``fabgen/stages/vendor/three``,
+  MIT) and wing.glb as base64 (a page opened from disk may not fetch files), so the page works
+  offline from ``file://``.
 """
 
 from __future__ import annotations
 
 import base64
-import html
 import json
 import os
 import shutil
@@ -23,8 +28,14 @@ from urllib.parse import quote
 
 import numpy as np
 
-from fabgen.review import FileReview, Process, Review, Severity
+from fabgen.review import FileReview, Review, Severity
 from fabgen.stages.output import Stage
+from fabgen.stages.review_page_bom import bom_section
+from fabgen.stages.review_page_cards import _card, _rel, _review_section
+from fabgen.stages.review_page_tables import (Links, assembly_section, count_span, esc,
+                                              fit_problems, fit_section, natural_key,
+                                              verify_counts, verify_section)
+from fabgen.stages.review_page_viewer import CSS, KINDS, VIEWER_HTML, VIEWER_JS
 
 VENDOR = Path(__file__).parent / "vendor" / "three"
 VENDOR_FILES = ("three.min.js", "GLTFLoader.js", "OrbitControls.js", "LICENSE")
@@ -96,10 +107,8 @@ def render_file(fr: FileReview, png: Path, svg: Path, *, dpi: float = 110.0) -> 
 
 
 def _esc(value) -> str:
-    """``value`` as text for HTML, in attributes too: quotes escaped, and bytes that are no
-    UTF-8 (a file name's) shown as U+FFFD instead of failing the page."""
-    text = str(value).encode("utf-8", "surrogateescape").decode("utf-8", "replace")
-    return html.escape(text, quote=True)
+    """``value`` as text for HTML, in attributes too (:func:`review_page_tables.esc`)."""
+    return esc(value)
 
 
 def _picture_name(file: str, root: Path | None) -> str:
@@ -122,204 +131,234 @@ def _picture_name(file: str, root: Path | None) -> str:
     return f"files/{safe}-{digest}"
 
 
-def _bom_table(bom) -> str:
-    rows = bom
-    if isinstance(bom, dict) and isinstance(bom.get("parts"), list):
-        rows = bom["parts"] + [dict(r, id=r.get("item", "")) for r in bom.get("hardware", [])
-                               if isinstance(r, dict)]
-    elif isinstance(bom, dict):
-        rows = next((v for k, v in bom.items() if isinstance(v, list) and v
-                     and all(isinstance(r, dict) for r in v)), [])
-    if not isinstance(rows, list) or not rows or not all(isinstance(r, dict) for r in rows):
-        return "<p>bom.json has no table of items.</p>"
-    keys = []
-    for r in rows:
-        keys.extend(k for k in r if k not in keys and not isinstance(r[k], (dict, list)))
-    head = "".join(f"<th>{html.escape(str(k))}</th>" for k in keys)
-    body = "".join("<tr>" + "".join(f"<td>{html.escape(str(r.get(k, '')))}</td>" for k in keys)
-                   + "</tr>" for r in rows)
-    return f"<table class='bom'><tr>{head}</tr>{body}</table>"
+def _read_json(path: Path | None):
+    """A JSON record of the output folder: the data, or None when absent or unreadable."""
+    if path is None or not path.is_file():
+        return None
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (ValueError, OSError):
+        return None
 
 
-_VIEWER_JS = """
-(function () {
-  const box = document.getElementById('viewer');
-  const renderer = new THREE.WebGLRenderer({antialias: true, preserveDrawingBuffer: true});
-  renderer.setPixelRatio(window.devicePixelRatio || 1);
-  renderer.setSize(box.clientWidth, box.clientHeight);
-  renderer.setClearColor(0xf4f4f0);
-  renderer.outputEncoding = THREE.sRGBEncoding;
-  box.appendChild(renderer.domElement);
-  const scene = new THREE.Scene();
-  scene.add(new THREE.HemisphereLight(0xffffff, 0x606070, 1.0));
-  scene.add(new THREE.AmbientLight(0xffffff, 0.35));
-  const sun = new THREE.DirectionalLight(0xffffff, 0.8);
-  sun.position.set(1, 2, 3);
-  scene.add(sun);
-  const camera = new THREE.PerspectiveCamera(35, box.clientWidth / box.clientHeight, 0.1, 1e6);
-  const controls = new THREE.OrbitControls(camera, renderer.domElement);
-  const raw = atob(window.FABGEN_WING_GLB);
-  const bytes = new Uint8Array(raw.length);
-  for (let i = 0; i < raw.length; i++) bytes[i] = raw.charCodeAt(i);
-  new THREE.GLTFLoader().parse(bytes.buffer, '', function (gltf) {
-    const model = gltf.scene;
-    model.traverse(function (o) {  // no environment map here: show metals as matt colours
-      if (o.material && o.material.metalness !== undefined) o.material.metalness = 0.0;
-    });
-    scene.add(model);
-    const bb = new THREE.Box3().setFromObject(model);
-    const c = bb.getCenter(new THREE.Vector3());
-    const r = bb.getSize(new THREE.Vector3()).length() / 2;
-    camera.position.set(c.x + 1.2 * r, c.y - 1.6 * r, c.z + 1.1 * r);
-    camera.up.set(0, 0, 1);
-    camera.near = r / 100; camera.far = r * 100; camera.updateProjectionMatrix();
-    controls.target.copy(c);
-    controls.update();
-    document.getElementById('viewer-note').textContent =
-      'drag to turn, wheel to zoom, right-drag to pan';
-    box.dataset.loaded = 'yes';
-  }, function (err) {
-    document.getElementById('viewer-note').textContent = 'wing.glb could not be read: ' + err;
-  });
-  (function loop() { requestAnimationFrame(loop); controls.update(); renderer.render(scene, camera); })();
-})();
-"""
+def glb_node_names(path: Path | None) -> frozenset[str]:
+    """The node names of a binary glTF file (its JSON chunk only), or none."""
+    import struct
 
-_CSS = """
-body{font:14px/1.4 system-ui,sans-serif;margin:1.5em;color:#222}
-h1{font-size:1.4em} h2{font-size:1.15em;margin-top:1.6em}
-.grid{display:flex;flex-wrap:wrap;gap:14px}
-.card{border:1px solid #ccc;border-radius:6px;padding:8px;width:360px;background:#fff}
-.card img{width:100%;background:#fafafa;border:1px solid #eee}
-.card table{font-size:12px;border-collapse:collapse;width:100%}
-.card td{padding:1px 4px;border-bottom:1px solid #f0f0f0}
-.error{color:#d62728}.warning{color:#b85c00}.info{color:#1f77b4}
-ul.findings{font-size:12px;padding-left:1.2em;margin:4px 0}
-table.bom{border-collapse:collapse;font-size:13px} table.bom td,table.bom th{border:1px solid #ccc;padding:2px 6px}
-#viewer{width:100%;max-width:1000px;height:520px;border:1px solid #ccc;background:#f4f4f0}
-"""
+    if path is None or not path.is_file():
+        return frozenset()
+    try:
+        with path.open("rb") as f:
+            head = f.read(20)
+            magic, _, _, n, kind = struct.unpack("<4sIII4s", head)
+            if magic != b"glTF" or kind != b"JSON":
+                return frozenset()
+            doc = json.loads(f.read(n))
+    except (OSError, ValueError, struct.error):
+        return frozenset()
+    return frozenset(str(node["name"]) for node in doc.get("nodes", [])
+                     if isinstance(node, dict) and "name" in node)
 
 
-def _card(fr: FileReview, pic: str) -> str:
-    esc = _esc
-    rows = []
-    by_id: dict[str, list] = {}
-    for p in fr.parts:
-        by_id.setdefault(p.part, []).append(p)
-    for pid, ps in by_id.items():
-        p = next((q for q in ps if q.same_as is None), ps[0])
-
-        def mm(v, nd=3):
-            return "–" if v is None else f"{v:.{nd}f}"
-
-        rows.append(
-            f"<tr><td colspan=2><b>{esc(pid)}</b>{' x ' + str(len(ps)) if len(ps) > 1 else ''}"
-            f"{' (measured in ' + esc(p.same_as.split('#')[0]) + ')' if p.same_as else ''}</td></tr>"
-            f"<tr><td>size</td><td>{p.size_mm[0]:.1f} x {p.size_mm[1]:.1f} mm</td></tr>"
-            f"<tr><td>area / cut length</td><td>{p.area_mm2:.1f} mm² / {p.cut_length_mm:.1f} mm"
-            "</td></tr>"
-            f"<tr><td>narrowest web</td><td>{mm(p.narrowest_web_mm)} mm</td></tr>"
-            f"<tr><td>inside radius</td><td>{mm(p.inside_radius_mm)} mm</td></tr>"
-            f"<tr><td>smallest hole / slot</td><td>{mm(p.smallest_hole_mm)} /"
-            f" {mm(p.slot_width_mm)} mm</td></tr>")
-    if fr.utilisation is not None:
-        rows.append(f"<tr><td>sheet utilisation</td><td>{fr.utilisation:.1%}</td></tr>")
-    shown = [f for f in fr.findings if f.severity is not Severity.INFO]
-    items = "".join(f"<li class='{f.severity.value}'>{esc(f.rule)}: {esc(f.message)}"
-                    f"{'' if f.x_mm is None else f' at ({f.x_mm:.1f}, {f.y_mm:.1f})'}</li>"
-                    for f in shown[:40])
-    more = f"<li>… {len(shown) - 40} more</li>" if len(shown) > 40 else ""
-    findings = f"<ul class='findings'>{items}{more}</ul>" if shown else "<p class='info'>no findings</p>"
-    href = esc(quote(pic))
-    return (f"<div class='card'><a href='{href}.svg'><img src='{href}.png'"
-            f" alt='{esc(fr.file)}'>"
-            f"</a><div><b>{esc(fr.file)}</b> ({fr.process.value}"
-            f"{', sheet' if fr.is_sheet else ''})</div><table>{''.join(rows)}</table>{findings}"
-            "</div>")
+def _instance_types(parts_json) -> dict[str, str]:
+    """parts.json: instance name -> part type id."""
+    out = {}
+    for t in parts_json.get("types", []) if isinstance(parts_json, dict) else []:
+        if isinstance(t, dict):
+            for inst in t.get("instances", []):
+                if isinstance(inst, dict) and "name" in inst:
+                    out[str(inst["name"])] = str(t.get("id", ""))
+    return out
 
 
-def write_review_page(stage: Stage, review: Review, *, root: Path | None = None,
-                      glb: Path | None = None, bom: Path | None = None,
-                      folder: str = "review") -> list[str]:
-    """Write ``folder/`` (pictures, index.html, the 3-D view) into ``stage``; returns the files.
+def _kind_of_types(parts_json) -> dict[str, str]:
+    return {str(t.get("id")): str(t.get("kind")) for t in
+            (parts_json.get("types", []) if isinstance(parts_json, dict) else [])
+            if isinstance(t, dict) and "kind" in t}
 
-    root : the folder the reviewed file names are relative to (for picture names and titles)
-    glb, bom : wing.glb and bom.json to show, when they exist
-    """
-    written: list[str] = []
-    cards = []
+
+def _badge(href: str, title: str, text: str, good: bool | None) -> str:
+    cls = "neutral" if good is None else ("good" if good else "bad")
+    return f"<a class='{cls}' href='{href}'><b>{esc(title)}</b>{text}</a>"
+
+
+def render_pictures(stage: Stage, review: Review, *, root: Path | None = None,
+                    folder: str = "review") -> list[str]:
+    """Every reviewed file's PNG and SVG under ``folder/files/``; returns the files."""
+    written = []
     for fr in review.files:
         pic = _picture_name(fr.file, root)
         render_file(fr, stage.path(f"{folder}/{pic}.png"), stage.path(f"{folder}/{pic}.svg"))
         written += [f"{folder}/{pic}.png", f"{folder}/{pic}.svg"]
-        cards.append(_card(fr, pic))
-    esc = _esc
-    counts = {s: sum(f.severity is s for f in review.findings) for s in Severity}
-    folder_findings = [f for f in review.findings if f.rule.startswith("consistency.")]
-    summary = []
-    for process in Process:
-        for attr, label in (("narrowest_web_mm", "narrowest web"),
-                            ("inside_radius_mm", "inside radius"),
-                            ("smallest_hole_mm", "smallest hole"),
-                            ("slot_width_mm", "narrowest slot")):
-            e = review.extreme(attr, process)
-            if e is not None:
-                summary.append(f"<li>{process.value}: {label} {e[0]:.3f} mm ({esc(e[2])} in"
-                               f" {esc(e[1])})</li>")
-    w = review.rules.waterjet
-    rules = (f"waterjet: web ≥ {w.min_web_mm:g} mm, inside radius ≥ {w.min_inside_radius_mm:g} mm,"
-             f" hole ≥ {w.min_hole_mm:g} mm, slot = {w.slot_width_mm:g} mm, kerf {w.kerf_mm:g} mm;"
-             f" rules from {esc(review.rules.source)}")
-    parts = [f"<!doctype html><html lang='en'><head><meta charset='utf-8'>"
-             f"<title>fabgen review</title><style>{_CSS}</style></head><body>",
-             "<h1>fabgen review</h1>",
-             f"<p><b class='error'>{counts[Severity.ERROR]} error(s)</b>, "
-             f"<span class='warning'>{counts[Severity.WARNING]} warning(s)</span> in"
-             f" {len(review.files)} file(s). {rules}</p><ul>{''.join(summary)}</ul>"]
-    if folder_findings:
-        parts.append("<h2>Consistency</h2><ul class='findings'>" + "".join(
-            f"<li class='{f.severity.value}'>{esc(f.rule)}: {esc(f.file)}: {esc(f.message)}</li>"
-            for f in folder_findings) + "</ul>")
-    if glb is not None and glb.is_file():
-        for name in VENDOR_FILES:
-            shutil.copyfile(VENDOR / name, stage.path(f"{folder}/vendor/{name}"))
-            written.append(f"{folder}/vendor/{name}")
-        data = base64.b64encode(glb.read_bytes()).decode("ascii")
-        stage.write_text(f"{folder}/wing-glb.js", f"window.FABGEN_WING_GLB = \"{data}\";\n")
-        written.append(f"{folder}/wing-glb.js")
-        parts.append("<h2>The wing in 3-D</h2><div id='viewer'></div>"
-                     "<p id='viewer-note'>loading wing.glb …</p>"
-                     "<p>three.js r147 (MIT, vendor/LICENSE), offline.</p>")
-    parts.append("<h2>Parts and sheets</h2><div class='grid'>" + "".join(cards) + "</div>")
-    if bom is not None and bom.is_file():
-        try:
-            table = _bom_table(json.loads(bom.read_text(encoding="utf-8")))
-        except ValueError:
-            table = "<p class='error'>bom.json is not valid JSON.</p>"
-        parts.append("<h2>Bill of materials</h2>" + table)
-    if glb is not None and glb.is_file():
-        parts.append("<script src='vendor/three.min.js'></script>"
-                     "<script src='vendor/GLTFLoader.js'></script>"
-                     "<script src='vendor/OrbitControls.js'></script>"
-                     "<script src='wing-glb.js'></script>"
-                     f"<script>{_VIEWER_JS}</script>")
-    parts.append("</body></html>\n")
-    stage.write_text(f"{folder}/index.html", "".join(parts))
-    written.append(f"{folder}/index.html")
-    stage.write_json(f"{folder}/review.json", review.to_json())
-    written.append(f"{folder}/review.json")
     return written
 
 
-def review_stage(stage: Stage, *, pictures: bool = True) -> Review:
-    """Review the cut files just written into ``stage`` (with its spec.json) and, with
-    ``pictures``, write the review page beside them; returns the review."""
+def write_review_index(stage: Stage, review: Review, *, root: Path | None = None,
+                       source: Path | None = None, source_href: str = "..",
+                       glb: Path | None = None, bom: Path | None = None,
+                       folder: str = "review") -> list[str]:
+    """Write ``folder/index.html`` (and the 3-D view's scripts) for pictures already rendered
+    (:func:`render_pictures`); returns the files.
+
+    root : the folder the reviewed file names are relative to (picture names, titles)
+    source : the output folder whose records the page shows (verify.json, fit.json,
+        assembly.json, bom.json, parts.json, spec.json, wing.glb), or None
+    source_href : ``source`` as a relative URL from the page (links to assembly.html, ...)
+    glb, bom : wing.glb and bom.json, when not those of ``source``
+    """
+    def rec(name):
+        return _read_json(source / name) if source is not None else None
+
+    glb = glb if glb is not None else (source / "wing.glb" if source is not None else None)
+    glb = glb if glb is not None and glb.is_file() else None
+    bom_path = bom if bom is not None else (source / "bom.json" if source is not None else None)
+    bom_data = _read_json(bom_path)
+    verify, fit, assembly, parts_json, spec = (rec(n) for n in (
+        "verify.json", "fit.json", "assembly.json", "parts.json", "spec.json"))
+    files = sorted(review.files, key=lambda fr: natural_key(_rel(fr.file, root)))
+    anchors = {fr.file: "card-" + _picture_name(fr.file, root)[len("files/"):] for fr in files}
+    cards: dict[str, str] = {}
+    for sheets in (False, True):  # a part's card is its own file's, else a sheet it is on
+        for fr in files:
+            if fr.is_sheet is sheets:
+                cards.setdefault(_rel(fr.file, root), anchors[fr.file])
+                for p in fr.parts:
+                    cards.setdefault(p.part, anchors[fr.file])
+    for r in [*(parts_json.get("types", []) if isinstance(parts_json, dict) else []),
+              *(bom_data.get("parts", []) if isinstance(bom_data, dict) else [])]:
+        if isinstance(r, dict) and str(r.get("file") or r.get("dxf")) in cards:  # a skin strip
+            cards.setdefault(str(r.get("id")), cards[str(r.get("file") or r.get("dxf"))])
+    instance_type = _instance_types(parts_json)
+    links = Links(cards=cards, instance_type=instance_type, in_view=glb_node_names(glb))
+
+    def href(name):
+        return (f"{source_href}/{quote(name)}" if source is not None and (source / name).is_file()
+                else None)
+
+    name = spec.get("name") if isinstance(spec, dict) else None
+    name = name if isinstance(name, str) else None
+    counts = {s: sum(f.severity is s for f in review.findings) for s in Severity}
+    sections, badges, nav = [], [], []
+
+    def section(anchor, title, body, badge=None):
+        sections.append(f"<section id='{anchor}'><h2>{esc(title)}</h2>{body}</section>")
+        nav.append(f"<a href='#{anchor}'>{esc(title)}</a>")
+        if badge is not None:
+            badges.append(badge)
+
+    written: list[str] = []
+    if glb is not None:
+        for vendor_file in VENDOR_FILES:
+            shutil.copyfile(VENDOR / vendor_file, stage.path(f"{folder}/vendor/{vendor_file}"))
+            written.append(f"{folder}/vendor/{vendor_file}")
+        data = base64.b64encode(glb.read_bytes()).decode("ascii")
+        stage.write_text(f"{folder}/wing-glb.js", f"window.FABGEN_WING_GLB = \"{data}\";\n")
+        written.append(f"{folder}/wing-glb.js")
+        section("view", "The wing in 3-D", VIEWER_HTML + "<p class='neutral'>three.js r147 (MIT,"
+                " vendor/LICENSE), offline; the model is wing.glb.</p>")
+    if source is not None:
+        links_md = " ".join(f"<a href='{h}'>{n}</a>" for n in ("verify.md", "verify.json")
+                            if (h := href(n)))
+        if isinstance(verify, dict):
+            failed, n = verify_counts(verify)
+            section("verify", "Requirements (verify)", verify_section(verify, links)
+                    + (f"<p>The full report: {links_md}.</p>" if links_md else ""),
+                    _badge("#verify", "requirements",
+                           f"<span class='error'>{failed} of {n} FAIL</span>" if failed
+                           else f"<span class='ok'>{n} / {n} pass</span>", not failed))
+        else:
+            section("verify", "Requirements (verify)", "<p class='neutral'>not verified: this"
+                    " output has no verify.json (generate --no-verify?).</p>",
+                    _badge("#verify", "requirements", "not verified", None))
+        if isinstance(fit, dict):
+            bad = fit_problems(fit)
+            clashes = fit.get("clashes") if isinstance(fit.get("clashes"), int) else 0
+            text = (f"{count_span(clashes, 'clash(es)')},"
+                    f" {count_span(bad - clashes, 'other finding(s)')}" if bad
+                    else "<span class='ok'>0 clashes, all seated</span>")
+            section("fit", "Fit check (3-D)", fit_section(fit, links),
+                    _badge("#fit", "fit check", text, bad == 0 and fit.get("ok") is not False))
+        if isinstance(assembly, dict) or isinstance(bom_data, dict):
+            page = next((h for n in ("assembly.html", "assembly.md") if (h := href(n))), None)
+            problems = (len(assembly.get("problems") or []) if isinstance(assembly, dict) else 0)
+            ok = assembly.get("buildable") if isinstance(assembly, dict) else None
+            section("assembly", "Assembly and buildability",
+                    assembly_section(assembly, bom_data, links, page),
+                    _badge("#assembly", "buildability", count_span(problems, "problem(s)"),
+                           ok if isinstance(ok, bool) else None))
+    section("review", "Review of the cut files", _review_section(review, links, root),
+            _badge("#review", "cut-file review",
+                   f"{count_span(counts[Severity.ERROR], 'error(s)')},"
+                   f" {count_span(counts[Severity.WARNING], 'warning(s)', bad='warning')}",
+                   counts[Severity.ERROR] == 0))
+    if isinstance(bom_data, dict) or (bom_path is not None and bom_path.is_file()):
+        csv_link = href("bom.csv")
+        section("bom", "Bill of materials", bom_section(bom_data, links) + (
+            f"<p>As a spreadsheet: <a href='{csv_link}'>bom.csv</a>.</p>" if csv_link else ""))
+    groups: dict[str, list[str]] = {}
+    for fr in files:
+        rel = _rel(fr.file, root)
+        group = rel.split("/", 1)[0] if "/" in rel else ""
+        groups.setdefault(group, []).append(
+            _card(fr, _picture_name(fr.file, root), anchors[fr.file], rel, links))
+    section("parts", "Parts and sheets", "".join(
+        (f"<h3>{esc(g)}/</h3>" if g else "") + "<div class='grid'>" + "".join(c) + "</div>"
+        for g, c in groups.items()))
+    kinds = _kind_of_types(parts_json)
+    page_data = {"kinds": KINDS, "parts": {
+        i: [t, kinds.get(t, ""), cards.get(t, "")] for i, t in sorted(instance_type.items())}}
+    title = f"fabgen: {name}" if name else "fabgen review"
+    parts = [f"<!doctype html><html lang='en'><head><meta charset='utf-8'>"
+             f"<title>{esc(title)}</title><style>{CSS}</style></head><body><main>",
+             f"<h1>{esc(title)}</h1>",
+             f"<div class='status'>{''.join(badges)}</div>",
+             f"<nav>{''.join(nav)}</nav>", *sections]
+    if glb is not None:
+        blob = json.dumps(page_data, sort_keys=True, ensure_ascii=True, separators=(",", ":"))
+        parts.append("<script type='application/json' id='fabgen-data'>"
+                     + blob.replace("</", "<\\/") + "</script>"
+                     "<script src='vendor/three.min.js'></script>"
+                     "<script src='vendor/GLTFLoader.js'></script>"
+                     "<script src='vendor/OrbitControls.js'></script>"
+                     "<script src='wing-glb.js'></script>"
+                     f"<script>{VIEWER_JS}</script>")
+    parts.append("</main></body></html>\n")
+    stage.write_text(f"{folder}/index.html", "".join(parts))
+    written.append(f"{folder}/index.html")
+    return written
+
+
+def write_review_page(stage: Stage, review: Review, *, root: Path | None = None,
+                      source: Path | None = None, source_href: str = "..",
+                      glb: Path | None = None, bom: Path | None = None,
+                      folder: str = "review") -> list[str]:
+    """Write ``folder/`` (pictures, review.json, index.html, the 3-D view) into ``stage``;
+    returns the files. The arguments are :func:`write_review_index`'s."""
+    written = render_pictures(stage, review, root=root, folder=folder)
+    written += write_review_index(stage, review, root=root, source=source,
+                                  source_href=source_href, glb=glb, bom=bom, folder=folder)
+    stage.write_json(f"{folder}/review.json", review.to_json())
+    return written + [f"{folder}/review.json"]
+
+
+def review_stage(stage: Stage, *, pictures: bool = True, page: bool = True) -> Review:
+    """Review the cut files just written into ``stage`` (with its spec.json) and write
+    review/review.json; with ``pictures``, each file's pictures, and with ``page`` too the
+    page (:func:`review_page_stage`, which ``generate`` calls once verify.json is written);
+    returns the review."""
     from fabgen.review import review_paths
 
     review = review_paths([stage.root], relative=True)
+    stage.write_json("review/review.json", review.to_json())
     if pictures:
-        write_review_page(stage, review, root=stage.root, glb=stage.root / "wing.glb",
-                          bom=stage.root / "bom.json")
-    else:
-        stage.write_json("review/review.json", review.to_json())
+        render_pictures(stage, review, root=stage.root)
+        if page:
+            review_page_stage(stage, review)
     return review
+
+
+def review_page_stage(stage: Stage, review: Review) -> list[str]:
+    """review/index.html of an output being staged, from its records (verify.json, fit.json,
+    assembly.json, bom.json, parts.json, wing.glb) and the pictures :func:`review_stage` drew."""
+    return write_review_index(stage, review, root=stage.root, source=stage.root,
+                              source_href="..")
