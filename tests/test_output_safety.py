@@ -318,12 +318,20 @@ def test_sweep_options_are_checked(tmp_path, stub, option, capsys):
     assert last_err(capsys).startswith("spec error: --")
 
 
-def test_all_sweep_values_are_checked_before_any_point_runs(tmp_path, stub, capsys):
+def test_all_sweep_values_are_checked_before_any_point_runs(tmp_path, stub, capsys,
+                                                            monkeypatch):
+    """A value the wing cannot take is found before any point runs, and is a row with its
+    reason (issue 27: it used to refuse the whole sweep); the others run; the sweep exits 1."""
+    import fabgen.sweep as sweep
+
+    ran = []
+    real = sweep.sweep_point
+    monkeypatch.setattr(sweep, "sweep_point", lambda *a, **k: ran.append(a[3]) or real(*a, **k))
     rc = main(["sweep", str(stub), "--param", "lattice.pitch_mm", "--values", "36.2", "-5",
-               "-o", str(tmp_path / "s")])
-    assert rc == 2
-    assert "--values -5" in capsys.readouterr().err
-    assert not (tmp_path / "s").exists()
+               "--jobs", "1", "-o", str(tmp_path / "s")])
+    assert rc == 1 and ran == [36.2]  # -5 never ran
+    assert "point -5 failed: cannot be built: lattice.pitch_mm" in capsys.readouterr().err
+    assert "cannot be built" in (tmp_path / "s" / "sweep.csv").read_text()
 
 
 # 11 and 12. airfoil files and impossible combinations exit 2, naming the line or field
