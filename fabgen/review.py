@@ -598,12 +598,16 @@ def _topology(closed: list[Contour], fc: _FileCheck) -> _Topology:
 def _spread(values: np.ndarray, points: np.ndarray, radius_mm: float = 3.0) -> list[int]:
     """Indices of the smallest values, at most one per ``radius_mm``, at most MAX_PER_RULE."""
     order = np.argsort(values, kind="stable")
+    pts = np.asarray(points, dtype=np.float64)[order]
+    free = np.ones(len(order), dtype=bool)  # farther than radius_mm from every point chosen
     chosen: list[int] = []
-    for k in order:
-        if all(np.hypot(*(points[k] - points[c])) > radius_mm for c in chosen):
-            chosen.append(int(k))
-            if len(chosen) >= MAX_PER_RULE:
-                break
+    while len(chosen) < MAX_PER_RULE:
+        left = np.flatnonzero(free)
+        if not len(left):
+            break
+        j = left[0]
+        chosen.append(int(order[j]))
+        free &= np.hypot(*(pts - pts[j]).T) > radius_mm
     return chosen
 
 
