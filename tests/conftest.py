@@ -8,6 +8,7 @@ written files under ``result.output_dir`` and never write into it.
 
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 
 import pytest
@@ -17,19 +18,68 @@ TEMPLATES = ROOT / "templates"
 SHARED = ROOT.parent / "shared"
 
 
+def _manifold_from_mesh(vert_properties, tri_verts):
+    import manifold3d
+
+    return manifold3d.Manifold(manifold3d.Mesh(vert_properties=vert_properties,
+                                               tri_verts=tri_verts))
+
+
+def _pickle_manifold(solid):
+    """A placed solid as its mesh (manifold3d's objects do not pickle themselves)."""
+    import numpy as np
+
+    mesh = solid.to_mesh()
+    return _manifold_from_mesh, (np.asarray(mesh.vert_properties), np.asarray(mesh.tri_verts))
+
+
+@contextlib.contextmanager
+def _locked(path: Path):
+    """An exclusive lock on ``path`` across the test processes (fcntl, held while inside)."""
+    import fcntl
+
+    with open(path, "a+b") as f:
+        fcntl.flock(f, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
+
+
 @pytest.fixture(scope="session")
 def generated(tmp_path_factory):
+    """Each template generated once per test run, whatever the number of xdist workers: the
+    first worker to ask generates it under a lock and leaves the result pickled beside the
+    output; the others load that."""
+    import copyreg
+    import os
+    import pickle
+
+    import manifold3d
+
     from fabgen.pipeline import generate
     from fabgen.spec import load_spec
 
+    copyreg.pickle(manifold3d.Manifold, _pickle_manifold)
+    shared = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        shared = shared.parent  # the run's folder, above every worker's own
     runs = {}
 
     def run(name: str):
         if name not in runs:
-            out = tmp_path_factory.mktemp(f"generated-{name}") / name
-            # pictures for the paper's wing only: the picture tests read those
-            runs[name] = generate(load_spec(TEMPLATES / f"{name}.toml"), out,
-                                  pictures=name == "dmw-2017")
+            folder = shared / f"generated-{name}"
+            with _locked(shared / f"generated-{name}.lock"):
+                record = folder / "result.pickle"
+                if record.is_file():
+                    runs[name] = pickle.loads(record.read_bytes())
+                else:
+                    folder.mkdir(parents=True, exist_ok=True)
+                    # pictures for the paper's wing only: the picture tests read those
+                    result = generate(load_spec(TEMPLATES / f"{name}.toml"), folder / name,
+                                      pictures=name == "dmw-2017")
+                    record.write_bytes(pickle.dumps(result, protocol=pickle.HIGHEST_PROTOCOL))
+                    runs[name] = result
         return runs[name]
 
     return run

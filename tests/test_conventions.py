@@ -193,3 +193,27 @@ def test_template_summaries_keep_their_citations_whole():
     summaries = dict(template_summaries())
     assert summaries["madcat-2019-scale"].endswith("per wing.")
     assert all(s.endswith(".") for s in summaries.values())
+
+
+def test_a_dash_is_standard_output_for_every_json(tmp_path, capsys, generated):
+    """`--json -` writes the record to stdout (and no file named '-') for verify, review and
+    solve, the three commands with a --json."""
+    import json
+
+    from conftest import short_template
+
+    from fabgen.cli import main
+
+    run = generated("dmw-2017")
+    spec = short_template("dmw-2017", tmp_path, cells=2)
+    cases = (["verify", str(spec), "-o", str(tmp_path / "v"), "--no-pictures", "--modes", "1"],
+             ["review", str(run.output_dir / "parts")],
+             ["solve", str(run.output_dir / "wing-bend.3dd")])
+    for argv in cases:
+        rc = main([*argv, "--json", "-", "-q"])
+        text = capsys.readouterr().out
+        start = text.index("{")  # a command may print its table first
+        record = json.JSONDecoder().raw_decode(text[start:])[0]
+        assert isinstance(record, dict) and record, argv[0]
+        assert rc in (0, 1), argv[0]
+        assert not (tmp_path / "-").exists() and not __import__("pathlib").Path("-").exists()

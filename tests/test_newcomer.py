@@ -83,6 +83,20 @@ def test_init_writes_a_commented_spec_that_generates_clean(tmp_path, capsys):
     text = spec.read_text()
     assert text.count("\n# ") > 50 and "[structure]" in text and "strut_width_mm" in text
     assert main(["init", str(spec)]) == 2  # never overwritten
+    # the starter less most of its span: the same parts, joints, fit and review, in a fifth of
+    # the time (its physics at full span: the slow test below; a 3-cell wing twisted 10 deg
+    # breaks, as it should)
+    short = tmp_path / "short.toml"
+    short.write_text(text.replace("half_span_cells = 22", "half_span_cells = 3"))
+    assert "half_span_cells = 3" in short.read_text()
+    assert main(["generate", str(short), "-o", str(tmp_path / "out"), "--no-pictures",
+                 "--no-verify"]) == 0
+
+
+@pytest.mark.slow
+def test_the_full_starter_spec_generates_and_verifies_clean(tmp_path):
+    spec = tmp_path / "wing.toml"
+    assert main(["init", str(spec), "-q"]) == 0
     assert main(["generate", str(spec), "-o", str(tmp_path / "out"), "--no-pictures"]) == 0
 
 
