@@ -39,3 +39,60 @@ def test_a_mark_fits_whole_with_its_margin_or_is_not_placed():
     m = place_mark(web, "SU10", 0.5)
     assert m is not None and m.vertical and m.height_mm <= 2.0
     assert place_mark(shapely.box(0, 0, 1.5, 30.0), "SU10", 0.5) is None
+
+
+def _brute_force_mark(material, text, margin_mm):
+    """The mark by measuring every candidate: what place_mark must choose (its lazy
+    measurement is only faster)."""
+    import numpy as np
+    import shapely
+
+    from fabgen.parts.marks import GRID_MM, MARK_HEIGHTS_MM, Mark
+    from fabgen.parts.stroke_font import text_size
+
+    core = material.buffer(-(margin_mm + min(MARK_HEIGHTS_MM) / 2), join_style="mitre")
+    if core.is_empty:
+        return None
+    x0, y0, x1, y1 = core.bounds
+    gx, gy = (a.ravel() for a in np.meshgrid(np.arange(x0, x1 + GRID_MM, GRID_MM),
+                                             np.arange(y0, y1 + GRID_MM, GRID_MM),
+                                             indexing="ij"))
+    inside = shapely.contains_xy(core, gx, gy)
+    gx, gy = gx[inside], gy[inside]
+    room = shapely.distance(shapely.points(gx, gy), material.boundary)
+    for h in MARK_HEIGHTS_MM:
+        w, _ = text_size(text, h)
+        ok = room >= margin_mm + h / 2
+        for vertical in (False, True):
+            bw, bh = ((h, w) if vertical else (w, h))
+            bw, bh = bw / 2 + margin_mm, bh / 2 + margin_mm
+            i = np.flatnonzero(ok)
+            fits = shapely.contains(material, shapely.box(gx[i] - bw, gy[i] - bh, gx[i] + bw,
+                                                          gy[i] + bh))
+            if fits.any():
+                i = i[fits]
+                k = i[np.argmax(room[i])]
+                return Mark(text=text, x_mm=round(float(gx[k]), 3), y_mm=round(float(gy[k]), 3),
+                            height_mm=h, vertical=vertical)
+    return None
+
+
+def test_the_lazy_search_chooses_what_measuring_every_spot_chooses():
+    import numpy as np
+    from shapely.geometry import Point, Polygon, box
+
+    from fabgen.parts.marks import MARK_MARGIN_MM, place_mark
+
+    rng = np.random.default_rng(7)
+    shapes = [box(0, 0, 120, 9), box(0, 0, 40, 40).difference(Point(20, 20).buffer(12)),
+              Polygon([(0, 0), (80, 0), (80, 6), (40, 30), (0, 6)])]
+    for _ in range(6):  # a strip with holes, as the skin's
+        holes = [Point(x, y).buffer(0.4) for x, y in rng.uniform((2, 2), (148, 30), (40, 2))]
+        strip = box(0, 0, 150, 32)
+        for hole in holes:
+            strip = strip.difference(hole)
+        shapes.append(strip)
+    shapes.append(box(0, 0, 3, 3))  # no room: None both ways
+    for shape in shapes:
+        assert place_mark(shape, "SU12", MARK_MARGIN_MM) == \
+            _brute_force_mark(shape, "SU12", MARK_MARGIN_MM)

@@ -56,21 +56,65 @@ def place_mark(material: Polygon, text: str, margin_mm: float,
     gx, gy = (a.ravel() for a in np.meshgrid(np.arange(x0, x1 + GRID_MM, GRID_MM),
                                              np.arange(y0, y1 + GRID_MM, GRID_MM),
                                              indexing="ij"))
+    shapely.prepare(core)
     inside = shapely.contains_xy(core, gx, gy)
     gx, gy = gx[inside], gy[inside]
-    room = shapely.distance(shapely.points(gx, gy), material.boundary)  # to the nearest edge
+    room = _Room(material, gx, gy)
     for h in heights_mm:
         w, _ = text_size(text, h)
-        ok = room >= margin_mm + h / 2
         for vertical in (False, True):
             bw, bh = ((h, w) if vertical else (w, h))
-            bw, bh = bw / 2 + margin_mm, bh / 2 + margin_mm
-            i = np.flatnonzero(ok)
-            fits = shapely.contains(material, shapely.box(gx[i] - bw, gy[i] - bh, gx[i] + bw,
-                                                          gy[i] + bh))
-            if fits.any():
-                i = i[fits]
-                k = i[np.argmax(room[i])]  # the roomiest spot
+            k = room.best_fit(margin_mm + h / 2, bw / 2 + margin_mm, bh / 2 + margin_mm)
+            if k is not None:
                 return Mark(text=text, x_mm=round(float(gx[k]), 3), y_mm=round(float(gy[k]), 3),
                             height_mm=h, vertical=vertical)
     return None
+
+
+class _Room:
+    """The distance from each candidate centre to the nearest edge of the material, measured
+    only where it can decide the choice: the distance to the outer contour alone bounds it from
+    above, so candidates are taken in the order of that bound and measured in chunks until no
+    unmeasured one can beat the best found. The choice is the one a full measurement gives: the
+    roomiest centre whose box the material holds, ties to the first in grid order."""
+
+    CHUNK = 512
+
+    def __init__(self, material: Polygon, gx: np.ndarray, gy: np.ndarray) -> None:
+        self.material, self.gx, self.gy = material, gx, gy
+        self.points = shapely.points(gx, gy)
+        self.boundary = material.boundary
+        self.upper = shapely.distance(self.points, material.exterior)  # >= the room
+        self.order = np.argsort(-self.upper, kind="stable")
+        self.room = np.full(len(gx), np.nan)
+
+    def _measure(self, i: np.ndarray) -> np.ndarray:
+        todo = i[np.isnan(self.room[i])]
+        if len(todo):
+            self.room[todo] = shapely.distance(self.points[todo], self.boundary)
+        return self.room[i]
+
+    def best_fit(self, least_room: float, half_w: float, half_h: float) -> int | None:
+        """The roomiest candidate with at least ``least_room`` whose box (half sizes) fits."""
+        best, best_room = None, -np.inf
+        n, pos, chunk = len(self.order), 0, self.CHUNK
+        while pos < n:
+            i = self.order[pos:pos + chunk]
+            if self.upper[i[0]] < max(best_room, least_room):
+                break  # nothing left can reach the best found, or the least room
+            r = self._measure(i)
+            take = (r >= least_room) & (r >= best_room)
+            j, rj = i[take], r[take]
+            if len(j):
+                fits = shapely.contains(self.material, shapely.box(
+                    self.gx[j] - half_w, self.gy[j] - half_h, self.gx[j] + half_w,
+                    self.gy[j] + half_h))
+                jf, rf = j[fits], rj[fits]
+                if len(jf):
+                    top = rf.max()
+                    k = int(jf[rf == top].min())
+                    if top > best_room or (top == best_room and k < best):
+                        best, best_room = k, float(top)
+            pos += len(i)
+            chunk = min(2 * chunk, 1 << 16)
+        return best
