@@ -59,50 +59,6 @@ def _check_output_file(name: str | None, model: str) -> None:
     check_output_file(name, inputs=(model,))
 
 
-def _check_mass(model, lumped: bool, source: str) -> None:
-    """Modal analysis needs mass at every free DOF: a named error instead of a LinAlgError."""
-    import numpy as np
-
-    from fabgen.errors import ModelError
-    from fabgen.solver import elements as el
-    from fabgen.solver.assemble import DofMap
-    from fabgen.solver.modal import mass_matrix
-    from fabgen.solver.static import describe_dofs
-
-    dofs = DofMap.of(model)
-    if dofs.n_free == 0:
-        return
-    if not (np.any(model.density > 0) or np.any(model.element_extra_mass > 0) or np.any(model.node_mass > 0)
-            or np.any(model.node_inertia > 0)):  # fmt: skip
-        raise ModelError(f"{source}: modes asked for, but the model has no mass (every density, extra "
-                         "element mass and node mass is 0)")
-    diag = mass_matrix(model, dofs, el.local_axes(model), lumped).diagonal()
-    zero = np.flatnonzero(diag <= 1e-300)
-    if zero.size:
-        raise ModelError(f"{source}: modes asked for, but {zero.size} free DOFs have no mass: "
-                         f"{describe_dofs(dofs.free[zero], limit=4)}")
-
-
-def _solve_modes(model, n_modes: int, inp, backend: str, axial, source: str):
-    import numpy as np
-
-    from fabgen.errors import UnstableStructureError
-    from fabgen.solver import solve_modal  # SciPy's eigensolvers only when asked
-
-    _check_mass(model, inp.modal.lumped, source)
-    try:
-        modal = solve_modal(model, n_modes, lumped=inp.modal.lumped, shift=inp.modal.shift,
-                            backend=backend, axial_force=axial)  # fmt: skip
-    except (np.linalg.LinAlgError, ArithmeticError, RuntimeError) as exc:
-        if isinstance(exc, UnstableStructureError):
-            raise
-        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise UnstableStructureError(f"{source}: the modal analysis failed ({first})") from None
-    if not np.all(np.isfinite(modal.frequencies_hz)):
-        raise UnstableStructureError(f"{source}: the modal analysis returned non-finite frequencies")
-    return modal
-
-
 def run(args: argparse.Namespace) -> int:
     import builtins
     import dataclasses
@@ -150,7 +106,11 @@ def run(args: argparse.Namespace) -> int:
             warnings.warn(f"{source}: Frame3DD would refuse this file: {msg}", Frame3DDWarning, stacklevel=2)
     results = solve_static(model, inp.cases, backend=args.backend) if inp.cases else []
     axial = results[-1].stiffness_axial_force if results else None
-    modal = _solve_modes(model, n_modes, inp, args.backend, axial, source) if n_modes > 0 else None
+    modal = None
+    if n_modes > 0:
+        from fabgen.solver.modal import solve_modes_checked  # SciPy's eigensolvers when asked
+
+        modal = solve_modes_checked(model, n_modes, inp.modal, args.backend, axial, source)
     for line in summary_lines(inp, results, modal, time.perf_counter() - t0):
         say(line)
     if args.out:

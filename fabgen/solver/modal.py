@@ -91,3 +91,48 @@ def solve_modal(
         backend=used,
         solve_seconds=time.perf_counter() - t0,
     )
+
+
+def check_mass(model, lumped: bool, source: str) -> None:
+    """Modal analysis needs mass at every free DOF: a named error instead of a LinAlgError."""
+    import numpy as np
+
+    from fabgen.errors import ModelError
+    from fabgen.solver import elements as el
+    from fabgen.solver.assemble import DofMap
+    from fabgen.solver.static import describe_dofs
+
+    dofs = DofMap.of(model)
+    if dofs.n_free == 0:
+        return
+    if not (np.any(model.density > 0) or np.any(model.element_extra_mass > 0) or np.any(model.node_mass > 0)
+            or np.any(model.node_inertia > 0)):  # fmt: skip
+        raise ModelError(f"{source}: modes asked for, but the model has no mass (every density, extra "
+                         "element mass and node mass is 0)")
+    diag = mass_matrix(model, dofs, el.local_axes(model), lumped).diagonal()
+    zero = np.flatnonzero(diag <= 1e-300)
+    if zero.size:
+        raise ModelError(f"{source}: modes asked for, but {zero.size} free DOFs have no mass: "
+                         f"{describe_dofs(dofs.free[zero], limit=4)}")
+
+
+def solve_modes_checked(model, n_modes: int, settings, backend: str, axial, source: str):
+    """:func:`solve_modal` for a model read from a file (``settings``: its modal section,
+    ``lumped`` and ``shift``): a model without mass, a failed eigensolve or non-finite
+    frequencies are one-line errors naming ``source``."""
+    import numpy as np
+
+    from fabgen.errors import UnstableStructureError
+
+    check_mass(model, settings.lumped, source)
+    try:
+        modal = solve_modal(model, n_modes, lumped=settings.lumped, shift=settings.shift,
+                            backend=backend, axial_force=axial)  # fmt: skip
+    except (np.linalg.LinAlgError, ArithmeticError, RuntimeError) as exc:
+        if isinstance(exc, UnstableStructureError):
+            raise
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise UnstableStructureError(f"{source}: the modal analysis failed ({first})") from None
+    if not np.all(np.isfinite(modal.frequencies_hz)):
+        raise UnstableStructureError(f"{source}: the modal analysis returned non-finite frequencies")
+    return modal
