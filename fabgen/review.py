@@ -1073,7 +1073,6 @@ def review_paths(targets: Iterable[str | Path], rules: ReviewRules | None = None
     import json
 
     from fabgen.errors import InputFileError
-    from fabgen.io.dxf_entities import read_entities
 
     targets = [Path(t) for t in targets]
     for t in targets:
@@ -1095,20 +1094,65 @@ def review_paths(targets: Iterable[str | Path], rules: ReviewRules | None = None
                 except (ValueError, AttributeError, TypeError):
                     raise InputFileError(f"{spec}: not a fabgen spec.json") from None
                 break
-    files: list[FileReview] = []
-    findings: list[Finding] = []
-    known: dict = {}
-    for t in targets:
-        def rel(p: Path, t=t) -> str:
-            return p.relative_to(t).as_posix() if relative and t.is_dir() else p.as_posix()
-
-        for path in find_dxf(t):
+    found = [(t, find_dxf(t)) for t in targets]
+    for _, paths in found:
+        for path in paths:
             if not path.is_file():
                 raise InputFileError(f"{path}: not a regular file (a FIFO or a device named"
                                      " .dxf); fabgen reads only regular files")
-            fr = review_drawing(read_entities(path), rules, name=rel(path), known=known)
+    drawings = iter(read_all([p for _, paths in found for p in paths]))
+    files: list[FileReview] = []
+    findings: list[Finding] = []
+    known: dict = {}
+    for t, paths in found:
+        def rel(p: Path, t=t) -> str:
+            return p.relative_to(t).as_posix() if relative and t.is_dir() else p.as_posix()
+
+        for path in paths:
+            fr = review_drawing(next(drawings), rules, name=rel(path), known=known)
             files.append(fr)
             findings.extend(fr.findings)
         if t.is_dir():
             findings.extend(check_consistency(t, files, rel=rel))
     return Review(files=tuple(files), findings=tuple(findings), rules=rules)
+
+
+#: files read in one process below this count (a child's start costs more than it saves)
+PARALLEL_READ_FILES = 6
+
+
+def _read_each(paths: list[Path]) -> list[tuple[bool, object]]:
+    """(True, drawing) or (False, the error) per path, in order."""
+    from fabgen.io.dxf_entities import read_entities
+
+    out = []
+    for path in paths:
+        try:
+            out.append((True, read_entities(path)))
+        except Exception as exc:  # noqa: BLE001 - raised by the caller, in the files' order
+            out.append((False, exc))
+    return out
+
+
+def read_all(paths: list[Path]) -> list:
+    """Every file read back (:func:`fabgen.io.dxf_entities.read_entities`), in order: half of
+    them in a forked child where there are enough files and cores. The first file that cannot
+    be read (in this order) raises its error, whichever process read it."""
+    import os
+
+    if len(paths) < PARALLEL_READ_FILES or (os.cpu_count() or 1) < 2:
+        results = _read_each(paths)
+    else:
+        import ezdxf  # noqa: F401 - imported once, before the fork, not in both processes
+
+        from fabgen.isolated import start_isolated
+
+        with start_isolated(_read_each, paths[1::2]) as other:
+            mine = _read_each(paths[::2])
+            theirs = other.result()
+        results = [None] * len(paths)
+        results[::2], results[1::2] = mine, theirs
+    for ok, value in results:
+        if not ok:
+            raise value
+    return [value for _, value in results]
