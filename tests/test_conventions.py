@@ -217,3 +217,57 @@ def test_a_dash_is_standard_output_for_every_json(tmp_path, capsys, generated):
         assert isinstance(record, dict) and record, argv[0]
         assert rc in (0, 1), argv[0]
         assert not (tmp_path / "-").exists() and not __import__("pathlib").Path("-").exists()
+
+
+def test_the_fast_dxf_writer_writes_ezdxfs_bytes(tmp_path, monkeypatch):
+    """The part and sheet files are written as text by fabgen.io.dxf._FastSpace; ezdxf building
+    every entity itself must give the very same bytes (parts with and without etch and kerf
+    offset, an annotated and a cut-only sheet, with the full extents check on)."""
+    import fabgen.io.dxf as dxf
+    from fabrication_samples import rib_part, square_part
+
+    from fabgen.nest import nest_parts
+
+    monkeypatch.setattr(dxf, "CHECK_EXTENTS", True)
+    parts = [rib_part("RU1", quantity=3), square_part("SU1", quantity=2)]  # the font's ids
+    sheets = nest_parts(parts, sheet_width_mm=600, sheet_height_mm=400, spacing_mm=3,
+                        margin_mm=10)
+    by_id = {p.part_id: p for p in parts}
+
+    def write_all(folder):
+        folder.mkdir()
+        for p in parts:
+            dxf.write_part_dxf(folder / f"{p.part_id}.dxf", p, etch=True)
+            dxf.write_part_dxf(folder / f"{p.part_id}-kerf.dxf", p, kerf_offset_mm=0.45)
+        for s in sheets:
+            dxf.write_sheet_dxf(folder / f"s{s.sheet_index}.dxf", s, by_id, etch=True)
+            dxf.write_sheet_dxf(folder / f"s{s.sheet_index}-cut.dxf", s, by_id, etch=True,
+                                cut_only=True)
+        return {f.name: f.read_bytes() for f in folder.iterdir()}
+
+    fast = write_all(tmp_path / "fast")
+    monkeypatch.setattr(dxf, "FAST_WRITER", False)
+    slow = write_all(tmp_path / "ezdxf")
+    assert fast.keys() == slow.keys() and len(fast) >= 6
+    assert [n for n in fast if fast[n] != slow[n]] == []
+
+
+def test_the_cam_sheets_extents_are_its_cuts(tmp_path):
+    """A cut-only sheet has no sheet outline, so its header extents are those of its cuts (they
+    held the sheet's box, which nothing in the file draws)."""
+    import ezdxf
+    from ezdxf import bbox
+    from fabrication_samples import rib_part
+
+    import fabgen.io.dxf as dxf
+    from fabgen.nest import nest_parts
+
+    parts = [rib_part(quantity=2)]
+    (sheet,) = nest_parts(parts, sheet_width_mm=600, sheet_height_mm=400, spacing_mm=3,
+                          margin_mm=10)
+    dxf.write_sheet_dxf(tmp_path / "c.dxf", sheet, {parts[0].part_id: parts[0]}, cut_only=True)
+    doc = ezdxf.readfile(tmp_path / "c.dxf")
+    ext = bbox.extents(doc.modelspace(), fast=True)
+    assert tuple(doc.header["$EXTMIN"])[:2] == pytest.approx(tuple(ext.extmin)[:2], abs=1e-9)
+    assert tuple(doc.header["$EXTMAX"])[:2] == pytest.approx(tuple(ext.extmax)[:2], abs=1e-9)
+    assert doc.header["$EXTMIN"][0] > 5  # not the sheet's corner

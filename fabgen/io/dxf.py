@@ -54,6 +54,9 @@ LAYER_COLOURS = {LAYER_CUT_INNER: 1, LAYER_CUT_OUTER: 7, LAYER_LABEL: 3, LAYER_S
 
 #: check every file's extents against ezdxf's full bounding-box pass (slow; the tests set it)
 CHECK_EXTENTS = False
+#: write the entities as text (:class:`_FastSpace`); False builds them in ezdxf (the tests hold
+#: the two to the same bytes)
+FAST_WRITER = True
 
 #: largest label text height [mm]
 LABEL_MAX_HEIGHT_MM = 5.0
@@ -144,7 +147,7 @@ class _Extents:
                 a, b = finer()
                 if np.all(a - self.SLACK_MM > lo) and np.all(b + self.SLACK_MM < hi):
                     continue
-            far.append(e)
+            far.append(e.entity() if isinstance(e, _Virtual) else e)
         out = BoundingBox([Vec3(float(lo[0]), float(lo[1]), 0.0), Vec3(float(hi[0]), float(hi[1]), 0.0)])
         if far:
             extra = bbox.extents(far, fast=True)
@@ -181,13 +184,14 @@ def _arc_boxes(xy: np.ndarray, nxt: np.ndarray, b: np.ndarray, arc: np.ndarray):
     return lo.min(axis=0), hi.max(axis=0)
 
 
-def _save(doc: ezdxf.document.Drawing, path: str | os.PathLike, extents: _Extents) -> None:
+def _save(doc: ezdxf.document.Drawing, path: str | os.PathLike, extents: _Extents,
+          space: "_FastSpace | None" = None) -> None:
     """Header extents and the model-space view (as ``appsettings.update_extents`` and
     ``zoom.extents(msp, 1.1)`` would set them), sorted CLASSES, then write."""
     msp = doc.modelspace()
     ext = extents.box()
     if CHECK_EXTENTS:  # the full, slow pass agrees
-        full = bbox.extents(msp, fast=True)
+        full = bbox.extents(msp if space is None else space.entities(), fast=True)
         if (full.extmin, full.extmax) != (ext.extmin, ext.extmax):
             raise AssertionError(f"DXF extents {ext} differ from ezdxf's {full}")
     msp.dxf.extmin = ext.extmin
@@ -195,9 +199,18 @@ def _save(doc: ezdxf.document.Drawing, path: str | os.PathLike, extents: _Extent
     doc.header["$EXTMIN"] = ext.extmin
     doc.header["$EXTMAX"] = ext.extmax
     zoom.center(msp, ext.center, ext.size * 1.1)
-    for name in sorted(doc.entitydb.dxf_types_in_use()):
+    types = set(doc.entitydb.dxf_types_in_use()) | (space.types if space is not None else set())
+    for name in sorted(types):
         doc.classes.add_class(name)  # hash-seed independent CLASSES order
-    doc.saveas(os.fspath(path))
+    if space is None:
+        doc.saveas(os.fspath(path))
+        return
+    from io import StringIO
+
+    buf = StringIO()
+    doc.write(buf)
+    with open(os.fspath(path), "wt", encoding=doc.output_encoding, errors="dxfreplace") as f:
+        f.write(_FastSpace.splice(buf.getvalue(), space.text()))  # as ezdxf's saveas opens it
 
 
 def _transform(ring: np.ndarray, rotation_deg: float, dx_mm: float, dy_mm: float) -> np.ndarray:
@@ -224,33 +237,46 @@ def quantised_ring(ring: np.ndarray, name: str) -> np.ndarray:
     return np.array(_quantised_xyb(ring, name), dtype=np.float64).reshape(-1, 3)
 
 
-def _quantised_xyb(ring: np.ndarray, name: str) -> list[tuple[float, float, float]]:
-    """Ring vertices on the 1 µm grid; segments that collapse are dropped."""
+def _round_like_python(v: np.ndarray, decimals: int) -> np.ndarray:
+    """``round(x, decimals) + 0.0`` of every element, as Python's correctly rounded ``round``
+    gives it (NumPy's scaled rounding can differ where x * 10**decimals lies within a few ulps
+    of a half: those few are rounded by Python)."""
+    scale = 10.0 ** decimals
+    scaled = v * scale
+    out = np.round(scaled) / scale + 0.0
+    frac = np.abs(scaled - np.floor(scaled) - 0.5)  # exact: of the product as computed
+    near = np.flatnonzero(~(frac > 8.0 * np.spacing(np.abs(scaled)) + 1e-12))
+    for k in near.tolist():
+        out[k] = round(float(v[k]), decimals) + 0.0
+    return out
+
+
+def _quantised_xyb(ring: np.ndarray, name: str) -> np.ndarray:
+    """(m, 3) ring vertices on the 1 µm grid (arcs keeping their radius); segments that
+    collapse are dropped (a run of equal points keeps its last bulge)."""
+    ring = np.asarray(ring, dtype=np.float64)
     n = len(ring)
-    xs, ys, bs = ring[:, 0].tolist(), ring[:, 1].tolist(), ring[:, 2].tolist()
-    qx = [round(v, _DECIMALS) + 0.0 for v in xs]
-    qy = [round(v, _DECIMALS) + 0.0 for v in ys]
-    pts = []
-    for i in range(n):
-        b = bs[i]
-        if b != 0.0:  # keep the arc's radius when its end points move onto the grid
-            j = (i + 1) % n
-            c = math.hypot(xs[j] - xs[i], ys[j] - ys[i])
-            cq = math.hypot(qx[j] - qx[i], qy[j] - qy[i])
-            sweep = 4.0 * math.atan(abs(b))
-            r = c / (2.0 * math.sin(sweep / 2.0))
-            if sweep < math.pi and cq > 0.0:
-                b = math.copysign(math.tan(math.asin(min(1.0, cq / (2.0 * r))) / 2.0), b)
-        pts.append((qx[i], qy[i], round(b, _BULGE_DECIMALS) + 0.0))
-    out: list[tuple[float, float, float]] = []
-    for p in pts:
-        if out and (p[0], p[1]) == (out[-1][0], out[-1][1]):
-            out[-1] = (p[0], p[1], p[2])  # zero-length segment: keep the later bulge
-        else:
-            out.append(p)
-    while len(out) > 1 and (out[0][0], out[0][1]) == (out[-1][0], out[-1][1]):
-        out.pop()
-    if len(out) < 2 or (len(out) == 2 and out[0][2] == 0.0 and out[1][2] == 0.0):
+    qx = _round_like_python(ring[:, 0], _DECIMALS)
+    qy = _round_like_python(ring[:, 1], _DECIMALS)
+    bq = ring[:, 2].copy()
+    xs, ys, bs = ring[:, 0], ring[:, 1], ring[:, 2]
+    for i in np.flatnonzero(bs != 0.0).tolist():  # the arcs: keep each one's radius
+        b = float(bs[i])
+        j = (i + 1) % n
+        c = math.hypot(float(xs[j] - xs[i]), float(ys[j] - ys[i]))
+        cq = math.hypot(float(qx[j] - qx[i]), float(qy[j] - qy[i]))
+        sweep = 4.0 * math.atan(abs(b))
+        r = c / (2.0 * math.sin(sweep / 2.0))
+        if sweep < math.pi and cq > 0.0:
+            b = math.copysign(math.tan(math.asin(min(1.0, cq / (2.0 * r))) / 2.0), b)
+        bq[i] = b
+    bq = _round_like_python(bq, _BULGE_DECIMALS)
+    pts = np.column_stack([qx, qy, bq])
+    same_next = np.r_[(qx[:-1] == qx[1:]) & (qy[:-1] == qy[1:]), False]
+    out = pts[~same_next]  # of a run of equal points, the last (its bulge) stays
+    while len(out) > 1 and out[0, 0] == out[-1, 0] and out[0, 1] == out[-1, 1]:
+        out = out[:-1]
+    if len(out) < 2 or (len(out) == 2 and out[0, 2] == 0.0 and out[1, 2] == 0.0):
         raise GeometryError(f"{name}: contour collapses on the {QUANTUM_MM} mm grid")
     return out
 
@@ -271,6 +297,121 @@ def _label_anchor(part: FlatPart) -> tuple[float, float, float]:
     x, y, room = part.label_spot()
     h = min(LABEL_MAX_HEIGHT_MM, max(LABEL_MIN_HEIGHT_MM, 0.8 * room))
     return x, y, h
+
+
+#: ezdxf's tag format: group code right-aligned in 3, then the value as ``str`` gives it
+_TAG = "%3d\n%s\n"
+
+
+class _FastSpace:
+    """The model space of ``doc`` written as DXF text exactly as ezdxf writes it, to the byte
+    (a test holds every template's parts and sheets to ezdxf's own files), without ezdxf's
+    objects for the bulk: LWPOLYLINE and CIRCLE become text here; TEXT goes through ezdxf's own
+    exporter. Handles come from the document's generator in the order the entities are added,
+    as ezdxf would give them; :meth:`splice` puts the entities into the written document."""
+
+    def __init__(self, doc) -> None:
+        self.doc = doc
+        self.owner = doc.modelspace().layout_key
+        self.chunks: list = []
+        self.types: set[str] = set()
+        self.objects: list = []  # what each add_* returned, for the full extents check
+
+    def entities(self) -> list:
+        """Every entity as an ezdxf object (slow: for :data:`CHECK_EXTENTS`)."""
+        return [o.entity() if isinstance(o, _Virtual) else o for o in self.objects]
+
+    def _head(self, dxftype: str, dxfattribs: dict, subclass: str) -> str:
+        self.types.add(dxftype)
+        return (f"  0\n{dxftype}\n  5\n{self.doc.entitydb.handles.next()}\n330\n{self.owner}\n"
+                f"100\nAcDbEntity\n  8\n{dxfattribs['layer']}\n 62\n{dxfattribs['color']}\n"
+                f"100\n{subclass}\n")
+
+    def add_lwpolyline(self, points, format: str = "xyb", close: bool = False,
+                       dxfattribs=None):
+        a = np.asarray(points, dtype=np.float64).reshape(len(points), -1)
+        pts = np.zeros((len(a), 3))
+        pts[:, :a.shape[1]] = a[:, :3]
+        attribs = dict(dxfattribs)
+        lines = [" 10", "", " 20", ""] * len(pts)
+        lines[1::4] = map(repr, pts[:, 0].tolist())  # str(float), as ezdxf's "%s" writes it
+        ys = list(map(repr, pts[:, 1].tolist()))
+        for k in np.flatnonzero(pts[:, 2]).tolist():
+            ys[k] += f"\n 42\n{float(pts[k, 2])!r}"
+        lines[3::4] = ys
+        self.chunks.append(self._head("LWPOLYLINE", attribs, "AcDbPolyline")
+                           + _TAG % (90, len(pts)) + _TAG % (70, 1 if close else 0)
+                           + ("\n".join(lines) + "\n" if len(pts) else ""))
+        self.objects.append(_Virtual("LWPOLYLINE", attribs, pts.tolist(), close))
+        return self.objects[-1]
+
+    def add_circle(self, center, radius: float, dxfattribs=None):
+        attribs = dict(dxfattribs)
+        x, y = (float(v) for v in center[:2])
+        r = float(radius)
+        self.chunks.append(self._head("CIRCLE", attribs, "AcDbCircle")
+                           + f" 10\n{x}\n 20\n{y}\n 30\n0.0\n 40\n{r}\n")
+        self.objects.append(_Virtual("CIRCLE", {**attribs, "center": (x, y, 0.0), "radius": r},
+                                     None, False))
+        return self.objects[-1]
+
+    def add_text(self, text: str, *, height=None, rotation=None, dxfattribs=None):
+        from ezdxf.entities import factory
+        from ezdxf.math import Vec3
+
+        attribs = dict(dxfattribs or {})
+        attribs["text"] = str(text)
+        if height is not None:
+            attribs["height"] = float(height)
+        if rotation is not None:
+            attribs["rotation"] = float(rotation)
+        attribs.setdefault("insert", Vec3())
+        e = factory.new("TEXT", dxfattribs=attribs)
+        e.dxf.handle = self.doc.entitydb.handles.next()
+        e.dxf.owner = self.owner
+        self.types.add("TEXT")
+        self.chunks.append(e)  # exported at the end: its placement is set after this call
+        self.objects.append(e)
+        return e
+
+    def text(self) -> str:
+        from io import StringIO
+
+        from ezdxf.lldxf.tagwriter import TagWriter
+
+        out = []
+        for c in self.chunks:
+            if isinstance(c, str):
+                out.append(c)
+            else:
+                buf = StringIO()
+                c.export_dxf(TagWriter(buf, dxfversion=self.doc.dxfversion))
+                out.append(buf.getvalue())
+        return "".join(out)
+
+    @staticmethod
+    def splice(written: str, entities: str) -> str:
+        marker = "  2\nENTITIES\n"
+        at = written.index(marker) + len(marker)
+        return written[:at] + entities + written[at:]
+
+
+class _Virtual:
+    """What :class:`_Extents` needs of an entity written by :class:`_FastSpace`: the ezdxf
+    entity, made only when its box must be measured (:meth:`entity`)."""
+
+    def __init__(self, dxftype: str, attribs: dict, points, closed: bool) -> None:
+        self.dxftype, self.attribs, self.points, self.closed = dxftype, attribs, points, closed
+
+    def entity(self):
+        from ezdxf.entities import factory
+
+        if self.dxftype == "LWPOLYLINE":
+            e = factory.new("LWPOLYLINE", dxfattribs=self.attribs)
+            e.set_points(self.points, format="xyb")
+            e.closed = self.closed
+            return e
+        return factory.new(self.dxftype, dxfattribs=self.attribs)
 
 
 def _add_part(
@@ -347,8 +488,10 @@ def write_part_dxf(path: str | os.PathLike, part: FlatPart, *, kerf_offset_mm: f
     with _fixed_meta():
         doc = _new_doc()
         extents = _Extents()
-        _add_part(doc.modelspace(), part, extents, kerf_offset_mm=kerf_offset_mm, etch=etch)
-        _save(doc, path, extents)
+        space = _FastSpace(doc) if FAST_WRITER else None
+        _add_part(space or doc.modelspace(), part, extents, kerf_offset_mm=kerf_offset_mm,
+                  etch=etch)
+        _save(doc, path, extents, space)
 
 
 def write_sheet_dxf(
@@ -374,7 +517,8 @@ def write_sheet_dxf(
     labels = {pid: _label_anchor(parts_by_id[pid]) for pid in sorted({p.part_id for p in sheet.placements})}
     with _fixed_meta():
         doc = _new_doc()
-        msp = doc.modelspace()
+        space = _FastSpace(doc) if FAST_WRITER else None
+        msp = space or doc.modelspace()
         w, h = _q(sheet.width_mm), _q(sheet.height_mm)
         if not cut_only:
             msp.add_lwpolyline(
@@ -384,7 +528,8 @@ def write_sheet_dxf(
                 dxfattribs={"layer": LAYER_SHEET, "color": LAYER_COLOURS[LAYER_SHEET]},
             )
         extents = _Extents()
-        extents.exact(np.array([[0.0, 0.0], [w, h]]))
+        if not cut_only:  # the sheet's outline is drawn: the extents hold it
+            extents.exact(np.array([[0.0, 0.0], [w, h]]))
         for pl in sheet.placements:
             _add_part(
                 msp,
@@ -398,4 +543,4 @@ def write_sheet_dxf(
                 etch=etch,
                 cut_only=cut_only,
             )
-        _save(doc, path, extents)
+        _save(doc, path, extents, space)
