@@ -779,10 +779,12 @@ def _same_as(known: dict, sig: tuple, material) -> str | None:
 
 
 def review_drawing(drawing: DxfDrawing, rules: ReviewRules, *, name: str | None = None,
-                   known: dict | None = None) -> FileReview:
+                   known: dict | None = None, flexures: dict | None = None) -> FileReview:
     """Every per-file rule on one drawing.
 
     name : the file as reported (default: the drawing's path)
+    flexures : {part id: [[x0, y0, x1, y1], ...]} [mm] of the flexures the design records
+        (parts.json): a web warning inside one is information (:func:`as_flexures`)
     known : parts measured already (see :func:`_signature`); a part with the same id and
         geometry is not measured again (a nested sheet repeats its part files); updated in place
     """
@@ -873,7 +875,34 @@ def review_drawing(drawing: DxfDrawing, rules: ReviewRules, *, name: str | None 
         utilisation = _check_sheet(materials, part_ids, sheet_box, prules, fc)
     return FileReview(file=name, process=process, is_sheet=is_sheet, contours=tuple(contours),
                       parts=tuple(parts), labels=labels, sheet=sheet_box,
-                      utilisation=utilisation, findings=tuple(fc.findings))
+                      utilisation=utilisation,
+                      findings=tuple(as_flexures(fc.findings, flexures or {})))
+
+
+#: how far beyond a recorded flexure's box a web finding still belongs to it [mm]
+FLEXURE_SLACK_MM = 0.5
+
+
+def as_flexures(findings, flexures: dict) -> list:
+    """The findings, with each web warning that lies on a flexure the design records (a
+    snap-fit arm, drawn at the machine's web on purpose: ``flexures`` {part id: boxes [mm]})
+    turned into information. Errors stay errors: a flexure below the machine's minimum web
+    is still one."""
+    import dataclasses
+
+    out = []
+    slack = FLEXURE_SLACK_MM
+    for f in findings:
+        boxes = flexures.get(f.part, ()) if f.part is not None else ()
+        if (boxes and f.rule == "mfg.web" and f.severity is Severity.WARNING
+                and f.x_mm is not None
+                and any(x0 - slack <= f.x_mm <= x1 + slack and y0 - slack <= f.y_mm <= y1 + slack
+                        for x0, y0, x1, y1 in boxes)):
+            f = dataclasses.replace(f, severity=Severity.INFO, message=f.message.replace(
+                "fragile unless it is a flexure", "a flexure by design (a snap-fit arm in"
+                " parts.json)"))
+        out.append(f)
+    return out
 
 
 def _check_sheet(materials: np.ndarray, part_ids: list[str], box, rules: ProcessRules,
@@ -1108,13 +1137,33 @@ def review_paths(targets: Iterable[str | Path], rules: ReviewRules | None = None
         def rel(p: Path, t=t) -> str:
             return p.relative_to(t).as_posix() if relative and t.is_dir() else p.as_posix()
 
+        flexures = _recorded_flexures(t)
         for path in paths:
-            fr = review_drawing(next(drawings), rules, name=rel(path), known=known)
+            fr = review_drawing(next(drawings), rules, name=rel(path), known=known,
+                                flexures=flexures)
             files.append(fr)
             findings.extend(fr.findings)
         if t.is_dir():
             findings.extend(check_consistency(t, files, rel=rel))
     return Review(files=tuple(files), findings=tuple(findings), rules=rules)
+
+
+def _recorded_flexures(target: Path) -> dict:
+    """{part id: flexure boxes} from the parts.json of an output folder (of ``target``'s own
+    output when it is a folder inside one); {} where there is none or it is not fabgen's."""
+    import json
+
+    folder = target if target.is_dir() else target.parent
+    for f in (folder, *folder.parents[:3]):
+        record = f / "parts.json"
+        if record.is_file():
+            try:
+                types = json.loads(record.read_text("utf-8")).get("types", [])
+                return {str(t["id"]): [list(map(float, b)) for b in t.get("flexures", [])]
+                        for t in types if t.get("flexures")}
+            except (ValueError, AttributeError, TypeError, KeyError):
+                return {}  # the consistency check names a parts.json that is not fabgen's
+    return {}
 
 
 #: files read in one process below this count (a child's start costs more than it saves)

@@ -271,3 +271,34 @@ def test_the_cam_sheets_extents_are_its_cuts(tmp_path):
     assert tuple(doc.header["$EXTMIN"])[:2] == pytest.approx(tuple(ext.extmin)[:2], abs=1e-9)
     assert tuple(doc.header["$EXTMAX"])[:2] == pytest.approx(tuple(ext.extmax)[:2], abs=1e-9)
     assert doc.header["$EXTMIN"][0] > 5  # not the sheet's corner
+
+
+def test_a_web_warning_on_a_recorded_flexure_is_information():
+    """The snap-fit arms are drawn at the machine's web on purpose; parts.json records them,
+    and the review reads that: a thin web there is information, elsewhere a warning, and below
+    the machine's minimum an error wherever it is."""
+    from fabgen.review import Finding, Severity, as_flexures
+
+    def web(x, severity=Severity.WARNING):
+        return Finding(rule="mfg.web", severity=severity, file="parts/RU1_mm.dxf",
+                       message="web 1.050 mm < the design's 1.500 mm: fragile unless it is a"
+                               " flexure", part="RU1", x_mm=x, y_mm=5.0)
+
+    boxes = {"RU1": [[55.6, 1.1, 57.8, 18.5]]}
+    on, off, error = as_flexures([web(56.7), web(90.0), web(56.7, Severity.ERROR)], boxes)
+    assert on.severity is Severity.INFO and "a flexure by design" in on.message
+    assert off.severity is Severity.WARNING and error.severity is Severity.ERROR
+    assert as_flexures([web(56.7)], {})[0].severity is Severity.WARNING  # nothing recorded
+
+
+def test_the_default_wings_review_has_its_arms_as_flexures(generated):
+    import json
+
+    run = generated("dmw-2017")
+    record = json.loads((run.output_dir / "parts.json").read_text())
+    arms = {t["id"]: t["flexures"] for t in record["types"] if t.get("flexures")}
+    assert arms and all(len(b) == 4 for boxes in arms.values() for b in boxes)
+    review = run.review
+    flex = [f for f in review.findings if "a flexure by design" in f.message]
+    assert flex and all(f.severity.name == "INFO" and f.part in arms for f in flex)
+    assert not [f for f in review.findings if f.rule == "mfg.web" and f.severity.name != "INFO"]

@@ -175,7 +175,17 @@ def _repairable(finding, flexures) -> bool:
         shapely.Point(finding.x_mm, finding.y_mm)))
 
 
-def _flat_part(part_id: str, outline: Outline, radius: float, quantity: int,
+def _flat_part(part_id: str, outline: Outline, radius: float, quantity: int, *args,
+               **kwargs) -> FlatPart:
+    """:func:`_flat_part_drawn`, with the outline's flexures (its snap-fit arms, drawn at the
+    machine's web on purpose) kept on the part (``_memo["flexures"]``, part-local [mm]) for
+    parts.json, so that the review can tell them from a thin web."""
+    flat = _flat_part_drawn(part_id, outline, radius, quantity, *args, **kwargs)
+    flat._memo["flexures"] = outline.flexures
+    return flat
+
+
+def _flat_part_drawn(part_id: str, outline: Outline, radius: float, quantity: int,
                slot_width_mm: float | None = None, rules=None,
                kerf_offset_mm: float = 0.0) -> FlatPart:
     """The cut part. Where a junction is too cramped for one tangent arc of ``radius``, the

@@ -91,6 +91,18 @@ def _mark_record(flat) -> dict:
             "height_mm": m.height_mm, "reads": "upwards" if m.vertical else "across"}
 
 
+def flexure_boxes(flat) -> list[list[float]]:
+    """[x0, y0, x1, y1] [mm] in the part's DXF coordinates of each of its flexures (the snap-fit
+    arms with their barbs, drawn at the machine's web on purpose), sorted; [] for none."""
+    import shapely
+
+    flex = flat._memo.get("flexures")
+    if flex is None or flex.is_empty:
+        return []
+    parts = shapely.get_parts(flex)
+    return sorted([round(float(v), 3) for v in g.bounds] for g in parts if not g.is_empty)
+
+
 def parts_record(catalog: PartCatalog, wing: WingGeometry, sheets: Sequence[SheetLayout],
                  extra=()) -> dict:
     """parts.json: every part type, its instances and where they sit in the wing (``extra``:
@@ -109,6 +121,7 @@ def parts_record(catalog: PartCatalog, wing: WingGeometry, sheets: Sequence[Shee
             "cutouts": len(f.outline.interiors), "round_holes": len(f.round_holes),
             "file": f"parts/{f.part_id}_mm.dxf",
             "mark": _mark_record(f) if wing.spec.machine.etch_ids else None,
+            "flexures": flexure_boxes(f),
             "instances": [{"index": i.index, "name": instance_name(i),
                            **({} if i.piece < 0 else {"piece": i.piece}),
                            "transform": np.round(m, 9).tolist(),
