@@ -133,6 +133,8 @@ class FitReport:
     unseated_nodes: tuple[int, ...] = ()
     snap_fits: int = 0
     snap_fits_engaged: int = 0
+    #: the shortest flat latch face under a tongue (:func:`latch_faces`) [mm]; None: no snaps
+    latch_face_min_mm: float | None = None
 
     @property
     def clashes(self) -> tuple[Finding, ...]:
@@ -146,7 +148,9 @@ class FitReport:
         return (f"{len(self.clashes)} clashes in {self.pairs_tested} pairs (> {self.overlap_tol_mm3:g}"
                 f" mm^3), {self.joints_checked} joints checked, {self.crossings_seated}/"
                 f"{self.crossings} crossings seated (gap <= {self.gap_tol_mm:g} mm),"
-                f" {self.snap_fits_engaged}/{self.snap_fits} snap-fit latches engaged,"
+                f" {self.snap_fits_engaged}/{self.snap_fits} snap-fit latches engaged"
+                + (f" (flat latch face under the tongue >= {self.latch_face_min_mm:.2f} mm),"
+                   if self.latch_face_min_mm is not None else ",") +
                 f" {self.components} connected piece(s), {self.seconds:.2f} s")
 
     def record(self) -> dict:
@@ -159,6 +163,8 @@ class FitReport:
                 "outline_volume_mm3": round(self.outline_volume_mm3, 3),
                 "unseated_nodes": list(self.unseated_nodes),
                 "snap_fits": self.snap_fits, "snap_fits_engaged": self.snap_fits_engaged,
+                **({} if self.latch_face_min_mm is None
+                   else {"latch_face_min_mm": round(self.latch_face_min_mm, 3)}),
                 "findings": [f.message() for f in self.findings]}
 
 
@@ -580,6 +586,46 @@ def snap_engagement(placed: PlacedWing, joints: JointSet,
     return rr, width, sign * (end - top)
 
 
+#: a latch face is flat where the barb's top is within this of its highest point [mm]
+FACE_FLAT_MM = 0.005
+#: columns the stringer's thickness is cut into to measure the latch face [-]
+FACE_COLUMNS = 61
+
+
+def latch_faces(placed: PlacedWing, joints: JointSet, thickness_mm: float) -> np.ndarray:
+    """(q,) for each of :func:`snap_engagement`'s rows, the length [mm] across the stringer's
+    plane over which the barb's top is flat at the latch (within :data:`FACE_FLAT_MM` of its
+    highest point) under the tongue's end: the square face that holds, not a slope that would
+    cam the arm open. Measured on the placed parts in :data:`FACE_COLUMNS` columns."""
+    rows = joints.of_kind(JointKind.SNAP_FIT)
+    sz = joints.sizes
+    rr = np.repeat(rows, 2)
+    cell = joints.parts[rows, 1:3].ravel()
+    rr, cell = rr[cell >= 0], cell[cell >= 0]
+    q, n = len(rr), FACE_COLUMNS
+    if q == 0:
+        return np.zeros(0)
+    p = joints.position_mm[rr]
+    sign = joints.sign[rr].astype(np.float64)
+    seat, latch = joints.seat_z_mm[rr], joints.pad_z_mm[rr]
+    reach = 3.0 * (sz.snap_flat + sz.snap_ramp + sz.snap_gap)
+    lo, hi = np.minimum(seat, latch - sign * reach), np.maximum(seat, latch - sign * reach)
+    z_cell, _ = _material_z(placed, cell, p, np.full(q, 0.45 * thickness_mm), lo, hi)
+    end = np.where(sign > 0, z_cell[:, 0], z_cell[:, 1])  # the tongue's end
+    beyond = end - sign * reach
+    du = thickness_mm / n
+    at = np.repeat(p, n, axis=0)
+    at[:, 0] += np.tile((np.arange(n) + 0.5) * du - thickness_mm / 2, q)  # along the rib
+    z, _ = _material_z(placed, np.repeat(joints.parts[rr, 0], n), at, np.full(q * n, du / 2),
+                       np.repeat(np.minimum(end, beyond), n), np.repeat(np.maximum(end, beyond), n))
+    s = np.repeat(sign, n)
+    top = (np.where(s > 0, z[:, 1], z[:, 0]) * s).reshape(q, n)  # highest, either half
+    have = np.isfinite(top)
+    best = np.where(have, top, -np.inf).max(axis=1)
+    flat = have & (np.abs(top - best[:, None]) <= FACE_FLAT_MM)
+    return flat.sum(axis=1) * du
+
+
 def crossing_nodes(wing: WingGeometry, joints: JointSet, rows: np.ndarray) -> np.ndarray:
     """(k,) int64 lattice node index of each slot-crossing row: the lattice node at the joint's
     position (the joint build puts a crossing on its node, so the match is exact to round-off)."""
@@ -653,8 +699,9 @@ def fit_check(wing: WingGeometry, catalog: PartCatalog,
                                     position_mm=where, value=float(g)))
     # snap-fits: each barb reaches into the stringer's plane under the tongue's end
     snap_rows, reach, latch_gap = snap_engagement(placed, joints, t)
+    faces = latch_faces(placed, joints, t)
     d = joints.sizes.snap_barb
-    engaged = (reach >= 0.5 * d) & (latch_gap >= -gap_tol) \
+    engaged = (reach >= 0.5 * d) & (faces >= 0.5 * d) & (latch_gap >= -gap_tol) \
         & (latch_gap <= joints.sizes.snap_gap + gap_tol)
     for r, g in zip(snap_rows[~engaged], latch_gap[~engaged]):
         a, b = joints.parts[r, :2]
@@ -683,7 +730,8 @@ def fit_check(wing: WingGeometry, catalog: PartCatalog,
                      gap_tol_mm=gap_tol, solid_volume_mm3=solid_vol,
                      outline_volume_mm3=outline_vol,
                      unseated_nodes=tuple(int(v) for v in unseated),
-                     snap_fits=len(snap_rows), snap_fits_engaged=int(engaged.sum()))
+                     snap_fits=len(snap_rows), snap_fits_engaged=int(engaged.sum()),
+                     latch_face_min_mm=float(faces.min()) if len(faces) else None)
 
 
 def manifold_clash_volumes(placed: PlacedWing, pairs: np.ndarray) -> np.ndarray:

@@ -207,6 +207,41 @@ def test_filed_off_barb_is_not_engaged(small):
     assert fit.snap_fits_engaged == fit.snap_fits - len(loose) and not fit.ok
 
 
+def test_a_sloped_latch_face_is_a_cam_not_a_latch(small):
+    """The barb still reaches under the tongue and its highest point still meets it, but its
+    face slopes away (a roof across the stringer's thickness): a pull would cam the arm open.
+    The fit check measures the flat face and finds it too short."""
+    from shapely.geometry import Polygon
+
+    wing, catalog, placed = small
+    clean = fit_check(wing, catalog, placed)
+    assert clean.latch_face_min_mm == pytest.approx(joints_barb(catalog), abs=0.03)
+    j = catalog.joints
+    r = _upper_row(catalog, JointKind.SNAP_FIT, 0)
+    k = j.parts[r, 0]
+    n, off = _type_of(catalog, k)
+    u = j.instances[k].frame.to_part(j.position_mm[r:r + 1])[0, 0] - off[0]
+    t = wing.spec.structure.sheet_thickness_mm
+    latch = j.pad_z_mm[r] - off[1]
+    outline = catalog.types[n].flat.outline
+    # the arm's side of the stringer's plane; the barb reaches from its edge across the plane
+    side = 1.0 if outline.contains(shapely.Point(u + t / 2 + 0.1, latch - 0.05)) else -1.0
+    edge, tip = u + side * t / 2, u + side * (t / 2 - joints_barb(catalog))
+    # the face sloped: from the tip 0.3 mm down up to the plane's edge at the latch (a cam)
+    cam = Polygon([(tip - side * 0.2, latch - 0.35), (tip, latch - 0.3), (edge, latch),
+                   (edge, latch + 0.01), (tip - side * 0.2, latch + 0.01)])
+    changed = _with_outline(catalog, n, outline.difference(cam))
+    fit = fit_check(wing, changed)
+    loose = [f for f in fit.findings if f.what == "snap-fit not engaged"]
+    assert any(f.parts[0] == j.names[k] for f in loose), [f.message() for f in loose]
+    assert fit.latch_face_min_mm < 0.5 * joints_barb(catalog) and not fit.ok
+    assert fit.record()["latch_face_min_mm"] == round(fit.latch_face_min_mm, 3)
+
+
+def joints_barb(catalog) -> float:
+    return catalog.joints.sizes.snap_barb
+
+
 def test_short_tongue_leaves_the_barb_loose(small):
     wing, catalog, _ = small
     j = catalog.joints
