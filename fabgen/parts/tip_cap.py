@@ -4,7 +4,8 @@ holes of the shaft collar it is bolted to, cut from the parts' sheet with the re
 It closes the tip, from the nose to where the section still holds the minimum feature across it
 (a sharp trailing edge's wedge is left off): the tube runs through its bore, the collar clamped on the tube is bolted to it
 through the two holes (either side of the tube along the chord, ``torque_tube.collar_bolt_*``),
-and it sits on the tip rib. Its outline is in the section's (x, z) frame [mm]; the 3-D wing
+and it sits on the stringers' and the spar sheet's tip ends (half a cell and their end pads outboard
+of the last rib; nothing but the collar holds it there yet: CHANGELOG, issue 25). Its outline is in the section's (x, z) frame [mm]; the 3-D wing
 (:mod:`fabgen.model3d`) extrudes the same outline, so the solid, the cut file and the BOM agree.
 """
 
