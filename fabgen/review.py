@@ -729,7 +729,7 @@ def part_findings(flat, rules: ProcessRules, *, kerf_offset_mm: float = 0.0) -> 
     ``kerf_offset_mm``, on the files' 1 µm grid as the writer puts it), without a file: the
     same kernel as
     :func:`review_drawing`, for the part builder to check what it makes."""
-    from fabgen.io.dxf import quantised_ring
+    from fabgen.io.dxf_grid import quantised_ring
 
     ext, ints = flat.bulge_rings(kerf_offset_mm)
     ext, ints = quantised_ring(ext, flat.part_id), [quantised_ring(r, flat.part_id) for r in ints]

@@ -302,3 +302,22 @@ def test_the_default_wings_review_has_its_arms_as_flexures(generated):
     flex = [f for f in review.findings if "a flexure by design" in f.message]
     assert flex and all(f.severity.name == "INFO" and f.part in arms for f in flex)
     assert not [f for f in review.findings if f.rule == "mfg.web" and f.severity.name != "INFO"]
+
+
+def test_verify_without_pictures_loads_no_drawing_or_dxf_library(tmp_path):
+    """`verify --no-pictures` checks the wing: ezdxf (0.5 s to import), matplotlib and Pillow
+    are for the files and pictures it does not write."""
+    import subprocess
+    import sys
+
+    from conftest import short_template
+
+    spec = short_template("dmw-2017", tmp_path, cells=2)
+    code = ("import sys; from fabgen.cli import main; rc = main(['verify', sys.argv[1], '-o',"
+            " sys.argv[2], '--no-pictures', '-q', '--modes', '1']);"
+            " print(sorted({m.split('.')[0] for m in sys.modules} & {'ezdxf', 'matplotlib',"
+            " 'PIL', 'trimesh'}))")
+    run = subprocess.run([sys.executable, "-c", code, str(spec), str(tmp_path / "v")],
+                         capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert run.stdout.strip().splitlines()[-1] == "[]"
