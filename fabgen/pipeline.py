@@ -252,21 +252,26 @@ def generate(spec: WingSpecFile, output_dir: str | Path, *, progress: Progress =
 
             progress("writing the skin strips")
             skin = write_skin(stage, wing, catalog.joints, pictures=pictures, progress=progress)
-        if checked.model is not None:
+        model_job = None
+        if checked.model is not None:  # in a forked child: nothing later reads what it writes
+            from fabgen.isolated import start_isolated
             from fabgen.skin import skin_node
             from fabgen.stages.model3d import write_model3d
 
-            progress("writing wing.glb and wing.stl")
-            write_model3d(stage, checked.model, checked.fit, extra=skin_node(skin.skin),
-                          joints=catalog.joints, pictures=pictures,
-                          thickness_mm=spec.structure.sheet_thickness_mm)
+            progress("writing wing.glb and wing.stl (alongside)")
+            model_job = start_isolated(
+                write_model3d, stage, checked.model, checked.fit, extra=skin_node(skin.skin),
+                joints=catalog.joints, pictures=pictures,
+                thickness_mm=spec.structure.sheet_thickness_mm)
+        bom_result = None
         if catalog is not None:
             from fabgen.stages.bom import write_bom
 
             progress("writing the BOM and the assembly order")
-            bom = write_bom(stage, wing, catalog, placed=checked.model, skin=skin.skin,
-                            waterjet_sheets=waterjet.sheets, film_sheets=skin.sheets,
-                            pictures=pictures).bom
+            bom_result = write_bom(stage, wing, catalog, placed=checked.model, skin=skin.skin,
+                                   waterjet_sheets=waterjet.sheets, film_sheets=skin.sheets,
+                                   pictures=pictures, defer=True)
+            bom = bom_result.bom
             from fabgen.stages.shop import write_shop
 
             write_shop(stage, wing, catalog, bom, waterjet.sheets, skin.skin)
@@ -274,6 +279,11 @@ def generate(spec: WingSpecFile, output_dir: str | Path, *, progress: Progress =
 
         progress("reviewing the written cut files")
         review = review_stage(stage, pictures=pictures, page=False)
+        if bom_result is not None:  # the step pictures, then the pages that show them
+            bom_result.finish()
+        if model_job is not None:
+            with model_job:
+                model_job.result()
         if alongside is not None:
             progress("finishing the verify report and the lattice picture")
             alongside.result()

@@ -47,6 +47,8 @@ class BomResult:
 
     bom: Bom
     files: tuple[str, ...]
+    #: waits for the step pictures and writes assembly.md / .html (once; see write_bom)
+    finish: object = None
 
 
 # ----------------------------------------------------------------------------- tables
@@ -497,8 +499,13 @@ def draw_steps(paths: dict[int, Path], bom: Bom,
 
 
 def write_bom(stage: Stage, wing, catalog, *, placed=None, skin=None, waterjet_sheets=(),
-              film_sheets=(), pictures: bool = True) -> BomResult:
-    """Write bom.csv, bom.json, assembly.md, assembly.html and assembly/step-NN.png."""
+              film_sheets=(), pictures: bool = True, defer: bool = False) -> BomResult:
+    """Write bom.csv, bom.json, assembly.md, assembly.html and assembly/step-NN.png.
+
+    The step pictures are drawn in a forked child (the close-ups here meanwhile); with
+    ``defer`` the call returns before they are done, and :meth:`BomResult.finish` (which the
+    caller must call) waits for them and writes assembly.md and assembly.html, which show
+    them. Without ``defer`` the files are all written on return."""
     bom = build_bom(wing.spec, catalog, placed=placed, skin=skin,
                     waterjet_sheets=waterjet_sheets, film_sheets=film_sheets, wing=wing)
     files = ["bom.csv", "bom.json", "assembly.json", "assembly.md", "assembly.html"]
@@ -507,20 +514,31 @@ def write_bom(stage: Stage, wing, catalog, *, placed=None, skin=None, waterjet_s
     stage.write_json("assembly.json", assembly_record(bom, catalog.joints))
     pics: dict[int, str] = {}
     closeups: dict[int, list[tuple[str, str]]] = {}
-    images: dict[str, bytes] = {}
+    steps_job = None
     if pictures and placed is not None:
         pics = {s.number: f"assembly/step-{s.number:02d}.png" for s in bom.steps}
+        from fabgen.isolated import start_isolated
         from fabgen.stages.joint_pictures import draw_closeups
         from fabgen.stages.pictures import tie_positions
 
-        draw_steps({n: stage.path(rel) for n, rel in pics.items()}, bom,
-                   picture_lines(placed, wing, skin),
-                   {s.number: tie_positions(catalog.joints, s.joints) for s in bom.steps})
+        steps_job = start_isolated(
+            draw_steps, {n: stage.path(rel) for n, rel in pics.items()}, bom,
+            picture_lines(placed, wing, skin),
+            {s.number: tie_positions(catalog.joints, s.joints) for s in bom.steps})
         closeups = draw_closeups(stage.path, bom.steps, placed, catalog.joints, wing, skin)
+        files += list(pics.values()) + [f for c in closeups.values() for f, _ in c]
+
+    def finish() -> None:
+        if steps_job is not None:
+            with steps_job:
+                steps_job.result()
         shown = list(pics.values()) + [f for c in closeups.values() for f, _ in c]
         images = {rel: stage.path(rel).read_bytes() for rel in shown}
-        files += shown
-    blocks = _doc(bom, wing.spec.name, pics, closeups)
-    stage.write_text("assembly.md", _markdown(blocks))
-    stage.write_text("assembly.html", _html(blocks, images, f"{wing.spec.name}: assembly"))
-    return BomResult(bom=bom, files=tuple(files))
+        blocks = _doc(bom, wing.spec.name, pics, closeups)
+        stage.write_text("assembly.md", _markdown(blocks))
+        stage.write_text("assembly.html", _html(blocks, images, f"{wing.spec.name}: assembly"))
+
+    result = BomResult(bom=bom, files=tuple(files), finish=finish)
+    if not defer:
+        result.finish()
+    return result
