@@ -47,18 +47,13 @@ def _brute_force_mark(material, text, margin_mm):
     import numpy as np
     import shapely
 
-    from fabgen.parts.marks import GRID_MM, MARK_HEIGHTS_MM, Mark
+    from fabgen.parts.marks import MARK_HEIGHTS_MM, Mark, candidate_centres
     from fabgen.parts.stroke_font import text_size
 
-    core = material.buffer(-(margin_mm + min(MARK_HEIGHTS_MM) / 2), join_style="mitre")
-    if core.is_empty:
+    centres = candidate_centres(material, margin_mm)  # the same candidates; every one measured
+    if centres is None:
         return None
-    x0, y0, x1, y1 = core.bounds
-    gx, gy = (a.ravel() for a in np.meshgrid(np.arange(x0, x1 + GRID_MM, GRID_MM),
-                                             np.arange(y0, y1 + GRID_MM, GRID_MM),
-                                             indexing="ij"))
-    inside = shapely.contains_xy(core, gx, gy)
-    gx, gy = gx[inside], gy[inside]
+    gx, gy = centres
     room = shapely.distance(shapely.points(gx, gy), material.boundary)
     for h in MARK_HEIGHTS_MM:
         w, _ = text_size(text, h)

@@ -49,16 +49,10 @@ def place_mark(material: Polygon, text: str, margin_mm: float,
     """The mark of ``text`` on ``material`` (the finished part, holes cut) with ``margin_mm`` of
     material all round it, or None where no height fits."""
     shapely.prepare(material)
-    core = material.buffer(-(margin_mm + min(heights_mm) / 2), join_style="mitre")
-    if core.is_empty:
+    centres = candidate_centres(material, margin_mm, heights_mm)
+    if centres is None:
         return None
-    x0, y0, x1, y1 = core.bounds
-    gx, gy = (a.ravel() for a in np.meshgrid(np.arange(x0, x1 + GRID_MM, GRID_MM),
-                                             np.arange(y0, y1 + GRID_MM, GRID_MM),
-                                             indexing="ij"))
-    shapely.prepare(core)
-    inside = shapely.contains_xy(core, gx, gy)
-    gx, gy = gx[inside], gy[inside]
+    gx, gy = centres
     room = _Room(material, gx, gy)
     for h in heights_mm:
         w, _ = text_size(text, h)
@@ -69,6 +63,22 @@ def place_mark(material: Polygon, text: str, margin_mm: float,
                 return Mark(text=text, x_mm=round(float(gx[k]), 3), y_mm=round(float(gy[k]), 3),
                             height_mm=h, vertical=vertical)
     return None
+
+
+def candidate_centres(material: Polygon, margin_mm: float, heights_mm=MARK_HEIGHTS_MM):
+    """(x, y) (k,) [mm]: the :data:`GRID_MM` grid points at least the margin and half the
+    smallest text height inside ``material``, where a mark's centre may go; None where there
+    is no such room."""
+    core = material.buffer(-(margin_mm + min(heights_mm) / 2), join_style="mitre")
+    if core.is_empty:
+        return None
+    x0, y0, x1, y1 = core.bounds
+    gx, gy = (a.ravel() for a in np.meshgrid(np.arange(x0, x1 + GRID_MM, GRID_MM),
+                                             np.arange(y0, y1 + GRID_MM, GRID_MM),
+                                             indexing="ij"))
+    shapely.prepare(core)
+    inside = shapely.contains_xy(core, gx, gy)
+    return gx[inside], gy[inside]
 
 
 class _Room:
