@@ -3,7 +3,7 @@
 A part weighs more than its struts and caps (pads, nose and tail pieces, bearings). For the
 modes that mass belongs where it is: the rib's nose at the leading-edge node, a pad at the node
 it surrounds. Each part's material outside its struts and caps (the outline minus the struts and
-caps buffered to the strut width, minus the round holes) is sampled on a regular grid in the
+caps buffered to their widths, minus the round holes) is sampled on a regular grid in the
 part's own plane and every sample goes to the nearest of the part's nodes; the shares are then
 scaled so that each instance's lumped mass is exactly its outline mass minus the mass of its
 struts and caps in the frame model (never negative).
@@ -19,7 +19,7 @@ import numpy as np
 import shapely
 
 from fabgen.mass import mass_kg
-from fabgen.wing import cap_widths_mm
+from fabgen.wing import cap_widths_mm, strut_plan_area_mm2, strut_widths_mm
 from scipy.spatial import cKDTree
 
 #: sample spacing in the part plane [mm]; the nearest-node shares converge well below 1 %
@@ -53,6 +53,7 @@ def joint_node_mass_kg(wing, catalog, caps: np.ndarray, cap_family: np.ndarray) 
     st, mat = wing.spec.structure, wing.spec.material
     kg_per_mm2 = mass_kg(st.sheet_thickness_mm, mat.density_kg_m3)
     strut_len = lat.strut_lengths()
+    strut_w = strut_widths_mm(wing.spec, lat)
     cap_len = np.linalg.norm(lat.nodes[caps[:, 1]] - lat.nodes[caps[:, 0]], axis=1)
     cap_w = cap_widths_mm(wing.spec, cap_family)
     out = np.zeros(lat.n_nodes)
@@ -64,15 +65,14 @@ def joint_node_mass_kg(wing, catalog, caps: np.ndarray, cap_family: np.ndarray) 
         for inst, m in zip(ptype.instances, place):  # same shape, moved or turned over
             nodes = np.unique(lat.struts[inst.struts].ravel())
             mine = np.isin(caps, nodes).all(axis=1) & (cap_family == inst.kind.family)
-            framed_kg = (strut_len[inst.struts].sum() * st.strut_width_mm
+            framed_kg = (strut_plan_area_mm2(strut_len[inst.struts], strut_w[inst.struts])
                          + np.sum(cap_len[mine] * cap_w[mine])) * kg_per_mm2
             extra = outline_kg - framed_kg
             node_uv = inst.frame.to_part(lat.nodes[nodes])
             if samples is None:  # the type's outline is in its first instance's coordinates
                 ends = np.concatenate([lat.struts[inst.struts], caps[mine]])
                 seg = inst.frame.to_part(lat.nodes[ends].reshape(-1, 3)).reshape(-1, 2, 2)
-                widths = np.concatenate([np.full(len(inst.struts), st.strut_width_mm),
-                                         cap_w[mine]])
+                widths = np.concatenate([strut_w[inst.struts], cap_w[mine]])
                 samples = _excess_samples(flat.outline, flat.round_holes, seg, widths)
             if extra <= 0:
                 continue

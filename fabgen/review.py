@@ -172,7 +172,8 @@ class ReviewRules:
         """Rules from a spec as plain data (``spec.json`` or :func:`fabgen.spec.spec_to_dict`).
 
         Waterjet: ``machine.*``, ``structure.sheet_thickness_mm``, ``joints.min_feature_mm``
-        (narrowest material; at least the kerf). Laser (FABRICATION.md §2): ``skin.min_web_mm``
+        (narrowest material; at least the kerf; the design's web at most the narrowest strut,
+        ``structure.strut_width_mm`` or a ``structure.strut_regions`` width). Laser (FABRICATION.md §2): ``skin.min_web_mm``
         (web, hole-to-edge and nesting gap), ``skin.laser_kerf_mm``, ``skin.sheet_*_mm``; holes
         of at least max(0.8 x pin diameter, 2 x kerf); no inside-radius limit (the spot is
         ~0.13 mm); a :data:`FILM_MARGIN_MM` free band on the film sheet.
@@ -196,9 +197,22 @@ class ReviewRules:
         kerf = float(m.get("kerf_mm", 0.9))
         t = float(st.get("sheet_thickness_mm", 1.524))
         web = max(float(m.get("min_web_mm", jt.get("min_feature_mm", 1.0))), kerf)
-        # the design's web, at most the struts the spec asks for (a 1.3 mm strut is chosen)
-        design = max(min(float(jt.get("min_feature_mm", 1.5)),
-                         float(st.get("strut_width_mm", 1.524))), web)
+        # the design's web, at most the narrowest strut the spec asks for (a 1.3 mm strut is
+        # chosen), strut_regions' included
+        regions = st.get("strut_regions") or []
+        if not isinstance(regions, list) or not all(isinstance(r, Mapping) for r in regions):
+            raise InputFileError(f"{source}: structure.strut_regions is not a list of tables")
+        struts = [float(st.get("strut_width_mm", 1.524))]
+        for k, r in enumerate(regions):
+            v = r.get("strut_width_mm")
+            if v is None:
+                continue
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
+                    or v <= 0:
+                raise InputFileError(f"{source}: structure.strut_regions[{k}].strut_width_mm ="
+                                     f" {v!r}: a rule must be a finite number > 0")
+            struts.append(float(v))
+        design = max(min(float(jt.get("min_feature_mm", 1.5)), min(struts)), web)
         waterjet = ProcessRules(
             process=Process.WATERJET, min_web_mm=web, min_hole_edge_mm=web, design_web_mm=design,
             min_inside_radius_mm=float(m.get("min_inside_radius_mm", 0.5)),

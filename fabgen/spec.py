@@ -123,11 +123,43 @@ class LatticeSpec:
                                                      " through all layers")
 
 
+class StrutFamily(enum.Enum):
+    """Which struts of its cells a strut region sets: the plane they lie in (the part family
+    that cuts them; :class:`fabgen.lattice.cells.Family`)."""
+
+    ALL = "all"  # every strut of the cells, in a mid-plane or not (Kelvin, octet face struts)
+    RIB = "rib"  # the rib planes, y = const
+    STRINGER = "stringer"  # the stringer planes, x = const
+    SPAR = "spar"  # the spar sheet, z = const (the mid-plane)
+
+
+@dataclass(**SPEC)
+class StrutRegionSpec:
+    """Struts of another width in a block of cells: chord cells [c0, c1) x span cells [s0, s1),
+    through all layers (a strut belongs to the cell that owns it)."""
+
+    chord_cells: tuple[int, ...] = _field((0, 0), doc="[first, end) chordwise cell index")
+    span_cells: tuple[int, ...] = _field((0, 0), doc="[first, end) spanwise cell index")
+    family: StrutFamily = _field(StrutFamily.ALL,
+                                 doc="the struts it sets: all of the cells', or those in the rib,"
+                                     " stringer or spar-sheet planes only")
+    strut_width_mm: float | None = _field(
+        None, gt=0, le=50, unit="mm",
+        doc="in-plane width of these struts (required): at least the machine's narrowest web"
+            " (machine.min_web_mm, at least the kerf), at most pitch/4")
+
+
 @dataclass(**SPEC)
 class StructureSpec:
     """Strut section and node zones, from the CFRP sheet the parts are cut from."""
 
-    strut_width_mm: float = _field(1.524, ge=0.1, le=50, unit="mm", doc="in-plane strut width")
+    strut_width_mm: float = _field(
+        1.524, ge=0.1, le=50, unit="mm",
+        doc="in-plane strut width, the nominal: every strut outside the strut_regions; the"
+            " joints (pads, slots, snap-fits, bearings) are sized by it wherever they are")
+    strut_regions: tuple[StrutRegionSpec, ...] = _field(
+        (), doc="struts of another width in chosen cells ([[structure.strut_regions]]); a later"
+                " region overrides an earlier one where they overlap")
     sheet_thickness_mm: float = _field(1.524, ge=0.1, le=50, unit="mm",
                                        doc="CFRP sheet thickness = out-of-plane strut depth")
     sheet_thickness_tolerance_mm: float = _field(
@@ -142,7 +174,12 @@ class StructureSpec:
         doc="in-plane width of the rib halves' surface cap (the chordwise band under the skin,"
             " nose and tail included, and its beams in the frame model); default the narrowest"
             " band the outline keeps (the minimum feature, at least the kerf, + 0.1 mm), at"
-            " most the strut width. The stringer caps, the wing's flanges, are strut-wide")
+            " most the strut width")
+    stringer_cap_width_mm: float | None = _field(
+        None, gt=0, le=50, unit="mm",
+        doc="in-plane width of the stringer halves' surface cap (the spanwise band under the"
+            " skin, the wing's flange, and its beams in the frame model); default the strut"
+            " width (strut_width_mm)")
 
 
 @dataclass(**SPEC)
@@ -479,6 +516,54 @@ class LumpedMassSpec:
                                    " counted from the joint records and sit at their joints)")
 
 
+class DesignObjective(enum.Enum):
+    """What ``fabgen design`` minimises."""
+
+    MASS = "mass"  # the lattice's mass (the cut parts)
+    ACTUATOR_TORQUE = "actuator_torque"  # the actuator's torque at the target twist
+    TWIST_PER_TORQUE = "twist_per_torque"  # the most twist per N m at the tube (the same design)
+
+
+#: the torque tubes ``design.torque_tubes`` may name: "outer diameter x wall" [mm], stock
+#: pultruded CFRP sizes (metric 8-16 mm and the 1/2 in the paper's wing used)
+TUBE_CATALOGUE = ("8x1", "10x1", "12x1", "12.7x1", "12.7x2", "14x1.5", "16x1.5", "16x2")
+
+
+@dataclass(**SPEC)
+class DesignSpec:
+    """``fabgen design``: the objective and the free variables (the requirements are the
+    constraints). Widths are bounded by the machine (the narrowest strut it builds) and the
+    spec's strut width, unless given."""
+
+    objective: DesignObjective = _field(DesignObjective.MASS,
+                                        doc="mass, actuator_torque or twist_per_torque")
+    span_bands: int = _field(3, ge=1, le=50, doc="spanwise bands of cells, each its own widths")
+    chord_bands: int = _field(1, ge=1, le=50, doc="chordwise bands of cells, each its own widths")
+    by_family: bool = _field(True, doc="a width per strut plane (rib, stringer, spar sheet) in"
+                                       " each band; false: one width per band")
+    stringer_cap: bool = _field(True, doc="the stringer caps' width is a variable too")
+    min_strut_width_mm: float | None = _field(
+        None, gt=0, le=50, unit="mm",
+        doc="narrowest design width; default the narrowest strut the machine builds")
+    max_strut_width_mm: float | None = _field(
+        None, gt=0, le=50, unit="mm", doc="widest design width; default structure.strut_width_mm")
+    pitch_mm: tuple[float, ...] = _field((), gt=0, le=1000, unit="mm",
+                                         doc="pitches to try (default: the spec's)")
+    torque_tubes: tuple[str, ...] = _field(
+        (), doc="tubes to try, from the catalogue: " + ", ".join(TUBE_CATALOGUE)
+                + " (outer diameter x wall, mm; default: the spec's)",
+        pattern=r"^(" + "|".join(re.escape(t) for t in TUBE_CATALOGUE) + r")$",
+        pattern_doc="one of " + ", ".join(TUBE_CATALOGUE))
+    stringer_cells: tuple[bool, ...] = _field(
+        (), doc="stringer forms to try: true cells, false continuous (default: the spec's)")
+    step_mm: float = _field(0.3, gt=0, le=10, unit="mm",
+                            doc="trust region: the most a width moves in one outer step")
+    outer_iterations: int = _field(8, ge=1, le=100,
+                                   doc="designs checked as built per discrete choice, at most")
+    inner_iterations: int = _field(30, ge=1, le=1000,
+                                   doc="SLSQP iterations on each linearised design, at most")
+
+
 @dataclass(**SPEC)
 class WingSpecFile:
     """A whole wing spec, as loaded from TOML."""
@@ -501,6 +586,7 @@ class WingSpecFile:
     requirements: RequirementsSpec = field(default_factory=RequirementsSpec)
     lumped_mass: LumpedMassSpec = field(default_factory=LumpedMassSpec)
     aero: AeroSpec = field(default_factory=AeroSpec)
+    design: DesignSpec = field(default_factory=DesignSpec)
     base_dir: str = field(default=".", metadata={"internal": True})  # folder of the spec file
 
     @property
@@ -698,6 +784,44 @@ def _check_cross_fields(spec: WingSpecFile) -> None:
         if r.span_cells[1] > n_span:
             raise SpecError(f"lattice.regions[{k}].span_cells = {list(r.span_cells)}: end must be"
                             f" <= {n_span} (the half span in cells)")
+    _check_strut_regions(spec)
+
+
+def min_region_strut_width_mm(spec: WingSpecFile) -> tuple[float, str]:
+    """(the narrowest width a ``structure.strut_regions`` entry may ask for [mm], what sets it):
+    the machine's narrowest material (:func:`fabgen.wing.machine_web_mm`: ``machine.min_web_mm``,
+    at least the kerf; the smoothing's opening follows the narrowest strut, 0.8 x as wide),
+    below which the review rejects the parts' webs. dmw-2017's 1 mm builds clean (0.1 mm steps
+    from 1.5 mm tried, and 0.9 mm with ``machine.min_web_mm = 0.9``)."""
+    m = spec.machine
+    return max(m.min_web_mm, m.kerf_mm), (f"the machine's narrowest web: machine.min_web_mm ="
+                                          f" {m.min_web_mm:g} mm, at least machine.kerf_mm ="
+                                          f" {m.kerf_mm:g} mm")
+
+
+def _check_strut_regions(spec: WingSpecFile) -> None:
+    """``structure.strut_regions``: ranges of cells in the half span, widths the machine cuts
+    (the chordwise end is checked against the cell grid by :func:`fabgen.wing.build_wing`)."""
+    n_span = spec.half_span_cells
+    p = spec.lattice.pitch_mm
+    for k, r in enumerate(spec.structure.strut_regions):
+        at = f"structure.strut_regions[{k}]"
+        for key, rng in (("chord_cells", r.chord_cells), ("span_cells", r.span_cells)):
+            if len(rng) != 2 or rng[0] < 0 or rng[1] <= rng[0]:
+                raise SpecError(f"{at}.{key} = {list(rng)}: must be [first, end) with"
+                                " 0 <= first < end")
+        if r.span_cells[1] > n_span:
+            raise SpecError(f"{at}.span_cells = {list(r.span_cells)}: end must be <= {n_span}"
+                            " (the half span in cells)")
+        if r.strut_width_mm is None:
+            raise SpecError(f"{at}.strut_width_mm: missing (each strut region gives its width)")
+        least, why = min_region_strut_width_mm(spec)
+        if r.strut_width_mm < least - 1e-9:
+            raise SpecError(f"{at}.strut_width_mm = {_fmt(r.strut_width_mm)}: must be >="
+                            f" {least:.4g} mm ({why})")
+        if r.strut_width_mm > p / 4:
+            raise SpecError(f"{at}.strut_width_mm = {_fmt(r.strut_width_mm)}: must be <= pitch/4"
+                            f" = {p / 4:.4g} mm")
 
 
 def parse_spec(data: dict, *, base_dir: str | Path = ".") -> WingSpecFile:
@@ -773,8 +897,12 @@ def spec_to_dict(spec: Any) -> Any:
 def spec_used(spec: WingSpecFile) -> dict:
     """:func:`spec_to_dict` with the derived values filled in where the spec left them open:
     the half span in cells and in mm as used (``half_span_mm`` rounds down to whole cells),
-    the node inset, the smallest cell height, the shear modulus and Poisson's ratio."""
+    the node inset, the smallest cell height, the stringer caps' width, the shear modulus and
+    Poisson's ratio."""
     data = spec_to_dict(spec)
+    st = spec.structure
+    if st.stringer_cap_width_mm is None:
+        data["structure"]["stringer_cap_width_mm"] = st.strut_width_mm
     data["wing"]["half_span_cells"] = spec.half_span_cells
     data["wing"]["half_span_mm"] = spec.half_span_cells * spec.lattice.pitch_mm
     data["lattice"]["surface_inset_mm"] = spec.surface_inset_mm
@@ -808,6 +936,9 @@ def field_table() -> list[tuple[str, str, str, str, str]]:
                 continue
             if name == "lattice.regions":
                 walk(RegionSpec, "lattice.regions[].")
+                continue
+            if name == "structure.strut_regions":
+                walk(StrutRegionSpec, "structure.strut_regions[].")
                 continue
             meta = f.metadata
             default = f.default if f.default is not dataclasses.MISSING else f.default_factory()

@@ -32,7 +32,8 @@ from fabgen.airfoil import Airfoil, naca4
 from fabgen.errors import SpecError
 from fabgen.lattice import Family, Lattice, build_lattice, conformal_map
 from fabgen.lattice.interface import join_kelvin
-from fabgen.spec import WingSpecFile
+from fabgen.spec import StrutFamily, WingSpecFile
+from fabgen.spec import min_region_strut_width_mm  # noqa: F401  (its old home; the spec's own check)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -115,8 +116,16 @@ def machine_web_mm(spec: WingSpecFile) -> float:
 
 def smoothing_radius_mm(spec: WingSpecFile) -> float:
     """Radius [mm] of the opening that smooths a part's outline (removes slivers): the inside
-    radius, at most 0.4 x the strut width."""
-    return min(spec.machine.min_inside_radius_mm, 0.4 * spec.structure.strut_width_mm)
+    radius, at most 0.4 x the narrowest strut width (:func:`narrowest_strut_width_mm`)."""
+    return min(spec.machine.min_inside_radius_mm, 0.4 * narrowest_strut_width_mm(spec))
+
+
+def narrowest_strut_width_mm(spec: WingSpecFile) -> float:
+    """The narrowest strut the spec asks for [mm]: ``structure.strut_width_mm`` and every
+    ``structure.strut_regions`` width."""
+    st = spec.structure
+    return min([st.strut_width_mm] + [r.strut_width_mm for r in st.strut_regions
+                                      if r.strut_width_mm is not None])
 
 
 def narrowest_kept_mm(spec: WingSpecFile) -> float:
@@ -129,20 +138,72 @@ def rib_cap_width_mm(spec: WingSpecFile) -> float:
     """In-plane width of the rib halves' surface cap [mm]: the spec's, else the narrowest band
     the outline keeps (:func:`narrowest_kept_mm`, plus the web margin: a curved band, its arcs
     flattened), at most the strut width. The rib caps carry the skin (a
-    few MPa); the stringer caps carry the wing's bending and stay strut-wide: the frame model's
-    E_f moves 0.1 % and its torsion 0.7 % with the rib caps 0.72 x as wide, 22 % and 17 % with
-    the stringer caps."""
+    few MPa); the stringer caps carry the wing's bending and stay strut-wide unless the spec
+    says (:func:`stringer_cap_width_mm`): the frame model's E_f moves 0.1 % and its torsion
+    0.7 % with the rib caps 0.72 x as wide, 22 % and 17 % with the stringer caps."""
     st = spec.structure
     if st.rib_cap_width_mm is not None:
         return st.rib_cap_width_mm
     return min(st.strut_width_mm, narrowest_kept_mm(spec) + tol.web_margin_mm)
 
 
+def stringer_cap_width_mm(spec: WingSpecFile) -> float:
+    """In-plane width of the stringer halves' surface cap [mm]: the spec's
+    ``structure.stringer_cap_width_mm``, else the (nominal) strut width."""
+    st = spec.structure
+    return st.strut_width_mm if st.stringer_cap_width_mm is None else st.stringer_cap_width_mm
+
+
 def cap_widths_mm(spec: WingSpecFile, cap_family: np.ndarray) -> np.ndarray:
     """(c,) in-plane width [mm] of each surface cap by the plane it lies in: rib caps
-    :func:`rib_cap_width_mm`, stringer caps the strut width."""
+    :func:`rib_cap_width_mm`, stringer caps :func:`stringer_cap_width_mm`."""
     return np.where(np.asarray(cap_family) == Family.RIB, rib_cap_width_mm(spec),
-                    spec.structure.strut_width_mm)
+                    stringer_cap_width_mm(spec))
+
+
+#: the lattice's strut family each ``structure.strut_regions`` family names (None: every strut)
+_REGION_FAMILY = {StrutFamily.ALL: None, StrutFamily.RIB: Family.RIB,
+                  StrutFamily.STRINGER: Family.STRINGER, StrutFamily.SPAR: Family.SPAR}
+
+
+def strut_widths_mm(spec: WingSpecFile, lattice: Lattice) -> np.ndarray:
+    """(s,) float64 in-plane width [mm] of every strut of ``lattice`` (read-only):
+    ``structure.strut_width_mm``, or that of the last ``structure.strut_regions`` entry whose
+    cells hold the strut's owning cell (``lattice.cells[lattice.strut_cell]``: chord column,
+    spanwise cell, layer; every layer) and whose family takes its plane."""
+    widths = np.full(lattice.n_struts, spec.structure.strut_width_mm)
+    regions = spec.structure.strut_regions
+    if regions:
+        owner = lattice.cells[lattice.strut_cell]  # (s, 3) chord, span, layer indices
+        for region in regions:  # later regions win
+            (c0, c1), (s0, s1) = region.chord_cells, region.span_cells
+            inside = ((owner[:, 0] >= c0) & (owner[:, 0] < c1)
+                      & (owner[:, 1] >= s0) & (owner[:, 1] < s1))
+            family = _REGION_FAMILY[region.family]
+            if family is not None:
+                inside &= lattice.strut_family == family
+            widths[inside] = region.strut_width_mm
+    widths.setflags(write=False)
+    return widths
+
+
+def strut_plan_area_mm2(lengths_mm: np.ndarray, widths_mm: np.ndarray) -> float:
+    """Sum of length x width [mm^2] of struts (s,) [mm], (s,) [mm]: summed width by width, so
+    that struts of one width give exactly ``lengths.sum() * width``."""
+    lengths_mm, widths_mm = np.asarray(lengths_mm), np.asarray(widths_mm)
+    if widths_mm.ndim == 0:
+        return float(lengths_mm.sum() * widths_mm)
+    return float(sum(lengths_mm[widths_mm == w].sum() * w for w in np.unique(widths_mm)))
+
+
+def check_strut_regions(spec: WingSpecFile, grid: CellGrid) -> None:
+    """Raise SpecError for a ``structure.strut_regions`` entry that reaches past the cell
+    grid's chordwise columns (the spec checks the rest when it loads)."""
+    for k, region in enumerate(spec.structure.strut_regions):
+        if region.chord_cells[1] > grid.n_chord:
+            raise SpecError(f"structure.strut_regions[{k}].chord_cells ="
+                            f" {list(region.chord_cells)}: end must be <= {grid.n_chord} (this"
+                            f" section has {grid.n_chord} chordwise cell columns)")
 
 
 def tie_hole_height_mm(spec: WingSpecFile) -> float:
@@ -287,6 +348,7 @@ def build_wing(spec: WingSpecFile, airfoil: Airfoil) -> WingGeometry:
     inset = airfoil.inset(spec.surface_inset_mm)
     grid = cell_grid(spec, inset, airfoil.inset(spec.skin.thickness_mm))
     labels, names = cell_labels(spec, grid)
+    check_strut_regions(spec, grid)
     regular = join_kelvin(build_lattice(labels, names, grid.pitch_mm))  # Kelvin regions joined
     z_mid = grid.z_mid_mm
 

@@ -3,14 +3,16 @@
 Conventions (DESIGN.md): x chordwise from the leading edge, y spanwise from the root, z up. The
 geometry layer is in mm; everything here is SI (m, N, Pa, kg).
 
-* Struts: rectangular section, ``strut_width_mm`` in the part's plane by ``sheet_thickness_mm``
-  normal to it. The roll angle turns each strut's local z onto its part plane's normal, so
+* Struts: rectangular section, each strut's width in the part's plane
+  (:func:`fabgen.wing.strut_widths_mm`: ``strut_width_mm``, or its ``strut_regions`` entry's) by
+  ``sheet_thickness_mm`` normal to it. The roll angle turns each strut's local z onto its part plane's normal, so
   ``inertia_y = w t^3 / 12`` is the out-of-plane bending inertia and ``inertia_z = t w^3 / 12`` the
   in-plane one; J by the rectangular-section series formula; shear areas 5/6 A.
 * Surface caps (``caps=True``, the default): the cap strip every rib and stringer part is cut with
   along the skin, as beams between the part's consecutive surface nodes
   (:func:`fabgen.lattice.caps.surface_caps`), rolled into the part's plane like its struts; the
-  stringer caps strut-wide, the rib caps as narrow as cut (:func:`fabgen.wing.cap_widths_mm`).
+  stringer caps ``stringer_cap_width_mm`` (default strut-wide), the rib caps as narrow as cut
+  (:func:`fabgen.wing.cap_widths_mm`).
   The paper's model has struts only (``caps=False``).
 * Nodes: the spec's rigid node radius on every lattice node (the solver's rigid end zones).
 * Released crossings (``released_nodes``, the slot crossings the fit check finds not seated,
@@ -48,7 +50,7 @@ from fabgen.solver import FrameModel
 from fabgen.errors import GeometryError, ModelError
 from fabgen.lattice.build import lookup_nodes
 from fabgen.lattice.caps import cap_lengths_mm, surface_caps
-from fabgen.wing import cap_widths_mm
+from fabgen.wing import cap_widths_mm, strut_plan_area_mm2, strut_widths_mm
 from fabgen.lattice.cells import GRID, Family
 from fabgen.mass import mass_kg
 from fabgen.spec import TipCap
@@ -136,6 +138,9 @@ class WingFrame:
     model : FrameModel, no supports (each load case sets its own)
     kind : (m,) int8 :class:`ElementKind` per element; lattice struts first, in the lattice's order,
         then the surface caps, then the tube and its spokes
+    element_strut : (m,) int64 the lattice strut each STRUT element is (its index in
+        ``lattice.struts``, so ``strut_widths_mm(spec, lattice)[element_strut[e]]`` is its width
+        [mm]); -1 for every other element
     n_lattice_nodes : lattice nodes are 0..n-1 in the lattice's order; then the released nodes'
         copies (``released_copies``); tube nodes follow
     released_nodes : (r,) int64 ascending lattice nodes released (rib and stringer apart there)
@@ -190,6 +195,7 @@ class WingFrame:
     connections: object = None  # fabgen.as_built.Connections: copy k is node n_lattice_nodes + k
     part_names: tuple = ()  # as built: the part instances' names
     element_part: np.ndarray | None = None  # as built: (struts + caps,) part of each element
+    element_strut: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
 
     @property
     def n_copies(self) -> int:
@@ -215,10 +221,15 @@ class WingFrame:
                           **per_el)
 
 
-def strut_mass_kg(lattice, width_mm: float, thickness_mm: float, density_kg_m3: float) -> float:
+def strut_mass_kg(lattice, width_mm, thickness_mm: float, density_kg_m3: float) -> float:
     """Mass of a lattice's struts as the paper counts it: node-to-node length x section x density
-    [kg] (every strut once; node pads, fillets and overlaps at the nodes are not counted)."""
-    return float(mass_kg(lattice.strut_lengths().sum() * width_mm * thickness_mm, density_kg_m3))
+    [kg] (every strut once; node pads, fillets and overlaps at the nodes are not counted).
+
+    width_mm : in-plane width [mm], one for all struts or (s,) one per strut
+    (:func:`fabgen.wing.strut_widths_mm`); thickness_mm : sheet thickness [mm]
+    """
+    area_mm2 = strut_plan_area_mm2(lattice.strut_lengths(), width_mm)
+    return float(mass_kg(area_mm2 * thickness_mm, density_kg_m3))
 
 
 def skin_mass_kg(wing, as_built=None) -> float:
@@ -321,6 +332,7 @@ def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
     struts = lat.struts
     sec = rectangle_section(st.strut_width_mm * MM, st.sheet_thickness_mm * MM)
     fam = lat.strut_family
+    widths = strut_widths_mm(spec, lat)  # (s,) [mm]; then the caps'
     kind = [np.full(len(struts), ElementKind.STRUT, np.int8)]
     cap_mass = 0.0
     if caps:
@@ -329,6 +341,7 @@ def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
         fam = np.concatenate([fam, cap_family])
         kind.append(np.full(len(cap_pairs), ElementKind.SURFACE_CAP, np.int8))
         cap_w = cap_widths_mm(spec, cap_family)
+        widths = np.concatenate([widths, cap_w])
         cap_mass = float(mass_kg(np.sum(cap_lengths_mm(lat, cap_pairs) * cap_w)
                                  * st.sheet_thickness_mm, mat.density_kg_m3))
     normals = np.zeros((len(struts), 3))
@@ -356,21 +369,22 @@ def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
             "youngs_modulus": np.full(s, mat.youngs_modulus_pa),
             "shear_modulus": np.full(s, mat.g_pa), "density": np.full(s, mat.density_kg_m3),
             "roll_rad": roll}
-    if caps:  # the caps' sections: rib caps as narrow as cut (fabgen.wing.rib_cap_width_mm)
-        at = len(lat.struts) + np.arange(len(cap_pairs))
-        for width in np.unique(cap_w):
-            if width == st.strut_width_mm:
-                continue
-            csec = rectangle_section(width * MM, st.sheet_thickness_mm * MM)
-            rows = at[cap_w == width]
-            for col, key in (("area", "area"), ("shear_area_y", "shear_area"),
-                             ("shear_area_z", "shear_area"), ("torsion_j", "torsion_j"),
-                             ("inertia_y", "inertia_y"), ("inertia_z", "inertia_z")):
-                cols[col][rows] = csec[key]
+    # the sections of the struts in strut_regions and of the caps not strut-wide (rib caps as
+    # narrow as cut: fabgen.wing.rib_cap_width_mm)
+    for width in np.unique(widths):
+        if width == st.strut_width_mm:
+            continue
+        wsec = rectangle_section(width * MM, st.sheet_thickness_mm * MM)
+        rows = np.flatnonzero(widths == width)
+        for col, key in (("area", "area"), ("shear_area_y", "shear_area"),
+                         ("shear_area_z", "shear_area"), ("torsion_j", "torsion_j"),
+                         ("inertia_y", "inertia_y"), ("inertia_z", "inertia_z")):
+            cols[col][rows] = wsec[key]
     elements = [struts]
     radius = [np.full(n_lat + n_rel, st.node_radius_mm * MM)]
     all_nodes = [nodes, nodes[copy_of]]
-    strut_mass = strut_mass_kg(lat, st.strut_width_mm, st.sheet_thickness_mm, mat.density_kg_m3)
+    strut_mass = strut_mass_kg(lat, widths[:lat.n_struts], st.sheet_thickness_mm,
+                               mat.density_kg_m3)
 
     g = lat.node_grid
     y = nodes[:, 1]
@@ -476,7 +490,11 @@ def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
         from fabgen.analysis.connections import closed_springs
 
         springs = closed_springs(conn, n_lat, struts, cols, sec)
-    model = FrameModel(nodes=all_nodes, elements=np.concatenate(elements),
+    elements = np.concatenate(elements)
+    element_strut = np.full(len(elements), -1, np.int64)
+    element_strut[:lat.n_struts] = np.arange(lat.n_struts)  # the lattice's struts come first
+    element_strut.setflags(write=False)
+    model = FrameModel(nodes=all_nodes, elements=elements,
                        supports=np.zeros((len(all_nodes), 6), bool), **springs,
                        node_radius=np.concatenate(radius), node_mass=node_mass,
                        shear_deformation=shear_deformation, **cols)
@@ -495,4 +513,5 @@ def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
         skin_mass_kg=skin, hardware_mass_kg=hardware, released_nodes=released,
         released_copies=n_lat + np.arange(released.size if conn is None else 0),
         connections=conn, part_names=() if as_built is None else tuple(as_built.part_names),
-        element_part=None if as_built is None else as_built.element_part)
+        element_part=None if as_built is None else as_built.element_part,
+        element_strut=element_strut)

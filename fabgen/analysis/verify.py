@@ -19,6 +19,7 @@ from fabgen.mass import sheet_mass_g
 from fabgen.analysis.modes import ModeShape, classify_modes, signed_mode_shapes
 from fabgen.errors import UnstableStructureError
 from fabgen.solver import FrameModel, solve_modal
+from fabgen.wing import strut_widths_mm
 
 #: outlines-vs-frame mass agreement: every strut and cap is cut, so the cut parts may weigh at most
 #: this fraction less than the frame's struts + caps (fillets, slots and holes take a little).
@@ -236,7 +237,8 @@ def verify_wing(wing, *, as_built=None, modes: int = 6, backend: str = "auto",
     caps_g = frame.cap_mass_kg * 1e3
     outlines_g = None if by_family is None else float(sum(by_family.values()))
     paper_len = spec.lattice.pitch_mm * math.sqrt(2) / 2  # the paper's l = P sqrt(2)/2 per strut
-    struts_paper_g = sheet_mass_g(wing.lattice.n_struts * paper_len * st.strut_width_mm,
+    width, count = np.unique(strut_widths_mm(spec, wing.lattice), return_counts=True)
+    struts_paper_g = sheet_mass_g(float(sum(n * paper_len * w for w, n in zip(width, count))),
                                   st.sheet_thickness_mm, mat.density_kg_m3)
     req = spec.requirements
     available = req.servo_torque_nm * req.mechanical_advantage

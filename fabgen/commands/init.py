@@ -87,6 +87,13 @@ def unset_example(field: str, derived: dict) -> tuple[str, str]:
 
         value = getattr(joints, key)(spec)  # the snap-fit's own sizing
         why = "sized from the sheet and the machine (this starter's value)"
+    if value is None and section == "design":  # the design's width bounds
+        from fabgen.design.run import min_buildable_width_mm
+
+        value = (min_buildable_width_mm(spec) if key == "min_strut_width_mm"
+                 else spec.structure.strut_width_mm)
+        why = ("the narrowest strut the machine builds (this starter's value)"
+               if key == "min_strut_width_mm" else "the strut width (this starter's value)")
     if value is None and section in ("requirements", "lumped_mass"):
         value = _paper_wing().get(section, {}).get(key)
         why = "no limit; the paper wing's (templates/dmw-2017.toml)"

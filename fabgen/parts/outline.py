@@ -1,4 +1,4 @@
-"""Part outlines: struts buffered to the strut width, caps, node pads, nose and tail, features.
+"""Part outlines: struts buffered to their widths, caps, node pads, nose and tail, features.
 
 All geometry is 2-D in the part's own coordinates (u, v) [mm] (see
 :class:`~fabgen.parts.planes.PlaneFrame`): ribs (x, z), stringers (y, z), spar sheet (x, y).
@@ -36,7 +36,7 @@ from fabgen.parts.features import (add_checked, as_polygon, fill_small_cutouts, 
                                    smooth, subtract_checked)
 from fabgen.parts.planes import Kind, PartInstance
 from fabgen.tolerance import tol
-from fabgen.wing import WingGeometry
+from fabgen.wing import WingGeometry, stringer_cap_width_mm, strut_widths_mm
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -60,9 +60,15 @@ def _segments(inst: PartInstance, wing: WingGeometry) -> np.ndarray:
     return inst.frame.to_part(ends.reshape(-1, 3)).reshape(-1, 2, 2)
 
 
-def _buffer_struts(seg: np.ndarray, width: float) -> Polygon:
+def _strut_widths(inst: PartInstance, wing: WingGeometry) -> np.ndarray:
+    """(s,) in-plane width [mm] of each of the part's struts (:func:`fabgen.wing.strut_widths_mm`)."""
+    return strut_widths_mm(wing.spec, wing.lattice)[inst.struts]
+
+
+def _buffer_struts(seg: np.ndarray, widths: np.ndarray) -> Polygon:
+    """The struts (s, 2, 2) [mm] buffered to their widths (s,) [mm], square-ended and mitred."""
     lines = shapely.linestrings(seg)
-    return shapely.union_all(shapely.buffer(lines, width / 2, cap_style="square",
+    return shapely.union_all(shapely.buffer(lines, np.asarray(widths) / 2, cap_style="square",
                                             join_style="mitre"))
 
 
@@ -142,7 +148,8 @@ def rib_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outl
     # the surface cap runs from the leading to the trailing edge; ahead of the first strut and
     # behind the last one it is the nose and the tail, closed by the nose and tail ties' posts
     # (below) and by the halves meeting at both edges, where the section is thinner than w
-    frame = [_buffer_struts(seg, w), _band(section, sz.rib_cap).intersection(half),
+    frame = [_buffer_struts(seg, _strut_widths(inst, wing)),
+             _band(section, sz.rib_cap).intersection(half),
              _butt_corners(section, half, sz.rib_cap, grid.pitch_mm),
              _solid_ends(wing, sz, sign, half)]
     # crossing pads under the surface nodes a stringer crosses
@@ -380,7 +387,8 @@ def _untied_feet(joints: JointSet, k: int) -> np.ndarray:
 
 
 def stringer_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outline:
-    """A stringer half: struts, a cap between the first and last rib, crossing pads and slots
+    """A stringer half: struts, a cap (``structure.stringer_cap_width_mm``, default strut-wide)
+    between the first and last rib, crossing pads and slots
     (from the surface down to each seat, relieved at the root), foot pads and tie passages."""
     inst = joints.instances[k]
     sz, grid, sign, z_mid, seg = _half_setup(inst, wing)
@@ -391,7 +399,8 @@ def stringer_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) ->
     feet = joints.position_mm[joints.rows_of(k, JointKind.FOOT_ON_SHEET, tied_only=True), 1]
     v_top = float(v_tops.max())  # the cap's outer face under the skin
     y0, y1 = cy.min() - sz.pad_half, cy.max() + sz.pad_half
-    frame = [_buffer_struts(seg, w), box(y0, v_top - w, y1, v_top),
+    cap = stringer_cap_width_mm(wing.spec)
+    frame = [_buffer_struts(seg, _strut_widths(inst, wing)), box(y0, v_top - cap, y1, v_top),
              rects(cy, sz.pad_half, v_pad, v_top)]
     if len(feet):
         frame.append(rects(feet, sz.tie_r + sz.web + WEB_MARGIN_MM, t / 2, sz.foot_hi))
@@ -427,7 +436,6 @@ def spar_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Out
     with the tie's hole pair beside the half (the tie loops through both halves' foot holes)."""
     inst = joints.instances[k]
     sz = joints.sizes
-    w = sz.strut
     seg = _segments(inst, wing)
     rows = joints.of_kind(JointKind.FOOT_ON_SHEET)
     rows = rows[(joints.parts[rows, 1] == k) & joints.tied[rows]]
@@ -438,7 +446,7 @@ def spar_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Out
     off = sz.tie_off  # hole centre from the mating plate's centre plane
     reach = off + sz.tie_r + sz.web
     side = sz.tie_r + sz.web
-    frame = [_buffer_struts(seg, w)]
+    frame = [_buffer_struts(seg, _strut_widths(inst, wing))]
     frame += list(shapely.box(rib_feet[:, 0] - side, rib_feet[:, 1] - reach,
                               rib_feet[:, 0] + side, rib_feet[:, 1] + reach))
     frame += list(shapely.box(str_feet[:, 0] - reach, str_feet[:, 1] - side,
@@ -456,7 +464,7 @@ _KIND_INDEX = {kind: i for i, kind in enumerate(Kind)}
 
 def outline_key(k: int, joints: JointSet, wing: WingGeometry) -> bytes:
     """Everything :func:`part_outline` reads of instance ``k``, in its own part coordinates:
-    its kind, its struts, and each of its joint records (kind, tie, side, every part's kind and
+    its kind, its struts and their widths, and each of its joint records (kind, tie, side, every part's kind and
     which one ``k`` is, position and heights). Two instances with the same key have the same
     outline (ribs of a rectangular wing: one outline for all), so it is computed once. The rest
     it reads (the section, the sizes, the sheet's extent) is the same for the whole wing."""
@@ -471,7 +479,9 @@ def outline_key(k: int, joints: JointSet, wing: WingGeometry) -> bytes:
     seg = _segments(inst, wing)
     missing = np.isnan(cols)
     span = np.array(inst.span_mm if inst.span_mm is not None else (np.nan, np.nan))
-    return b"|".join([inst.kind.value.encode(), np.round(seg, 9).tobytes(), missing.tobytes(),
+    widths = _strut_widths(inst, wing)
+    return b"|".join([inst.kind.value.encode(), np.round(seg, 9).tobytes(),
+                      np.round(widths, 9).tobytes(), missing.tobytes(),
                       np.round(np.where(missing, 0.0, cols), 9).tobytes(), span.tobytes()])
 
 
