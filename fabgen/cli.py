@@ -20,8 +20,8 @@ import sys
 from fabgen import __version__
 from fabgen.errors import FabgenError, Terminated
 
-COMMAND_MODULES = ("generate", "verify", "sweep", "solve", "templates", "init", "review",
-                   "completion")
+COMMAND_MODULES = ("generate", "verify", "sweep", "design", "solve", "templates", "init",
+                   "review", "completion")
 
 #: examples shown at the end of each command's --help
 EXAMPLES = {
@@ -32,6 +32,8 @@ EXAMPLES = {
     "sweep": ("fabgen sweep my-wing.toml --param lattice.pitch_mm --values 30:40:2",
               "fabgen sweep my-wing.toml --param structure.strut_width_mm"
               " --param structure.sheet_thickness_mm --values 1.3 1.524"),
+    "design": ("fabgen design templates/dmw-2017.toml",
+               "fabgen design my-wing.toml -o out/try-1 --no-package"),
     "solve": ("fabgen solve model.3dd --out model.out",
               "fabgen solve -i model.3dd -o model.out      (Frame3DD's own flags)",
               "fabgen solve model.3dd --json - --modes 6"),
@@ -56,6 +58,10 @@ EXIT_CODES = {
     "sweep": ("0  every point ran and passed",
               "1  a point failed a check or could not be built (its row in sweep.csv says why)",
               "2  bad usage: a field not in the spec, a bad value or range, a bad scheduler"),
+    "design": ("0  a design meets every requirement and its package passes generate",
+               "1  no design meets every requirement (the binding requirement and the closest"
+               " design are named), or the winner's package fails a check",
+               "2  bad spec, bad usage, or an output place fabgen may not use"),
     "solve": ("0  solved", "1  the structure is unstable (a mechanism or no supports)",
               "2  bad input file (or .csv input, not supported), bad usage or output place"),
     "review": ("0  no design-rule errors (warnings may be printed)",
@@ -78,7 +84,9 @@ def _epilog(name: str) -> str:
     return "\n".join(lines)
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The whole CLI; ``only``: the one command to register (its module alone is imported: what
+    :func:`main` does when the first word names a command), or all of them when it is absent."""
     parser = argparse.ArgumentParser(
         prog="fabgen",
         description="Discretely assembled CFRP lattice wings: cut files, BOM, 3D model, frame check.",
@@ -90,7 +98,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"fabgen {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in COMMAND_MODULES:
+    for name in COMMAND_MODULES if only is None else (only,):
         try:
             module = importlib.import_module(f"fabgen.commands.{name}")
         except ModuleNotFoundError as exc:  # a command still being built is simply absent
@@ -98,6 +106,8 @@ def build_parser() -> argparse.ArgumentParser:
                 raise
             continue
         module.register(subparsers)
+    if only is not None and not subparsers.choices:  # a command still being built: as without only
+        return build_parser()
     for name, sub in subparsers.choices.items():
         sub.description = plain_text(sub.description)
         sub.formatter_class = argparse.RawDescriptionHelpFormatter
@@ -140,8 +150,8 @@ def _show_fabgen_warnings() -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI; returns the process exit code."""
-    parser = build_parser()
     words = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(only=words[0] if words and words[0] in COMMAND_MODULES else None)
     commands = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
     if words and not words[0].startswith("-") and words[0] not in commands.choices:
         import difflib

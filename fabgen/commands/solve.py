@@ -12,8 +12,12 @@ would refuse in the file is printed as a ``fabgen: warning:`` line
 from __future__ import annotations
 
 import argparse
+import contextlib
 
 BACKENDS = ("auto", "pardiso", "splu", "amg")
+
+#: the thread counts OpenBLAS (numpy's and SciPy's copies) reads as it loads
+BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS")
 
 
 def register(subparsers) -> None:
@@ -52,14 +56,59 @@ def _check_output_file(name: str | None, model: str) -> None:
     the one output-file rule of every command (:func:`fabgen.stages.output.check_output_file`:
     never the model itself, never through a link, never onto a FIFO or a device); ``-`` is
     standard output."""
-    from fabgen.stages.output import check_output_file
-
     if name is None or name == "-":
         return
+    from fabgen.stages.output import check_output_file
+
     check_output_file(name, inputs=(model,))
 
 
+#: ``fabgen.solver.modal.DENSE_MAX_DOF``, needed before that module (and SciPy's OpenBLAS) loads:
+#: at most this many free DOFs, the modes come from dense LAPACK, above from ARPACK
+DENSE_MODAL_MAX_DOF = 400
+
+
+@contextlib.contextmanager
+def _one_blas_thread(fresh: bool):
+    """While the command runs in a process that has not loaded numpy yet (``fresh``): OpenBLAS
+    on one thread, unless the user set a thread count (:data:`BLAS_THREAD_VARIABLES`). Yields
+    ``release()``, which lets libraries loaded after it (SciPy's own OpenBLAS) take their own
+    threads again. The variable is set only while the command runs.
+
+    Measured here (2 cores, cuboct cantilevers): 10 modes of n = 12 (34 k DOF) in 4.5-5.8 s with
+    SciPy's OpenBLAS (ARPACK's) on one thread against 10.6-12.6 s with its threads, which spin
+    against MKL's between ARPACK's solves; numpy's import about 50 ms sooner (no thread pool to
+    start); static results byte for byte the same. Dense LAPACK's modes of a small model keep
+    SciPy's threads (``release``): there one thread rounds the near-zero modes of a free-free
+    frame differently (exD's, 1e-7 of themselves), and the output stays as it was.
+    """
+    import os
+
+    set_here = fresh and not any(v in os.environ for v in BLAS_THREAD_VARIABLES)
+    if set_here:
+        os.environ["OPENBLAS_NUM_THREADS"] = "1"
+
+    def release() -> None:
+        if set_here:
+            os.environ.pop("OPENBLAS_NUM_THREADS", None)
+
+    try:
+        yield release
+    finally:
+        release()
+
+
 def run(args: argparse.Namespace) -> int:
+    import sys
+
+    fresh = "numpy" not in sys.modules
+    with _one_blas_thread(fresh) as release_blas:
+        return _solve(args, fresh, release_blas)
+
+
+def _solve(args: argparse.Namespace, fresh: bool, release_blas) -> int:
+    """The command. fresh : this process had not loaded numpy (MKL's threads are chosen for it);
+    release_blas : gives SciPy's OpenBLAS its own threads (see :func:`_one_blas_thread`)."""
     import builtins
     import dataclasses
     import functools
@@ -68,11 +117,9 @@ def run(args: argparse.Namespace) -> int:
     import warnings
 
     from fabgen.errors import InputFileError, OutputError
-    from fabgen.io import frame3dd_internal as fi
     from fabgen.io.frame3dd import Frame3DDWarning, frame3dd_refusals, read_3dd
-    from fabgen.io.frame3dd_report import format_json, summary_lines
+    from fabgen.io.frame3dd_report import summary_lines
     from fabgen.solver import solve_static
-    from fabgen.stages.output import emit_output
 
     source = args.model if args.model is not None else args.input
     if args.json == "-" and args.out == "-":
@@ -90,7 +137,12 @@ def run(args: argparse.Namespace) -> int:
     if args.modes is not None and not 0 <= args.modes <= n_free:
         raise InputFileError(f"--modes {args.modes}: must be 0 .. {n_free} (the free DOFs of {source})")
     n_modes = inp.modal.n_modes if args.modes is None else args.modes
+    if not (n_modes > 0 and DENSE_MODAL_MAX_DOF < n_free and n_modes < n_free - 1):
+        release_blas()  # no ARPACK: SciPy's OpenBLAS (LAPACK, SuperLU) as it was
     internal_files = []
+    if args.out:
+        from fabgen.io import frame3dd_internal as fi
+        from fabgen.stages.output import emit_output
     if args.out and fi.wanted(inp.output.dx):
         if args.out == "-":
             note("  internal-force files (.ifNN) not written: --out is standard output")
@@ -104,6 +156,10 @@ def run(args: argparse.Namespace) -> int:
         refusals = frame3dd_refusals(inp._replace(modal=dataclasses.replace(inp.modal, n_modes=n_modes)))
         for msg in refusals:
             warnings.warn(f"{source}: Frame3DD would refuse this file: {msg}", Frame3DDWarning, stacklevel=2)
+    if fresh and args.backend in ("auto", "pardiso"):  # every system here has n_free equations
+        from fabgen.solver.backends import prefer_sequential_mkl
+
+        prefer_sequential_mkl(n_free)
     results = solve_static(model, inp.cases, backend=args.backend) if inp.cases else []
     axial = results[-1].stiffness_axial_force if results else None
     modal = None
@@ -133,6 +189,9 @@ def run(args: argparse.Namespace) -> int:
             more = f" .. {internal_files[-1].name}" if len(internal_files) > 1 else ""
             note(f"  wrote {internal_files[0]}{more} (internal forces)")
     if args.json:
+        from fabgen.io.frame3dd_report import format_json
+        from fabgen.stages.output import emit_output
+
         emit_output(args.json, format_json(inp, results, modal, refusals), inputs=(source,))
         if args.json != "-":
             note(f"  wrote {args.json}")

@@ -10,6 +10,12 @@ and element ids in the file are 1-based; the model is 0-based.
 also unpacks as a tuple. ``frame3dd_precision=True`` rounds the values Frame3DD stores as 32-bit
 floats (section properties, moduli, roll, density, element loads, gravity, radii, masses) to
 float32 first, for digit-for-digit comparisons with Frame3DD's output.
+
+Both directions work on whole tables: the reader splits the numbers out of the text once,
+parses them in one pass and takes each table as a slice (an error still names the line and the
+field of the first bad number, as reading one number at a time would); the writer formats each
+table as one block, every distinct value once (``repr``: the shortest text that reads back to
+the same float64).
 """
 
 from __future__ import annotations
@@ -77,28 +83,86 @@ class Frame3DDWarning(UserWarning):
     """The input is one fabgen solves but Frame3DD refuses (see :func:`frame3dd_refusals`)."""
 
 
-#: a number: Frame3DD reads commas, semicolons and double quotes as blanks (``getline_no_comment``),
-#: which is also how it reads its spreadsheet (.csv) input: the cells of a .csv export
-_NUMBER = re.compile(r'[^\s,;"]+')
+#: Frame3DD reads commas, semicolons and double quotes as blanks (``getline_no_comment``), which
+#: is also how it reads its spreadsheet (.csv) input: the cells of a .csv export
+_BLANKS = str.maketrans(',;"', "   ")
+#: the line breaks of ``str.splitlines`` ("\r\n" is one)
+_LINE_BREAK = re.compile("\r\n|[\n\r\x0b\x0c\x1c\x1d\x1e\x85\u2028\u2029]")
+#: a comment: from ``#`` to the end of its line
+_COMMENT = re.compile("#[^\n\r\x0b\x0c\x1c\x1d\x1e\x85\u2028\u2029]*")
+
+
+def _numbers(tokens: list[str]) -> np.ndarray:
+    """(len(tokens),) float64: Python's ``float`` of every token, NaN where it is not a number."""
+    try:
+        return np.fromiter(map(float, tokens), dtype=np.float64, count=len(tokens))
+    except ValueError:  # a word somewhere: the slow way, once, for a file that has one
+        out = np.full(len(tokens), np.nan)
+        for i, tok in enumerate(tokens):
+            try:
+                out[i] = float(tok)
+            except ValueError:
+                pass
+        return out
+
+
+class _Column(NamedTuple):
+    """One column of a table: ``what`` names it in errors (``{id}``: the row's first number);
+    an integer column holds whole numbers in ``lo .. hi``, a real one finite numbers."""
+
+    what: str
+    integer: bool = False
+    lo: float = -math.inf
+    hi: float = math.inf
+
+
+def _real(what: str) -> _Column:
+    return _Column(what)
+
+
+def _int(what: str, lo: int, hi: int) -> _Column:
+    return _Column(what, integer=True, lo=lo, hi=hi)
 
 
 class _Tokens:
+    """The numbers after the title line, in order from ``pos``: ``items`` the strings, ``values``
+    the same parsed once in bulk (float64). Line numbers are worked out only for a message."""
+
     def __init__(self, text: str, source: str):
         self.source = source
-        self.items: list[tuple[str, int]] = []
-        lines = text.splitlines()
-        for lineno, line in enumerate(lines[1:], start=2):
-            body = line.split("#", 1)[0]
-            self.items.extend((tok, lineno) for tok in _NUMBER.findall(body))
+        self._text = text
+        first = _LINE_BREAK.search(text)
+        body = text[first.end():] if first else ""
+        self.items: list[str] = _COMMENT.sub("", body).translate(_BLANKS).split()
+        self.values = _numbers(self.items)
         self.pos = 0
-        self.last_line = len(lines)
+        self._token_lines: np.ndarray | None = None
+        self._n_lines = 0
+
+    def _lines(self) -> np.ndarray:
+        """(len(items),) int: the 1-based line of each token (the first call reads the text by line)."""
+        if self._token_lines is None:
+            lines = self._text.splitlines()
+            per_line = [len(ln.split("#", 1)[0].translate(_BLANKS).split()) for ln in lines[1:]]
+            self._token_lines = np.repeat(np.arange(2, len(lines) + 1), per_line)
+            self._n_lines = len(lines)
+        return self._token_lines
+
+    @property
+    def last_line(self) -> int:
+        self._lines()
+        return self._n_lines
+
+    def line_of(self, pos: int) -> int:
+        """The line of token ``pos`` (the last line past the end)."""
+        lines = self._lines()
+        return int(lines[pos]) if pos < lines.size else self._n_lines
 
     def _next(self, what: str) -> tuple[str, int]:
         if self.pos >= len(self.items):
             raise InputFileError(f"{self.source}: line {self.last_line}: unexpected end of file, expected {what}")
-        tok = self.items[self.pos]
         self.pos += 1
-        return tok
+        return self.items[self.pos - 1], self.pos - 1
 
     def at_end(self) -> bool:
         return self.pos >= len(self.items)
@@ -109,34 +173,31 @@ class _Tokens:
     def count(self, what: str, per_row: int, lo: int = 0, hi: int | None = None) -> int:
         """A row count, checked against the numbers left in the file before anything is allocated
         (a count of 1e300 or 2000000000 is a one-line error, not a MemoryError)."""
-        text, lineno = self.items[self.pos] if self.pos < len(self.items) else ("", self.last_line)
+        at = self.pos
         value = self.integer(what, lo, hi)
         room = self.remaining() // per_row
         if value > room:
             raise self.error(
-                lineno, f"{what} is {text}, but only {self.remaining()} numbers follow "
+                self.line_of(at), f"{what} is {self.items[at]}, but only {self.remaining()} numbers follow "
                 f"(room for at most {room} rows of {per_row})"
             )
         return value
-
-    def line(self) -> int:
-        return self.items[min(self.pos, len(self.items) - 1)][1] if self.items else 1
 
     def error(self, lineno: int, msg: str) -> InputFileError:
         return InputFileError(f"{self.source}: line {lineno}: {msg}")
 
     def real(self, what: str) -> float:
-        tok, lineno = self._next(what)
+        tok, at = self._next(what)
         try:
             value = float(tok)
         except ValueError:
-            raise self.error(lineno, f"expected {what} (a number), found {tok!r}") from None
+            raise self.error(self.line_of(at), f"expected {what} (a number), found {tok!r}") from None
         if not math.isfinite(value):
-            raise self.error(lineno, f"expected {what} (a finite number), found {tok!r}")
+            raise self.error(self.line_of(at), f"expected {what} (a finite number), found {tok!r}")
         return value
 
     def integer(self, what: str, lo: int | None = None, hi: int | None = None) -> int:
-        tok, lineno = self._next(what)
+        tok, at = self._next(what)
         try:
             value = int(tok)
         except ValueError:
@@ -145,16 +206,78 @@ class _Tokens:
             except ValueError:
                 f = math.nan
             if not (math.isfinite(f) and f == int(f)):
-                raise self.error(lineno, f"expected {what} (an integer), found {tok!r}") from None
+                raise self.error(self.line_of(at), f"expected {what} (an integer), found {tok!r}") from None
             value = int(f)
         if (lo is not None and value < lo) or (hi is not None and value > hi):
             rng = f"{lo}..{hi}" if hi is not None else f">= {lo}"
-            raise self.error(lineno, f"expected {what} in {rng}, found {value}")
+            raise self.error(self.line_of(at), f"expected {what} in {rng}, found {value}")
         return value
 
-    def index(self, what: str, count: int) -> tuple[int, int]:
-        lineno = self.items[self.pos][1] if self.pos < len(self.items) else self.last_line
-        return self.integer(what, 1, count) - 1, lineno
+    def rows(self, n: int, columns: tuple[_Column, ...], check=None) -> np.ndarray:
+        """(n, len(columns)) float64: the next ``n`` rows of ``columns``, read in one slice.
+
+        check : None, or ``check(block) -> (flat index, message) | None``, the first row that
+            breaks a rule across rows (a node defined twice), with the index of the number after
+            which a reader going one number at a time would see it. The error raised is the one
+            such a reader raises first: the bad number's (its line, its column's name) or the
+            rule's (on the line of the row's first number).
+        """
+        w, start = len(columns), self.pos
+        block = self.values[start:start + n * w]
+        if block.size < n * w:  # the file ends inside the table: NaN, read as bad below
+            block = np.concatenate([block, np.full(n * w - block.size, np.nan)])
+        block = block.reshape(n, w)
+        lo = np.array([c.lo for c in columns])
+        hi = np.array([c.hi for c in columns])
+        whole = np.array([c.integer for c in columns])
+        with np.errstate(invalid="ignore"):
+            ok = np.isfinite(block) & (block >= lo) & (block <= hi) & (~whole | (block == np.floor(block)))
+        bad = np.flatnonzero(~ok.ravel())
+        first_bad = int(bad[0]) if bad.size else n * w
+        broken = check(block) if check is not None and n else None
+        if broken is not None and broken[0] < first_bad:
+            raise self.error(self.line_of(start + broken[0] // w * w), broken[1])
+        if first_bad < n * w:
+            row, col = divmod(first_bad, w)
+            c = columns[col]
+            what = c.what.format(id=int(block[row, 0])) if col else c.what
+            self.pos = min(start + first_bad, len(self.items))  # past the end: end of file
+            if c.integer:
+                self.integer(what, int(c.lo), int(c.hi))
+            else:
+                self.real(what)
+            raise AssertionError(f"token {first_bad} of a table read as bad but not by itself")  # pragma: no cover
+        self.pos = start + n * w
+        return block
+
+
+def _valid_index(ids: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:
+    """(k,) bool, (k,) int64: which ids are whole numbers in 1..count, and id - 1 (0 where not)."""
+    with np.errstate(invalid="ignore"):
+        valid = np.isfinite(ids) & (ids >= 1) & (ids <= count) & (ids == np.floor(ids))
+    return valid, np.where(valid, ids, 1).astype(np.int64) - 1
+
+
+def _defined_twice(noun: str, count: int):
+    """A :meth:`_Tokens.rows` check: the first row whose id (column 0) an earlier row had."""
+
+    def check(block: np.ndarray):
+        valid, idx = _valid_index(block[:, 0], count)
+        idx = np.where(valid, idx, -1 - np.arange(idx.size))  # invalid ids never repeat
+        order = np.argsort(idx, kind="stable")
+        repeat = order[1:][idx[order][1:] == idx[order][:-1]]
+        if not repeat.size:
+            return None
+        r = int(repeat.min())
+        return r * block.shape[1], f"{noun} {idx[r] + 1} is defined twice"
+
+    return check
+
+
+def _last_of_each(idx: np.ndarray) -> np.ndarray:
+    """(k,) int: the rows that set each index last (a later row replaces an earlier one)."""
+    _, last = np.unique(idx[::-1], return_index=True)
+    return idx.size - 1 - last
 
 
 def _f32(a, on: bool):
@@ -176,53 +299,75 @@ def read_3dd(path: str | Path, *, frame3dd_precision: bool = False) -> Frame3DDI
 
 
 def _element_loads(tk, what: str, name: str, max_count: int, n_el: int, width: int):
-    """A count, then that many rows of an element number and ``width`` numbers."""
+    """A count, then that many rows of an element number and ``width`` numbers:
+    (k,) int64 0-based elements, (k, width) float64 values."""
     count = tk.count(f"number of {name}s in {what}", 1 + width, 0, max_count)
-    elements = np.zeros(count, dtype=np.int64)
-    values = np.zeros((count, width))
-    for i in range(count):
-        elements[i], _line = tk.index(f"element number of {name} in {what}", n_el)
-        values[i] = [tk.real(f"{name} data in {what}") for _ in range(width)]
-    return elements, values
+    block = tk.rows(count, (_int(f"element number of {name} in {what}", 1, n_el),
+                            *[_real(f"{name} data in {what}")] * width))
+    return block[:, 0].astype(np.int64) - 1, block[:, 1:].copy()
+
+
+def _prescribed_at_free_dofs(supports: np.ndarray):
+    """A :meth:`_Tokens.rows` check: the first prescribed-displacement row with a nonzero value
+    at a DOF its node does not restrain (seen after the row's last number)."""
+
+    def check(block: np.ndarray):
+        valid, idx = _valid_index(block[:, 0], supports.shape[0])
+        with np.errstate(invalid="ignore"):
+            wrong = valid[:, None] & (block[:, 1:] != 0) & ~supports[idx]
+        rows = np.flatnonzero(wrong.any(axis=1))
+        if not rows.size:
+            return None
+        r = int(rows[0])
+        dof = int(np.flatnonzero(wrong[r])[0])
+        return (r * block.shape[1] + block.shape[1] - 1,
+                f"node {idx[r] + 1} DOF {dof + 1}: displacements can be prescribed only at restrained DOFs")
+
+    return check
+
 
 def parse_3dd(text: str, *, source: str = "<string>", frame3dd_precision: bool = False) -> Frame3DDInput:
     """Parse the text of a ``.3dd`` file (see :func:`read_3dd`)."""
     p32 = frame3dd_precision
     # the title line as a spreadsheet exports it ("title",,,,) reads as the title
-    title = text.splitlines()[0].strip().rstrip(",; \t").replace('"', "").strip() if text.strip() else ""
+    first_break = _LINE_BREAK.search(text)
+    title_line = text[:first_break.start()] if first_break else text
+    title = title_line.strip().rstrip(",; \t").replace('"', "").strip() if text.strip() else ""
     tk = _Tokens(text, source)
 
     notes: list[str] = []
     n_nodes = tk.count("number of nodes", 5, 1)
+    block = tk.rows(n_nodes, (_int("node number", 1, n_nodes), *(_real(f"{c} of node {{id}}") for c in "xyz"),
+                              _real("rigid radius of node {id}")), check=_defined_twice("node", n_nodes))
+    j = block[:, 0].astype(np.int64) - 1
     nodes = np.full((n_nodes, 3), np.nan)
+    nodes[j] = block[:, 1:4]
     radius = np.zeros(n_nodes)
-    for _ in range(n_nodes):
-        j, lineno = tk.index("node number", n_nodes)
-        if not np.isnan(nodes[j, 0]):
-            raise tk.error(lineno, f"node {j + 1} is defined twice")
-        nodes[j] = [tk.real(f"x of node {j + 1}"), tk.real(f"y of node {j + 1}"), tk.real(f"z of node {j + 1}")]
-        radius[j] = tk.real(f"rigid radius of node {j + 1}")
+    radius[j] = block[:, 4]
 
     n_react = tk.count("number of nodes with reactions", 7, 0, n_nodes)
+    first = tk.pos
+    block = tk.rows(n_react, (_int("reaction node number", 1, n_nodes),
+                              *(_int(f"reaction flag {c + 1} of node {{id}} (0 or 1)", 0, 1) for c in range(6))))
+    j = block[:, 0].astype(np.int64) - 1
+    flags = block[:, 1:] != 0
     supports = np.zeros((n_nodes, 6), dtype=bool)
-    for _ in range(n_react):
-        j, lineno = tk.index("reaction node number", n_nodes)
-        flags = [bool(tk.integer(f"reaction flag {c + 1} of node {j + 1} (0 or 1)", 0, 1)) for c in range(6)]
-        supports[j] |= flags
-        if not any(flags):
-            notes.append(f"line {lineno}: node {j + 1} is listed with reactions but has none (Frame3DD exit 83)")
+    supports.reshape(-1)[(6 * j[:, None] + np.arange(6))[flags]] = True  # a node listed twice: either's
+    for r in np.flatnonzero(~flags.any(axis=1)):
+        notes.append(f"line {tk.line_of(first + 7 * int(r))}: node {j[r] + 1} is listed with reactions but has"
+                     " none (Frame3DD exit 83)")
 
     n_el = tk.count("number of frame elements", 13, 1)
-    conn = np.full((n_el, 2), -1, dtype=np.int64)
-    props = np.zeros((n_el, 10))
     names = ("Ax", "Asy", "Asz", "Jx", "Iy", "Iz", "E", "G", "roll", "density")
-    for _ in range(n_el):
-        e, lineno = tk.index("element number", n_el)
-        if conn[e, 0] >= 0:
-            raise tk.error(lineno, f"element {e + 1} is defined twice")
-        conn[e, 0], _l = tk.index(f"node N1 of element {e + 1}", n_nodes)
-        conn[e, 1], _l = tk.index(f"node N2 of element {e + 1}", n_nodes)
-        props[e] = [tk.real(f"{name} of element {e + 1}") for name in names]
+    block = tk.rows(n_el, (_int("element number", 1, n_el), _int("node N1 of element {id}", 1, n_nodes),
+                           _int("node N2 of element {id}", 1, n_nodes),
+                           *(_real(f"{name} of element {{id}}") for name in names)),
+                    check=_defined_twice("element", n_el))
+    e = block[:, 0].astype(np.int64) - 1
+    conn = np.full((n_el, 2), -1, dtype=np.int64)
+    conn[e] = block[:, 1:3].astype(np.int64) - 1
+    props = np.zeros((n_el, 10))
+    props[e] = block[:, 3:]
 
     shear = bool(tk.integer("shear flag (0 or 1)", 0, 1))
     geom = bool(tk.integer("geometric stiffness flag (0 or 1)", 0, 1))
@@ -238,23 +383,22 @@ def parse_3dd(text: str, *, source: str = "<string>", frame3dd_precision: bool =
         what = f"load case {lc + 1}"
         g = [tk.real(f"gravity {a} of {what}") for a in "XYZ"]
         nf = tk.count(f"number of loaded nodes in {what}", 7, 0, n_nodes)
+        block = tk.rows(nf, (_int(f"loaded node number in {what}", 1, n_nodes), *[_real(f"nodal load in {what}")] * 6))
         nodal = np.zeros((n_nodes, 6))
-        for _ in range(nf):
-            j, _l = tk.index(f"loaded node number in {what}", n_nodes)
-            nodal[j] += [tk.real(f"nodal load in {what}") for _ in range(6)]
+        np.add.at(nodal, block[:, 0].astype(np.int64) - 1, block[:, 1:])  # a node listed twice: the sum
         u_el, u_val = _element_loads(tk, what, "uniform load", n_el, n_el, 3)
         w_el, w_val = _element_loads(tk, what, "trapezoidal load", 10 * n_el, n_el, 12)
         w_val = w_val.reshape(-1, 3, 4)
         p_el, p_val = _element_loads(tk, what, "point load", 10 * n_el, n_el, 4)
         t_el, t_val = _element_loads(tk, what, "temperature load", n_el, n_el, 7)
         nd = tk.count(f"number of prescribed displacements in {what}", 7, 0, n_nodes)
+        block = tk.rows(nd, (_int(f"node number of prescribed displacement in {what}", 1, n_nodes),
+                             *[_real(f"prescribed displacement in {what}")] * 6),
+                        check=_prescribed_at_free_dofs(supports))
+        j = block[:, 0].astype(np.int64) - 1
+        last = _last_of_each(j)  # a node listed twice: the later row
         presc = np.zeros((n_nodes, 6))
-        for _ in range(nd):
-            j, lineno = tk.index(f"node number of prescribed displacement in {what}", n_nodes)
-            presc[j] = [tk.real(f"prescribed displacement in {what}") for _ in range(6)]
-            bad = np.flatnonzero((presc[j] != 0) & ~supports[j])
-            if bad.size:
-                raise tk.error(lineno, f"node {j + 1} DOF {bad[0] + 1}: displacements can be prescribed only at restrained DOFs")
+        presc[j[last]] = block[last, 1:]
         raw_cases.append((g, nodal, u_el, u_val, w_el, w_val, p_el, p_val, t_el, t_val, presc))
 
     modal = ModalSettings()
@@ -264,10 +408,11 @@ def parse_3dd(text: str, *, source: str = "<string>", frame3dd_precision: bool =
     n_free = int((~supports).sum())
     n_modes = 0
     if not tk.at_end():
-        lineno = tk.line()
+        at = tk.pos
         n_modes = tk.integer("number of dynamic modes", 0)
         if n_modes > n_free:
-            raise tk.error(lineno, f"{n_modes} dynamic modes asked for, but the model has only {n_free} free DOFs")
+            raise tk.error(tk.line_of(at), f"{n_modes} dynamic modes asked for, but the model has only"
+                                           f" {n_free} free DOFs")
     if n_modes > 0:
         method = tk.integer("modal method (1 or 2)", 1, 2)
         lump = bool(tk.integer("lumped mass flag (0 or 1)", 0, 1))
@@ -275,14 +420,17 @@ def parse_3dd(text: str, *, source: str = "<string>", frame3dd_precision: bool =
         shift = tk.real("modal shift")
         exagg = tk.real("modal exaggeration")
         ni = tk.count("number of nodes with extra inertia", 5, 0, n_nodes)
-        for _ in range(ni):
-            j, _l = tk.index("node number of extra inertia", n_nodes)
-            node_mass[j] = tk.real(f"extra mass of node {j + 1}")
-            node_inertia[j] = [tk.real(f"extra inertia of node {j + 1}") for _ in range(3)]
+        block = tk.rows(ni, (_int("node number of extra inertia", 1, n_nodes), _real("extra mass of node {id}"),
+                             *[_real("extra inertia of node {id}")] * 3))
+        j = block[:, 0].astype(np.int64) - 1
+        last = _last_of_each(j)
+        node_mass[j[last]] = block[last, 1]
+        node_inertia[j[last]] = block[last, 2:]
         nx = tk.count("number of elements with extra mass", 2, 0, n_el)
-        for _ in range(nx):
-            e, _l = tk.index("element number of extra mass", n_el)
-            extra_mass[e] = tk.real(f"extra mass of element {e + 1}")
+        block = tk.rows(nx, (_int("element number of extra mass", 1, n_el), _real("extra mass of element {id}")))
+        e = block[:, 0].astype(np.int64) - 1
+        last = _last_of_each(e)
+        extra_mass[e[last]] = block[last, 1]
         na = tk.count("number of modes to animate", 1, 0)
         animate = tuple(tk.integer("mode number to animate", 1) for _ in range(na))
         pan = tk.real("pan rate")
@@ -291,12 +439,10 @@ def parse_3dd(text: str, *, source: str = "<string>", frame3dd_precision: bool =
             cmethod = tk.integer("condensation method (0..3)", 0, 3)
             if cmethod > 0:
                 nc = tk.count("number of condensed nodes", 7, 0, n_nodes)
-                rows = []
-                for _ in range(nc):
-                    j, _l = tk.index("condensed node number", n_nodes)
-                    rows.append((j + 1, *(tk.integer("condensation flag (0 or 1)", 0, 1) for _ in range(6))))
-                condensed = tuple(rows)
-                n_match = sum(sum(r[1:]) for r in rows)
+                block = tk.rows(nc, (_int("condensed node number", 1, n_nodes),
+                                     *[_int("condensation flag (0 or 1)", 0, 1)] * 6))
+                condensed = tuple(map(tuple, block.astype(np.int64).tolist()))
+                n_match = int(block[:, 1:].sum())
                 matched = tuple(tk.integer("mode to match", 1) for _ in range(n_match) if not tk.at_end())
         modal = ModalSettings(
             n_modes=n_modes, method=method, lumped=lump, tol=tol, shift=shift, exaggeration=exagg,
@@ -413,10 +559,6 @@ def frame3dd_refusals(inp: Frame3DDInput) -> list[str]:
     return out
 
 
-def _g(x: float) -> str:
-    return repr(float(x)) if x != int(x) or abs(x) >= 1e15 else str(int(x)) if abs(x) < 1e15 else repr(float(x))
-
-
 def _row(values) -> str:
     return " ".join(_fmt(v) for v in values)
 
@@ -425,6 +567,34 @@ def _fmt(v) -> str:
     if isinstance(v, (int, np.integer)):
         return str(int(v))
     return repr(float(v))
+
+
+def _table(whole, real, row_format: str | None = None) -> list[str]:
+    """A table's rows as one block of text ([] when it has none), as :func:`_row` writes each.
+
+    whole : (n, a) int, written as integers; real : (n, b) float64, written after them as
+        Python's ``repr`` (the shortest text that reads back to the same float64); each distinct
+        value (bit pattern: -0.0 stays -0.0) is formatted once.
+    row_format : one ``%s`` per column (default: the columns joined by one space).
+    """
+    whole = np.asarray(whole, dtype=np.int64)
+    n = whole.shape[0]
+    if n == 0:
+        return []
+    whole = whole.reshape(n, -1)
+    real = np.ascontiguousarray(real, dtype=np.float64).reshape(n, -1)
+    a, b = whole.shape[1], real.shape[1]
+    cells = np.empty((n, a + b), dtype=object)
+    cells[:, :a] = np.array(list(map(str, whole.ravel().tolist())), dtype=object).reshape(n, a)
+    distinct, where = np.unique(real.view(np.int64).ravel(), return_inverse=True)
+    text = np.array(list(map(repr, distinct.view(np.float64).tolist())), dtype=object)
+    cells[:, a:] = text[where.reshape(n, b)]
+    row_format = row_format or " ".join(["%s"] * (a + b))
+    return ["\n".join([row_format] * n) % tuple(cells.ravel().tolist())]
+
+
+#: a trapezoidal load: element and local x's numbers, then local y's and z's on indented lines
+_TRAPEZOID_ROW = "%s %s %s %s %s\n  %s %s %s %s\n  %s %s %s %s"
 
 
 def write_3dd(
@@ -443,23 +613,15 @@ def write_3dd(
     output = output or OutputSettings()
     n, m = model.n_nodes, model.n_elements
     out: list[str] = [title.replace("\n", " "), "", "# node data ...", f"{n}\t# number of nodes", "#.node x y z r"]
-    for j in range(n):
-        out.append(_row((j + 1, *model.nodes[j], model.node_radius[j])))
+    out += _table(np.arange(1, n + 1), np.column_stack([model.nodes, model.node_radius]))
     restrained = np.flatnonzero(model.supports.any(axis=1))
     out += ["", f"{restrained.size}\t# number of nodes with reactions", "#.n x y z xx yy zz  1=fixed, 0=free"]
-    for j in restrained:
-        out.append(_row((int(j) + 1, *(int(v) for v in model.supports[j]))))
+    out += _table(np.column_stack([restrained + 1, model.supports[restrained]]), np.zeros((restrained.size, 0)))
     out += ["", f"{m}\t# number of frame elements", "#.e n1 n2 Ax Asy Asz Jx Iy Iz E G roll density"]
-    roll_deg = np.degrees(model.roll_rad)
-    for e in range(m):
-        out.append(
-            _row((
-                e + 1, int(model.elements[e, 0]) + 1, int(model.elements[e, 1]) + 1,
-                model.area[e], model.shear_area_y[e], model.shear_area_z[e], model.torsion_j[e],
-                model.inertia_y[e], model.inertia_z[e], model.youngs_modulus[e], model.shear_modulus[e],
-                roll_deg[e], model.density[e],
-            ))
-        )  # fmt: skip
+    out += _table(np.column_stack([np.arange(1, m + 1), model.elements + 1]),
+                  np.column_stack([model.area, model.shear_area_y, model.shear_area_z, model.torsion_j,
+                                   model.inertia_y, model.inertia_z, model.youngs_modulus, model.shear_modulus,
+                                   np.degrees(model.roll_rad), model.density]))
     out += [
         "",
         f"{int(model.shear_deformation)}\t# 1: include shear deformation",
@@ -474,19 +636,18 @@ def write_3dd(
         out += ["", f"# Begin Static Load Case {i + 1} of {len(cases)}", _row(c.gravity) + "\t# gravity gX gY gZ"]
         loaded = np.flatnonzero(np.any(c.nodal != 0, axis=1)) if c.nodal is not None else np.zeros(0, int)
         out.append(f"{loaded.size}\t# number of loaded nodes")
-        out += [_row((int(j) + 1, *c.nodal[j])) for j in loaded]
+        out += _table(loaded + 1, c.nodal[loaded] if c.nodal is not None else np.zeros((0, 6)))
         out.append(f"{c.uniform_elements.size}\t# number of uniform loads")
-        out += [_row((int(e) + 1, *v)) for e, v in zip(c.uniform_elements, c.uniform_loads)]
+        out += _table(c.uniform_elements + 1, c.uniform_loads)
         out.append(f"{c.trapezoid_elements.size}\t# number of trapezoidal loads")
-        for e, v in zip(c.trapezoid_elements, c.trapezoid_loads):
-            out += [_row((int(e) + 1, *v[0])), "  " + _row(v[1]), "  " + _row(v[2])]
+        out += _table(c.trapezoid_elements + 1, c.trapezoid_loads.reshape(-1, 12), _TRAPEZOID_ROW)
         out.append(f"{c.point_elements.size}\t# number of internal point loads")
-        out += [_row((int(e) + 1, *v)) for e, v in zip(c.point_elements, c.point_loads)]
+        out += _table(c.point_elements + 1, c.point_loads)
         out.append(f"{c.temperature_elements.size}\t# number of temperature loads")
-        out += [_row((int(e) + 1, *v)) for e, v in zip(c.temperature_elements, c.temperature_loads)]
+        out += _table(c.temperature_elements + 1, c.temperature_loads)
         pres = np.flatnonzero(np.any(c.prescribed != 0, axis=1)) if c.prescribed is not None else np.zeros(0, int)
         out.append(f"{pres.size}\t# number of nodes with prescribed displacements")
-        out += [_row((int(j) + 1, *c.prescribed[j])) for j in pres]
+        out += _table(pres + 1, c.prescribed[pres] if c.prescribed is not None else np.zeros((0, 6)))
         out.append(f"# End Static Load Case {i + 1} of {len(cases)}")
     out += ["", f"{modal.n_modes}\t# number of desired dynamic modes"]
     if modal.n_modes > 0:
@@ -499,10 +660,10 @@ def write_3dd(
         ]
         heavy = np.flatnonzero((model.node_mass != 0) | np.any(model.node_inertia != 0, axis=1))
         out.append(f"{heavy.size}\t# number of nodes with extra mass or inertia")
-        out += [_row((int(j) + 1, model.node_mass[j], *model.node_inertia[j])) for j in heavy]
+        out += _table(heavy + 1, np.column_stack([model.node_mass[heavy], model.node_inertia[heavy]]))
         extra = np.flatnonzero(model.element_extra_mass != 0)
         out.append(f"{extra.size}\t# number of elements with extra mass")
-        out += [_row((int(e) + 1, model.element_extra_mass[e])) for e in extra]
+        out += _table(extra + 1, model.element_extra_mass[extra])
         out.append(f"{len(modal.animate)}\t# number of modes to animate")
         if modal.animate:
             out.append(_row(modal.animate))

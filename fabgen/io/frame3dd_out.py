@@ -55,38 +55,76 @@ _RULE = "_" * 80
 # writing
 
 
+def _cells(values, fmt: str) -> np.ndarray:
+    """Object array of ``values``' shape: ``fmt % v`` for each value (one C loop of ``%``)."""
+    v = np.asarray(values)
+    return np.array(list(map(fmt.__mod__, v.ravel().tolist())), dtype=object).reshape(v.shape)
+
+
+def _distinct_cells(values, fmt: str) -> np.ndarray:
+    """:func:`_cells` formatting each distinct value (bit pattern) once: for the input echo,
+    where a lattice repeats its few section properties over every element."""
+    v = np.ascontiguousarray(values, dtype=np.float64)
+    distinct, where = np.unique(v.view(np.int64).ravel(), return_inverse=True)
+    return _cells(distinct.view(np.float64), fmt)[where].reshape(v.shape)
+
+
+def _lines_of(*columns) -> list[str]:
+    """One line per row of the (n, k) cells of ``columns`` side by side, joined as they are."""
+    return list(map("".join, np.concatenate(columns, axis=1).tolist()))
+
+
+def _ids(ids, fmt: str) -> np.ndarray:
+    """(n, 1) cells of ``fmt % id`` (ids as Python ints)."""
+    return _cells(np.asarray(ids, dtype=np.int64), fmt).reshape(-1, 1)
+
+
+def _where(mask: np.ndarray, text: str, cells: np.ndarray) -> np.ndarray:
+    """``cells`` with ``text`` where ``mask``."""
+    out = cells.copy()
+    out[mask] = text
+    return out
+
+
 class _Numbers:
-    """Result formats: Frame3DD's fixed point, or 17 significant digits."""
+    """Result formats, cell by cell of an array: Frame3DD's fixed point, or 17 significant digits."""
 
     def __init__(self, full: bool):
         self.full = full
 
-    def disp(self, v: float) -> str:
+    def disp(self, v: np.ndarray) -> np.ndarray:
         if self.full:
-            return f" {v:24.16e}"
-        return "    0.0     " if abs(v) < 1e-8 else f" {v:11.6f}"
+            return _cells(v, " %24.16e")
+        return _where(np.abs(v) < 1e-8, "    0.0     ", _cells(v, " %11.6f"))
 
-    def force(self, v: float) -> str:
+    def force(self, v: np.ndarray) -> np.ndarray:
         if self.full:
-            return f" {v:24.16e}"
-        return "      0.0  " if abs(v) < 1e-4 else f" {v:10.3f}"
+            return _cells(v, " %24.16e")
+        return _where(np.abs(v) < 1e-4, "      0.0  ", _cells(v, " %10.3f"))
 
-    def axial(self, v: float, first_end: bool) -> str:
+    def axial(self, v: np.ndarray, first_end: bool) -> np.ndarray:
+        """(n, 1) cells: the axial force and ``c`` (compression) or ``t`` (tension), as Frame3DD
+        marks each end (the second end's letter swapped)."""
+        v = np.asarray(v, dtype=np.float64)
         if self.full:
-            sign = "c" if v > 0 else "t" if v < 0 else " "
-            text = f" {v:24.16e}"
+            text, tol, none = _cells(v, " %24.16e"), 0.0, " "
+            compression, tension = v > tol, v < -tol
         else:
-            text = "      0.0   " if abs(v) < 1e-4 else f" {v:10.3f}"
-            sign = "c" if v >= 1e-4 else "t" if v <= -1e-4 else ""
+            text, none = _where(np.abs(v) < 1e-4, "      0.0   ", _cells(v, " %10.3f")), ""
+            compression, tension = v >= 1e-4, v <= -1e-4
         if not first_end:
-            sign = {"c": "t", "t": "c"}.get(sign, sign)
-        return text + sign
+            compression, tension = tension, compression
+        sign = np.where(compression, "c", np.where(tension, "t", none)).astype(object)
+        return (text + sign).reshape(-1, 1)
 
-    def reaction(self, v: float) -> str:
-        return f" {v:24.16e}" if self.full else f" {v:11.3f}"
+    def reaction(self, v: np.ndarray, restrained: np.ndarray) -> np.ndarray:
+        """Cells of the reactions, a zero where the DOF is free."""
+        if self.full:
+            return _cells(np.where(restrained, v, 0.0), " %24.16e")
+        return _where(~restrained, "       0.0  ", _cells(v, " %11.3f"))
 
-    def small(self, v: float, width: int, prec: int) -> str:
-        return f" {v:24.16e}" if self.full else f" {v:{width}.{prec}e}"
+    def small(self, v: np.ndarray, width: int, prec: int) -> np.ndarray:
+        return _cells(v, " %24.16e" if self.full else f" %{width}.{prec}e")
 
     def freq(self, v: float) -> str:
         return f"{v:.16e}" if self.full else f"{v:f}"
@@ -101,13 +139,17 @@ class _Echo:
         self.keep_small = keep_small
 
     def __call__(self, v: float, width: int, decimals: int) -> str:
-        v = float(v)
-        if self.keep_small and v != 0.0 and abs(v) < 10.0**-decimals:
-            return f"{v:{width}.3e}"
-        return f"{v:{width}.{decimals}f}"
+        return str(self.cells(np.array([v]), width, decimals, sep="")[0])
 
-    def cells(self, values, width: int, decimals: int) -> str:
-        return "".join(" " + self(v, width, decimals) for v in values)
+    def cells(self, values, width: int, decimals: int, sep: str = " ") -> np.ndarray:
+        """Cells of an array of input values, each after ``sep``."""
+        v = np.asarray(values, dtype=np.float64)
+        out = _distinct_cells(v, f"{sep}%{width}.{decimals}f")
+        if self.keep_small:
+            small = (v != 0.0) & (np.abs(v) < 10.0**-decimals)
+            if small.any():
+                out[small] = _cells(v[small], f"{sep}%{width}.3e")
+        return out
 
 
 def _echo_input(out: list[str], inp, n_restrained: int, nodal_mech: list[np.ndarray], fx: _Echo) -> None:
@@ -118,20 +160,20 @@ def _echo_input(out: list[str], inp, n_restrained: int, nodal_mech: list[np.ndar
     out.append(_RULE)
     out.append("N O D E   D A T A                                           R E S T R A I N T S")
     out.append("  Node       X              Y              Z         radius  Fx Fy Fz Mx My Mz")
-    r = f32(model.node_radius)
-    for j in range(model.n_nodes):
-        flags = " ".join(f"{int(s):2d}" for s in model.supports[j])
-        out.append(f"{j + 1:5d}{fx.cells(model.nodes[j], 14, 6)} {fx(r[j], 8, 3)}  {flags}")
+    n, m = model.n_nodes, model.n_elements
+    flags = _cells(model.supports.astype(np.int64), " %2d")
+    flags[:, 0] = " " + flags[:, 0]
+    out += _lines_of(_ids(np.arange(1, n + 1), "%5d"), fx.cells(model.nodes, 14, 6),
+                 fx.cells(f32(model.node_radius)[:, None], 8, 3), flags)
     out.append("F R A M E   E L E M E N T   D A T A\t\t\t\t\t(local)")
     out.append("  Elmnt  J1    J2     Ax   Asy   Asz    Jxx     Iyy     Izz       E       G roll  density")
-    props = [f32(getattr(model, n)) for n in ("area", "shear_area_y", "shear_area_z", "torsion_j", "inertia_y",
-                                              "inertia_z", "youngs_modulus", "shear_modulus", "density")]
+    props = [f32(getattr(model, name)) for name in ("area", "shear_area_y", "shear_area_z", "torsion_j",
+                                                    "inertia_y", "inertia_z", "youngs_modulus", "shear_modulus")]
     widths = ((6, 1), (5, 1), (5, 1), (6, 1), (7, 1), (7, 1), (8, 1), (7, 1))
-    roll = np.degrees(model.roll_rad)
-    for e in range(model.n_elements):
-        n1, n2 = model.elements[e] + 1
-        cells = "".join(" " + fx(p[e], w, d) for p, (w, d) in zip(props, widths))
-        out.append(f"{e + 1:5d} {n1:5d} {n2:5d}{cells} {fx(roll[e], 3, 0)} {props[8][e]:8.2e}")
+    out += _lines_of(_ids(np.arange(1, m + 1), "%5d"), _cells(model.elements + 1, " %5d"),
+                 *(fx.cells(p[:, None], w, d) for p, (w, d) in zip(props, widths)),
+                 fx.cells(np.degrees(model.roll_rad)[:, None], 3, 0),
+                 _distinct_cells(f32(model.density)[:, None], " %8.2e"))
     out.append(f"  {'Include' if model.shear_deformation else 'Neglect'} shear deformations.")
     out.append(f"  {'Include' if model.geometric_stiffness else 'Neglect'} geometric stiffness.")
     for lc, case in enumerate(cases):
@@ -149,36 +191,35 @@ def _echo_input(out: list[str], inp, n_restrained: int, nodal_mech: list[np.ndar
             out.append(" N O D A L   L O A D S  +  E Q U I V A L E N T   N O D A L   L O A D S  (global)")
             out.append("  Node        Fx          Fy          Fz          Mxx         Myy         Mzz")
             fm = nodal_mech[lc]
-            for j in np.flatnonzero(np.any(fm != 0, axis=1)):
-                out.append(f" {j + 1:5d}" + fx.cells(fm[j], 11, 3))
+            loaded = np.flatnonzero(np.any(fm != 0, axis=1))
+            out += _lines_of(_ids(loaded + 1, " %5d"), fx.cells(fm[loaded], 11, 3))
         if n_u:
             out.append(" U N I F O R M   L O A D S\t\t\t\t\t\t(local)")
             out.append("  Elmnt       Ux               Uy               Uz")
-            for e, v in zip(case.uniform_elements, f32(case.uniform_loads)):
-                out.append(f" {e + 1:5d}" + fx.cells(v, 16, 8))
+            out += _lines_of(_ids(case.uniform_elements + 1, " %5d"), fx.cells(f32(case.uniform_loads), 16, 8))
         if n_w:
             out.append(" T R A P E Z O I D A L   L O A D S\t\t\t\t\t(local)")
             out.append("  Elmnt       x1               x2               W1               W2")
-            for e, v in zip(case.trapezoid_elements, f32(case.trapezoid_loads)):
-                for axis, row in zip("xyz", v):
-                    out.append(f" {e + 1:5d}" + fx.cells(row, 16, 8) + f"  ({axis})")
+            axis = np.tile(np.array(["  (x)", "  (y)", "  (z)"], dtype=object), n_w).reshape(-1, 1)
+            out += _lines_of(_ids(np.repeat(case.trapezoid_elements + 1, 3), " %5d"),
+                         fx.cells(f32(case.trapezoid_loads).reshape(-1, 4), 16, 8), axis)
         if n_p:
             out.append(" C O N C E N T R A T E D   P O I N T   L O A D S\t\t\t\t(local)")
             out.append("  Elmnt       Px          Py          Pz          x")
-            for e, v in zip(case.point_elements, f32(case.point_loads)):
-                out.append(f" {e + 1:5d}" + fx.cells(v, 11, 3))
+            out += _lines_of(_ids(case.point_elements + 1, " %5d"), fx.cells(f32(case.point_loads), 11, 3))
         if n_t:
             out.append(" T E M P E R A T U R E   C H A N G E S\t\t\t\t\t(local)")
             out.append("  Elmnt     coef      hy        hz        Ty+       Ty-       Tz+       Tz-")
-            for e, v in zip(case.temperature_elements, f32(case.temperature_loads)):
-                out.append(f" {e + 1:5d} {v[0]:9.2e}" + fx.cells(v[1:], 9, 3))
+            t = f32(case.temperature_loads)
+            out += _lines_of(_ids(case.temperature_elements + 1, " %5d"), _cells(t[:, :1], " %9.2e"),
+                         fx.cells(t[:, 1:], 9, 3))
         if n_d:
             out.append("")
             out.append(" P R E S C R I B E D   D I S P L A C E M E N T S                        (global)")
             out.append("  Node        Dx          Dy          Dz          Dxx         Dyy         Dzz")
             dp = f32(case.prescribed)
-            for j in np.flatnonzero(np.any(dp != 0, axis=1)):
-                out.append(f" {j + 1:5d}" + fx.cells(dp[j], 11, 3))
+            moved = np.flatnonzero(np.any(dp != 0, axis=1))
+            out += _lines_of(_ids(moved + 1, " %5d"), fx.cells(dp[moved], 11, 3))
     out += ["", "E L A S T I C   S T I F F N E S S   A N A L Y S I S   via  L D L'  decomposition", ""]
 
 
@@ -187,23 +228,22 @@ def _static(out: list[str], model, lc: int, n_cases: int, res, num: _Numbers) ->
     out.append("N O D E   D I S P L A C E M E N T S  \t\t\t\t\t(global)")
     out.append("  Node    X-dsp       Y-dsp       Z-dsp       X-rot       Y-rot       Z-rot")
     d = res.displacements
-    for j in np.flatnonzero(np.abs(d).sum(axis=1) > 0):
-        out.append(f" {j + 1:5d}" + "".join(num.disp(v) for v in d[j]))
+    moved = np.flatnonzero(np.abs(d).sum(axis=1) > 0)
+    out += _lines_of(_ids(moved + 1, " %5d"), num.disp(d[moved]))
     out.append("F R A M E   E L E M E N T   E N D   F O R C E S\t\t\t\t(local)")
     out.append("  Elmnt  Node       Nx          Vy         Vz        Txx        Myy        Mzz")
     q = res.element_end_forces
-    for e in range(model.n_elements):
-        n1, n2 = model.elements[e] + 1
-        for end, node in ((0, n1), (1, n2)):
-            row = q[e, 6 * end: 6 * end + 6]
-            text = f" {e + 1:5d}  {node:5d}" + num.axial(row[0], end == 0)
-            out.append(text + "".join(num.force(v) for v in row[1:]))
+    m = model.n_elements
+    ends = [_lines_of(_ids(np.arange(1, m + 1), " %5d"), _ids(model.elements[:, end] + 1, "  %5d"),
+                  num.axial(q[:, 6 * end], end == 0), num.force(q[:, 6 * end + 1: 6 * end + 6]))
+            for end in (0, 1)]
+    rows = [None] * (2 * m)
+    rows[0::2], rows[1::2] = ends
+    out += rows
     out.append("R E A C T I O N S\t\t\t\t\t\t\t(global)")
     out.append("  Node        Fx          Fy          Fz         Mxx         Myy         Mzz")
-    for j in np.flatnonzero(model.supports.any(axis=1)):
-        cells = [num.reaction(v) if s else (f" {0.0:24.16e}" if num.full else "       0.0  ")
-                 for v, s in zip(res.reactions[j], model.supports[j])]  # fmt: skip
-        out.append(f" {j + 1:5d}" + "".join(cells))
+    fixed = np.flatnonzero(model.supports.any(axis=1))
+    out += _lines_of(_ids(fixed + 1, " %5d"), num.reaction(res.reactions[fixed], model.supports[fixed]))
     err = f"{res.equilibrium_error:.16e}" if num.full else f"{res.equilibrium_error:9.3e}"
     out.append(f"R M S    R E L A T I V E    E Q U I L I B R I U M    E R R O R: {err}")
 
@@ -258,9 +298,8 @@ def _modal(out: list[str], inp, modal, axial_force, num: _Numbers) -> None:
         out.append(f"  Total Mass:  {modal.total_mass:e}     Structural Mass:  {structural:e} ")
     out.append("N O D A L   M A S S E S\t(diagonal of the mass matrix)\t\t\t(global)")
     out.append("  Node  X-mass      Y-mass      Z-mass      X-inrta     Y-inrta     Z-inrta")
-    diag = diag.reshape(-1, 6)
-    for j in range(model.n_nodes):
-        out.append(f" {j + 1:5d}" + "".join(num.small(v, 11, 5) for v in diag[j]))
+    node_ids = _ids(np.arange(1, model.n_nodes + 1), " %5d")
+    out += _lines_of(node_ids, num.small(diag.reshape(-1, 6), 11, 5))
     out.append("  Lump masses at nodes." if inp.modal.lumped else "  Use consistent mass matrix.")
     out.append("N A T U R A L   F R E Q U E N C I E S   & ")
     out.append("M A S S   N O R M A L I Z E D   M O D E   S H A P E S ")
@@ -283,9 +322,7 @@ def _modal(out: list[str], inp, modal, axial_force, num: _Numbers) -> None:
             val = f"{participation[k, a]:24.16e}" if num.full else f"{participation[k, a]:12.4e}"
             out.append(f"\t\t{name}- modal participation factor = {val} ")
         out.append("  Node    X-dsp       Y-dsp       Z-dsp       X-rot       Y-rot       Z-rot")
-        v = modal.mode_shapes[k]
-        for j in range(model.n_nodes):
-            out.append(f" {j + 1:5d}" + "".join(num.small(x, 11, 3) for x in v[j]))
+        out += _lines_of(node_ids, num.small(modal.mode_shapes[k], 11, 3))
     out.append("M A T R I X    I T E R A T I O N S: 0")
     n_modes = len(modal.frequencies_hz)
     f_last = float(modal.frequencies_hz[-1]) if n_modes else 0.0

@@ -126,16 +126,21 @@ class Factorization:
 _PARDISO_TEMPLATE = None
 
 
-def _new_pardiso_solver():
-    """A PyPardisoSolver with its own handle (pt), without re-running the slow mkl_rt library search."""
-    import copy
-
+def _pardiso_template():
+    """The PyPardisoSolver that every handle copies (made once: it loads mkl_rt)."""
     from pypardiso import PyPardisoSolver
 
     global _PARDISO_TEMPLATE
     if _PARDISO_TEMPLATE is None:
         _PARDISO_TEMPLATE = PyPardisoSolver(mtype=2)
-    s = copy.copy(_PARDISO_TEMPLATE)
+    return _PARDISO_TEMPLATE
+
+
+def _new_pardiso_solver():
+    """A PyPardisoSolver with its own handle (pt), without re-running the slow mkl_rt library search."""
+    import copy
+
+    s = copy.copy(_pardiso_template())
     s.pt = np.zeros_like(_PARDISO_TEMPLATE.pt)
     s.iparm = np.zeros_like(_PARDISO_TEMPLATE.iparm)
     s.perm = np.zeros(0, dtype=np.int32)
@@ -147,6 +152,31 @@ def _new_pardiso_solver():
 #: fast at 10 k DOF (0.11 against 0.08-0.13 s) and faster on dmw-2017's 6 k DOF verify
 #: (buckling and modes beside OpenBLAS); at 77 k DOF the threads pay (1.1 against 2.0 s)
 ONE_THREAD_BELOW_DOF = 20_000
+
+
+#: MKL's sequential threading layer (``mkl_set_threading_layer``: MKL_THREADING_SEQUENTIAL)
+_MKL_THREADING_SEQUENTIAL = 1
+
+
+def prefer_sequential_mkl(largest_system: int) -> bool:
+    """Before a process's first PARDISO call: MKL's sequential layer when no system of this
+    process (``largest_system`` equations) reaches ``ONE_THREAD_BELOW_DOF``.
+
+    Every factorisation and solve of such systems runs on one MKL thread anyway, so the
+    sequential layer does the same arithmetic (bit for bit, checked on the cuboct n = 8
+    cantilever) without loading MKL's OpenMP layer and starting its threads: measured here,
+    about 15-20 ms of the 0.05 s first static solve of the cuboct n = 4 cantilever. Returns
+    whether it was chosen: not once this process has made a PARDISO factorisation (MKL picks
+    its layer at its first call), where the user chose one (``MKL_THREADING_LAYER``), or
+    without pypardiso.
+    """
+    import ctypes
+
+    if (largest_system >= ONE_THREAD_BELOW_DOF or _PARDISO_TEMPLATE is not None
+            or os.environ.get("MKL_THREADING_LAYER") or not pardiso_available()):
+        return False
+    lib = _pardiso_template().libmkl
+    return lib.MKL_Set_Threading_Layer(ctypes.c_int(_MKL_THREADING_SEQUENTIAL)) == _MKL_THREADING_SEQUENTIAL
 
 
 class _PardisoFactorization(Factorization):
