@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from fabgen.errors import FabgenWarning, ModelError
+from fabgen.errors import FabgenWarning, ModelError, UnstableStructureError
 from fabgen.solver import elements as el
 from fabgen.solver.assemble import DofMap, assemble, element_dofs
 from fabgen.solver.backends import Factorization
@@ -407,8 +407,18 @@ def _static_state(model: FrameModel, case: LoadCase, smap: SectionMap, x: np.nda
 # --- public sensitivities ------------------------------------------------------------------------
 
 
+def static_state(model: FrameModel, case: LoadCase, smap: SectionMap, x: np.ndarray,
+                 backend: str = "auto") -> _StaticState:
+    """The linear static solve of ``case`` on ``with_widths(model, smap, x)``, kept (its
+    factorisation included) so that several sensitivities of the same case share it: pass it as
+    ``state=`` to :func:`static_gradients`, :func:`fibre_stress_gradients` and
+    :func:`buckling_gradients`."""
+    return _static_state(model, case, smap, x, backend)
+
+
 def static_gradients(model: FrameModel, case: LoadCase, smap: SectionMap, x: np.ndarray,
-                     weights: np.ndarray, backend: str = "auto") -> Sensitivity:
+                     weights: np.ndarray, backend: str = "auto", *,
+                     state: _StaticState | None = None) -> Sensitivity:
     """J_q = sum(weights[q] * u) of the linear static displacements u (n, 6) [length, rad] of
     ``case`` on ``with_widths(model, smap, x)``, and dJ_q/dx (q, p) [response unit / length]:
     dJ_q/dx_j = lambda_q^T (df/dx_j - dK/dx_j u), K lambda_q = weights_q, on one factorization
@@ -418,8 +428,9 @@ def static_gradients(model: FrameModel, case: LoadCase, smap: SectionMap, x: np.
     Loads: nodal, prescribed displacements, uniform element loads (section-independent) and
     gravity (self-weight is proportional to A: its derivative is included). Trapezoid, point and
     temperature element loads, and geometric_stiffness = True, are refused (ModelError).
+    state : a :func:`static_state` of the same arguments, to share its solve
     """
-    state = _static_state(model, case, smap, x, backend)
+    state = state or _static_state(model, case, smap, x, backend)
     w = np.asarray(weights, dtype=np.float64)
     w = w[None] if w.ndim == 2 else w
     if w.shape[1:] != (model.n_nodes, 6):
@@ -527,7 +538,8 @@ def stress_gradients(model: FrameModel, case: LoadCase, smap: SectionMap, x: np.
 
 
 def buckling_gradients(model: FrameModel, case: LoadCase, smap: SectionMap, x: np.ndarray,
-                       backend: str = "auto") -> Sensitivity:
+                       backend: str = "auto", *, tol: float = 0.0,
+                       state: _StaticState | None = None) -> Sensitivity:
     """The lowest positive linear buckling load factor of ``case`` on ``with_widths(model, smap,
     x)``, as :func:`fabgen.solver.buckling.solve_buckling` computes it, and its gradient (1, p)
     [1 / length].
@@ -537,20 +549,41 @@ def buckling_gradients(model: FrameModel, case: LoadCase, smap: SectionMap, x: n
     the axial forces T = -Q_1 of the pre-buckling state change with the section directly and
     through u (a second adjoint solve). Exact for a distinct lowest factor (a FabgenWarning
     where the two lowest coincide). Loads as :func:`static_gradients` takes.
+    tol : ARPACK's relative accuracy of the eigenpairs (0: machine precision, as solve_buckling)
+    state : a :func:`static_state` of the same arguments, whose factorisation the eigensolver
+    shares
     """
     from fabgen.solver.buckling import solve_buckling
 
     linear = model.replace(geometric_stiffness=False)
-    state = _static_state(linear, case, smap, x, backend)
+    state = state or _static_state(linear, case, smap, x, backend)
     mw = state.model
-    result = solve_buckling(mw, case, n_modes=2, backend=backend)
-    _warn_repeated(result.load_factors, "buckling_gradients")
-    lam = float(result.load_factors[0])
+    axial = -state.end_forces()[:, 0]
+    if state.dofs.n_free <= 400:  # solve_buckling's dense range
+        result = solve_buckling(mw, case, n_modes=2, backend=backend)
+        lams, phi = result.load_factors, result.mode_shapes[0].reshape(-1)
+    else:
+        import scipy.sparse.linalg as spla
+
+        g_ff, _ = assemble(mw, state.dofs, "geometric", rot=state.rot, axial_force=axial,
+                           reaction_rows=False)
+        nf = state.dofs.n_free
+        kinv = spla.LinearOperator((nf, nf), matvec=state.factor.solve, dtype=np.float64)
+        mu2, vec = spla.eigsh((-g_ff).tocsr(), k=2, M=state.k_ff, Minv=kinv, which="LA",
+                              v0=np.ones(nf), tol=tol)  # fixed start: reproducible
+        order = np.argsort(-mu2)
+        mu2, vec = mu2[order], vec[:, order]
+        if not mu2[0] > 0:
+            raise UnstableStructureError("the load case puts no member in compression: no"
+                                         " buckling load factor")
+        lams = 1.0 / mu2[mu2 > 0]
+        phi = np.zeros(mw.n_dof)
+        phi[state.dofs.free] = vec[:, 0]
+    _warn_repeated(lams, "buckling_gradients")
+    lam = float(lams[0])
     mu = 1.0 / lam
-    phi = result.mode_shapes[0].reshape(-1)
     pf = phi[state.dofs.free]
     phi = phi / np.sqrt(pf @ (state.k_ff @ pf))
-    axial = -state.end_forces()[:, 0]
     rot = state.rot
     phi_loc = _to_local(rot, phi[element_dofs(mw)])  # (m, 12)
     unit = el.local_geometric_stiffness(mw, np.ones(mw.n_elements))
@@ -569,15 +602,16 @@ def buckling_gradients(model: FrameModel, case: LoadCase, smap: SectionMap, x: n
 
 
 def fibre_stress_gradients(model: FrameModel, case: LoadCase, smap: SectionMap, x: np.ndarray,
-                           elements: np.ndarray, backend: str = "auto"
-                           ) -> tuple[Sensitivity, Sensitivity]:
+                           elements: np.ndarray, backend: str = "auto", *,
+                           state: _StaticState | None = None) -> tuple[Sensitivity, Sensitivity]:
     """The largest tensile and compressive fibre stresses of the given elements
     [force/length^2], as :func:`fabgen.analysis.strength.fibre_stresses_pa` has them (over both
     ends, N/A + |My|/Sy + |Mz|/Sz and -N/A + |My|/Sy + |Mz|/Sz with N tension positive, at
     least 0), and their gradients (r, p); one static solve for both. Exact away from the
-    kinks :func:`stress_gradients` names, and where a stress is not 0."""
+    kinks :func:`stress_gradients` names, and where a stress is not 0. ``state``: a
+    :func:`static_state` of the same arguments, to share its solve."""
     elements = np.asarray(elements, dtype=np.int64).reshape(-1)
-    state = _static_state(model, case, smap, x, backend)
+    state = state or _static_state(model, case, smap, x, backend)
     mw = state.model
     if elements.size and (elements.min() < 0 or elements.max() >= mw.n_elements):
         raise ModelError(f"fibre_stress_gradients: element index outside 0..{mw.n_elements - 1}")
