@@ -201,3 +201,31 @@ def test_dask_scheduler_gives_the_local_run(tmp_path):
     assert [c.label for c in remote.choices] == [c.label for c in local.choices]
     for a, b in zip(remote.choices, local.choices):
         assert [it.objective for it in a.iterates] == [it.objective for it in b.iterates]
+
+
+def test_discrete_choices_keep_the_span_and_set_tube_and_stringer_form():
+    import dataclasses
+
+    from fabgen.design.optimise import discrete_choices
+
+    spec = load_spec(TEMPLATES / "dmw-2017.toml")
+    design = dataclasses.replace(spec.design, pitch_mm=(36.2, 44.0), torque_tubes=("10x1",),
+                                 stringer_cells=(True, False))
+    data = _drop_none(spec_to_dict(spec))
+    choices = discrete_choices(data, design, spec.half_span_cells * spec.lattice.pitch_mm)
+    assert len(choices) == 4
+    for label, d in choices:
+        s = parse_spec(d, base_dir=spec.base_dir)
+        assert s.half_span_cells * s.lattice.pitch_mm == pytest.approx(796.4, abs=1e-3)
+        assert (s.torque_tube.outer_diameter_mm, s.torque_tube.wall_thickness_mm) == (10.0, 1.0)
+        assert s.joints.stringer_cells == ("stringer cells" in label)
+    assert {parse_spec(d).half_span_cells for _, d in choices} == {22, 18}
+
+
+def test_a_tube_not_in_the_catalogue_is_refused(tmp_path):
+    from fabgen.errors import SpecError
+
+    data = _drop_none(spec_to_dict(load_spec(TEMPLATES / "dmw-2017.toml")))
+    data["design"]["torque_tubes"] = ["11x3"]
+    with pytest.raises(SpecError, match=r"design.torque_tubes\[0\] = '11x3': must be one of 8x1"):
+        parse_spec(data)

@@ -107,8 +107,9 @@ def design_markdown(run, spec, *, package_passed: bool | None, package_note: str
                   f" {ACTIVE_SLACK:.0%} of the limit): "
                   + (", ".join(f"{n} ({s:+.1%})" for n, s in act) or "none") + ".", ""]
         if package_passed is not None:
-            lines += [f"The winning spec built by `fabgen generate` on its own:"
-                      f" {'passed (exit 0)' if package_passed else 'FAILED'}"
+            lines += [f"The winning spec built by `fabgen generate` on its own (`package/`):"
+                      + (" passed (exit 0), its verify.json the figures above to 1e-6"
+                         if package_passed else " FAILED")
                       + (f" ({package_note})" if package_note else "") + ".", ""]
         if len(run.ranked) > 1:
             lines += ["Runners-up:", "", "| choice | objective | lattice g | E_f MPa |",
@@ -230,40 +231,48 @@ def variable_reasons(choice, it) -> dict[str, str]:
     return out
 
 
+def mean_strut_width_mm(choice, it) -> float:
+    """The mean of an iterate's strut widths (the cap's left out) [mm]."""
+    w = [x for name, x in zip(choice.variable_names, it.widths_mm) if name != "stringer caps"]
+    return float(np.mean(w)) if w else float("nan")
+
+
 def plot_tradeoff(path, run) -> None:
     """``tradeoff.png``: E_f and E_f per gram against the mean strut width of every checked
-    design (feasible filled, infeasible hollow), the spec as written and the winner marked."""
+    design, a colour per discrete choice (filled: it meets every requirement; hollow: it
+    does not), the spec as written and the winner marked: the paper's Fig. 21, over the
+    design's own variables."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 4), dpi=110)
-    pts = [(c, it) for c in run.choices for it in c.iterates if it.lattice_g is not None]
-
-    def mean_width(it) -> float:
-        return float(np.mean(it.widths_mm)) if it.widths_mm else float("nan")
-
-    base_w = None
-    if run.baseline.spec_data:
-        base_w = run.baseline.spec_data.get("structure", {}).get("strut_width_mm")
+    base = run.baseline
+    base_w = base.spec_data.get("structure", {}).get("strut_width_mm") if base.spec_data else None
     for ax, specific in zip(axes, (False, True)):
-        for c, it in pts:
-            y = it.flexural_modulus_pa * 1e-6 / (it.lattice_g if specific else 1.0)
-            ax.plot(mean_width(it), y, "o", ms=5, color="C0",
-                    mfc="C0" if it.feasible else "none")
-        b = run.baseline
-        if b.lattice_g is not None and base_w is not None:
-            y = b.flexural_modulus_pa * 1e-6 / (b.lattice_g if specific else 1.0)
-            ax.plot(base_w, y, "s", ms=8, color="C2", label="as specified")
+        def y(it):
+            return it.flexural_modulus_pa * 1e-6 / (it.lattice_g if specific else 1.0)
+
+        for k, c in enumerate(run.choices):
+            pts = [it for it in c.iterates if it.lattice_g is not None]
+            if not pts:
+                continue
+            colour = f"C{k % 10}"
+            for it in pts:
+                ax.plot(mean_strut_width_mm(c, it), y(it), "o", ms=5, color=colour,
+                        mfc=colour if it.feasible else "none")
+            ax.plot([], [], "o", color=colour, label=c.label)
+        if base.lattice_g is not None and base_w is not None:
+            ax.plot(base_w, y(base), "s", ms=9, mfc="none", mew=2, color="k", label="as specified")
         if run.winner is not None:
-            _, it = run.winner
-            y = it.flexural_modulus_pa * 1e-6 / (it.lattice_g if specific else 1.0)
-            ax.plot(mean_width(it), y, "*", ms=14, color="C3", label="design")
-        ax.set_xlabel("mean strut width of the design's regions [mm]")
+            c, it = run.winner
+            ax.plot(mean_strut_width_mm(c, it), y(it), "*", ms=15, color="C3",
+                    mec="k", label="design")
+        ax.set_xlabel("mean strut width [mm]")
         ax.set_ylabel("E_f per lattice gram [MPa/g]" if specific else "flexural modulus E_f [MPa]")
         ax.grid(alpha=0.3)
-        ax.legend(loc="best", fontsize=8)
+        ax.legend(loc="best", fontsize=7)
     axes[0].set_title("stiffness (filled: meets every requirement)", fontsize=9)
     axes[1].set_title("specific stiffness", fontsize=9)
     fig.tight_layout()

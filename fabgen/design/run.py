@@ -220,10 +220,12 @@ def _on_processes(workers: int, choices, base_dir: str, settings: dict, results:
             i = futures[fut]
             results[i] = fut.result()
             _tell(say, results[i], i, len(choices))
-    finally:
+    except BaseException:  # Ctrl-C, SIGTERM: the choices running are lost, the done kept
         from fabgen.sweep import _stop_pool
 
         _stop_pool(pool)
+        raise
+    pool.shutdown(wait=True)
 
 
 def _on_dask(address: str, choices, base_dir: str, settings: dict, results: dict, say,
