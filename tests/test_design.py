@@ -125,6 +125,7 @@ def _short(tmp_path, outer: int = 3) -> str:
                       "max_torsional_stiffness_nm_per_rad = 2000")):
         assert old in text, old
         text = text.replace(old, new)
+    text = text[:text.index("\n[design]")]  # the template's own design table is its last
     path.write_text(text + f"\n[design]\nspan_bands = 1\nby_family = false\n"
                            f"outer_iterations = {outer}\n")
     return str(path)

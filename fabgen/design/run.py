@@ -230,19 +230,12 @@ def _on_processes(workers: int, choices, base_dir: str, settings: dict, results:
 
 def _on_dask(address: str, choices, base_dir: str, settings: dict, results: dict, say,
              airfoil_dat: bytes | None) -> None:
-    from fabgen.sweep import SCHEDULER_CONNECT_TIMEOUT_S, _check_scheduler, _dask_client
+    from fabgen.sweep import SCHEDULER_CONNECT_TIMEOUT_S, _check_workers, _dask_client
 
-    _check_scheduler(address, SCHEDULER_CONNECT_TIMEOUT_S)
-    client = _dask_client(address, SCHEDULER_CONNECT_TIMEOUT_S)
-    try:
-        from dask.distributed import as_completed
-
-        futures = {client.submit(design_choice, label, d, base_dir, settings, None, None,
-                                 airfoil_dat, pure=False): i
-                   for i, (label, d) in enumerate(choices)}
-        for fut in as_completed(list(futures)):
-            i = futures[fut]
-            results[i] = fut.result()
+    with _dask_client(address, SCHEDULER_CONNECT_TIMEOUT_S) as client:
+        _check_workers(client, address)
+        futures = [client.submit(design_choice, label, d, base_dir, settings, None, None,
+                                 airfoil_dat, pure=False) for label, d in choices]
+        for i, future in enumerate(futures):  # no default client: wait in order
+            results[i] = future.result()
             _tell(say, results[i], i, len(choices))
-    finally:
-        client.close()
