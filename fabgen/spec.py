@@ -549,6 +549,10 @@ class DesignSpec:
         None, gt=0, le=50, unit="mm", doc="widest design width; default structure.strut_width_mm")
     pitch_mm: tuple[float, ...] = _field((), gt=0, le=1000, unit="mm",
                                          doc="pitches to try (default: the spec's)")
+    strut_width_mm: tuple[float, ...] = _field(
+        (), gt=0, le=50, unit="mm",
+        doc="nominal strut widths to try (structure.strut_width_mm: the joints are sized by it"
+            " and it bounds the regions' widths; default: the spec's)")
     torque_tubes: tuple[str, ...] = _field(
         (), doc="tubes to try, from the catalogue: " + ", ".join(TUBE_CATALOGUE)
                 + " (outer diameter x wall, mm; default: the spec's)",

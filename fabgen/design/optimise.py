@@ -294,12 +294,15 @@ def discrete_choices(data: dict, design, half_span_mm: float) -> list[tuple[str,
     import copy
 
     pitches = design.pitch_mm or (None,)
+    widths = design.strut_width_mm or (None,)
     tubes = design.torque_tubes or (None,)
     forms = design.stringer_cells or (None,)
     out = []
-    for p, t, s in itertools.product(pitches, tubes, forms):
+    for p, w, t, s in itertools.product(pitches, widths, tubes, forms):
         d = copy.deepcopy(data)
         parts = []
+        if w is not None:
+            d.setdefault("structure", {})["strut_width_mm"] = w
         if p is not None:
             pitch, cells = span_pitch(half_span_mm, p)
             d.setdefault("lattice", {})["pitch_mm"] = pitch
@@ -307,6 +310,8 @@ def discrete_choices(data: dict, design, half_span_mm: float) -> list[tuple[str,
             wing.pop("half_span_mm", None)
             wing["half_span_cells"] = cells
             parts.append(f"P {pitch:g} mm x {cells}")
+        if w is not None:
+            parts.append(f"struts {w:g} mm")
         if t is not None:
             od, wall = tube_size(t)
             tt = d.setdefault("torque_tube", {})
