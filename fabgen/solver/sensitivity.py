@@ -491,6 +491,41 @@ def _section_moduli(area: np.ndarray, inertia_y: np.ndarray, inertia_z: np.ndarr
     return np.sqrt(inertia_y * area / 3.0), np.sqrt(inertia_z * area / 3.0)
 
 
+@dataclass(frozen=True, slots=True, kw_only=True)
+class _StressSections:
+    """The chosen elements' end forces and sections, and for those a variable sizes (``hit``)
+    the derivatives of 1/A, 1/Sy, 1/Sz (``d_coef`` (h, 3)) and their variables ``var``."""
+
+    elements: np.ndarray
+    q: np.ndarray
+    a: np.ndarray
+    sy: np.ndarray
+    sz: np.ndarray
+    hit: np.ndarray
+    var: np.ndarray
+    d_coef: np.ndarray
+
+
+def _stress_sections(state: _StaticState, elements: np.ndarray, what: str) -> _StressSections:
+    elements = np.asarray(elements, dtype=np.int64).reshape(-1)
+    mw = state.model
+    if elements.size and (elements.min() < 0 or elements.max() >= mw.n_elements):
+        raise ModelError(f"{what}: element index outside 0..{mw.n_elements - 1}")
+    a, iy, iz = mw.area[elements], mw.inertia_y[elements], mw.inertia_z[elements]
+    sy, sz = _section_moduli(a, iy, iz)
+    slot = np.full(mw.n_elements, -1)
+    slot[state.idx] = np.arange(state.idx.size)
+    s = slot[elements]
+    hit = s >= 0
+    d = state.d
+    da, diy, diz = d.area[s[hit]], d.inertia_y[s[hit]], d.inertia_z[s[hit]]
+    d_sy = (diy * a[hit] + iy[hit] * da) / (6.0 * sy[hit])
+    d_sz = (diz * a[hit] + iz[hit] * da) / (6.0 * sz[hit])
+    d_coef = np.stack([-da / a[hit] ** 2, -d_sy / sy[hit] ** 2, -d_sz / sz[hit] ** 2], axis=1)
+    return _StressSections(elements=elements, q=state.end_forces()[elements], a=a, sy=sy, sz=sz,
+                           hit=hit, var=state.var[s[hit]], d_coef=d_coef)
+
+
 def stress_gradients(model: FrameModel, case: LoadCase, smap: SectionMap, x: np.ndarray,
                      elements: np.ndarray, backend: str = "auto") -> Sensitivity:
     """The fibre stress of the given elements [force/length^2] and d stress / d x (r, p).
@@ -502,38 +537,22 @@ def stress_gradients(model: FrameModel, case: LoadCase, smap: SectionMap, x: np.
     Its gradient is that of the end and the signs that give the stress at x: exact where no two
     ends tie and no force that enters is zero (where the stress has a kink).
     """
-    elements = np.asarray(elements, dtype=np.int64).reshape(-1)
     state = _static_state(model, case, smap, x, backend)
-    mw = state.model
-    if elements.size and (elements.min() < 0 or elements.max() >= mw.n_elements):
-        raise ModelError(f"stress_gradients: element index outside 0..{mw.n_elements - 1}")
-    q = state.end_forces()[elements]
-    a, iy, iz = mw.area[elements], mw.inertia_y[elements], mw.inertia_z[elements]
-    sy, sz = _section_moduli(a, iy, iz)
-    ends = q.reshape(-1, 2, 6)
-    per_end = (np.abs(ends[:, :, 0]) / a[:, None] + np.abs(ends[:, :, 4]) / sy[:, None]
-               + np.abs(ends[:, :, 5]) / sz[:, None])
+    st = _stress_sections(state, elements, "stress_gradients")
+    ends = st.q.reshape(-1, 2, 6)
+    per_end = (np.abs(ends[:, :, 0]) / st.a[:, None] + np.abs(ends[:, :, 4]) / st.sy[:, None]
+               + np.abs(ends[:, :, 5]) / st.sz[:, None])
     end = np.argmax(per_end, axis=1)
-    r = np.arange(elements.size)
+    r = np.arange(st.elements.size)
     stress = per_end[r, end]
     comp = 6 * end[:, None] + np.array([0, 4, 5])  # (r, 3) N, My, Mz of the governing end
-    forces = q[r[:, None], comp]
-    coef = np.stack([1.0 / a, 1.0 / sy, 1.0 / sz], axis=1)
-    v = np.zeros((elements.size, 12))
+    forces = st.q[r[:, None], comp]
+    coef = np.stack([1.0 / st.a, 1.0 / st.sy, 1.0 / st.sz], axis=1)
+    v = np.zeros((st.elements.size, 12))
     v[r[:, None], comp] = np.sign(forces) * coef
-    grad = state.end_force_gradient(r, elements, v, elements.size)
+    grad = state.end_force_gradient(r, st.elements, v, st.elements.size)
     # the section's own part: |N| d(1/A) + |My| d(1/Sy) + |Mz| d(1/Sz) for grouped elements
-    slot = np.full(mw.n_elements, -1)
-    slot[state.idx] = np.arange(state.idx.size)
-    s = slot[elements]
-    hit = s >= 0
-    d = state.d
-    da, diy, diz = d.area[s[hit]], d.inertia_y[s[hit]], d.inertia_z[s[hit]]
-    a_h, iy_h, iz_h, sy_h, sz_h = a[hit], iy[hit], iz[hit], sy[hit], sz[hit]
-    d_sy = (diy * a_h + iy_h * da) / (6.0 * sy_h)
-    d_sz = (diz * a_h + iz_h * da) / (6.0 * sz_h)
-    d_coef = np.stack([-da / a_h**2, -d_sy / sy_h**2, -d_sz / sz_h**2], axis=1)
-    np.add.at(grad, (r[hit], state.var[s[hit]]), np.einsum("ki,ki->k", np.abs(forces[hit]), d_coef))
+    np.add.at(grad, (r[st.hit], st.var), np.einsum("ki,ki->k", np.abs(forces[st.hit]), st.d_coef))
     return Sensitivity(values=stress, gradient=grad)
 
 
@@ -610,27 +629,14 @@ def fibre_stress_gradients(model: FrameModel, case: LoadCase, smap: SectionMap, 
     least 0), and their gradients (r, p); one static solve for both. Exact away from the
     kinks :func:`stress_gradients` names, and where a stress is not 0. ``state``: a
     :func:`static_state` of the same arguments, to share its solve."""
-    elements = np.asarray(elements, dtype=np.int64).reshape(-1)
     state = state or _static_state(model, case, smap, x, backend)
-    mw = state.model
-    if elements.size and (elements.min() < 0 or elements.max() >= mw.n_elements):
-        raise ModelError(f"fibre_stress_gradients: element index outside 0..{mw.n_elements - 1}")
-    q = state.end_forces()[elements]
-    a, iy, iz = mw.area[elements], mw.inertia_y[elements], mw.inertia_z[elements]
-    sy, sz = _section_moduli(a, iy, iz)
+    st = _stress_sections(state, elements, "fibre_stress_gradients")
+    q, a, sy, sz, hit = st.q, st.a, st.sy, st.sz, st.hit
     ends = q.reshape(-1, 2, 6)
     end_sign = np.array([-1.0, 1.0])  # tension N at each end from Q's axial components
     n_force = end_sign[None, :] * ends[:, :, 0]
     bend = np.abs(ends[:, :, 4]) / sy[:, None] + np.abs(ends[:, :, 5]) / sz[:, None]
-    r = np.arange(elements.size)
-    slot = np.full(mw.n_elements, -1)
-    slot[state.idx] = np.arange(state.idx.size)
-    s = slot[elements]
-    hit = s >= 0
-    d = state.d
-    da, diy, diz = d.area[s[hit]], d.inertia_y[s[hit]], d.inertia_z[s[hit]]
-    d_sy = (diy * a[hit] + iy[hit] * da) / (6.0 * sy[hit])
-    d_sz = (diz * a[hit] + iz[hit] * da) / (6.0 * sz[hit])
+    r = np.arange(st.elements.size)
     out = []
     for axial in (1.0, -1.0):  # tension, compression
         per_end = axial * n_force / a[:, None] + bend
@@ -640,14 +646,13 @@ def fibre_stress_gradients(model: FrameModel, case: LoadCase, smap: SectionMap, 
         forces = q[r[:, None], comp]
         coef = np.stack([axial * end_sign[end] / a, np.sign(forces[:, 1]) / sy,
                          np.sign(forces[:, 2]) / sz], axis=1)
-        v = np.zeros((elements.size, 12))
+        v = np.zeros((st.elements.size, 12))
         v[r[:, None], comp] = coef
-        grad = state.end_force_gradient(r, elements, v, elements.size)
+        grad = state.end_force_gradient(r, st.elements, v, st.elements.size)
         # the section's own part: N d(1/A) + |My| d(1/Sy) + |Mz| d(1/Sz) (grouped elements)
         signed = np.stack([axial * end_sign[end] * forces[:, 0], np.abs(forces[:, 1]),
                            np.abs(forces[:, 2])], axis=1)[hit]
-        d_coef = np.stack([-da / a[hit] ** 2, -d_sy / sy[hit] ** 2, -d_sz / sz[hit] ** 2], axis=1)
-        np.add.at(grad, (r[hit], state.var[s[hit]]), np.einsum("ki,ki->k", signed, d_coef))
+        np.add.at(grad, (r[hit], st.var), np.einsum("ki,ki->k", signed, st.d_coef))
         grad[value <= 0.0] = 0.0
         out.append(Sensitivity(values=value, gradient=grad))
     return out[0], out[1]
