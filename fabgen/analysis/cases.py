@@ -127,8 +127,14 @@ class BenchFigures:
     cases: tuple[StaticCase, ...]
 
 
-def bench_cases(frame: WingFrame, backend: str = "auto") -> tuple[list[StaticCase], dict]:
-    """Build and solve the bend, torsion, drive-torque and axial cases; returns cases and raw figures."""
+def bench_cases(frame: WingFrame, backend: str = "auto", *, factor_cache: list | None = None
+                ) -> tuple[list[StaticCase], dict]:
+    """Build and solve the bend, torsion, drive-torque and axial cases; returns cases and raw figures.
+
+    factor_cache : a list to carry on to :func:`fabgen.analysis.flight.flight_loads` (see
+        :func:`fabgen.analysis.connections.solve_as_built`): the drive and axial cases are
+        solved last, on the flight cases' model, and leave their last factorisation in it
+    """
     n = frame.model.n_nodes
     bend_model = frame.model.replace(supports=bend_supports(frame))
     bend = LoadCase(nodal=_nodal(n, frame.centre_nodes, 2, -BEND_FORCE_N), name="three-point bend")
@@ -153,10 +159,11 @@ def bench_cases(frame: WingFrame, backend: str = "auto") -> tuple[list[StaticCas
     axial = LoadCase(nodal=_nodal(n, frame.tip_nodes, 1, AXIAL_FORCE_N), name="axial (wing)")
     from fabgen.analysis.connections import solve_as_built
 
-    (r_bend,), st_bend, (bend_model,) = solve_as_built(frame, bend_model, [bend], backend)
-    (r_tor,), st_tor, (cant,) = solve_as_built(frame, cant, [torsion], backend)
-    (r_drive, r_ax), st_dr, (driven, driven_ax) = solve_as_built(frame, driven, [drive, axial],
-                                                                 backend)
+    cache = [] if factor_cache is None else factor_cache
+    (r_bend,), st_bend, (bend_model,) = solve_as_built(frame, bend_model, [bend], backend,
+                                                       factor_cache=cache)
+    (r_tor,), st_tor, (cant,) = solve_as_built(frame, cant, [torsion], backend,
+                                               factor_cache=cache)
     lat = frame.lattice_only()
     root = frame.root_nodes if frame.root_fixture == RootFixture.FACE else \
         np.r_[frame.root_nodes, frame.root_rib_nodes]
@@ -164,7 +171,10 @@ def bench_cases(frame: WingFrame, backend: str = "auto") -> tuple[list[StaticCas
     lat = lat.replace(supports=held[:, None].repeat(6, 1))
     nl = lat.n_nodes
     lat_case = LoadCase(nodal=_nodal(nl, frame.tip_nodes, 1, AXIAL_FORCE_N), name="axial (lattice)")
-    (r_lat,), st_lat, (lat,) = solve_as_built(frame, lat, [lat_case], backend)
+    (r_lat,), st_lat, (lat,) = solve_as_built(frame, lat, [lat_case], backend,
+                                              factor_cache=cache)
+    (r_drive, r_ax), st_dr, (driven, driven_ax) = solve_as_built(frame, driven, [drive, axial],
+                                                                 backend, factor_cache=cache)
     states = dict(zip(("bending", "torsion", "drive", "axial", "axial-lattice"),
                       st_bend + st_tor + st_dr + st_lat))
     cases = [

@@ -15,8 +15,16 @@ One-sided contacts are solved, not linearised away (:func:`solve_as_built`): eve
 starts closed; each pass solves the linear frame, opens every closed contact that pulls
 (its part moves away from the keeper: ``separates`` x (u_joined - u_keeper) > 0) and closes
 every open one that overlaps (< 0), until nothing changes. Zero-gap contacts make the solution
-positively homogeneous in the load, so the bench's unit loads keep their meaning. Cases that
-reach the same contact state share a factorisation.
+positively homogeneous in the load, so the bench's unit loads keep their meaning, and a case
+whose load is a positive multiple of a solved one's on the same model starts from that one's
+converged state (its own passes would be the same, scaled; one pass checks it: the flight
+twist case from the bench's drive case). Cases that reach the same contact state share a
+factorisation, also across calls (``factor_cache``).
+
+Other cases start with every contact closed: the passes' fixed point is not unique where a
+contact carries next to nothing (dmw-2017's axial case: one foot closed with a gap of 4e-13 of
+the largest displacement from every contact closed, open from the torsion, drive or bending
+state, both consistent), so a start from another case's state could end elsewhere.
 """
 
 from __future__ import annotations
@@ -27,6 +35,7 @@ import numpy as np
 
 from fabgen.load_paths import LOAD_PATHS, Law
 from fabgen.solver import FrameModel, LoadCase, solve_static
+from fabgen.solver.static import with_end_forces
 
 #: the penalty stiffness of a rigid connection over the lattice elements' median stiffness
 PENALTY_FACTOR = 1e3
@@ -113,11 +122,41 @@ class ContactState:
         return np.any(one & ~self.closed, axis=1)
 
 
-def solve_as_built(frame, model: FrameModel, cases: list[LoadCase], backend: str = "auto"
+def positive_multiple(case: LoadCase, reference: LoadCase) -> bool:
+    """Whether ``case`` is ``reference`` times a positive factor (nodal loads only, to 1e-12 of
+    the largest): on the same model both then end in the same contact state, the solution
+    being positively homogeneous in the load (the module docstring)."""
+    loads = []
+    for c in (case, reference):
+        if (c.nodal is None or np.any(c.gravity) or c.prescribed is not None
+                or c.uniform_elements.size or c.trapezoid_elements.size
+                or c.point_elements.size or c.has_temperature):
+            return False
+        loads.append(c.nodal)
+    f, ref = loads
+    if f.shape != ref.shape:
+        return False
+    at = np.unravel_index(np.argmax(np.abs(ref)), ref.shape)
+    if ref[at] == 0.0:
+        return False
+    factor = f[at] / ref[at]
+    return bool(factor > 0 and np.abs(f - factor * ref).max() <= 1e-12 * np.abs(f).max())
+
+
+def solve_as_built(frame, model: FrameModel, cases: list[LoadCase], backend: str = "auto", *,
+                   initial: list | None = None, factor_cache: list | None = None
                    ) -> tuple[list, list[ContactState], list[FrameModel]]:
     """Solve ``cases`` on ``model`` (the frame's, with its supports) with the one-sided
     contacts of ``frame.connections`` resolved per case (see the module docstring).
 
+    initial : per case, None (every contact closed) or the (k, 6) bool contact state to start
+        from: the converged state of a case on the same model whose load this one's is a
+        positive multiple of (:func:`positive_multiple`), which this case's own passes from
+        every contact closed would reach too (the same passes, scaled); one pass checks it. A
+        start that does not converge in ``MAX_PASSES`` is started again with every contact closed.
+    factor_cache : a list carried from call to call (:func:`fabgen.solver.static.cached_factorize`):
+        the last factorisation of a call serves the next call on the same model (the bench's
+        drive case's converged state is the flight twist case's); None: this call's own
     Returns (results, states, models): the :class:`~fabgen.solver.StaticResult` of each case
     in its converged state, the states, and the model with that state's springs.
     A frame without connections is solved as it is (states empty).
@@ -130,12 +169,15 @@ def solve_as_built(frame, model: FrameModel, cases: list[LoadCase], backend: str
     one_sided = (conn.law == Law.CONTACT) | (conn.law == Law.CONTACT_TIE)
     sep = conn.separates.astype(np.float64)
     n = len(cases)
-    closed = [np.ones((len(conn), 6), bool) for _ in range(n)]
+    all_closed = np.ones((len(conn), 6), bool)
+    start = [None] * n if initial is None else list(initial)
+    closed = [all_closed if s0 is None else np.asarray(s0, bool) for s0 in start]
     done = [False] * n
     passes = [0] * n
     results: list = [None] * n
     models: list = [None] * n
-    cache: list = []  # every contact state has the same sparsity: one ordering serves them all
+    # every contact state has the same sparsity: one ordering serves them all
+    cache: list = [] if factor_cache is None else factor_cache
     while not all(done):
         todo = [i for i in range(n) if not done[i]]
         groups: dict[bytes, list[int]] = {}
@@ -145,32 +187,41 @@ def solve_as_built(frame, model: FrameModel, cases: list[LoadCase], backend: str
             state = closed[members[0]]
             m = model.replace(spring_stiffness=spring_stiffness(conn, state, k_t, k_r))
             solved = solve_static(m, [cases[i] for i in members], backend=backend,
-                                  factor_cache=cache)
+                                  factor_cache=cache, end_forces=False)
             for i, res in zip(members, solved):
                 passes[i] += 1
-                rel = relative_motion(conn, n_lat, res.displacements)
-                scale = max(float(np.abs(res.displacements[:, :3]).max()), 1e-300)
-                gap = sep * rel
-                new = np.where(one_sided, gap <= 1e-12 * scale, True)
                 results[i], models[i] = res, m
-                if np.array_equal(new, state) or passes[i] >= MAX_PASSES:
+                new = _closed_after(conn, n_lat, one_sided, sep, res.displacements)
+                if np.array_equal(new, state):
+                    done[i] = True
+                elif passes[i] >= MAX_PASSES and start[i] is not None:
+                    closed[i], passes[i], start[i] = all_closed, 0, None  # start again, cold
+                elif passes[i] >= MAX_PASSES:
                     done[i] = True
                 else:
                     closed[i] = new
     states = []
     for i in range(n):
+        results[i] = with_end_forces(models[i], cases[i], results[i])
         f = models[i].spring_forces(results[i].displacements)
         f = f[:len(conn)] if models[i].n_springs >= len(conn) else f
-        rel = relative_motion(conn, n_lat, results[i].displacements)
-        new = np.where(one_sided, sep * rel <= 1e-12 * max(
-            float(np.abs(results[i].displacements[:, :3]).max()), 1e-300), True)
+        new = _closed_after(conn, n_lat, one_sided, sep, results[i].displacements)
         opened = np.any(one_sided & ~closed[i], axis=1)
         by_path = {p.name: int(np.sum(opened & (conn.path == j)))
                    for j, p in enumerate(LOAD_PATHS) if np.any(opened & (conn.path == j))}
-        states.append(ContactState(closed=closed[i], passes=passes[i],
+        states.append(ContactState(closed=np.array(closed[i]), passes=passes[i],
                                    converged=bool(np.array_equal(new, closed[i])), forces=f,
                                    opened_count=int(opened.sum()), opened_by_path=by_path))
     return results, states, models
+
+
+def _closed_after(conn, n_lat: int, one_sided: np.ndarray, sep: np.ndarray,
+                  displacements: np.ndarray) -> np.ndarray:
+    """(k, 6) the contact state a solve's displacements (n, 6) call for: a one-sided DOF closed
+    where its part does not move away from the keeper (to 1e-12 of the largest translation)."""
+    rel = relative_motion(conn, n_lat, displacements)
+    scale = max(float(np.abs(displacements[:, :3]).max()), 1e-300)
+    return np.where(one_sided, sep * rel <= 1e-12 * scale, True)
 
 
 def frame3dd_case(model: FrameModel, frame, state: ContactState | None, loads: list[LoadCase]

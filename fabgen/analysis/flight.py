@@ -266,12 +266,29 @@ def tip_torque_loads(frame: WingFrame, torque_nm: float) -> np.ndarray:
     return f
 
 
+def _scaled_drive_state(bench: BenchFigures, model, twist: LoadCase):
+    """The bench drive case's contact state where the twist case is its load scaled on the
+    same supports (its own cold passes would end there too), else None."""
+    from fabgen.analysis.connections import positive_multiple
+
+    drive = next((c for c in bench.cases if c.name == "drive"), None)
+    if (drive is None or drive.contacts is None
+            or not np.array_equal(drive.model.supports, model.supports)
+            or not positive_multiple(twist, drive.load)):
+        return None
+    return drive.contacts.closed
+
+
 def flight_loads(wing, frame: WingFrame, bench: BenchFigures, *, backend: str = "auto",
-                 buckling: bool = True, as_built=None) -> FlightLoads:
+                 buckling: bool = True, as_built=None, factor_cache: list | None = None
+                 ) -> FlightLoads:
     """Skin patch sizing and the flight/actuation cases of ``wing`` on its ``frame``.
 
-    bench : the bench figures (the drive stiffness gives the actuator's torque)
+    bench : the bench figures (the drive stiffness gives the actuator's torque; the twist
+        case, the drive case's load scaled, starts from its contact state)
     buckling : solve the buckling load factors (False: inf, for quick sweeps)
+    factor_cache : the list :func:`fabgen.analysis.cases.bench_cases` filled (its drive case's
+        factorisation), or None
     """
     t0 = time.perf_counter()
     spec = wing.spec
@@ -296,8 +313,11 @@ def flight_loads(wing, frame: WingFrame, bench: BenchFigures, *, backend: str = 
               air_twisted + torque_f))
     from fabgen.analysis.connections import solve_as_built
 
+    loads = [LoadCase(nodal=s[5], name=s[0]) for s in specs]
     results, contacts, case_models = solve_as_built(
-        frame, model, [LoadCase(nodal=s[5], name=s[0]) for s in specs], backend)
+        frame, model, loads, backend, initial=[_scaled_drive_state(bench, model, loads[0]),
+                                               None, None],
+        factor_cache=factor_cache)
     kind = frame.kind
     lattice = np.isin(kind, (ElementKind.STRUT, ElementKind.SURFACE_CAP))
     tube = kind == ElementKind.TUBE

@@ -213,8 +213,11 @@ def verify_wing(wing, *, as_built=None, modes: int = 6, backend: str = "auto",
     st, mat = spec.structure, spec.material
     by_family = None if as_built is None else as_built.cut_mass_by_family_g
     frame = wing_frame(wing, caps=caps, as_built=as_built)
-    cases, bench = bench_cases(frame, backend=backend)
-    fl = flight_loads(wing, frame, bench, backend=backend, as_built=as_built) if flight else None
+    factors: list = []  # the drive case's factorisation, the flight cases' first
+    cases, bench = bench_cases(frame, backend=backend, factor_cache=factors)
+    fl = flight_loads(wing, frame, bench, backend=backend, as_built=as_built,
+                      factor_cache=factors) if flight else None
+    factors.clear()
     # the paper's "passive behaviour of the lattice": root clamped, the tube free in its bearing;
     # as built, the joints' contacts as the flight case leaves them (the air the wing flies in)
     modal_model = frame.model.replace(supports=cantilever_supports(frame, hold_tube=False))

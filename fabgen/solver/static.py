@@ -4,7 +4,7 @@ geometric-stiffness quasi-Newton iteration."""
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.sparse as sp
@@ -31,7 +31,8 @@ class StaticResult:
     reactions : (n, 6) [force, force·length] the force each support applies to the structure,
         global axes; zero at free DOFs
     element_end_forces : (m, 12) [force, force·length] local axes, forces the nodes apply to the
-        element ends (Frame3DD's Q: node-1 axial force negative in tension)
+        element ends (Frame3DD's Q: node-1 axial force negative in tension); None from a
+        linear solve with ``end_forces=False``
     residual : ‖K x − f‖ / ‖f‖ of the linear solves (max over solves)
     equilibrium_error : Frame3DD's RMS relative equilibrium error at the end
     iterations : geometric-stiffness iterations (0 when off)
@@ -41,7 +42,7 @@ class StaticResult:
 
     displacements: np.ndarray
     reactions: np.ndarray
-    element_end_forces: np.ndarray
+    element_end_forces: np.ndarray | None
     residual: float
     equilibrium_error: float
     iterations: int
@@ -182,15 +183,49 @@ def _nodal_vector(model: FrameModel, case: LoadCase, eq_mech, eq_temp) -> tuple[
     return f_mech, f_temp
 
 
+def cached_factorize(kff: sp.csr_matrix, dofs: DofMap, model: FrameModel, backend: str,
+                     factor_cache: list) -> Factorization:
+    """:func:`checked_factorize` through ``factor_cache``, a list carried from solve to solve
+    (the as-built contact passes, and the calls after them on the same model) holding the last
+    K_ff factorised and its factorization: the same K_ff (bit for bit) is solved with that
+    factorization as it is; another one is factorised, reusing the last one's ordering and
+    symbolic factorisation when the sparsity is the same, and left in the cache."""
+    if factor_cache and _same_matrix(factor_cache[0], kff):
+        return factor_cache[1]
+    fac = checked_factorize(kff, dofs, model, backend,
+                            reuse=factor_cache[1] if factor_cache else None, chain=True)
+    factor_cache[:] = [kff, fac]
+    return fac
+
+
+def _same_matrix(a: sp.csr_matrix, b: sp.csr_matrix) -> bool:
+    """The same CSR arrays: the same matrix, stored the same way."""
+    return (a.shape == b.shape and a.nnz == b.nnz and np.array_equal(a.indptr, b.indptr)
+            and np.array_equal(a.indices, b.indices) and np.array_equal(a.data, b.data))
+
+
+def with_end_forces(model: FrameModel, case: LoadCase, result: StaticResult) -> StaticResult:
+    """``result`` of ``case`` on ``model`` (solved with ``end_forces=False``) with its element
+    end forces (m, 12) [force, force·length], as :func:`solve_static` computes them."""
+    if result.element_end_forces is not None:
+        return result
+    rot = el.local_axes(model)
+    eq_mech, eq_temp = equivalent_loads(model, case, rot)
+    q = element_forces(model, rot, result.displacements, eq_mech + eq_temp, False)
+    return replace(result, element_end_forces=q)
+
+
 def solve_static(
     model: FrameModel, cases: list[LoadCase] | LoadCase, backend: str = "auto",
-    factor_cache: list | None = None,
+    factor_cache: list | None = None, end_forces: bool = True,
 ) -> list[StaticResult]:
     """Solve the load cases; without geometric stiffness all cases share one factorization.
 
-    factor_cache : a list carried from solve to solve (the as-built contact passes): its last
-        factorization is refactorised in place when the sparsity is the same and the new one
-        left in it (None: nothing kept)
+    factor_cache : a list carried from solve to solve (see :func:`cached_factorize`; None:
+        nothing kept)
+    end_forces : False: the results' ``element_end_forces`` are None (without geometric
+        stiffness; :func:`with_end_forces` adds them), for solves whose displacements are all
+        that is read (the as-built contact passes)
     Returns one :class:`StaticResult` per case, in order. Raises UnstableStructureError (naming the
     free DOFs) for a mechanism or a residual that is not small.
     """
@@ -234,11 +269,8 @@ def solve_static(
         active = np.flatnonzero(np.any(rhs != 0, axis=0))
         res = 0.0
         if active.size:
-            reuse = factor_cache[-1] if factor_cache else None
-            fac = checked_factorize(k_ff, dofs, model, backend, reuse=reuse,
-                                    chain=factor_cache is not None)
-            if factor_cache is not None:
-                factor_cache[:] = [fac]
+            fac = (checked_factorize(k_ff, dofs, model, backend) if factor_cache is None else
+                   cached_factorize(k_ff, dofs, model, backend, factor_cache))
             x, res = _solve_checked(fac, k_ff, rhs[:, active], dofs)
             d_eq[:nf, active] = x
         elapsed = time.perf_counter() - t0
@@ -247,7 +279,7 @@ def solve_static(
             reac_eq = np.zeros(model.n_dof)
             reac_eq[nf:] = k_r @ d_eq[:, i] - f[nf:]
             disp = from_eq(d_eq[:, i]).reshape(-1, 6)
-            q = element_forces(model, rot, disp, eq_loads, False)
+            q = element_forces(model, rot, disp, eq_loads, False) if end_forces else None
             results.append(
                 StaticResult(
                     displacements=disp,
