@@ -219,6 +219,7 @@ def optimise_widths(data: dict, base_dir: str, variables, *, choice: str, object
     also appended to ``sink`` as it is checked (what an interrupted caller keeps)."""
     from fabgen.design.responses import linearise
     from fabgen.design.variables import WIDTH_STEP_MM, rounded
+    from fabgen.errors import FabgenError
 
     lower = np.array([v.lower_mm for v in variables])
     upper = np.array([v.upper_mm for v in variables])
@@ -247,11 +248,16 @@ def optimise_widths(data: dict, base_dir: str, variables, *, choice: str, object
             continue
         if outer == outer_iterations - 1:
             break  # no iterate left to check a step
-        lin = linearise(checked, x, variables)
         limits = Limits.of(checked.wing.spec)
         lo, hi = np.maximum(lower, x - radius), np.minimum(upper, x + radius)
-        x_new, predicted = inner_step(lin, limits, objective, x, lo, hi,
-                                      max_iterations=inner_iterations)
+        try:
+            lin = linearise(checked, x, variables)
+            x_new, predicted = inner_step(lin, limits, objective, x, lo, hi,
+                                          max_iterations=inner_iterations)
+        except FabgenError as exc:  # e.g. a width that leaves a case with nothing compressed
+            if progress is not None:
+                progress(f"design {choice} #{outer}: no step from here ({exc})"[:200])
+            break
         x_new = rounded(x_new)
         prediction = {"lattice_g": float(predicted.lattice_g.value),
                       "flexural_modulus_pa": float(predicted.flexural_modulus_pa.value),
