@@ -781,14 +781,19 @@ def _check_cross_fields(spec: WingSpecFile) -> None:
         raise SpecError(f"bench.root_fixture = \"rib\": needs a half span of at least 2 cells"
                         f" (this one has {n_span}: its root rib is its tip rib); use \"face\"")
     for k, r in enumerate(spec.lattice.regions):
-        for key, rng in (("chord_cells", r.chord_cells), ("span_cells", r.span_cells)):
-            if len(rng) != 2 or rng[0] < 0 or rng[1] <= rng[0]:
-                raise SpecError(f"lattice.regions[{k}].{key} = {list(rng)}: must be [first, end)"
-                                " with 0 <= first < end")
-        if r.span_cells[1] > n_span:
-            raise SpecError(f"lattice.regions[{k}].span_cells = {list(r.span_cells)}: end must be"
-                            f" <= {n_span} (the half span in cells)")
+        _check_cell_block(f"lattice.regions[{k}]", r, n_span)
     _check_strut_regions(spec)
+
+
+def _check_cell_block(at: str, region, n_span: int) -> None:
+    """A region's ``chord_cells`` and ``span_cells``: [first, end) ranges, the span's inside
+    the half span (the chord's is checked against the cell grid when the wing is built)."""
+    for key, rng in (("chord_cells", region.chord_cells), ("span_cells", region.span_cells)):
+        if len(rng) != 2 or rng[0] < 0 or rng[1] <= rng[0]:
+            raise SpecError(f"{at}.{key} = {list(rng)}: must be [first, end) with 0 <= first < end")
+    if region.span_cells[1] > n_span:
+        raise SpecError(f"{at}.span_cells = {list(region.span_cells)}: end must be <= {n_span}"
+                        " (the half span in cells)")
 
 
 def min_region_strut_width_mm(spec: WingSpecFile) -> tuple[float, str]:
@@ -810,13 +815,7 @@ def _check_strut_regions(spec: WingSpecFile) -> None:
     p = spec.lattice.pitch_mm
     for k, r in enumerate(spec.structure.strut_regions):
         at = f"structure.strut_regions[{k}]"
-        for key, rng in (("chord_cells", r.chord_cells), ("span_cells", r.span_cells)):
-            if len(rng) != 2 or rng[0] < 0 or rng[1] <= rng[0]:
-                raise SpecError(f"{at}.{key} = {list(rng)}: must be [first, end) with"
-                                " 0 <= first < end")
-        if r.span_cells[1] > n_span:
-            raise SpecError(f"{at}.span_cells = {list(r.span_cells)}: end must be <= {n_span}"
-                            " (the half span in cells)")
+        _check_cell_block(at, r, n_span)
         if r.strut_width_mm is None:
             raise SpecError(f"{at}.strut_width_mm: missing (each strut region gives its width)")
         least, why = min_region_strut_width_mm(spec)

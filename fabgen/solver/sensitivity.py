@@ -35,18 +35,12 @@ from fabgen.solver import elements as el
 from fabgen.solver.assemble import DofMap, assemble, element_dofs
 from fabgen.solver.backends import Factorization
 from fabgen.solver.loads import LoadCase, equivalent_loads, scatter_element_loads
-from fabgen.solver.model import FrameModel
+from fabgen.solver.model import FrameModel, _readonly
 from fabgen.solver.static import _solve_checked, checked_factorize, element_forces
 
 #: two eigenvalues closer than this (relative) are treated as repeated: their derivative is not
 #: that of one eigenvalue, and a warning says so
 REPEATED_EIGENVALUE_RTOL = 1e-6
-
-
-def _readonly(a: np.ndarray) -> np.ndarray:
-    a = np.array(a, copy=True)
-    a.setflags(write=False)
-    return a
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
