@@ -30,6 +30,10 @@ import numpy as np
 #: the relative constraint slack SLSQP aims for inside the trust region, so that the check
 #: as built (with contact states and the torque as they fall there) still passes
 INNER_MARGIN = 0.01
+#: a choice with nothing feasible yet stops when its last steps cut the requirements' summed
+#: miss (:func:`violation`) by less than this fraction each: it is stalled, not converging
+STALLED_FRACTION = 0.05
+STALLED_STEPS = 2
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -54,6 +58,30 @@ class Iterate:
     spec_data: dict = field(default_factory=dict, repr=False)  # the spec (TOML data) checked
     predicted: dict = field(default_factory=dict)  # the linearised prediction for this iterate
     constraints: dict = field(default_factory=dict)  # name -> (value, limit, kind)
+
+
+def violation(it: "Iterate") -> float:
+    """The summed relative miss of an iterate's failed requirements [-] (1 for a requirement
+    without figures, e.g. the fit check)."""
+    total = 0.0
+    for name in it.failed:
+        value, limit, kind = it.constraints.get(name, (None, None, None))
+        if value is None or not limit:
+            total += 1.0
+            continue
+        miss = (limit - value) if kind == "min" else (value - limit)
+        total += max(0.0, miss / abs(limit))
+    return total
+
+
+def _stalled(iterates: list["Iterate"]) -> bool:
+    """Nothing feasible, and the last :data:`STALLED_STEPS` steps each cut the miss by less
+    than :data:`STALLED_FRACTION`."""
+    tail = iterates[-(STALLED_STEPS + 1):]
+    if len(tail) <= STALLED_STEPS or any(it.feasible or it.error for it in tail):
+        return False
+    miss = [violation(it) for it in tail]
+    return all(b > (1.0 - STALLED_FRACTION) * a for a, b in zip(miss, miss[1:]))
 
 
 def objective_of(objective: str, figures: dict) -> float:
@@ -226,6 +254,7 @@ def optimise_widths(data: dict, base_dir: str, variables, *, choice: str, object
     x = rounded(np.array([v.start_mm for v in variables]))
     iterates: list[Iterate] = [] if sink is None else sink
     best: tuple[Iterate, np.ndarray] | None = None
+    closest: tuple[Iterate, np.ndarray] | None = None
     radius = step_mm
     prediction: dict = {}
     for outer in range(outer_iterations):
@@ -239,15 +268,26 @@ def optimise_widths(data: dict, base_dir: str, variables, *, choice: str, object
         improved = it.feasible and (best is None or it.objective < best[0].objective)
         if improved:
             best = (it, x)
-        if checked is None or (best is not None and not improved and outer > 0):
-            # it cannot be built, or it is no better: back towards the best, a smaller region
+        closer = (best is None and checked is not None
+                  and (closest is None or violation(it) < violation(closest[0])))
+        if closer:  # nothing feasible yet: the least miss is where to step from
+            closest = (it, x)
+        if checked is None or (outer > 0 and not (improved if best is not None else closer)):
+            # it cannot be built, or it is no better (or misses by more): back towards the
+            # best (or the closest), a smaller region
+            anchor = best or closest
             radius /= 2.0
-            if radius < WIDTH_STEP_MM or best is None:
+            if radius < WIDTH_STEP_MM or anchor is None:
                 break
-            x = rounded((x + best[1]) / 2.0)
+            x = rounded((x + anchor[1]) / 2.0)
             continue
         if outer == outer_iterations - 1:
             break  # no iterate left to check a step
+        if best is None and _stalled(iterates):
+            if progress is not None:
+                progress(f"design {choice} #{outer}: stalled, infeasible (the requirements'"
+                         f" miss {violation(it):.3g})")
+            break
         limits = Limits.of(checked.wing.spec)
         lo, hi = np.maximum(lower, x - radius), np.minimum(upper, x + radius)
         try:

@@ -11,6 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fabgen.design.optimise import violation
+
 
 #: the widest stringer cap the design tries, over its widest strut
 CAP_GROWTH = 2.0
@@ -59,19 +61,7 @@ class DesignRun:
         built = [(c, it) for c in self.choices for it in c.iterates if not it.error]
         if not built:
             return None
-        return min(built, key=lambda t: (len(t[1].failed), _violation(t[1])))
-
-
-def _violation(it) -> float:
-    """The summed relative miss of an iterate's failed requirements [-]."""
-    total = 0.0
-    for name in it.failed:
-        value, limit, kind = it.constraints.get(name, (None, None, None))
-        if value is None or not limit:
-            total += 1.0
-            continue
-        total += max(0.0, (limit - value) / abs(limit) if kind == "min" else (value - limit) / abs(limit))
-    return total
+        return min(built, key=lambda t: (len(t[1].failed), violation(t[1])))
 
 
 def choice_variables(data: dict, base_dir: str, settings: dict):
