@@ -11,8 +11,10 @@ For one discrete choice (pitch, torque tube, stringer form), :func:`optimise_wid
 2. linearises it (:mod:`fabgen.design.responses`: the contact states and the actuator's
    torque held, every response with its adjoint gradient) and takes an SLSQP step within a
    trust region of ``design.step_mm`` about it (scipy's SLSQP, a well-kept SQP);
-3. repeats from the step, halving the trust region when an iterate is worse or cannot be
-   built, until the step is below a width step or ``design.outer_iterations`` run out.
+3. repeats from the step, halving the trust region and stepping back towards the best
+   iterate when one is worse or cannot be built (while nothing is feasible, towards the one
+   that misses the requirements by least, :func:`violation`), until the step is below a
+   width step, the miss has stalled, or ``design.outer_iterations`` run out.
 
 The best feasible iterate is the choice's design. :func:`run_design` runs the choices in local
 processes (or on a Dask cluster), in the order of the spec, and keeps every iterate's figures
