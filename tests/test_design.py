@@ -230,3 +230,20 @@ def test_a_tube_not_in_the_catalogue_is_refused(tmp_path):
     data["design"]["torque_tubes"] = ["11x3"]
     with pytest.raises(SpecError, match=r"design.torque_tubes\[0\] = '11x3': must be one of 8x1"):
         parse_spec(data)
+
+
+def test_an_infeasible_choice_stops_when_its_least_miss_stalls():
+    from fabgen.design.optimise import Iterate, _stalled, violation
+
+    def it(buckling: float) -> Iterate:
+        empty = dict.fromkeys(("objective", "lattice_g", "flexural_modulus_pa",
+                               "spring_constant_nm_per_rad", "drive_stiffness_nm_per_rad",
+                               "actuator_torque_nm", "first_frequency_hz", "buckling_factor",
+                               "max_stress_ratio"))
+        return Iterate(choice="c", outer=0, widths_mm=(), feasible=False,
+                       failed=("buckling factor",),
+                       constraints={"buckling factor": (buckling, 1.5, "min")}, **empty)
+
+    assert violation(it(1.2)) == pytest.approx(0.2)
+    assert not _stalled([it(1.2), it(1.3), it(1.4)])  # each step cuts the miss
+    assert _stalled([it(1.2), it(1.36), it(1.35), it(1.36)])  # 1.36 twice: no 5 % better

@@ -32,8 +32,9 @@ import numpy as np
 #: the relative constraint slack SLSQP aims for inside the trust region, so that the check
 #: as built (with contact states and the torque as they fall there) still passes
 INNER_MARGIN = 0.01
-#: a choice with nothing feasible yet stops when its last steps cut the requirements' summed
-#: miss (:func:`violation`) by less than this fraction each: it is stalled, not converging
+#: a choice with nothing feasible yet stops when its last STALLED_STEPS iterates cut the least
+#: summed miss of the requirements (:func:`violation`) by less than this fraction: it is
+#: stalled, not converging
 STALLED_FRACTION = 0.05
 STALLED_STEPS = 2
 
@@ -77,13 +78,12 @@ def violation(it: "Iterate") -> float:
 
 
 def _stalled(iterates: list["Iterate"]) -> bool:
-    """Nothing feasible, and the last :data:`STALLED_STEPS` steps each cut the miss by less
-    than :data:`STALLED_FRACTION`."""
-    tail = iterates[-(STALLED_STEPS + 1):]
-    if len(tail) <= STALLED_STEPS or any(it.feasible or it.error for it in tail):
+    """Nothing feasible, and the least miss so far (:func:`violation`) is not
+    :data:`STALLED_FRACTION` less than it was :data:`STALLED_STEPS` iterates ago."""
+    if any(it.feasible for it in iterates) or len(iterates) <= STALLED_STEPS:
         return False
-    miss = [violation(it) for it in tail]
-    return all(b > (1.0 - STALLED_FRACTION) * a for a, b in zip(miss, miss[1:]))
+    least = np.minimum.accumulate([violation(it) if not it.error else np.inf for it in iterates])
+    return bool(least[-1] > (1.0 - STALLED_FRACTION) * least[-1 - STALLED_STEPS])
 
 
 def objective_of(objective: str, figures: dict) -> float:
@@ -274,6 +274,11 @@ def optimise_widths(data: dict, base_dir: str, variables, *, choice: str, object
                   and (closest is None or violation(it) < violation(closest[0])))
         if closer:  # nothing feasible yet: the least miss is where to step from
             closest = (it, x)
+        if best is None and _stalled(iterates):
+            if progress is not None:
+                progress(f"design {choice} #{outer}: stalled, infeasible (the requirements'"
+                         f" least miss {violation(closest[0]):.3g})")
+            break
         if checked is None or (outer > 0 and not (improved if best is not None else closer)):
             # it cannot be built, or it is no better (or misses by more): back towards the
             # best (or the closest), a smaller region
@@ -285,11 +290,6 @@ def optimise_widths(data: dict, base_dir: str, variables, *, choice: str, object
             continue
         if outer == outer_iterations - 1:
             break  # no iterate left to check a step
-        if best is None and _stalled(iterates):
-            if progress is not None:
-                progress(f"design {choice} #{outer}: stalled, infeasible (the requirements'"
-                         f" miss {violation(it):.3g})")
-            break
         limits = Limits.of(checked.wing.spec)
         lo, hi = np.maximum(lower, x - radius), np.minimum(upper, x + radius)
         try:
