@@ -265,11 +265,11 @@ def optimise_widths(data: dict, base_dir: str, variables, *, choice: str, object
         if prediction:
             it = _with_prediction(it, prediction)
         iterates.append(it)
-        if progress is not None:
-            progress(_progress_line(it, best[0] if best else None))
         improved = it.feasible and (best is None or it.objective < best[0].objective)
         if improved:
             best = (it, x)
+        if progress is not None:
+            progress(_progress_line(it, best[0] if best else None))
         closer = (best is None and checked is not None
                   and (closest is None or violation(it) < violation(closest[0])))
         if closer:  # nothing feasible yet: the least miss is where to step from

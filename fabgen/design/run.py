@@ -118,6 +118,11 @@ def design_choice(label: str, data: dict, base_dir: str, settings: dict, progres
     from fabgen.design.optimise import optimise_widths
     from fabgen.errors import FabgenError
 
+    if progress is None and settings.get("progress"):  # a worker: its own lines on stderr
+        from fabgen.progress import Progress
+
+        progress = Progress(force=True)
+        progress.start = settings.get("progress_start", progress.start)  # the parent's clock
     try:
         variables = choice_variables(data, base_dir, settings)
     except FabgenError as exc:
@@ -157,6 +162,10 @@ def run_design(spec, *, jobs: int | None = None, scheduler: str | None = None,
     say = progress or (lambda *_a, **_k: None)
     data = _drop_none(spec_to_dict(spec))
     settings = design_settings(spec, allow_large=allow_large)
+    # local workers say each iterate on stderr, timed from the command's start (one machine,
+    # one monotonic clock); Dask workers' stderr is not the user's
+    settings["progress"] = bool(getattr(progress, "enabled", False)) and scheduler is None
+    settings["progress_start"] = getattr(progress, "start", 0.0)
     choices = discrete_choices(data, spec.design, spec.half_span_cells * spec.lattice.pitch_mm)
     baseline, _ = check_iterate(data, spec.base_dir, (), np.zeros(0), choice="as specified",
                                 outer=-1, objective=settings["objective"],
