@@ -93,13 +93,19 @@ class WingSpec:
                                         doc="half span; rounded down to whole cells")
 
 
+def _cell_range(axis: str) -> Any:
+    """A block's [first, end) range of cell indices along ``axis`` ("chordwise", "spanwise"),
+    checked by :func:`_check_cell_block`."""
+    return _field((0, 0), doc=f"[first, end) {axis} cell index")
+
+
 @dataclass(**SPEC)
 class RegionSpec:
     """A block of cells of another type: chord cells [c0, c1) x span cells [s0, s1)."""
 
     cell: CellType = _field(CellType.KELVIN, doc="cell type in this region")
-    chord_cells: tuple[int, ...] = _field((0, 0), doc="[first, end) chordwise cell index")
-    span_cells: tuple[int, ...] = _field((0, 0), doc="[first, end) spanwise cell index")
+    chord_cells: tuple[int, ...] = _cell_range("chordwise")
+    span_cells: tuple[int, ...] = _cell_range("spanwise")
 
 
 @dataclass(**SPEC)
@@ -138,8 +144,8 @@ class StrutRegionSpec:
     """Struts of another width in a block of cells: chord cells [c0, c1) x span cells [s0, s1),
     through all layers (a strut belongs to the cell that owns it)."""
 
-    chord_cells: tuple[int, ...] = _field((0, 0), doc="[first, end) chordwise cell index")
-    span_cells: tuple[int, ...] = _field((0, 0), doc="[first, end) spanwise cell index")
+    chord_cells: tuple[int, ...] = _cell_range("chordwise")
+    span_cells: tuple[int, ...] = _cell_range("spanwise")
     family: StrutFamily = _field(StrutFamily.ALL,
                                  doc="the struts it sets: all of the cells', or those in the rib,"
                                      " stringer or spar-sheet planes only")
