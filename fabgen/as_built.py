@@ -150,9 +150,9 @@ def element_parts(wing, joints: JointSet) -> np.ndarray:
 
 
 def _keeper_rank(kinds: np.ndarray) -> np.ndarray:
-    """Which part keeps a shared node: the spar sheet, then a rib half, then a stringer."""
-    rank = {Kind.SPAR_SHEET: 0, Kind.RIB_UPPER: 1, Kind.RIB_LOWER: 1, Kind.STRINGER_UPPER: 2,
-            Kind.STRINGER_LOWER: 2}
+    """Which part keeps a shared node: the sheet, then a rib course, then a stringer."""
+    rank = {Kind.SPAR_SHEET: 0, Kind.RIB_UPPER: 1, Kind.RIB_LOWER: 1, Kind.RIB_INNER: 1,
+            Kind.STRINGER_UPPER: 2, Kind.STRINGER_LOWER: 2, Kind.STRINGER_INNER: 2}
     return np.array([rank[k] for k in kinds], np.int64)
 
 
@@ -213,9 +213,6 @@ def connections(wing, joints: JointSet, element_part: np.ndarray,
         path[ci] = lp.path_index(path_)
         law[ci] = [r.law for r in path_.dofs]
 
-    z_mid = wing.grid.z_mid_mm
-    side = np.sign(lat.nodes[c_node, 2] - z_mid).astype(np.int8)  # +1 upper half, -1 lower
-
     # slot crossings: interlocked, or a butt where the stringer is a cell cut at this rib plane
     ci, ri = rows_matching(JointKind.SLOT_CROSSING, 0, 1)
     stringer = joints.parts[ri, 1]
@@ -228,7 +225,9 @@ def connections(wing, joints: JointSet, element_part: np.ndarray,
     put(ci[~butt], lp.INTERLOCKED_CROSSING)
     put(ci[butt], lp.BUTT_CROSSING)
     sep[ci[butt], 1] = np.where(at_lo[butt], 1, -1)
-    sep[ci, 2] = -side[ci]  # the stringer leaves the seat toward the mid-plane
+    # the stringer leaves the seat toward its sheet: down under an upper half or an interior
+    # course's rib (the row's side, +1), up above a lower half's (-1)
+    sep[ci, 2] = -joints.sign[ri]
     # snap-fits: the barb holds the seat in tension
     k_snap = snap_stiffness_n_per_m(wing.spec, joints)
     for col in (1, 2):

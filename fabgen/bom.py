@@ -422,7 +422,12 @@ def _graph(joints: JointSet, skin=None, has_tube: bool = False) -> _Graph:
                            " would have to slide through it", row))
         elif kind == k_foot:
             for i in (idx[0], idx[2]):
-                if i >= 0:
+                if i >= 0 and i == idx[2] and inst[i].kind.is_inner:
+                    # an interior course is in before the sheet lowered onto its top feet
+                    before.append((joints.names[i], joints.names[idx[1]],
+                                   "the sheet is lowered onto the interior course under it",
+                                   row))
+                elif i >= 0:
                     before.append((joints.names[idx[1]], joints.names[i],
                                    "the half is put on the spar sheet it stands on", row))
     if has_tube:
@@ -487,8 +492,61 @@ def _list(names) -> str:
 #: sheet, the lower halves up to it, the tube in from the root, the tip cap onto its end
 DIRECTION = {Kind.SPAR_SHEET: (0.0, 0.0, -1.0), Kind.RIB_UPPER: (0.0, 0.0, -1.0),
              Kind.STRINGER_UPPER: (0.0, 0.0, -1.0), Kind.RIB_LOWER: (0.0, 0.0, 1.0),
-             Kind.STRINGER_LOWER: (0.0, 0.0, 1.0)}
+             Kind.STRINGER_LOWER: (0.0, 0.0, 1.0), Kind.RIB_INNER: (0.0, 0.0, -1.0),
+             Kind.STRINGER_INNER: (0.0, 0.0, -1.0)}
 TUBE_DIRECTION, TIP_CAP_DIRECTION = (0.0, 1.0, 0.0), (0.0, -1.0, 0.0)
+
+
+def _stacked_core(joints: JointSet, by_kind: dict, cross: np.ndarray, placed_str: set,
+                  add, tube_step) -> None:
+    """The steps of a wing more than one layer thick up to its surface halves, layer by layer
+    from the bottom: the bottom sheet in the stand; then for each interior course, rib by rib
+    from the root, its stringer courses stood on the sheet below and the rib pushed down over
+    them, and the next level's sheet lowered onto the course (the tube slid in once its
+    sheet is down: the course above closes the bearings round it)."""
+    inst = joints.instances
+    levels = sorted({inst[i].course for i in by_kind.get(Kind.SPAR_SHEET, [])})
+    sheets = {lev: [joints.names[i] for i in by_kind.get(Kind.SPAR_SHEET, [])
+                    if inst[i].course == lev] for lev in levels}
+    tube_level = len(levels) // 2
+    add(f"Sheet, level {levels[0]}", f"Clamp the bottom sheet piece(s) {_list(sheets[levels[0]])} flat in"
+        " the build stand by their root and tip ends: the first interior course stands on it,"
+        " the lower surface halves go up against it last.", (1,), sheets[levels[0]])
+    if tube_step is not None and tube_level == levels[0]:
+        tube_step()
+    inner_ribs = by_kind.get(Kind.RIB_INNER, [])
+    inner_str = by_kind.get(Kind.STRINGER_INNER, [])
+    for lev in levels[1:]:
+        course = lev  # the interior course between sheet levels lev - 1 and lev
+        ribs = [r for r in inner_ribs if inst[r].course == course]
+        for n_rib, rib in enumerate(sorted(ribs, key=lambda r: inst[r].index)):
+            rows = np.flatnonzero(cross & (joints.parts[:, 0] == rib))
+            new = [int(s) for s in dict.fromkeys(joints.parts[rows, 1].tolist())
+                   if int(s) not in placed_str]
+            if n_rib == 0:  # stringer courses that no rib crosses go in with the first rib
+                new += [s for s in inner_str if inst[s].course == course and s not in new
+                        and not np.any(cross & (joints.parts[:, 1] == s))]
+            placed_str.update(new)
+            stand = (f"Stand the course's stringer part(s) {_list(joints.names[s] for s in new)}"
+                     f" on the level {lev - 1} sheet; p" if new else "P")
+            ties = (" Its feet on the bottom sheet are tied when the lower surface halves go"
+                    " on, last." if lev == 1 else " Then tie its tied feet, and the new"
+                    " stringers', through the sheet below and the course under it.")
+            add(f"Course {course}, rib {inst[rib].index + 1}",
+                f"{stand}ush {joints.names[rib]} down over the stringers until its"
+                f" {len(np.unique(joints.position_mm[rows], axis=0))} slot crossing(s)"
+                f" seat.{ties}", (1, 2, 4), [joints.names[s] for s in new]
+                + [joints.names[rib]])
+        for s in inner_str:
+            if inst[s].course == course and s not in placed_str:
+                placed_str.add(s)
+                add(f"Stringer {joints.names[s]}", f"Stand {joints.names[s]} on the level"
+                    f" {lev - 1} sheet and tie its feet.", (2, 4), [joints.names[s]])
+        add(f"Sheet, level {lev}", f"Lower the sheet piece(s) {_list(sheets[lev])} onto the"
+            f" top feet of course {course}, the tie hole pairs beside each foot.", (1,),
+            sheets[lev])
+        if tube_step is not None and tube_level == lev:
+            tube_step()
 
 
 def _moves(parts, direction: dict[str, tuple | None], types: dict[str, str]) -> tuple[Move, ...]:
@@ -521,19 +579,29 @@ def assembly_steps(joints: JointSet, spec, skin=None, has_tube: bool = False,
         plan.append(dict(title=title, action=action, paper=paper, parts=tuple(parts),
                          extra_s=extra_s, extra_hw=tuple(extra_hw)))
 
-    sheets = [joints.names[i] for i in by_kind.get(Kind.SPAR_SHEET, [])]
-    add("Spar sheet", f"Clamp the spar sheet piece(s) {_list(sheets)} flat in the build stand"
-        " by their root and tip ends, upper side up, both faces open: the halves stand on"
-        " them from above and below.", (1,), sheets)
-    if has_tube:
+    stacked = any(p.stacked for p in inst)
+    cross = joints.kind == k[JointKind.SLOT_CROSSING]
+    placed_str: set[int] = set()
+
+    def tube_step():
         n_b = len(joints.of_kind(JointKind.BEARING))
         add("Torque tube", "Slide the torque tube in from the root along the spar sheet's tube"
             f" gap and hold it in the stand's root and tip collars: it is the spine the {n_b}"
             " bearing halves close round.", (4,), [TUBE])
-    cross = joints.kind == k[JointKind.SLOT_CROSSING]
+
+    if not stacked:
+        sheets = [joints.names[i] for i in by_kind.get(Kind.SPAR_SHEET, [])]
+        add("Spar sheet", f"Clamp the spar sheet piece(s) {_list(sheets)} flat in the build"
+            " stand by their root and tip ends, upper side up, both faces open: the halves"
+            " stand on them from above and below.", (1,), sheets)
+        if has_tube:
+            tube_step()
+    else:
+        _stacked_core(joints, by_kind, cross, placed_str, add, tube_step if has_tube else None)
     ribs = sorted({inst[r].index for r in by_kind.get(Kind.RIB_UPPER, [])
                    + by_kind.get(Kind.RIB_LOWER, [])})
-    placed_str: set[int] = set()
+    sheet_word = {"upper": "top sheet", "lower": "bottom sheet"} if stacked else \
+        {"upper": "spar sheet", "lower": "spar sheet"}
     for n_rib, j in enumerate(ribs):
         parts, words = [], []
         for side, rib_kind, str_kind, verb in (
@@ -558,17 +626,21 @@ def assembly_steps(joints: JointSet, spec, skin=None, has_tube: bool = False,
             hold = "stand" if side == "upper" else "hold"
             where = "on" if side == "upper" else "up against"
             stand = (f"{hold.capitalize()} the {side} {what}"
-                     f" {_list(joints.names[s] for s in new)} {where} the spar sheet; " if new
-                     else "")
+                     f" {_list(joints.names[s] for s in new)} {where} the {sheet_word[side]}; "
+                     if new else "")
             words.append(f"{stand}push {joints.names[rib]} {verb} over them until its"
                          f" {len(np.unique(joints.position_mm[rows], axis=0))} slot crossing(s)"
                          f" seat{snaps}")
             parts += [joints.names[s] for s in new] + [joints.names[rib]]
-        tube = " closing its bearing round the tube" if has_tube else ""
-        add(f"Rib {j + 1}", ". ".join(w[0].upper() + w[1:] for w in words) + f"{tube}. Then tie"
-            " the rib's tied feet through the upper half, the sheet and the lower half, its nose"
-            " and tail through both halves, and the new stringer cells' tied feet to the sheet"
-            " before the next rib closes the bay.", (1, 2, 4), parts)
+        tube = " closing its bearing round the tube" if has_tube and not stacked else ""
+        ties = (" Then tie the rib's tied feet through the upper half, the sheet and the lower"
+                " half, its nose and tail through both halves, and the new stringer cells' tied"
+                " feet to the sheet before the next rib closes the bay." if not stacked else
+                " Then tie the halves' tied feet through the half, its sheet and the interior"
+                " course beyond it, the nose and tail through both halves, and the new"
+                " stringers' tied feet before the next rib closes the bay.")
+        add(f"Rib {j + 1}", ". ".join(w[0].upper() + w[1:] for w in words) + f"{tube}.{ties}",
+            (1, 2, 4), parts)
     for kind in (Kind.STRINGER_UPPER, Kind.STRINGER_LOWER):
         for s in by_kind.get(kind, []):
             if s not in placed_str:  # no rib of this side: place it on its own

@@ -69,8 +69,12 @@ KINDS = tuple(JointKind)
 
 def instance_name(inst: PartInstance) -> str:
     """The stable name of a part instance, e.g. ``"RU@3"`` (kind prefix @ index), a stringer
-    cell ``"SU@3.7"`` (its piece number after the dot)."""
-    name = f"{inst.kind.value}@{inst.index}"
+    cell ``"SU@3.7"`` (its piece number after the dot); an interior course, and a sheet of a
+    wing more than one layer thick, has its course or level after the prefix (``"RI1@3"``,
+    ``"SP2@0"``)."""
+    level = str(inst.course) if inst.kind.is_inner or (inst.stacked
+                                                       and inst.kind == Kind.SPAR_SHEET) else ""
+    name = f"{inst.kind.value}{level}@{inst.index}"
     return name if inst.piece < 0 else f"{name}.{inst.piece}"
 
 
@@ -192,7 +196,8 @@ class JointSet:
     tied : (n,) bool, the joint takes its kind's hardware (feet: every ``joints.tie_every``-th
         and each half's last; ties: all)
     sizes : the feature sizes; hardware : per kind, what one joint takes
-    sheet_spans_x_mm : (k, 2) float64 [mm] chordwise extents of the spar sheet pieces
+    sheet_spans_x_mm : (k, 2) float64 [mm] chordwise extents of the sheet pieces
+    sheet_level : (k,) int64 the level (layer) of each piece, the rows sorted by level and x
     """
 
     instances: tuple[PartInstance, ...]
@@ -208,6 +213,11 @@ class JointSet:
     sizes: JointSizes
     hardware: dict
     sheet_spans_x_mm: np.ndarray
+    sheet_level: np.ndarray
+
+    def spans_at(self, level: int) -> np.ndarray:
+        """(k, 2) [mm] the chordwise extents of the sheet pieces at ``level``."""
+        return self.sheet_spans_x_mm[self.sheet_level == level]
 
     def __len__(self) -> int:
         return len(self.kind)
@@ -279,11 +289,13 @@ def _section(wing: WingGeometry):
     return wing.airfoil.inset(wing.spec.skin.thickness_mm)
 
 
-def half_height_mm(wing: WingGeometry, x_mm: np.ndarray, sign: int) -> np.ndarray:
-    """(k,) height of the part section above (sign = +1) or below (-1) the mid-plane at x [mm]."""
+def half_height_mm(wing: WingGeometry, x_mm: np.ndarray, sign: int,
+                   z_ref_mm: float | None = None) -> np.ndarray:
+    """(k,) height of the part section above (sign = +1) or below (-1) the mid-plane (or the
+    plane at ``z_ref_mm``, a surface half's sheet) at x [mm]."""
     sec = _section(wing)
     x = np.asarray(x_mm, dtype=np.float64)
-    z_mid = wing.grid.z_mid_mm
+    z_mid = wing.grid.z_mid_mm if z_ref_mm is None else z_ref_mm
     return sec.z_upper(x) - z_mid if sign > 0 else z_mid - sec.z_lower(x)
 
 
@@ -295,11 +307,13 @@ def pad_depth_mm(v_node_mm: np.ndarray, pitch_mm: float, sz: JointSizes) -> np.n
     return sz.pad_half * slope + sz.strut / 2 * np.hypot(1, slope) + 1.5 * sz.strut
 
 
-def _tie_room(wing: WingGeometry, sz: JointSizes, x_mm: np.ndarray) -> np.ndarray:
-    """(k,) bool: a tie hole at x [mm] on both halves (at the mid-plane +- ``tie_v``) keeps the
-    minimum web and its margin, and a strut-wide cap, to the section's surface all round."""
+def _tie_room(wing: WingGeometry, sz: JointSizes, x_mm: np.ndarray,
+              z_mm: float | None = None) -> np.ndarray:
+    """(k,) bool: a tie hole at x [mm] on both halves (at the mid-plane, or the plane at
+    ``z_mm``, +- ``tie_v``) keeps the minimum web and its margin, and a strut-wide cap, to the
+    section's surface all round."""
     ring = _section(wing).polygon().exterior
-    z_mid = wing.grid.z_mid_mm
+    z_mid = wing.grid.z_mid_mm if z_mm is None else z_mm
     x = np.asarray(x_mm, dtype=np.float64)
     ok = np.ones(len(x), dtype=bool)
     for sign in (1, -1):
@@ -509,9 +523,9 @@ def _snap_fits(wing: WingGeometry, sz: JointSizes, n: np.ndarray, cells: np.ndar
 
 def build_joints(wing: WingGeometry, instances: tuple[PartInstance, ...],
                  no_snap: np.ndarray | None = None) -> JointSet:
-    """All joints of a one-layer wing's part instances (vectorised over nodes). ``no_snap``:
-    lattice nodes whose crossings take no snap-fit (where a rib's outline found the arm's root
-    too near its slot's relief, :func:`fabgen.parts.outline.rib_outline`)."""
+    """All joints of a wing's part instances, any number of layers (vectorised over nodes).
+    ``no_snap``: lattice nodes whose crossings take no snap-fit (where a rib's outline found
+    the arm's root too near its slot's relief, :func:`fabgen.parts.outline.rib_outline`)."""
     from fabgen.stacks import check_stacks
 
     no_snap = np.zeros(0, np.int64) if no_snap is None else np.asarray(no_snap, np.int64)
@@ -520,18 +534,27 @@ def build_joints(wing: WingGeometry, instances: tuple[PartInstance, ...],
     lat, grid = wing.lattice, wing.grid
     sz = JointSizes.from_wing(wing)
     z_mid = grid.z_mid_mm
+    n_layers = grid.n_layers
+    z_sheet = grid.layer_mid_planes_mm()
     n_nodes = lat.n_nodes
     kinds = list(Kind)
     inst_kind = np.array([kinds.index(i.kind) for i in instances], dtype=np.int64)
     inst_index = np.array([i.index for i in instances], dtype=np.int64)
+    # each instance's place in the stack: rib course c, stringer course c, sheet level k
+    RIB = lambda c: c  # noqa: E731
+    STR = lambda c: n_layers + 1 + c  # noqa: E731
+    SHEET = lambda k: 2 * (n_layers + 1) + k  # noqa: E731
+    inst_slot = np.array([RIB(i.course) if i.kind.family.name == "RIB" else
+                          STR(i.course) if i.kind.family.name == "STRINGER" else SHEET(i.course)
+                          for i in instances], dtype=np.int64)
     strut_inst = np.full(lat.n_struts, -1, dtype=np.int64)
     for k, inst in enumerate(instances):
         strut_inst[inst.struts] = k
     has = strut_inst >= 0
     node = lat.struts[has].ravel()
     owner = np.repeat(strut_inst[has], 2)
-    of_node = np.full((len(kinds), n_nodes), -1, dtype=np.int64)  # instance per kind per node
-    of_node[inst_kind[owner], node] = owner
+    of_node = np.full((SHEET(n_layers), n_nodes), -1, dtype=np.int64)  # instance per slot, node
+    of_node[inst_slot[owner], node] = owner
     K = {k: kinds.index(k) for k in kinds}
     g = lat.node_grid
     xyz = lat.nodes
@@ -549,83 +572,98 @@ def build_joints(wing: WingGeometry, instances: tuple[PartInstance, ...],
                      nan if pad is None else pad, np.broadcast_to(sign, (m,)).astype(np.int8),
                      np.broadcast_to(tied, (m,)).astype(bool)))
 
-    # slot crossings (and their snap-fits) at the surface nodes a rib and a stringer half share;
-    # where stringer cells meet at a rib plane, the node is each cell's: a row for each
+    # slot crossings (and their snap-fits) at the nodes a rib and a stringer course share: the
+    # surface halves' under the skin, then the interior courses' at the node planes between
+    # layers; where stringer cells meet at a rib plane, the node is each cell's: a row for each
     pairs = np.unique(np.column_stack([node, owner]), axis=0)  # (node, instance), sorted
-    for rib, stringer, sign in ((Kind.RIB_UPPER, Kind.STRINGER_UPPER, 1),
-                                (Kind.RIB_LOWER, Kind.STRINGER_LOWER, -1)):
-        mine = pairs[(inst_kind[pairs[:, 1]] == K[stringer]) & (of_node[K[rib], pairs[:, 0]] >= 0)]
+    d_inner = max(float(pad_depth_mm(np.array([grid.pitch_mm / 2]), grid.pitch_mm, sz)[0]),
+                  2.0 * (sz.relief_h + sz.web + tol.web_margin_mm))
+    for course, sign, z_ref in ([(n_layers, 1, z_sheet[-1]), (0, -1, z_sheet[0])]
+                                + [(c, 1, np.nan) for c in range(1, n_layers)]):
+        mine = pairs[(inst_slot[pairs[:, 1]] == STR(course))
+                     & (of_node[RIB(course), pairs[:, 0]] >= 0)]
         n, s_inst = mine[:, 0], mine[:, 1]
         order = np.lexsort((s_inst, xyz[n, 0], xyz[n, 1]))
         n, s_inst = n[order], s_inst[order]
-        v_node = sign * (xyz[n, 2] - z_mid)
-        v_top = half_height_mm(wing, xyz[n, 0], sign)
+        parts = np.column_stack([of_node[RIB(course), n], s_inst, np.full(len(n), -1)])
+        pos = xyz[n]
+        if 0 < course < n_layers:
+            # an interior crossing: a pad round the node, the rib's slot from below up to the
+            # node, the stringer's from above down to it (the rib goes on over the stringer
+            # standing on the sheet below, as on a surface half); the sheets above and below
+            # hold the courses, so no snap-fit
+            z = xyz[n, 2]
+            add(JointKind.SLOT_CROSSING, parts, pos, 1, z, z + d_inner, z - d_inner)
+            continue
+        v_node = sign * (xyz[n, 2] - z_ref)
+        v_top = half_height_mm(wing, xyz[n, 0], sign, z_ref)
         # deep enough that the rib's slot relief (at the seat, halfway) ends the minimum web
         # above the pad's end, where a snap-fit arm leaves it
         v_pad = np.minimum(v_node - pad_depth_mm(v_node, grid.pitch_mm, sz),
                            v_top - 2.0 * (sz.relief_h + sz.web + tol.web_margin_mm))
         v_seat = 0.5 * (v_pad + v_top)
-        parts = np.column_stack([of_node[K[rib], n], s_inst, np.full(len(n), -1)])
-        pos = xyz[n]
-        add(JointKind.SLOT_CROSSING, parts, pos, sign, z_mid + sign * v_seat,
-            z_mid + sign * v_top, z_mid + sign * v_pad)
-        snap = _snap_fits(wing, sz, n, s_inst, of_node[K[rib]], v_node, v_pad, no_snap)
+        add(JointKind.SLOT_CROSSING, parts, pos, sign, z_ref + sign * v_seat,
+            z_ref + sign * v_top, z_ref + sign * v_pad)
+        snap = _snap_fits(wing, sz, n, s_inst, of_node[RIB(course)], v_node, v_pad, no_snap)
         if snap is not None:
             s_rows, cells, v_latch = snap
             node_s = n[s_rows]
-            add(JointKind.SNAP_FIT, np.column_stack([of_node[K[rib], node_s], cells]),
-                xyz[node_s], sign, z_mid + sign * v_seat[s_rows], z_mid + sign * v_top[s_rows],
-                z_mid + sign * v_latch)
+            add(JointKind.SNAP_FIT, np.column_stack([of_node[RIB(course), node_s], cells]),
+                xyz[node_s], sign, z_ref + sign * v_seat[s_rows],
+                z_ref + sign * v_top[s_rows], z_ref + sign * v_latch)
 
-    # feet on the spar sheet: one tie through the upper half, the sheet and the lower half
-    sheet = of_node[K[Kind.SPAR_SHEET]]
+    # feet on each sheet: one tie through the course above, the sheet and the course below
     every = wing.spec.joints.tie_every
-    mid = g[:, 2] == GRID // 2
-    for upper, lower in ((Kind.RIB_UPPER, Kind.RIB_LOWER),
-                         (Kind.STRINGER_UPPER, Kind.STRINGER_LOWER)):
-        n = np.flatnonzero(mid & (sheet >= 0) & ((of_node[K[upper]] >= 0)
-                                                 | (of_node[K[lower]] >= 0)))
-        n = n[np.lexsort((xyz[n, 0], xyz[n, 1]))]
-        # along a rib the feet are the column faces, along a stringer the span faces
-        along = g[n, 0] // GRID if upper == Kind.RIB_UPPER else g[n, 1] // GRID
-        last = grid.n_chord if upper == Kind.RIB_UPPER else grid.n_span
-        tied = (along % every == 0) | (along == last)
-        if upper == Kind.RIB_UPPER and len(n):
-            # a rib foot's tie needs its web all round inside the section: at a round nose
-            # (a drooped one most) the surface curves closer to the hole than its height; the
-            # first foot with room is tied instead
-            room = _tie_room(wing, sz, xyz[n, 0])
-            if not room.any():
-                raise SpecError(_no_tie_room(wing, sz, xyz[n, 0]))
-            tied = (tied | (along == along[room].min())) & room
-        add(JointKind.FOOT_ON_SHEET,
-            np.column_stack([of_node[K[upper], n], sheet[n], of_node[K[lower], n]]), xyz[n], 1,
-            tied=tied)
+    for slot_of, is_rib in ((RIB, True), (STR, False)):
+        for level in range(n_layers):
+            sheet = of_node[SHEET(level)]
+            upper, lower = of_node[slot_of(level + 1)], of_node[slot_of(level)]
+            mid = g[:, 2] == GRID * level + GRID // 2
+            n = np.flatnonzero(mid & (sheet >= 0) & ((upper >= 0) | (lower >= 0)))
+            n = n[np.lexsort((xyz[n, 0], xyz[n, 1]))]
+            # along a rib the feet are the column faces, along a stringer the span faces
+            along = g[n, 0] // GRID if is_rib else g[n, 1] // GRID
+            last = grid.n_chord if is_rib else grid.n_span
+            tied = (along % every == 0) | (along == last)
+            if is_rib and len(n):
+                # a rib foot's tie needs its web all round inside the section: at a round nose
+                # (a drooped one most) the surface curves closer to the hole than its height;
+                # the first foot with room is tied instead
+                room = _tie_room(wing, sz, xyz[n, 0], z_sheet[level])
+                if not room.any():
+                    raise SpecError(_no_tie_room(wing, sz, xyz[n, 0]))
+                tied = (tied | (along == along[room].min())) & room
+            add(JointKind.FOOT_ON_SHEET, np.column_stack([upper[n], sheet[n], lower[n]]), xyz[n],
+                1, tied=tied)
 
     # where the sheet is, chordwise: each piece's nodes and its pads
     spans = []
     reach = max(sz.tie_r + sz.web, sz.strut)
     for k in np.flatnonzero(inst_kind == K[Kind.SPAR_SHEET]):
         nx = xyz[lat.struts[instances[k].struts].ravel(), 0]
-        spans.append((nx.min() - reach, nx.max() + reach))
-    spans = np.array(sorted(spans), dtype=np.float64).reshape(-1, 2)
+        spans.append((instances[k].course, nx.min() - reach, nx.max() + reach))
+    spans = np.array(sorted(spans), dtype=np.float64).reshape(-1, 3)
+    sheet_level = spans[:, 0].astype(np.int64)
+    spans = spans[:, 1:].copy()
 
     # rib halves: nose and tail ties, bearings, skin pin sites and detents
     ribs = {}
-    for kind in (Kind.RIB_UPPER, Kind.RIB_LOWER):
-        for k in np.flatnonzero(inst_kind == K[kind]):
-            ribs.setdefault(int(inst_index[k]), {})[kind] = int(k)
+    for k in np.flatnonzero(inst_slot <= RIB(n_layers)):
+        ribs.setdefault(int(inst_index[k]), {})[int(inst_slot[k])] = int(k)
     j_idx = np.array(sorted(ribs), dtype=np.int64)
-    up = np.array([ribs[j].get(Kind.RIB_UPPER, -1) for j in j_idx], dtype=np.int64)
-    lo = np.array([ribs[j].get(Kind.RIB_LOWER, -1) for j in j_idx], dtype=np.int64)
+    course_of = lambda c: np.array([ribs[j].get(RIB(c), -1) for j in j_idx],  # noqa: E731
+                                   dtype=np.int64)
+    up, lo = course_of(n_layers), course_of(0)
     y_rib = (j_idx + 0.5) * grid.pitch_mm
     both = (up >= 0) & (lo >= 0)
     sec = _section(wing)
     stations = []
     if len(spans):
         # as near the edges as the tie fits: the nose and the tail are closed loops of cap
-        stations.append(_tie_station(wing, sz, sec.x_min, spans[0, 0] - sz.butt_margin, False))
-        stations.append(_tie_station(wing, sz, spans[-1, 1] + sz.butt_margin, sec.x_max, True))
+        stations.append(_tie_station(wing, sz, sec.x_min, spans[:, 0].min() - sz.butt_margin,
+                                     False))
+        stations.append(_tie_station(wing, sz, spans[:, 1].max() + sz.butt_margin, sec.x_max,
+                                     True))
     for x_tie in stations:
         if x_tie is None or not both.any():
             continue
@@ -633,11 +671,14 @@ def build_joints(wing: WingGeometry, instances: tuple[PartInstance, ...],
                                np.full(both.sum(), z_mid)])
         add(JointKind.ZIP_TIE, np.column_stack([up[both], lo[both], np.full(both.sum(), -1)]),
             pos, 1)
-    if wing.spec.torque_tube.enabled and both.any():
-        pos = np.column_stack([np.full(both.sum(), grid.tube_axis_x_mm), y_rib[both],
-                               np.full(both.sum(), z_mid)])
-        add(JointKind.BEARING, np.column_stack([up[both], lo[both], np.full(both.sum(), -2)]),
-            pos, 1)
+    # the bearing: the rib courses above and below the tube's sheet level close round it
+    b_up, b_lo = course_of(grid.tube_layer + 1), course_of(grid.tube_layer)
+    ring = (b_up >= 0) & (b_lo >= 0)
+    if wing.spec.torque_tube.enabled and ring.any():
+        pos = np.column_stack([np.full(ring.sum(), grid.tube_axis_x_mm), y_rib[ring],
+                               np.full(ring.sum(), grid.tube_axis_z_mm)])
+        add(JointKind.BEARING, np.column_stack([b_up[ring], b_lo[ring],
+                                                np.full(ring.sum(), -2)]), pos, 1)
     faces_x = grid.x0_mm + np.arange(grid.n_chord + 1) * grid.pitch_mm
     for sign, half in ((1, up), (-1, lo)):
         have = half >= 0
@@ -663,6 +704,7 @@ def build_joints(wing: WingGeometry, instances: tuple[PartInstance, ...],
     for c in cols:
         c.setflags(write=False)
     spans.setflags(write=False)
+    sheet_level.setflags(write=False)
     jt = wing.spec.joints
     tie = f"cable tie {jt.zip_tie_width_mm:g} x {jt.zip_tie_thickness_mm:g} mm"
     return JointSet(instances=tuple(instances), names=tuple(instance_name(i) for i in instances),
@@ -672,7 +714,7 @@ def build_joints(wing: WingGeometry, instances: tuple[PartInstance, ...],
                     hardware={JointKind.FOOT_ON_SHEET: tie, JointKind.ZIP_TIE: tie,
                               JointKind.SKIN_PIN: f"retaining pin"
                                                   f" {wing.spec.skin.pin_diameter_mm:g} mm"},
-                    sheet_spans_x_mm=spans)
+                    sheet_spans_x_mm=spans, sheet_level=sheet_level)
 
 
 def snap_fit_summary(joints: JointSet, spec) -> str:

@@ -189,7 +189,7 @@ def _tube_solids(wing: WingGeometry, y_end: float) -> list[tuple[str, str, Manif
     if not tube.enabled:
         return []
     t = wing.spec.structure.sheet_thickness_mm
-    xt, zt = wing.grid.tube_axis_x_mm, wing.grid.z_mid_mm
+    xt, zt = wing.grid.tube_axis_x_mm, wing.grid.tube_axis_z_mm
     r_o, r_i = tube.outer_diameter_mm / 2, tube.outer_diameter_mm / 2 - tube.wall_thickness_mm
     ring = CrossSection.circle(r_o, TUBE_SEGMENTS) - CrossSection.circle(r_i, TUBE_SEGMENTS)
     length = y_end + t
@@ -285,7 +285,7 @@ def _prisms(wing: WingGeometry, placed: PlacedWing) -> _Prisms:
         extent.append((m[n_ax, 3] - t / 2, m[n_ax, 3] + t / 2))
     tube = wing.spec.torque_tube
     for name in placed.names[placed.n_parts:]:
-        xt, zt = wing.grid.tube_axis_x_mm, wing.grid.z_mid_mm
+        xt, zt = wing.grid.tube_axis_x_mm, wing.grid.tube_axis_z_mm
         bb = placed.solids[placed.names.index(name)].bounding_box()
         if name == "tube":
             r_o = tube.outer_diameter_mm / 2

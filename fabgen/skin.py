@@ -479,7 +479,7 @@ def build_skin(wing: WingGeometry, joints: JointSet, *, check_rules: bool = True
                         f" side; must be >= {d_pin + 2 * web:g} (skin.pin_diameter_mm + 2 x"
                         " skin.min_web_mm)")
     curves = (layer_curve(wing, LOWER), layer_curve(wing, UPPER))
-    axis = np.array([grid.tube_axis_x_mm, grid.z_mid_mm])
+    axis = np.array([grid.tube_axis_x_mm, grid.tube_axis_z_mm])
     rate = twist_rate_rad_mm(wing)
 
     # twist allowance on the width, from the spanwise stretch of the twisted surface

@@ -80,6 +80,18 @@ class CellGrid:
     def tube_axis_x_mm(self) -> float:
         return self.x0_mm + (self.spar_column + 0.5) * self.pitch_mm
 
+    @property
+    def tube_layer(self) -> int:
+        """The layer whose mid-plane (sheet level) the torque tube lies in: the middle one (of
+        an even count, the upper of the two middle layers)."""
+        return self.n_layers // 2
+
+    @property
+    def tube_axis_z_mm(self) -> float:
+        """z of the torque tube's axis [mm]: the tube layer's mid-plane (z_mid for an odd layer
+        count)."""
+        return float(self.layer_mid_planes_mm()[self.tube_layer])
+
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class WingGeometry:

@@ -24,7 +24,7 @@ geometry layer is in mm; everything here is SI (m, N, Pa, kg).
   nothing there (not even a pin: a seat gap carries no load until it closes, which a linear
   model cannot follow). Node masses stay where they are: the lumped masses of a released node
   go on its original, the copy has none, so the total is unchanged.
-* Torque tube (when enabled): beam elements along its axis (x = tube_axis_x, z = z_mid) with nodes
+* Torque tube (when enabled): beam elements along its axis (x = tube_axis_x, z = tube_axis_z) with nodes
   at the root (y = 0) and at each rib station. At each rib except the tip a *bearing*: four pin-like
   spokes from the tube node to the rib diamond's four nodes (in the layer the tube runs through),
   stiff axially (they carry the radial bearing forces) with negligible bending and torsion
@@ -405,7 +405,7 @@ def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
     te = int(tip_section[np.argmax(nodes[tip_section, 0] - 1e-9 * nodes[tip_section, 2])])
     surface = np.flatnonzero((g[:, 2] == 0) | (g[:, 2] == nz))
     axis_x = grid.tube_axis_x_mm * MM
-    axis_z = grid.z_mid_mm * MM
+    axis_z = grid.tube_axis_z_mm * MM
 
     tube_nodes = np.zeros(0, np.int64)
     tube_mass = 0.0

@@ -138,7 +138,7 @@ def strip_hold(wing, aero, skin_width_mm: float | None = None,
     sag_strain = max(8 * w_in**2 / (3 * s_in**2), 8 * w_out**2 / (3 * s_out**2))
     # the twist: spanwise lines across the strip lengthen by sqrt(1 + (theta' r)^2) - 1
     rate = math.radians(spec.requirements.target_twist_deg) / (wing.grid.span_mm * 1e-3)
-    axis = np.array([wing.grid.tube_axis_x_mm, wing.grid.z_mid_mm])
+    axis = np.array([wing.grid.tube_axis_x_mm, wing.grid.tube_axis_z_mm])
     xz = np.concatenate([wing.airfoil.upper, wing.airfoil.lower])  # [mm]
     r_max = float(np.hypot(*(xz - axis).T).max()) * 1e-3
     twist_strain = math.sqrt(1.0 + (rate * r_max) ** 2) - 1.0

@@ -28,6 +28,7 @@ KIND_COLOURS = {
     "stringer_upper": (50, 110, 200, 255), "stringer_lower": (35, 80, 150, 255),
     "spar_sheet": (60, 160, 80, 255), "torque_tube": (70, 70, 70, 255),
     "tip_cap": (190, 150, 40, 255),
+    "rib_inner": (225, 120, 110, 255), "stringer_inner": (110, 155, 225, 255),
 }
 
 

@@ -543,11 +543,10 @@ def _merge_same_outlines(groups: dict, within_mm: float, share: bool,
 def flat_parts_reason(wing: WingGeometry) -> str | None:
     """Why the wing's lattice cannot be cut as flat parts, or None when it can.
 
-    Flat parts need one cell layer and every strut in a cell mid-plane (a rib, stringer or spar
-    sheet family); Kelvin and octet cells and the transition struts between them have others.
+    Flat parts need every strut in a cell mid-plane (a rib, stringer or spar sheet family), in
+    any number of layers; Kelvin and octet cells and the transition struts between them have
+    others.
     """
-    if wing.grid.n_layers != 1:
-        return f"flat parts need lattice.layers = 1 (this spec has {wing.grid.n_layers})"
     if np.any(wing.lattice.strut_family == Family.NONE):
         kinds = [c for c in wing.lattice.cell_types if np.any(CELLS[c].families == Family.NONE)]
         return (f"{', '.join(kinds) or 'transition'} struts lie outside the cell mid-planes,"

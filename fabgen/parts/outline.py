@@ -91,21 +91,30 @@ def _unmirror(geom, z_mid: float, sign: int):
     return affinity.affine_transform(geom, [1, 0, 0, sign, 0, z_mid])
 
 
+def sheet_z_mm(inst: PartInstance, wing: WingGeometry) -> float:
+    """z [mm] of the sheet a surface half stands on (upper) or hangs from (lower): a one-layer
+    wing's mid-plane, else the top or the bottom layer's."""
+    planes = wing.grid.layer_mid_planes_mm()
+    return float(planes[-1] if inst.kind.is_upper else planes[0])
+
+
 def _half_setup(inst: PartInstance, wing: WingGeometry):
-    """Sizes, grid, mirror sign, z_mid and the struts (s, 2, 2) in the upper-half working frame
-    v' = sign (v - z_mid): lower halves are built as upper halves, the sheet face at v' = t/2."""
+    """Sizes, grid, mirror sign, the half's sheet z and the struts (s, 2, 2) in the upper-half
+    working frame v' = sign (v - z_sheet): lower halves are built as upper halves, the sheet
+    face at v' = t/2."""
     sign = 1 if inst.kind.is_upper else -1
-    z_mid = wing.grid.z_mid_mm
+    z_mid = sheet_z_mm(inst, wing)
     seg = _segments(inst, wing)
     seg = np.stack([seg[..., 0], sign * (seg[..., 1] - z_mid)], axis=-1)
     return JointSizes.from_wing(wing), wing.grid, sign, z_mid, seg
 
 
-def _free_x(joints: JointSet, x_lo: float, x_hi: float) -> list[tuple[float, float]]:
-    """Chordwise intervals [mm] in [x_lo, x_hi] clear of the spar sheet (by the butt margin):
-    where a rib half may reach down to the mid-plane and butt its mirror half."""
+def _free_x(joints: JointSet, x_lo: float, x_hi: float,
+            level: int = 0) -> list[tuple[float, float]]:
+    """Chordwise intervals [mm] in [x_lo, x_hi] clear of the sheet at ``level`` (by the butt
+    margin): where a rib half may reach down to the butt line and butt its mirror half."""
     m = joints.sizes.butt_margin
-    spans = joints.sheet_spans_x_mm
+    spans = joints.spans_at(level)
     edges = [x_lo] + [v for a, b in spans for v in (a - m, b + m)] + [x_hi]
     return [(a, b) for a, b in zip(edges[::2], edges[1::2]) if b > a]
 
@@ -132,6 +141,10 @@ def rib_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outl
     inst = joints.instances[k]
     sz, grid, sign, z_mid, seg = _half_setup(inst, wing)
     w, t = sz.strut, sz.sheet
+    level = 0 if sign < 0 else grid.n_layers - 1  # the half's sheet
+    # the butt line, where the halves meet ahead of and behind the sheets: the wing's centre
+    # plane (a one-layer wing's mid-plane, v' = 0; below the sheet of a thicker wing's half)
+    v_butt = sign * (grid.z_mid_mm - z_mid)
     section = _mirror(_surface_section(wing), z_mid, sign)
     x_end = tail_end_x_mm(wing, sz, sign)
     x_start = max(nose_start_x_mm(wing, sz, sign), -1e4)
@@ -142,15 +155,16 @@ def rib_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outl
     if take is not None:  # the other half ends at a thin neck: this one holds the whole tail
         zone.append(box(take, -1e4, x_end, 1e4))
 
-    zone += [box(max(a, x_start), 0.0, min(b, x_end), 1e4)
-             for a, b in _free_x(joints, x0 - 1, x1 + 1) if min(b, x_end) > max(a, x_start)]
+    zone += [box(max(a, x_start), v_butt, min(b, x_end), 1e4)
+             for a, b in _free_x(joints, x0 - 1, x1 + 1, level)
+             if min(b, x_end) > max(a, x_start)]
     half = section.intersection(shapely.union_all(zone))
     # the surface cap runs from the leading to the trailing edge; ahead of the first strut and
     # behind the last one it is the nose and the tail, closed by the nose and tail ties' posts
     # (below) and by the halves meeting at both edges, where the section is thinner than w
     frame = [_buffer_struts(seg, _strut_widths(inst, wing)),
              _band(section, sz.rib_cap).intersection(half),
-             _butt_corners(section, half, sz.rib_cap, grid.pitch_mm),
+             _butt_corners(section, half, sz.rib_cap, grid.pitch_mm, v_butt),
              _solid_ends(wing, sz, sign, half)]
     # crossing pads under the surface nodes a stringer crosses
     cross = joints.rows_of(k, JointKind.SLOT_CROSSING)
@@ -176,23 +190,25 @@ def rib_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outl
         frame.append(rects(loose_x, 2 * w, t / 2, _loose_foot_top(sz)))
     tie_x = joints.position_mm[joints.rows_of(k, JointKind.ZIP_TIE), 0]
     if len(tie_x):  # a post from the butt line up to the cap, with the tie's passage
-        frame.append(rects(tie_x, sz.tie_r + sz.web + WEB_MARGIN_MM, 0.0, 1e4))
+        frame.append(rects(tie_x, sz.tie_r + sz.web + WEB_MARGIN_MM, v_butt, 1e4))
     bearing = len(joints.rows_of(k, JointKind.BEARING)) > 0
     if bearing:
         tube = wing.spec.torque_tube
         xt = grid.tube_axis_x_mm
+        vt = sign * (grid.tube_axis_z_mm - z_mid)  # 0: the tube lies in the half's sheet
         r_in = tube.outer_diameter_mm / 2 + tube.clearance_mm
-        ring = shapely.Point(xt, 0.0).buffer(r_in + w, quad_segs=16).difference(
-            shapely.Point(xt, 0.0).buffer(r_in, quad_segs=16))
+        ring = shapely.Point(xt, vt).buffer(r_in + w, quad_segs=16).difference(
+            shapely.Point(xt, vt).buffer(r_in, quad_segs=16))
         v_apex = float(section_top(section, xt))
-        spoke = box(xt - w / 2, r_in + w / 2, xt + w / 2, v_apex)
+        spoke = box(xt - w / 2, vt + r_in + w / 2, xt + w / 2, v_apex)
         frame += [ring, spoke]
     poly = as_polygon(shapely.union_all(frame).intersection(half), part, "outline")
     if bearing:  # the bore stays open to the mid-plane: the half ring is the tube's bearing
-        poly = as_polygon(poly.difference(shapely.Point(xt, 0.0).buffer(r_in, quad_segs=16)),
+        poly = as_polygon(poly.difference(shapely.Point(xt, vt).buffer(r_in, quad_segs=16)),
                           part, "bearing bore")
+    tie_v = np.r_[np.full(len(feet_x), sz.tie_v), np.full(len(tie_x), v_butt + sz.tie_v)]
     poly = _smooth_keeping(poly, [_relief(x, vs, -1, sz) for x, vs in zip(cx, v_seat)],
-                           sz, part, ties=np.concatenate([feet_x, tie_x]))
+                           sz, part, ties=np.concatenate([feet_x, tie_x]), tie_v=tie_v)
     # slots from the sheet side up to each crossing's seat, relieved at the root
     v_open = v_pad - 1.0
     for a, rows in zip(arms, at_arm):
@@ -203,7 +219,7 @@ def rib_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outl
         poly = subtract_checked(poly, cut, part, f"slot at x = {x:.2f} mm")
         keep.append(cut)
     if bearing:
-        keep.append(shapely.Point(xt, 0.0).buffer(r_in, quad_segs=16))
+        keep.append(shapely.Point(xt, vt).buffer(r_in, quad_segs=16))
     rooms = [box(a.u - sz.sheet / 2, a.v_tip - sz.machine_web, a.u_wide + sz.machine_web,
                  a.v_root - sz.machine_web).difference(box(-1e4, a.v_pad, 1e4, 1e4))
              for a in arms]
@@ -228,10 +244,10 @@ def rib_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outl
         nub = box(x_d - sz.detent_w / 2, v_s - w / 2, x_d + sz.detent_w / 2, v_s + sz.detent_h)
         poly = add_checked(poly, nub, part, "skin detent")
         room = room.union(nub.buffer(sz.detent_w, join_style="mitre"))  # its roots' fillets
-    holes = [(x, sz.tie_v, sz.tie_r) for x in np.concatenate([feet_x, tie_x])]
+    holes = [(x, v, sz.tie_r) for x, v in zip(np.concatenate([feet_x, tie_x]), tie_v)]
     # the spar sheet's place under the half: no repair may fill it
     keep += [box(a - sz.butt_margin, -1e4, b + sz.butt_margin, t / 2)
-             for a, b in joints.sheet_spans_x_mm]
+             for a, b in joints.spans_at(level)]
     if arms:  # the barbs reach into their slots
         keep = [shapely.union_all(keep).difference(shapely.union_all([a.polygon for a in arms]))]
     # the flexures: each arm with its barb, and the slot wall it continues up to the cap
@@ -245,10 +261,10 @@ WEB_MARGIN_MM = tol.web_margin_mm
 
 
 def _smooth_keeping(poly: Polygon, reliefs: list[Polygon], sz: JointSizes, part: str,
-                    ties: np.ndarray = np.zeros(0)) -> Polygon:
+                    ties: np.ndarray = np.zeros(0), tie_v: np.ndarray | None = None) -> Polygon:
     """Small cut-outs filled and the outline smoothed, with the minimum web kept between each
     slot relief and the cut-outs and round each tie hole (``ties``: (k,) u of the holes at
-    ``sz.tie_v``): the mitred closing can take a pad's corner, or run a strut V's opening down
+    ``tie_v``, default ``sz.tie_v``): the mitred closing can take a pad's corner, or run a strut V's opening down
     into a foot pad (see :func:`~fabgen.parts.features.smooth`); where it left less than
     ``web``, the material within ``web + WEB_MARGIN_MM`` of that relief or hole is put back."""
     filled = fill_small_cutouts(poly, sz.min_hole)
@@ -257,7 +273,8 @@ def _smooth_keeping(poly: Polygon, reliefs: list[Polygon], sz: JointSizes, part:
     if reliefs and smoothed.interiors:
         voids = shapely.MultiLineString([r.coords for r in smoothed.interiors])
         guards += [r for r in reliefs if r.distance(voids) < sz.web]
-    discs = shapely.buffer(shapely.points(np.column_stack([ties, np.full(len(ties), sz.tie_v)])),
+    v = np.full(len(ties), sz.tie_v) if tie_v is None else np.asarray(tie_v, dtype=np.float64)
+    discs = shapely.buffer(shapely.points(np.column_stack([ties, v])),
                            sz.tie_r + sz.web, quad_segs=8) if len(ties) else []
     guards += [d for d in discs if not smoothed.contains(d) and filled.contains(d)]
     if not guards:
@@ -266,13 +283,14 @@ def _smooth_keeping(poly: Polygon, reliefs: list[Polygon], sz: JointSizes, part:
     return smooth(filled, sz.open_radius, part, close_mm=sz.min_hole / 2, keep=guard)
 
 
-def _butt_corners(section: Polygon, half: Polygon, w: float, reach_max: float) -> Polygon:
-    """Where the surface meets the butt line (v' = 0: the leading and trailing edges, and where
-    a cambered section's surface crosses the mid-plane) the cap would end in a wedge thinner
-    than w: there the half's own band runs along the butt line too, far enough that the cap
-    leaves the butt line by w (w / slope + w, at most ``reach_max``) [mm]."""
+def _butt_corners(section: Polygon, half: Polygon, w: float, reach_max: float,
+                  v_butt: float = 0.0) -> Polygon:
+    """Where the surface meets the butt line (v' = ``v_butt``: the leading and trailing edges,
+    and where a cambered section's surface crosses the mid-plane) the cap would end in a wedge
+    thinner than w: there the half's own band runs along the butt line too, far enough that the
+    cap leaves the butt line by w (w / slope + w, at most ``reach_max``) [mm]."""
     ring = section.exterior
-    hits = ring.intersection(shapely.LineString([(-1e4, 0.0), (1e4, 0.0)]))
+    hits = ring.intersection(shapely.LineString([(-1e4, v_butt), (1e4, v_butt)]))
     points = [g for g in getattr(hits, "geoms", [hits]) if g.geom_type == "Point"]
     band = _band(half, w)
     pieces = []
@@ -281,7 +299,8 @@ def _butt_corners(section: Polygon, half: Polygon, w: float, reach_max: float) -
         a, b = ring.interpolate(d - 0.5 * w), ring.interpolate(d + 0.5 * w)
         du, dv = abs(b.x - a.x), abs(b.y - a.y)
         reach = min(reach_max, w + w * du / dv) if dv > 1e-9 else reach_max
-        pieces.append(band.intersection(box(pt.x - reach, -1.0, pt.x + reach, w)))
+        pieces.append(band.intersection(box(pt.x - reach, v_butt - 1.0, pt.x + reach,
+                                            v_butt + w)))
     return shapely.union_all(pieces) if pieces else Polygon()
 
 
@@ -431,6 +450,78 @@ def stringer_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) ->
     return _finish(poly, holes, z_mid, sign, keep, room=half)
 
 
+def course_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outline:
+    """An interior course of a wing more than one layer thick, rib or stringer: a row of X
+    shapes between the sheet of layer c - 1 (below) and the one of layer c (above). Struts, a
+    pad round each crossing node with its slot (a rib's from below up to the node, a
+    stringer's from above down to it, each relieved at the root), foot pads with their tie
+    passages on both sheets, and the bearing half ring where one of them is the tube's."""
+    inst = joints.instances[k]
+    sz, grid = joints.sizes, wing.grid
+    w, t = sz.strut, sz.sheet
+    rib = inst.kind == Kind.RIB_INNER
+    ax = 0 if rib else 1  # u is x along a rib, y along a stringer
+    planes = grid.layer_mid_planes_mm()
+    z_lo, z_hi = float(planes[inst.course - 1]), float(planes[inst.course])
+    lo, hi = inst.span_mm if inst.span_mm is not None else (-1e4, 1e4)
+    zone = box(max(lo, -1e4), z_lo + t / 2, min(hi, 1e4), z_hi - t / 2)
+    cross = joints.rows_of(k, JointKind.SLOT_CROSSING)
+    cu = joints.position_mm[cross, ax]
+    seat, top, pad = (joints.seat_z_mm[cross], joints.surface_z_mm[cross],
+                      joints.pad_z_mm[cross])
+    frame = [_buffer_struts(_segments(inst, wing), _strut_widths(inst, wing))]
+    if len(cross):
+        frame.append(rects(cu, sz.pad_half, pad, top))
+    feet = joints.rows_of(k, JointKind.FOOT_ON_SHEET)
+    fu = joints.position_mm[feet, ax]
+    on_lo = joints.parts[feet, 0] == k  # the course stands on the sheet below at these feet
+    tied = joints.tied[feet]
+    side = sz.tie_r + sz.web + WEB_MARGIN_MM
+    loose = _loose_foot_top(sz)
+    # (mask, the pad's and the untied foot's web's extents): on the sheet below, under the one
+    # above
+    for mask, pad_v, web_v in ((on_lo, (z_lo + t / 2, z_lo + sz.foot_hi),
+                                (z_lo + t / 2, z_lo + loose)),
+                               (~on_lo, (z_hi - sz.foot_hi, z_hi - t / 2),
+                                (z_hi - loose, z_hi - t / 2))):
+        if (mask & tied).any():
+            frame.append(rects(fu[mask & tied], side, *pad_v))
+        if (mask & ~tied).any():  # the struts' V meets the sheet face: a web under the opening
+            frame.append(rects(fu[mask & ~tied], 2 * w, *web_v))
+    bearing = len(joints.rows_of(k, JointKind.BEARING)) > 0
+    if bearing:
+        tube = wing.spec.torque_tube
+        xt, zt = grid.tube_axis_x_mm, grid.tube_axis_z_mm
+        r_in = tube.outer_diameter_mm / 2 + tube.clearance_mm
+        ring = shapely.Point(xt, zt).buffer(r_in + w, quad_segs=16).difference(
+            shapely.Point(xt, zt).buffer(r_in, quad_segs=16))
+        z_node = zt + (grid.pitch_mm / 2 if zt < z_hi - 1e-6 else -grid.pitch_mm / 2)
+        frame += [ring, box(xt - w / 2, *sorted((z_node, zt + np.sign(z_node - zt)
+                                                 * (r_in + w / 2))), xt + w / 2)]
+    poly = as_polygon(shapely.union_all(frame).intersection(zone), part, "outline")
+    if bearing:  # the bore stays open to the sheet: the half ring is the tube's bearing
+        poly = as_polygon(poly.difference(shapely.Point(xt, zt).buffer(r_in, quad_segs=16)),
+                          part, "bearing bore")
+    toward = -1 if rib else 1  # a rib's slot opens down, a stringer's up
+    reliefs = [_relief(u, vs, toward, sz) for u, vs in zip(cu, seat)]
+    tie_u = fu[tied]
+    tie_v = np.where(on_lo[tied], z_lo + sz.tie_v, z_hi - sz.tie_v)
+    poly = _smooth_keeping(poly, reliefs, sz, part, ties=tie_u, tie_v=tie_v)
+    keep = []
+    for u, vs, v_top, v_pad, relief in zip(cu, seat, top, pad, reliefs):
+        v_open = v_pad - 1.0 if rib else v_top + 1.0
+        cut = shapely.union_all([slot(u, v_open, vs, sz.slot_width), relief])
+        poly = subtract_checked(poly, cut, part, f"slot at u = {u:.2f} mm")
+        keep.append(cut)
+    if bearing:
+        keep.append(shapely.Point(xt, zt).buffer(r_in, quad_segs=16))
+    # the sheets' places above and below the course: no repair may fill them
+    keep += [box(-1e4, -1e4, 1e4, z_lo + t / 2), box(-1e4, z_hi - t / 2, 1e4, 1e4)]
+    holes = np.column_stack([tie_u, tie_v, np.full(len(tie_u), sz.tie_r)])
+    return Outline(polygon=shapely.orient_polygons(poly), round_holes=holes.reshape(-1, 3),
+                   keep_open=shapely.union_all(keep), room=zone)
+
+
 def spar_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outline:
     """A spar sheet piece: the diagonal strut grid, and at every foot that stands on it a pad
     with the tie's hole pair beside the half (the tie loops through both halves' foot holes)."""
@@ -480,7 +571,8 @@ def outline_key(k: int, joints: JointSet, wing: WingGeometry) -> bytes:
     missing = np.isnan(cols)
     span = np.array(inst.span_mm if inst.span_mm is not None else (np.nan, np.nan))
     widths = _strut_widths(inst, wing)
-    return b"|".join([inst.kind.value.encode(), np.round(seg, 9).tobytes(),
+    return b"|".join([inst.kind.value.encode(), str(inst.course).encode(),
+                      np.round(seg, 9).tobytes(),
                       np.round(widths, 9).tobytes(), missing.tobytes(),
                       np.round(np.where(missing, 0.0, cols), 9).tobytes(), span.tobytes()])
 
@@ -488,6 +580,8 @@ def outline_key(k: int, joints: JointSet, wing: WingGeometry) -> bytes:
 def part_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outline:
     """The outline of part instance ``joints.instances[k]``, cut from its joint records."""
     kind = joints.instances[k].kind
+    if kind.is_inner:
+        return course_outline(k, joints, wing, part)
     if kind in (Kind.RIB_UPPER, Kind.RIB_LOWER):
         return rib_outline(k, joints, wing, part)
     if kind in (Kind.STRINGER_UPPER, Kind.STRINGER_LOWER):

@@ -1,13 +1,18 @@
 """Decompose the wing lattice into planar part instances (DESIGN.md "Parts = planes").
 
 Every cuboct strut lies in one mid-plane of its cell, so the struts fall into three families of
-flat parts: ribs (y = const), stringers (x = const) and the spar sheet (z = z_mid). Ribs and
-stringers are split at the mid-plane into an upper and a lower half; the spar sheet is cut into
-its connected pieces (the torque-tube column separates a front and a rear sheet).
+flat parts: ribs (y = const), stringers (x = const) and the horizontal (spar) sheets (z = a
+layer's mid-plane). Ribs and stringers are cut at every layer's mid-plane into *courses*: an
+L-layer wing has L + 1 courses per plane, numbered from the bottom: course 0 and course L are the
+lower and upper surface halves (a one-layer wing's lower and upper halves), the L - 1 interior
+courses between them rows of X shapes (the upper half of layer c - 1's diamonds with the lower
+half of layer c's), standing on the sheet of layer c - 1 and hanging from the one of layer c.
+Each layer's mid-plane holds one level of sheet, cut into its connected pieces (the torque-tube
+column separates a front and a rear sheet in the tube's layer).
 
 Each part instance carries its struts, its plane and the map from its 2-D coordinates (u, v)
 [mm] to the wing frame, so every later stage (outline, DXF, 3-D model, BOM) uses the same
-geometry. Only one-layer lattices of mid-plane struts are decomposed here.
+geometry. Only lattices of mid-plane struts are decomposed here.
 """
 
 from __future__ import annotations
@@ -32,6 +37,8 @@ class Kind(enum.Enum):
     STRINGER_UPPER = "SU"
     STRINGER_LOWER = "SL"
     SPAR_SHEET = "SP"
+    RIB_INNER = "RI"
+    STRINGER_INNER = "SI"
 
     @property
     def is_upper(self) -> bool:
@@ -42,11 +49,27 @@ class Kind(enum.Enum):
         return self in (Kind.RIB_LOWER, Kind.STRINGER_LOWER)
 
     @property
+    def is_inner(self) -> bool:
+        """An interior course of a wing more than one layer thick (between two sheets)."""
+        return self in (Kind.RIB_INNER, Kind.STRINGER_INNER)
+
+    @property
     def family(self) -> Family:
         """The lattice family whose plane the part lies in."""
         return {Kind.RIB_UPPER: Family.RIB, Kind.RIB_LOWER: Family.RIB,
-                Kind.STRINGER_UPPER: Family.STRINGER, Kind.STRINGER_LOWER: Family.STRINGER,
+                Kind.RIB_INNER: Family.RIB, Kind.STRINGER_UPPER: Family.STRINGER,
+                Kind.STRINGER_LOWER: Family.STRINGER, Kind.STRINGER_INNER: Family.STRINGER,
                 Kind.SPAR_SHEET: Family.SPAR}[self]
+
+
+def course_kind(family: Family, course: int, n_layers: int) -> Kind:
+    """The kind of a rib or stringer course (0 .. n_layers, from the bottom)."""
+    rib = family == Family.RIB
+    if course == n_layers:
+        return Kind.RIB_UPPER if rib else Kind.STRINGER_UPPER
+    if course == 0:
+        return Kind.RIB_LOWER if rib else Kind.STRINGER_LOWER
+    return Kind.RIB_INNER if rib else Kind.STRINGER_INNER
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -90,6 +113,9 @@ class PartInstance:
     piece : a stringer cell's number along its half (``joints.stringer_cells``), else -1
     span_mm : (lo, hi) [mm] along the part's u a piece is cut to (rib planes; +-inf at the
         half's ends); None for a whole part
+    course : a rib or stringer part's course (0 the lower surface half .. n_layers the upper),
+        a sheet's level (the layer whose mid-plane it lies in)
+    stacked : the wing is more than one layer thick (the course is part of the part's name)
     """
 
     kind: Kind
@@ -98,13 +124,15 @@ class PartInstance:
     struts: np.ndarray
     piece: int = -1
     span_mm: tuple[float, float] | None = None
+    course: int = 0
+    stacked: bool = False
 
 
 X, Y, Z = np.eye(3)
 
 
 def _stringer_cells(lat, grid, kind: Kind, index: int, frame: PlaneFrame,
-                    struts: np.ndarray) -> list[PartInstance]:
+                    struts: np.ndarray, **more) -> list[PartInstance]:
     """A stringer half cut at the interior rib planes into one piece per cell: each strut goes
     to the piece its midpoint lies in (a strut never crosses a rib plane: the planes run through
     the crossing nodes)."""
@@ -114,16 +142,16 @@ def _stringer_cells(lat, grid, kind: Kind, index: int, frame: PlaneFrame,
     piece = np.searchsorted(cuts, mid_y)
     edges = np.concatenate([[-np.inf], cuts, [np.inf]])
     return [PartInstance(kind=kind, index=index, frame=frame, struts=struts[piece == k],
-                         piece=int(k), span_mm=(float(edges[k]), float(edges[k + 1])))
+                         piece=int(k), span_mm=(float(edges[k]), float(edges[k + 1])), **more)
             for k in np.unique(piece)]
 
 
 def decompose(wing: WingGeometry) -> tuple[PartInstance, ...]:
-    """All part instances of a one-layer wing lattice, in a stable order."""
+    """All part instances of the wing lattice, in a stable order: the rib and stringer courses
+    (by family, plane, then course from the top surface half down, as a one-layer wing's upper
+    half before its lower), then the sheet pieces level by level from the bottom."""
     lat, grid = wing.lattice, wing.grid
-    if grid.n_layers != 1:
-        raise GeometryError(f"lattice.layers = {grid.n_layers}: flat parts are made for one-layer"
-                            " lattices only (the frame model and checks work for any)")
+    n_layers = grid.n_layers
     if np.any(lat.strut_family == Family.NONE):
         kinds = sorted({lat.cell_types[t] for t in np.unique(lat.strut_cell_type[lat.strut_family
                                                                                 == Family.NONE])})
@@ -131,37 +159,39 @@ def decompose(wing: WingGeometry) -> tuple[PartInstance, ...]:
                             " cannot be cut as flat parts")
     g = lat.node_grid
     a, b = lat.struts[:, 0], lat.struts[:, 1]
-    w_hi = np.maximum(g[a, 2], g[b, 2])  # 4 for the upper half, 2 for the lower or mid-plane
-    upper = w_hi == GRID
+    # a rib or stringer strut runs between a layer's mid-plane and a node plane: its course is
+    # the node plane's (w = GRID c), the lower end at w = GRID c - GRID/2 or at GRID c
+    course = (np.minimum(g[a, 2], g[b, 2]) + GRID // 2) // GRID
     fam = lat.strut_family
+    stacked = n_layers > 1
     parts: list[PartInstance] = []
-    z_mid = grid.z_mid_mm
 
-    # group the rib and stringer struts by (family, plane, half) in one sort: no scan per plane
+    # group the rib and stringer struts by (family, plane, course) in one sort: no scan per plane
     plane = np.where(fam == Family.RIB, g[a, 1] // GRID, g[a, 0] // GRID)  # rib j / column i
     sel = np.flatnonzero((fam == Family.RIB) | (fam == Family.STRINGER))
-    order = sel[np.lexsort((~upper[sel], plane[sel], fam[sel] != Family.RIB))]
-    key = np.column_stack([fam[order], plane[order], upper[order]])
+    order = sel[np.lexsort((-course[sel], plane[sel], fam[sel] != Family.RIB))]
+    key = np.column_stack([fam[order], plane[order], course[order]])
     starts = np.flatnonzero(np.r_[True, np.any(key[1:] != key[:-1], axis=1)])
     for group in np.split(order, starts[1:]):
         if len(group) == 0:
             continue
         s0 = group[0]
+        kind = course_kind(Family(int(fam[s0])), int(course[s0]), n_layers)
+        more = dict(course=int(course[s0]), stacked=stacked)
         if fam[s0] == Family.RIB:
             # (u, v) = (x, z)
             frame = PlaneFrame(origin=np.array([0.0, float(lat.nodes[a[s0], 1]), 0.0]), e_u=X,
                                e_v=Z)
-            kind = Kind.RIB_UPPER if upper[s0] else Kind.RIB_LOWER
         else:
             # (u, v) = (y, z), seen from the leading edge: e_u x e_v = -x (towards the nose)
             frame = PlaneFrame(origin=np.array([float(lat.nodes[a[s0], 0]), 0.0, 0.0]), e_u=Y,
                                e_v=Z)
-            kind = Kind.STRINGER_UPPER if upper[s0] else Kind.STRINGER_LOWER
         if fam[s0] == Family.STRINGER and wing.spec.joints.stringer_cells:
-            parts += _stringer_cells(lat, grid, kind, int(plane[s0]), frame, np.sort(group))
+            parts += _stringer_cells(lat, grid, kind, int(plane[s0]), frame, np.sort(group),
+                                     **more)
         else:
             parts.append(PartInstance(kind=kind, index=int(plane[s0]), frame=frame,
-                                      struts=np.sort(group)))
+                                      struts=np.sort(group), **more))
 
     spar = np.nonzero(fam == Family.SPAR)[0]
     if len(spar):
@@ -169,10 +199,17 @@ def decompose(wing: WingGeometry) -> tuple[PartInstance, ...]:
         adj = coo_matrix((np.ones(len(spar)), (a[spar], b[spar])), shape=(n, n))
         _, label = connected_components(adj, directed=False)
         piece = label[a[spar]]
-        # number the pieces from the leading edge
-        order = sorted(np.unique(piece), key=lambda k: lat.nodes[a[spar][piece == k], 0].min())
-        frame = PlaneFrame(origin=np.array([0.0, 0.0, z_mid]), e_u=X, e_v=Y)  # (u, v) = (x, y)
-        for number, k in enumerate(order):
-            parts.append(PartInstance(kind=Kind.SPAR_SHEET, index=number, frame=frame,
-                                      struts=spar[piece == k]))
+        level = g[a[spar], 2] // GRID  # the layer whose mid-plane the sheet lies in
+        z_sheet = grid.layer_mid_planes_mm()
+        for lev in np.unique(level):
+            mine = level == lev
+            # number the pieces from the leading edge
+            order = sorted(np.unique(piece[mine]),
+                           key=lambda k: lat.nodes[a[spar][piece == k], 0].min())
+            frame = PlaneFrame(origin=np.array([0.0, 0.0, float(z_sheet[lev])]), e_u=X,
+                               e_v=Y)  # (u, v) = (x, y)
+            for number, k in enumerate(order):
+                parts.append(PartInstance(kind=Kind.SPAR_SHEET, index=number, frame=frame,
+                                          struts=spar[piece == k], course=int(lev),
+                                          stacked=stacked))
     return tuple(parts)

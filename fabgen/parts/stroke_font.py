@@ -4,7 +4,8 @@ single-stroke text converted to polylines).
 
 Glyphs are drawn on a 4 x 6 grid (x right, y up, the baseline at y = 0) and cover what part and
 strip ids are made of: the kinds' letters, digits and a few signs. Zeros are slashed so that they
-do not read as O; an S is rounded so that it does not read as 5.
+do not read as O; an S is rounded so that it does not read as 5; an I has serifs at both ends
+so that it does not read as 1.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ GLYPHS: dict[str, tuple[tuple[tuple[float, float], ...], ...]] = {
     "8": (((0, 0), (4, 0), (4, 6), (0, 6), (0, 0)), ((0, 3), (4, 3))),
     "9": (((4, 3), (0, 3), (0, 6), (4, 6), (4, 0), (0, 0)),),
     "C": (((4, 6), (0, 6), (0, 0), (4, 0)),),
+    "I": (((0, 6), (4, 6)), ((2, 6), (2, 0)), ((0, 0), (4, 0))),  # serifs both ends: not a 1
     "L": (((0, 6), (0, 0), (4, 0)),),
     "P": (((0, 0), (0, 6), (4, 6), (4, 3), (0, 3)),),
     "R": (((0, 0), (0, 6), (4, 6), (4, 3), (0, 3), (4, 0)),),

@@ -51,7 +51,7 @@ def _make(wing: WingGeometry) -> FlatPart | None:
     tt = spec.torque_tube
     if not tt.enabled:
         return None
-    xt, zt = wing.grid.tube_axis_x_mm, wing.grid.z_mid_mm
+    xt, zt = wing.grid.tube_axis_x_mm, wing.grid.tube_axis_z_mm
     sec = wing.airfoil.inset(spec.skin.thickness_mm)
     section = sec.polygon()
     # ends where the section, measured across, still holds the minimum feature (a sharp

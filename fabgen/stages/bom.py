@@ -38,7 +38,8 @@ VIEW_EYE = (0.60, -0.50, 0.35)
 OLD_COLOUR = "#b8b8b8"
 NEW_COLOURS = {"rib_upper": "#c83c32", "rib_lower": "#962823", "stringer_upper": "#326ec8",
                "stringer_lower": "#235096", "spar_sheet": "#3ca050", "torque_tube": "#303030",
-               "tip_cap": "#be9628", "skin": "#9467bd"}
+               "tip_cap": "#be9628", "skin": "#9467bd", "rib_inner": "#e0786e",
+               "stringer_inner": "#6e9be0"}
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -346,7 +347,7 @@ def picture_lines(placed, wing, skin=None) -> dict[str, tuple[list[np.ndarray], 
         lines = [np.asarray(ring.coords)[:, :2] @ m[:3, :2].T + m[:3, 3]
                  for ring in [poly.exterior, *poly.interiors]]
         out[placed.names[k]] = (lines, placed.kinds[k])
-    xt, zt = wing.grid.tube_axis_x_mm, wing.grid.z_mid_mm
+    xt, zt = wing.grid.tube_axis_x_mm, wing.grid.tube_axis_z_mm
     if TUBE in placed.names:
         bb = placed.solids[placed.names.index(TUBE)].bounding_box()
         r = wing.spec.torque_tube.outer_diameter_mm / 2

@@ -155,6 +155,7 @@ PIN_COLOUR = "#3a3a3a"
 LABEL_COLOUR = "#202020"
 KIND_FILL = {"rib_upper": RIB_FILL, "rib_lower": RIB_FILL, "stringer_upper": STRINGER_FILL,
              "stringer_lower": STRINGER_FILL, "spar_sheet": SHEET_FILL,
+             "rib_inner": RIB_FILL, "stringer_inner": STRINGER_FILL,
              "torque_tube": TUBE_FILL, "tip_cap": CAP_FILL}
 #: a section's slab: this thick [mm]
 SECTION_MM = 0.01
@@ -683,7 +684,7 @@ def tip_cap_closeup(path, pr, placed: PlacedWing, wing, dpi: int = CLOSEUP_DPI) 
         return False
     cap, tube = placed.names.index(TIP_CAP), placed.names.index(TUBE)
     tt = wing.spec.torque_tube
-    xt, zt = wing.grid.tube_axis_x_mm, wing.grid.z_mid_mm
+    xt, zt = wing.grid.tube_axis_x_mm, wing.grid.tube_axis_z_mm
     c = collar_bolt_circle_mm(wing) / 2
     r_b = tt.collar_bolt_hole_mm / 2
     y0, y1 = (float(e) for e in pr.extent[cap])

@@ -74,7 +74,7 @@ def lattice_preview(path: str | Path, wing) -> None:
         ax.plot([foil.upper[k, 0]] * 2, [0, grid.span_mm], [foil.upper[k, 1]] * 2, color="k",
                 linewidth=0.5)
     if wing.spec.torque_tube.enabled:
-        ax.plot([grid.tube_axis_x_mm] * 2, [0, grid.span_mm], [grid.z_mid_mm] * 2, color="#9467bd",
+        ax.plot([grid.tube_axis_x_mm] * 2, [0, grid.span_mm], [grid.tube_axis_z_mm] * 2, color="#9467bd",
                 linewidth=2, label="torque tube axis")
     ax.set_xlim(0, foil.chord)
     ax.set_ylim(0, max(grid.span_mm, 1))
@@ -108,7 +108,7 @@ def lattice_preview(path: str | Path, wing) -> None:
     if wing.spec.torque_tube.enabled:
         r = wing.spec.torque_tube.outer_diameter_mm / 2
         t = np.linspace(0, 2 * np.pi, 90)
-        ax2.plot(grid.tube_axis_x_mm + r * np.cos(t), grid.z_mid_mm + r * np.sin(t),
+        ax2.plot(grid.tube_axis_x_mm + r * np.cos(t), grid.tube_axis_z_mm + r * np.sin(t),
                  color="#9467bd", linewidth=1.2, label="torque tube")
     ax2.set_aspect("equal")
     ax2.set_xlim(-5, foil.chord + 5)
