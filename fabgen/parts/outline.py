@@ -464,7 +464,15 @@ def course_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> O
     planes = grid.layer_mid_planes_mm()
     z_lo, z_hi = float(planes[inst.course - 1]), float(planes[inst.course])
     lo, hi = inst.span_mm if inst.span_mm is not None else (-1e4, 1e4)
-    zone = box(max(lo, -1e4), z_lo + t / 2, min(hi, 1e4), z_hi - t / 2)
+    lo, hi = max(lo, -1e4), min(hi, 1e4)
+    # between the sheets' faces, and, where a level has no sheet (the tube's gap), to its
+    # centre plane, where the course butts the one beyond it
+    zone = [box(lo, z_lo + t / 2, hi, z_hi - t / 2)]
+    if rib:
+        zone += [box(a, z_lo, b, z_hi - t / 2)
+                 for a, b in _free_x(joints, -1e4, 1e4, inst.course - 1)]
+        zone += [box(a, z_lo + t / 2, b, z_hi) for a, b in _free_x(joints, -1e4, 1e4, inst.course)]
+    zone = shapely.union_all(zone).intersection(box(lo, -1e4, hi, 1e4))
     cross = joints.rows_of(k, JointKind.SLOT_CROSSING)
     cu = joints.position_mm[cross, ax]
     seat, top, pad = (joints.seat_z_mm[cross], joints.surface_z_mm[cross],
@@ -495,9 +503,14 @@ def course_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> O
         r_in = tube.outer_diameter_mm / 2 + tube.clearance_mm
         ring = shapely.Point(xt, zt).buffer(r_in + w, quad_segs=16).difference(
             shapely.Point(xt, zt).buffer(r_in, quad_segs=16))
-        z_node = zt + (grid.pitch_mm / 2 if zt < z_hi - 1e-6 else -grid.pitch_mm / 2)
-        frame += [ring, box(xt - w / 2, *sorted((z_node, zt + np.sign(z_node - zt)
-                                                 * (r_in + w / 2))), xt + w / 2)]
+        # two spokes from the ring square to the X's arms round the tube (the crossing node
+        # over or under the tube takes the stringer's slot, which a spoke to it would cut)
+        up = 1.0 if zt < z_hi - 1e-6 else -1.0
+        reach = grid.pitch_mm / (2 * np.sqrt(2))  # the arms' centre lines from the axis
+        spokes = [shapely.LineString([(xt + s * c * (r_in + w / 2), zt + up * c * (r_in + w / 2)),
+                                      (xt + s * c * reach, zt + up * c * reach)])
+                  for s in (-1, 1) for c in (np.sqrt(0.5),)]
+        frame += [ring, *shapely.buffer(spokes, w / 2, cap_style="flat")]
     poly = as_polygon(shapely.union_all(frame).intersection(zone), part, "outline")
     if bearing:  # the bore stays open to the sheet: the half ring is the tube's bearing
         poly = as_polygon(poly.difference(shapely.Point(xt, zt).buffer(r_in, quad_segs=16)),
@@ -516,7 +529,12 @@ def course_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> O
     if bearing:
         keep.append(shapely.Point(xt, zt).buffer(r_in, quad_segs=16))
     # the sheets' places above and below the course: no repair may fill them
-    keep += [box(-1e4, -1e4, 1e4, z_lo + t / 2), box(-1e4, z_hi - t / 2, 1e4, 1e4)]
+    if rib:
+        m = sz.butt_margin
+        keep += [box(a - m, -1e4, b + m, z_lo + t / 2) for a, b in joints.spans_at(inst.course - 1)]
+        keep += [box(a - m, z_hi - t / 2, b + m, 1e4) for a, b in joints.spans_at(inst.course)]
+    else:  # a stringer runs along the span, over a sheet everywhere
+        keep += [box(-1e4, -1e4, 1e4, z_lo + t / 2), box(-1e4, z_hi - t / 2, 1e4, 1e4)]
     holes = np.column_stack([tie_u, tie_v, np.full(len(tie_u), sz.tie_r)])
     return Outline(polygon=shapely.orient_polygons(poly), round_holes=holes.reshape(-1, 3),
                    keep_open=shapely.union_all(keep), room=zone)
