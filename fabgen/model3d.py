@@ -495,7 +495,16 @@ def _seat_gaps(placed: PlacedWing, joints: JointSet, thickness_mm: float,
                              v_ends.max(axis=1))
         polys = np.array([placed.type_polygons[placed.type_ids[i]] for i in k], dtype=object)
         polys = shapely.make_valid(polys)  # an outline touching itself is measured, not a crash
-        b = shapely.bounds(shapely.intersection(polys, strips))  # NaN where empty
+        # the piece of material in the strip nearest the seat: the part's own side of the
+        # crossing, not a snap-fit barb reaching into the strip below the pad's end
+        pieces, owner = shapely.get_parts(shapely.intersection(polys, strips),
+                                          return_index=True)
+        v_seat = uv[:, 1] + s[:, 0] * (joints.seat_z_mm[rows] - p[:, 2])
+        d = shapely.distance(pieces, shapely.points(uv[owner, 0], v_seat[owner]))
+        nearest = np.lexsort((d, owner))
+        first = nearest[np.r_[True, owner[nearest][1:] != owner[nearest][:-1]]]
+        b = np.full((len(rows), 4), np.nan)  # NaN where empty
+        b[owner[first]] = shapely.bounds(pieces[first])
         z = p[:, [2]] + s * (b[:, [1, 3]] - uv[:, [1]])  # back to wing z
         out.append(np.sort(z, axis=1))
     rib, stringer = out

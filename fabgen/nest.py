@@ -9,8 +9,9 @@ few rectangular sheets as it can and returns one :class:`SheetLayout` per sheet.
   holes, so parts are never nested inside another part's cut-outs.
 * ``"rectpack"``: bounding boxes (MaxRects), pure Python, fast and robust; wastes concavities.
 * ``"auto"``: rectpack when its layout already uses the fewest sheets possible (the sheet count of
-  the area bound: no nester can use fewer, so sheets and utilisation are as good as spyrrow's),
-  else spyrrow, falling back to rectpack (with a warning) if spyrrow fails. spyrrow preprocesses
+  the area bound: no nester can use fewer, so sheets and utilisation are as good as spyrrow's)
+  or the job has more than :data:`AUTO_SPYRROW_MAX_INSTANCES` instances, else spyrrow,
+  falling back to rectpack (with a warning) if spyrrow fails. spyrrow preprocesses
   every part type for half a second per solve, so this saves most of the nesting time on the
   usual one- or two-sheet jobs. spyrrow skips a solve only where no layout can fit
   (:func:`_strip_lower_bound`: the areas, and the cross-sections, not the boxes, of the parts
@@ -81,6 +82,11 @@ BACKENDS = ("auto", "spyrrow", "rectpack")
 #: spyrrow's own time limit per solve [s]: so large that it never binds (solves take seconds);
 #: the evaluation budget bounds the work. 80 % of it goes to exploration, 20 % to compression.
 SPYRROW_TIME_LIMIT_S = 3600
+#: ``"auto"`` leaves a job of more instances than this to rectpack: each spyrrow solve costs
+#: about half a second per part type and a sheet takes up to a dozen solves, so a wing of
+#: several hundred lattice parts (open frames that cannot nest in each other's cut-outs:
+#: their boxes lose little) would nest for tens of minutes to save a sheet or two
+AUTO_SPYRROW_MAX_INSTANCES = 120
 #: a solve shorter than this fraction of :data:`SPYRROW_TIME_LIMIT_S` cannot have been cut by time
 #: (neither phase can have run into its share, the smaller being compression's 20 %); a longer
 #: one is an error
@@ -235,7 +241,8 @@ def nest_parts(
     boxes = None
     if backend == "auto":
         boxes = _nest_rectpack(job)
-        if len(boxes) <= _sheet_lower_bound(job):
+        if len(boxes) <= _sheet_lower_bound(job) \
+                or len(_instances(job)) > AUTO_SPYRROW_MAX_INSTANCES:
             return _finish(job, boxes, "rectpack")
     if backend in ("auto", "spyrrow"):
         try:

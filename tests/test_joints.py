@@ -103,7 +103,7 @@ def test_every_feature_is_at_least_the_minimum_feature_size(cut):
     from fabgen.wing import machine_web_mm
 
     wing, catalog, files = cut
-    outlines = _outlines(wing, catalog.joints)
+    outlines, _ = _outlines(wing, catalog.joints)
     design = max(wing.spec.joints.min_feature_mm, wing.spec.machine.kerf_mm)
     assert design >= 1.5  # the shop-safe default
     arms = 0

@@ -298,16 +298,19 @@ def _turned_over(outline: Outline) -> Outline:
 _UPPER = {Kind.RIB_LOWER: Kind.RIB_UPPER, Kind.STRINGER_LOWER: Kind.STRINGER_UPPER}
 
 
-def _outlines(wing: WingGeometry, joints: JointSet) -> list[Outline]:
-    """Every instance's outline; instances that read the same inputs share one."""
-    known: dict[bytes, Outline] = {}
-    outlines = []
+def _outlines(wing: WingGeometry, joints: JointSet,
+              known: dict | None = None) -> tuple[list[Outline], list[bytes]]:
+    """Every instance's outline and its :func:`outline_key`; instances that read the same
+    inputs share one (``known``: key -> outline, kept across the catalog's passes)."""
+    known = {} if known is None else known
+    outlines, keys = [], []
     for k in range(len(joints.instances)):
         key = outline_key(k, joints, wing)
         if key not in known:
             known[key] = part_outline(k, joints, wing, joints.names[k])
         outlines.append(known[key])
-    return outlines
+        keys.append(key)
+    return outlines, keys
 
 
 #: how many times the catalog is built again without snap-fits found beside a thin web
@@ -370,10 +373,11 @@ def build_catalog(wing: WingGeometry) -> PartCatalog:
     instances = decompose(wing)
     dropped = np.zeros(0, np.int64)
     catalog = None
+    cache: dict = {}  # the outlines and flat parts a pass left unchanged are not cut again
     for _ in range(SNAP_PASSES + BLOCKED_ARM_PASSES):
         joints = build_joints(wing, instances, no_snap=dropped)
         try:
-            catalog = _catalog(wing, joints)
+            catalog = _catalog(wing, joints, cache)
         except (CrampedCorner, SnapArmBlocked) as exc:  # again without that snap-fit
             if isinstance(exc, SnapArmBlocked):  # and the same arm on every other rib
                 near = np.unique(np.concatenate([_snaps_at(wing, joints, p)
@@ -426,13 +430,17 @@ def _snaps_near(wing: WingGeometry, joints: JointSet, point) -> np.ndarray:
     return np.unique(node).astype(np.int64)
 
 
-def _catalog(wing: WingGeometry, joints: JointSet) -> PartCatalog:
-    """The catalog of ``joints``' instances: outlined, grouped into types."""
+def _catalog(wing: WingGeometry, joints: JointSet, cache: dict | None = None) -> PartCatalog:
+    """The catalog of ``joints``' instances: outlined, grouped into types (``cache``: the
+    outlines and flat parts of an earlier pass, by what they are cut from)."""
     from fabgen.review import ReviewRules
     from fabgen.spec import spec_to_dict
 
+    cache = {} if cache is None else cache
     instances = joints.instances
-    outlines = _outlines(wing, joints)
+    outlines, inputs = _outlines(wing, joints, cache.setdefault("outlines", {}))
+    input_of = {id(inst): key for inst, key in zip(instances, inputs)}
+    flats = cache.setdefault("flats", {})
     # the nominal part is reviewed: its shape must not depend on machine.kerf_offset_in_dxf;
     # the ribs and stringers (the spar sheet, a grid of struts and tie pads away from any
     # surface, took no repair on the 322 corpus cases, and is half the review's time)
@@ -459,9 +467,12 @@ def _catalog(wing: WingGeometry, joints: JointSet) -> PartCatalog:
     for (kind, _), members in groups.items():
         counters[kind] = counters.get(kind, 0) + 1
         part_id = f"{kind.value}{counters[kind]}"
-        flat = _flat_part(part_id, members[0][1], radius, len(members),
-                          joints.sizes.slot_width,
-                          rules=None if kind is Kind.SPAR_SHEET else rules)
+        made = (part_id, len(members), input_of[id(members[0][0])], members[0][2])
+        if made not in flats:
+            flats[made] = _flat_part(part_id, members[0][1], radius, len(members),
+                                     joints.sizes.slot_width,
+                                     rules=None if kind is Kind.SPAR_SHEET else rules)
+        flat = flats[made]
         for inst, _, _ in members:
             strut_part[inst.struts] = len(types)
         lows = np.array([m[1].polygon.bounds[:2] for m in members], dtype=np.float64)
