@@ -27,6 +27,8 @@ MARK_HEIGHTS_MM = (3.0, 2.5, 2.0, 1.6, 1.2, 1.0)
 MARK_MARGIN_MM = 0.5
 #: candidate centres are tried on this grid [mm]
 GRID_MM = 0.5
+#: the grid the candidates' room is first bounded on [mm]
+COARSE_MM = 2.0
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -73,19 +75,68 @@ def candidate_centres(material: Polygon, margin_mm: float, heights_mm=MARK_HEIGH
     if core.is_empty:
         return None
     x0, y0, x1, y1 = core.bounds
-    gx, gy = (a.ravel() for a in np.meshgrid(np.arange(x0, x1 + GRID_MM, GRID_MM),
-                                             np.arange(y0, y1 + GRID_MM, GRID_MM),
-                                             indexing="ij"))
+    xs, ys = np.arange(x0, x1 + GRID_MM, GRID_MM), np.arange(y0, y1 + GRID_MM, GRID_MM)
+    # row by row: the grid points between the core's edge crossings along each row (the even-odd
+    # rule, each edge taken half-open in y), then tested exactly: what contains_xy says of each
+    # point, without testing every point of a big lattice's box
+    polys = shapely.get_parts(core)
+    rings = [np.asarray(r.coords) for p in polys for r in (p.exterior, *p.interiors)]
+    a = np.concatenate([c[:-1] for c in rings])
+    b = np.concatenate([c[1:] for c in rings])
+    y_lo, y_hi = np.minimum(a[:, 1], b[:, 1]), np.maximum(a[:, 1], b[:, 1])
+    r0 = np.searchsorted(ys, y_lo, side="left")  # the rows with y_lo <= y < y_hi
+    r1 = np.searchsorted(ys, y_hi, side="left")
+    n = np.maximum(r1 - r0, 0)
+    edge = np.repeat(np.arange(len(a)), n)
+    row = np.repeat(r0 - np.cumsum(n) + n, n) + np.arange(n.sum())
+    t = (ys[row] - a[edge, 1]) / (b[edge, 1] - a[edge, 1])
+    x_cross = a[edge, 0] + t * (b[edge, 0] - a[edge, 0])
+    order = np.lexsort((x_cross, row))
+    row, x_cross = row[order], x_cross[order]
+    # crossings pair up along each row: (1st, 2nd), (3rd, 4th), ...
+    first = np.r_[True, row[1:] != row[:-1]]
+    rank = np.arange(len(row)) - np.maximum.accumulate(np.where(first, np.arange(len(row)), 0))
+    start = rank % 2 == 0
+    start_i = np.flatnonzero(start)
+    end_i = start_i + 1
+    ok = end_i < len(row)
+    start_i, end_i = start_i[ok], end_i[ok]
+    ok = row[end_i] == row[start_i]
+    start_i, end_i = start_i[ok], end_i[ok]
+    lo = np.searchsorted(xs, x_cross[start_i], side="right")  # first x > the chord's start
+    hi = np.searchsorted(xs, x_cross[end_i], side="left")  # past the last x < its end
+    count = np.maximum(hi - lo, 0)
+    ix = np.repeat(lo - np.cumsum(count) + count, count) + np.arange(count.sum())
+    iy = np.repeat(row[start_i], count)
+    # in the order the full grid had them (x-major): the choice's tie-break is the first
+    order = np.lexsort((iy, ix))
+    gx, gy = xs[ix[order]], ys[iy[order]]
     shapely.prepare(core)
-    inside = shapely.contains_xy(core, gx, gy)
+    inside = shapely.contains_xy(core, gx, gy)  # not on an edge the row runs along
     return gx[inside], gy[inside]
+
+
+def _segment_tree(rings) -> shapely.STRtree:
+    """The rings' edges as a tree of segments (the distance to a ring is to its nearest)."""
+    coords = [np.asarray(r.coords) for r in rings]
+    seg = np.concatenate([np.stack([c[:-1], c[1:]], axis=1) for c in coords])
+    return shapely.STRtree(shapely.linestrings(seg))
+
+
+def _nearest(tree: shapely.STRtree, points: np.ndarray) -> np.ndarray:
+    """(k,) distance [mm] from each point to the nearest segment in ``tree``."""
+    idx, dist = tree.query_nearest(points, return_distance=True, all_matches=False)
+    out = np.empty(len(points))
+    out[idx[0]] = dist
+    return out
 
 
 class _Room:
     """The distance from each candidate centre to the nearest edge of the material, measured
-    only where it can decide the choice: the distance to the outer contour alone bounds it from
-    above, so candidates are taken in the order of that bound and measured in chunks until no
-    unmeasured one can beat the best found. The choice is the one a full measurement gives: the
+    only where it can decide the choice: the distance at the nearest point of a coarse grid
+    (:data:`COARSE_MM`) plus the way to it bounds it from above, so candidates are taken in the
+    order of that bound and measured in chunks until no unmeasured one can beat the best
+    found. The choice is the one a full measurement gives: the
     roomiest centre whose box the material holds, ties to the first in grid order."""
 
     CHUNK = 512
@@ -93,15 +144,22 @@ class _Room:
     def __init__(self, material: Polygon, gx: np.ndarray, gy: np.ndarray) -> None:
         self.material, self.gx, self.gy = material, gx, gy
         self.points = shapely.points(gx, gy)
-        self.boundary = material.boundary
-        self.upper = shapely.distance(self.points, material.exterior)  # >= the room
+        self._all = _segment_tree([material.exterior, *material.interiors])
+        # an upper bound on each candidate's room: the room at the nearest point of a coarse
+        # grid plus the way to it (the triangle inequality), measured once per coarse point
+        q = np.round(np.column_stack([gx, gy]) / COARSE_MM)
+        cells, inv = np.unique(q, axis=0, return_inverse=True)
+        centres = cells * COARSE_MM
+        at_cell = _nearest(self._all, shapely.points(centres[:, 0], centres[:, 1]))
+        inv = inv.reshape(-1)
+        self.upper = at_cell[inv] + np.hypot(gx - centres[inv, 0], gy - centres[inv, 1])
         self.order = np.argsort(-self.upper, kind="stable")
         self.room = np.full(len(gx), np.nan)
 
     def _measure(self, i: np.ndarray) -> np.ndarray:
         todo = i[np.isnan(self.room[i])]
         if len(todo):
-            self.room[todo] = shapely.distance(self.points[todo], self.boundary)
+            self.room[todo] = _nearest(self._all, self.points[todo])
         return self.room[i]
 
     def best_fit(self, least_room: float, half_w: float, half_h: float) -> int | None:
