@@ -91,6 +91,8 @@ class VerifyResult:
     seconds: float
     flight: FlightLoads | None = None  # skin patch, flight and twist cases (None: not run)
     modal_contacts: object = None  # the contact state the modes were solved in (as built)
+    #: as built: the same bench on the ideal lattice (its nodes rigid, struts and caps), beside it
+    ideal_bench: BenchFigures | None = None
 
     @property
     def lattice_g(self) -> float:
@@ -144,6 +146,12 @@ class VerifyResult:
                                     for c in self.bench.cases if c.contacts is not None},
                 "modes_in_contact_state_of": None if self.modal_contacts is None else "flight",
                 "penalty": "rigid connections 1e3 x a strut's stiffness"}
+            if self.ideal_bench is not None:
+                i = self.ideal_bench
+                model["as_built"]["ideal_lattice"] = {
+                    "flexural_modulus_pa": r(i.flexural_modulus_pa),
+                    "spring_constant_nm_per_rad": r(i.spring_constant_nm_per_rad),
+                    "drive_stiffness_nm_per_rad": r(i.drive_stiffness_nm_per_rad)}
         return {
             "name": self.name,
             "units": "SI (m, N, Pa, kg, s); masses in g where the key says so",
@@ -218,6 +226,9 @@ def verify_wing(wing, *, as_built=None, modes: int = 6, backend: str = "auto",
     fl = flight_loads(wing, frame, bench, backend=backend, as_built=as_built,
                       factor_cache=factors) if flight else None
     factors.clear()
+    ideal = None
+    if as_built is not None:  # the lattice the parts stand for, its nodes rigid: beside it
+        _, ideal = bench_cases(wing_frame(wing, caps=caps, as_built=None), backend=backend)
     # the paper's "passive behaviour of the lattice": root clamped, the tube free in its bearing;
     # as built, the joints' contacts as the flight case leaves them (the air the wing flies in)
     modal_model = frame.model.replace(supports=cantilever_supports(frame, hold_tube=False))
@@ -300,4 +311,5 @@ def verify_wing(wing, *, as_built=None, modes: int = 6, backend: str = "auto",
         tube_g=frame.tube_mass_kg * 1e3, skin_g=frame.skin_mass_kg * 1e3,
         hardware_g=frame.hardware_mass_kg * 1e3, actuator_torque_nm=available,
         required_torque_nm=needed, actuator_margin=margin, requirements=tuple(checks),
-        seconds=time.perf_counter() - t0, flight=fl, modal_contacts=modal_state)
+        seconds=time.perf_counter() - t0, flight=fl, modal_contacts=modal_state,
+        ideal_bench=ideal)

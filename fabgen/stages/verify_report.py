@@ -24,6 +24,18 @@ import numpy as np
 PLOT_CASES = ("bending", "torsion", "drive", "axial")
 
 
+def _ideal_rows(b, ideal) -> list[tuple]:
+    """The ideal lattice's E_f and torsion (its nodes rigid) beside the wing's as built."""
+    if ideal is None:
+        return []
+    e, k = ideal.flexural_modulus_pa, ideal.spring_constant_nm_per_rad
+    return [("ideal lattice (rigid nodes): E_f / torsion", f"{e / 1e6:.4g} / {k:.4g}",
+             "MPa / N m/rad", "-", "-"),
+            ("as built / ideal: E_f / torsion",
+             f"{b.flexural_modulus_pa / e:.3f} / {b.spring_constant_nm_per_rad / k:.3f}", "-",
+             "-", "-")]
+
+
 def format_table(result) -> str:
     """The summary table (figure, value, unit, requirement, pass/fail) as plain text."""
     b = result.bench
@@ -48,6 +60,7 @@ def format_table(result) -> str:
         ("torsional spring constant", f"{b.spring_constant_nm_per_rad:.4g}", "N m/rad",
          *limit("torsional spring constant")),
         ("drive stiffness (tip torque)", f"{b.drive_stiffness_nm_per_rad:.4g}", "N m/rad", "-", "-"),
+        *_ideal_rows(b, result.ideal_bench),
         ("axial stiffness lattice", f"{b.lattice_axial_n_per_m:.3g}", "N/m", "-", "-"),
         *([] if b.tube_axial_n_per_m is None else [
             ("axial stiffness tube", f"{b.tube_axial_n_per_m:.3g}", "N/m", "-", "-")]),
