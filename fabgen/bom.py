@@ -416,7 +416,12 @@ def _graph(joints: JointSet, skin=None, has_tube: bool = False) -> _Graph:
         if kind in skin_kinds:
             got = got + tuple(rib_strip.get(inst[idx[0]].index, ()))
         row_parts.append(got)
-        if kind == k_cross:
+        if kind == k_cross and inst[idx[0]].kind.is_inner and joints.sign[row] < 0:
+            # over the tube: the rib's slot opens up, away from the sheet it stands on
+            before.append((joints.names[idx[0]], joints.names[idx[1]],
+                           "the rib's slot opens upwards over the tube, so the stringer goes"
+                           " on after it", row))
+        elif kind == k_cross:
             before.append((joints.names[idx[1]], joints.names[idx[0]],
                            "the rib's slot opens towards the spar sheet, so the stringer half"
                            " would have to slide through it", row))
@@ -519,10 +524,13 @@ def _stacked_core(joints: JointSet, by_kind: dict, cross: np.ndarray, placed_str
     for lev in levels[1:]:
         course = lev  # the interior course between sheet levels lev - 1 and lev
         ribs = [r for r in inner_ribs if inst[r].course == course]
+        # the stringers over the tube cross the ribs the other way round: they go on after them
+        over = cross & (joints.sign < 0) & np.isin(joints.parts[:, 0], ribs)
+        after = [int(s) for s in dict.fromkeys(joints.parts[over, 1].tolist())]
         for n_rib, rib in enumerate(sorted(ribs, key=lambda r: inst[r].index)):
             rows = np.flatnonzero(cross & (joints.parts[:, 0] == rib))
             new = [int(s) for s in dict.fromkeys(joints.parts[rows, 1].tolist())
-                   if int(s) not in placed_str]
+                   if int(s) not in placed_str and int(s) not in after]
             if n_rib == 0:  # stringer courses that no rib crosses go in with the first rib
                 new += [s for s in inner_str if inst[s].course == course and s not in new
                         and not np.any(cross & (joints.parts[:, 1] == s))]
@@ -537,6 +545,12 @@ def _stacked_core(joints: JointSet, by_kind: dict, cross: np.ndarray, placed_str
                 f" {len(np.unique(joints.position_mm[rows], axis=0))} slot crossing(s)"
                 f" seat.{ties}", (1, 2, 4), [joints.names[s] for s in new]
                 + [joints.names[rib]])
+        if after:
+            placed_str.update(after)
+            add(f"Course {course}, over the tube", f"Lower {_list(joints.names[s] for s in after)}"
+                " onto the ribs over the tube until the slots seat (there the ribs' slots open"
+                " upwards: the bearing rings under them must not pass the stringer).",
+                (1, 2), [joints.names[s] for s in after])
         for s in inner_str:
             if inst[s].course == course and s not in placed_str:
                 placed_str.add(s)

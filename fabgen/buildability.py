@@ -29,7 +29,10 @@ step by step, in the order the parts go in (:attr:`fabgen.bom.Step.moves`):
   line of sight, not hand room: a hole seen only through a gap (the sheet's tube gap, past the
   sheet's edge) counts as reachable.
 * **Tube.** The tube goes in before any bearing half is placed (the halves then close round it);
-  a tube slid in later would pass bearings whose halves are located only by their ties.
+  a tube slid in later would pass bearings whose halves are located only by their ties. On a
+  wing more than one layer thick the lower halves are interior courses standing on the sheet
+  below, interlocked with their stringers: cradles the tube slides along before the course above
+  closes them.
 
 A problem names the step, the part and where [mm]. Units: mm.
 """
@@ -412,6 +415,10 @@ def replay(steps, placed, wing, joints: JointSet, row_parts, skin=None) -> tuple
         barbs[(rib, cell)] = barbs[(cell, rib)] = depth
     bearing = {index[joints.names[i]] for r in joints.of_kind(JointKind.BEARING)
                for i in joints.parts[r, :2] if i >= 0}
+    # a lower bearing half on an interior course stands on the sheet below it, interlocked with
+    # its stringers: a cradle the tube slides along, not a half located only by its ties
+    cradles = {index[joints.names[joints.parts[r, 1]]] for r in joints.of_kind(JointKind.BEARING)
+               if joints.instances[joints.parts[r, 1]].kind.is_inner}
     fixture_kinds = {"spar_sheet", "torque_tube"}
     fixed_kind = np.array([k in fixture_kinds for k in placed.kinds] + [False] * (n - n_solid))
     space = FreeSpace(pr, boxes)
@@ -439,7 +446,7 @@ def replay(steps, placed, wing, joints: JointSet, row_parts, skin=None) -> tuple
             a = index[mv.part]
             if mv.direction is not None and a < n_solid:
                 if mv.part == "tube":
-                    early = sorted(b for b in bearing if present[b])
+                    early = sorted(b for b in bearing if present[b] and b not in cradles)
                     if early:
                         problems.append(f"{label}: the tube slides through {len(early)}"
                                         " bearing half(s) already in place"

@@ -591,9 +591,17 @@ def build_joints(wing: WingGeometry, instances: tuple[PartInstance, ...],
             # an interior crossing: a pad round the node, the rib's slot from below up to the
             # node, the stringer's from above down to it (the rib goes on over the stringer
             # standing on the sheet below, as on a surface half); the sheets above and below
-            # hold the courses, so no snap-fit
+            # hold the courses, so no snap-fit. Over the tube (the course on the tube's sheet,
+            # the tube's column) the bearing ring under the rib's slot would have to pass the
+            # stringer's pad: there the slots are the other way round (side -1: the rib's from
+            # above, the stringer's from below), the stringer going on after the rib
             z = xyz[n, 2]
-            add(JointKind.SLOT_CROSSING, parts, pos, 1, z, z + d_inner, z - d_inner)
+            over = np.zeros(len(n), bool)
+            if wing.spec.torque_tube.enabled and course == grid.tube_layer + 1:
+                over = np.abs(xyz[n, 0] - grid.tube_axis_x_mm) < 1e-6
+            side = np.where(over, -1, 1)
+            add(JointKind.SLOT_CROSSING, parts, pos, side, z, z + side * d_inner,
+                z - side * d_inner)
             continue
         v_node = sign * (xyz[n, 2] - z_ref)
         v_top = half_height_mm(wing, xyz[n, 0], sign, z_ref)

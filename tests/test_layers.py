@@ -155,6 +155,25 @@ def test_the_assembly_goes_layer_by_layer_and_can_be_carried_out(built):
         assert max(course_step[(Family.RIB, c)]) < min(course_step[(Family.SPAR, c)])
 
 
+def test_the_assembly_replays_on_the_3d_parts(built):
+    """Every part moves in from clear air past the parts in place, every placed part is held,
+    every tie hole is in sight, the tube slides along the cradles under it (3 layers: the
+    stringer over the tube goes on after the ribs, whose slots open upwards there)."""
+    from fabgen.bom import _graph
+    from fabgen.buildability import replay
+    from fabgen.model3d import place_wing
+
+    wing, catalog, _ = built
+    joints = catalog.joints
+    tube = wing.spec.torque_tube.enabled
+    steps = assembly_steps(joints, wing.spec, None, tube)
+    placed = place_wing(wing, catalog)
+    assert replay(steps, placed, wing, joints, _graph(joints, None, tube).row_parts) == ()
+    if wing.grid.n_layers == 3:
+        over = [s for s in steps if s.title.endswith("over the tube")]
+        assert len(over) == 1 and all(p.startswith("SI2@") for p in over[0].parts)
+
+
 def test_interior_stringer_cells_are_cut_between_rib_planes(tmp_path):
     wing = _wing(tmp_path, 2, stringer_cells=True)
     catalog = build_catalog(wing)

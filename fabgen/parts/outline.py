@@ -515,15 +515,17 @@ def course_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> O
     if bearing:  # the bore stays open to the sheet: the half ring is the tube's bearing
         poly = as_polygon(poly.difference(shapely.Point(xt, zt).buffer(r_in, quad_segs=16)),
                           part, "bearing bore")
-    toward = -1 if rib else 1  # a rib's slot opens down, a stringer's up
-    reliefs = [_relief(u, vs, toward, sz) for u, vs in zip(cu, seat)]
+    # a rib's slot opens towards its pad's end (down, or up over the tube), a stringer's towards
+    # the far end of its pad
+    far = pad if rib else top
+    toward = np.sign(far - seat)
+    reliefs = [_relief(u, vs, int(d), sz) for u, vs, d in zip(cu, seat, toward)]
     tie_u = fu[tied]
     tie_v = np.where(on_lo[tied], z_lo + sz.tie_v, z_hi - sz.tie_v)
     poly = _smooth_keeping(poly, reliefs, sz, part, ties=tie_u, tie_v=tie_v)
     keep = []
-    for u, vs, v_top, v_pad, relief in zip(cu, seat, top, pad, reliefs):
-        v_open = v_pad - 1.0 if rib else v_top + 1.0
-        cut = shapely.union_all([slot(u, v_open, vs, sz.slot_width), relief])
+    for u, vs, v_far, d, relief in zip(cu, seat, far, toward, reliefs):
+        cut = shapely.union_all([slot(u, v_far + d * 1.0, vs, sz.slot_width), relief])
         poly = subtract_checked(poly, cut, part, f"slot at u = {u:.2f} mm")
         keep.append(cut)
     if bearing:
