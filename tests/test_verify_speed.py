@@ -129,7 +129,7 @@ def test_the_twist_case_makes_no_factorisation_of_its_own(verified):
     after the first, where it does not share them: here it shares them with the flight + twist
     case, on the whole dmw-2017 it does not, 5 more)."""
     r, calls, *_ = verified
-    names, made, states = calls[-1]
+    names, made, states = next(c for c in calls if c[0][0] == "twist")
     assert names == ["twist", "flight", "flight + twist"]
     assert states[0].passes == 1
     frame = r.frame
@@ -144,12 +144,18 @@ def test_the_twist_case_makes_no_factorisation_of_its_own(verified):
 def test_a_verify_factorises_in_the_flight_call_only_what_it_cannot_share(verified):
     """The whole verify's count: the bench's calls, the flight call, one buckling
     factorisation per distinct flight state (the modes' own is not counted here); the drive
-    and axial cases solved last in the bench, so their factorisation goes on to the flight."""
+    and axial cases solved last in the bench, so their factorisation goes on to the flight.
+    Then the ideal lattice's bench (its nodes rigid: no contacts, one factorisation a model),
+    reported beside the wing's as built."""
     r, calls, total, buckled = verified
     assert total == sum(made for _, made, _ in calls) + buckled
-    assert [names for names, _, _ in calls] == [
-        ["three-point bend"], ["torsion (trailing-edge force)"], ["axial (lattice)"],
-        ["drive torque at the tip cap", "axial (wing)"], ["twist", "flight", "flight + twist"]]
+    bench = [["three-point bend"], ["torsion (trailing-edge force)"], ["axial (lattice)"],
+             ["drive torque at the tip cap", "axial (wing)"]]
+    assert [names for names, _, _ in calls] == bench + [["twist", "flight", "flight + twist"]] \
+        + bench
+    assert [made for _, made, _ in calls[-4:]] == [1, 1, 1, 1]
+    assert r.ideal_bench is not None
+    assert r.ideal_bench.flexural_modulus_pa > r.bench.flexural_modulus_pa
 
 
 # -- small frames ------------------------------------------------------------------------------
