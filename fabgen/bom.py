@@ -599,6 +599,12 @@ def assembly_steps(joints: JointSet, spec, skin=None, has_tube: bool = False,
 
     def tube_step():
         n_b = len(joints.of_kind(JointKind.BEARING))
+        if stacked:
+            add("Torque tube", "Slide the torque tube in from the root along the tube's sheet"
+                f" gap, in the {n_b} lower bearing halves standing under it, and hold it in the"
+                " stand's root and tip collars: the course above closes the bearings round it.",
+                (4,), [TUBE])
+            return
         add("Torque tube", "Slide the torque tube in from the root along the spar sheet's tube"
             f" gap and hold it in the stand's root and tip collars: it is the spine the {n_b}"
             " bearing halves close round.", (4,), [TUBE])
