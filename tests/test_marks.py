@@ -91,3 +91,12 @@ def test_the_lazy_search_chooses_what_measuring_every_spot_chooses():
     for shape in shapes:
         assert place_mark(shape, "SU12", MARK_MARGIN_MM) == \
             _brute_force_mark(shape, "SU12", MARK_MARGIN_MM)
+
+
+def test_the_stroke_font_writes_every_part_kind_s_id():
+    """Every kind's prefix (the interior courses' RI and SI too) with its numbers is etched."""
+    from fabgen.parts.planes import Kind
+    from fabgen.parts.stroke_font import stroke_text
+
+    for kind in Kind:
+        assert stroke_text(f"{kind.value}0123456789", 2.0, (0.0, 0.0), False)
