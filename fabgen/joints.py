@@ -32,6 +32,14 @@ Joint kinds (the paper's Fig. 16 and its assembly sequence):
 * ``SKIN_PIN``: a pin site on a rib cap (where the skin's retaining pins grip the rib).
 * ``SKIN_DETENT``: the nub at the rib tail that mates with the skin strip's detent holes.
 
+A wing more than one layer thick (:mod:`fabgen.parts.planes`: courses) has the same joints at
+every course: its surface halves' crossings and snap-fits under the skin, referred to their own
+sheet (the top or the bottom level); interior crossings at the node planes between layers
+(``sign`` +1: the rib's slot from below, the stringer's from above; -1 over the tube, the other
+way round), without snap-fits; feet on every sheet level (upper: the course above, lower: the
+course below); the bearing between the courses either side of the tube's sheet; the nose and
+tail ties between the surface halves at the wing's centre plane.
+
 Sizes come from the spec (``[joints]``, ``[machine]``, ``[structure]``), in mm.
 """
 

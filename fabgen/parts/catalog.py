@@ -1,6 +1,7 @@
 """Part types: identical instances share one type, a short stable id and a quantity.
 
-Ids are the kind prefix (RU/RL upper/lower rib, SU/SL upper/lower stringer, SP spar sheet) and a
+Ids are the kind prefix (RU/RL upper/lower rib, SU/SL upper/lower stringer, RI/SI a thicker
+wing's interior rib/stringer courses, SP spar sheet) and a
 number counted from the root and the leading edge in the order types first appear, so the same
 spec gives the same ids in every output.
 """
