@@ -15,7 +15,9 @@ the 4 x 4 transforms of ``parts.json``, and compared with the spec:
   polygon cut-outs, round holes) is the nominal one offset by half the kerf away from the
   material, measured contour by contour against the file written with the default ``false``.
 
-The wings are 3-cell cuts of the templates, generated in-process without pictures or verify.
+The wings are 3-cell cuts of the templates, and tests/test_layers.py's three-layer wing (its
+interior courses' crossings, over the tube too, and bearings), generated in-process without
+pictures or verify.
 """
 
 from __future__ import annotations
@@ -109,9 +111,14 @@ def write_wing(spec, folder: Path):
     return result, placed
 
 
-@pytest.fixture(scope="module", params=["dmw-2017", "dat-naca4415"])
+@pytest.fixture(scope="module", params=["dmw-2017", "dat-naca4415", "dmw-3-layers"])
 def written(request, tmp_path_factory):
-    spec = small_spec(request.param)
+    if request.param == "dmw-3-layers":  # tests/test_layers.py's thick wing: interior courses
+        from test_layers import _spec_text
+
+        spec = parse_spec(tomllib.loads(_spec_text(3)), base_dir=TEMPLATES)
+    else:
+        spec = small_spec(request.param)
     result, placed = write_wing(spec, tmp_path_factory.mktemp("written") / request.param)
     return spec, result, placed
 
@@ -238,7 +245,8 @@ def crossings(result, placed) -> list[Crossing]:
                             in_plane(r_poly, r_m, 0, s), s_in, x, y,
                             s * z, s * j.seat_z_mm[row], s * j.surface_z_mm[row],
                             s * j.pad_z_mm[row]))
-    assert len(out) >= 8 and {c.name[:2] for c in out} == {"RU", "RL"}
+    kinds = {c.name[:2] for c in out}
+    assert len(out) >= 8 and kinds >= {"RU", "RL"} and kinds <= {"RU", "RL", "RI"}
     return out
 
 
@@ -323,6 +331,13 @@ def half_sign(name: str) -> int:
     return 1 if name[1] == "U" else -1  # RU, SU upper halves; RL, SL lower
 
 
+def bearing_signs(j, row) -> tuple[int, int]:
+    """The sides of a bearing row's two halves: +1 above the tube (a surface upper half, or the
+    interior course over it), -1 below."""
+    return tuple(half_sign(j.names[k]) if not j.instances[k].kind.is_inner else (1 - 2 * col)
+                 for col, k in enumerate(j.parts[row, :2]))
+
+
 def test_round_holes_are_the_tied_joints_tie_passages(written):
     """Every round hole written is a cable-tie passage of a tied joint and every tied joint has
     its passage: a rib or stringer half has one at each tied foot and nose/tail tie (along the
@@ -362,9 +377,8 @@ def test_bearing_half_rings_are_cut_round_the_tube(written):
     assert len(rows) > 0
     for row in rows:
         x, _, z = j.position_mm[row]
-        for k in j.parts[row, :2]:
+        for k, s in zip(j.parts[row, :2], bearing_signs(j, row)):
             name = j.names[k]
-            s = half_sign(name)
             poly, m, _ = placed[name]
             rib = in_plane(poly, m, 0, s)
             centre = shapely.Point(x, s * z)
@@ -377,6 +391,14 @@ def test_bearing_half_rings_are_cut_round_the_tube(written):
             assert missing < 1e-3 * ring.area, f"{name}: {missing:.3f} mm2 of the ring missing"
             bore = centre.buffer(r_in - LENGTH_TOL_MM, quad_segs=64)
             assert rib.intersection(bore).area < 1e-6, f"{name}: material in the bore"
+            if j.instances[k].kind.is_inner:  # two spokes square to the X's arms round it
+                c = math.sqrt(0.5)
+                reach = spec.lattice.pitch_mm / (2 * math.sqrt(2))  # the arms' centre lines
+                for sx in (-1, 1):
+                    for radius in (r_in + w + 1.0, reach - w):
+                        at = shapely.Point(x + sx * c * radius, s * z + c * radius)
+                        assert rib.contains(at), f"{name}: no spoke at {radius:.2f} mm"
+                continue
             above = s * z + r_in + w + 1.0
             spoke = [r for r in runs(rib, LineString([(-1e4, above), (1e4, above)]), 0)
                      if r[0] <= x <= r[1]]
