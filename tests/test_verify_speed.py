@@ -32,9 +32,10 @@ E, A, I = 70e9, 1e-4, 1e-8  # a bar [Pa, m^2, m^4]
 
 @pytest.fixture(scope="module")
 def verified(tmp_path_factory):
-    """A 4-cell dmw-2017 as built, verified once with every solve_as_built call recorded (its
-    case names, the factorisations it made, its states), the factorisations of the whole
-    verify but the modes' and the buckling solves (one factorisation each)."""
+    """A 4-cell dmw-2017 as built, verified once with every solve_contact_jobs call recorded
+    (each job's case names, the factorisations the call made, each job's states), the
+    factorisations of the whole verify but the modes' and the buckling solves (one
+    factorisation each)."""
     from fabgen.analysis.verify import verify_wing
     from fabgen.as_built import as_built
     from fabgen.parts.catalog import parts_catalog
@@ -45,16 +46,17 @@ def verified(tmp_path_factory):
     catalog, _ = parts_catalog(wing)
     ab = as_built(wing, catalog)
     made, calls = [0], []
-    factorize, solve = static.checked_factorize, connections.solve_as_built
+    factorize, solve = static.checked_factorize, connections.solve_contact_jobs
 
     def counted_factorize(*args, **kwargs):
         made[0] += 1
         return factorize(*args, **kwargs)
 
-    def recorded_solve(frame, model, cases, *args, **kwargs):
+    def recorded_solve(frame, jobs, *args, **kwargs):
         before = made[0]
-        out = solve(frame, model, cases, *args, **kwargs)
-        calls.append(([c.name for c in cases], made[0] - before, out[1]))
+        out = solve(frame, jobs, *args, **kwargs)
+        calls.append(([[c.name for c in job.cases] for job in jobs], made[0] - before,
+                      [states for _, states, _ in out]))
         return out
 
     buckling, buckled = flight_module.buckling_factors, [0]
@@ -65,7 +67,7 @@ def verified(tmp_path_factory):
 
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(static, "checked_factorize", counted_factorize)
-        mp.setattr(connections, "solve_as_built", recorded_solve)
+        mp.setattr(connections, "solve_contact_jobs", recorded_solve)
         mp.setattr(flight_module, "buckling_factors", counted_buckling)
         result = verify_wing(wing, as_built=ab)
     return result, calls, made[0], buckled[0]
@@ -129,7 +131,7 @@ def test_the_twist_case_makes_no_factorisation_of_its_own(verified):
     after the first, where it does not share them: here it shares them with the flight + twist
     case, on the whole dmw-2017 it does not, 5 more)."""
     r, calls, *_ = verified
-    names, made, states = next(c for c in calls if c[0][0] == "twist")
+    (names,), made, (states,) = next(c for c in calls if c[0][0][0] == "twist")
     assert names == ["twist", "flight", "flight + twist"]
     assert states[0].passes == 1
     frame = r.frame
@@ -151,9 +153,9 @@ def test_a_verify_factorises_in_the_flight_call_only_what_it_cannot_share(verifi
     assert total == sum(made for _, made, _ in calls) + buckled
     bench = [["three-point bend"], ["torsion (trailing-edge force)"], ["axial (lattice)"],
              ["drive torque at the tip cap", "axial (wing)"]]
-    assert [names for names, _, _ in calls] == bench + [["twist", "flight", "flight + twist"]] \
-        + bench
-    assert [made for _, made, _ in calls[-4:]] == [1, 1, 1, 1]
+    assert [names for names, _, _ in calls] == [bench, [["twist", "flight", "flight + twist"]],
+                                                 bench]
+    assert calls[-1][1] == 4  # one factorisation a model
     assert r.ideal_bench is not None
     assert r.ideal_bench.flexural_modulus_pa > r.bench.flexural_modulus_pa
 
@@ -284,3 +286,54 @@ def test_bench_supports_of_the_twist_and_drive_cases_agree(verified):
     assert np.array_equal(drive.model.supports, cantilever_supports(frame, hold_tube=False))
     assert not np.array_equal(drive.model.supports, cantilever_supports(frame))
     assert not np.array_equal(drive.model.supports, bend_supports(frame))
+
+
+def test_the_bench_on_worker_threads_is_the_same_bits_as_on_one(verified, monkeypatch):
+    """solve_contact_jobs on the 4-cell dmw-2017's bench with every round's groups on worker
+    threads (as a frame of 20 k DOF and more is solved) against one thread: the same contact
+    states, passes and displacements, bit for bit."""
+    from fabgen.analysis.cases import bench_cases
+
+    r, *_ = verified
+    monkeypatch.setattr(connections, "THREADED_FROM_DOF", 10**9)
+    one, _ = bench_cases(r.frame, backend="pardiso" if _pardiso() else "splu")
+    monkeypatch.setattr(connections, "THREADED_FROM_DOF", 0)
+    monkeypatch.setattr(connections, "_workers", lambda model: 3)
+    threaded, _ = bench_cases(r.frame, backend="pardiso" if _pardiso() else "splu")
+    for a, b in zip(one, threaded):
+        assert a.name == b.name
+        assert np.array_equal(a.contacts.closed, b.contacts.closed), a.name
+        assert a.contacts.passes == b.contacts.passes, a.name
+        assert np.array_equal(a.displacements, b.displacements), a.name
+
+
+def _pardiso() -> bool:
+    from fabgen.solver.backends import pardiso_available
+
+    return pardiso_available()
+
+
+def test_block_factorisation_solves_as_the_scalar_one(monkeypatch):
+    """PARDISO's variable-block format (what systems of BLOCKS_FROM_DOF equations and more are
+    factorised in) on a small cantilever forced into it: the same solution to
+    1e-12 of the largest, and a refactorisation in place the same bits as a new one."""
+    import fabgen.solver.backends as backends
+
+    if not _pardiso():
+        pytest.skip("pypardiso is not installed: the block format is PARDISO's")
+    model = _cantilever()
+    dofs = DofMap.of(model)
+    k, _ = assemble(model, dofs)
+    b = np.linspace(1.0, 2.0, k.shape[0])
+    scalar = backends.factorize(k, "pardiso", chain=True).solve(b)
+    monkeypatch.setattr(backends, "BLOCKS_FROM_DOF", 0)
+    block = backends.factorize(k, "pardiso", chain=True)
+    assert block._solver.iparm[36] == backends.BLOCK_DETECTION
+    x = block.solve(b)
+    assert np.abs(x - scalar).max() <= 1e-12 * np.abs(scalar).max()
+    stiffer = k.copy()
+    stiffer.data = 2.0 * stiffer.data
+    refactorised = backends.factorize(stiffer, "pardiso", chain=True, reuse=block)
+    fresh = backends.factorize(stiffer, "pardiso", chain=True)
+    assert np.array_equal(refactorised.solve(b), fresh.solve(b))
+    assert refactorised.solve(b) == pytest.approx(0.5 * x, rel=1e-12)

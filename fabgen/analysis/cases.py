@@ -132,7 +132,7 @@ def bench_cases(frame: WingFrame, backend: str = "auto", *, factor_cache: list |
     """Build and solve the bend, torsion, drive-torque and axial cases; returns cases and raw figures.
 
     factor_cache : a list to carry on to :func:`fabgen.analysis.flight.flight_loads` (see
-        :func:`fabgen.analysis.connections.solve_as_built`): the drive and axial cases are
+        :func:`fabgen.analysis.connections.solve_contact_jobs`): the drive and axial cases are
         solved last, on the flight cases' model, and leave their last factorisation in it
     """
     n = frame.model.n_nodes
@@ -157,13 +157,8 @@ def bench_cases(frame: WingFrame, backend: str = "auto", *, factor_cache: list |
         drive = LoadCase(nodal=f, name="drive torque at the tip (couple)")
         drive_nodes = np.array([le, te_])
     axial = LoadCase(nodal=_nodal(n, frame.tip_nodes, 1, AXIAL_FORCE_N), name="axial (wing)")
-    from fabgen.analysis.connections import solve_as_built
+    from fabgen.analysis.connections import ContactJob, solve_contact_jobs
 
-    cache = [] if factor_cache is None else factor_cache
-    (r_bend,), st_bend, (bend_model,) = solve_as_built(frame, bend_model, [bend], backend,
-                                                       factor_cache=cache)
-    (r_tor,), st_tor, (cant,) = solve_as_built(frame, cant, [torsion], backend,
-                                               factor_cache=cache)
     lat = frame.lattice_only()
     root = frame.root_nodes if frame.root_fixture == RootFixture.FACE else \
         np.r_[frame.root_nodes, frame.root_rib_nodes]
@@ -171,10 +166,12 @@ def bench_cases(frame: WingFrame, backend: str = "auto", *, factor_cache: list |
     lat = lat.replace(supports=held[:, None].repeat(6, 1))
     nl = lat.n_nodes
     lat_case = LoadCase(nodal=_nodal(nl, frame.tip_nodes, 1, AXIAL_FORCE_N), name="axial (lattice)")
-    (r_lat,), st_lat, (lat,) = solve_as_built(frame, lat, [lat_case], backend,
-                                              factor_cache=cache)
-    (r_drive, r_ax), st_dr, (driven, driven_ax) = solve_as_built(frame, driven, [drive, axial],
-                                                                 backend, factor_cache=cache)
+    # the drive and axial cases last: their model is the flight cases'
+    jobs = [ContactJob(bend_model, (bend,)), ContactJob(cant, (torsion,)),
+            ContactJob(lat, (lat_case,)), ContactJob(driven, (drive, axial))]
+    solved = solve_contact_jobs(frame, jobs, backend, factor_cache=factor_cache)
+    ((r_bend,), st_bend, (bend_model,)), ((r_tor,), st_tor, (cant,)), \
+        ((r_lat,), st_lat, (lat,)), ((r_drive, r_ax), st_dr, (driven, driven_ax)) = solved
     states = dict(zip(("bending", "torsion", "drive", "axial", "axial-lattice"),
                       st_bend + st_tor + st_dr + st_lat))
     cases = [

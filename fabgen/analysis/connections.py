@@ -143,6 +143,39 @@ def positive_multiple(case: LoadCase, reference: LoadCase) -> bool:
     return bool(factor > 0 and np.abs(f - factor * ref).max() <= 1e-12 * np.abs(f).max())
 
 
+@dataclass(frozen=True, slots=True)
+class ContactJob:
+    """One model's load cases for :func:`solve_contact_jobs`: ``model`` (the frame's, with its
+    supports), ``cases`` and, per case, the contact state to start from (None: every contact
+    closed; see :func:`solve_as_built`)."""
+
+    model: FrameModel
+    cases: tuple
+    initial: tuple | None = None
+
+
+#: from this many nodes x 6 an as-built round solves its groups (a model in one contact
+#: state) on worker threads, one PARDISO factorisation each on one MKL thread: the results
+#: are the same bits whichever thread factorises what (a refactorisation of a kept analysis
+#: gives the same factor as a new one: checked on madcat's 78 k DOF frame). Below it the
+#: factorisations take milliseconds and the interpreter is the cost: one thread.
+THREADED_FROM_DOF = 20_000
+#: worker threads at most (each factorisation holds its factor: about 0.3 GB on madcat)
+MAX_WORKERS = 4
+
+
+def _workers(model: FrameModel) -> int:
+    import os
+
+    if 6 * model.n_nodes < THREADED_FROM_DOF:
+        return 1
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        cores = os.cpu_count() or 1
+    return max(1, min(MAX_WORKERS, cores))
+
+
 def solve_as_built(frame, model: FrameModel, cases: list[LoadCase], backend: str = "auto", *,
                    initial: list | None = None, factor_cache: list | None = None
                    ) -> tuple[list, list[ContactState], list[FrameModel]]:
@@ -154,41 +187,54 @@ def solve_as_built(frame, model: FrameModel, cases: list[LoadCase], backend: str
         positive multiple of (:func:`positive_multiple`), which this case's own passes from
         every contact closed would reach too (the same passes, scaled); one pass checks it. A
         start that does not converge in ``MAX_PASSES`` is started again with every contact closed.
-    factor_cache : a list carried from call to call (:func:`fabgen.solver.static.cached_factorize`):
-        the last factorisation of a call serves the next call on the same model (the bench's
-        drive case's converged state is the flight twist case's); None: this call's own
+    factor_cache : a list carried from call to call (see :func:`solve_contact_jobs`)
     Returns (results, states, models): the :class:`~fabgen.solver.StaticResult` of each case
     in its converged state, the states, and the model with that state's springs.
     A frame without connections is solved as it is (states empty).
     """
+    job = ContactJob(model, tuple(cases), None if initial is None else tuple(initial))
+    return solve_contact_jobs(frame, [job], backend, factor_cache=factor_cache)[0]
+
+
+def solve_contact_jobs(frame, jobs: list[ContactJob], backend: str = "auto", *,
+                       factor_cache: list | None = None) -> list[tuple[list, list, list]]:
+    """:func:`solve_as_built` of several models' cases at once: each pass of the contact
+    iteration factorises every (model, contact state) still open, on worker threads where the
+    frame is large (:data:`THREADED_FROM_DOF`), the same bits as one after the other.
+
+    factor_cache : a list carried from call to call: one chain per worker of the last
+        factorisation it made (:func:`fabgen.solver.static.cached_factorize`), which serves
+        the next solve of the same K (the bench's drive case's converged state is the flight
+        twist case's) and lends its ordering to the next of the same sparsity; None: this
+        call's own. Returns, per job, (results, states, models) as :func:`solve_as_built`.
+    """
     conn = frame.connections
     if conn is None or not len(conn):
-        return solve_static(model, cases, backend=backend), [], [model] * len(cases)
+        return [(solve_static(j.model, list(j.cases), backend=backend), [], [j.model] * len(j.cases))
+                for j in jobs]
     n_lat = frame.n_lattice_nodes
-    k_t, k_r = penalty_of(model, conn)
     one_sided = (conn.law == Law.CONTACT) | (conn.law == Law.CONTACT_TIE)
     sep = conn.separates.astype(np.float64)
-    n = len(cases)
     all_closed = np.ones((len(conn), 6), bool)
-    start = [None] * n if initial is None else list(initial)
+    work = [(j, c) for j, job in enumerate(jobs) for c in range(len(job.cases))]
+    penalty = [penalty_of(job.model, conn) for job in jobs]
+    start = [None if jobs[j].initial is None else jobs[j].initial[c] for j, c in work]
     closed = [all_closed if s0 is None else np.asarray(s0, bool) for s0 in start]
-    done = [False] * n
-    passes = [0] * n
-    results: list = [None] * n
-    models: list = [None] * n
-    # every contact state has the same sparsity: one ordering serves them all
-    cache: list = [] if factor_cache is None else factor_cache
+    done = [False] * len(work)
+    passes = [0] * len(work)
+    results: list = [None] * len(work)
+    models: list = [None] * len(work)
+    workers = max(_workers(job.model) for job in jobs)
+    slots: list = [] if factor_cache is None else factor_cache
+    slots.extend([] for _ in range(workers - len(slots)))
     while not all(done):
-        todo = [i for i in range(n) if not done[i]]
-        groups: dict[bytes, list[int]] = {}
-        for i in todo:
-            groups.setdefault(np.packbits(closed[i]).tobytes(), []).append(i)
-        for members in groups.values():
+        groups: dict[tuple, list[int]] = {}
+        for i in (i for i in range(len(work)) if not done[i]):
+            groups.setdefault((work[i][0], np.packbits(closed[i]).tobytes()), []).append(i)
+        solved = _solve_groups(jobs, work, groups, closed, penalty, conn, backend, slots)
+        for members, (m, group_results) in zip(groups.values(), solved):
             state = closed[members[0]]
-            m = model.replace(spring_stiffness=spring_stiffness(conn, state, k_t, k_r))
-            solved = solve_static(m, [cases[i] for i in members], backend=backend,
-                                  factor_cache=cache, end_forces=False)
-            for i, res in zip(members, solved):
+            for i, res in zip(members, group_results):
                 passes[i] += 1
                 results[i], models[i] = res, m
                 new = _closed_after(conn, n_lat, one_sided, sep, res.displacements)
@@ -200,19 +246,62 @@ def solve_as_built(frame, model: FrameModel, cases: list[LoadCase], backend: str
                     done[i] = True
                 else:
                     closed[i] = new
-    states = []
-    for i in range(n):
-        results[i] = with_end_forces(models[i], cases[i], results[i])
-        f = models[i].spring_forces(results[i].displacements)
+    out = [([], [], []) for _ in jobs]
+    for i, (j, c) in enumerate(work):
+        case = jobs[j].cases[c]
+        result = with_end_forces(models[i], case, results[i])
+        f = models[i].spring_forces(result.displacements)
         f = f[:len(conn)] if models[i].n_springs >= len(conn) else f
-        new = _closed_after(conn, n_lat, one_sided, sep, results[i].displacements)
+        new = _closed_after(conn, n_lat, one_sided, sep, result.displacements)
         opened = np.any(one_sided & ~closed[i], axis=1)
-        by_path = {p.name: int(np.sum(opened & (conn.path == j)))
-                   for j, p in enumerate(LOAD_PATHS) if np.any(opened & (conn.path == j))}
-        states.append(ContactState(closed=np.array(closed[i]), passes=passes[i],
-                                   converged=bool(np.array_equal(new, closed[i])), forces=f,
-                                   opened_count=int(opened.sum()), opened_by_path=by_path))
-    return results, states, models
+        by_path = {p.name: int(np.sum(opened & (conn.path == k)))
+                   for k, p in enumerate(LOAD_PATHS) if np.any(opened & (conn.path == k))}
+        out[j][0].append(result)
+        out[j][1].append(ContactState(closed=np.array(closed[i]), passes=passes[i],
+                                      converged=bool(np.array_equal(new, closed[i])), forces=f,
+                                      opened_count=int(opened.sum()), opened_by_path=by_path))
+        out[j][2].append(models[i])
+    return out
+
+
+def _solve_groups(jobs, work: list, groups: dict, closed: list, penalty: list, conn,
+                  backend: str, slots: list) -> list[tuple[FrameModel, list]]:
+    """One pass: each group (job, contact state) -> (its model, its cases' results), in the
+    groups' order. A group goes to the worker whose last solve was of the same supports and
+    contact state (its K may be that one: the cached factorisation serves it), else to the
+    least loaded; the results do not depend on which."""
+    items = []
+    for (j, state), members in groups.items():
+        model = jobs[j].model
+        m = model.replace(spring_stiffness=spring_stiffness(conn, closed[members[0]], *penalty[j]))
+        tag = hash((state, model.supports.tobytes()))
+        items.append((tag, m, [jobs[j].cases[work[i][1]] for i in members]))
+    queues: list[list[int]] = [[] for _ in slots]
+    for g, (tag, _, _) in enumerate(items):
+        same = [w for w, chain in enumerate(slots) if len(chain) > 2 and chain[2] == tag]
+        w = same[0] if same else min(range(len(slots)), key=lambda w: (len(queues[w]), w))
+        queues[w].append(g)
+    out: list = [None] * len(items)
+
+    def run(w: int) -> None:
+        chain = slots[w]
+        for g in queues[w]:
+            tag, m, cases = items[g]
+            cache = chain[:2]
+            res = solve_static(m, cases, backend=backend, factor_cache=cache, end_forces=False)
+            chain[:] = cache + [tag]
+            out[g] = (m, res)
+
+    busy = [w for w in range(len(slots)) if queues[w]]
+    if len(busy) == 1:
+        run(busy[0])
+    else:
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(max_workers=len(busy)) as pool:
+            for f in [pool.submit(run, w) for w in busy]:
+                f.result()
+    return out
 
 
 def _closed_after(conn, n_lat: int, one_sided: np.ndarray, sep: np.ndarray,

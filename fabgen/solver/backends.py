@@ -153,6 +153,17 @@ def _new_pardiso_solver():
 #: (buckling and modes beside OpenBLAS); at 77 k DOF the threads pay (1.1 against 2.0 s)
 ONE_THREAD_BELOW_DOF = 20_000
 
+#: from this many equations PARDISO is asked to find the matrix's blocks (a frame's nodes: 6 x 6;
+#: ``iparm[36]`` < 0, variable block rows, rows grouped where their patterns agree to
+#: -BLOCK_DETECTION %) and to order and factorise those: METIS then sees the node graph, not
+#: the DOF graph. Measured here, one MKL thread, numerical factorisation (analysis):
+#: madcat-2019-scale's as-built frame (78 k DOF) 6.44 s (0.67 s) in CSR, 0.90 s (0.07 s) in
+#: blocks (minimum degree in CSR: 2.38 s); the cuboct n = 16 block (77 k DOF) 2.46 s (0.35 s)
+#: against 1.82 s (0.10 s). The solutions agree to 3e-12 of the largest. Below it the
+#: systems factorise in milliseconds and keep the scalar format (and their bits) as before.
+BLOCKS_FROM_DOF = ONE_THREAD_BELOW_DOF
+BLOCK_DETECTION = -80
+
 
 #: MKL's sequential threading layer (``mkl_set_threading_layer``: MKL_THREADING_SEQUENTIAL)
 _MKL_THREADING_SEQUENTIAL = 1
@@ -221,6 +232,8 @@ class _PardisoFactorization(Factorization):
         prev = lib.MKL_Set_Num_Threads_Local(1 if one_thread else 0)
         try:
             self._solver._check_A(upper)
+            if phase == 12 and upper.shape[0] >= BLOCKS_FROM_DOF:
+                self._solver.iparm[[0, 1, 17, 18, 36]] = (1, 2, -1, -1, BLOCK_DETECTION)
             self._call(phase, np.zeros((upper.shape[0], 1), order="F"))
         except (PyPardisoError, ValueError) as exc:
             self._solver = None
