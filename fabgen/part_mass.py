@@ -19,27 +19,40 @@ import numpy as np
 import shapely
 
 from fabgen.mass import mass_kg
+from fabgen.parts.marks import row_chords
 from fabgen.wing import cap_widths_mm, strut_plan_area_mm2, strut_widths_mm
 from scipy.spatial import cKDTree
 
 #: sample spacing in the part plane [mm]; the nearest-node shares converge well below 1 %
 SAMPLE_MM = 0.5
+#: grid points over a part's box at most: a bigger part is sampled as much coarser as that
+#: takes (madcat-2019-scale's 1.4 x 2.1 m sheet level: 1.7 mm against its 76 mm pitch; every
+#: part of the one-layer templates is sampled at SAMPLE_MM)
+MAX_SAMPLES = 1_000_000
 
 
 def _excess_samples(outline, round_holes: np.ndarray, segments: np.ndarray,
                     width: np.ndarray) -> np.ndarray:
     """(k, 2) grid points [mm] in ``outline`` but outside the ``segments`` (s, 2, 2) buffered to
-    their widths (s,) and the round holes (cx, cy, r)."""
+    their widths (s,) and the round holes (cx, cy, r); :data:`SAMPLE_MM` apart, or as far as
+    keeps them within :data:`MAX_SAMPLES` over the outline's box."""
     x0, y0, x1, y1 = outline.bounds
-    gx = np.arange(x0 + SAMPLE_MM / 2, x1, SAMPLE_MM)
-    gy = np.arange(y0 + SAMPLE_MM / 2, y1, SAMPLE_MM)
+    step = max(SAMPLE_MM, float(np.sqrt((x1 - x0) * (y1 - y0) / MAX_SAMPLES)))
+    gx = np.arange(x0 + step / 2, x1, step)
+    gy = np.arange(y0 + step / 2, y1, step)
     framed = shapely.union_all(shapely.buffer(shapely.linestrings(segments), np.asarray(width) / 2,
                                               cap_style="square", join_style="mitre"))
     excess = shapely.difference(outline, framed)
-    shapely.prepare(excess)
-    xx, yy = np.meshgrid(gx, gy, indexing="ij")
-    pts = np.column_stack([xx.ravel(), yy.ravel()])
-    pts = pts[shapely.contains_xy(excess, pts[:, 0], pts[:, 1])]
+    if excess.is_empty:
+        return np.zeros((0, 2))
+    # the grid points inside, row by row between the edge crossings (the even-odd rule), in
+    # the x-major order of the whole grid
+    rows, lo, hi = row_chords(excess, gx, gy)
+    count = hi - lo
+    ix = np.repeat(lo - np.cumsum(count) + count, count) + np.arange(count.sum())
+    iy = np.repeat(rows, count)
+    order = np.lexsort((iy, ix))
+    pts = np.column_stack([gx[ix[order]], gy[iy[order]]])
     for cx, cy, r in round_holes:
         pts = pts[np.hypot(pts[:, 0] - cx, pts[:, 1] - cy) > r]
     return pts

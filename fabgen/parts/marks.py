@@ -27,8 +27,6 @@ MARK_HEIGHTS_MM = (3.0, 2.5, 2.0, 1.6, 1.2, 1.0)
 MARK_MARGIN_MM = 0.5
 #: candidate centres are tried on this grid [mm]
 GRID_MM = 0.5
-#: the grid the candidates' room is first bounded on [mm]
-COARSE_MM = 2.0
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -67,19 +65,11 @@ def place_mark(material: Polygon, text: str, margin_mm: float,
     return None
 
 
-def candidate_centres(material: Polygon, margin_mm: float, heights_mm=MARK_HEIGHTS_MM):
-    """(x, y) (k,) [mm]: the :data:`GRID_MM` grid points at least the margin and half the
-    smallest text height inside ``material``, where a mark's centre may go; None where there
-    is no such room."""
-    core = material.buffer(-(margin_mm + min(heights_mm) / 2), join_style="mitre")
-    if core.is_empty:
-        return None
-    x0, y0, x1, y1 = core.bounds
-    xs, ys = np.arange(x0, x1 + GRID_MM, GRID_MM), np.arange(y0, y1 + GRID_MM, GRID_MM)
-    # row by row: the grid points between the core's edge crossings along each row (the even-odd
-    # rule, each edge taken half-open in y), then tested exactly: what contains_xy says of each
-    # point, without testing every point of a big lattice's box
-    polys = shapely.get_parts(core)
+def row_chords(polygon, xs: np.ndarray, ys: np.ndarray):
+    """The grid points ``xs`` x ``ys`` inside ``polygon`` by the even-odd rule along each row
+    (each edge taken half-open in y): (rows, first x index, past the last x index) of each
+    chord between two edge crossings, without testing every point of a big lattice's box."""
+    polys = shapely.get_parts(polygon)
     rings = [np.asarray(r.coords) for p in polys for r in (p.exterior, *p.interiors)]
     a = np.concatenate([c[:-1] for c in rings])
     b = np.concatenate([c[1:] for c in rings])
@@ -105,15 +95,55 @@ def candidate_centres(material: Polygon, margin_mm: float, heights_mm=MARK_HEIGH
     start_i, end_i = start_i[ok], end_i[ok]
     lo = np.searchsorted(xs, x_cross[start_i], side="right")  # first x > the chord's start
     hi = np.searchsorted(xs, x_cross[end_i], side="left")  # past the last x < its end
-    count = np.maximum(hi - lo, 0)
+    return row[start_i], lo, np.maximum(hi, lo)
+
+
+def candidate_centres(material: Polygon, margin_mm: float, heights_mm=MARK_HEIGHTS_MM):
+    """(x, y) (k,) [mm]: the :data:`GRID_MM` grid points at least the margin and half the
+    smallest text height inside ``material``, where a mark's centre may go; None where there
+    is no such room."""
+    core = material.buffer(-(margin_mm + min(heights_mm) / 2), join_style="mitre")
+    if core.is_empty:
+        return None
+    x0, y0, x1, y1 = core.bounds
+    xs, ys = np.arange(x0, x1 + GRID_MM, GRID_MM), np.arange(y0, y1 + GRID_MM, GRID_MM)
+    rows, lo, hi = row_chords(core, xs, ys)
+    count = hi - lo
     ix = np.repeat(lo - np.cumsum(count) + count, count) + np.arange(count.sum())
-    iy = np.repeat(row[start_i], count)
+    iy = np.repeat(rows, count)
     # in the order the full grid had them (x-major): the choice's tie-break is the first
     order = np.lexsort((iy, ix))
     gx, gy = xs[ix[order]], ys[iy[order]]
     shapely.prepare(core)
     inside = shapely.contains_xy(core, gx, gy)  # not on an edge the row runs along
     return gx[inside], gy[inside]
+
+
+def room_bound(material: Polygon, gx: np.ndarray, gy: np.ndarray) -> np.ndarray:
+    """(k,) an upper bound on each point's distance [mm] to the nearest edge of ``material``
+    (the points inside it): the distance to the nearest point of a :data:`GRID_MM` grid over
+    the material's box (one cell beyond it) that lies outside it by the even-odd rule, which
+    the straight way there crosses an edge to reach (a Euclidean distance transform of the
+    grid's inside mask; within a cell's half-diagonal of the exact distance where the outside
+    is wider than a cell)."""
+    from scipy.ndimage import distance_transform_edt
+
+    mx0, my0, mx1, my1 = material.bounds
+    ox, oy = float(gx.min()), float(gy.min())  # the grid's origin on a candidate
+    i0 = int(np.floor((mx0 - ox) / GRID_MM)) - 1
+    j0 = int(np.floor((my0 - oy) / GRID_MM)) - 1
+    xs = ox + GRID_MM * np.arange(i0, int(np.ceil((mx1 - ox) / GRID_MM)) + 2)
+    ys = oy + GRID_MM * np.arange(j0, int(np.ceil((my1 - oy) / GRID_MM)) + 2)
+    rows, lo, hi = row_chords(material, xs, ys)
+    steps = np.zeros((len(ys), len(xs) + 1), np.int32)
+    np.add.at(steps, (rows, lo), 1)
+    np.add.at(steps, (rows, hi), -1)
+    inside = np.cumsum(steps[:, :-1], axis=1) > 0
+    dist = distance_transform_edt(inside, sampling=GRID_MM)
+    ix = np.clip(np.rint((gx - ox) / GRID_MM).astype(np.int64) - i0, 0, len(xs) - 1)
+    iy = np.clip(np.rint((gy - oy) / GRID_MM).astype(np.int64) - j0, 0, len(ys) - 1)
+    # the grid's points and the candidates agree to round-off: a nanometre of slack
+    return dist[iy, ix] + 1e-6
 
 
 def _segment_tree(rings) -> shapely.STRtree:
@@ -133,33 +163,25 @@ def _nearest(tree: shapely.STRtree, points: np.ndarray) -> np.ndarray:
 
 class _Room:
     """The distance from each candidate centre to the nearest edge of the material, measured
-    only where it can decide the choice: the distance at the nearest point of a coarse grid
-    (:data:`COARSE_MM`) plus the way to it bounds it from above, so candidates are taken in the
-    order of that bound and measured in chunks until no unmeasured one can beat the best
-    found. The choice is the one a full measurement gives: the
-    roomiest centre whose box the material holds, ties to the first in grid order."""
+    only where it can decide the choice: an upper bound on every candidate's room
+    (:func:`room_bound`) orders them, and they are measured exactly in chunks, in that order,
+    until no unmeasured one can beat the best found. The choice is the one a full
+    measurement gives: the roomiest centre whose box the material holds, ties to the first in
+    grid order."""
 
     CHUNK = 512
 
     def __init__(self, material: Polygon, gx: np.ndarray, gy: np.ndarray) -> None:
         self.material, self.gx, self.gy = material, gx, gy
-        self.points = shapely.points(gx, gy)
         self._all = _segment_tree([material.exterior, *material.interiors])
-        # an upper bound on each candidate's room: the room at the nearest point of a coarse
-        # grid plus the way to it (the triangle inequality), measured once per coarse point
-        q = np.round(np.column_stack([gx, gy]) / COARSE_MM)
-        cells, inv = np.unique(q, axis=0, return_inverse=True)
-        centres = cells * COARSE_MM
-        at_cell = _nearest(self._all, shapely.points(centres[:, 0], centres[:, 1]))
-        inv = inv.reshape(-1)
-        self.upper = at_cell[inv] + np.hypot(gx - centres[inv, 0], gy - centres[inv, 1])
+        self.upper = room_bound(material, gx, gy)
         self.order = np.argsort(-self.upper, kind="stable")
         self.room = np.full(len(gx), np.nan)
 
     def _measure(self, i: np.ndarray) -> np.ndarray:
         todo = i[np.isnan(self.room[i])]
         if len(todo):
-            self.room[todo] = _nearest(self._all, self.points[todo])
+            self.room[todo] = _nearest(self._all, shapely.points(self.gx[todo], self.gy[todo]))
         return self.room[i]
 
     def best_fit(self, least_room: float, half_w: float, half_h: float) -> int | None:
