@@ -69,18 +69,14 @@ def _axis_of(direction) -> tuple[int, float]:
     return a, float(np.sign(d[a]))
 
 
-def _rect(ax0: int, lo0, hi0, ax1: int, lo1, hi1, plane: tuple[int, int]):
-    """A box in the plane with axes ``plane`` (wing axes), given as ranges on two wing axes."""
-    r = {ax0: (lo0, hi0), ax1: (lo1, hi1)}
-    (a, b), (c, d) = r[plane[0]], r[plane[1]]
-    return shapely.box(a, c, b, d)
-
-
-def _footprint(pr, b: int, na: int, slab, plane_a: tuple[int, int], narrow: float):
+def _footprint(pr, b: int, na: int, slab, plane_a: tuple[int, int], narrow: float,
+               shift: np.ndarray):
     """Prism B's material within a slab ``slab`` (lo, hi) [mm] along wing axis ``na`` (B's
-    normal is not ``na``), seen in the plane ``plane_a`` (the other two axes): B's thickness
-    (narrowed by ``narrow`` on each face) x the intervals of B's section inside the slab along
-    their common axis; None where B has none there."""
+    normal is not ``na``), seen in the plane ``plane_a`` (the other two axes) and swept by
+    ``shift`` (2,) in that plane: B's thickness (narrowed by ``narrow`` on each face) x the
+    intervals of B's section inside the slab along their common axis, each a box that a
+    shift along an axis makes a longer box, merged where they meet (disjoint boxes: their
+    union); None where B has none there."""
     nb = int(pr.normal[b])
     common = 3 - na - nb
     bx = tuple(int(v) for v in pr.axes[b])  # B's polygon axes: na and common, in some order
@@ -94,7 +90,19 @@ def _footprint(pr, b: int, na: int, slab, plane_a: tuple[int, int], narrow: floa
     if not parts or e1 <= e0:
         return None
     bounds = shapely.bounds(np.array(parts, dtype=object))
-    return [_rect(nb, e0, e1, common, g[k], g[k + 2], plane_a) for g in bounds]
+    lo, hi = bounds[:, k], bounds[:, k + 2]
+    s_c, s_n = shift[plane_a.index(common)], shift[plane_a.index(nb)]
+    lo, hi = np.minimum(lo, lo + s_c), np.maximum(hi, hi + s_c)
+    n0, n1 = min(e0, e0 + s_n), max(e1, e1 + s_n)
+    order = np.argsort(lo, kind="stable")
+    lo, hi = lo[order], np.maximum.accumulate(hi[order])
+    start = np.r_[True, lo[1:] > hi[:-1]]  # a gap before it: a new box
+    lo_m = lo[start]
+    hi_m = np.maximum.reduceat(hi, np.flatnonzero(start))
+    ranges = {nb: (np.full(len(lo_m), n0), np.full(len(lo_m), n1)), common: (lo_m, hi_m)}
+    (x0, x1), (y0, y1) = ranges[plane_a[0]], ranges[plane_a[1]]
+    boxes = shapely.box(x0, y0, x1, y1)
+    return boxes[0] if len(boxes) == 1 else shapely.multipolygons(boxes)
 
 
 def move_clashes(pr, boxes: np.ndarray, a: int, placed: list[int], direction,
@@ -138,14 +146,9 @@ def move_clashes(pr, boxes: np.ndarray, a: int, placed: list[int], direction,
                     continue
                 obstacle = swept(obstacle, shift)
         else:
-            rects = _footprint(pr, b, na, slab, plane_a, barb.get(b, 0.0))
-            if rects is None:
+            obstacle = _footprint(pr, b, na, slab, plane_a, barb.get(b, 0.0), shift)
+            if obstacle is None:
                 continue
-            if shift.any():  # a box swept along an axis is a longer box
-                rects = [shapely.box(*np.minimum(r.bounds[:2], np.array(r.bounds[:2]) + shift),
-                                     *np.maximum(r.bounds[2:], np.array(r.bounds[2:]) + shift))
-                         for r in rects]
-            obstacle = shapely.union_all(rects)
             if not shapely.intersects(shapely.box(*box_a), obstacle):
                 continue
         inter = shapely.intersection(pr.polys[a], obstacle)
@@ -252,6 +255,22 @@ def one_piece(n: int, present: np.ndarray, hold: np.ndarray, fixed: np.ndarray) 
 # ------------------------------------------------------------------------------ ties
 
 
+def _grid_inside(polygon, xs: np.ndarray, ys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(i, j) of the grid points (xs[i], ys[j]) inside ``polygon`` (the even-odd rule between
+    each row's edge crossings, :func:`fabgen.parts.marks.row_chords`), i-major as
+    ``np.nonzero`` of the (len(xs), len(ys)) mask gives them."""
+    from fabgen.parts.marks import row_chords
+
+    if polygon.is_empty or not len(xs) or not len(ys):
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    rows, lo, hi = row_chords(polygon, xs, ys)
+    count = hi - lo
+    i = np.repeat(lo - np.cumsum(count) + count, count) + np.arange(count.sum())
+    j = np.repeat(rows, count)
+    order = np.lexsort((j, i))
+    return i[order], j[order]
+
+
 class FreeSpace:
     """The placed solids voxelised at :data:`VOXEL_MM` (grown by half a voxel's diagonal), to
     find what free space reaches the outside."""
@@ -280,15 +299,13 @@ class FreeSpace:
         n_ax = int(pr.normal[a])
         u, v = (int(x) for x in pr.axes[a])
         iu, iv = np.arange(lo[u], hi[u]), np.arange(lo[v], hi[v])
-        cu, cv = np.meshgrid(self.centre(iu, u), self.centre(iv, v), indexing="ij")
         # (simplified first: the voxels are 2 mm; the fillets' fine polylines are not needed)
         grown = pr.polys[a].simplify(0.1 * h, preserve_topology=False).buffer(grow, quad_segs=2)
-        inside = shapely.contains_xy(grown, cu, cv)
+        gu, gv = _grid_inside(grown, self.centre(iu, u), self.centre(iv, v))
         e0, e1 = pr.extent[a]
         jn = np.arange(lo[n_ax], hi[n_ax])
         cn = self.centre(jn, n_ax)
         jn = jn[(cn > e0 - h / 2) & (cn < e1 + h / 2)]  # every voxel the plate reaches into
-        gu, gv = np.nonzero(inside)
         idx = [None, None, None]
         idx[u] = np.repeat(iu[gu], len(jn))
         idx[v] = np.repeat(iv[gv], len(jn))
@@ -310,8 +327,7 @@ class FreeSpace:
         hi = np.minimum(np.ceil((np.array([x1, y1, z1]) - self.origin) / h).astype(int) + 1,
                         self.shape)
         ix, iz = np.arange(lo[0], hi[0]), np.arange(lo[2], hi[2])
-        cx, cz = np.meshgrid(self.centre(ix, 0), self.centre(iz, 2), indexing="ij")
-        gx, gz = np.nonzero(shapely.contains_xy(band, cx, cz))
+        gx, gz = _grid_inside(band, self.centre(ix, 0), self.centre(iz, 2))
         jy = np.arange(lo[1], hi[1])
         self.occupied[np.repeat(ix[gx], len(jy)), np.tile(jy, len(gx)),
                       np.repeat(iz[gz], len(jy))] = True
@@ -331,6 +347,9 @@ class FreeSpace:
         if board is not None:
             dirs = dirs[dirs @ np.asarray(up, dtype=np.float64) > 1e-9]
         shape = np.array(self.shape)
+        # the shortest ways out first (across the grid's thinnest extent): a point that sees out
+        # along any direction is done, so the order changes nothing but the work
+        dirs = dirs[np.argsort(np.abs(dirs) @ -(1.0 / shape), kind="stable")]
         q0 = np.asarray(points, dtype=np.float64)
         step = np.zeros_like(q0) if away is None else np.asarray(away, dtype=np.float64) * h
         p = np.concatenate([q0, q0 + step])
@@ -338,21 +357,29 @@ class FreeSpace:
         start = np.clip(np.floor((p - self.origin) / h).astype(int), 0, shape - 1)
         free = ~self.occupied[tuple(start.T)]
         ok = np.zeros(len(p), dtype=bool)
-        # samples every 0.8 voxel, as far as the farthest grid corner
-        steps = np.arange(1, int(np.ceil(np.linalg.norm(shape) / 0.8)) + 1) * (0.8 * h)
+        far = self.origin + shape * h
         for d in dirs:  # each direction vectorised over the points still unseen and the samples
             todo = np.flatnonzero(free & ~ok)
             if len(todo) == 0:
                 break
-            q = p[todo, None, :] + steps[None, :, None] * d  # (k, s, 3)
-            i = np.floor((q - self.origin) / h).astype(int)
-            inside = np.all((i >= 0) & (i < shape), axis=2)
-            ic = np.clip(i, 0, shape - 1)
-            hit = self.occupied[ic[..., 0], ic[..., 1], ic[..., 2]] & inside
-            if board is not None:
-                ax, at, below = board
-                hit |= (q[..., ax] <= at) if below else (q[..., ax] >= at)
-            ok[todo] = ~np.any(hit, axis=1)
+            # samples every 0.8 voxel, as far as the first one out of the grid (beyond it
+            # nothing is occupied, and the board, behind the work, is only farther away)
+            moving = np.abs(d) > 1e-12
+            exit_mm = np.min(np.where(d[moving] > 0, far[moving] - p[todo][:, moving],
+                                      self.origin[moving] - p[todo][:, moving]) / d[moving],
+                             axis=1)
+            n_steps = int(np.ceil(max(float(exit_mm.max()), 0.0) / (0.8 * h))) + 1
+            steps = np.arange(1, n_steps + 1) * (0.8 * h)
+            for chunk in np.array_split(todo, max(1, len(todo) * n_steps // 4_000_000 + 1)):
+                q = p[chunk, None, :] + steps[None, :, None] * d  # (k, s, 3)
+                i = np.floor((q - self.origin) / h).astype(int)
+                inside = np.all((i >= 0) & (i < shape), axis=2)
+                ic = np.clip(i, 0, shape - 1)
+                hit = self.occupied[ic[..., 0], ic[..., 1], ic[..., 2]] & inside
+                if board is not None:
+                    ax, at, below = board
+                    hit |= (q[..., ax] <= at) if below else (q[..., ax] >= at)
+                ok[chunk] = ~np.any(hit, axis=1)
             ok[np.isin(owner, owner[ok])] = True  # one start that sees out is enough
         return np.bincount(owner, weights=ok, minlength=len(q0)) > 0
 

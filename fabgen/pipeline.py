@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -149,19 +149,25 @@ def check_wing(spec: WingSpecFile, *, verify: bool = True, modes: int = 6,
         progress("placing the parts in 3-D and checking their fit")
         model = place_wing(wing, catalog)
         fit = fit_check(wing, catalog, model)
-    result = None
+    checked = CheckedWing(wing=wing, catalog=catalog, parts_note=note, verify=None, model=model,
+                          fit=fit)
     if verify:
-        from fabgen.analysis import verify_wing
-
         progress("verifying stiffness, mass and modes")
-        built = None
-        if catalog is not None:
-            from fabgen.as_built import as_built
+        checked = replace(checked, verify=verify_checked(checked, modes=modes))
+    return checked
 
-            built = as_built(wing, catalog, fit, model)
-        result = verify_wing(wing, as_built=built, modes=modes)
-    return CheckedWing(wing=wing, catalog=catalog, parts_note=note, verify=result, model=model,
-                       fit=fit)
+
+def verify_checked(checked: CheckedWing, *, modes: int = 6) -> VerifyResult:
+    """:func:`fabgen.analysis.verify_wing` of a checked wing: as its parts make it (their
+    joints' load paths, :func:`fabgen.as_built.as_built`) where it has parts."""
+    from fabgen.analysis import verify_wing
+
+    built = None
+    if checked.catalog is not None:
+        from fabgen.as_built import as_built
+
+        built = as_built(checked.wing, checked.catalog, checked.fit, checked.model)
+    return verify_wing(checked.wing, as_built=built, modes=modes)
 
 
 def lattice_record(wing: WingGeometry) -> dict:
@@ -185,32 +191,36 @@ def lattice_record(wing: WingGeometry) -> dict:
     }
 
 
-def _alongside_work(stage, wing: WingGeometry, verify: VerifyResult | None,
-                    pictures: bool) -> None:
-    """What a forked child writes while the parent writes the cut files: the lattice picture and
-    the verify report (their pictures are a third of ``generate``'s work and need nothing the
-    other stages make)."""
+def _alongside_work(stage, checked: CheckedWing, verify: bool, pictures: bool
+                    ) -> VerifyResult | None:
+    """What a forked child does while the parent writes the cut files: the verify (the parts as
+    built: it needs nothing the other stages make, and they nothing of it but its report), its
+    report and the lattice picture. Returns the verify's result."""
     if pictures:
         from fabgen.stages.pictures import lattice_preview
 
-        lattice_preview(stage.path("preview/lattice.png"), wing)
-    if verify is not None:
-        from fabgen.stages.verify_report import write_verify
+        lattice_preview(stage.path("preview/lattice.png"), checked.wing)
+    if not verify:
+        return None
+    from fabgen.stages.verify_report import write_verify
 
-        write_verify(stage, verify, pictures=pictures, command="generate")
+    result = verify_checked(checked)
+    write_verify(stage, result, pictures=pictures, command="generate")
+    return result
 
 
 @contextmanager
-def _alongside(stage, checked: CheckedWing, pictures: bool, progress: Progress):
+def _alongside(stage, checked: CheckedWing, verify: bool, pictures: bool, progress: Progress):
     """:func:`_alongside_work` in a forked child; killed if the block fails, so that nothing
     writes into a staging folder being removed. Yields the job, or None with nothing to do."""
     from fabgen.isolated import start_isolated
 
-    if checked.verify is None and not pictures:
+    if not verify and not pictures:
         yield None
         return
-    progress("writing the verify report and the lattice picture (alongside)")
-    with start_isolated(_alongside_work, stage, checked.wing, checked.verify, pictures) as job:
+    progress("verifying stiffness, mass and modes, writing its report and the lattice picture"
+             " (alongside)" if verify else "drawing the lattice picture (alongside)")
+    with start_isolated(_alongside_work, stage, checked, verify, pictures) as job:
         yield job
 
 
@@ -235,11 +245,11 @@ def generate(spec: WingSpecFile, output_dir: str | Path, *, progress: Progress =
     Files are staged and renamed into place only when every stage succeeded.
     """
     output_dir = Path(output_dir)
-    checked = check_wing(spec, verify=verify, allow_large=allow_large, progress=progress)
+    checked = check_wing(spec, verify=False, allow_large=allow_large, progress=progress)
     wing, catalog = checked.wing, checked.catalog
     waterjet = bom = None
     with staged_output(output_dir) as stage, _alongside(
-            stage, checked, pictures, progress) as alongside:
+            stage, checked, verify, pictures, progress) as alongside:
         stage.write_json("spec.json", spec_used(spec))
         stage.write_json("lattice.json", lattice_record(wing))
         if catalog is not None:
@@ -285,8 +295,9 @@ def generate(spec: WingSpecFile, output_dir: str | Path, *, progress: Progress =
             with model_job:
                 model_job.result()
         if alongside is not None:
-            progress("finishing the verify report and the lattice picture")
-            alongside.result()
+            progress("finishing the verify and the lattice picture" if verify else
+                     "finishing the lattice picture")
+            checked = replace(checked, verify=alongside.result())
         if pictures:  # the page shows verify.json, which the child has now written
             review_page_stage(stage, review)
         write_manifest(stage, spec_hash=spec_hash(spec))

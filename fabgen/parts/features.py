@@ -127,12 +127,31 @@ def rects(centres: np.ndarray, half_u: float, v_lo: np.ndarray | float,
 
 def swept(geom, shift) -> Polygon:
     """The exact Minkowski sum of a polygon (or several) and the segment [0, shift] (2-D):
-    the region it passes through as it moves by ``shift`` [mm]."""
+    the region it passes through as it moves by ``shift`` [mm].
+
+    A point x is in it when the segment [x - shift, x] meets the polygon: x itself or x - shift
+    is in it, or the segment leaves it through an edge facing along ``shift``, so the polygon,
+    its copy moved by ``shift`` and what its front edges sweep make it. Consecutive front edges
+    run one way across ``shift`` (each one's outward normal is along it): each run sweeps a
+    band, the run and its copy, one simple polygon."""
     shift = np.asarray(shift, dtype=np.float64)
     pieces = [geom, shapely.affinity.translate(geom, *shift)]
     for poly in shapely.get_parts(geom):
-        for ring in [poly.exterior, *poly.interiors]:
-            c = np.asarray(ring.coords)
-            quads = np.stack([c[:-1], c[1:], c[1:] + shift, c[:-1] + shift, c[:-1]], axis=1)
-            pieces.append(shapely.union_all(shapely.polygons(quads)))
+        poly = shapely.geometry.polygon.orient(poly, sign=1.0)  # material left of every edge
+        for ring in (poly.exterior, *poly.interiors):
+            c = np.asarray(ring.coords)[:-1]
+            d = np.roll(c, -1, axis=0) - c
+            front = d[:, 1] * shift[0] - d[:, 0] * shift[1] > 0  # the outward normal (dy, -dx)
+            if not front.any():
+                continue
+            if front.all():  # cannot be: a closed ring turns back across the shift
+                front[np.argmin(d[:, 1] * shift[0] - d[:, 0] * shift[1])] = False
+            at = int(np.flatnonzero(~front)[0]) + 1  # start just after a back edge
+            c, front = np.roll(c, -at, axis=0), np.roll(front, -at)
+            starts = np.flatnonzero(front & ~np.r_[False, front[:-1]])
+            ends = np.flatnonzero(front & ~np.r_[front[1:], False])
+            n = len(c)
+            for i, j in zip(starts, ends):
+                run = c[np.arange(i, j + 2) % n]  # the run's edges' vertices
+                pieces.append(shapely.Polygon(np.concatenate([run, run[::-1] + shift])))
     return shapely.union_all(pieces)
