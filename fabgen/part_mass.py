@@ -53,6 +53,8 @@ def _excess_samples(outline, round_holes: np.ndarray, segments: np.ndarray,
     iy = np.repeat(rows, count)
     order = np.lexsort((iy, ix))
     pts = np.column_stack([gx[ix[order]], gy[iy[order]]])
+    shapely.prepare(excess)
+    pts = pts[shapely.contains_xy(excess, pts[:, 0], pts[:, 1])]  # not on an edge
     for cx, cy, r in round_holes:
         pts = pts[np.hypot(pts[:, 0] - cx, pts[:, 1] - cy) > r]
     return pts

@@ -202,8 +202,13 @@ def _alongside_work(stage, checked: CheckedWing, verify: bool, pictures: bool
         lattice_preview(stage.path("preview/lattice.png"), checked.wing)
     if not verify:
         return None
+    from fabgen.analysis import connections
     from fabgen.stages.verify_report import write_verify
 
+    # this process only: its factorisations one at a time, the parent working beside it (two
+    # worker threads here and the parent on 2 cores slowed the parent's stages more than they
+    # gained; the results are the same bits on any number of workers)
+    connections.MAX_WORKERS = 1
     result = verify_checked(checked)
     write_verify(stage, result, pictures=pictures, command="generate")
     return result

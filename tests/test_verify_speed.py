@@ -337,3 +337,22 @@ def test_block_factorisation_solves_as_the_scalar_one(monkeypatch):
     fresh = backends.factorize(stiffer, "pardiso", chain=True)
     assert np.array_equal(refactorised.solve(b), fresh.solve(b))
     assert refactorised.solve(b) == pytest.approx(0.5 * x, rel=1e-12)
+
+
+def test_a_block_factorisation_that_fails_is_made_again_in_the_scalar_format(monkeypatch):
+    """Where PARDISO's block format fails on a matrix the scalar format factorises, the
+    factorisation is made again as before the blocks: the same solution."""
+    import fabgen.solver.backends as backends
+
+    if not _pardiso():
+        pytest.skip("pypardiso is not installed: the block format is PARDISO's")
+    model = _cantilever()
+    dofs = DofMap.of(model)
+    k, _ = assemble(model, dofs)
+    b = np.linspace(1.0, 2.0, k.shape[0])
+    scalar = backends.factorize(k, "pardiso", chain=True).solve(b)
+    monkeypatch.setattr(backends, "BLOCKS_FROM_DOF", 0)
+    monkeypatch.setattr(backends, "BLOCK_DETECTION", 6)  # a block size: the input is not BSR
+    again = backends.factorize(k, "pardiso", chain=True)
+    assert not again._solver.iparm[36]
+    assert np.array_equal(again.solve(b), scalar)

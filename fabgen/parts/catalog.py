@@ -448,20 +448,21 @@ def _catalog(wing: WingGeometry, joints: JointSet, cache: dict | None = None) ->
     rules = ReviewRules.from_spec_dict(spec_to_dict(wing.spec)).waterjet
     radius = wing.spec.machine.min_inside_radius_mm
     share = wing.spec.joints.share_mirror_types
-    keys = [_shape_key(o) for o in outlines]
+    once = _Once(cache.setdefault("once", {}))
+    keys = [once(_shape_key, o) for o in outlines]
     uppers = {(inst.kind, key) for inst, key in zip(instances, keys) if inst.kind.is_upper}
     groups: dict[tuple[Kind, str], list[tuple[PartInstance, Outline, bool]]] = {}
     for inst, outline, key in zip(instances, outlines, keys):
         if share and inst.kind in _UPPER:
-            turned = _turned_over(outline)
-            group = (_UPPER[inst.kind], _shape_key(turned))
+            turned = once(_turned_over, outline)
+            group = (_UPPER[inst.kind], once(_shape_key, turned))
             if group in uppers:
                 groups.setdefault(group, []).append((inst, turned, True))
                 continue
         groups.setdefault((inst.kind, key), []).append((inst, outline, False))
     jt = wing.spec.joints
     groups = _merge_same_outlines(groups, same_outline_mm(wing.spec), share,
-                                  jt.fit_overlap_mm3 / wing.spec.structure.sheet_thickness_mm)
+                                  jt.fit_overlap_mm3 / wing.spec.structure.sheet_thickness_mm, once)
     counters: dict[Kind, int] = {}
     types = []
     strut_part = np.full(wing.lattice.n_struts, -1, dtype=np.int64)
@@ -519,31 +520,57 @@ def _same_outline(a: tuple[Polygon, np.ndarray], b: tuple[Polygon, np.ndarray],
     return float(pa.difference(pb).area) <= extra_mm2
 
 
-def _merge_same_outlines(groups: dict, within_mm: float, share: bool,
-                         extra_mm2: float) -> dict:
+class _Once:
+    """``fn(*objs)`` computed once per function and objects (by identity) over the catalog's
+    snap-fit passes: the outlines a pass leaves unchanged are the same objects (the cache keeps
+    them, and so their ids, alive)."""
+
+    def __init__(self, memo: dict) -> None:
+        self.memo = memo
+
+    def __call__(self, fn, *objs, extra=()):
+        key = (fn.__name__, *(id(o) for o in objs), *extra)
+        hit = self.memo.get(key)
+        if hit is None:
+            hit = self.memo[key] = (objs, fn(*objs, *extra))
+        return hit[1]
+
+
+def _same_outline_of(a: Outline, b: Outline, within_mm: float, extra_mm2: float) -> bool:
+    """:func:`_same_outline` of two outlines, each at its origin."""
+    return _same_outline(_at_origin(a), _at_origin(b), within_mm, extra_mm2)
+
+
+def _merge_same_outlines(groups: dict, within_mm: float, share: bool, extra_mm2: float,
+                         once: _Once | None = None) -> dict:
     """Groups of instances whose outlines are the same part within ``within_mm`` folded into
     the first of them (same kind; a lower half into an upper type turned over when mirror
-    types are shared): a technician cannot tell such types apart, so they are one type."""
+    types are shared): a technician cannot tell such types apart, so they are one type.
+    ``once``: the catalog passes' memo (the same outlines compare the same way)."""
     if within_mm <= 0:
         return groups
+    once = _Once({}) if once is None else once
     keys = list(groups)
-    shapes = {k: _at_origin(groups[k][0][1]) for k in keys}
+    first = {k: groups[k][0][1] for k in keys}
+
+    def same(a: Outline, b: Outline) -> bool:
+        return once(_same_outline_of, a, b, extra=(within_mm, extra_mm2))
+
     out: dict = {}
     for key in keys:
         kind = key[0]
         members = groups[key]
         into = None
         for rep in out:
-            if rep[0] is kind and _same_outline(shapes[rep], shapes[key], within_mm, extra_mm2):
+            if rep[0] is kind and same(first[rep], first[key]):
                 into = rep
                 break
         if into is None and share and kind in _UPPER and not members[0][2]:
-            turned = _at_origin(_turned_over(members[0][1]))
+            turned = once(_turned_over, members[0][1])
             for rep in out:
-                if rep[0] is _UPPER[kind] and _same_outline(shapes[rep], turned, within_mm,
-                                                                extra_mm2):
+                if rep[0] is _UPPER[kind] and same(first[rep], turned):
                     into = rep
-                    members = [(inst, _turned_over(o), not f) for inst, o, f in members]
+                    members = [(inst, once(_turned_over, o), not f) for inst, o, f in members]
                     break
         if into is None:
             out[key] = list(members)

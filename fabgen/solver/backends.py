@@ -234,7 +234,16 @@ class _PardisoFactorization(Factorization):
             self._solver._check_A(upper)
             if phase == 12 and upper.shape[0] >= BLOCKS_FROM_DOF:
                 self._solver.iparm[[0, 1, 17, 18, 36]] = (1, 2, -1, -1, BLOCK_DETECTION)
-            self._call(phase, np.zeros((upper.shape[0], 1), order="F"))
+            try:
+                self._call(phase, np.zeros((upper.shape[0], 1), order="F"))
+            except PyPardisoError:
+                if not self._solver.iparm[36]:
+                    raise
+                # the block format failed where the scalar one may not (a pivot that round-off
+                # in the blocks' order makes no longer positive): again, as before the blocks
+                self._solver.free_memory(everything=True)
+                self._solver = _new_pardiso_solver()
+                self._call(12, np.zeros((upper.shape[0], 1), order="F"))
         except (PyPardisoError, ValueError) as exc:
             self._solver = None
             raise UnstableStructureError(f"PARDISO factorization failed ({exc}): K is not positive definite") from None
