@@ -470,6 +470,14 @@ def _joint_pairs(joints: JointSet) -> tuple[np.ndarray, np.ndarray]:
     return uniq, rows[first]
 
 
+def _valid_polygons(placed: PlacedWing, parts: np.ndarray) -> np.ndarray:
+    """(k,) object array: each part instance's type outline made valid (``shapely.make_valid``),
+    once per type."""
+    ids = [placed.type_ids[i] for i in parts]
+    valid = {t: shapely.make_valid(placed.type_polygons[t]) for t in dict.fromkeys(ids)}
+    return np.array([valid[t] for t in ids], dtype=object)
+
+
 def _seat_gaps(placed: PlacedWing, joints: JointSet, thickness_mm: float,
                pad_mm: float) -> np.ndarray:
     """(c,) vertical gap [mm] at every slot crossing between the rib's and the stringer's
@@ -493,8 +501,7 @@ def _seat_gaps(placed: PlacedWing, joints: JointSet, thickness_mm: float,
         half = 0.45 * thickness_mm
         strips = shapely.box(uv[:, 0] - half, v_ends.min(axis=1), uv[:, 0] + half,
                              v_ends.max(axis=1))
-        polys = np.array([placed.type_polygons[placed.type_ids[i]] for i in k], dtype=object)
-        polys = shapely.make_valid(polys)  # an outline touching itself is measured, not a crash
+        polys = _valid_polygons(placed, k)  # an outline touching itself is measured, not a crash
         # the piece of material in the strip nearest the seat: the part's own side of the
         # crossing, not a snap-fit barb reaching into the strip below the pad's end
         pieces, owner = shapely.get_parts(shapely.intersection(polys, strips),
@@ -529,8 +536,7 @@ def slot_widths(placed: PlacedWing, joints: JointSet, rows: np.ndarray) -> np.nd
     for col, far in ((0, joints.pad_z_mm[rows]), (1, joints.surface_z_mm[rows])):
         k = joints.parts[rows, col]
         inv = np.linalg.inv(placed.matrices[k])  # wing -> type coordinates
-        polys = np.array([placed.type_polygons[placed.type_ids[i]] for i in k], dtype=object)
-        polys = shapely.make_valid(polys)  # an outline touching itself is measured, not a crash
+        polys = _valid_polygons(placed, k)  # an outline touching itself is measured, not a crash
         for f in (0.25, 0.5, 0.75):
             z = seat + f * (far - seat)
             hom = np.column_stack([p[:, 0], p[:, 1], z, np.ones(len(p))])
@@ -558,10 +564,12 @@ def _material_z(placed: PlacedWing, parts: np.ndarray, at: np.ndarray, half_u: n
     uv = np.einsum("kij,kj->ki", inv, np.column_stack([at, np.ones(len(at))]))[:, :2]
     s = placed.matrices[parts, 2, 1]  # dz / dv = +-1 (turned over)
     v0, v1 = uv[:, 1] + s * (z_lo - at[:, 2]), uv[:, 1] + s * (z_hi - at[:, 2])
-    strips = shapely.box(uv[:, 0] - half_u, np.minimum(v0, v1), uv[:, 0] + half_u,
-                         np.maximum(v0, v1))
-    polys = np.array([placed.type_polygons[placed.type_ids[i]] for i in parts], dtype=object)
-    b = shapely.bounds(shapely.intersection(polys, strips))  # NaN where empty
+    rect = np.column_stack([uv[:, 0] - half_u, np.minimum(v0, v1), uv[:, 0] + half_u,
+                            np.maximum(v0, v1)])
+    # each outline clipped to its strip (the strip's box: a clip, not a general overlay)
+    b = np.array([shapely.bounds(shapely.clip_by_rect(placed.type_polygons[placed.type_ids[i]],
+                                                      *r)) for i, r in zip(parts, rect)],
+                 dtype=np.float64).reshape(-1, 4)  # NaN where empty
     z = at[:, [2]] + s[:, None] * (b[:, [1, 3]] - uv[:, [1]])
     return np.sort(z, axis=1), b[:, 2] - b[:, 0]
 
