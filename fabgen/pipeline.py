@@ -132,11 +132,20 @@ def check_wing(spec: WingSpecFile, *, verify: bool = True, modes: int = 6,
     modes : natural modes to compute; verify : False skips the frame checks (parts only)
     allow_large : lift the size limits of :mod:`fabgen.limits` (checked before anything is built)
     """
-    from fabgen.parts.catalog import parts_catalog
-
     check_size(spec, allow_large=allow_large)
     progress("building the lattice")
-    wing = wing_from_spec(spec)
+    checked = cut_and_fit(wing_from_spec(spec), progress=progress)
+    if verify:
+        progress("verifying stiffness, mass and modes")
+        checked = replace(checked, verify=verify_checked(checked, modes=modes))
+    return checked
+
+
+def cut_and_fit(wing: WingGeometry, *, progress: Progress = _quiet) -> CheckedWing:
+    """The wing's parts where it has them (:func:`fabgen.parts.catalog.parts_catalog`), placed in
+    3-D and their fit checked; not verified."""
+    from fabgen.parts.catalog import parts_catalog
+
     progress("outlining the parts")
     catalog, note = parts_catalog(wing)
     model = fit = None
@@ -149,17 +158,14 @@ def check_wing(spec: WingSpecFile, *, verify: bool = True, modes: int = 6,
         progress("placing the parts in 3-D and checking their fit")
         model = place_wing(wing, catalog)
         fit = fit_check(wing, catalog, model)
-    checked = CheckedWing(wing=wing, catalog=catalog, parts_note=note, verify=None, model=model,
-                          fit=fit)
-    if verify:
-        progress("verifying stiffness, mass and modes")
-        checked = replace(checked, verify=verify_checked(checked, modes=modes))
-    return checked
+    return CheckedWing(wing=wing, catalog=catalog, parts_note=note, verify=None, model=model,
+                       fit=fit)
 
 
-def verify_checked(checked: CheckedWing, *, modes: int = 6) -> VerifyResult:
+def verify_checked(checked: CheckedWing, *, modes: int = 6, ideal=None) -> VerifyResult:
     """:func:`fabgen.analysis.verify_wing` of a checked wing: as its parts make it (their
-    joints' load paths, :func:`fabgen.as_built.as_built`) where it has parts."""
+    joints' load paths, :func:`fabgen.as_built.as_built`) where it has parts (``ideal``: the
+    ideal lattice's bench, where already solved)."""
     from fabgen.analysis import verify_wing
 
     built = None
@@ -167,7 +173,7 @@ def verify_checked(checked: CheckedWing, *, modes: int = 6) -> VerifyResult:
         from fabgen.as_built import as_built
 
         built = as_built(checked.wing, checked.catalog, checked.fit, checked.model)
-    return verify_wing(checked.wing, as_built=built, modes=modes)
+    return verify_wing(checked.wing, as_built=built, modes=modes, ideal=ideal)
 
 
 def lattice_record(wing: WingGeometry) -> dict:
@@ -191,17 +197,31 @@ def lattice_record(wing: WingGeometry) -> dict:
     }
 
 
-def _alongside_work(stage, checked: CheckedWing, verify: bool, pictures: bool
-                    ) -> VerifyResult | None:
-    """What a forked child does while the parent writes the cut files: the verify (the parts as
-    built: it needs nothing the other stages make, and they nothing of it but its report), its
-    report and the lattice picture. Returns the verify's result."""
+def _early_work(wing: WingGeometry, ideal: bool, pictures: bool) -> tuple:
+    """What a forked child does while the parent cuts and fits the parts (one core was idle
+    there): the ideal lattice's bench an as-built verify reports beside its own, and the
+    lattice picture. Returns (the bench figures or None, the picture's PNG bytes or None)."""
+    bench = png = None
+    if ideal:
+        from fabgen.analysis.verify import ideal_bench
+
+        bench = ideal_bench(wing)
     if pictures:
+        import tempfile
+
         from fabgen.stages.pictures import lattice_preview
 
-        lattice_preview(stage.path("preview/lattice.png"), checked.wing)
-    if not verify:
-        return None
+        with tempfile.TemporaryDirectory(prefix="fabgen-lattice-") as tmp:
+            path = Path(tmp) / "lattice.png"
+            lattice_preview(path, wing)
+            png = path.read_bytes()
+    return bench, png
+
+
+def _alongside_work(stage, checked: CheckedWing, ideal, pictures: bool) -> VerifyResult:
+    """What a forked child does while the parent writes the cut files: the verify (the parts as
+    built: it needs nothing the other stages make, and they nothing of it but its report) and
+    its report. Returns the verify's result."""
     from fabgen.analysis import connections
     from fabgen.stages.verify_report import write_verify
 
@@ -209,23 +229,23 @@ def _alongside_work(stage, checked: CheckedWing, verify: bool, pictures: bool
     # worker threads here and the parent on 2 cores slowed the parent's stages more than they
     # gained; the results are the same bits on any number of workers)
     connections.MAX_WORKERS = 1
-    result = verify_checked(checked)
+    result = verify_checked(checked, ideal=ideal)
     write_verify(stage, result, pictures=pictures, command="generate")
     return result
 
 
 @contextmanager
-def _alongside(stage, checked: CheckedWing, verify: bool, pictures: bool, progress: Progress):
+def _alongside(stage, checked: CheckedWing, verify: bool, ideal, pictures: bool,
+               progress: Progress):
     """:func:`_alongside_work` in a forked child; killed if the block fails, so that nothing
     writes into a staging folder being removed. Yields the job, or None with nothing to do."""
     from fabgen.isolated import start_isolated
 
-    if not verify and not pictures:
+    if not verify:
         yield None
         return
-    progress("verifying stiffness, mass and modes, writing its report and the lattice picture"
-             " (alongside)" if verify else "drawing the lattice picture (alongside)")
-    with start_isolated(_alongside_work, stage, checked, verify, pictures) as job:
+    progress("verifying stiffness, mass and modes and writing its report (alongside)")
+    with start_isolated(_alongside_work, stage, checked, ideal, pictures) as job:
         yield job
 
 
@@ -249,12 +269,24 @@ def generate(spec: WingSpecFile, output_dir: str | Path, *, progress: Progress =
 
     Files are staged and renamed into place only when every stage succeeded.
     """
+    from fabgen.isolated import start_isolated
+    from fabgen.parts.catalog import flat_parts_reason
+
     output_dir = Path(output_dir)
-    checked = check_wing(spec, verify=False, allow_large=allow_large, progress=progress)
-    wing, catalog = checked.wing, checked.catalog
+    check_size(spec, allow_large=allow_large)
+    progress("building the lattice")
+    wing = wing_from_spec(spec)
+    ideal = verify and flat_parts_reason(wing) is None  # an as-built verify will report it
+    with start_isolated(_early_work, wing, ideal, pictures) as early:
+        checked = cut_and_fit(wing, progress=progress)
+        ideal_figures, lattice_png = early.result()
+    catalog = checked.catalog
     waterjet = bom = None
     with staged_output(output_dir) as stage, _alongside(
-            stage, checked, verify, pictures, progress) as alongside:
+            stage, checked, verify, ideal_figures if checked.catalog is not None else None,
+            pictures, progress) as alongside:
+        if lattice_png is not None:
+            stage.path("preview/lattice.png").write_bytes(lattice_png)
         stage.write_json("spec.json", spec_used(spec))
         stage.write_json("lattice.json", lattice_record(wing))
         if catalog is not None:
@@ -300,8 +332,7 @@ def generate(spec: WingSpecFile, output_dir: str | Path, *, progress: Progress =
             with model_job:
                 model_job.result()
         if alongside is not None:
-            progress("finishing the verify and the lattice picture" if verify else
-                     "finishing the lattice picture")
+            progress("finishing the verify")
             checked = replace(checked, verify=alongside.result())
         if pictures:  # the page shows verify.json, which the child has now written
             review_page_stage(stage, review)

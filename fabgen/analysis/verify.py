@@ -202,8 +202,14 @@ def _check(name: str, value: float | None, limit: float | None, kind: str, unit:
     return Requirement(name=name, value=value, limit=limit, kind=kind, unit=unit, passed=bool(ok))
 
 
+def ideal_bench(wing, *, caps: bool = True, backend: str = "auto"):
+    """The bench figures (:class:`~fabgen.analysis.cases.BenchFigures`) of the lattice the
+    parts stand for, its nodes rigid: what an as-built verify reports beside its own."""
+    return bench_cases(wing_frame(wing, caps=caps, as_built=None), backend=backend)[1]
+
+
 def verify_wing(wing, *, as_built=None, modes: int = 6, backend: str = "auto",
-                caps: bool = True, flight: bool = True) -> VerifyResult:
+                caps: bool = True, flight: bool = True, ideal=None) -> VerifyResult:
     """Check a :class:`fabgen.wing.WingGeometry` before cutting.
 
     as_built : the wing the parts make (:class:`fabgen.as_built.AsBuilt`) when parts are made:
@@ -214,6 +220,8 @@ def verify_wing(wing, *, as_built=None, modes: int = 6, backend: str = "auto",
     modes : number of natural modes to compute
     caps : model the parts' surface caps as beams (False: struts only, the paper's model)
     flight : run the skin patch sizing and the flight/twist load cases (:mod:`fabgen.analysis.flight`)
+    ideal : as built, :func:`ideal_bench` of the same wing and ``caps`` where it is already
+        solved (``generate`` solves it beside the parts); None: solved here
     Raises UnstableStructureError when a load case is a mechanism.
     """
     t0 = time.perf_counter()
@@ -226,9 +234,10 @@ def verify_wing(wing, *, as_built=None, modes: int = 6, backend: str = "auto",
     fl = flight_loads(wing, frame, bench, backend=backend, as_built=as_built,
                       factor_cache=factors) if flight else None
     factors.clear()
-    ideal = None
-    if as_built is not None:  # the lattice the parts stand for, its nodes rigid: beside it
-        _, ideal = bench_cases(wing_frame(wing, caps=caps, as_built=None), backend=backend)
+    if as_built is None:
+        ideal = None
+    elif ideal is None:  # the lattice the parts stand for, its nodes rigid: beside it
+        ideal = ideal_bench(wing, caps=caps, backend=backend)
     # the paper's "passive behaviour of the lattice": root clamped, the tube free in its bearing;
     # as built, the joints' contacts as the flight case leaves them (the air the wing flies in)
     modal_model = frame.model.replace(supports=cantilever_supports(frame, hold_tube=False))
