@@ -313,20 +313,26 @@ def _pardiso() -> bool:
     return pardiso_available()
 
 
-def test_block_factorisation_solves_as_the_scalar_one(monkeypatch):
-    """PARDISO's variable-block format (what systems of BLOCKS_FROM_DOF equations and more are
-    factorised in) on a small cantilever forced into it: the same solution to
-    1e-12 of the largest, and a refactorisation in place the same bits as a new one."""
+def _scalar_then_blocks(monkeypatch):
+    """A small cantilever's K, a load and its solution factorised in PARDISO's scalar format;
+    then every later factorisation in blocks (BLOCKS_FROM_DOF = 0). Skips without pypardiso."""
     import fabgen.solver.backends as backends
 
     if not _pardiso():
         pytest.skip("pypardiso is not installed: the block format is PARDISO's")
     model = _cantilever()
-    dofs = DofMap.of(model)
-    k, _ = assemble(model, dofs)
+    k, _ = assemble(model, DofMap.of(model))
     b = np.linspace(1.0, 2.0, k.shape[0])
     scalar = backends.factorize(k, "pardiso", chain=True).solve(b)
     monkeypatch.setattr(backends, "BLOCKS_FROM_DOF", 0)
+    return backends, k, b, scalar
+
+
+def test_block_factorisation_solves_as_the_scalar_one(monkeypatch):
+    """PARDISO's variable-block format (what systems of BLOCKS_FROM_DOF equations and more are
+    factorised in) on a small cantilever forced into it: the same solution to
+    1e-12 of the largest, and a refactorisation in place the same bits as a new one."""
+    backends, k, b, scalar = _scalar_then_blocks(monkeypatch)
     block = backends.factorize(k, "pardiso", chain=True)
     assert block._solver.iparm[36] == backends.BLOCK_DETECTION
     x = block.solve(b)
@@ -342,16 +348,7 @@ def test_block_factorisation_solves_as_the_scalar_one(monkeypatch):
 def test_a_block_factorisation_that_fails_is_made_again_in_the_scalar_format(monkeypatch):
     """Where PARDISO's block format fails on a matrix the scalar format factorises, the
     factorisation is made again as before the blocks: the same solution."""
-    import fabgen.solver.backends as backends
-
-    if not _pardiso():
-        pytest.skip("pypardiso is not installed: the block format is PARDISO's")
-    model = _cantilever()
-    dofs = DofMap.of(model)
-    k, _ = assemble(model, dofs)
-    b = np.linspace(1.0, 2.0, k.shape[0])
-    scalar = backends.factorize(k, "pardiso", chain=True).solve(b)
-    monkeypatch.setattr(backends, "BLOCKS_FROM_DOF", 0)
+    backends, k, b, scalar = _scalar_then_blocks(monkeypatch)
     monkeypatch.setattr(backends, "BLOCK_DETECTION", 6)  # a block size: the input is not BSR
     again = backends.factorize(k, "pardiso", chain=True)
     assert not again._solver.iparm[36]
