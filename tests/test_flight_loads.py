@@ -252,12 +252,15 @@ def test_a_strut_that_buckles_fails_verify(tmp_path, capsys):
     from fabgen import cli
 
     spec = tmp_path / "buckles.toml"
+    # the default struts on a 3-cell stub at a dynamic pressure far past the default 191.5 Pa,
+    # twisted only 0.2 deg: the flight case itself buckles (1.0 mm struts at 2 kPa did too, but
+    # their parts take 10 s of repairs to cut)
     spec.write_text(
         'name = "buckles"\n'
         "[wing]\nchord_mm = 304.8\nhalf_span_cells = 3\n"
-        "[structure]\nstrut_width_mm = 1.0\nsheet_thickness_mm = 1.0\n"
-        "[aero]\nmax_dynamic_pressure_pa = 2000.0\n"
-        "[requirements]\nmin_buckling_factor = 1.0\n", encoding="utf-8")
+        "[aero]\nmax_dynamic_pressure_pa = 200000.0\n"
+        "[requirements]\ntarget_twist_deg = 0.2\nservo_torque_nm = 100\n"
+        "min_buckling_factor = 1.0\n", encoding="utf-8")
     out = tmp_path / "out"
     rc = cli.main(["verify", str(spec), "-o", str(out), "--no-pictures", "--modes", "1"])
     assert rc == 1

@@ -9,6 +9,7 @@ spec gives the same ids in every output.
 from __future__ import annotations
 
 import hashlib
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -161,6 +162,11 @@ REPAIRABLE = ("mfg.inside-radius", "mfg.below-kerf", "mfg.slot", "mfg.hole", "mf
 
 #: how many webs below the design's (warnings, not errors) one part may have grown
 MAX_WEB_GROWTHS = 40
+#: the findings of one review are repaired together where they lie this far apart [mm]: a
+#: repair reaches at most 3 x 4 x the inside radius or THICKEN_REACH_MM from its point, so
+#: two repairs this far apart change disjoint material (a thin-strut rib: 405 reviews of its
+#: part, one repair after each, became ~20)
+REPAIR_APART_MM = 15.0
 #: a thin-web warning this near a flexure (a snap-fit arm) is the flexure's own width [mm]
 FLEXURE_REACH_MM = 0.3
 
@@ -254,10 +260,12 @@ def _flat_part_drawn(part_id: str, outline: Outline, radius: float, quantity: in
         except GeometryError:  # a repair's tool path offset crosses itself: the one before
             return good if good is not None else flat
         good, good_findings = flat, tuple(findings)
-        repaired = None
+        done: list[tuple[float, float]] = []  # the points repaired in this round
         for f in findings:
             if f.x_mm is None or not _repairable(f, flexures):
                 continue
+            if any(math.dist((f.x_mm, f.y_mm), p) < REPAIR_APART_MM for p in done):
+                continue  # beside a repair of this round: seen again once it is reviewed
             error = f.severity.value == "error"
             if not error and grown >= MAX_WEB_GROWTHS:
                 continue
@@ -271,10 +279,10 @@ def _flat_part_drawn(part_id: str, outline: Outline, radius: float, quantity: in
                 repaired = None
             if repaired is not None:
                 grown += not error
-                break
-        if repaired is None:
+                poly = repaired
+                done.append((f.x_mm, f.y_mm))
+        if not done:
             return _reviewed(flat, findings)
-        poly = repaired
     return _reviewed(good, good_findings) if good is not None else attempt(poly)
 
 
