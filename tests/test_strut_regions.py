@@ -244,8 +244,9 @@ def test_the_narrowest_width_a_region_accepts_builds(tmp_path):
 
     floor, _ = min_region_strut_width_mm(dmw())
     assert floor == 1.0
-    result = generate(dmw([{**BAND, "strut_width_mm": floor}]), tmp_path / "out",
-                      pictures=False, verify=False)
+    # the outer half of a 4-cell cut: ribs, stringers and spar sheet in and out of the band
+    band = {**BAND, "span_cells": [2, 4], "strut_width_mm": floor}
+    result = generate(dmw([band], cells=4), tmp_path / "out", pictures=False, verify=False)
     assert result.checked.catalog is not None
     assert result.review.errors == ()
     assert result.checked.fit.ok

@@ -15,7 +15,7 @@ Widths are in mm, responses in SI, gradients per mm.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -59,6 +59,21 @@ class Linearised:
     tie_rating_n: float
     candidates: np.ndarray  # (m,) lattice elements that may buckle
     buckling: tuple = ()  # per flight case: (subdivided model, its load, its SectionMap)
+    #: a factorisation cache per frame solved (:func:`_cache`), carried from call to call
+    caches: dict = field(default_factory=dict, compare=False, repr=False)
+
+
+#: frames from this many DOF are factorised afresh by every call (a cache refactorises on one
+#: thread, where these would take MKL's threads; and holds its factor between calls)
+CACHE_BELOW_DOF = 20_000
+
+
+def _cache(lin: Linearised, slot: str, model) -> list | None:
+    """The factorisation cache of one frame of ``lin`` (``slot`` names it): every call of
+    :func:`evaluate` factorises that frame at new widths, the same sparsity, so the ordering
+    and symbolic factorisation of the last call are kept (the same bits; on dmw-2017's 6.5 k
+    DOF a factorisation takes 12 ms instead of 49). None for a large frame."""
+    return lin.caches.setdefault(slot, []) if model.n_dof < CACHE_BELOW_DOF else None
 
 
 def _weights(n: int, nodes: np.ndarray, dof: int, scale: float) -> np.ndarray:
@@ -202,7 +217,8 @@ def evaluate(lin: Linearised, x_mm: np.ndarray, *, modes: bool = True,
     c = lin.bench_consts
     out = {}
     for name, model, load, weights in lin.bench:
-        res = sens.static_gradients(model, load, lin.smap, x, weights[None])
+        res = sens.static_gradients(model, load, lin.smap, x, weights[None],
+                                    factor_cache=_cache(lin, name, model))
         out[name] = (float(res.values[0]), res.gradient[0] * MM)
     d, dd = out["bending"]
     ef = c["span_m"] ** 3 * c["bend_force_n"] / (4.0 * c["width_m"] * c["height_m"] ** 3 * d)
@@ -217,11 +233,14 @@ def evaluate(lin: Linearised, x_mm: np.ndarray, *, modes: bool = True,
     drive = Response(value=np.array(k), gradient=(-k / tw * dtw)[None, :])
     freq = None
     if modes:
-        res = sens.modal_gradients(lin.modal_model, lin.smap, x, 1)
+        res = sens.modal_gradients(lin.modal_model, lin.smap, x, 1,
+                                   factor_cache=_cache(lin, "modes", lin.modal_model))
         freq = Response(value=np.array(res.values[0]), gradient=res.gradient[:1] * MM)
     s_val, s_grad, t_val, t_grad, b_val, b_grad = [], [], [], [], [], []
     for name, model, load, elements, ties in lin.flight:
-        state = sens.static_state(model, load, lin.smap, x)  # stresses and ties share it
+        cache = _cache(lin, f"flight {name}", model)
+        state = sens.static_state(model, load, lin.smap, x, factor_cache=cache)  # stresses
+        # and ties share it
         if elements.size:
             ten_s, com_s = sens.fibre_stress_gradients(model, load, lin.smap, x, elements,
                                                        state=state)
@@ -235,13 +254,15 @@ def evaluate(lin: Linearised, x_mm: np.ndarray, *, modes: bool = True,
             res = sens.static_gradients(model, load, lin.smap, x, ties, state=state)
             t_val.append(lin.fos * res.values / lin.tie_rating_n)
             t_grad.append(lin.fos * res.gradient / lin.tie_rating_n * MM)
-        state.factor.free()
+        if cache is None:
+            state.factor.free()
     if buckling:
         for split in lin.buckling:
             if split is None:
                 continue
             sub, load, smap = split
-            res = sens.buckling_gradients(sub, load, smap, x, tol=BUCKLING_TOL)
+            res = sens.buckling_gradients(sub, load, smap, x, tol=BUCKLING_TOL,
+                                          factor_cache=_cache(lin, f"buckling {load.name}", sub))
             b_val.append(float(np.ravel(res.values)[0]))
             b_grad.append(np.ravel(res.gradient) * MM)
     stack = lambda vals, grads: Response(  # noqa: E731

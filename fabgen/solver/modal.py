@@ -12,7 +12,7 @@ import scipy.sparse.linalg as spla
 from fabgen.solver import elements as el
 from fabgen.solver.assemble import DofMap, assemble
 from fabgen.solver.model import FrameModel
-from fabgen.solver.static import checked_factorize
+from fabgen.solver.static import cached_factorize, checked_factorize
 
 DENSE_MAX_DOF = 400
 
@@ -52,11 +52,14 @@ def solve_modal(
     shift: float = 0.0,
     backend: str = "auto",
     axial_force: np.ndarray | None = None,
+    factor_cache: list | None = None,
 ) -> ModalResult:
     """The ``n_modes`` lowest natural modes.
 
     shift : [rad²/s²] factorize K + shift·M instead of K (needed for unsupported structures,
         Frame3DD's ``shift``); the eigenvalues returned are those of K, M.
+    factor_cache : see :func:`fabgen.solver.static.cached_factorize` (None: a factorisation of
+        this call's own)
     axial_force : (m,) [force] tension for the geometric stiffness (e.g. a static result's
         ``stiffness_axial_force``, as Frame3DD uses the stiffness of the last load case).
     """
@@ -73,7 +76,8 @@ def solve_modal(
         used = "dense"
     else:
         a = (k_ff + shift * m_ff).tocsr() if shift else k_ff
-        fac = checked_factorize(a, dofs, model, backend)
+        fac = (checked_factorize(a, dofs, model, backend) if factor_cache is None
+               else cached_factorize(a, dofs, model, backend, factor_cache))
         op = spla.LinearOperator((nf, nf), matvec=fac.solve, dtype=np.float64)
         lam, vec = spla.eigsh(k_ff, k=k, M=m_ff, sigma=-shift, which="LM", OPinv=op,
                               v0=np.ones(k_ff.shape[0]))  # fixed start: reproducible output

@@ -36,7 +36,7 @@ from fabgen.solver.assemble import DofMap, assemble, element_dofs
 from fabgen.solver.backends import Factorization
 from fabgen.solver.loads import LoadCase, equivalent_loads, scatter_element_loads
 from fabgen.solver.model import FrameModel, _readonly
-from fabgen.solver.static import _solve_checked, checked_factorize, element_forces
+from fabgen.solver.static import _solve_checked, cached_factorize, checked_factorize, element_forces
 
 #: two eigenvalues closer than this (relative) are treated as repeated: their derivative is not
 #: that of one eigenvalue, and a warning says so
@@ -364,7 +364,7 @@ def _refuse_unsupported(model: FrameModel, case: LoadCase) -> None:
 
 
 def _static_state(model: FrameModel, case: LoadCase, smap: SectionMap, x: np.ndarray,
-                  backend: str) -> _StaticState:
+                  backend: str, factor_cache: list | None = None) -> _StaticState:
     x = _checked_widths(model, smap, x)
     model = with_widths(model, smap, x)
     case.check(model)
@@ -381,7 +381,8 @@ def _static_state(model: FrameModel, case: LoadCase, smap: SectionMap, x: np.nda
     rhs = f[dofs.free]
     if np.any(dp[dofs.fixed]):
         rhs = rhs - k_r[:, :nf].T @ dp[dofs.fixed]
-    fac = checked_factorize(k_ff, dofs, model, backend)
+    fac = (checked_factorize(k_ff, dofs, model, backend) if factor_cache is None
+           else cached_factorize(k_ff, dofs, model, backend, factor_cache))
     u = dp.copy()
     u[dofs.free] = 0.0
     if np.any(rhs):
@@ -402,17 +403,21 @@ def _static_state(model: FrameModel, case: LoadCase, smap: SectionMap, x: np.nda
 
 
 def static_state(model: FrameModel, case: LoadCase, smap: SectionMap, x: np.ndarray,
-                 backend: str = "auto") -> _StaticState:
+                 backend: str = "auto", factor_cache: list | None = None) -> _StaticState:
     """The linear static solve of ``case`` on ``with_widths(model, smap, x)``, kept (its
     factorisation included) so that several sensitivities of the same case share it: pass it as
     ``state=`` to :func:`static_gradients`, :func:`fibre_stress_gradients` and
-    :func:`buckling_gradients`."""
-    return _static_state(model, case, smap, x, backend)
+    :func:`buckling_gradients`. ``factor_cache``: a list carried from call to call on the same
+    frame (:func:`fabgen.solver.static.cached_factorize`: widths that keep the sparsity
+    refactorise with the last call's ordering, 12 against 49 ms on dmw-2017's 6.5 k DOF, the
+    same bits); its factorisation then stays with the cache (do not ``free`` it)."""
+    return _static_state(model, case, smap, x, backend, factor_cache)
 
 
 def static_gradients(model: FrameModel, case: LoadCase, smap: SectionMap, x: np.ndarray,
                      weights: np.ndarray, backend: str = "auto", *,
-                     state: _StaticState | None = None) -> Sensitivity:
+                     state: _StaticState | None = None,
+                     factor_cache: list | None = None) -> Sensitivity:
     """J_q = sum(weights[q] * u) of the linear static displacements u (n, 6) [length, rad] of
     ``case`` on ``with_widths(model, smap, x)``, and dJ_q/dx (q, p) [response unit / length]:
     dJ_q/dx_j = lambda_q^T (df/dx_j - dK/dx_j u), K lambda_q = weights_q, on one factorization
@@ -424,7 +429,7 @@ def static_gradients(model: FrameModel, case: LoadCase, smap: SectionMap, x: np.
     temperature element loads, and geometric_stiffness = True, are refused (ModelError).
     state : a :func:`static_state` of the same arguments, to share its solve
     """
-    state = state or _static_state(model, case, smap, x, backend)
+    state = state or _static_state(model, case, smap, x, backend, factor_cache)
     w = np.asarray(weights, dtype=np.float64)
     w = w[None] if w.ndim == 2 else w
     if w.shape[1:] != (model.n_nodes, 6):
@@ -441,7 +446,8 @@ def _warn_repeated(values: np.ndarray, what: str) -> None:
 
 
 def modal_gradients(model: FrameModel, smap: SectionMap, x: np.ndarray, n_modes: int, *,
-                    lumped: bool = False, shift: float = 0.0, backend: str = "auto") -> Sensitivity:
+                    lumped: bool = False, shift: float = 0.0, backend: str = "auto",
+                    factor_cache: list | None = None) -> Sensitivity:
     """The ``n_modes`` lowest natural frequencies [Hz] of ``with_widths(model, smap, x)``, as
     :func:`fabgen.solver.modal.solve_modal` gives them (same mass matrix: consistent unless
     ``lumped``, mass from density x area), and d f_i / d x_j (k, p) [Hz / length].
@@ -455,7 +461,8 @@ def modal_gradients(model: FrameModel, smap: SectionMap, x: np.ndarray, n_modes:
 
     x = _checked_widths(model, smap, x)
     mw = with_widths(model, smap, x)
-    modal = solve_modal(mw, n_modes, lumped=lumped, shift=shift, backend=backend)
+    modal = solve_modal(mw, n_modes, lumped=lumped, shift=shift, backend=backend,
+                        factor_cache=factor_cache)
     _warn_repeated(modal.eigenvalues, "modal_gradients")
     dofs = DofMap.of(mw)
     rot = el.local_axes(mw)
@@ -552,7 +559,8 @@ def stress_gradients(model: FrameModel, case: LoadCase, smap: SectionMap, x: np.
 
 def buckling_gradients(model: FrameModel, case: LoadCase, smap: SectionMap, x: np.ndarray,
                        backend: str = "auto", *, tol: float = 0.0,
-                       state: _StaticState | None = None) -> Sensitivity:
+                       state: _StaticState | None = None,
+                       factor_cache: list | None = None) -> Sensitivity:
     """The lowest positive linear buckling load factor of ``case`` on ``with_widths(model, smap,
     x)``, as :func:`fabgen.solver.buckling.solve_buckling` computes it, and its gradient (1, p)
     [1 / length].
@@ -569,7 +577,7 @@ def buckling_gradients(model: FrameModel, case: LoadCase, smap: SectionMap, x: n
     from fabgen.solver.buckling import solve_buckling
 
     linear = model.replace(geometric_stiffness=False)
-    state = state or _static_state(linear, case, smap, x, backend)
+    state = state or _static_state(linear, case, smap, x, backend, factor_cache)
     mw = state.model
     axial = -state.end_forces()[:, 0]
     if state.dofs.n_free <= 400:  # solve_buckling's dense range
