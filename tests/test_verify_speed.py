@@ -353,3 +353,29 @@ def test_a_block_factorisation_that_fails_is_made_again_in_the_scalar_format(mon
     again = backends.factorize(k, "pardiso", chain=True)
     assert not again._solver.iparm[36]
     assert np.array_equal(again.solve(b), scalar)
+
+
+def test_each_bench_model_keeps_its_own_ordering_and_the_same_bits(verified, monkeypatch):
+    """On one thread the bench's models (three support sets) each keep a chain: PARDISO
+    analyses each sparsity once and refactorises every later pass in place, and the result is
+    bit for bit that of a fresh factorisation at every pass."""
+    from fabgen.analysis.cases import bench_cases
+    from fabgen.solver import backends
+
+    if not _pardiso():
+        pytest.skip("needs pypardiso (MKL PARDISO): the chains are PARDISO's")
+    r, *_ = verified
+    phases = []
+    call = backends._PardisoFactorization._call
+    monkeypatch.setattr(backends._PardisoFactorization, "_call",
+                        lambda self, phase, b: (phases.append(phase), call(self, phase, b))[1])
+    chained, _ = bench_cases(r.frame, backend="pardiso")
+    supports = {c.model.supports.tobytes() for c in chained}
+    assert phases.count(12) == len(supports) and phases.count(22) > 0
+    monkeypatch.setattr(static, "cached_factorize",
+                        lambda kff, dofs, model, backend, cache: static.checked_factorize(
+                            kff, dofs, model, backend))
+    fresh, _ = bench_cases(r.frame, backend="pardiso")
+    for a, b in zip(chained, fresh):
+        assert a.contacts.passes == b.contacts.passes, a.name
+        assert np.array_equal(a.displacements, b.displacements), a.name

@@ -202,8 +202,9 @@ def solve_contact_jobs(frame, jobs: list[ContactJob], backend: str = "auto", *,
     iteration factorises every (model, contact state) still open, on worker threads where the
     frame is large (:data:`THREADED_FROM_DOF`), the same bits as one after the other.
 
-    factor_cache : a list carried from call to call: one chain per worker of the last
-        factorisation it made (:func:`fabgen.solver.static.cached_factorize`), which serves
+    factor_cache : a list carried from call to call: one chain per worker (per support set
+        on a small frame, solved on this thread) of the last factorisation it made
+        (:func:`fabgen.solver.static.cached_factorize`), which serves
         the next solve of the same K (the bench's drive case's converged state is the flight
         twist case's) and lends its ordering to the next of the same sparsity; None: this
         call's own. Returns, per job, (results, states, models) as :func:`solve_as_built`.
@@ -225,13 +226,17 @@ def solve_contact_jobs(frame, jobs: list[ContactJob], backend: str = "auto", *,
     results: list = [None] * len(work)
     models: list = [None] * len(work)
     workers = max(_workers(job.model) for job in jobs)
+    # a small frame is solved on this thread, with a chain per support set: each job's passes
+    # then keep its own ordering (the jobs' K differ in sparsity)
+    chains = workers if workers > 1 else len({job.model.supports.tobytes() for job in jobs})
     slots: list = [] if factor_cache is None else factor_cache
-    slots.extend([] for _ in range(workers - len(slots)))
+    slots.extend([] for _ in range(chains - len(slots)))
     while not all(done):
         groups: dict[tuple, list[int]] = {}
         for i in (i for i in range(len(work)) if not done[i]):
             groups.setdefault((work[i][0], np.packbits(closed[i]).tobytes()), []).append(i)
-        solved = _solve_groups(jobs, work, groups, closed, penalty, conn, backend, slots)
+        solved = _solve_groups(jobs, work, groups, closed, penalty, conn, backend, slots,
+                               threaded=workers > 1)
         for members, (m, group_results) in zip(groups.values(), solved):
             state = closed[members[0]]
             for i, res in zip(members, group_results):
@@ -265,36 +270,42 @@ def solve_contact_jobs(frame, jobs: list[ContactJob], backend: str = "auto", *,
 
 
 def _solve_groups(jobs, work: list, groups: dict, closed: list, penalty: list, conn,
-                  backend: str, slots: list) -> list[tuple[FrameModel, list]]:
+                  backend: str, slots: list, threaded: bool) -> list[tuple[FrameModel, list]]:
     """One pass: each group (job, contact state) -> (its model, its cases' results), in the
-    groups' order. A group goes to the worker whose last solve was of the same supports and
-    contact state (its K may be that one: the cached factorisation serves it), else to the
-    least loaded; the results do not depend on which."""
+    groups' order. A group goes to the chain (``slots``) whose last solve was of the same
+    supports and contact state (its K may be that one: the cached factorisation serves it),
+    else to the least loaded of those whose last solve was of the same supports (the same
+    sparsity: the ordering is kept), else to the least loaded; the chains run on threads of
+    their own when ``threaded``. The results do not depend on which chain solves a group."""
     items = []
     for (j, state), members in groups.items():
         model = jobs[j].model
         m = model.replace(spring_stiffness=spring_stiffness(conn, closed[members[0]], *penalty[j]))
+        supports = hash(model.supports.tobytes())
         tag = hash((state, model.supports.tobytes()))
-        items.append((tag, m, [jobs[j].cases[work[i][1]] for i in members]))
+        items.append((tag, supports, m, [jobs[j].cases[work[i][1]] for i in members]))
     queues: list[list[int]] = [[] for _ in slots]
-    for g, (tag, _, _) in enumerate(items):
+    for g, (tag, supports, _, _) in enumerate(items):
         same = [w for w, chain in enumerate(slots) if len(chain) > 2 and chain[2] == tag]
-        w = same[0] if same else min(range(len(slots)), key=lambda w: (len(queues[w]), w))
+        alike = [w for w, chain in enumerate(slots) if len(chain) > 3 and chain[3] == supports]
+        w = same[0] if same else min(alike or range(len(slots)),
+                                     key=lambda w: (len(queues[w]), w))
         queues[w].append(g)
     out: list = [None] * len(items)
 
     def run(w: int) -> None:
         chain = slots[w]
         for g in queues[w]:
-            tag, m, cases = items[g]
+            tag, supports, m, cases = items[g]
             cache = chain[:2]
             res = solve_static(m, cases, backend=backend, factor_cache=cache, end_forces=False)
-            chain[:] = cache + [tag]
+            chain[:] = cache + [tag, supports]
             out[g] = (m, res)
 
     busy = [w for w in range(len(slots)) if queues[w]]
-    if len(busy) == 1:
-        run(busy[0])
+    if len(busy) == 1 or not threaded:
+        for w in busy:
+            run(w)
     else:
         from concurrent.futures import ThreadPoolExecutor
 
