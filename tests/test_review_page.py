@@ -190,7 +190,7 @@ def _open(page: Path, shot: Path, home: Path, fragment: str = "", size="1300,100
     cmd = [_chromium(), "--headless=new", "--no-sandbox", "--disable-gpu-sandbox",
            "--use-gl=angle", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
            "--enable-logging=stderr", "--v=0", f"--window-size={size}",
-           "--virtual-time-budget=10000", f"--screenshot={shot}", hooked.as_uri() + fragment]
+           "--virtual-time-budget=3000", f"--screenshot={shot}", hooked.as_uri() + fragment]
     run = subprocess.run(cmd, capture_output=True, text=True, timeout=180,
                          env={**os.environ, "HOME": str(home)})
     log = run.stderr
