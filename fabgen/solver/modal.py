@@ -15,6 +15,10 @@ from fabgen.solver.model import FrameModel
 from fabgen.solver.static import cached_factorize, checked_factorize
 
 DENSE_MAX_DOF = 400
+#: ARPACK's relative accuracy of the Ritz pairs (its default 0 is machine precision): the
+#: eigenvalues agree to 2e-15 with machine precision's on the cuboct n = 16 block, and 52
+#: shift-invert solves do instead of 61 (10 modes at 77 k DOF: 3.0 -> 2.5 s)
+EIGSH_TOL = 1e-10
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -80,7 +84,8 @@ def solve_modal(
                else cached_factorize(a, dofs, model, backend, factor_cache))
         op = spla.LinearOperator((nf, nf), matvec=fac.solve, dtype=np.float64)
         lam, vec = spla.eigsh(k_ff, k=k, M=m_ff, sigma=-shift, which="LM", OPinv=op,
-                              v0=np.ones(k_ff.shape[0]))  # fixed start: reproducible output
+                              v0=np.ones(k_ff.shape[0]),  # fixed start: reproducible output
+                              tol=EIGSH_TOL)
         used = fac.backend.value
     order = np.argsort(lam)
     lam, vec = lam[order], vec[:, order]
