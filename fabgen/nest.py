@@ -41,7 +41,7 @@ from __future__ import annotations
 import math
 import warnings
 from collections import Counter
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -62,7 +62,8 @@ SEPARATION_PAD_MM = 5e-3
 FOOTPRINT_TOL_MM = 0.02
 #: first-fit-decreasing starts by filling this fraction of the usable sheet area [-]
 FILL_START = 0.78
-#: on a failed sheet the area budget shrinks by this factor [-]
+#: on a failed sheet the next try holds at most this fraction of the failed one's area (less
+#: where its strip was longer than that over the sheet) [-]
 FILL_SHRINK = 0.88
 #: a sheet that fitted is filled further up to this fraction of the usable area [-]
 FILL_MAX = 0.95
@@ -186,6 +187,7 @@ def nest_parts(
     rotations_deg: Sequence[float] = (0.0, 90.0, 180.0, 270.0),
     part_rotations_deg: Mapping[str, Sequence[float]] | None = None,
     max_evaluations: int = 20_000,
+    progress: Callable[[str], None] | None = None,
 ) -> list[SheetLayout]:
     """Nest ``part.quantity`` instances of every part on sheets.
 
@@ -199,6 +201,8 @@ def nest_parts(
     part_rotations_deg : part id -> its allowed rotations instead of ``rotations_deg``, multiples
         of 90 [deg] (e.g. ``(0, 180)``: the part keeps its direction on the sheet)
     max_evaluations : work budget of one spyrrow solve (bounds its work; deterministic)
+    progress : told of each irregular solve before it starts (they take seconds each, a
+        dozen or more a sheet: a wing of many part types nests for minutes)
 
     Returns the sheets in order; raises :class:`GeometryError` when a part does not fit the usable
     sheet area in any allowed orientation or a layout fails validation, :class:`SpecError` on bad
@@ -247,7 +251,8 @@ def nest_parts(
     if backend in ("auto", "spyrrow"):
         try:
             sheets = _nest_spyrrow(job, seed=seed, max_evaluations=max_evaluations,
-                                   beat=None if boxes is None else len(boxes))
+                                   beat=None if boxes is None else len(boxes),
+                                   progress=progress)
             if sheets is None:  # it cannot use fewer sheets than rectpack's layout
                 return _finish(job, boxes, "rectpack")
             return _finish(job, sheets, "spyrrow")
@@ -349,7 +354,8 @@ def _snap_rotation(r: float, rots: tuple[float, ...]) -> float:
 
 
 def _nest_spyrrow(job: _Job, *, seed: int, max_evaluations: int,
-                  beat: int | None = None) -> list[list[Placement]] | None:
+                  beat: int | None = None,
+                  progress: Callable[[str], None] | None = None) -> list[list[Placement]] | None:
     """Sheets filled one by one (first-fit-decreasing by area, each re-solved until its strip
     fits, then grown). With ``beat`` (another layout's sheet count) it gives up, returning None,
     as soon as it cannot use fewer sheets than that: the sheets so far plus the remaining area's
@@ -364,10 +370,16 @@ def _nest_spyrrow(job: _Job, *, seed: int, max_evaluations: int,
         for pid, f in job.feet.items()
     }
 
+    solves = [0]
+
     def solve(pids: list[str]):
         if _strip_lower_bound(pids, job) > job.usable_w:
             return _Infeasible  # skip a solve that cannot fit
         counts = Counter(pids)
+        solves[0] += 1
+        if progress is not None:
+            progress(f"nesting sheet {len(sheets) + 1}: irregular layout {solves[0]} (spyrrow,"
+                     f" {len(pids)} parts of {len(counts)} types; {len(remaining)} parts left)")
         items = [
             spyrrow.Item(pid, shapes[pid], demand=n, allowed_orientations=list(job.rots[pid]))
             for pid, n in sorted(counts.items())
@@ -416,7 +428,11 @@ def _nest_spyrrow(job: _Job, *, seed: int, max_evaluations: int,
                     f"spyrrow could not fit part {chosen[0]} on an empty sheet "
                     f"(strip {sol.width:.1f} mm > usable {job.usable_w:.1f} mm)"
                 )
-            budget *= FILL_SHRINK
+            # the next try holds less area than this one did (not only than the budget: a
+            # set far inside the budget would otherwise lose one part a solve), by as much as
+            # the strip was too long
+            over = job.usable_w / sol.width if math.isfinite(sol.width) else 1.0
+            budget = min(budget, _area(chosen, job) / usable_area) * min(FILL_SHRINK, over)
             prev = chosen
         chosen, sol = _grow(chosen, sol, remaining, job, solve, usable_area)
         sheets.append([

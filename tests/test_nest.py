@@ -48,6 +48,19 @@ def test_nest_mixed_set(backend):
     check_layouts(sheets, parts)
 
 
+def test_each_irregular_solve_is_told_before_it_starts():
+    """The progress hook hears of every spyrrow solve (they take seconds each), naming the
+    sheet, the solve and the parts; the layout is the one nested without it."""
+    parts = [spar_sheet_part(quantity=3), strip_part(quantity=4), square_part(quantity=10)]
+    told: list[str] = []
+    sheets = nest_parts(parts, backend="spyrrow", progress=told.append, **SHEET)
+    assert sheets == nest_parts(parts, backend="spyrrow", **SHEET)
+    assert len(told) >= len(sheets)
+    assert told[0].startswith("nesting sheet 1: irregular layout 1 (spyrrow, ")
+    assert any(t.startswith(f"nesting sheet {len(sheets)}:") for t in told)
+    assert all("parts left)" in t for t in told)
+
+
 def test_nest_is_deterministic():
     parts = mixed_parts()
     a = nest_parts(parts, seed=3, **SHEET)

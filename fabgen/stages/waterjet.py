@@ -187,7 +187,8 @@ def write_waterjet(stage: Stage, wing: WingGeometry, catalog: PartCatalog, *,
     # in a child process: spyrrow's own Ctrl-C handler must not end the search early unseen
     sheets = call_isolated(nest_parts, list(by_id.values()), sheet_width_mm=m.sheet_length_mm,
                         sheet_height_mm=m.sheet_width_mm, spacing_mm=m.part_spacing_mm,
-                        margin_mm=m.sheet_margin_mm, part_rotations_deg=dict.fromkeys(arms, turns))
+                        margin_mm=m.sheet_margin_mm, part_rotations_deg=dict.fromkeys(arms, turns),
+                        progress=progress)
     for s in sheets:
         rel = f"sheets/sheet-{s.sheet_index + 1:02d}_mm.dxf"
         write_sheet_dxf(stage.path(rel), s, by_id, kerf_offset_mm=kerf, etch=m.etch_ids)
