@@ -162,10 +162,12 @@ REPAIRABLE = ("mfg.inside-radius", "mfg.below-kerf", "mfg.slot", "mfg.hole", "mf
 
 #: how many webs below the design's (warnings, not errors) one part may have grown
 MAX_WEB_GROWTHS = 40
-#: the findings of one review are repaired together where they lie this far apart [mm]: a
-#: repair reaches at most 3 x 4 x the inside radius or THICKEN_REACH_MM from its point, so
-#: two repairs this far apart change disjoint material (a thin-strut rib: 405 reviews of its
-#: part, one repair after each, became ~20)
+#: the first reviews of a part repair one finding each (the fewest changes: a later finding
+#: may go with an earlier repair); from the review after these the findings of one review are
+#: repaired together where they lie REPAIR_APART_MM apart [mm]: a repair reaches at most
+#: 3 x 4 x the inside radius or THICKEN_REACH_MM from its point, so two repairs this far
+#: apart change disjoint material (a 1.0 mm-strut rib: 397 reviews of its part became ~70)
+SINGLE_REPAIR_ROUNDS = 3
 REPAIR_APART_MM = 15.0
 #: a thin-web warning this near a flexure (a snap-fit arm) is the flexure's own width [mm]
 FLEXURE_REACH_MM = 0.3
@@ -240,6 +242,7 @@ def _flat_part_drawn(part_id: str, outline: Outline, radius: float, quantity: in
 
     good, good_findings = None, ()  # the last part whose tool path could be reviewed
     grown = 0  # webs below the design's grown so far (a repair no error asked for)
+    rounds = 0  # reviews so far
     for _ in range(MAX_CORNER_REPAIRS):
         try:
             flat = attempt(poly)
@@ -260,12 +263,14 @@ def _flat_part_drawn(part_id: str, outline: Outline, radius: float, quantity: in
         except GeometryError:  # a repair's tool path offset crosses itself: the one before
             return good if good is not None else flat
         good, good_findings = flat, tuple(findings)
+        rounds += 1
         done: list[tuple[float, float]] = []  # the points repaired in this round
         for f in findings:
             if f.x_mm is None or not _repairable(f, flexures):
                 continue
-            if any(math.dist((f.x_mm, f.y_mm), p) < REPAIR_APART_MM for p in done):
-                continue  # beside a repair of this round: seen again once it is reviewed
+            if done and (rounds <= SINGLE_REPAIR_ROUNDS
+                         or any(math.dist((f.x_mm, f.y_mm), p) < REPAIR_APART_MM for p in done)):
+                continue  # seen again once the part is reviewed
             error = f.severity.value == "error"
             if not error and grown >= MAX_WEB_GROWTHS:
                 continue
