@@ -163,11 +163,13 @@ REPAIRABLE = ("mfg.inside-radius", "mfg.below-kerf", "mfg.slot", "mfg.hole", "mf
 #: how many webs below the design's (warnings, not errors) one part may have grown
 MAX_WEB_GROWTHS = 40
 #: the first reviews of a part repair one finding each (the fewest changes: a later finding
-#: may go with an earlier repair); from the review after these the findings of one review are
-#: repaired together where they lie REPAIR_APART_MM apart [mm]: a repair reaches at most
-#: 3 x 4 x the inside radius or THICKEN_REACH_MM from its point, so two repairs this far
-#: apart change disjoint material (a 1.0 mm-strut rib: 397 reviews of its part became ~70)
-SINGLE_REPAIR_ROUNDS = 3
+#: may go with an earlier repair; the templates' parts take at most 38, madcat-2019-scale's
+#: rib, which batched repairs would change by 4 mm^2 and its stringers' snap-fits with it);
+#: from the review after these the findings of one review are repaired together where they
+#: lie REPAIR_APART_MM apart [mm]: a repair reaches at most 3 x 4 x the inside radius or
+#: THICKEN_REACH_MM from its point, so two repairs this far apart change disjoint material
+#: (a rib of 1.0 mm struts and sheet, dozens of thin webs: 397 reviews became ~150)
+SINGLE_REPAIR_ROUNDS = 40
 REPAIR_APART_MM = 15.0
 #: a thin-web warning this near a flexure (a snap-fit arm) is the flexure's own width [mm]
 FLEXURE_REACH_MM = 0.3
