@@ -16,14 +16,14 @@ to it. Its kind comes from the joint record that joins the two parts there:
 * a slot crossing of a rib half and a continuous stringer half: ``interlocked_crossing``;
 * a slot crossing where the stringer is a cell cut at this rib plane: ``butt_crossing`` (the
   cell's side of the rib is the direction it leaves in);
-* a snap-fit at the crossing: its barb holds the seat in tension (the arm's axial stiffness);
+* a snap-fit at the crossing: its barb holds the seat in tension (its link's bending);
 * a foot on the spar sheet: ``foot_on_sheet``, with the tie's band in tension where tied;
 * a crossing the fit check finds unseated: ``unseated_crossing`` (nothing is shared);
 * no record at all: ``unrecorded`` (held rigid, counted).
 
 A tied foot is held both ways (the tie is pulled tight; the force it carries is the tie's load,
-checked against its rating); a snap-fit arm holds a lifted seat with its axial stiffness (its
-width x the sheet x E over its free length).
+checked against its rating); a snap-fit holds a lifted seat by its link's bending (the tongue
+pushes the barb along the leg onto the link's free end: 3 E I / G^3).
 """
 
 from __future__ import annotations
@@ -111,11 +111,15 @@ class AsBuilt:
         return float(sum(self.cut_mass_by_family_g.values()))
 
 
-def snap_stiffness_n_per_m(spec, joints: JointSet) -> float:
-    """A snap-fit arm pulled along its length [N/m]: E w t / L."""
+def snap_stiffness_n_per_m(spec, joints: JointSet, rows: np.ndarray) -> np.ndarray:
+    """(k,) snap-fit rows' stiffness holding a lifted seat [N/m]: the tongue pushes the barb
+    along the leg, which stands on its link's free end, so the link bends as a cantilever
+    from its root: 3 E I / G^3, I = t h^3 / 12 for the link h wide in the part's plane, G from
+    the leg's centre line to the root (the leg's shortening is 1e-4 of it)."""
     sz = joints.sizes
-    return (spec.material.youngs_modulus_pa * sz.snap_width * sz.sheet * 1e-3
-            / sz.snap_length)
+    h, t = sz.snap_width * 1e-3, sz.sheet * 1e-3
+    g = (joints.arm_mm[rows, 1] + sz.snap_width / 2) * 1e-3
+    return 3.0 * spec.material.youngs_modulus_pa * (t * h ** 3 / 12.0) / g ** 3
 
 
 def element_parts(wing, joints: JointSet) -> np.ndarray:
@@ -229,11 +233,10 @@ def connections(wing, joints: JointSet, element_part: np.ndarray,
     # course's rib (the row's side, +1), up above a lower half's (-1)
     sep[ci, 2] = -joints.sign[ri]
     # snap-fits: the barb holds the seat in tension
-    k_snap = snap_stiffness_n_per_m(wing.spec, joints)
     for col in (1, 2):
-        si, _ = rows_matching(JointKind.SNAP_FIT, 0, col)
+        si, sr = rows_matching(JointKind.SNAP_FIT, 0, col)
         law[si, 2] = lp.Law.CONTACT_TIE
-        spring[si, 2] = k_snap
+        spring[si, 2] = snap_stiffness_n_per_m(wing.spec, joints, sr)
     # feet on the spar sheet (keeper: the sheet)
     tie_foot = np.zeros(k, bool)
     lift = np.zeros(k, np.int8)

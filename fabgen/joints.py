@@ -13,15 +13,21 @@ Joint kinds (the paper's Fig. 16 and its assembly sequence):
   under a surface node. The slot depths sum to the interlocked height (the rib's slot from the
   sheet side up to the seat, the stringer's from the surface down to it), and each slot root has
   a T-bone relief so the mating plate bottoms out on the seat.
-* ``SNAP_FIT``: the barbed arm that retains a crossing. The arm is the rib's slot wall on the
-  +x side, ``snap_width`` wide, hanging from where it leaves the node's strut into the cell below
-  the node; its barb stands ``snap_barb_depth_mm`` into the stringer's plane and latches under
-  the stringer's tongue (the stringer's pad carried down beside the rib's slot, on both cells
-  at an interior rib). Pressing the rib home deflects the arm by the barb depth over its free
-  length: its bending strain is checked against ``joints.allowable_strain``. A crossing takes
-  one where the cell below the node is deep enough for the arm (and no bearing sits there),
-  every ``joints.snap_fit_every``-th along a rib half. The row's pad height is the barb's latch
-  face.
+* ``SNAP_FIT``: the barbed J-shaped flexure that retains a crossing. Its leg is the rib's slot
+  wall on the +x side, ``snap_width`` wide, standing in the cell below the node from a link
+  along the cell's floor (just above the spar sheet) up to one web under the crossing pad; the
+  link, on the sheet's face with the feet, runs from the leg's foot to the next strut (or foot
+  pad), where it is rooted. The barb
+  at the top of the leg stands ``snap_barb_depth_mm`` into the stringer's plane, its top (the
+  leg's free end) is the square latch face, under the stringer's tongue (the stringer's pad
+  carried down beside the rib's slot, on both cells at an interior rib). Pressing the rib home
+  pushes the barb aside: the leg bends, and the link turns in a constant moment, so the barb
+  goes several times as far as a cantilever's at the same strain. The strain is computed at the
+  worst case of the slot's play and the stock's and the cut's tolerances, with the lead-in's
+  push along the leg (:func:`snap_strain`); a crossing takes one where its cell holds the leg,
+  the link and the barb, the strain is within ``joints.allowable_strain`` and no bearing sits
+  there, every ``joints.snap_fit_every``-th along a rib half. The row's pad height is the
+  barb's latch face.
 * ``FOOT_ON_SHEET``: an upper and a lower half standing on the spar sheet at a mid-plane node,
   held by one cable tie through both halves' foot holes and the hole pair in the sheet beside
   them (the tie bends on ``joints.zip_tie_bend_radius_mm``).
@@ -103,10 +109,17 @@ class JointSizes:
     radius : inside-corner radius; open_radius : sliver removal; min_hole : smallest cut-out
     min_feature : narrowest material the outlines keep (at least the kerf); machine_web : the
     machine's (:func:`fabgen.wing.machine_web_mm`), a snap-fit arm's and its room's
-    detent_w, detent_h : the skin detent nub; snap_* : snap-fit arm and barb; snap_strain [-]
-    snap_ramp : the barb's lead-in height (a 30 deg ramp from the arm face to its tip);
-    snap_flat : the barb tip's flat; snap_gap : the latch face below the stringer tongue's end
-    (half the clearance; the latch face is square to the arm, its corner's radius in a pocket);
+    detent_w, detent_h : the skin detent nub; snap_* : snap-fit leg and link (``snap_width``
+    wide) and barb; snap_length : the least free leg that holds the barb's flat and lead-in and
+    a web below them; snap_ramp : the barb's lead-in height (a :data:`SNAP_LEAD_IN_DEG` ramp
+    from the leg's face to its tip); snap_flat : the barb tip's flat; snap_gap : the latch face
+    below the stringer tongue's end (half the clearance; the latch face is the leg's free end,
+    square, with no inside corner for the jet to round); snap_link_v : the link's underside
+    above the sheet's centre plane (on the sheet's face, with the feet: a step between them
+    would be a corner too cramped for the jet's radius); snap_travel : the
+    most the barb is pushed aside going on (the latch face, half the slot clearance + the
+    barb: the stringer against the leg); snap_width_max : the leg and link wide by the cut
+    tolerance (the strain's worst case);
     tongue_half : half width of the stringer's tongue about the rib's centre plane
     butt_margin : gap between a half's butt extension and the spar sheet's edge
     """
@@ -134,10 +147,12 @@ class JointSizes:
     snap_length: float
     snap_width: float
     snap_barb: float
-    snap_strain: float
     snap_ramp: float
     snap_flat: float
     snap_gap: float
+    snap_link_v: float
+    snap_travel: float
+    snap_width_max: float
     tongue_half: float
     butt_margin: float
 
@@ -153,7 +168,7 @@ class JointSizes:
         bend_c = jt.zip_tie_bend_radius_mm + jt.zip_tie_thickness_mm / 2  # band centreline
         snap_w = snap_arm_width_mm(spec)
         barb = snap_barb_depth_mm(spec)
-        strain = 1.5 * snap_w * barb / snap_arm_length_mm(spec) ** 2
+        ramp = (c / 2 + barb) / math.tan(math.radians(SNAP_LEAD_IN_DEG))
         relief_ext = max(r - c / 2 + 0.05, 1.02 * r)
         return cls(strut=w, rib_cap=rib_cap_width_mm(spec), sheet=t, slot_width=t + c,
                    clearance=c, pad_half=(t + c) / 2 + max(w, relief_ext + web),
@@ -165,10 +180,10 @@ class JointSizes:
                    min_feature=web, machine_web=machine_web_mm(spec),
                    detent_w=max(2 * web, 2.4 * r),
                    detent_h=max(web, 4 * spec.skin.thickness_mm),
-                   snap_length=snap_arm_length_mm(spec), snap_width=snap_w,
-                   snap_barb=barb, snap_strain=strain,
-                   snap_ramp=(c / 2 + barb) * math.sqrt(3.0), snap_flat=web / 4,
-                   snap_gap=c / 2, tongue_half=max(t / 2 + c, web + tol.web_margin_mm),
+                   snap_length=web / 4 + ramp + machine_web_mm(spec), snap_width=snap_w,
+                   snap_barb=barb, snap_ramp=ramp, snap_flat=web / 4, snap_gap=c / 2,
+                   snap_link_v=t / 2, snap_travel=c / 2 + barb,
+                   snap_width_max=snap_w + m.cut_tolerance_mm, tongue_half=max(t / 2 + c, web + tol.web_margin_mm),
                    butt_margin=c)
 
 
@@ -203,6 +218,8 @@ class JointSet:
     sign : (n,) int8, +1 for the upper half's side, -1 for the lower
     tied : (n,) bool, the joint takes its kind's hardware (feet: every ``joints.tie_every``-th
         and each half's last; ties: all)
+    arm_mm : (n, 2) float64 [mm] a snap-fit's free leg (link to latch face) and free link (leg
+        to root) lengths; NaN for other joints
     sizes : the feature sizes; hardware : per kind, what one joint takes
     sheet_spans_x_mm : (k, 2) float64 [mm] chordwise extents of the sheet pieces
     sheet_level : (k,) int64 the level (layer) of each piece, the rows sorted by level and x
@@ -218,6 +235,7 @@ class JointSet:
     pad_z_mm: np.ndarray
     sign: np.ndarray
     tied: np.ndarray
+    arm_mm: np.ndarray
     sizes: JointSizes
     hardware: dict
     sheet_spans_x_mm: np.ndarray
@@ -261,10 +279,8 @@ class JointSet:
         common = {
             JointKind.SLOT_CROSSING: (("slot_width_mm", sz.slot_width),
                                       ("relief_mm", sz.relief_ext)),
-            JointKind.SNAP_FIT: (("arm_length_mm", sz.snap_length),
-                                 ("arm_width_mm", sz.snap_width),
-                                 ("barb_depth_mm", sz.snap_barb),
-                                 ("bending_strain", sz.snap_strain)),
+            JointKind.SNAP_FIT: (("arm_width_mm", sz.snap_width),
+                                 ("barb_depth_mm", sz.snap_barb)),
             JointKind.FOOT_ON_SHEET: (("tie_passage_mm", 2 * sz.tie_r),),
             JointKind.ZIP_TIE: (("tie_passage_mm", 2 * sz.tie_r),),
             JointKind.SKIN_DETENT: (("width_mm", sz.detent_w), ("height_mm", sz.detent_h)),
@@ -275,7 +291,10 @@ class JointSet:
                           if i >= 0 or kind == JointKind.BEARING and i == -2)
             sizes = common.get(kind, ())
             if kind == JointKind.SNAP_FIT:
-                sizes = sizes + (("latch_z_mm", float(self.pad_z_mm[row])),)
+                leg, link = (float(v) for v in self.arm_mm[row])
+                sizes = sizes + (("leg_length_mm", leg), ("link_length_mm", link),
+                                 ("worst_strain", float(snap_strain(sz, leg, link))),
+                                 ("latch_z_mm", float(self.pad_z_mm[row])))
             if kind == JointKind.SLOT_CROSSING:
                 sizes = sizes + (("seat_z_mm", float(self.seat_z_mm[row])),
                                  ("rib_slot_depth_mm", float(abs(self.seat_z_mm[row]
@@ -373,51 +392,53 @@ def _tie_station(wing: WingGeometry, sz: JointSizes, lo: float, hi: float,
 LATCH_BEYOND_RADIUS_MM = 0.05
 #: the least barb depth by default: 3x a waterjet's +-0.1 mm [mm]
 SNAP_BARB_MIN_MM = 0.3
+#: what a barb holds at the worst case of the tolerances, by default [mm]
+SNAP_ENGAGEMENT_MIN_MM = 0.1
+#: the barb's lead-in, from the leg's face [deg]: a shallow ramp pushes less along the leg
+SNAP_LEAD_IN_DEG = 20.0
+#: friction of the barb's ramp on the stringer's tongue, CFRP on CFRP [-]
+SNAP_FRICTION = 0.2
+#: the link ends this short of where the analytic strut edge or foot pad would be [mm]
+LINK_MARGIN_MM = 0.05
+#: a shortened leg's end stands this much more than a slot's width under its pad [mm]
+SLOT_GAP_MARGIN_MM = 0.1
 
 
 def snap_barb_depth_mm(spec) -> float:
     """How far a snap-fit barb reaches into the stringer's plane [mm]: the spec's, else the
-    least that holds (:data:`SNAP_BARB_MIN_MM`, and a latch face from the arm to the tip,
-    half the slot clearance + the depth, :data:`LATCH_BEYOND_RADIUS_MM` longer than the
-    inside radius the jet leaves in the latch's corner)."""
+    least that holds :data:`SNAP_ENGAGEMENT_MIN_MM` at the worst case of the tolerances (the
+    stringer against the far slot wall, thin by its tolerance, the slot wide by the cut's:
+    half the slot clearance + dt + tau + it), and at least :data:`SNAP_BARB_MIN_MM`."""
     jt, m = spec.joints, spec.machine
     if jt.snap_barb_depth_mm is not None:
         return jt.snap_barb_depth_mm
-    return max(SNAP_BARB_MIN_MM, m.min_inside_radius_mm + LATCH_BEYOND_RADIUS_MM
-               - m.slot_clearance_mm / 2)
+    worst = m.slot_clearance_mm / 2 + spec.structure.sheet_thickness_tolerance_mm \
+        + m.cut_tolerance_mm
+    return max(SNAP_BARB_MIN_MM, round(worst + SNAP_ENGAGEMENT_MIN_MM, 6))
 
 
 def snap_arm_width_mm(spec) -> float:
-    """The snap-fit arm's in-plane width [mm]: the spec's, else the machine's narrowest
-    material (:func:`fabgen.wing.machine_web_mm`, plus half the web margin: the arm is drawn
-    straight, on the 1 µm grid; a flexure, narrower than the outlines' webs), at most the strut
-    width. A narrow arm bends further on the same strain, so it can be short
-    enough to fit under a node."""
+    """The snap-fit leg's and link's in-plane width [mm]: the spec's, else the machine's
+    narrowest material (:func:`fabgen.wing.machine_web_mm`, plus half the web margin: the arm
+    is drawn straight, on the 1 µm grid; a flexure, narrower than the outlines' webs), at most
+    the strut width. A narrow arm bends further on the same strain."""
     jt = spec.joints
     if jt.snap_arm_width_mm is not None:
         return jt.snap_arm_width_mm
     return min(spec.structure.strut_width_mm, machine_web_mm(spec) + tol.web_margin_mm / 2)
 
 
-def snap_arm_length_mm(spec) -> float:
-    """The snap-fit arm's free length [mm]: the spec's, else the shortest arm that bends the
-    barb depth within ``joints.allowable_strain`` (rounded up to 0.1 mm)."""
-    jt = spec.joints
-    if jt.snap_arm_length_mm is not None:
-        return jt.snap_arm_length_mm
-    h = snap_arm_width_mm(spec)
-    need = math.sqrt(1.5 * h * snap_barb_depth_mm(spec) / jt.allowable_strain)
-    return math.ceil(10 * need - 1e-9) / 10
+def snap_arm_length_mm(spec) -> float | None:
+    """The snap-fit leg's free length, from the link to the latch face [mm]: the spec's, else
+    None (the longest each crossing's cell holds: up to one web under the crossing pad)."""
+    return spec.joints.snap_arm_length_mm
 
 
 def check_snap_fit(spec) -> None:
-    """The snap-fit arm's bending strain on assembly, 1.5 h d / L^2 for a cantilever of width h
-    deflected by the barb depth d over its length L, must not exceed ``joints.allowable_strain``."""
-    jt = spec.joints
-    h = snap_arm_width_mm(spec)
+    """The barb's latch face must outlast the jet's inside radius, and a leg of the spec's
+    length must hold the barb's flat and lead-in."""
+    jt, m = spec.joints, spec.machine
     barb = snap_barb_depth_mm(spec)
-    length = snap_arm_length_mm(spec)
-    m = spec.machine
     latch = m.slot_clearance_mm / 2 + barb
     if latch < m.min_inside_radius_mm + LATCH_BEYOND_RADIUS_MM - 1e-9:
         need = m.min_inside_radius_mm + LATCH_BEYOND_RADIUS_MM - m.slot_clearance_mm / 2
@@ -426,28 +447,69 @@ def check_snap_fit(spec) -> None:
                         f" inside radius machine.min_inside_radius_mm ="
                         f" {m.min_inside_radius_mm:g} + {LATCH_BEYOND_RADIUS_MM:g} mm, which"
                         f" rounds it away; must be >= {need:.3g} mm")
-    strain = 1.5 * h * barb / length ** 2
-    if strain > jt.allowable_strain:
-        need = math.sqrt(1.5 * h * barb / jt.allowable_strain)
-        raise SpecError(f"joints.snap_arm_length_mm = {length:g}: the snap-fit arm"
-                        f" ({h:g} mm wide, barb {barb:g} mm) bends to strain"
-                        f" {strain:.4f} > joints.allowable_strain = {jt.allowable_strain:g};"
-                        f" must be >= {need:.3g} mm (or a smaller barb)")
+    length = snap_arm_length_mm(spec)
+    if length is not None:
+        web = max(jt.min_feature_mm, m.kerf_mm)
+        need = web / 4 + latch / math.tan(math.radians(SNAP_LEAD_IN_DEG)) + machine_web_mm(spec)
+        if length < need - 1e-9:
+            raise SpecError(f"joints.snap_arm_length_mm = {length:g}: the snap-fit leg must hold"
+                            f" the barb's flat and its {SNAP_LEAD_IN_DEG:g} deg lead-in over"
+                            f" the {latch:.3g} mm latch face and a web below them; must be >="
+                            f" {math.ceil(100 * need) / 100:g} mm (or unset: the longest each"
+                            " crossing holds)")
+
+
+def snap_strain(sz: JointSizes, leg_mm, link_mm) -> np.ndarray:
+    """The snap-fit's bending strain at the worst case [-], for free leg and link lengths [mm]
+    (arrays broadcast): the barb pushed aside by ``snap_travel`` (the stringer against the
+    leg), the leg and link ``snap_width_max`` wide, at the top of the lead-in, where the
+    ramp's push (its :data:`SNAP_LEAD_IN_DEG` and :data:`SNAP_FRICTION`) is k times the
+    sideways force along the leg. For a force P aside at the barb, L the barb over the link's
+    centre line and G the link from the leg's centre line to its root, the barb goes aside
+    (P / EI) (L^3/3 + L^2 G + k G^2 L / 2) and the root takes the largest moment
+    P (L + k G); strain = M h / (2 EI). The inside radius the jet leaves at the leg's foot and
+    at the link's root stiffens that much of each: both are counted that much shorter. A
+    cantilever (G = 0, no fillet) gives 1.5 h d / L^2."""
+    t = math.tan(math.radians(SNAP_LEAD_IN_DEG))
+    k = (t + SNAP_FRICTION) / (1.0 - SNAP_FRICTION * t)
+    h = sz.snap_width
+    lp = np.asarray(leg_mm, dtype=np.float64) + h / 2 - sz.snap_flat - sz.radius
+    gp = np.maximum(np.asarray(link_mm, dtype=np.float64) + h / 2 - sz.radius, 0.0)
+    compliance = lp ** 3 / 3 + lp ** 2 * gp + k * gp ** 2 * lp / 2
+    return sz.snap_travel * sz.snap_width_max * (lp + k * gp) / (2 * compliance)
+
+
+def snap_leg_needed_mm(sz: JointSizes, link_mm: np.ndarray, allowable: float) -> np.ndarray:
+    """(k,) the shortest free leg [mm], to 0.1 mm and at least ``sz.snap_length``, whose
+    worst-case strain on a link ``link_mm`` long is within ``allowable`` (the strain falls as
+    the leg grows); 1e4 where none up to 1000 mm is."""
+    link = np.asarray(link_mm, dtype=np.float64)
+    lo = np.full(len(link), sz.snap_length)
+    hi = np.full(len(link), 1000.0)
+    ok_hi = snap_strain(sz, hi, link) <= allowable
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        good = snap_strain(sz, mid, link) <= allowable
+        hi, lo = np.where(good, mid, hi), np.where(good, lo, mid)
+    need = np.where(snap_strain(sz, lo, link) <= allowable, lo, hi)
+    need = np.maximum(np.ceil(10 * need - 1e-9) / 10, sz.snap_length)
+    return np.where(ok_hi, need, 1e4)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class SnapWorstCase:
-    """A snap-fit at the extremes of the slot's play, the stock's thickness and the cut
+    """The snap-fits at the extremes of the slot's play, the stock's thickness and the cut
     (:func:`snap_worst_case`) [mm, -].
 
-    latch_face_mm : the square latch face, from the arm's face to the barb's tip (half the
-        slot clearance + the barb; the cut moves both edges alike, so it keeps it)
+    latch_face_mm : the square latch face, from the leg's outer face to the barb's tip (the
+        leg's width + half the slot clearance + the barb: the leg's free end, no inside
+        corner; the cut moves both edges alike, so it keeps it)
     engagement_nominal_mm : what the barb holds under a centred stringer of nominal thickness
     engagement_min_mm : the least: the stringer against the far slot wall, the sheet thin by
         its tolerance, the slot wide by the cut tolerance (<= 0: it may not latch at all)
-    deflection_max_mm : the most the arm bends going on: the stringer against the arm's side,
-        the whole latch face
-    strain_max : the arm's bending strain then, with the arm wide by the cut tolerance
+    deflection_max_mm : the most the barb is pushed aside going on: the stringer against the
+        leg, the whole reach (half the slot clearance + the barb)
+    strain_max : the largest bending strain then over the snap-fits drawn (NaN: none)
     allowable : ``joints.allowable_strain``
     """
 
@@ -460,35 +522,48 @@ class SnapWorstCase:
 
     @property
     def latches(self) -> bool:
-        return self.engagement_min_mm > 0 and self.strain_max <= self.allowable
+        return self.engagement_min_mm > 0 and not self.strain_max > self.allowable
 
 
-def snap_worst_case(spec) -> SnapWorstCase:
-    """The snap-fit's latch face, engagement and strain at the worst case of the slot's
-    clearance c, the sheet's thickness tolerance dt and the cut tolerance tau, for a barb b on
-    an arm h wide and L long: latch face c/2 + b; least engagement b - c/2 - dt - tau; most
-    deflection c/2 + b, at strain 1.5 (h + tau) (c/2 + b) / L^2."""
+def snap_worst_case(spec, joints: "JointSet | None" = None) -> SnapWorstCase:
+    """The snap-fits' latch face, engagement and strain at the worst case of the slot's
+    clearance c, the sheet's thickness tolerance dt and the cut tolerance tau, for a barb b:
+    least engagement b - c/2 - dt - tau; most deflection c/2 + b, at :func:`snap_strain` of
+    each drawn snap-fit's leg and link (``joints``; without them the strain is NaN)."""
     m, jt = spec.machine, spec.joints
     c, tau = m.slot_clearance_mm, m.cut_tolerance_mm
     dt = spec.structure.sheet_thickness_tolerance_mm
-    b, h, length = snap_barb_depth_mm(spec), snap_arm_width_mm(spec), snap_arm_length_mm(spec)
-    face = c / 2 + b
-    return SnapWorstCase(latch_face_mm=face, engagement_nominal_mm=b,
-                         engagement_min_mm=b - c / 2 - dt - tau, deflection_max_mm=face,
-                         strain_max=1.5 * (h + tau) * face / length ** 2,
-                         allowable=jt.allowable_strain)
+    b, h = snap_barb_depth_mm(spec), snap_arm_width_mm(spec)
+    strain = float("nan")
+    if joints is not None:
+        rows = joints.of_kind(JointKind.SNAP_FIT)
+        if len(rows):
+            strain = float(snap_strain(joints.sizes, joints.arm_mm[rows, 0],
+                                       joints.arm_mm[rows, 1]).max())
+    return SnapWorstCase(latch_face_mm=h + c / 2 + b, engagement_nominal_mm=b,
+                         engagement_min_mm=b - c / 2 - dt - tau, deflection_max_mm=c / 2 + b,
+                         strain_max=strain, allowable=jt.allowable_strain)
 
 
-def snap_root_mm(v_node_mm: np.ndarray, pitch_mm: float, sz: JointSizes) -> np.ndarray:
-    """(k,) height [mm] above the mid-plane where a snap-fit arm leaves its node: where the
-    inside-radius fillet between the arm's outer face and the lower edge of the strut (from a
-    node at v_node down to the foot half a pitch away) meets the arm. The arm is free below it,
-    so its free length, and the strain, are counted from there."""
-    v = np.asarray(v_node_mm, dtype=np.float64)
-    slope = v / (pitch_mm / 2)
-    corner = v - slope * (sz.slot_width / 2 + sz.snap_width) - sz.strut / 2 * np.hypot(1, slope)
-    bay = np.pi / 2 - np.arctan(slope)  # the cell's corner between arm and strut [rad]
-    return corner - sz.radius / np.tan(bay / 2)
+def snap_arms_mm(spec, sz: JointSizes, v_node_mm: np.ndarray, v_pad_mm: np.ndarray,
+                 pitch_mm: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(k,) the latch face's height, the free leg and the free link [mm] of a snap-fit at
+    crossings whose node and pad stand v_node and v_pad above the half's sheet plane: the link
+    from ``snap_link_v`` up, ``snap_width`` high; the leg from it up to the latch face (one
+    machine web under the pad, or the spec's leg); the link from the leg's outer face to the
+    strut below the node (its lower edge a machine web above the link) or the next foot's pad
+    half a pitch away, whichever is nearer, less the inside radius and a margin."""
+    v_node = np.asarray(v_node_mm, dtype=np.float64)
+    v_hi = sz.snap_link_v + sz.snap_width
+    fixed = snap_arm_length_mm(spec)
+    v_latch = np.asarray(v_pad_mm, dtype=np.float64) - sz.machine_web if fixed is None \
+        else np.full(len(v_node), v_hi + fixed)
+    slope = np.maximum(v_node, 1e-9) / (pitch_mm / 2)  # struts run to feet half a pitch away
+    u_strut = (v_node - sz.strut / 2 * np.hypot(1, slope) - (v_hi + sz.machine_web)) / slope
+    u_foot = pitch_mm / 2 - max(sz.tie_r + sz.web + tol.web_margin_mm, 2 * sz.strut)
+    link = np.minimum(u_strut, u_foot) - (sz.slot_width / 2 + sz.snap_width) - sz.radius \
+        - LINK_MARGIN_MM
+    return v_latch, v_latch - v_hi, link
 
 
 def _snap_fits(wing: WingGeometry, sz: JointSizes, n: np.ndarray, cells: np.ndarray,
@@ -496,27 +571,41 @@ def _snap_fits(wing: WingGeometry, sz: JointSizes, n: np.ndarray, cells: np.ndar
                no_snap: np.ndarray):
     """The crossings that take a snap-fit, from one half's crossing rows (``n`` their nodes, the
     rows of a node adjacent; ``cells`` the stringer instance of each, ``rib_of`` the rib
-    instance per node, heights above the mid-plane [mm]): (the first crossing row of each (k,),
-    the stringer cells (k, 2) (-1 where one), latch face heights (k,) [mm]), or None. A
-    crossing fits where the arm's tip (the barb's foot) stays the clearance above the spar
-    sheet, the barb sits below the crossing pad, and no bearing ring is under the node (nor the
-    rib's outline found its slot's relief too near the arm's root: ``no_snap``); every
-    ``snap_fit_every``-th fitting crossing of a rib half from the leading edge takes one."""
-    every = wing.spec.joints.snap_fit_every
+    instance per node, heights above the half's sheet plane [mm]): (the first crossing row of
+    each (k,), the stringer cells (k, 2) (-1 where one), latch face heights (k,) [mm], legs and
+    links (k, 2) [mm]), or None. A crossing fits where its cell holds the leg with the barb
+    (:func:`snap_arms_mm`) and a link, the strain at the worst case is within
+    ``joints.allowable_strain``, no bearing ring is in the cell (nor the rib's outline found
+    the arm without room: ``no_snap``); every ``snap_fit_every``-th fitting crossing of a rib
+    half from the leading edge takes one."""
+    spec = wing.spec
+    every = spec.joints.snap_fit_every
     if every == 0 or len(n) == 0:
         return None
     node, first, count = np.unique(n, return_index=True, return_counts=True)
     second = np.where(count > 1, cells[np.minimum(first + 1, len(n) - 1)], -1)
     pair = np.column_stack([cells[first], second])
-    v_latch = snap_root_mm(v_node[first], wing.grid.pitch_mm, sz) - sz.snap_length
-    v_tip = v_latch - sz.snap_flat - sz.snap_ramp
-    fits = (v_tip >= sz.sheet / 2 + sz.clearance) & (v_latch + sz.snap_gap <= v_pad[first])
+    v_latch, leg, link = snap_arms_mm(spec, sz, v_node[first], v_pad[first], wing.grid.pitch_mm)
+    link = np.maximum(link, 0.0)
+    if snap_arm_length_mm(spec) is None:
+        # no longer than it must be (a long leg is floppy), where the void over its end is
+        # then no slot-like gap a shop would read as a slot too narrow for its sheet: either
+        # the one web the longest leg leaves, or wider than the slot
+        need = snap_leg_needed_mm(sz, link, spec.joints.allowable_strain)
+        shorter = leg - need >= sz.slot_width + SLOT_GAP_MARGIN_MM - sz.machine_web
+        v_latch = np.where(shorter, v_latch - (leg - need), v_latch)
+        leg = np.where(shorter, need, leg)
+    strain = snap_strain(sz, leg, link)
+    fits = (leg >= sz.snap_length - 1e-9) & (v_latch + sz.machine_web <= v_pad[first] + 1e-9)
+    fits &= (link >= sz.snap_width) & (strain <= spec.joints.allowable_strain)
     fits &= ~np.isin(node, no_snap)
     x = wing.lattice.nodes[node, 0]
-    tube = wing.spec.torque_tube
-    if tube.enabled:
-        keep_out = tube.outer_diameter_mm / 2 + tube.clearance_mm + sz.strut + sz.pad_half
-        fits &= np.abs(x - wing.grid.tube_axis_x_mm) >= keep_out
+    tube = spec.torque_tube
+    if tube.enabled:  # the bearing ring: not beside the arm's leg, nor in the link's cell
+        ring = tube.outer_diameter_mm / 2 + tube.clearance_mm + sz.strut
+        d = wing.grid.tube_axis_x_mm - x
+        fits &= (np.abs(d) >= ring + sz.pad_half) & ~((d > 0) & (d < wing.grid.pitch_mm / 2
+                                                                  + ring + sz.machine_web))
     idx = np.flatnonzero(fits)
     if len(idx) == 0:
         return None
@@ -526,7 +615,7 @@ def _snap_fits(wing: WingGeometry, sz: JointSizes, n: np.ndarray, cells: np.ndar
     start = np.r_[True, rib[1:] != rib[:-1]]
     group_start = np.maximum.accumulate(np.where(start, np.arange(len(order)), 0))
     chosen = np.sort(order[(np.arange(len(order)) - group_start) % every == 0])
-    return first[chosen], pair[chosen], v_latch[chosen]
+    return first[chosen], pair[chosen], v_latch[chosen], np.column_stack([leg, link])[chosen]
 
 
 def build_joints(wing: WingGeometry, instances: tuple[PartInstance, ...],
@@ -568,7 +657,7 @@ def build_joints(wing: WingGeometry, instances: tuple[PartInstance, ...],
     xyz = lat.nodes
     rows: list[tuple] = []  # (kind, parts (m, 3), positions (m, 3), seat, surface, pad, sign)
 
-    def add(kind, parts, pos, sign, seat=None, surf=None, pad=None, tied=True):
+    def add(kind, parts, pos, sign, seat=None, surf=None, pad=None, tied=True, arm=None):
         m = len(parts)
         if m == 0:
             return
@@ -578,7 +667,9 @@ def build_joints(wing: WingGeometry, instances: tuple[PartInstance, ...],
                      np.asarray(pos, dtype=np.float64).reshape(m, 3),
                      nan if seat is None else seat, nan if surf is None else surf,
                      nan if pad is None else pad, np.broadcast_to(sign, (m,)).astype(np.int8),
-                     np.broadcast_to(tied, (m,)).astype(bool)))
+                     np.broadcast_to(tied, (m,)).astype(bool),
+                     np.full((m, 2), np.nan) if arm is None
+                     else np.asarray(arm, dtype=np.float64).reshape(m, 2)))
 
     # slot crossings (and their snap-fits) at the nodes a rib and a stringer course share: the
     # surface halves' under the skin, then the interior courses' at the node planes between
@@ -622,11 +713,11 @@ def build_joints(wing: WingGeometry, instances: tuple[PartInstance, ...],
             z_ref + sign * v_top, z_ref + sign * v_pad)
         snap = _snap_fits(wing, sz, n, s_inst, of_node[RIB(course)], v_node, v_pad, no_snap)
         if snap is not None:
-            s_rows, cells, v_latch = snap
+            s_rows, cells, v_latch, arm = snap
             node_s = n[s_rows]
             add(JointKind.SNAP_FIT, np.column_stack([of_node[RIB(course), node_s], cells]),
                 xyz[node_s], sign, z_ref + sign * v_seat[s_rows],
-                z_ref + sign * v_top[s_rows], z_ref + sign * v_latch)
+                z_ref + sign * v_top[s_rows], z_ref + sign * v_latch, arm=arm)
 
     # feet on each sheet: one tie through the course above, the sheet and the course below
     every = wing.spec.joints.tie_every
@@ -713,10 +804,10 @@ def build_joints(wing: WingGeometry, instances: tuple[PartInstance, ...],
         add(JointKind.SKIN_DETENT, np.column_stack([half[have], np.full((m, 2), -1)]), pos, sign)
 
     if rows:
-        cols = [np.concatenate([r[i] for r in rows]) for i in range(8)]
+        cols = [np.concatenate([r[i] for r in rows]) for i in range(9)]
     else:
         cols = [np.zeros(0, np.int8), np.zeros((0, 3), np.int64), np.zeros((0, 3))] + \
-               [np.zeros(0)] * 3 + [np.zeros(0, np.int8), np.zeros(0, bool)]
+               [np.zeros(0)] * 3 + [np.zeros(0, np.int8), np.zeros(0, bool), np.zeros((0, 2))]
     for c in cols:
         c.setflags(write=False)
     spans.setflags(write=False)
@@ -726,7 +817,7 @@ def build_joints(wing: WingGeometry, instances: tuple[PartInstance, ...],
     return JointSet(instances=tuple(instances), names=tuple(instance_name(i) for i in instances),
                     kind=cols[0], parts=cols[1], position_mm=cols[2], seat_z_mm=cols[3],
                     surface_z_mm=cols[4], pad_z_mm=cols[5], sign=cols[6], tied=cols[7],
-                    sizes=sz,
+                    arm_mm=cols[8], sizes=sz,
                     hardware={JointKind.FOOT_ON_SHEET: tie, JointKind.ZIP_TIE: tie,
                               JointKind.SKIN_PIN: f"retaining pin"
                                                   f" {wing.spec.skin.pin_diameter_mm:g} mm"},
@@ -741,23 +832,34 @@ def snap_fit_summary(joints: JointSet, spec) -> str:
         return "none (joints.snap_fit_every = 0)"
     cross = joints.of_kind(JointKind.SLOT_CROSSING)
     at = np.unique(np.column_stack([joints.parts[cross, 0], joints.position_mm[cross]]), axis=0)
-    n = len(joints.of_kind(JointKind.SNAP_FIT))
+    rows = joints.of_kind(JointKind.SNAP_FIT)
+    n = len(rows)
     sz = joints.sizes
-    worst = snap_worst_case(spec)
-    text = (f"{n} at {len(at)} crossings ({sz.snap_width:g} x {sz.snap_length:g} mm arm,"
-            f" {sz.snap_barb:.3g} mm barb, strain {sz.snap_strain:.2g} <="
-            f" {jt.allowable_strain:g}; a square latch face of {worst.latch_face_mm:.2f} mm;"
-            f" at the worst case of the slot's play, the sheet's +-"
+    worst = snap_worst_case(spec, joints)
+    tols = (f"at the worst case of the slot's play, the sheet's +-"
             f"{spec.structure.sheet_thickness_tolerance_mm:g} mm and the cut's +-"
-            f"{spec.machine.cut_tolerance_mm:g} mm it holds {worst.engagement_min_mm:.2f} mm"
-            f"{' (it may not latch: the ties hold the cells)' if worst.engagement_min_mm <= 0 else ''}"
-            f" and strains {worst.strain_max:.2%} going on"
-            f"{' > the allowable' if worst.strain_max > worst.allowable else ''})")
-    if n < len(at):
+            f"{spec.machine.cut_tolerance_mm:g} mm")
+    if n:
+        leg, link = joints.arm_mm[rows, 0], joints.arm_mm[rows, 1]
+        text = (f"{n} at {len(at)} crossings (J-shaped: a {sz.snap_width:g} mm leg"
+                f" {leg.min():.1f}-{leg.max():.1f} mm long on a {link.min():.1f}-{link.max():.1f}"
+                f" mm link along the cell's floor; {sz.snap_barb:.3g} mm barb, a square latch"
+                f" face of {worst.latch_face_mm:.2f} mm; {tols} it holds"
+                f" {worst.engagement_min_mm:.2f} mm"
+                f"{' (it may not latch: the ties hold the cells)' if worst.engagement_min_mm <= 0 else ''}"
+                f" and strains at most {100 * worst.strain_max:.3g} % going on <="
+                f" {100 * jt.allowable_strain:.3g} %)")
+    else:
+        text = (f"none at {len(at)} crossings: no cell under a node holds a leg and link that"
+                f" push the {sz.snap_barb:.3g} mm barb aside by {worst.deflection_max_mm:.2f} mm"
+                f" ({tols}) within joints.allowable_strain = {jt.allowable_strain:g}; the"
+                " ties hold the cells")
+    if 0 < n < len(at):
         every = f", every {jt.snap_fit_every}-th of those with room" if jt.snap_fit_every > 1 \
             else ""
         text += (f"; {len(at) - n} crossings without one{every} (the cell under a node must"
-                 f" hold the arm and its barb above the spar sheet, clear of the bearing)")
+                 f" hold the leg, its barb and its link above the spar sheet within the"
+                 f" allowable strain, clear of the bearing)")
     # what they retain, counted by part: a stringer part latched by one or more snap-fits
     stringers = np.flatnonzero([i.kind in (Kind.STRINGER_UPPER, Kind.STRINGER_LOWER)
                                 for i in joints.instances])

@@ -346,9 +346,9 @@ class TorqueTubeSpec:
 class JointSpec:
     """The joints between the cut parts (:mod:`fabgen.joints`): cable ties, snap-fits, fit.
 
-    Defaults CHOSEN: a common 2.5 x 1.0 mm miniature nylon cable tie; a snap-fit barb sized for
-    quasi-isotropic CFRP, whose allowable strain is about half its ~1.2 % failure strain (the
-    barb is flexed at every assembly)."""
+    Defaults CHOSEN: a common 2.5 x 1.0 mm miniature nylon cable tie; a snap-fit that latches
+    at the worst case of the tolerances, within a strain quasi-isotropic CFRP takes at every
+    assembly without its plies cracking (``allowable_strain``)."""
 
     zip_tie_width_mm: float = _field(2.5, gt=0, le=50, unit="mm", doc="cable-tie band width")
     zip_tie_thickness_mm: float = _field(1.0, gt=0, le=20, unit="mm",
@@ -375,14 +375,17 @@ class JointSpec:
                   " over, as the quasi-isotropic 0/45/90/45/0/-45/-90/-45/0 does")
     snap_barb_depth_mm: float | None = _field(
         None, gt=0, le=10, unit="mm",
-        doc="how far a snap-fit barb reaches into the stringer's plane (the arm's deflection on"
-            " assembly); default the least that holds: 0.3 mm (3x a waterjet's +-0.1 mm), and"
-            " its latch face (half the slot clearance + this) at least 0.05 mm longer than the"
-            " jet's inside radius, which rounds the latch's corner")
+        doc="how far a snap-fit barb reaches into the stringer's plane; default the least that"
+            " still holds 0.1 mm at the worst case of the slot's play and the stock's and the"
+            " cut's tolerances (half machine.slot_clearance_mm +"
+            " structure.sheet_thickness_tolerance_mm + machine.cut_tolerance_mm + 0.1), at"
+            " least 0.3 mm (3x a waterjet's +-0.1 mm)")
     snap_arm_length_mm: float | None = _field(
-        None, gt=0, le=200, unit="mm", doc="free length of the snap-fit arm, from where it leaves"
-                                           " the node to the barb; default the shortest arm"
-                                           " within allowable_strain (to 0.1 mm)")
+        None, gt=0, le=200, unit="mm", doc="free length of the snap-fit's leg, from its link"
+                                           " along the cell's floor up to the latch face;"
+                                           " default the shortest that bends within"
+                                           " allowable_strain, up to the longest each"
+                                           " crossing's cell holds (one web under its pad)")
     snap_arm_width_mm: float | None = _field(None, gt=0, le=50, unit="mm",
                                              doc="in-plane width of the snap-fit arm; default"
                                                  " the narrowest the outline keeps (the minimum"
@@ -390,10 +393,16 @@ class JointSpec:
     snap_fit_every: int = _field(
         1, ge=0, le=100, doc="a snap-fit at every n-th crossing of a rib half where its arm fits"
                              " in the cell below the node (counted from the leading edge);"
-                             " 0: none. The arm hangs from the rib's crossing pad beside the"
-                             " slot and its barb latches under the stringer's tongue")
-    allowable_strain: float = _field(0.006, gt=0, le=0.2,
-                                     doc="largest bending strain a snap-fit arm may see [-]")
+                             " 0: none. The arm is a J: a leg beside the slot on a link along"
+                             " the cell's floor; its barb latches under the stringer's tongue")
+    allowable_strain: float = _field(
+        0.004, gt=0, le=0.2,
+        doc="largest bending strain a snap-fit's leg and link may see going on, at the worst"
+            " case of the tolerances [-]; a crossing whose cell cannot hold an arm within it"
+            " takes none. Default CHOSEN: 0.4 %, under the ~0.43 % at which a quasi-isotropic"
+            " laminate's plies crack across their fibres (the arm bends along its 0 and 90 deg"
+            " plies alike), so a snap-fit flexed at every assembly and rebuild takes no damage:"
+            " a third of the ~1.2 % failure strain")
     min_feature_mm: float = _field(1.5, gt=0, le=50, unit="mm",
                                    doc="narrowest material the outlines keep: ligaments round"
                                        " holes, caps, pads, webs (at least the kerf is used); the"

@@ -82,7 +82,7 @@ def tolerance_stacks(spec) -> tuple[Stack, ...]:
     worst = snap_worst_case(spec)
     out.append(Stack(name="snap-fit engagement", nominal_mm=worst.engagement_nominal_mm,
                      least_mm=worst.engagement_min_mm,
-                     most_mm=worst.latch_face_mm, must_clear=False,
+                     most_mm=worst.deflection_max_mm, must_clear=False,
                      note="the barb under the tongue; at or below 0 it may not latch (the"
                           " ties hold the cells)"))
     return tuple(out)

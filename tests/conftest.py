@@ -139,3 +139,24 @@ def cantilever_3dd(title: str, n_modes: int = 0) -> str:
     if n_modes:
         text = text[:-len("0\n")] + f"{n_modes} # modes\n1\n0\n1e-9\n0\n1\n0\n0\n0\n0\n0\n"
     return text
+
+
+#: the bundled template whose cells hold snap-fits at the default allowable strain (the paper's
+#: 36 mm cell and dat-naca4415's cannot hold an arm that latches at the worst case of the
+#: tolerances within 0.4 %: they have none)
+SNAP_TEMPLATE = "naca2412-p30"
+
+
+def snap_spec(cells: int = 3, **tables):
+    """:data:`SNAP_TEMPLATE` cut to ``cells`` cells of half span, ``tables`` merged into its
+    tables (``joints={...}``)."""
+    import tomllib
+
+    from fabgen.spec import parse_spec
+
+    data = tomllib.loads((TEMPLATES / f"{SNAP_TEMPLATE}.toml").read_text())
+    data["wing"].pop("half_span_mm", None)
+    data["wing"]["half_span_cells"] = cells
+    for table, values in tables.items():
+        data.setdefault(table, {}).update(values)
+    return parse_spec(data, base_dir=TEMPLATES)

@@ -186,8 +186,10 @@ def built(tmp_path_factory):
     out = {}
     for cells in (False, True):
         path = short_template("dmw-2017", folder, cells=4)
+        # (the paper's cells take snap-fits only at a 0.6 % allowable: their law is tested)
         text = path.read_text().replace("[machine]", f"[joints]\nstringer_cells = "
-                                                      f"{'true' if cells else 'false'}\n\n[machine]")
+                                                      f"{'true' if cells else 'false'}\n"
+                                                      "allowable_strain = 0.006\n\n[machine]")
         path.write_text(text)
         wing = wing_from_spec(load_spec(path))
         catalog, _ = parts_catalog(wing)
@@ -227,7 +229,7 @@ def test_the_butts_tension_path_is_what_stiffens_the_wing(built):
     """Stringer cells butt on their ribs: on the bending's tension side the contacts open in y
     and the caps carry nothing across the rib. Giving the butts a two-sided y path raises E_f;
     every connection rigid raises it to the rigid-node frame's, which the continuous halves
-    nearly reach with their own one-sided seats."""
+    nearly reach with their own one-sided seats and the snap-fits' compliant latches."""
     wing, _, ab = built[True]
     conn = ab.connections
 
@@ -248,7 +250,8 @@ def test_the_butts_tension_path_is_what_stiffens_the_wing(built):
     cont = e_f(ab_c.connections.law, ab_c, wing_c)
     assert cells.flexural_modulus_pa < 0.9 * pulled.flexural_modulus_pa
     assert pulled.flexural_modulus_pa < 0.9 * rigid.flexural_modulus_pa
-    assert cont.flexural_modulus_pa == pytest.approx(rigid.flexural_modulus_pa, rel=0.02)
+    # (within 6 %: a snap-fit holds a lifted seat only by its link's bending, 3 E I / G^3)
+    assert cont.flexural_modulus_pa == pytest.approx(rigid.flexural_modulus_pa, rel=0.06)
     assert cells.flexural_modulus_pa < 0.75 * cont.flexural_modulus_pa
 
 

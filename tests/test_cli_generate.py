@@ -10,6 +10,7 @@ import pytest
 
 from fabgen import __version__
 from fabgen.cli import main
+from fabgen.joints import JointKind
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT = ROOT / "templates" / "dmw-2017.toml"
@@ -37,8 +38,10 @@ def test_generate_writes_lattice_preview_and_manifest(generated, tmp_path):
     out = result.output_dir
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["fabgen_version"] == __version__
-    assert {"lattice.json", "preview/lattice.png", "spec.json",
-            "preview/joints/snap-fit.png"} <= set(manifest["files"])
+    assert {"lattice.json", "preview/lattice.png", "spec.json"} <= set(manifest["files"])
+    # a joint's picture where the wing has one: the paper's cells hold no snap-fit at 0.4 %
+    assert ("preview/joints/snap-fit.png" in manifest["files"]) == bool(
+        len(result.checked.catalog.joints.of_kind(JointKind.SNAP_FIT)))
     assert sorted(manifest["files"]) == sorted(f for f in result.files if f != "manifest.json")
     lattice = json.loads((out / "lattice.json").read_text())
     assert len(lattice["struts"]) == len(lattice["strut_family"]) > 0

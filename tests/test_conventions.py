@@ -129,7 +129,7 @@ def test_the_readmes_figures_are_what_generate_writes(generated):
     import json
     from pathlib import Path
 
-    from fabgen.joints import snap_arm_length_mm, snap_arm_width_mm, snap_barb_depth_mm
+    from fabgen.joints import snap_barb_depth_mm, snap_worst_case
     from fabgen.spec import load_spec
 
     run = generated("dmw-2017")
@@ -151,8 +151,11 @@ def test_the_readmes_figures_are_what_generate_writes(generated):
     holes = {round(j["sizes"]["tie_passage_mm"], 2) for j in joints["joints"]
              if j["kind"] == "zip_tie"}
     expect.append(f"through {min(holes):.2f} mm holes")
-    expect.append(f"an arm ({snap_arm_width_mm(spec):.2f} x {snap_arm_length_mm(spec):.1f} mm,"
-                  f" bent {snap_barb_depth_mm(spec):.2f} mm")
+    worst = snap_worst_case(spec)
+    expect.append(f"its barb ({snap_barb_depth_mm(spec):.2f} mm) latches under a tongue")
+    expect.append(f"pushed aside {worst.deflection_max_mm:.2f} mm going on")
+    expect.append(f"it holds {worst.engagement_min_mm:.2f} mm")
+    expect.append(f"`joints.allowable_strain` {100 * spec.joints.allowable_strain:g} %")
     fit = json.loads((out / "fit.json").read_text())
     expect += [f"{fit['clashes']} clashes, {fit['crossings_seated']}/{fit['crossings']} crossings"
                f" seated, {fit['snap_fits_engaged']}/{fit['snap_fits']} snap-fit latches engaged"]
@@ -291,10 +294,17 @@ def test_a_web_warning_on_a_recorded_flexure_is_information():
     assert as_flexures([web(56.7)], {})[0].severity is Severity.WARNING  # nothing recorded
 
 
-def test_the_default_wings_review_has_its_arms_as_flexures(generated):
+def test_a_snap_fit_wings_review_has_its_arms_as_flexures(tmp_path):
+    """A wing with snap-fits (conftest.SNAP_TEMPLATE): parts.json records each arm's box, and
+    the review reads a web below the design's inside one as a flexure by design, never a
+    warning or an error."""
     import json
 
-    run = generated("dmw-2017")
+    from conftest import snap_spec
+
+    from fabgen.pipeline import generate
+
+    run = generate(snap_spec(3), tmp_path / "out", pictures=False, verify=False)
     record = json.loads((run.output_dir / "parts.json").read_text())
     arms = {t["id"]: t["flexures"] for t in record["types"] if t.get("flexures")}
     assert arms and all(len(b) == 4 for boxes in arms.values() for b in boxes)

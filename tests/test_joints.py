@@ -19,6 +19,13 @@ TEMPLATES = Path(__file__).resolve().parents[1] / "templates"
 
 
 def small_spec(cells: int = 3, **joints):
+    """A short wing of the template whose cells hold snap-fits (conftest.SNAP_TEMPLATE)."""
+    from conftest import snap_spec
+
+    return snap_spec(cells, joints=joints)
+
+
+def paper_spec(cells: int = 3, **joints):
     data = tomllib.loads((TEMPLATES / "dmw-2017.toml").read_text())
     data["wing"]["half_span_cells"] = cells
     data.setdefault("joints", {}).update(joints)
@@ -27,7 +34,7 @@ def small_spec(cells: int = 3, **joints):
 
 @pytest.fixture(scope="module")
 def cut(tmp_path_factory):
-    spec = small_spec()
+    spec = paper_spec(allowable_strain=0.006)  # (the paper's cells take arms only at 0.6 %)
     wing = wing_from_spec(spec)
     catalog = build_catalog(wing)
     root = tmp_path_factory.mktemp("joints")
@@ -137,24 +144,64 @@ def test_tail_runs_to_the_trailing_edge(cut):
 
 def test_snap_fit_strain_is_checked():
     check_snap_fit(small_spec())
-    with pytest.raises(SpecError, match="joints.snap_arm_length_mm"):
+    with pytest.raises(SpecError, match=r"joints.snap_arm_length_mm = 3: .* >= 3.4"):
         check_snap_fit(small_spec(snap_arm_length_mm=3.0))
     # a barb whose latch face the jet's radius would round away is refused, with the least
     with pytest.raises(SpecError, match=r"joints.snap_barb_depth_mm = 0.2: .* >= 0.36"):
         check_snap_fit(small_spec(snap_barb_depth_mm=0.2))
 
 
-def test_default_snap_fit_is_the_shortest_arm_within_the_strain():
-    """The defaults: the narrowest arm the outline keeps, the least barb that holds, and the
-    shortest arm that bends it within the allowable strain (to 0.1 mm)."""
+def test_default_snap_fit_latches_at_the_worst_case_within_the_strain():
+    """The defaults: the narrowest arm the outline keeps; the least barb that still holds
+    0.1 mm at the worst case of the slot's play and the stock's and the cut's tolerances; each
+    leg the shortest (to 0.1 mm) that takes the barb aside within the allowable strain on its
+    link; and the strain model is the cantilever's 1.5 h d / L^2 without a link."""
+    from fabgen.joints import snap_strain, snap_worst_case
+
     spec = small_spec()
-    sz = JointSizes.from_wing(wing_from_spec(spec))
+    j = build_joints_of(spec)
+    sz = j.sizes
+    m, dt = spec.machine, spec.structure.sheet_thickness_tolerance_mm
     assert sz.snap_width == pytest.approx(1.05)
-    assert sz.snap_barb == pytest.approx(spec.machine.min_inside_radius_mm + 0.05
-                                         - spec.machine.slot_clearance_mm / 2)
-    strain = lambda length: 1.5 * sz.snap_width * sz.snap_barb / length ** 2  # noqa: E731
-    assert strain(sz.snap_length) <= spec.joints.allowable_strain < strain(sz.snap_length - 0.1)
-    assert sz.snap_strain == pytest.approx(strain(sz.snap_length))
+    assert sz.snap_barb == pytest.approx(m.slot_clearance_mm / 2 + dt + m.cut_tolerance_mm + 0.1)
+    rows = j.of_kind(JointKind.SNAP_FIT)
+    leg, link = j.arm_mm[rows].T
+    allowable = spec.joints.allowable_strain
+    assert len(rows) and np.all(snap_strain(sz, leg, link) <= allowable)
+    # each leg ends one web under its crossing's pad (the longest), or is the shortest that
+    # holds, its end then more than a slot's width under the pad (no slot-like gap)
+    cross = j.of_kind(JointKind.SLOT_CROSSING)
+    key = {(int(j.parts[r, 0]), *np.round(j.position_mm[r], 6)): r for r in cross}
+    pad = np.array([j.pad_z_mm[key[(int(j.parts[r, 0]), *np.round(j.position_mm[r], 6))]]
+                    for r in rows])
+    gap = j.sign[rows] * (pad - j.pad_z_mm[rows])
+    longest = np.isclose(gap, sz.machine_web)
+    shortest = (snap_strain(sz, leg - 0.1, link) > allowable) & (gap >= sz.slot_width + 0.1 - 1e-9)
+    assert np.all(longest | shortest) and shortest.any()
+    worst = snap_worst_case(spec, j)
+    assert worst.latches and worst.engagement_min_mm == pytest.approx(0.1)
+    assert worst.strain_max <= allowable and worst.deflection_max_mm == pytest.approx(
+        m.slot_clearance_mm / 2 + sz.snap_barb)
+    assert snap_strain(sz, 9.8 - sz.snap_width / 2 + sz.snap_flat + sz.radius,
+                       sz.radius - sz.snap_width / 2) \
+        == pytest.approx(1.5 * sz.snap_width_max * sz.snap_travel / 9.8 ** 2)
+    records = {r.kind: dict(r.sizes) for r in j.records()}
+    assert records[JointKind.SNAP_FIT]["worst_strain"] <= allowable
+
+
+def test_a_cell_too_small_for_a_latching_arm_takes_none_and_says_why():
+    """The paper's 36.2 mm cell cannot hold a leg and link that push the barb aside by its
+    whole reach within 0.4 %: no snap-fit, the ties hold the cells, and the summary says so; at
+    a 0.6 % allowable its roomier cells take them."""
+    from fabgen.joints import snap_fit_summary
+
+    spec = paper_spec()
+    j = build_joints_of(spec)
+    assert len(j.of_kind(JointKind.SNAP_FIT)) == 0
+    text = snap_fit_summary(j, spec)
+    assert text.startswith("none at") and "joints.allowable_strain = 0.004" in text
+    looser = build_joints_of(paper_spec(allowable_strain=0.006))
+    assert 0 < len(looser.of_kind(JointKind.SNAP_FIT)) < len(j.of_kind(JointKind.SLOT_CROSSING))
 
 
 @pytest.mark.parametrize("every", [0, 2])

@@ -32,6 +32,17 @@ def small():
     return wing, catalog, place_wing(wing, catalog)
 
 
+@pytest.fixture(scope="module")
+def snapped():
+    """A short wing whose cells hold snap-fits (conftest.SNAP_TEMPLATE)."""
+    from conftest import snap_spec
+
+    wing = wing_from_spec(snap_spec())
+    catalog = build_catalog(wing)
+    assert len(catalog.joints.of_kind(JointKind.SNAP_FIT)) > 0
+    return wing, catalog, place_wing(wing, catalog)
+
+
 def _type_of(catalog, k):
     """(type index, offset) of joint-set instance k."""
     inst = catalog.joints.instances[k]
@@ -178,8 +189,8 @@ def test_glb_has_one_named_mesh_per_instance(small, tmp_path):
     assert stl.volume == pytest.approx(sum(s.volume() for s in placed.solids), rel=1e-6)
 
 
-def test_clean_wing_has_every_snap_fit_engaged(small):
-    wing, catalog, placed = small
+def test_clean_wing_has_every_snap_fit_engaged(snapped):
+    wing, catalog, placed = snapped
     fit = fit_check(wing, catalog, placed)
     j = catalog.joints
     rows = j.of_kind(JointKind.SNAP_FIT)
@@ -188,8 +199,8 @@ def test_clean_wing_has_every_snap_fit_engaged(small):
     assert "snap-fit latches engaged" in fit.summary()
 
 
-def test_filed_off_barb_is_not_engaged(small):
-    wing, catalog, _ = small
+def test_filed_off_barb_is_not_engaged(snapped):
+    wing, catalog, _ = snapped
     j = catalog.joints
     r = _upper_row(catalog, JointKind.SNAP_FIT, 0)
     k = j.parts[r, 0]  # the rib half
@@ -207,13 +218,13 @@ def test_filed_off_barb_is_not_engaged(small):
     assert fit.snap_fits_engaged == fit.snap_fits - len(loose) and not fit.ok
 
 
-def test_a_sloped_latch_face_is_a_cam_not_a_latch(small):
+def test_a_sloped_latch_face_is_a_cam_not_a_latch(snapped):
     """The barb still reaches under the tongue and its highest point still meets it, but its
     face slopes away (a roof across the stringer's thickness): a pull would cam the arm open.
     The fit check measures the flat face and finds it too short."""
     from shapely.geometry import Polygon
 
-    wing, catalog, placed = small
+    wing, catalog, placed = snapped
     clean = fit_check(wing, catalog, placed)
     assert clean.latch_face_min_mm == pytest.approx(joints_barb(catalog), abs=0.03)
     j = catalog.joints
@@ -242,28 +253,29 @@ def joints_barb(catalog) -> float:
     return catalog.joints.sizes.snap_barb
 
 
-def test_short_tongue_leaves_the_barb_loose(small):
-    wing, catalog, _ = small
+def test_short_tongue_leaves_the_barb_loose(snapped):
+    wing, catalog, _ = snapped
     j = catalog.joints
     r = _upper_row(catalog, JointKind.SNAP_FIT, 0)
     k = j.parts[r, 1]  # a stringer cell it retains
     n, off = _type_of(catalog, k)
     u = j.instances[k].frame.to_part(j.position_mm[r:r + 1])[0, 0] - off[0]
     end = j.pad_z_mm[r] + j.sizes.snap_gap - off[1]
-    shorter = shapely.box(u - 5.0, end - 1.0, u + 5.0, end + 0.5)  # 0.5 mm off the tongue
+    cut = 0.25  # off the tongue (the J's tongue is short: it ends a web under the pad)
+    shorter = shapely.box(u - 5.0, end - 1.0, u + 5.0, end + cut)
     changed = _with_outline(catalog, n, catalog.types[n].flat.outline.difference(shorter))
     fit = fit_check(wing, changed)
     loose = [f for f in fit.findings if f.what == "snap-fit not engaged"
              and j.names[k] in f.parts]
-    assert loose and all(0.5 < f.value < 0.5 + j.sizes.snap_gap + 0.01 for f in loose), \
+    assert loose and all(cut < f.value < cut + j.sizes.snap_gap + 0.01 for f in loose), \
         [f.message() for f in loose]
 
 
-def test_a_lifted_rib_is_held_by_its_barbs(small):
+def test_a_lifted_rib_is_held_by_its_barbs(snapped):
     """The retention itself: lifting a seated rib half by more than the latch gap drives its
     barbs into the stringer tongues (a clash at the snap-fit), where a rib without snap-fits
     would lift free."""
-    wing, catalog, placed = small
+    wing, catalog, placed = snapped
     j = catalog.joints
     r = _upper_row(catalog, JointKind.SNAP_FIT, 0)
     rib = j.names[j.parts[r, 0]]
@@ -274,12 +286,12 @@ def test_a_lifted_rib_is_held_by_its_barbs(small):
     assert hit, [c.message() for c in fit.clashes]
 
 
-def test_snap_fit_picture_shows_both_parts_and_is_deterministic(small, tmp_path):
+def test_snap_fit_picture_shows_both_parts_and_is_deterministic(snapped, tmp_path):
     from PIL import Image
 
     from fabgen.stages.joint_pictures import RIB_FILL, STRINGER_FILL, snap_fit_picture
 
-    wing, catalog, placed = small
+    wing, catalog, placed = snapped
     t = wing.spec.structure.sheet_thickness_mm
     a, b = tmp_path / "a.png", tmp_path / "b.png"
     assert snap_fit_picture(a, placed, catalog.joints, t)

@@ -509,12 +509,32 @@ def test_kerf_offset_narrows_each_slots_tool_path_by_a_kerf(kerf_pair):
 # ------------------------------------------------------------------------------- snap-fits
 
 
-def test_snap_fit_barbs_latch_under_the_tongues_on_the_written_parts(written):
+@pytest.fixture(scope="module", params=["snap-template", "dmw-2017-at-0.6"])
+def written_snaps(request, tmp_path_factory):
+    """Short wings with snap-fits: conftest.SNAP_TEMPLATE at the default allowable strain (its
+    links run into the next foot's pad), and the paper's wing, whose cells take arms only at
+    0.6 % (its links run into the strut)."""
+    from conftest import snap_spec
+
+    if request.param == "snap-template":
+        spec = snap_spec(3)
+    else:
+        data = tomllib.loads((TEMPLATES / "dmw-2017.toml").read_text())
+        data["wing"]["half_span_cells"] = 3
+        data.setdefault("joints", {})["allowable_strain"] = 0.006
+        spec = parse_spec(data, base_dir=TEMPLATES)
+    result, placed = write_wing(spec, tmp_path_factory.mktemp("snaps") / request.param)
+    return spec, result, placed
+
+
+def test_snap_fit_barbs_latch_under_the_tongues_on_the_written_parts(written_snaps):
     """Every snap-fit, measured on the written files: the barb reaches the spec's depth into the
-    stringer's plane, its latch face sits the design gap below each retained cell's tongue end,
-    and the arm's measured width and free length bend the barb depth within the allowable
-    strain."""
-    spec, result, placed = written
+    stringer's plane, its latch face (the leg's free end) is flat and sits the design gap below
+    each retained cell's tongue end, and the J's measured leg width, free leg and free link
+    take the barb aside by its whole reach within the allowable strain at the worst case."""
+    from fabgen.joints import snap_strain
+
+    spec, result, placed = written_snaps
     j = result.checked.catalog.joints
     sz = j.sizes
     t = spec.structure.sheet_thickness_mm
@@ -523,12 +543,13 @@ def test_snap_fit_barbs_latch_under_the_tongues_on_the_written_parts(written):
     for r in rows:
         s = int(j.sign[r])
         x, y, z = j.position_mm[r]
-        rib_poly, rib_m, _ = placed[j.names[j.parts[r, 0]]]
+        name = j.names[j.parts[r, 0]]
+        rib_poly, rib_m, _ = placed[name]
         rib = in_plane(rib_poly, rib_m, 0, s)
         latch = s * j.pad_z_mm[r]
         # the barb: the rib's material inside the stringer's plane, below the latch face
         barb = rib.intersection(box(x - t / 2, latch - 3.0, x + t / 2, latch + sz.snap_gap))
-        assert not barb.is_empty, f"no barb at {j.names[j.parts[r, 0]]} ({x:.1f}, {y:.1f})"
+        assert not barb.is_empty, f"no barb at {name} ({x:.1f}, {y:.1f})"
         assert barb.bounds[2] - barb.bounds[0] == pytest.approx(sz.snap_barb, abs=LENGTH_TOL_MM)
         top = barb.bounds[3]  # the latch face
         # square: flat across the whole stringer face it holds, no fillet under the tongue
@@ -536,7 +557,7 @@ def test_snap_fit_barbs_latch_under_the_tongues_on_the_written_parts(written):
         for u in np.linspace(barb.bounds[0] + 0.01, barb.bounds[2] - 0.01, 7):
             cut = barb.intersection(LineString([(u, latch - 3.0), (u, latch + sz.snap_gap)]))
             tops.append(cut.bounds[3])
-        assert max(tops) - min(tops) <= 2e-3, (j.names[j.parts[r, 0]], tops)
+        assert max(tops) - min(tops) <= 2e-3, (name, tops)
         assert barb.bounds[2] - barb.bounds[0] >= 0.3 - LENGTH_TOL_MM  # >= 0.3 mm held
         for c in j.parts[r, 1:3]:
             if c < 0:
@@ -547,16 +568,27 @@ def test_snap_fit_barbs_latch_under_the_tongues_on_the_written_parts(written):
                      cell.centroid.x > y else -1)) if hi > latch]
             end = min(runs_)
             assert 0.0 < end - top <= sz.snap_gap + LENGTH_TOL_MM, (j.names[c], end, top)
-        # the arm: its width at mid-length and its free length beside the bay
+        # the leg: its width half-way down; free from the latch face down to the link, which
+        # stands on the sheet's face; the link free from the leg to its root
+        leg_rec, link_rec = j.arm_mm[r]
         u_in = x + sz.slot_width / 2
-        mid = latch + sz.snap_length / 2
-        width = gap_around_material(rib, mid, u_in + 0.01)
+        width = gap_around_material(rib, latch - leg_rec / 2, u_in + 0.01)
         assert width == pytest.approx(sz.snap_width, abs=LENGTH_TOL_MM)
-        outside = [lo for lo, hi in vertical_runs(rib, u_in + width + 0.05) if lo > latch]
-        free = min(outside) - latch  # up to the fillet into the strut, at the outer face
-        assert free >= sz.snap_length - LENGTH_TOL_MM
-        strain = 1.5 * width * (barb.bounds[2] - barb.bounds[0]) / free ** 2
-        assert strain <= spec.joints.allowable_strain * 1.02, (j.names[j.parts[r, 0]], strain)
+        beside = u_in + width + sz.radius + 0.1  # past the jet's radius at the leg's foot
+        outside = [(lo, hi) for lo, hi in vertical_runs(rib, beside) if hi < latch]
+        link_lo, link_top = max(outside, key=lambda run: run[1])
+        assert link_top - link_lo == pytest.approx(sz.snap_width, abs=LENGTH_TOL_MM), name
+        free_leg = latch - link_top
+        assert free_leg == pytest.approx(leg_rec, abs=LENGTH_TOL_MM), name
+        roots = runs(rib, LineString([(beside, link_top + 0.05), (u_in + 1e3, link_top + 0.05)]),
+                     0)
+        free_link = min(lo for lo, hi in roots) - (u_in + width)  # to the root's fillet
+        assert free_link >= link_rec - sz.radius - LENGTH_TOL_MM, name
+        # its underside on the sheet's face, where the feet stand
+        z_mid = result.checked.wing.grid.z_mid_mm
+        assert link_lo == pytest.approx(s * z_mid + t / 2, abs=LENGTH_TOL_MM), name
+        strain = float(snap_strain(sz, free_leg, free_link + sz.radius))
+        assert strain <= spec.joints.allowable_strain * 1.02, (name, strain)
 
 
 def gap_around_material(poly: Polygon, h: float, u: float) -> float:

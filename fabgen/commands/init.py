@@ -87,6 +87,8 @@ def unset_example(field: str, derived: dict) -> tuple[str, str]:
 
         value = getattr(joints, key)(spec)  # the snap-fit's own sizing
         why = "sized from the sheet and the machine (this starter's value)"
+        if value is None and key == "snap_arm_length_mm":
+            return "12.0", "the longest each crossing's cell holds, no longer than it must be"
     if value is None and section == "design":  # the design's width bounds
         from fabgen.design.run import min_buildable_width_mm
 

@@ -433,13 +433,18 @@ def _snaps_near(wing: WingGeometry, joints: JointSet, point) -> np.ndarray:
     rows = joints.of_kind(JointKind.SNAP_FIT)
     if len(rows) == 0:
         return np.zeros(0, np.int64)
-    x, z = joints.position_mm[rows, 0], joints.pad_z_mm[rows]
+    sz = joints.sizes
+    x, latch, seat = joints.position_mm[rows, 0], joints.pad_z_mm[rows], joints.seat_z_mm[rows]
+    floor = latch - joints.sign[rows] * (joints.arm_mm[rows, 0] + sz.snap_width)  # the link
+    x_lo = x - sz.slot_width / 2
+    x_hi = x + sz.slot_width / 2 + sz.snap_width + joints.arm_mm[rows, 1]
     u, v = point
-    d = np.minimum(np.hypot(x - u, z - v), np.hypot(x - u, -z - v))
-    seat = np.minimum(np.hypot(x - u, joints.seat_z_mm[rows] - v),
-                      np.hypot(x - u, -joints.seat_z_mm[rows] - v))
-    near = rows[(np.minimum(d, seat) <= joints.sizes.snap_length + SNAP_WEB_REACH_MM)
-                & (np.abs(x - u) <= SNAP_WEB_REACH_MM)]
+    du = np.maximum(0.0, np.maximum(x_lo - u, u - x_hi))
+    d = np.inf
+    for z_a, z_b in ((seat, floor), (-seat, -floor)):  # from the seat down over the whole J
+        dv = np.maximum(0.0, np.maximum(np.minimum(z_a, z_b) - v, v - np.maximum(z_a, z_b)))
+        d = np.minimum(d, np.hypot(du, dv))
+    near = rows[d <= SNAP_WEB_REACH_MM]
     if not len(near):
         return np.zeros(0, np.int64)
     _, node = cKDTree(wing.lattice.nodes).query(joints.position_mm[near])

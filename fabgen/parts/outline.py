@@ -30,8 +30,8 @@ from shapely import affinity
 from shapely.geometry import Polygon, box
 
 from fabgen.errors import GeometryError
-from fabgen.joints import (JointKind, JointSet, JointSizes, nose_start_x_mm, snap_root_mm,
-                           tail_end_x_mm, tail_takeover_x_mm)
+from fabgen.joints import (JointKind, JointSet, JointSizes, nose_start_x_mm, tail_end_x_mm,
+                           tail_takeover_x_mm)
 from fabgen.parts.features import (add_checked, as_polygon, fill_small_cutouts, rects, slot,
                                    smooth, subtract_checked)
 from fabgen.parts.planes import Kind, PartInstance
@@ -170,17 +170,9 @@ def rib_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outl
     cross = joints.rows_of(k, JointKind.SLOT_CROSSING)
     cx = joints.position_mm[cross, 0]
     v_seat, v_top, v_pad = _crossing_cols(joints, cross, z_mid, sign)
-    arms = _snap_arms(joints, k, cx, v_pad, z_mid, sign, grid.pitch_mm)
-    # (two stringer cells meeting at an interior rib make two crossing rows at one node)
-    at_arm = [np.flatnonzero(np.abs(cx - a.u) < 1e-6) for a in arms]
-    snapped = np.isin(np.arange(len(cross)), np.concatenate(at_arm + [np.zeros(0, int)]))
-    if len(cross):
-        frame.append(rects(cx[~snapped], sz.pad_half, v_pad[~snapped], v_top[~snapped] + w))
-    for a in arms:  # the pad's +u wall is the arm, up into the node's strut; above the
-        i = a.crossing  # arm's root the wall is the pad's again, a web beside the slot's relief
-        frame.append(box(cx[i] - sz.pad_half, v_pad[i], a.u_out, v_top[i] + w))
-        frame.append(box(cx[i], max(a.v_root + sz.radius + sz.machine_web, v_pad[i]),
-                         cx[i] + sz.pad_half, v_top[i] + w))
+    arms = _snap_arms(joints, k, cx, v_pad)
+    if len(cross):  # (a snap-fit's leg stands one web under its pad, free of it)
+        frame.append(rects(cx, sz.pad_half, v_pad, v_top + w))
     # foot pads on the sheet, tie pads at the nose and tail butt
     feet_x = joints.position_mm[joints.rows_of(k, JointKind.FOOT_ON_SHEET, tied_only=True), 0]
     if len(feet_x):
@@ -211,8 +203,8 @@ def rib_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outl
                            sz, part, ties=np.concatenate([feet_x, tie_x]), tie_v=tie_v)
     # slots from the sheet side up to each crossing's seat, relieved at the root
     v_open = v_pad - 1.0
-    for a, rows in zip(arms, at_arm):
-        v_open[rows] = a.v_tip - 1.0
+    for a in arms:
+        v_open[a.crossing] = min(v_open[a.crossing], a.v_lo - 1.0)
     keep = []
     for x, vs, vo in zip(cx, v_seat, v_open):
         cut = shapely.union_all([slot(x, vo, vs, sz.slot_width), _relief(x, vs, -1, sz)])
@@ -220,23 +212,21 @@ def rib_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outl
         keep.append(cut)
     if bearing:
         keep.append(shapely.Point(xt, vt).buffer(r_in, quad_segs=16))
-    rooms = [box(a.u - sz.sheet / 2, a.v_tip - sz.machine_web, a.u_wide + sz.machine_web,
-                 a.v_root - sz.machine_web).difference(box(-1e4, a.v_pad, 1e4, 1e4))
-             for a in arms]
-    # an arm bends only if nothing but its root touches it: the minimum web all round
-    blocked = [a for a, room in zip(arms, rooms) if poly.intersection(room).area > 1e-6]
+    rooms = [a.rooms(sz.machine_web, sz.sheet) for a in arms]
+    links = [_link(a, poly, grid.pitch_mm) for a in arms]
+    # an arm bends only if nothing but its link's root touches it: the minimum web all round
+    blocked = [a for a, room, link in zip(arms, rooms, links)
+               if link is None or poly.intersection(room).area > 1e-6]
     if blocked:
         raise SnapArmBlocked(f"part {part}: the snap-fit arm at x = {blocked[0].u:.2f} mm runs"
-                             f" within {sz.machine_web:g} mm of other material of the part;"
-                             " set joints.snap_fit_every = 0 or a shorter"
-                             " joints.snap_arm_length_mm (with a smaller barb)",
+                             f" within {sz.machine_web:g} mm of other material of the part, or"
+                             " its link finds no strut to root in; set"
+                             " joints.snap_fit_every = 0 or a shorter joints.snap_arm_length_mm",
                              positions_mm=joints.position_mm[[a.row for a in blocked]])
-    for a, room in zip(arms, rooms):  # the snap-fit arms and their barbs, cut as drawn
-        poly = add_checked(poly, a.polygon, part, f"snap-fit at x = {a.u:.2f} mm")
-        # the room the arm bends in, open up to its root: no repair shortens the arm
-        bend = box(a.u_out, a.v_tip - sz.machine_web, a.u_out + sz.machine_web,
-                   a.v_root + sz.radius)
-        keep.append(room.union(bend.difference(poly)).difference(a.polygon))
+    bodies = [a.polygon.union(link) for a, link in zip(arms, links)]
+    for a, body, room in zip(arms, bodies, rooms):  # the snap-fit arms, cut as drawn
+        poly = add_checked(poly, body, part, f"snap-fit at x = {a.u:.2f} mm")
+        keep.append(room.difference(body))  # the room it bends in: no repair fills it
     # skin detent: a nub on the surface near the tail, through the strip's detent holes
     room = half
     for x_d in joints.position_mm[joints.rows_of(k, JointKind.SKIN_DETENT), 0]:
@@ -249,10 +239,9 @@ def rib_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outl
     keep += [box(a - sz.butt_margin, -1e4, b + sz.butt_margin, t / 2)
              for a, b in joints.spans_at(level)]
     if arms:  # the barbs reach into their slots
-        keep = [shapely.union_all(keep).difference(shapely.union_all([a.polygon for a in arms]))]
-    # the flexures: each arm with its barb, and the slot wall it continues up to the cap
-    flexures = [a.polygon.union(box(a.u_out - sz.snap_width, a.v_pad, a.u_out,
-                                    v_top[a.crossing] + w)) for a in arms]
+        keep = [shapely.union_all(keep).difference(shapely.union_all(bodies))]
+    # the flexures: each leg with its barb and its free link
+    flexures = [a.polygon.union(box(a.u_in, a.v_lo, a.u_free, a.v_hi)) for a in arms]
     return _finish(poly, holes, z_mid, sign, keep, room=room, flexures=flexures)
 
 
@@ -333,20 +322,31 @@ def _loose_foot_top(sz: JointSizes) -> float:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class SnapArm:
-    """A snap-fit arm on a rib half, in the upper-half working frame [mm]: the crossing it
-    retains (index into the half's crossing rows), the slot's centre u, the arm's outer face,
-    where it leaves the node's strut (v_root), its tip (the barb's foot), and its polygon (the
-    arm from the crossing pad down and the barb: latch face on top, a flat, a 30 deg ramp)."""
+    """A J-shaped snap-fit on a rib half, in the upper-half working frame [mm]: the crossing it
+    retains (index into the half's crossing rows), the slot's centre u, the leg's inner and
+    outer faces, the link's underside and top, the latch face (the leg's free end), the free
+    link's end (where its root's strut or foot pad begins) and the leg's polygon (from the link's
+    underside up to the latch face, with the barb: latch face on top, a flat, the lead-in)."""
 
     crossing: int
     row: int  # its joint row
     u: float
+    u_in: float
     u_out: float
-    v_root: float
-    v_tip: float
+    v_lo: float
+    v_hi: float
+    v_latch: float
     v_pad: float
+    u_free: float
     polygon: Polygon
-    u_wide: float  # the tip's outer face, beside the latch pocket
+
+    def rooms(self, web: float, sheet: float) -> Polygon:
+        """Where nothing but the arm may be for it to bend: a web round its leg (the slot's
+        side included: the barb's way) up to its crossing's pad, and over its free link."""
+        leg = box(self.u - sheet / 2, self.v_lo - web, self.u_out + web,
+                  max(self.v_latch + web, self.v_pad))
+        link = box(self.u_out, self.v_lo - web, self.u_free, self.v_hi + web)
+        return leg.union(link)
 
 
 class SnapArmBlocked(GeometryError):
@@ -357,46 +357,40 @@ class SnapArmBlocked(GeometryError):
         self.positions_mm = np.asarray(positions_mm, dtype=np.float64).reshape(-1, 3)
 
 
-def latch_pocket_mm(sz: JointSizes) -> tuple[float, float]:
-    """Depth into the arm and height [mm] of the pocket cut above a snap-fit's latch face: a
-    little over one and two of the jet's inside radii, so that its two inner corners take
-    their fillets and the latch face runs flat to the arm's face."""
-    return 1.05 * sz.radius, 2.1 * sz.radius
-
-
-def _snap_arms(joints: JointSet, k: int, cx: np.ndarray, v_pad: np.ndarray, z_mid: float,
-               sign: int, pitch_mm: float) -> list[SnapArm]:
-    """The snap-fit arms of rib half ``k`` (see :mod:`fabgen.joints`, ``SNAP_FIT``)."""
+def _snap_arms(joints: JointSet, k: int, cx: np.ndarray, v_pad: np.ndarray) -> list[SnapArm]:
+    """The snap-fit arms of rib half ``k`` (see :mod:`fabgen.joints`, ``SNAP_FIT``): each leg
+    with its barb, the link found later (:func:`_link`)."""
     rows = joints.rows_of(k, JointKind.SNAP_FIT)
     sz = joints.sizes
     out = []
     for r in rows:
         u = float(joints.position_mm[r, 0])
         i = int(np.argmin(np.abs(cx - u)))
-        v_node = sign * (joints.position_mm[r, 2] - z_mid)
-        v_latch = sign * (joints.pad_z_mm[r] - z_mid)
-        v_root = float(snap_root_mm(np.array([v_node]), pitch_mm, sz)[0])
+        leg, link = (float(v) for v in joints.arm_mm[r])
+        v_lo = sz.snap_link_v
+        v_hi = v_lo + sz.snap_width
+        v_latch = v_hi + leg
         u_in, u_out = u + sz.slot_width / 2, u + sz.slot_width / 2 + sz.snap_width
         u_barb = u + sz.sheet / 2 - sz.snap_barb  # the barb's tip, inside the stringer's plane
         v_flat = v_latch - sz.snap_flat
         v_tip = v_flat - sz.snap_ramp
-        mid = u_in + sz.snap_width / 2
-        barb = Polygon([(mid, v_latch), (u_barb, v_latch), (u_barb, v_flat), (u_in, v_tip),
-                        (mid, v_tip)])
-        # the latch face stays square to the arm: the jet's inside radii go into a pocket
-        # cut into the arm above it (its two inner corners take the fillets), and the arm's
-        # tip is as much wider outside
-        depth, height = latch_pocket_mm(sz)
-        u_wide = u_out + depth
-        pocket = box(u_in - 0.01, v_latch, u_in + depth, v_latch + height)
-        top = v_latch + height + depth  # the web beside the pocket's corners, then a taper
-        tip = box(u_out - 0.01, v_tip, u_wide, top)  # (1.6 mm of 9.8: the arm 0.5 % stiffer)
-        taper = Polygon([(u_out - 0.01, top), (u_wide, top), (u_out - 0.01, top + depth)])
-        arm = shapely.union_all([box(u_in, v_tip, u_out, v_pad[i] + 0.01), barb, tip, taper])
-        out.append(SnapArm(crossing=i, row=int(r), u=u, u_out=u_out, v_root=v_root, v_tip=v_tip,
-                           v_pad=float(v_pad[i]), polygon=arm.difference(pocket),
-                           u_wide=u_wide))
+        barb = Polygon([(u_out, v_latch), (u_barb, v_latch), (u_barb, v_flat), (u_in, v_tip),
+                        (u_out, v_tip)])
+        out.append(SnapArm(crossing=i, row=int(r), u=u, u_in=u_in, u_out=u_out, v_lo=v_lo,
+                           v_hi=v_hi, v_latch=v_latch, v_pad=float(v_pad[i]),
+                           u_free=u_out + link, polygon=box(u_in, v_lo, u_out, v_latch).union(barb)))
     return out
+
+
+def _link(arm: SnapArm, poly: Polygon, reach: float) -> Polygon | None:
+    """The arm's link: from the leg's inner face along the cell's floor to where its underside
+    meets the part's material beyond the free length (a strut or a foot pad), 0.05 mm into it;
+    None where nothing is within ``reach``."""
+    probe = box(arm.u_free, arm.v_lo + 1e-3, arm.u_free + reach, arm.v_lo + 2e-3)
+    hit = poly.intersection(probe)
+    if hit.is_empty:
+        return None
+    return box(arm.u_in, arm.v_lo, hit.bounds[0] + 0.05, arm.v_hi)
 
 
 def _untied_feet(joints: JointSet, k: int) -> np.ndarray:

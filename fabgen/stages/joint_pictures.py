@@ -25,7 +25,7 @@ import numpy as np
 import shapely
 from shapely.geometry import LineString, box
 
-from fabgen.joints import KINDS, JointKind, JointSet
+from fabgen.joints import KINDS, JointKind, JointSet, snap_strain
 from fabgen.model3d import PlacedWing, _boxes, snap_engagement
 
 RIB_FILL, STRINGER_FILL, EDGE = "#9fb8d6", "#e8a0a0", "#333333"
@@ -86,7 +86,8 @@ def snap_fit_picture(path: str | os.PathLike, placed: PlacedWing, joints: JointS
     x, y, _ = joints.position_mm[r]
     sz = joints.sizes
     t = thickness_mm
-    z_lo = joints.pad_z_mm[r] - sz.snap_flat - sz.snap_ramp - BELOW_MM
+    leg, link = (float(v) for v in joints.arm_mm[r])
+    z_lo = joints.pad_z_mm[r] - leg - sz.snap_width - BELOW_MM  # under the link
     z_hi = joints.surface_z_mm[r] + ABOVE_MM
     pt = dpi / 72.0
     W, H = round(8.0 * dpi), round(4.9 * dpi)
@@ -118,9 +119,9 @@ def snap_fit_picture(path: str | os.PathLike, placed: PlacedWing, joints: JointS
     names = joints.names
     title = (f"snap-fit: {names[rib]} on {' + '.join(names[c] for c in cells)} at"
              f" x = {x:.1f}, y = {y:.1f} mm")
-    sub = (f"arm {sz.snap_width:g} x {sz.snap_length:g} mm, barb {reach[i]:.2f} mm into the"
-           f" stringers' plane, {gap[i]:.2f} mm under the tongue's end (measured); strain"
-           f" {sz.snap_strain:.2g}")
+    sub = (f"J: a {sz.snap_width:g} x {leg:.1f} mm leg on a {link:.1f} mm link, barb"
+           f" {reach[i]:.2f} mm into the stringers' plane, {gap[i]:.2f} mm under the tongue's end"
+           f" (measured); strain at the worst case {float(snap_strain(sz, leg, link)):.2%}")
     pic.text(W / 2, 0.08 * dpi, title, size=9.5 * pt, anchor="ma")
     pic.text(W / 2, 0.33 * dpi, sub, size=7.5 * pt, anchor="ma")
     pic.legend(W - margin, 0.58 * dpi, [("rib half", RIB_FILL, 6 * pt, False),
@@ -351,7 +352,8 @@ def rib_closeup(path, pr, placed: PlacedWing, joints: JointSet, row: int,
     x, y, _ = joints.position_mm[row]
     s = float(joints.sign[row])
     seat, surf, pad = joints.seat_z_mm[row], joints.surface_z_mm[row], joints.pad_z_mm[row]
-    low = pad - s * ((sz.snap_flat + sz.snap_ramp) if snap else 0.0)  # the rib's lowest point
+    leg, link = (float(v) for v in joints.arm_mm[row]) if snap else (0.0, 0.0)
+    low = pad - s * ((leg + sz.snap_width) if snap else 0.0)  # the rib's lowest point
     z_far, z_out = low - s * BELOW_MM, surf + s * ABOVE_MM
     d = np.asarray(direction if direction is not None else (0.0, 0.0, -s), dtype=np.float64)
     lift = abs(seat - low) + 1.5  # the rib's lowest point clear of the tongue's top (the seat)
@@ -384,7 +386,7 @@ def rib_closeup(path, pr, placed: PlacedWing, joints: JointSet, row: int,
             side = 1.0 if bx >= x else -1.0
             labels_rib.append(("barb under the tongue's end", (bx, bz)))
             labels_rib.append(("snap-fit arm", (x + side * (sz.slot_width / 2 + sz.snap_width / 2),
-                                                pad + s * sz.snap_length / 2)))
+                                                pad - s * leg / 2)))
             labels_str.append(("barb under the tongue", (y, bz)))
     pic, W, H, pt = _page(dpi)
     views = _layout([win_go, win_rib, win_str], [[f"push {_way(d)}"] + [lb for lb, _ in labels_go],
@@ -410,7 +412,7 @@ def rib_closeup(path, pr, placed: PlacedWing, joints: JointSet, row: int,
     title = (f"rib half onto its stringer: {names[rib]} onto {' + '.join(names[c] for c in cells)}"
              f" at x = {x:.1f}, y = {y:.1f} mm")
     sub = (f"slot {sz.slot_width:.2f} mm wide for the {t:g} mm plate, seat at z = {seat:.2f} mm"
-           + (f"; snap-fit arm {sz.snap_width:g} x {sz.snap_length:g} mm, barb"
+           + (f"; snap-fit leg {sz.snap_width:g} x {leg:.1f} mm on a {link:.1f} mm link, barb"
               f" {sz.snap_barb:.2f} mm" if snap else "; no snap-fit at this crossing"))
     _titles(pic, W, dpi, pt, title, sub, [("rib half", RIB_FILL), ("stringer", STRINGER_FILL)])
     pic.write_png(path)
