@@ -400,8 +400,6 @@ SNAP_LEAD_IN_DEG = 20.0
 SNAP_FRICTION = 0.2
 #: the link ends this short of where the analytic strut edge or foot pad would be [mm]
 LINK_MARGIN_MM = 0.05
-#: a shortened leg's end stands this much more than a slot's width under its pad [mm]
-SLOT_GAP_MARGIN_MM = 0.1
 
 
 def snap_barb_depth_mm(spec) -> float:
@@ -479,23 +477,6 @@ def snap_strain(sz: JointSizes, leg_mm, link_mm) -> np.ndarray:
     return sz.snap_travel * sz.snap_width_max * (lp + k * gp) / (2 * compliance)
 
 
-def snap_leg_needed_mm(sz: JointSizes, link_mm: np.ndarray, allowable: float) -> np.ndarray:
-    """(k,) the shortest free leg [mm], to 0.1 mm and at least ``sz.snap_length``, whose
-    worst-case strain on a link ``link_mm`` long is within ``allowable`` (the strain falls as
-    the leg grows); 1e4 where none up to 1000 mm is."""
-    link = np.asarray(link_mm, dtype=np.float64)
-    lo = np.full(len(link), sz.snap_length)
-    hi = np.full(len(link), 1000.0)
-    ok_hi = snap_strain(sz, hi, link) <= allowable
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        good = snap_strain(sz, mid, link) <= allowable
-        hi, lo = np.where(good, mid, hi), np.where(good, lo, mid)
-    need = np.where(snap_strain(sz, lo, link) <= allowable, lo, hi)
-    need = np.maximum(np.ceil(10 * need - 1e-9) / 10, sz.snap_length)
-    return np.where(ok_hi, need, 1e4)
-
-
 @dataclass(frozen=True, slots=True, kw_only=True)
 class SnapWorstCase:
     """The snap-fits at the extremes of the slot's play, the stock's thickness and the cut
@@ -545,25 +526,64 @@ def snap_worst_case(spec, joints: "JointSet | None" = None) -> SnapWorstCase:
                          strain_max=strain, allowable=jt.allowable_strain)
 
 
-def snap_arms_mm(spec, sz: JointSizes, v_node_mm: np.ndarray, v_pad_mm: np.ndarray,
-                 pitch_mm: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(k,) the latch face's height, the free leg and the free link [mm] of a snap-fit at
-    crossings whose node and pad stand v_node and v_pad above the half's sheet plane: the link
-    from ``snap_link_v`` up, ``snap_width`` high; the leg from it up to the latch face (one
-    machine web under the pad, or the spec's leg); the link from the leg's outer face to the
-    strut below the node (its lower edge a machine web above the link) or the next foot's pad
-    half a pitch away, whichever is nearer, less the inside radius and a margin."""
-    v_node = np.asarray(v_node_mm, dtype=np.float64)
-    v_hi = sz.snap_link_v + sz.snap_width
-    fixed = snap_arm_length_mm(spec)
-    v_latch = np.asarray(v_pad_mm, dtype=np.float64) - sz.machine_web if fixed is None \
-        else np.full(len(v_node), v_hi + fixed)
+def _free_link_mm(sz: JointSizes, v_node: np.ndarray, v_hi: np.ndarray,
+                  pitch_mm: float) -> np.ndarray:
+    """(k,) a link's free length [mm], its top at v_hi: from the leg's outer face to the strut
+    below the node (its lower edge a machine web above the link) or the next foot's pad half a
+    pitch away, whichever is nearer, less the inside radius and a margin."""
     slope = np.maximum(v_node, 1e-9) / (pitch_mm / 2)  # struts run to feet half a pitch away
     u_strut = (v_node - sz.strut / 2 * np.hypot(1, slope) - (v_hi + sz.machine_web)) / slope
     u_foot = pitch_mm / 2 - max(sz.tie_r + sz.web + tol.web_margin_mm, 2 * sz.strut)
-    link = np.minimum(u_strut, u_foot) - (sz.slot_width / 2 + sz.snap_width) - sz.radius \
+    return np.minimum(u_strut, u_foot) - (sz.slot_width / 2 + sz.snap_width) - sz.radius \
         - LINK_MARGIN_MM
-    return v_latch, v_latch - v_hi, link
+
+
+#: a link raised off the cell's floor stands at least this many machine webs and an inside
+#: radius above it (a step into a foot pad too small for the jet's radius is a cramped corner)
+LINK_RAISE_WEBS = 1.0
+#: a raised link's height is found to this [mm]
+LINK_STEP_MM = 0.1
+
+
+def snap_arms_mm(spec, sz: JointSizes, v_node_mm: np.ndarray, v_pad_mm: np.ndarray,
+                 pitch_mm: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(k,) the latch face's height, the free leg and the free link [mm] of a snap-fit at
+    crossings whose node and pad stand v_node and v_pad above the half's sheet plane. The
+    latch face is one machine web under the pad (the tongue a stub); the J is as short as
+    ``joints.allowable_strain`` lets it be: its link as high in the cell as a strain within it
+    allows (:func:`_free_link_mm`: the cell narrows upwards), else on the cell's floor (the
+    sheet's face, ``snap_link_v``), where the strain may exceed it (then no snap-fit fits). With
+    the spec's leg, the link is on the floor and the latch face that leg above it."""
+    v_node = np.asarray(v_node_mm, dtype=np.float64)
+    h = sz.snap_width
+    floor = sz.snap_link_v
+    fixed = snap_arm_length_mm(spec)
+    if fixed is not None:
+        v_latch = np.full(len(v_node), floor + h + fixed)
+        return v_latch, v_latch - floor - h, _free_link_mm(sz, v_node, v_latch - fixed,
+                                                           pitch_mm)
+    v_latch = np.asarray(v_pad_mm, dtype=np.float64) - sz.machine_web
+    allowable = spec.joints.allowable_strain
+
+    def strain(v_lo):
+        link = _free_link_mm(sz, v_node, v_lo + h, pitch_mm)
+        return snap_strain(sz, v_latch - v_lo - h, np.maximum(link, 0.0)), link
+
+    # the highest raised link within the allowable: a bisection on the grid of LINK_STEP_MM
+    lo = np.full(len(v_node), floor + LINK_RAISE_WEBS * sz.machine_web + sz.radius)
+    top = v_latch - h - sz.snap_length
+    steps = np.floor(np.maximum(top - lo, -1.0) / LINK_STEP_MM + 1e-9)
+    good_lo = (steps >= 0) & (strain(lo)[0] <= allowable)
+    a, b = np.zeros(len(v_node)), np.maximum(steps, 0.0)  # a holds, b is the top step
+    holds_top = strain(lo + b * LINK_STEP_MM)[0] <= allowable
+    a = np.where(holds_top, b, a)
+    for _ in range(int(np.ceil(np.log2(max(float(b.max(initial=1.0)), 1.0)))) + 1):
+        mid = np.floor((a + b) / 2)
+        ok = strain(lo + mid * LINK_STEP_MM)[0] <= allowable
+        a, b = np.where(ok, mid, a), np.where(ok, b, mid)
+    v_lo = np.where(good_lo, lo + a * LINK_STEP_MM, floor)
+    link = _free_link_mm(sz, v_node, v_lo + h, pitch_mm)
+    return v_latch, v_latch - v_lo - h, link
 
 
 def _snap_fits(wing: WingGeometry, sz: JointSizes, n: np.ndarray, cells: np.ndarray,
@@ -587,14 +607,6 @@ def _snap_fits(wing: WingGeometry, sz: JointSizes, n: np.ndarray, cells: np.ndar
     pair = np.column_stack([cells[first], second])
     v_latch, leg, link = snap_arms_mm(spec, sz, v_node[first], v_pad[first], wing.grid.pitch_mm)
     link = np.maximum(link, 0.0)
-    if snap_arm_length_mm(spec) is None:
-        # no longer than it must be (a long leg is floppy), where the void over its end is
-        # then no slot-like gap a shop would read as a slot too narrow for its sheet: either
-        # the one web the longest leg leaves, or wider than the slot
-        need = snap_leg_needed_mm(sz, link, spec.joints.allowable_strain)
-        shorter = leg - need >= sz.slot_width + SLOT_GAP_MARGIN_MM - sz.machine_web
-        v_latch = np.where(shorter, v_latch - (leg - need), v_latch)
-        leg = np.where(shorter, need, leg)
     strain = snap_strain(sz, leg, link)
     fits = (leg >= sz.snap_length - 1e-9) & (v_latch + sz.machine_web <= v_pad[first] + 1e-9)
     fits &= (link >= sz.snap_width) & (strain <= spec.joints.allowable_strain)

@@ -75,9 +75,12 @@ def generated(tmp_path_factory):
                     runs[name] = pickle.loads(record.read_bytes())
                 else:
                     folder.mkdir(parents=True, exist_ok=True)
-                    # pictures for the paper's wing only: the picture tests read those
-                    result = generate(load_spec(TEMPLATES / f"{name}.toml"), folder / name,
-                                      pictures=name == "dmw-2017")
+                    if name == SNAP_SHORT:  # a short wing with snap-fits, its files only
+                        result = generate(snap_spec(3), folder / name, pictures=False,
+                                          verify=False)
+                    else:  # pictures for the paper's wing only: the picture tests read those
+                        result = generate(load_spec(TEMPLATES / f"{name}.toml"), folder / name,
+                                          pictures=name == "dmw-2017")
                     record.write_bytes(pickle.dumps(result, protocol=pickle.HIGHEST_PROTOCOL))
                     runs[name] = result
         return runs[name]
@@ -145,6 +148,10 @@ def cantilever_3dd(title: str, n_modes: int = 0) -> str:
 #: 36 mm cell and dat-naca4415's cannot hold an arm that latches at the worst case of the
 #: tolerances within 0.4 %: they have none)
 SNAP_TEMPLATE = "naca2412-p30"
+
+
+#: ``generated(SNAP_SHORT)``: :func:`snap_spec` (3 cells) generated without verify or pictures
+SNAP_SHORT = "snap-template-3-cells"
 
 
 def snap_spec(cells: int = 3, **tables):

@@ -294,17 +294,15 @@ def test_a_web_warning_on_a_recorded_flexure_is_information():
     assert as_flexures([web(56.7)], {})[0].severity is Severity.WARNING  # nothing recorded
 
 
-def test_a_snap_fit_wings_review_has_its_arms_as_flexures(tmp_path):
+def test_a_snap_fit_wings_review_has_its_arms_as_flexures(generated):
     """A wing with snap-fits (conftest.SNAP_TEMPLATE): parts.json records each arm's box, and
     the review reads a web below the design's inside one as a flexure by design, never a
     warning or an error."""
     import json
 
-    from conftest import snap_spec
+    from conftest import SNAP_SHORT
 
-    from fabgen.pipeline import generate
-
-    run = generate(snap_spec(3), tmp_path / "out", pictures=False, verify=False)
+    run = generated(SNAP_SHORT)
     record = json.loads((run.output_dir / "parts.json").read_text())
     arms = {t["id"]: t["flexures"] for t in record["types"] if t.get("flexures")}
     assert arms and all(len(b) == 4 for boxes in arms.values() for b in boxes)

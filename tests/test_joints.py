@@ -168,16 +168,8 @@ def test_default_snap_fit_latches_at_the_worst_case_within_the_strain():
     leg, link = j.arm_mm[rows].T
     allowable = spec.joints.allowable_strain
     assert len(rows) and np.all(snap_strain(sz, leg, link) <= allowable)
-    # each leg ends one web under its crossing's pad (the longest), or is the shortest that
-    # holds, its end then more than a slot's width under the pad (no slot-like gap)
-    cross = j.of_kind(JointKind.SLOT_CROSSING)
-    key = {(int(j.parts[r, 0]), *np.round(j.position_mm[r], 6)): r for r in cross}
-    pad = np.array([j.pad_z_mm[key[(int(j.parts[r, 0]), *np.round(j.position_mm[r], 6))]]
-                    for r in rows])
-    gap = j.sign[rows] * (pad - j.pad_z_mm[rows])
-    longest = np.isclose(gap, sz.machine_web)
-    shortest = (snap_strain(sz, leg - 0.1, link) > allowable) & (gap >= sz.slot_width + 0.1 - 1e-9)
-    assert np.all(longest | shortest) and shortest.any()
+    floor, raised = _links(spec, j)
+    assert np.all(floor | raised)
     worst = snap_worst_case(spec, j)
     assert worst.latches and worst.engagement_min_mm == pytest.approx(0.1)
     assert worst.strain_max <= allowable and worst.deflection_max_mm == pytest.approx(
@@ -187,6 +179,44 @@ def test_default_snap_fit_latches_at_the_worst_case_within_the_strain():
         == pytest.approx(1.5 * sz.snap_width_max * sz.snap_travel / 9.8 ** 2)
     records = {r.kind: dict(r.sizes) for r in j.records()}
     assert records[JointKind.SNAP_FIT]["worst_strain"] <= allowable
+
+
+def _links(spec, j):
+    """(on the floor, raised) per snap-fit row: each latch face is one web under its crossing's
+    pad; each link on the cell's floor (the sheet's face), or raised as high as the strain
+    allows, clear of the floor (a step higher strains more than the allowable)."""
+    from fabgen.joints import LINK_STEP_MM, _free_link_mm, snap_strain
+
+    sz, rows = j.sizes, j.of_kind(JointKind.SNAP_FIT)
+    leg = j.arm_mm[rows, 0]
+    cross = j.of_kind(JointKind.SLOT_CROSSING)
+    key = {(int(j.parts[r, 0]), *np.round(j.position_mm[r], 6)): r for r in cross}
+    pad = np.array([j.pad_z_mm[key[(int(j.parts[r, 0]), *np.round(j.position_mm[r], 6))]]
+                    for r in rows])
+    assert np.allclose(j.sign[rows] * (pad - j.pad_z_mm[rows]), sz.machine_web)
+    grid = wing_from_spec(spec).grid
+    v_latch = j.sign[rows] * (j.pad_z_mm[rows] - grid.z_mid_mm)
+    v_lo = v_latch - leg - sz.snap_width
+    v_node = j.sign[rows] * (j.position_mm[rows, 2] - grid.z_mid_mm)
+    higher = _free_link_mm(sz, v_node, v_lo + sz.snap_width + LINK_STEP_MM, grid.pitch_mm)
+    raised = (v_lo >= sz.snap_link_v + sz.machine_web + sz.radius - 1e-9) \
+        & (snap_strain(sz, leg - LINK_STEP_MM, higher) > spec.joints.allowable_strain)
+    return np.isclose(v_lo, sz.snap_link_v), raised
+
+
+def test_a_deep_cell_raises_the_link_to_keep_the_j_short():
+    """In a deep cell the J is no longer than the allowable strain needs: its link is raised
+    off the floor (the tongue stays a stub under the pad)."""
+    from fabgen.joints import snap_strain
+
+    from conftest import snap_spec
+
+    spec = snap_spec(3, wing={"chord_mm": 600})
+    j = build_joints_of(spec)
+    floor, raised = _links(spec, j)
+    rows = j.of_kind(JointKind.SNAP_FIT)
+    assert np.all(floor | raised) and raised.sum() > 10
+    assert np.all(snap_strain(j.sizes, *j.arm_mm[rows].T) <= spec.joints.allowable_strain)
 
 
 def test_a_cell_too_small_for_a_latching_arm_takes_none_and_says_why():

@@ -165,16 +165,15 @@ def test_arm_rotations_turn_a_quarter_only_where_the_ribs_fit_only_so():
     assert rotations(sheets, {"RU1", "RL1"}) <= {90.0, 270.0}
 
 
-def test_generate_nests_the_snap_fit_ribs_at_one_fibre_direction(tmp_path):
+def test_generate_nests_the_snap_fit_ribs_at_one_fibre_direction(generated):
     """A short wing with snap-fits (conftest.SNAP_TEMPLATE): the rib halves that carry the arms
     lie at 0 or 180 deg on every sheet, the other parts still turn, and shop.md names them and
     the way their arms run."""
-    from conftest import snap_spec
+    from conftest import SNAP_SHORT
 
-    from fabgen.pipeline import generate
     from fabgen.stages.waterjet import ARM_ROTATIONS_DEG, arm_direction_deg, snap_arm_parts
 
-    result = generate(snap_spec(3), tmp_path / "out", pictures=False, verify=False)
+    result = generated(SNAP_SHORT)
     out = result.output_dir
     fixed = snap_arm_parts(result.waterjet.catalog)
     record = json.loads((out / "parts.json").read_text())

@@ -99,7 +99,11 @@ def write_wing(spec, folder: Path):
     """generate into ``folder``: (result, {instance name: (material in the DXF's (u, v), 4 x 4
     transform to the wing, (k, 3) round holes cx, cy, r)}) read from parts.json and the part
     files."""
-    result = generate(spec, folder, pictures=False, verify=False)
+    return read_wing(generate(spec, folder, pictures=False, verify=False), folder)
+
+
+def read_wing(result, folder: Path):
+    """:func:`write_wing`'s pair for a wing already generated into ``folder``."""
     record = json.loads((folder / "parts.json").read_text())
     placed = {}
     for t in record["types"]:
@@ -510,14 +514,15 @@ def test_kerf_offset_narrows_each_slots_tool_path_by_a_kerf(kerf_pair):
 
 
 @pytest.fixture(scope="module", params=["snap-template", "dmw-2017-at-0.6"])
-def written_snaps(request, tmp_path_factory):
+def written_snaps(request, tmp_path_factory, generated):
     """Short wings with snap-fits: conftest.SNAP_TEMPLATE at the default allowable strain (its
     links run into the next foot's pad), and the paper's wing, whose cells take arms only at
     0.6 % (its links run into the strut)."""
-    from conftest import snap_spec
+    from conftest import SNAP_SHORT, snap_spec
 
     if request.param == "snap-template":
-        spec = snap_spec(3)
+        spec, folder = snap_spec(3), generated(SNAP_SHORT).output_dir
+        return spec, *read_wing(generated(SNAP_SHORT), folder)
     else:
         data = tomllib.loads((TEMPLATES / "dmw-2017.toml").read_text())
         data["wing"]["half_span_cells"] = 3
@@ -584,9 +589,10 @@ def test_snap_fit_barbs_latch_under_the_tongues_on_the_written_parts(written_sna
                      0)
         free_link = min(lo for lo, hi in roots) - (u_in + width)  # to the root's fillet
         assert free_link >= link_rec - sz.radius - LENGTH_TOL_MM, name
-        # its underside on the sheet's face, where the feet stand
+        # its underside on the sheet's face, where the feet stand, or raised clear of it
         z_mid = result.checked.wing.grid.z_mid_mm
-        assert link_lo == pytest.approx(s * z_mid + t / 2, abs=LENGTH_TOL_MM), name
+        assert link_lo == pytest.approx(latch - leg_rec - sz.snap_width, abs=LENGTH_TOL_MM), name
+        assert link_lo >= s * z_mid + t / 2 - LENGTH_TOL_MM, name
         strain = float(snap_strain(sz, free_leg, free_link + sz.radius))
         assert strain <= spec.joints.allowable_strain * 1.02, (name, strain)
 

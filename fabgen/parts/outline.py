@@ -170,7 +170,7 @@ def rib_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outl
     cross = joints.rows_of(k, JointKind.SLOT_CROSSING)
     cx = joints.position_mm[cross, 0]
     v_seat, v_top, v_pad = _crossing_cols(joints, cross, z_mid, sign)
-    arms = _snap_arms(joints, k, cx, v_pad)
+    arms = _snap_arms(joints, k, cx, v_pad, z_mid, sign)
     if len(cross):  # (a snap-fit's leg stands one web under its pad, free of it)
         frame.append(rects(cx, sz.pad_half, v_pad, v_top + w))
     # foot pads on the sheet, tie pads at the nose and tail butt
@@ -357,7 +357,8 @@ class SnapArmBlocked(GeometryError):
         self.positions_mm = np.asarray(positions_mm, dtype=np.float64).reshape(-1, 3)
 
 
-def _snap_arms(joints: JointSet, k: int, cx: np.ndarray, v_pad: np.ndarray) -> list[SnapArm]:
+def _snap_arms(joints: JointSet, k: int, cx: np.ndarray, v_pad: np.ndarray, z_mid: float,
+               sign: int) -> list[SnapArm]:
     """The snap-fit arms of rib half ``k`` (see :mod:`fabgen.joints`, ``SNAP_FIT``): each leg
     with its barb, the link found later (:func:`_link`)."""
     rows = joints.rows_of(k, JointKind.SNAP_FIT)
@@ -367,9 +368,9 @@ def _snap_arms(joints: JointSet, k: int, cx: np.ndarray, v_pad: np.ndarray) -> l
         u = float(joints.position_mm[r, 0])
         i = int(np.argmin(np.abs(cx - u)))
         leg, link = (float(v) for v in joints.arm_mm[r])
-        v_lo = sz.snap_link_v
-        v_hi = v_lo + sz.snap_width
-        v_latch = v_hi + leg
+        v_latch = sign * (joints.pad_z_mm[r] - z_mid)
+        v_hi = v_latch - leg
+        v_lo = v_hi - sz.snap_width
         u_in, u_out = u + sz.slot_width / 2, u + sz.slot_width / 2 + sz.snap_width
         u_barb = u + sz.sheet / 2 - sz.snap_barb  # the barb's tip, inside the stringer's plane
         v_flat = v_latch - sz.snap_flat

@@ -119,9 +119,9 @@ def snap_fit_picture(path: str | os.PathLike, placed: PlacedWing, joints: JointS
     names = joints.names
     title = (f"snap-fit: {names[rib]} on {' + '.join(names[c] for c in cells)} at"
              f" x = {x:.1f}, y = {y:.1f} mm")
-    sub = (f"J: a {sz.snap_width:g} x {leg:.1f} mm leg on a {link:.1f} mm link, barb"
-           f" {reach[i]:.2f} mm into the stringers' plane, {gap[i]:.2f} mm under the tongue's end"
-           f" (measured); strain at the worst case {float(snap_strain(sz, leg, link)):.2%}")
+    sub = (f"J: {sz.snap_width:g} x {leg:.1f} mm leg, {link:.1f} mm link; barb {reach[i]:.2f} mm"
+           f" in, {gap[i]:.2f} mm under the tongue (measured); worst-case strain"
+           f" {100 * float(snap_strain(sz, leg, link)):.2f} %")
     pic.text(W / 2, 0.08 * dpi, title, size=9.5 * pt, anchor="ma")
     pic.text(W / 2, 0.33 * dpi, sub, size=7.5 * pt, anchor="ma")
     pic.legend(W - margin, 0.58 * dpi, [("rib half", RIB_FILL, 6 * pt, False),
