@@ -855,7 +855,7 @@ def snap_fit_summary(joints: JointSet, spec) -> str:
         leg, link = joints.arm_mm[rows, 0], joints.arm_mm[rows, 1]
         text = (f"{n} at {len(at)} crossings (J-shaped: a {sz.snap_width:g} mm leg"
                 f" {leg.min():.1f}-{leg.max():.1f} mm long on a {link.min():.1f}-{link.max():.1f}"
-                f" mm link along the cell's floor; {sz.snap_barb:.3g} mm barb, a square latch"
+                f" mm link; {sz.snap_barb:.3g} mm barb, a square latch"
                 f" face of {worst.latch_face_mm:.2f} mm; {tols} it holds"
                 f" {worst.engagement_min_mm:.2f} mm"
                 f"{' (it may not latch: the ties hold the cells)' if worst.engagement_min_mm <= 0 else ''}"

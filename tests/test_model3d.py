@@ -33,14 +33,13 @@ def small():
 
 
 @pytest.fixture(scope="module")
-def snapped():
-    """A short wing whose cells hold snap-fits (conftest.SNAP_TEMPLATE)."""
-    from conftest import snap_spec
+def snapped(generated):
+    """A short wing whose cells hold snap-fits (conftest.SNAP_SHORT), as generate placed it."""
+    from conftest import SNAP_SHORT
 
-    wing = wing_from_spec(snap_spec())
-    catalog = build_catalog(wing)
-    assert len(catalog.joints.of_kind(JointKind.SNAP_FIT)) > 0
-    return wing, catalog, place_wing(wing, catalog)
+    checked = generated(SNAP_SHORT).checked
+    assert len(checked.catalog.joints.of_kind(JointKind.SNAP_FIT)) > 0
+    return checked.wing, checked.catalog, checked.model
 
 
 def _type_of(catalog, k):
