@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from fabgen.cli import COMMAND_MODULES, build_parser, main
+from fabgen.commands.solve import UNUSED_NUMPY_TOOLS
 from fabgen.io.frame3dd import ModalSettings, write_3dd
 from fabgen.solver import FrameModel, LoadCase
 from fabgen.solver.backends import pardiso_available
@@ -69,6 +70,21 @@ def test_a_static_solve_loads_only_what_it_uses(tmp_path):
     assert not mods & {"fabgen.stages.output", "fabgen.io.frame3dd_out", "fabgen.io.frame3dd_internal",
                        "fabgen.solver.modal", "scipy.sparse.linalg", "scipy.linalg"}
     assert report["blas"] is None  # the OpenBLAS variable was the command's own, and is gone
+    # SciPy clones numpy's namespace: not its tools (f2py, testing, ...: 0.1 s of imports)
+    assert not mods & {f"numpy.{m}" for m in UNUSED_NUMPY_TOOLS}
+
+
+def test_numpy_is_whole_again_once_scipy_has_loaded():
+    import numpy
+
+    from fabgen.commands.solve import _numpy_namespace_without_tools
+
+    before_all, before_dir = list(numpy.__all__), sorted(dir(numpy))
+    with _numpy_namespace_without_tools():
+        assert not set(UNUSED_NUMPY_TOOLS) & set(numpy.__all__) | (set(UNUSED_NUMPY_TOOLS)
+                                                                    & set(dir(numpy)))
+    assert numpy.__all__ == before_all and sorted(dir(numpy)) == before_dir
+    import numpy.testing  # noqa: F401  (still importable)
 
 
 @MKL
