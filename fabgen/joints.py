@@ -223,6 +223,8 @@ class JointSet:
     sizes : the feature sizes; hardware : per kind, what one joint takes
     sheet_spans_x_mm : (k, 2) float64 [mm] chordwise extents of the sheet pieces
     sheet_level : (k,) int64 the level (layer) of each piece, the rows sorted by level and x
+    snap_least_strain : the least worst-case strain [-] of a snap-fit any crossing's cell holds,
+        within the allowable or not (NaN: no cell holds one at all)
     """
 
     instances: tuple[PartInstance, ...]
@@ -240,6 +242,7 @@ class JointSet:
     hardware: dict
     sheet_spans_x_mm: np.ndarray
     sheet_level: np.ndarray
+    snap_least_strain: float = float("nan")
 
     def spans_at(self, level: int) -> np.ndarray:
         """(k, 2) [mm] the chordwise extents of the sheet pieces at ``level``."""
@@ -593,7 +596,8 @@ def _snap_fits(wing: WingGeometry, sz: JointSizes, n: np.ndarray, cells: np.ndar
     rows of a node adjacent; ``cells`` the stringer instance of each, ``rib_of`` the rib
     instance per node, heights above the half's sheet plane [mm]): (the first crossing row of
     each (k,), the stringer cells (k, 2) (-1 where one), latch face heights (k,) [mm], legs and
-    links (k, 2) [mm]), or None. A crossing fits where its cell holds the leg with the barb
+    links (k, 2) [mm], the least strain of any cell's snap-fit [-]), or where none fits that
+    least strain (NaN: no cell holds one) or None (none asked for). A crossing fits where its cell holds the leg with the barb
     (:func:`snap_arms_mm`) and a link, the strain at the worst case is within
     ``joints.allowable_strain``, no bearing ring is in the cell (nor the rib's outline found
     the arm without room: ``no_snap``); every ``snap_fit_every``-th fitting crossing of a rib
@@ -608,26 +612,26 @@ def _snap_fits(wing: WingGeometry, sz: JointSizes, n: np.ndarray, cells: np.ndar
     v_latch, leg, link = snap_arms_mm(spec, sz, v_node[first], v_pad[first], wing.grid.pitch_mm)
     link = np.maximum(link, 0.0)
     strain = snap_strain(sz, leg, link)
-    fits = (leg >= sz.snap_length - 1e-9) & (v_latch + sz.machine_web <= v_pad[first] + 1e-9)
-    fits &= (link >= sz.snap_width) & (strain <= spec.joints.allowable_strain)
-    fits &= ~np.isin(node, no_snap)
+    room = (leg >= sz.snap_length - 1e-9) & (v_latch + sz.machine_web <= v_pad[first] + 1e-9)
+    room &= (link >= sz.snap_width) & ~np.isin(node, no_snap)
     x = wing.lattice.nodes[node, 0]
     tube = spec.torque_tube
     if tube.enabled:  # the bearing ring: not beside the arm's leg, nor in the link's cell
         ring = tube.outer_diameter_mm / 2 + tube.clearance_mm + sz.strut
         d = wing.grid.tube_axis_x_mm - x
-        fits &= (np.abs(d) >= ring + sz.pad_half) & ~((d > 0) & (d < wing.grid.pitch_mm / 2
+        room &= (np.abs(d) >= ring + sz.pad_half) & ~((d > 0) & (d < wing.grid.pitch_mm / 2
                                                                   + ring + sz.machine_web))
-    idx = np.flatnonzero(fits)
+    least = float(strain[room].min()) if room.any() else float("nan")
+    idx = np.flatnonzero(room & (strain <= spec.joints.allowable_strain))
     if len(idx) == 0:
-        return None
+        return least
     rib = rib_of[node[idx]]
     order = idx[np.lexsort((x[idx], rib))]
     rib = rib_of[node[order]]
     start = np.r_[True, rib[1:] != rib[:-1]]
     group_start = np.maximum.accumulate(np.where(start, np.arange(len(order)), 0))
     chosen = np.sort(order[(np.arange(len(order)) - group_start) % every == 0])
-    return first[chosen], pair[chosen], v_latch[chosen], np.column_stack([leg, link])[chosen]
+    return first[chosen], pair[chosen], v_latch[chosen], np.column_stack([leg, link])[chosen], least
 
 
 def build_joints(wing: WingGeometry, instances: tuple[PartInstance, ...],
@@ -687,6 +691,7 @@ def build_joints(wing: WingGeometry, instances: tuple[PartInstance, ...],
     # surface halves' under the skin, then the interior courses' at the node planes between
     # layers; where stringer cells meet at a rib plane, the node is each cell's: a row for each
     pairs = np.unique(np.column_stack([node, owner]), axis=0)  # (node, instance), sorted
+    least_strain = []  # the roomiest cell's snap-fit strain, per surface course
     d_inner = max(float(pad_depth_mm(np.array([grid.pitch_mm / 2]), grid.pitch_mm, sz)[0]),
                   2.0 * (sz.relief_h + sz.web + tol.web_margin_mm))
     for course, sign, z_ref in ([(n_layers, 1, z_sheet[-1]), (0, -1, z_sheet[0])]
@@ -724,8 +729,11 @@ def build_joints(wing: WingGeometry, instances: tuple[PartInstance, ...],
         add(JointKind.SLOT_CROSSING, parts, pos, sign, z_ref + sign * v_seat,
             z_ref + sign * v_top, z_ref + sign * v_pad)
         snap = _snap_fits(wing, sz, n, s_inst, of_node[RIB(course)], v_node, v_pad, no_snap)
-        if snap is not None:
-            s_rows, cells, v_latch, arm = snap
+        if isinstance(snap, float) or snap is None:
+            least_strain.append(np.nan if snap is None else snap)
+        else:
+            s_rows, cells, v_latch, arm, least = snap
+            least_strain.append(least)
             node_s = n[s_rows]
             add(JointKind.SNAP_FIT, np.column_stack([of_node[RIB(course), node_s], cells]),
                 xyz[node_s], sign, z_ref + sign * v_seat[s_rows],
@@ -830,6 +838,8 @@ def build_joints(wing: WingGeometry, instances: tuple[PartInstance, ...],
                     kind=cols[0], parts=cols[1], position_mm=cols[2], seat_z_mm=cols[3],
                     surface_z_mm=cols[4], pad_z_mm=cols[5], sign=cols[6], tied=cols[7],
                     arm_mm=cols[8], sizes=sz,
+                    snap_least_strain=float(np.nanmin(least_strain)) if np.isfinite(
+                        least_strain).any() else float("nan"),
                     hardware={JointKind.FOOT_ON_SHEET: tie, JointKind.ZIP_TIE: tie,
                               JointKind.SKIN_PIN: f"retaining pin"
                                                   f" {wing.spec.skin.pin_diameter_mm:g} mm"},
@@ -862,10 +872,14 @@ def snap_fit_summary(joints: JointSet, spec) -> str:
                 f" and strains at most {100 * worst.strain_max:.3g} % going on <="
                 f" {100 * jt.allowable_strain:.3g} %)")
     else:
+        best = joints.snap_least_strain
+        roomiest = (f" (the roomiest cell's would strain {100 * best:.2f} %: joints."
+                    f"allowable_strain >= {math.ceil(1e4 * best) / 1e4:g} gives some, if the"
+                    " laminate takes it)") if np.isfinite(best) else ""
         text = (f"none at {len(at)} crossings: no cell under a node holds a leg and link that"
                 f" push the {sz.snap_barb:.3g} mm barb aside by {worst.deflection_max_mm:.2f} mm"
-                f" ({tols}) within joints.allowable_strain = {jt.allowable_strain:g}; the"
-                " ties hold the cells")
+                f" ({tols}) within joints.allowable_strain = {jt.allowable_strain:g}{roomiest};"
+                " the ties hold the cells")
     if 0 < n < len(at):
         every = f", every {jt.snap_fit_every}-th of those with room" if jt.snap_fit_every > 1 \
             else ""

@@ -230,6 +230,11 @@ def test_a_cell_too_small_for_a_latching_arm_takes_none_and_says_why():
     assert len(j.of_kind(JointKind.SNAP_FIT)) == 0
     text = snap_fit_summary(j, spec)
     assert text.startswith("none at") and "joints.allowable_strain = 0.004" in text
+    # the roomiest cell's strain, and the allowable that would give some
+    assert 0.004 < j.snap_least_strain < 0.006
+    need = math.ceil(1e4 * j.snap_least_strain) / 1e4
+    assert f"joints.allowable_strain >= {need:g} gives some" in text
+    assert len(build_joints_of(paper_spec(allowable_strain=need)).of_kind(JointKind.SNAP_FIT)) > 0
     looser = build_joints_of(paper_spec(allowable_strain=0.006))
     assert 0 < len(looser.of_kind(JointKind.SNAP_FIT)) < len(j.of_kind(JointKind.SLOT_CROSSING))
 
