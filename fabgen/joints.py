@@ -436,8 +436,9 @@ def snap_arm_length_mm(spec) -> float | None:
 
 
 def check_snap_fit(spec) -> None:
-    """The barb's latch face must outlast the jet's inside radius, and a leg of the spec's
-    length must hold the barb's flat and lead-in."""
+    """The barb's latch face must outlast the jet's inside radius, the barb must still hold at
+    the worst case of the tolerances, and a leg of the spec's length must hold the barb's flat
+    and lead-in."""
     jt, m = spec.joints, spec.machine
     barb = snap_barb_depth_mm(spec)
     latch = m.slot_clearance_mm / 2 + barb
@@ -448,6 +449,14 @@ def check_snap_fit(spec) -> None:
                         f" inside radius machine.min_inside_radius_mm ="
                         f" {m.min_inside_radius_mm:g} + {LATCH_BEYOND_RADIUS_MM:g} mm, which"
                         f" rounds it away; must be >= {need:.3g} mm")
+    worst = m.slot_clearance_mm / 2 + spec.structure.sheet_thickness_tolerance_mm \
+        + m.cut_tolerance_mm
+    if barb <= worst + 1e-9:
+        raise SpecError(f"joints.snap_barb_depth_mm = {barb:g}: at the worst case of the slot's"
+                        f" play, the sheet's and the cut's tolerances the barb holds"
+                        f" {barb - worst:.3g} mm: it may not latch; must be > {worst:.3g} mm"
+                        f" (default {worst + SNAP_ENGAGEMENT_MIN_MM:.3g}: it holds"
+                        f" {SNAP_ENGAGEMENT_MIN_MM:g} mm)")
     length = snap_arm_length_mm(spec)
     if length is not None:
         web = max(jt.min_feature_mm, m.kerf_mm)
@@ -867,9 +876,7 @@ def snap_fit_summary(joints: JointSet, spec) -> str:
                 f" {leg.min():.1f}-{leg.max():.1f} mm long on a {link.min():.1f}-{link.max():.1f}"
                 f" mm link; {sz.snap_barb:.3g} mm barb, a square latch"
                 f" face of {worst.latch_face_mm:.2f} mm; {tols} it holds"
-                f" {worst.engagement_min_mm:.2f} mm"
-                f"{' (it may not latch: the ties hold the cells)' if worst.engagement_min_mm <= 0 else ''}"
-                f" and strains at most {100 * worst.strain_max:.3g} % going on <="
+                f" {worst.engagement_min_mm:.2f} mm and strains at most {100 * worst.strain_max:.3g} % going on <="
                 f" {100 * jt.allowable_strain:.3g} %)")
     else:
         best = joints.snap_least_strain

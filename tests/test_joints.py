@@ -149,6 +149,10 @@ def test_snap_fit_strain_is_checked():
     # a barb whose latch face the jet's radius would round away is refused, with the least
     with pytest.raises(SpecError, match=r"joints.snap_barb_depth_mm = 0.2: .* >= 0.36"):
         check_snap_fit(small_spec(snap_barb_depth_mm=0.2))
+    # a barb that would not latch at the worst case of the tolerances is refused, with the least
+    with pytest.raises(SpecError, match=r"joints.snap_barb_depth_mm = 0.4: .* holds -0.047 mm"
+                                        r".* must be > 0.447 mm \(default 0.547"):
+        check_snap_fit(small_spec(snap_barb_depth_mm=0.4))
 
 
 def test_default_snap_fit_latches_at_the_worst_case_within_the_strain():
