@@ -112,14 +112,15 @@ class AsBuilt:
 
 
 def snap_stiffness_n_per_m(spec, joints: JointSet, rows: np.ndarray) -> np.ndarray:
-    """(k,) snap-fit rows' stiffness holding a lifted seat [N/m]: the tongue pushes the barb
-    along the leg, which stands on its link's free end, so the link bends as a cantilever
+    """(k,) snap-fit rows' stiffness holding a lifted seat [N/m]: the tongue pushes each barb
+    along its leg, which stands on its link's free end, so the link bends as a cantilever
     from its root: 3 E I / G^3, I = t h^3 / 12 for the link h wide in the part's plane, G from
-    the leg's centre line to the root (the leg's shortening is 1e-4 of it)."""
+    the leg's centre line to the root (the leg's shortening is 1e-4 of it); two Js a snap-fit
+    (the barb that holds least still holds: both are counted)."""
     sz = joints.sizes
     h, t = sz.snap_width * 1e-3, sz.sheet * 1e-3
     g = (joints.arm_mm[rows, 1] + sz.snap_width / 2) * 1e-3
-    return 3.0 * spec.material.youngs_modulus_pa * (t * h ** 3 / 12.0) / g ** 3
+    return 2 * 3.0 * spec.material.youngs_modulus_pa * (t * h ** 3 / 12.0) / g ** 3
 
 
 def element_parts(wing, joints: JointSet) -> np.ndarray:

@@ -13,21 +13,22 @@ Joint kinds (the paper's Fig. 16 and its assembly sequence):
   under a surface node. The slot depths sum to the interlocked height (the rib's slot from the
   sheet side up to the seat, the stringer's from the surface down to it), and each slot root has
   a T-bone relief so the mating plate bottoms out on the seat.
-* ``SNAP_FIT``: the barbed J-shaped flexure that retains a crossing. Its leg is the rib's slot
-  wall on the +x side, ``snap_width`` wide, standing in the cell below the node from a link
-  along the cell's floor (just above the spar sheet) up to one web under the crossing pad; the
-  link, on the sheet's face with the feet, runs from the leg's foot to the next strut (or foot
-  pad), where it is rooted. The barb
-  at the top of the leg stands ``snap_barb_depth_mm`` into the stringer's plane, its top (the
-  leg's free end) is the square latch face, under the stringer's tongue (the stringer's pad
-  carried down beside the rib's slot, on both cells at an interior rib). Pressing the rib home
-  pushes the barb aside: the leg bends, and the link turns in a constant moment, so the barb
-  goes several times as far as a cantilever's at the same strain. The strain is computed at the
-  worst case of the slot's play and the stock's and the cut's tolerances, with the lead-in's
-  push along the leg (:func:`snap_strain`); a crossing takes one where its cell holds the leg,
-  the link and the barb, the strain is within ``joints.allowable_strain`` and no bearing sits
-  there, every ``joints.snap_fit_every``-th along a rib half. The row's pad height is the
-  barb's latch face.
+* ``SNAP_FIT``: the two barbed J-shaped flexures that retain a crossing, one each side of the
+  slot (wherever the stringer sits in the slot's play, one of the barbs holds at least half of
+  that play less: half the travel a one-sided barb needs). Each leg is a wall of the rib's
+  slot, ``snap_width`` wide, standing in the cell below the node on a link that runs to the
+  next strut (or foot pad), where it is rooted: on the cell's floor (the sheet's face, with the
+  feet), or raised in a deep cell, so that the J is no longer than it must be. Each leg's free
+  end, one web under the crossing pad, carries a barb ``snap_barb_depth_mm`` into the
+  stringer's plane; its top is the square latch face, under the stringer's tongue (the
+  stringer's pad carried down beside the rib's slot, on both cells at an interior rib).
+  Pressing the rib home pushes the barbs aside: the legs bend, and the links turn in a
+  constant moment, so a barb goes several times as far as a cantilever's at the same strain.
+  The strain is computed at the worst case of the slot's play and the stock's and the cut's
+  tolerances, with the lead-in's push along the leg (:func:`snap_strain`); a crossing takes a
+  snap-fit where its cell holds both Js and their barbs, the strain is within
+  ``joints.allowable_strain`` and no bearing sits in either cell, every
+  ``joints.snap_fit_every``-th along a rib half. The row's pad height is the latch faces'.
 * ``FOOT_ON_SHEET``: an upper and a lower half standing on the spar sheet at a mid-plane node,
   held by one cable tie through both halves' foot holes and the hole pair in the sheet beside
   them (the tie bends on ``joints.zip_tie_bend_radius_mm``).
@@ -391,10 +392,6 @@ def _tie_station(wing: WingGeometry, sz: JointSizes, lo: float, hi: float,
     return float(xs[ok][-1] if from_hi else xs[ok][0])
 
 
-#: the latch face of a snap-fit barb is this much longer than the jet's inside radius [mm]
-LATCH_BEYOND_RADIUS_MM = 0.05
-#: the least barb depth by default: 3x a waterjet's +-0.1 mm [mm]
-SNAP_BARB_MIN_MM = 0.3
 #: what a barb holds at the worst case of the tolerances, by default [mm]
 SNAP_ENGAGEMENT_MIN_MM = 0.1
 #: the barb's lead-in, from the leg's face [deg]: a shallow ramp pushes less along the leg
@@ -405,17 +402,23 @@ SNAP_FRICTION = 0.2
 LINK_MARGIN_MM = 0.05
 
 
+def snap_play_mm(spec) -> float:
+    """How far the stringer can sit off the slot's centre, both ways together, at the worst
+    case [mm]: the slot's clearance, wide by the cut tolerance, the sheet thin by its own."""
+    m = spec.machine
+    return m.slot_clearance_mm + m.cut_tolerance_mm + spec.structure.sheet_thickness_tolerance_mm
+
+
 def snap_barb_depth_mm(spec) -> float:
-    """How far a snap-fit barb reaches into the stringer's plane [mm]: the spec's, else the
-    least that holds :data:`SNAP_ENGAGEMENT_MIN_MM` at the worst case of the tolerances (the
-    stringer against the far slot wall, thin by its tolerance, the slot wide by the cut's:
-    half the slot clearance + dt + tau + it), and at least :data:`SNAP_BARB_MIN_MM`."""
+    """How far each of a snap-fit's two barbs reaches into the stringer's plane [mm]: the
+    spec's, else the least that holds :data:`SNAP_ENGAGEMENT_MIN_MM` at the worst case of the
+    tolerances. A barb each side of the slot, each reaching half the slot clearance + b from
+    its wall: wherever the stringer sits in the play p (:func:`snap_play_mm`) one of them holds
+    at least c/2 + b - p/2, so b = (dt + tau)/2 + it."""
     jt, m = spec.joints, spec.machine
     if jt.snap_barb_depth_mm is not None:
         return jt.snap_barb_depth_mm
-    worst = m.slot_clearance_mm / 2 + spec.structure.sheet_thickness_tolerance_mm \
-        + m.cut_tolerance_mm
-    return max(SNAP_BARB_MIN_MM, round(worst + SNAP_ENGAGEMENT_MIN_MM, 6))
+    return round((snap_play_mm(spec) - m.slot_clearance_mm) / 2 + SNAP_ENGAGEMENT_MIN_MM, 6)
 
 
 def snap_arm_width_mm(spec) -> float:
@@ -436,26 +439,18 @@ def snap_arm_length_mm(spec) -> float | None:
 
 
 def check_snap_fit(spec) -> None:
-    """The barb's latch face must outlast the jet's inside radius, the barb must still hold at
-    the worst case of the tolerances, and a leg of the spec's length must hold the barb's flat
-    and lead-in."""
+    """The barbs must still hold at the worst case of the tolerances, and a leg of the spec's
+    length must hold the barb's flat and lead-in. (The latch face is the leg's free end: no
+    inside corner for the jet to round.)"""
     jt, m = spec.joints, spec.machine
     barb = snap_barb_depth_mm(spec)
     latch = m.slot_clearance_mm / 2 + barb
-    if latch < m.min_inside_radius_mm + LATCH_BEYOND_RADIUS_MM - 1e-9:
-        need = m.min_inside_radius_mm + LATCH_BEYOND_RADIUS_MM - m.slot_clearance_mm / 2
-        raise SpecError(f"joints.snap_barb_depth_mm = {barb:g}: the barb's latch face (half the"
-                        f" slot clearance + the depth, {latch:.3g} mm) is shorter than the jet's"
-                        f" inside radius machine.min_inside_radius_mm ="
-                        f" {m.min_inside_radius_mm:g} + {LATCH_BEYOND_RADIUS_MM:g} mm, which"
-                        f" rounds it away; must be >= {need:.3g} mm")
-    worst = m.slot_clearance_mm / 2 + spec.structure.sheet_thickness_tolerance_mm \
-        + m.cut_tolerance_mm
+    worst = (snap_play_mm(spec) - m.slot_clearance_mm) / 2
     if barb <= worst + 1e-9:
         raise SpecError(f"joints.snap_barb_depth_mm = {barb:g}: at the worst case of the slot's"
-                        f" play, the sheet's and the cut's tolerances the barb holds"
-                        f" {barb - worst:.3g} mm: it may not latch; must be > {worst:.3g} mm"
-                        f" (default {worst + SNAP_ENGAGEMENT_MIN_MM:.3g}: it holds"
+                        f" play, the sheet's and the cut's tolerances the barbs hold"
+                        f" {barb - worst:.3g} mm: they may not latch; must be > {worst:.3g} mm"
+                        f" (default {worst + SNAP_ENGAGEMENT_MIN_MM:.3g}: they hold"
                         f" {SNAP_ENGAGEMENT_MIN_MM:g} mm)")
     length = snap_arm_length_mm(spec)
     if length is not None:
@@ -498,9 +493,9 @@ class SnapWorstCase:
         leg's width + half the slot clearance + the barb: the leg's free end, no inside
         corner; the cut moves both edges alike, so it keeps it)
     engagement_nominal_mm : what the barb holds under a centred stringer of nominal thickness
-    engagement_min_mm : the least: the stringer against the far slot wall, the sheet thin by
-        its tolerance, the slot wide by the cut tolerance (<= 0: it may not latch at all)
-    deflection_max_mm : the most the barb is pushed aside going on: the stringer against the
+    engagement_min_mm : the least the better of the two barbs holds: the slot wide by the cut
+        tolerance, the sheet thin by its own, the stringer anywhere in that play
+    deflection_max_mm : the most a barb is pushed aside going on: the stringer against its
         leg, the whole reach (half the slot clearance + the barb)
     strain_max : the largest bending strain then over the snap-fits drawn (NaN: none)
     allowable : ``joints.allowable_strain``
@@ -520,12 +515,13 @@ class SnapWorstCase:
 
 def snap_worst_case(spec, joints: "JointSet | None" = None) -> SnapWorstCase:
     """The snap-fits' latch face, engagement and strain at the worst case of the slot's
-    clearance c, the sheet's thickness tolerance dt and the cut tolerance tau, for a barb b:
-    least engagement b - c/2 - dt - tau; most deflection c/2 + b, at :func:`snap_strain` of
-    each drawn snap-fit's leg and link (``joints``; without them the strain is NaN)."""
+    clearance c, the sheet's thickness tolerance dt and the cut tolerance tau, for barbs b each
+    side of the slot: least engagement c/2 + b - (c + dt + tau)/2 (the better of the two, the
+    stringer in the middle of its play); most deflection c/2 + b (the stringer against one
+    leg), at :func:`snap_strain` of each drawn snap-fit's leg and link (``joints``; without
+    them the strain is NaN)."""
     m, jt = spec.machine, spec.joints
-    c, tau = m.slot_clearance_mm, m.cut_tolerance_mm
-    dt = spec.structure.sheet_thickness_tolerance_mm
+    c = m.slot_clearance_mm
     b, h = snap_barb_depth_mm(spec), snap_arm_width_mm(spec)
     strain = float("nan")
     if joints is not None:
@@ -534,8 +530,9 @@ def snap_worst_case(spec, joints: "JointSet | None" = None) -> SnapWorstCase:
             strain = float(snap_strain(joints.sizes, joints.arm_mm[rows, 0],
                                        joints.arm_mm[rows, 1]).max())
     return SnapWorstCase(latch_face_mm=h + c / 2 + b, engagement_nominal_mm=b,
-                         engagement_min_mm=b - c / 2 - dt - tau, deflection_max_mm=c / 2 + b,
-                         strain_max=strain, allowable=jt.allowable_strain)
+                         engagement_min_mm=c / 2 + b - snap_play_mm(spec) / 2,
+                         deflection_max_mm=c / 2 + b, strain_max=strain,
+                         allowable=jt.allowable_strain)
 
 
 def _free_link_mm(sz: JointSizes, v_node: np.ndarray, v_hi: np.ndarray,
@@ -625,11 +622,10 @@ def _snap_fits(wing: WingGeometry, sz: JointSizes, n: np.ndarray, cells: np.ndar
     room &= (link >= sz.snap_width) & ~np.isin(node, no_snap)
     x = wing.lattice.nodes[node, 0]
     tube = spec.torque_tube
-    if tube.enabled:  # the bearing ring: not beside the arm's leg, nor in the link's cell
+    if tube.enabled:  # the bearing ring: in neither of the two Js' cells
         ring = tube.outer_diameter_mm / 2 + tube.clearance_mm + sz.strut
         d = wing.grid.tube_axis_x_mm - x
-        room &= (np.abs(d) >= ring + sz.pad_half) & ~((d > 0) & (d < wing.grid.pitch_mm / 2
-                                                                  + ring + sz.machine_web))
+        room &= np.abs(d) >= wing.grid.pitch_mm / 2 + ring + sz.machine_web  # both links' cells
     least = float(strain[room].min()) if room.any() else float("nan")
     idx = np.flatnonzero(room & (strain <= spec.joints.allowable_strain))
     if len(idx) == 0:
@@ -872,12 +868,12 @@ def snap_fit_summary(joints: JointSet, spec) -> str:
             f"{spec.machine.cut_tolerance_mm:g} mm")
     if n:
         leg, link = joints.arm_mm[rows, 0], joints.arm_mm[rows, 1]
-        text = (f"{n} at {len(at)} crossings (J-shaped: a {sz.snap_width:g} mm leg"
-                f" {leg.min():.1f}-{leg.max():.1f} mm long on a {link.min():.1f}-{link.max():.1f}"
-                f" mm link; {sz.snap_barb:.3g} mm barb, a square latch"
-                f" face of {worst.latch_face_mm:.2f} mm; {tols} it holds"
-                f" {worst.engagement_min_mm:.2f} mm and strains at most {100 * worst.strain_max:.3g} % going on <="
-                f" {100 * jt.allowable_strain:.3g} %)")
+        text = (f"{n} at {len(at)} crossings (two Js each, one each side of the slot: a"
+                f" {sz.snap_width:g} mm leg {leg.min():.1f}-{leg.max():.1f} mm long on a"
+                f" {link.min():.1f}-{link.max():.1f} mm link; {sz.snap_barb:.3g} mm barbs, square"
+                f" latch faces of {worst.latch_face_mm:.2f} mm; {tols} they hold"
+                f" {worst.engagement_min_mm:.2f} mm and strain at most"
+                f" {100 * worst.strain_max:.3g} % going on <= {100 * jt.allowable_strain:.3g} %)")
     else:
         best = joints.snap_least_strain
         roomiest = (f" (the roomiest cell's would strain {100 * best:.2f} %: joints."

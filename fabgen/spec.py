@@ -375,11 +375,10 @@ class JointSpec:
                   " over, as the quasi-isotropic 0/45/90/45/0/-45/-90/-45/0 does")
     snap_barb_depth_mm: float | None = _field(
         None, gt=0, le=10, unit="mm",
-        doc="how far a snap-fit barb reaches into the stringer's plane; default the least that"
-            " still holds 0.1 mm at the worst case of the slot's play and the stock's and the"
-            " cut's tolerances (half machine.slot_clearance_mm +"
-            " structure.sheet_thickness_tolerance_mm + machine.cut_tolerance_mm + 0.1), at"
-            " least 0.3 mm (3x a waterjet's +-0.1 mm)")
+        doc="how far each of a snap-fit's two barbs (one each side of the slot) reaches into"
+            " the stringer's plane; default the least with which one of them still holds 0.1 mm"
+            " wherever the stringer sits in the slot's play at the worst case of the tolerances:"
+            " (structure.sheet_thickness_tolerance_mm + machine.cut_tolerance_mm) / 2 + 0.1")
     snap_arm_length_mm: float | None = _field(
         None, gt=0, le=200, unit="mm", doc="free length of the snap-fit's leg, from its link"
                                            " along the cell's floor up to the latch face;"

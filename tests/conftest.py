@@ -75,12 +75,9 @@ def generated(tmp_path_factory):
                     runs[name] = pickle.loads(record.read_bytes())
                 else:
                     folder.mkdir(parents=True, exist_ok=True)
-                    if name == SNAP_SHORT:  # a short wing with snap-fits, its files only
-                        result = generate(snap_spec(3), folder / name, pictures=False,
-                                          verify=False)
-                    else:  # pictures for the paper's wing only: the picture tests read those
-                        result = generate(load_spec(TEMPLATES / f"{name}.toml"), folder / name,
-                                          pictures=name == "dmw-2017")
+                    # pictures for the paper's wing only: the picture tests read those
+                    result = generate(load_spec(TEMPLATES / f"{name}.toml"), folder / name,
+                                      pictures=name == "dmw-2017")
                     record.write_bytes(pickle.dumps(result, protocol=pickle.HIGHEST_PROTOCOL))
                     runs[name] = result
         return runs[name]
@@ -144,24 +141,14 @@ def cantilever_3dd(title: str, n_modes: int = 0) -> str:
     return text
 
 
-#: the bundled template whose cells hold snap-fits at the default allowable strain (the paper's
-#: 36 mm cell and dat-naca4415's cannot hold an arm that latches at the worst case of the
-#: tolerances within 0.4 %: they have none)
-SNAP_TEMPLATE = "naca2412-p30"
-
-
-#: ``generated(SNAP_SHORT)``: :func:`snap_spec` (3 cells) generated without verify or pictures
-SNAP_SHORT = "snap-template-3-cells"
-
-
-def snap_spec(cells: int = 3, **tables):
-    """:data:`SNAP_TEMPLATE` cut to ``cells`` cells of half span, ``tables`` merged into its
-    tables (``joints={...}``)."""
+def short_spec(name: str, cells: int = 3, **tables):
+    """The template ``name`` cut to ``cells`` cells of half span, ``tables`` merged into its
+    tables (``joints={...}``), parsed."""
     import tomllib
 
     from fabgen.spec import parse_spec
 
-    data = tomllib.loads((TEMPLATES / f"{SNAP_TEMPLATE}.toml").read_text())
+    data = tomllib.loads((TEMPLATES / f"{name}.toml").read_text())
     data["wing"].pop("half_span_mm", None)
     data["wing"]["half_span_cells"] = cells
     for table, values in tables.items():

@@ -186,10 +186,8 @@ def built(tmp_path_factory):
     out = {}
     for cells in (False, True):
         path = short_template("dmw-2017", folder, cells=4)
-        # (the paper's cells take snap-fits only at a 0.6 % allowable: their law is tested)
         text = path.read_text().replace("[machine]", f"[joints]\nstringer_cells = "
-                                                      f"{'true' if cells else 'false'}\n"
-                                                      "allowable_strain = 0.006\n\n[machine]")
+                                                      f"{'true' if cells else 'false'}\n\n[machine]")
         path.write_text(text)
         wing = wing_from_spec(load_spec(path))
         catalog, _ = parts_catalog(wing)

@@ -152,9 +152,9 @@ def test_the_readmes_figures_are_what_generate_writes(generated):
              if j["kind"] == "zip_tie"}
     expect.append(f"through {min(holes):.2f} mm holes")
     worst = snap_worst_case(spec)
-    expect.append(f"its barb ({snap_barb_depth_mm(spec):.2f} mm) latches under a tongue")
+    expect.append(f"each barb ({snap_barb_depth_mm(spec):.2f} mm) latches under a tongue")
     expect.append(f"pushed aside {worst.deflection_max_mm:.2f} mm going on")
-    expect.append(f"it holds {worst.engagement_min_mm:.2f} mm")
+    expect.append(f"one of the two barbs holds {worst.engagement_min_mm:.2f} mm")
     expect.append(f"`joints.allowable_strain` {100 * spec.joints.allowable_strain:g} %")
     fit = json.loads((out / "fit.json").read_text())
     expect += [f"{fit['clashes']} clashes, {fit['crossings_seated']}/{fit['crossings']} crossings"
@@ -294,15 +294,12 @@ def test_a_web_warning_on_a_recorded_flexure_is_information():
     assert as_flexures([web(56.7)], {})[0].severity is Severity.WARNING  # nothing recorded
 
 
-def test_a_snap_fit_wings_review_has_its_arms_as_flexures(generated):
-    """A wing with snap-fits (conftest.SNAP_TEMPLATE): parts.json records each arm's box, and
-    the review reads a web below the design's inside one as a flexure by design, never a
-    warning or an error."""
+def test_the_default_wings_review_has_its_arms_as_flexures(generated):
+    """parts.json records each snap-fit arm's box, and the review reads a web below the
+    design's inside one as a flexure by design, never a warning or an error."""
     import json
 
-    from conftest import SNAP_SHORT
-
-    run = generated(SNAP_SHORT)
+    run = generated("dmw-2017")
     record = json.loads((run.output_dir / "parts.json").read_text())
     arms = {t["id"]: t["flexures"] for t in record["types"] if t.get("flexures")}
     assert arms and all(len(b) == 4 for boxes in arms.values() for b in boxes)

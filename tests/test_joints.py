@@ -19,22 +19,18 @@ TEMPLATES = Path(__file__).resolve().parents[1] / "templates"
 
 
 def small_spec(cells: int = 3, **joints):
-    """A short wing of the template whose cells hold snap-fits (conftest.SNAP_TEMPLATE)."""
-    from conftest import snap_spec
-
-    return snap_spec(cells, joints=joints)
-
-
-def paper_spec(cells: int = 3, **joints):
     data = tomllib.loads((TEMPLATES / "dmw-2017.toml").read_text())
     data["wing"]["half_span_cells"] = cells
     data.setdefault("joints", {}).update(joints)
     return parse_spec(data, base_dir=TEMPLATES)
 
 
+paper_spec = small_spec
+
+
 @pytest.fixture(scope="module")
 def cut(tmp_path_factory):
-    spec = paper_spec(allowable_strain=0.006)  # (the paper's cells take arms only at 0.6 %)
+    spec = small_spec()
     wing = wing_from_spec(spec)
     catalog = build_catalog(wing)
     root = tmp_path_factory.mktemp("joints")
@@ -144,20 +140,18 @@ def test_tail_runs_to_the_trailing_edge(cut):
 
 def test_snap_fit_strain_is_checked():
     check_snap_fit(small_spec())
-    with pytest.raises(SpecError, match=r"joints.snap_arm_length_mm = 3: .* >= 3.4"):
-        check_snap_fit(small_spec(snap_arm_length_mm=3.0))
-    # a barb whose latch face the jet's radius would round away is refused, with the least
-    with pytest.raises(SpecError, match=r"joints.snap_barb_depth_mm = 0.2: .* >= 0.36"):
-        check_snap_fit(small_spec(snap_barb_depth_mm=0.2))
-    # a barb that would not latch at the worst case of the tolerances is refused, with the least
-    with pytest.raises(SpecError, match=r"joints.snap_barb_depth_mm = 0.4: .* holds -0.047 mm"
-                                        r".* must be > 0.447 mm \(default 0.547"):
-        check_snap_fit(small_spec(snap_barb_depth_mm=0.4))
+    with pytest.raises(SpecError, match=r"joints.snap_arm_length_mm = 2: .* >= 2.53"):
+        check_snap_fit(small_spec(snap_arm_length_mm=2.0))
+    # barbs that would not latch at the worst case of the tolerances are refused, with the least
+    with pytest.raises(SpecError, match=r"joints.snap_barb_depth_mm = 0.1: .* hold -0.0285 mm"
+                                        r".* must be > 0.129 mm \(default 0.229"):
+        check_snap_fit(small_spec(snap_barb_depth_mm=0.1))
 
 
 def test_default_snap_fit_latches_at_the_worst_case_within_the_strain():
-    """The defaults: the narrowest arm the outline keeps; the least barb that still holds
-    0.1 mm at the worst case of the slot's play and the stock's and the cut's tolerances; each
+    """The defaults: the narrowest arm the outline keeps; the least barbs (one each side of the
+    slot) that still hold 0.1 mm at the worst case of the slot's play and the stock's and the
+    cut's tolerances; each
     leg the shortest (to 0.1 mm) that takes the barb aside within the allowable strain on its
     link; and the strain model is the cantilever's 1.5 h d / L^2 without a link."""
     from fabgen.joints import snap_strain, snap_worst_case
@@ -167,7 +161,7 @@ def test_default_snap_fit_latches_at_the_worst_case_within_the_strain():
     sz = j.sizes
     m, dt = spec.machine, spec.structure.sheet_thickness_tolerance_mm
     assert sz.snap_width == pytest.approx(1.05)
-    assert sz.snap_barb == pytest.approx(m.slot_clearance_mm / 2 + dt + m.cut_tolerance_mm + 0.1)
+    assert sz.snap_barb == pytest.approx((dt + m.cut_tolerance_mm) / 2 + 0.1)
     rows = j.of_kind(JointKind.SNAP_FIT)
     leg, link = j.arm_mm[rows].T
     allowable = spec.joints.allowable_strain
@@ -213,9 +207,9 @@ def test_a_deep_cell_raises_the_link_to_keep_the_j_short():
     off the floor (the tongue stays a stub under the pad)."""
     from fabgen.joints import snap_strain
 
-    from conftest import snap_spec
+    from conftest import short_spec
 
-    spec = snap_spec(3, wing={"chord_mm": 600})
+    spec = short_spec("naca2412-p30", 3, wing={"chord_mm": 600})
     j = build_joints_of(spec)
     floor, raised = _links(spec, j)
     rows = j.of_kind(JointKind.SNAP_FIT)
@@ -224,23 +218,21 @@ def test_a_deep_cell_raises_the_link_to_keep_the_j_short():
 
 
 def test_a_cell_too_small_for_a_latching_arm_takes_none_and_says_why():
-    """The paper's 36.2 mm cell cannot hold a leg and link that push the barb aside by its
-    whole reach within 0.4 %: no snap-fit, the ties hold the cells, and the summary says so; at
-    a 0.6 % allowable its roomier cells take them."""
+    """At a 0.2 % allowable no cell of the paper's wing holds a pair of Js that take the barbs
+    aside by their whole reach: no snap-fit, the ties hold the cells, and the summary says so,
+    naming the allowable that would give some (and it does)."""
     from fabgen.joints import snap_fit_summary
 
-    spec = paper_spec()
+    spec = paper_spec(allowable_strain=0.002)
     j = build_joints_of(spec)
     assert len(j.of_kind(JointKind.SNAP_FIT)) == 0
     text = snap_fit_summary(j, spec)
-    assert text.startswith("none at") and "joints.allowable_strain = 0.004" in text
+    assert text.startswith("none at") and "joints.allowable_strain = 0.002" in text
     # the roomiest cell's strain, and the allowable that would give some
-    assert 0.004 < j.snap_least_strain < 0.006
+    assert 0.002 < j.snap_least_strain < 0.004
     need = math.ceil(1e4 * j.snap_least_strain) / 1e4
     assert f"joints.allowable_strain >= {need:g} gives some" in text
     assert len(build_joints_of(paper_spec(allowable_strain=need)).of_kind(JointKind.SNAP_FIT)) > 0
-    looser = build_joints_of(paper_spec(allowable_strain=0.006))
-    assert 0 < len(looser.of_kind(JointKind.SNAP_FIT)) < len(j.of_kind(JointKind.SLOT_CROSSING))
 
 
 @pytest.mark.parametrize("every", [0, 2])

@@ -32,16 +32,6 @@ def small():
     return wing, catalog, place_wing(wing, catalog)
 
 
-@pytest.fixture(scope="module")
-def snapped(generated):
-    """A short wing whose cells hold snap-fits (conftest.SNAP_SHORT), as generate placed it."""
-    from conftest import SNAP_SHORT
-
-    checked = generated(SNAP_SHORT).checked
-    assert len(checked.catalog.joints.of_kind(JointKind.SNAP_FIT)) > 0
-    return checked.wing, checked.catalog, checked.model
-
-
 def _type_of(catalog, k):
     """(type index, offset) of joint-set instance k."""
     inst = catalog.joints.instances[k]
@@ -188,8 +178,8 @@ def test_glb_has_one_named_mesh_per_instance(small, tmp_path):
     assert stl.volume == pytest.approx(sum(s.volume() for s in placed.solids), rel=1e-6)
 
 
-def test_clean_wing_has_every_snap_fit_engaged(snapped):
-    wing, catalog, placed = snapped
+def test_clean_wing_has_every_snap_fit_engaged(small):
+    wing, catalog, placed = small
     fit = fit_check(wing, catalog, placed)
     j = catalog.joints
     rows = j.of_kind(JointKind.SNAP_FIT)
@@ -198,8 +188,8 @@ def test_clean_wing_has_every_snap_fit_engaged(snapped):
     assert "snap-fit latches engaged" in fit.summary()
 
 
-def test_filed_off_barb_is_not_engaged(snapped):
-    wing, catalog, _ = snapped
+def test_filed_off_barb_is_not_engaged(small):
+    wing, catalog, _ = small
     j = catalog.joints
     r = _upper_row(catalog, JointKind.SNAP_FIT, 0)
     k = j.parts[r, 0]  # the rib half
@@ -217,15 +207,15 @@ def test_filed_off_barb_is_not_engaged(snapped):
     assert fit.snap_fits_engaged == fit.snap_fits - len(loose) and not fit.ok
 
 
-def test_a_sloped_latch_face_is_a_cam_not_a_latch(snapped):
-    """The barb still reaches under the tongue and its highest point still meets it, but its
-    face slopes away (a roof across the stringer's thickness): a pull would cam the arm open.
+def test_a_sloped_latch_face_is_a_cam_not_a_latch(small):
+    """The barbs still reach under the tongue and their highest points still meet it, but their
+    faces slope away (roofs across the stringer's thickness): a pull would cam the arms open.
     The fit check measures the flat face and finds it too short."""
     from shapely.geometry import Polygon
 
-    wing, catalog, placed = snapped
+    wing, catalog, placed = small
     clean = fit_check(wing, catalog, placed)
-    assert clean.latch_face_min_mm == pytest.approx(joints_barb(catalog), abs=0.03)
+    assert clean.latch_face_min_mm == pytest.approx(2 * joints_barb(catalog), abs=0.05)  # two
     j = catalog.joints
     r = _upper_row(catalog, JointKind.SNAP_FIT, 0)
     k = j.parts[r, 0]
@@ -234,13 +224,15 @@ def test_a_sloped_latch_face_is_a_cam_not_a_latch(snapped):
     t = wing.spec.structure.sheet_thickness_mm
     latch = j.pad_z_mm[r] - off[1]
     outline = catalog.types[n].flat.outline
-    # the arm's side of the stringer's plane; the barb reaches from its edge across the plane
-    side = 1.0 if outline.contains(shapely.Point(u + t / 2 + 0.1, latch - 0.05)) else -1.0
-    edge, tip = u + side * t / 2, u + side * (t / 2 - joints_barb(catalog))
-    # the face sloped: from the tip 0.3 mm down up to the plane's edge at the latch (a cam)
-    cam = Polygon([(tip - side * 0.2, latch - 0.35), (tip, latch - 0.3), (edge, latch),
-                   (edge, latch + 0.01), (tip - side * 0.2, latch + 0.01)])
-    changed = _with_outline(catalog, n, outline.difference(cam))
+    # a barb each side of the stringer's plane, reaching from its edge across the plane: both
+    # faces sloped, from the tip 0.3 mm down up to the plane's edge at the latch (cams)
+    cams = []
+    for side in (1.0, -1.0):
+        assert outline.contains(shapely.Point(u + side * (t / 2 - 0.05), latch - 0.05))
+        edge, tip = u + side * t / 2, u + side * (t / 2 - joints_barb(catalog))
+        cams.append(Polygon([(tip - side * 0.2, latch - 0.35), (tip, latch - 0.3), (edge, latch),
+                             (edge, latch + 0.01), (tip - side * 0.2, latch + 0.01)]))
+    changed = _with_outline(catalog, n, outline.difference(shapely.union_all(cams)))
     fit = fit_check(wing, changed)
     loose = [f for f in fit.findings if f.what == "snap-fit not engaged"]
     assert any(f.parts[0] == j.names[k] for f in loose), [f.message() for f in loose]
@@ -252,8 +244,8 @@ def joints_barb(catalog) -> float:
     return catalog.joints.sizes.snap_barb
 
 
-def test_short_tongue_leaves_the_barb_loose(snapped):
-    wing, catalog, _ = snapped
+def test_short_tongue_leaves_the_barb_loose(small):
+    wing, catalog, _ = small
     j = catalog.joints
     r = _upper_row(catalog, JointKind.SNAP_FIT, 0)
     k = j.parts[r, 1]  # a stringer cell it retains
@@ -270,11 +262,11 @@ def test_short_tongue_leaves_the_barb_loose(snapped):
         [f.message() for f in loose]
 
 
-def test_a_lifted_rib_is_held_by_its_barbs(snapped):
+def test_a_lifted_rib_is_held_by_its_barbs(small):
     """The retention itself: lifting a seated rib half by more than the latch gap drives its
     barbs into the stringer tongues (a clash at the snap-fit), where a rib without snap-fits
     would lift free."""
-    wing, catalog, placed = snapped
+    wing, catalog, placed = small
     j = catalog.joints
     r = _upper_row(catalog, JointKind.SNAP_FIT, 0)
     rib = j.names[j.parts[r, 0]]
@@ -285,12 +277,12 @@ def test_a_lifted_rib_is_held_by_its_barbs(snapped):
     assert hit, [c.message() for c in fit.clashes]
 
 
-def test_snap_fit_picture_shows_both_parts_and_is_deterministic(snapped, tmp_path):
+def test_snap_fit_picture_shows_both_parts_and_is_deterministic(small, tmp_path):
     from PIL import Image
 
     from fabgen.stages.joint_pictures import RIB_FILL, STRINGER_FILL, snap_fit_picture
 
-    wing, catalog, placed = snapped
+    wing, catalog, placed = small
     t = wing.spec.structure.sheet_thickness_mm
     a, b = tmp_path / "a.png", tmp_path / "b.png"
     assert snap_fit_picture(a, placed, catalog.joints, t)

@@ -166,14 +166,12 @@ def test_arm_rotations_turn_a_quarter_only_where_the_ribs_fit_only_so():
 
 
 def test_generate_nests_the_snap_fit_ribs_at_one_fibre_direction(generated):
-    """A short wing with snap-fits (conftest.SNAP_TEMPLATE): the rib halves that carry the arms
-    lie at 0 or 180 deg on every sheet, the other parts still turn, and shop.md names them and
-    the way their arms run."""
-    from conftest import SNAP_SHORT
-
+    """dmw-2017: the rib halves that carry snap-fit arms (RU1; the lower halves are it turned
+    over) lie at 0 or 180 deg on every sheet, the other parts still turn, and shop.md names them
+    and the way their arms run."""
     from fabgen.stages.waterjet import ARM_ROTATIONS_DEG, arm_direction_deg, snap_arm_parts
 
-    result = generated(SNAP_SHORT)
+    result = generated("dmw-2017")
     out = result.output_dir
     fixed = snap_arm_parts(result.waterjet.catalog)
     record = json.loads((out / "parts.json").read_text())

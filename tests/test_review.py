@@ -347,9 +347,10 @@ def test_default_template_output_is_clean_and_fast(generated, capsys):
     assert "0 error(s)" in text
     review = result.review  # generate's own review of the same files (read back with ezdxf)
     web = review.extreme("narrowest_web_mm")[0]
-    # (the paper's cells hold no snap-fit, whose arms would be the narrower flexures)
-    assert not len(result.checked.catalog.joints.of_kind(JointKind.SNAP_FIT))
-    assert web == pytest.approx(max(spec.joints.min_feature_mm, spec.machine.kerf_mm), abs=2e-3)
+    assert len(result.checked.catalog.joints.of_kind(JointKind.SNAP_FIT))
+    from fabgen.joints import snap_arm_width_mm
+
+    assert web == pytest.approx(snap_arm_width_mm(spec), abs=2e-3)  # the arms, the flexures
     radius = review.extreme("inside_radius_mm")[0]
     assert radius == pytest.approx(spec.machine.min_inside_radius_mm, abs=1e-6)
     slot = review.extreme("slot_width_mm")[0]

@@ -513,36 +513,28 @@ def test_kerf_offset_narrows_each_slots_tool_path_by_a_kerf(kerf_pair):
 # ------------------------------------------------------------------------------- snap-fits
 
 
-@pytest.fixture(scope="module", params=["snap-template", "dmw-2017-at-0.6"])
-def written_snaps(request, tmp_path_factory, generated):
-    """Short wings with snap-fits: conftest.SNAP_TEMPLATE at the default allowable strain (its
-    links run into the next foot's pad), and the paper's wing, whose cells take arms only at
-    0.6 % (its links run into the strut)."""
-    from conftest import SNAP_SHORT, snap_spec
-
-    if request.param == "snap-template":
-        spec, folder = snap_spec(3), generated(SNAP_SHORT).output_dir
-        return spec, *read_wing(generated(SNAP_SHORT), folder)
-    else:
-        data = tomllib.loads((TEMPLATES / "dmw-2017.toml").read_text())
-        data["wing"]["half_span_cells"] = 3
-        data.setdefault("joints", {})["allowable_strain"] = 0.006
-        spec = parse_spec(data, base_dir=TEMPLATES)
+@pytest.fixture(scope="module", params=["dmw-2017", "naca2412-p30"])
+def written_snaps(request, tmp_path_factory):
+    """Short wings with snap-fits: the paper's (its links run into the struts) and
+    naca2412-p30 (deeper cells: its links run into the next feet's pads)."""
+    spec = small_spec(request.param)
     result, placed = write_wing(spec, tmp_path_factory.mktemp("snaps") / request.param)
     return spec, result, placed
 
 
 def test_snap_fit_barbs_latch_under_the_tongues_on_the_written_parts(written_snaps):
-    """Every snap-fit, measured on the written files: the barb reaches the spec's depth into the
-    stringer's plane, its latch face (the leg's free end) is flat and sits the design gap below
-    each retained cell's tongue end, and the J's measured leg width, free leg and free link
-    take the barb aside by its whole reach within the allowable strain at the worst case."""
+    """Every snap-fit, measured on the written files, on both sides of the slot: each barb
+    reaches the spec's depth into the stringer's plane, its latch face (the leg's free end) is
+    flat and sits the design gap below each retained cell's tongue end, and each J's measured
+    leg width, free leg and free link take the barb aside by its whole reach within the
+    allowable strain at the worst case."""
     from fabgen.joints import snap_strain
 
     spec, result, placed = written_snaps
     j = result.checked.catalog.joints
     sz = j.sizes
     t = spec.structure.sheet_thickness_mm
+    z_mid = result.checked.wing.grid.z_mid_mm
     rows = j.of_kind(JointKind.SNAP_FIT)
     assert len(rows) > 0 and {int(s) for s in j.sign[rows]} == {-1, 1}
     for r in rows:
@@ -550,51 +542,56 @@ def test_snap_fit_barbs_latch_under_the_tongues_on_the_written_parts(written_sna
         x, y, z = j.position_mm[r]
         name = j.names[j.parts[r, 0]]
         rib_poly, rib_m, _ = placed[name]
-        rib = in_plane(rib_poly, rib_m, 0, s)
         latch = s * j.pad_z_mm[r]
-        # the barb: the rib's material inside the stringer's plane, below the latch face
-        barb = rib.intersection(box(x - t / 2, latch - 3.0, x + t / 2, latch + sz.snap_gap))
-        assert not barb.is_empty, f"no barb at {name} ({x:.1f}, {y:.1f})"
-        assert barb.bounds[2] - barb.bounds[0] == pytest.approx(sz.snap_barb, abs=LENGTH_TOL_MM)
-        top = barb.bounds[3]  # the latch face
-        # square: flat across the whole stringer face it holds, no fillet under the tongue
-        tops = []
-        for u in np.linspace(barb.bounds[0] + 0.01, barb.bounds[2] - 0.01, 7):
-            cut = barb.intersection(LineString([(u, latch - 3.0), (u, latch + sz.snap_gap)]))
-            tops.append(cut.bounds[3])
-        assert max(tops) - min(tops) <= 2e-3, (name, tops)
-        assert barb.bounds[2] - barb.bounds[0] >= 0.3 - LENGTH_TOL_MM  # >= 0.3 mm held
-        for c in j.parts[r, 1:3]:
-            if c < 0:
-                continue
-            cell = in_plane(placed[j.names[c]][0], placed[j.names[c]][1], 1, s)
-            # the tongue's end: the cell's lowest material in the rib's plane at the crossing
-            runs_ = [lo for lo, hi in vertical_runs(cell, y + (t / 2 - 0.01) * (1 if
-                     cell.centroid.x > y else -1)) if hi > latch]
-            end = min(runs_)
-            assert 0.0 < end - top <= sz.snap_gap + LENGTH_TOL_MM, (j.names[c], end, top)
-        # the leg: its width half-way down; free from the latch face down to the link, which
-        # stands on the sheet's face; the link free from the leg to its root
         leg_rec, link_rec = j.arm_mm[r]
-        u_in = x + sz.slot_width / 2
-        width = gap_around_material(rib, latch - leg_rec / 2, u_in + 0.01)
-        assert width == pytest.approx(sz.snap_width, abs=LENGTH_TOL_MM)
-        beside = u_in + width + sz.radius + 0.1  # past the jet's radius at the leg's foot
-        outside = [(lo, hi) for lo, hi in vertical_runs(rib, beside) if hi < latch]
-        link_lo, link_top = max(outside, key=lambda run: run[1])
-        assert link_top - link_lo == pytest.approx(sz.snap_width, abs=LENGTH_TOL_MM), name
-        free_leg = latch - link_top
-        assert free_leg == pytest.approx(leg_rec, abs=LENGTH_TOL_MM), name
-        roots = runs(rib, LineString([(beside, link_top + 0.05), (u_in + 1e3, link_top + 0.05)]),
-                     0)
-        free_link = min(lo for lo, hi in roots) - (u_in + width)  # to the root's fillet
-        assert free_link >= link_rec - sz.radius - LENGTH_TOL_MM, name
-        # its underside on the sheet's face, where the feet stand, or raised clear of it
-        z_mid = result.checked.wing.grid.z_mid_mm
-        assert link_lo == pytest.approx(latch - leg_rec - sz.snap_width, abs=LENGTH_TOL_MM), name
-        assert link_lo >= s * z_mid + t / 2 - LENGTH_TOL_MM, name
-        strain = float(snap_strain(sz, free_leg, free_link + sz.radius))
-        assert strain <= spec.joints.allowable_strain * 1.02, (name, strain)
+        for side in (1, -1):  # the +x J, and the -x one turned over onto it
+            rib = in_plane(rib_poly, rib_m, 0, s)
+            if side < 0:
+                rib = shapely.affinity.scale(rib, -1.0, 1.0, origin=(x, 0.0))
+            where = (name, round(float(x), 1), side)
+            # the barb: the rib's material inside this half of the stringer's plane, under the
+            # latch face
+            barb = rib.intersection(box(x, latch - 3.0, x + t / 2, latch + sz.snap_gap))
+            assert not barb.is_empty, f"no barb at {where}"
+            assert barb.bounds[2] - barb.bounds[0] == pytest.approx(sz.snap_barb,
+                                                                    abs=LENGTH_TOL_MM), where
+            assert barb.bounds[2] == pytest.approx(x + t / 2, abs=LENGTH_TOL_MM), where
+            top = barb.bounds[3]  # the latch face
+            # square: flat across the whole stringer face it holds, no fillet under the tongue
+            tops = []
+            for u in np.linspace(barb.bounds[0] + 0.01, barb.bounds[2] - 0.01, 7):
+                cut = barb.intersection(LineString([(u, latch - 3.0), (u, latch + sz.snap_gap)]))
+                tops.append(cut.bounds[3])
+            assert max(tops) - min(tops) <= 2e-3, (where, tops)
+            for c in j.parts[r, 1:3]:
+                if c < 0:
+                    continue
+                cell = in_plane(placed[j.names[c]][0], placed[j.names[c]][1], 1, s)
+                # the tongue's end: the cell's lowest material in the rib's plane at the node
+                runs_ = [lo for lo, hi in vertical_runs(cell, y + (t / 2 - 0.01) * (1 if
+                         cell.centroid.x > y else -1)) if hi > latch]
+                end = min(runs_)
+                assert 0.0 < end - top <= sz.snap_gap + LENGTH_TOL_MM, (j.names[c], end, top)
+            # the leg: its width half-way down; free from the latch face down to the link, on
+            # the sheet's face or raised clear of it; the link free from the leg to its root
+            u_in = x + sz.slot_width / 2
+            width = gap_around_material(rib, latch - leg_rec / 2, u_in + 0.01)
+            assert width == pytest.approx(sz.snap_width, abs=LENGTH_TOL_MM), where
+            beside = u_in + width + sz.radius + 0.1  # past the jet's radius at the leg's foot
+            outside = [(lo, hi) for lo, hi in vertical_runs(rib, beside) if hi < latch]
+            link_lo, link_top = max(outside, key=lambda run: run[1])
+            assert link_top - link_lo == pytest.approx(sz.snap_width, abs=LENGTH_TOL_MM), where
+            free_leg = latch - link_top
+            assert free_leg == pytest.approx(leg_rec, abs=LENGTH_TOL_MM), where
+            roots = runs(rib, LineString([(beside, link_top + 0.05),
+                                          (u_in + 1e3, link_top + 0.05)]), 0)
+            free_link = min(lo for lo, hi in roots) - (u_in + width)  # to the root's fillet
+            assert free_link >= link_rec - sz.radius - LENGTH_TOL_MM, where
+            assert link_lo == pytest.approx(latch - leg_rec - sz.snap_width,
+                                            abs=LENGTH_TOL_MM), where
+            assert link_lo >= s * z_mid + t / 2 - LENGTH_TOL_MM, where
+            strain = float(snap_strain(sz, free_leg, free_link + sz.radius))
+            assert strain <= spec.joints.allowable_strain * 1.02, (where, strain)
 
 
 def gap_around_material(poly: Polygon, h: float, u: float) -> float:

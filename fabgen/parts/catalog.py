@@ -243,8 +243,11 @@ def _flat_part_drawn(part_id: str, outline: Outline, radius: float, quantity: in
                        near=shapely.Point(point).buffer(3.0 * r, quad_segs=8))
 
     good, good_findings = None, ()  # the last part whose tool path could be reviewed
+    good_poly = None  # its outline
     grown = 0  # webs below the design's grown so far (a repair no error asked for)
     rounds = 0  # reviews so far
+    done: list[tuple[float, float]] = []  # the points the last round repaired
+    broke: set[tuple[float, float]] = set()  # points whose repair broke the outline's rings
     for _ in range(MAX_CORNER_REPAIRS):
         try:
             flat = attempt(poly)
@@ -256,6 +259,12 @@ def _flat_part_drawn(part_id: str, outline: Outline, radius: float, quantity: in
                     return _reviewed(good, good_findings)
                 raise
             continue
+        except GeometryError:  # the last round's repairs folded a ring: back, without them
+            if good_poly is None or not done:
+                raise
+            broke.update((round(x, 1), round(y, 1)) for x, y in done)
+            poly, done = good_poly, []
+            continue
         if rules is None:
             return flat
         from fabgen.review import part_findings
@@ -264,11 +273,12 @@ def _flat_part_drawn(part_id: str, outline: Outline, radius: float, quantity: in
             findings = part_findings(flat, rules, kerf_offset_mm=kerf_offset_mm)
         except GeometryError:  # a repair's tool path offset crosses itself: the one before
             return good if good is not None else flat
-        good, good_findings = flat, tuple(findings)
+        good, good_findings, good_poly = flat, tuple(findings), poly
         rounds += 1
-        done: list[tuple[float, float]] = []  # the points repaired in this round
+        done = []
         for f in findings:
-            if f.x_mm is None or not _repairable(f, flexures):
+            if f.x_mm is None or not _repairable(f, flexures) \
+                    or (round(f.x_mm, 1), round(f.y_mm, 1)) in broke:
                 continue
             if done and (rounds <= SINGLE_REPAIR_ROUNDS
                          or any(math.dist((f.x_mm, f.y_mm), p) < REPAIR_APART_MM for p in done)):
@@ -436,8 +446,8 @@ def _snaps_near(wing: WingGeometry, joints: JointSet, point) -> np.ndarray:
     sz = joints.sizes
     x, latch, seat = joints.position_mm[rows, 0], joints.pad_z_mm[rows], joints.seat_z_mm[rows]
     floor = latch - joints.sign[rows] * (joints.arm_mm[rows, 0] + sz.snap_width)  # the link
-    x_lo = x - sz.slot_width / 2
-    x_hi = x + sz.slot_width / 2 + sz.snap_width + joints.arm_mm[rows, 1]
+    reach = sz.slot_width / 2 + sz.snap_width + joints.arm_mm[rows, 1]  # a J each side
+    x_lo, x_hi = x - reach, x + reach
     u, v = point
     du = np.maximum(0.0, np.maximum(x_lo - u, u - x_hi))
     d = np.inf

@@ -212,8 +212,8 @@ def rib_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outl
         keep.append(cut)
     if bearing:
         keep.append(shapely.Point(xt, vt).buffer(r_in, quad_segs=16))
-    rooms = [a.rooms(sz.machine_web, sz.sheet) for a in arms]
-    links = [_link(a, poly, grid.pitch_mm) for a in arms]
+    rooms = [a.rooms(sz.machine_web) for a in arms]
+    links = [a.link(poly, grid.pitch_mm) for a in arms]
     # an arm bends only if nothing but its link's root touches it: the minimum web all round
     blocked = [a for a, room, link in zip(arms, rooms, links)
                if link is None or poly.intersection(room).area > 1e-6]
@@ -241,7 +241,7 @@ def rib_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outl
     if arms:  # the barbs reach into their slots
         keep = [shapely.union_all(keep).difference(shapely.union_all(bodies))]
     # the flexures: each leg with its barb and its free link
-    flexures = [a.polygon.union(box(a.u_in, a.v_lo, a.u_free, a.v_hi)) for a in arms]
+    flexures = [a.flexure() for a in arms]
     return _finish(poly, holes, z_mid, sign, keep, room=room, flexures=flexures)
 
 
@@ -322,31 +322,55 @@ def _loose_foot_top(sz: JointSizes) -> float:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class SnapArm:
-    """A J-shaped snap-fit on a rib half, in the upper-half working frame [mm]: the crossing it
-    retains (index into the half's crossing rows), the slot's centre u, the leg's inner and
-    outer faces, the link's underside and top, the latch face (the leg's free end), the free
-    link's end (where its root's strut or foot pad begins) and the leg's polygon (from the link's
-    underside up to the latch face, with the barb: latch face on top, a flat, the lead-in)."""
+    """One of a snap-fit's two J-shaped flexures on a rib half, in the upper-half working frame
+    [mm]: the crossing it retains (index into the half's crossing rows), the slot's centre u,
+    the side of the slot it stands on (+1: +u, -1: -u), the leg's inner and outer faces' and
+    the free link's end's distances from u, the link's underside and top, the latch face (the
+    leg's free end), and the leg's polygon (from the link's underside up to the latch face, with
+    the barb: latch face on top, a flat, the lead-in)."""
 
     crossing: int
     row: int  # its joint row
     u: float
-    u_in: float
-    u_out: float
+    side: int
+    d_in: float
+    d_out: float
+    d_free: float
     v_lo: float
     v_hi: float
     v_latch: float
     v_pad: float
-    u_free: float
     polygon: Polygon
 
-    def rooms(self, web: float, sheet: float) -> Polygon:
-        """Where nothing but the arm may be for it to bend: a web round its leg (the slot's
-        side included: the barb's way) up to its crossing's pad, and over its free link."""
-        leg = box(self.u - sheet / 2, self.v_lo - web, self.u_out + web,
-                  max(self.v_latch + web, self.v_pad))
-        link = box(self.u_out, self.v_lo - web, self.u_free, self.v_hi + web)
-        return leg.union(link)
+    def at(self, d: float) -> float:
+        """u [mm] of the point ``d`` from the slot's centre on this arm's side."""
+        return self.u + self.side * d
+
+    def box(self, d0: float, v0: float, d1: float, v1: float) -> Polygon:
+        """The box between distances d0..d1 from the slot's centre on this side, v0..v1."""
+        a, b = sorted((self.at(d0), self.at(d1)))
+        return box(a, v0, b, v1)
+
+    def rooms(self, web: float) -> Polygon:
+        """Where nothing but the arm may be for it to bend: a web round its leg (its half of
+        the slot included: the barb's way) up to its crossing's pad, and over its free link."""
+        leg = self.box(0.0, self.v_lo - web, self.d_out + web, max(self.v_latch + web, self.v_pad))
+        return leg.union(self.box(self.d_out, self.v_lo - web, self.d_free, self.v_hi + web))
+
+    def link(self, poly: Polygon, reach: float) -> Polygon | None:
+        """The link: from the leg's inner face along the cell's floor to where its underside
+        meets the part's material beyond the free length (a strut or a foot pad), 0.05 mm into
+        it; None where nothing is within ``reach``."""
+        hit = poly.intersection(self.box(self.d_free, self.v_lo + 1e-3, self.d_free + reach,
+                                         self.v_lo + 2e-3))
+        if hit.is_empty:
+            return None
+        d_hit = abs((hit.bounds[0] if self.side > 0 else hit.bounds[2]) - self.u)
+        return self.box(self.d_in, self.v_lo, d_hit + 0.05, self.v_hi)
+
+    def flexure(self) -> Polygon:
+        """The leg with its barb and its free link."""
+        return self.polygon.union(self.box(self.d_in, self.v_lo, self.d_free, self.v_hi))
 
 
 class SnapArmBlocked(GeometryError):
@@ -359,8 +383,9 @@ class SnapArmBlocked(GeometryError):
 
 def _snap_arms(joints: JointSet, k: int, cx: np.ndarray, v_pad: np.ndarray, z_mid: float,
                sign: int) -> list[SnapArm]:
-    """The snap-fit arms of rib half ``k`` (see :mod:`fabgen.joints`, ``SNAP_FIT``): each leg
-    with its barb, the link found later (:func:`_link`)."""
+    """The snap-fit arms of rib half ``k`` (see :mod:`fabgen.joints`, ``SNAP_FIT``): two per
+    snap-fit, one each side of the slot, each leg with its barb (the links are found against
+    the part: :meth:`SnapArm.link`)."""
     rows = joints.rows_of(k, JointKind.SNAP_FIT)
     sz = joints.sizes
     out = []
@@ -371,27 +396,20 @@ def _snap_arms(joints: JointSet, k: int, cx: np.ndarray, v_pad: np.ndarray, z_mi
         v_latch = sign * (joints.pad_z_mm[r] - z_mid)
         v_hi = v_latch - leg
         v_lo = v_hi - sz.snap_width
-        u_in, u_out = u + sz.slot_width / 2, u + sz.slot_width / 2 + sz.snap_width
-        u_barb = u + sz.sheet / 2 - sz.snap_barb  # the barb's tip, inside the stringer's plane
+        d_in, d_out = sz.slot_width / 2, sz.slot_width / 2 + sz.snap_width
+        d_barb = sz.sheet / 2 - sz.snap_barb  # the barb's tip, inside the stringer's plane
         v_flat = v_latch - sz.snap_flat
         v_tip = v_flat - sz.snap_ramp
-        barb = Polygon([(u_out, v_latch), (u_barb, v_latch), (u_barb, v_flat), (u_in, v_tip),
-                        (u_out, v_tip)])
-        out.append(SnapArm(crossing=i, row=int(r), u=u, u_in=u_in, u_out=u_out, v_lo=v_lo,
-                           v_hi=v_hi, v_latch=v_latch, v_pad=float(v_pad[i]),
-                           u_free=u_out + link, polygon=box(u_in, v_lo, u_out, v_latch).union(barb)))
+        for side in (1, -1):
+            at = lambda d: u + side * d  # noqa: E731
+            barb = Polygon([(at(d_out), v_latch), (at(d_barb), v_latch), (at(d_barb), v_flat),
+                            (at(d_in), v_tip), (at(d_out), v_tip)])
+            leg_box = box(min(at(d_in), at(d_out)), v_lo, max(at(d_in), at(d_out)), v_latch)
+            out.append(SnapArm(crossing=i, row=int(r), u=u, side=side, d_in=d_in, d_out=d_out,
+                               d_free=d_out + link, v_lo=v_lo, v_hi=v_hi, v_latch=v_latch,
+                               v_pad=float(v_pad[i]),
+                               polygon=shapely.orient_polygons(leg_box.union(barb))))
     return out
-
-
-def _link(arm: SnapArm, poly: Polygon, reach: float) -> Polygon | None:
-    """The arm's link: from the leg's inner face along the cell's floor to where its underside
-    meets the part's material beyond the free length (a strut or a foot pad), 0.05 mm into it;
-    None where nothing is within ``reach``."""
-    probe = box(arm.u_free, arm.v_lo + 1e-3, arm.u_free + reach, arm.v_lo + 2e-3)
-    hit = poly.intersection(probe)
-    if hit.is_empty:
-        return None
-    return box(arm.u_in, arm.v_lo, hit.bounds[0] + 0.05, arm.v_hi)
 
 
 def _untied_feet(joints: JointSet, k: int) -> np.ndarray:
