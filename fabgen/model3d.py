@@ -578,9 +578,10 @@ def snap_engagement(placed: PlacedWing, joints: JointSet,
                     thickness_mm: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Every snap-fit's barb against each stringer cell it retains, on the placed parts: the
     tongue's end (the cell's material along the crossing line nearest the mid-plane) and the
-    rib's material inside the stringer's plane just beyond it (the barb). Returns (q,) rows,
-    (q,) the barb's reach into the stringer's plane [mm] and (q,) the gap from the tongue's end
-    to the barb's latch face [mm] (NaN: no barb there)."""
+    rib's material inside the stringer's plane just beyond it (the barbs, one from each side).
+    Returns (q,) rows, (q,) the shorter barb's reach into the stringer's plane [mm] (NaN: one
+    side has none) and (q,) the gap from the tongue's end to the barbs' latch face [mm] (NaN:
+    no barb there)."""
     rows = joints.of_kind(JointKind.SNAP_FIT)
     sz = joints.sizes
     rr = np.repeat(rows, 2)
@@ -596,11 +597,14 @@ def snap_engagement(placed: PlacedWing, joints: JointSet,
     z_cell, _ = _material_z(placed, cell, p, np.full(len(rr), 0.45 * thickness_mm), lo, hi)
     end = np.where(sign > 0, z_cell[:, 0], z_cell[:, 1])  # the tongue's end
     beyond = end - sign * reach
-    z_rib, width = _material_z(placed, joints.parts[rr, 0], p,
-                               np.full(len(rr), thickness_mm / 2 - 1e-6),
-                               np.minimum(end, beyond), np.maximum(end, beyond))
+    ribs, z0, z1 = joints.parts[rr, 0], np.minimum(end, beyond), np.maximum(end, beyond)
+    z_rib, _ = _material_z(placed, ribs, p, np.full(len(rr), thickness_mm / 2 - 1e-6), z0, z1)
     top = np.where(sign > 0, z_rib[:, 1], z_rib[:, 0])
-    return rr, width, sign * (end - top)
+    # a barb each side of the plane: the reach is the shorter one's (NaN: one is missing)
+    quarter = np.full(len(rr), thickness_mm / 4 - 1e-6)
+    widths = [_material_z(placed, ribs, p + [side * thickness_mm / 4, 0.0, 0.0], quarter, z0,
+                          z1)[1] for side in (-1.0, 1.0)]
+    return rr, np.minimum(*widths), sign * (end - top)
 
 
 #: a latch face is flat where the barb's top is within this of its highest point [mm]

@@ -197,7 +197,9 @@ def test_filed_off_barb_is_not_engaged(small):
     u = j.instances[k].frame.to_part(j.position_mm[r:r + 1])[0, 0] - off[0]
     t = wing.spec.structure.sheet_thickness_mm
     latch = j.pad_z_mm[r] - off[1]
-    file = shapely.box(u - t, latch - 3.0, u + j.sizes.slot_width / 2, latch + 0.05)
+    # the +x J's barb alone: the -x one still reaches under the tongue, but one barb is not
+    # the snap-fit (the other holds only where the stringer sits its way)
+    file = shapely.box(u, latch - 3.0, u + j.sizes.slot_width / 2, latch + 0.05)
     changed = _with_outline(catalog, n, catalog.types[n].flat.outline.difference(file))
     fit = fit_check(wing, changed)
     loose = [f for f in fit.findings if f.what == "snap-fit not engaged"]

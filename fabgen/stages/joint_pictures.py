@@ -119,8 +119,8 @@ def snap_fit_picture(path: str | os.PathLike, placed: PlacedWing, joints: JointS
     names = joints.names
     title = (f"snap-fit: {names[rib]} on {' + '.join(names[c] for c in cells)} at"
              f" x = {x:.1f}, y = {y:.1f} mm")
-    sub = (f"J: {sz.snap_width:g} x {leg:.1f} mm leg, {link:.1f} mm link; barb {reach[i]:.2f} mm"
-           f" in, {gap[i]:.2f} mm under the tongue (measured); worst-case strain"
+    sub = (f"two Js: {sz.snap_width:g} x {leg:.1f} mm legs, {link:.1f} mm links; barbs"
+           f" {reach[i]:.2f} mm in, {gap[i]:.2f} mm under the tongue (measured); worst-case strain"
            f" {100 * float(snap_strain(sz, leg, link)):.2f} %")
     pic.text(W / 2, 0.08 * dpi, title, size=9.5 * pt, anchor="ma")
     pic.text(W / 2, 0.33 * dpi, sub, size=7.5 * pt, anchor="ma")
