@@ -357,7 +357,10 @@ def _corner_geometry(pts: np.ndarray, radius_mm: float, name: str):
     turn = np.arctan2(cross, dot)  # > 0 left (convex material corner), < 0 right (concave)
     if np.any(np.abs(turn) > math.pi - 1e-6):
         i = int(np.argmax(np.abs(turn)))
-        raise GeometryError(f"{name}: ring reverses on itself at ({pts[i, 0]:.3f}, {pts[i, 1]:.3f})")
+        # a needle (of material or of void): no jet follows it; cramped like a corner, and
+        # closed around the point as one is (fabgen.parts.catalog)
+        raise CrampedCorner(f"{name}: ring reverses on itself at ({pts[i, 0]:.3f}, {pts[i, 1]:.3f})",
+                            point=(float(pts[i, 0]), float(pts[i, 1])))
     concave = turn < 0.0
     half_tan = np.tan(np.abs(turn) / 2.0)
     # length of an edge one concave end may use: what the other end's full fillet leaves, but at

@@ -320,6 +320,11 @@ def _loose_foot_top(sz: JointSizes) -> float:
     return sz.sheet / 2 + max(sz.web, 2 * sz.open_radius) + sz.radius
 
 
+#: a snap-fit link's end face is looked for this far into its root, in steps [mm, -]
+LINK_ROOT_STEP_MM = 0.1
+LINK_ROOT_STEPS = 21
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class SnapArm:
     """One of a snap-fit's two J-shaped flexures on a rib half, in the upper-half working frame
@@ -358,15 +363,21 @@ class SnapArm:
         return leg.union(self.box(self.d_out, self.v_lo - web, self.d_free, self.v_hi + web))
 
     def link(self, poly: Polygon, reach: float) -> Polygon | None:
-        """The link: from the leg's inner face along the cell's floor to where its underside
-        meets the part's material beyond the free length (a strut or a foot pad), 0.05 mm into
-        it; None where nothing is within ``reach``."""
+        """The link: from the leg's inner face along the cell's floor to where the part's
+        material beyond the free length (a strut or a foot pad) takes its whole end face,
+        0.05 mm into it (no sliver of the link standing out past the root); None where no
+        material within ``reach`` does."""
         hit = poly.intersection(self.box(self.d_free, self.v_lo + 1e-3, self.d_free + reach,
                                          self.v_lo + 2e-3))
         if hit.is_empty:
             return None
         d_hit = abs((hit.bounds[0] if self.side > 0 else hit.bounds[2]) - self.u)
-        return self.box(self.d_in, self.v_lo, d_hit + 0.05, self.v_hi)
+        for step in range(LINK_ROOT_STEPS):
+            d_end = d_hit + 0.05 + LINK_ROOT_STEP_MM * step
+            face = shapely.LineString([(self.at(d_end), self.v_lo), (self.at(d_end), self.v_hi)])
+            if poly.buffer(1e-6).covers(face):
+                return self.box(self.d_in, self.v_lo, d_end, self.v_hi)
+        return None
 
     def flexure(self) -> Polygon:
         """The leg with its barb and its free link."""
