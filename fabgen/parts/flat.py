@@ -19,6 +19,7 @@ This module does geometry only; :mod:`fabgen.io.dxf` writes the rings.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -79,7 +80,13 @@ class FlatPart:
             raise GeometryError(f"part {self.part_id}: outline must be a non-empty shapely Polygon")
         if not self.outline.is_valid:
             reason = shapely.is_valid_reason(self.outline)
-            raise GeometryError(f"part {self.part_id}: outline is not valid ({reason})")
+            at = re.search(r"\[([-+0-9.eE]+) ([-+0-9.eE]+)\]", reason)
+            if at is None:
+                raise GeometryError(f"part {self.part_id}: outline is not valid ({reason})")
+            # a self-intersection where features meet: cramped like a corner, and closed
+            # around the point as one is (fabgen.parts.catalog)
+            raise CrampedCorner(f"part {self.part_id}: outline is not valid ({reason})",
+                                point=(float(at.group(1)), float(at.group(2))))
         if not (math.isfinite(self.inside_radius_mm) and self.inside_radius_mm > 0.0):
             raise SpecError(
                 f"part {self.part_id}: inside_radius_mm must be > 0, got {self.inside_radius_mm}"
