@@ -437,9 +437,12 @@ def replay(steps, placed, wing, joints: JointSet, row_parts, skin=None) -> tuple
     k_snap = KINDS.index(JointKind.SNAP_FIT)
     barbs: dict[tuple[int, int], float] = {}
     depth = joints.sizes.snap_barb + BARB_SLACK_MM
-    for row in np.flatnonzero(joints.kind == k_snap):
-        rib, cell = (index[joints.names[i]] for i in joints.parts[row, :2])
-        barbs[(rib, cell)] = barbs[(cell, rib)] = depth
+    for row in np.flatnonzero(joints.kind == k_snap):  # both cells where two butt under it
+        rib = index[joints.names[joints.parts[row, 0]]]
+        for i in joints.parts[row, 1:]:
+            if i >= 0:
+                cell = index[joints.names[i]]
+                barbs[(rib, cell)] = barbs[(cell, rib)] = depth
     bearing = {index[joints.names[i]] for r in joints.of_kind(JointKind.BEARING)
                for i in joints.parts[r, :2] if i >= 0}
     # a lower bearing half on an interior course stands on the sheet below it, interlocked with

@@ -104,3 +104,21 @@ def test_one_piece_stringers_remain_an_option(both):
     halves = [i for i in whole.joints.instances if i.kind in STRINGERS]
     assert halves and all(i.piece == -1 and i.span_mm is None for i in halves)
     assert fit_check(wing, whole).ok
+
+
+def test_the_assembly_order_replays_with_cells(both):
+    """Rib by rib, each rib's new cells stood on the sheet first: the rib's two Js pass over
+    the tongues of both cells that butt under its seat (the snap-fit latches both), so the
+    replay on the 3-D parts finds nothing (it once flagged the barb against the second cell)."""
+    from fabgen.bom import _graph, assembly_steps
+    from fabgen.buildability import replay
+    from fabgen.model3d import place_wing
+
+    (wing, catalog), _ = both
+    joints = catalog.joints
+    snaps = joints.of_kind(JointKind.SNAP_FIT)
+    assert (joints.parts[snaps, 2] >= 0).any()  # some snap-fit latches two cells
+    tube = wing.spec.torque_tube.enabled
+    steps = assembly_steps(joints, wing.spec, None, tube)
+    placed = place_wing(wing, catalog)
+    assert replay(steps, placed, wing, joints, _graph(joints, None, tube).row_parts) == ()
