@@ -19,7 +19,10 @@ to it. Its kind comes from the joint record that joins the two parts there:
 * a snap-fit at the crossing: its barb holds the seat in tension (its link's bending);
 * a foot on the spar sheet: ``foot_on_sheet``, with the tie's band in tension where tied;
 * a crossing the fit check finds unseated: ``unseated_crossing`` (nothing is shared);
-* no record at all: ``unrecorded`` (held rigid, counted).
+* no record at all: ``unrecorded`` (held rigid, counted);
+* the tip cap plate on the spar sheet's end node under each pair of stringer tabs through its
+  slots: ``tip_tab`` (held in translation, free to turn; the plate is the part after the last
+  lattice instance, :data:`TIP_CAP_NAME`).
 
 A tied foot is held both ways (the tie is pulled tight; the force it carries is the tie's load,
 checked against its rating); a snap-fit holds a lifted seat by its link's bending (the tongue
@@ -33,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fabgen import load_paths as lp
+from fabgen.errors import GeometryError
 from fabgen.joints import KINDS, JointKind, JointSet
 from fabgen.lattice.caps import surface_caps
 from fabgen.lattice.cells import Family
@@ -257,6 +261,21 @@ def connections(wing, joints: JointSet, element_part: np.ndarray,
     sep[pair_rs] = 0
     unrecorded = path == lp.path_index(lp.UNRECORDED)
     law[unrecorded] = lp.Law.RIGID
+    # the tip cap plate (the instance after the last, :data:`TIP_CAP_NAME`) on the sheet's end
+    # node under each pair of tabs through its slots: the node's keeper keeps it
+    tabs = joints.of_kind(JointKind.TIP_TAB)
+    if len(tabs):
+        d_tab, t_node = cKDTree(lat.nodes).query(tip_tab_nodes_mm(joints, tabs))
+        if np.any(d_tab > 0.05):
+            raise GeometryError(f"a tip tab's node is {d_tab.max():.3f} mm off the lattice")
+        m = len(tabs)
+        c_node, c_keep = np.r_[c_node, t_node], np.r_[c_keep, keeper_of[t_node]]
+        c_part = np.r_[c_part, np.full(m, n_inst)]
+        path = np.r_[path, np.full(m, lp.path_index(lp.TIP_TAB), np.int8)]
+        law = np.vstack([law, np.tile([r.law for r in lp.TIP_TAB.dofs], (m, 1))]).astype(np.int8)
+        sep, spring = np.vstack([sep, np.zeros((m, 6), np.int8)]), np.vstack([spring,
+                                                                           np.zeros((m, 6))])
+        tie_foot, lift = np.r_[tie_foot, np.zeros(m, bool)], np.r_[lift, np.zeros(m, np.int8)]
     one_sided = (law == lp.Law.CONTACT) | (law == lp.Law.CONTACT_TIE)
     sep[~one_sided] = 0
     spring[law != lp.Law.CONTACT_TIE] = 0.0
@@ -266,6 +285,19 @@ def connections(wing, joints: JointSet, element_part: np.ndarray,
     lift.setflags(write=False)
     return Connections(node=c_node, keeper=c_keep, joined=c_part, path=path, law=law,
                        separates=sep, spring_n_per_m=spring, tied=tie_foot, lift=lift)
+
+
+#: the name of the tip cap plate among the as-built parts (after the lattice's instances)
+TIP_CAP_NAME = "tip_cap"
+
+
+def tip_tab_nodes_mm(joints: JointSet, rows: np.ndarray) -> np.ndarray:
+    """(k, 3) [mm] the lattice node under each tip tab row (its tie, outboard of the plate):
+    the stringer's last foot on the sheet."""
+    from fabgen.tip_tabs import TipTabs
+
+    tabs = TipTabs.from_sizes(joints.sizes)
+    return joints.position_mm[rows] - np.array([0.0, tabs.pad_end + tabs.hole_y, 0.0])
 
 
 def tip_mass_g(model, spec) -> float:
@@ -300,7 +332,8 @@ def as_built(wing, catalog, fit=None, model=None) -> AsBuilt:
         skin = build_skin(wing, joints, check_rules=False)
     except GeometryError:
         skin = None
-    return AsBuilt(element_part=parts, part_names=joints.names,
+    tip_cap = (TIP_CAP_NAME,) if len(joints.of_kind(JointKind.TIP_TAB)) else ()
+    return AsBuilt(element_part=parts, part_names=joints.names + tip_cap,
                    connections=connections(wing, joints, parts, unseated),
                    joint_node_mass_kg=joint_kg, hardware_node_mass_kg=hardware_kg,
                    tip_mass_kg=tip_mass_g(model, spec) * 1e-3, unseated_nodes=unseated,

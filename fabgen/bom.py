@@ -315,13 +315,16 @@ def hardware_rows(joints: JointSet, placed, spec) -> tuple[HardwareRow, ...]:
     rows = []
     ties_feet = _tied_count(joints, JointKind.FOOT_ON_SHEET)
     ties_butt = _tied_count(joints, JointKind.ZIP_TIE)
+    ties_tip = _tied_count(joints, JointKind.TIP_TAB)
     item = joints.hardware  # the joint records' own names: "cable tie 2.5 x 1 mm", ...
-    if ties_feet + ties_butt:
-        rows.append(HardwareRow(item=item[JointKind.FOOT_ON_SHEET], quantity=ties_feet + ties_butt,
+    if ties_feet + ties_butt + ties_tip:
+        tip = f", {ties_tip} tip cap tab pairs" if ties_tip else ""
+        rows.append(HardwareRow(item=item[JointKind.FOOT_ON_SHEET],
+                                quantity=ties_feet + ties_butt + ties_tip,
                                 size=f"{jt.zip_tie_width_mm:g} mm wide, {jt.zip_tie_thickness_mm:g}"
                                      " mm thick nylon",
                                 counted_from=f"{ties_feet} tied feet on the spar sheet,"
-                                             f" {ties_butt} nose and tail ties",
+                                             f" {ties_butt} nose and tail ties{tip}",
                                 mass_each_g=each[JointKind.FOOT_ON_SHEET]))
     pins = _tied_count(joints, JointKind.SKIN_PIN)
     if pins:
@@ -411,8 +414,8 @@ def _graph(joints: JointSet, skin=None, has_tube: bool = False) -> _Graph:
     for row in range(len(joints)):
         idx = joints.parts[row]
         kind = int(joints.kind[row])
-        got = tuple(joints.names[i] if i >= 0 else TUBE for i in idx
-                    if i >= 0 or (i == -2 and has_tube))
+        got = tuple(joints.names[i] if i >= 0 else TUBE if i == -2 else TIP_CAP for i in idx
+                    if i >= 0 or (i in (-2, -3) and has_tube))
         if kind in skin_kinds:
             got = got + tuple(rib_strip.get(inst[idx[0]].index, ()))
         row_parts.append(got)
@@ -470,7 +473,7 @@ def _step_time_s(spec, joints: JointSet, parts: tuple[str, ...], rows: np.ndarra
     a = spec.assembly
     per_kind = {JointKind.SLOT_CROSSING: a.slot_crossing_s, JointKind.SNAP_FIT: a.snap_fit_s,
                 JointKind.BEARING: a.bearing_s, JointKind.SKIN_PIN: a.skin_pin_s}
-    tie_kinds = (JointKind.FOOT_ON_SHEET, JointKind.ZIP_TIE)
+    tie_kinds = (JointKind.FOOT_ON_SHEET, JointKind.ZIP_TIE, JointKind.TIP_TAB)
     t = extra_s
     for p in parts:
         if p.startswith("skin@"):
@@ -667,8 +670,13 @@ def assembly_steps(joints: JointSet, spec, skin=None, has_tube: bool = False,
                 add(f"Stringer {joints.names[s]}", f"Stand {joints.names[s]} on the spar sheet"
                     " and tie its feet.", (2, 4), [joints.names[s]])
     if has_tube:
-        add("Tip cap", "Slide the tip cap plate onto the tube's end against the tip rib and"
-            " bolt it to a shaft collar clamped on the tube.", (4,), [TIP_CAP],
+        n_tab = len(joints.of_kind(JointKind.TIP_TAB))
+        tabs = (f" over the {2 * n_tab} stringer tabs through its {n_tab} slots until it bears on"
+                " the spar sheet's end, tie each slot's pair of tabs together through their holes"
+                " outboard of the plate (the tie's band keeps the plate on)" if n_tab else
+                " against the tip rib")
+        add("Tip cap", f"Slide the tip cap plate onto the tube's end{tabs} and bolt it to a"
+            " shaft collar clamped on the tube.", (4,), [TIP_CAP],
             extra_hw=(("shaft collar", 1),))
         add("Fuselage", "Tie the root to the fuselage and clamp the drive arm's shaft collar on"
             " the tube.", (5,), [], extra_s=spec.assembly.fuselage_s,
@@ -799,7 +807,7 @@ def build_bom(spec, catalog, *, placed=None, skin=None, waterjet_sheets=(),
     if has_tube and wing is not None:  # the tip cap is a cut part (fabgen.parts.tip_cap)
         from fabgen.parts.tip_cap import tip_cap_part
 
-        extra = ((tip_cap_part(wing), "tip_cap"),)
+        extra = ((tip_cap_part(wing, joints), "tip_cap"),)
     rows = part_rows(catalog, spec, skin, extra)
     hardware = hardware_rows(joints, placed, spec)
     sheets = sheet_rows(waterjet_sheets, film_sheets, rows, spec)

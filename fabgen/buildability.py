@@ -55,7 +55,8 @@ TIE_REACH_MM = VOXEL_MM * (0.5 + 0.5 * 2 ** 0.5) + 0.5
 #: slack on a barb's stated depth [mm]
 BARB_SLACK_MM = 0.02
 
-HOLDING = (JointKind.ZIP_TIE, JointKind.SNAP_FIT, JointKind.SKIN_PIN, JointKind.SKIN_DETENT)
+HOLDING = (JointKind.ZIP_TIE, JointKind.SNAP_FIT, JointKind.SKIN_PIN, JointKind.SKIN_DETENT,
+           JointKind.TIP_TAB)
 
 
 # ------------------------------------------------------------------------------ moves
@@ -387,15 +388,21 @@ class FreeSpace:
 def tie_exits(joints: JointSet, rows: np.ndarray, pr, index: dict[str, int],
               reach_mm: float) -> tuple[np.ndarray, list[tuple[int, str]], np.ndarray]:
     """The points [mm] just beyond both faces of every tie hole of the tie rows ``rows`` (feet
-    tied on the sheet, nose and tail ties), with (row, part) for each, and the unit vector off
-    the face for each."""
+    tied on the sheet, nose and tail ties, the tip cap's tab pairs), with (row, part) for each,
+    and the unit vector off the face for each."""
     sz = joints.sizes
     k_foot, k_tie = KINDS.index(JointKind.FOOT_ON_SHEET), KINDS.index(JointKind.ZIP_TIE)
+    k_tab = KINDS.index(JointKind.TIP_TAB)
     z_mid = None
     pts, who, off = [], [], []
+    tie_v = {k_foot: sz.tie_v, k_tie: sz.tie_v}
+    if np.any(joints.kind[np.asarray(rows, dtype=np.int64)] == k_tab):
+        from fabgen.tip_tabs import TipTabs
+
+        tie_v[k_tab] = TipTabs.from_sizes(joints.sizes).hole_v
     for row in rows:
         kind = int(joints.kind[row])
-        if not ((kind == k_foot and joints.tied[row]) or kind == k_tie):
+        if not ((kind == k_foot and joints.tied[row]) or kind in (k_tie, k_tab)):
             continue
         halves = (joints.parts[row, 0], joints.parts[row, 2]) if kind == k_foot \
             else (joints.parts[row, 0], joints.parts[row, 1])
@@ -407,14 +414,17 @@ def tie_exits(joints: JointSet, rows: np.ndarray, pr, index: dict[str, int],
             n_ax = int(pr.normal[a])
             z_mid = joints.position_mm[row, 2] if z_mid is None else z_mid
             c = joints.position_mm[row].copy()
-            c[2] = joints.position_mm[row, 2] + sign * sz.tie_v
+            c[2] = joints.position_mm[row, 2] + sign * tie_v[kind]
             c[n_ax] = pr.extent[a].mean()
             for s in (-1.0, 1.0):
                 p = c.copy()
                 p[n_ax] += s * (sz.sheet / 2 + reach_mm)
                 pts.append(p)
                 who.append((int(row), name))
-                off.append(np.eye(3)[n_ax] * s)
+                away = np.eye(3)[n_ax] * s
+                if kind == k_tab:  # outboard of the plate: the tie comes in from the tip
+                    away = (away + np.eye(3)[1]) / np.sqrt(2.0)
+                off.append(away)
     return (np.array(pts, dtype=np.float64).reshape(-1, 3), who,
             np.array(off, dtype=np.float64).reshape(-1, 3))
 

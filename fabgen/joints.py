@@ -77,6 +77,7 @@ class JointKind(enum.Enum):
     BEARING = "bearing"
     SKIN_PIN = "skin_pin"
     SKIN_DETENT = "skin_detent"
+    TIP_TAB = "tip_tab"
 
 
 KINDS = tuple(JointKind)
@@ -123,6 +124,9 @@ class JointSizes:
     tolerance (the strain's worst case);
     tongue_half : half width of the stringer's tongue about the rib's centre plane
     butt_margin : gap between a half's butt extension and the spar sheet's edge
+    tab_play : how much thicker the tip cap plate may be than the sheet, and its cut edge out:
+        the sheet's thickness tolerance + the cut tolerance (a tip tab's tie hole clears the
+        plate by it, :class:`fabgen.parts.tip_cap.TipTabs`)
     """
 
     strut: float
@@ -156,6 +160,7 @@ class JointSizes:
     snap_width_max: float
     tongue_half: float
     butt_margin: float
+    tab_play: float = 0.0
 
     @classmethod
     def from_wing(cls, wing: WingGeometry) -> "JointSizes":
@@ -185,7 +190,8 @@ class JointSizes:
                    snap_barb=barb, snap_ramp=ramp, snap_flat=web / 4, snap_gap=c / 2,
                    snap_link_v=t / 2, snap_travel=c / 2 + barb,
                    snap_width_max=snap_w + m.cut_tolerance_mm, tongue_half=max(t / 2 + c, web + tol.web_margin_mm),
-                   butt_margin=c)
+                   butt_margin=c,
+                   tab_play=s.sheet_thickness_tolerance_mm + m.cut_tolerance_mm)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -211,7 +217,9 @@ class JointSet:
     instances : the part instances the rows index; names : their names
     kind : (n,) int8 index into :data:`KINDS`
     parts : (n, 3) int64 instance indices, -1 where unused (crossing: rib, stringer; foot: upper
-        half, sheet, lower half; tie and bearing: upper, lower rib half; skin: the rib half)
+        half, sheet, lower half; tie and bearing: upper, lower rib half (the bearing's third:
+        -2, the tube); skin: the rib half; tip tab: upper, lower stringer half, -3 (the tip
+        cap))
     position_mm : (n, 3) float64 [mm] in the wing frame
     seat_z_mm, surface_z_mm, pad_z_mm : (n,) float64 [mm] a crossing's seat (where the two slot
         roots meet), the surface over it and its pad's far end (a snap-fit: its crossing's
@@ -287,12 +295,14 @@ class JointSet:
                                  ("barb_depth_mm", sz.snap_barb)),
             JointKind.FOOT_ON_SHEET: (("tie_passage_mm", 2 * sz.tie_r),),
             JointKind.ZIP_TIE: (("tie_passage_mm", 2 * sz.tie_r),),
+            JointKind.TIP_TAB: (("tie_passage_mm", 2 * sz.tie_r),),
             JointKind.SKIN_DETENT: (("width_mm", sz.detent_w), ("height_mm", sz.detent_h)),
         }
         for row in range(len(self)):
             kind = KINDS[self.kind[row]]
-            names = tuple(self.names[i] if i >= 0 else "tube" for i in self.parts[row]
-                          if i >= 0 or kind == JointKind.BEARING and i == -2)
+            names = tuple(self.names[i] if i >= 0 else "tube" if i == -2 else "tip_cap"
+                          for i in self.parts[row] if i >= 0 or kind == JointKind.BEARING
+                          and i == -2 or kind == JointKind.TIP_TAB and i == -3)
             sizes = common.get(kind, ())
             if kind == JointKind.SNAP_FIT:
                 leg, link = (float(v) for v in self.arm_mm[row])
@@ -768,6 +778,20 @@ def build_joints(wing: WingGeometry, instances: tuple[PartInstance, ...],
             add(JointKind.FOOT_ON_SHEET, np.column_stack([upper[n], sheet[n], lower[n]]), xyz[n],
                 1, tied=tied)
 
+    # the tip cap's tabs: at each node of the tip face where both halves of a stringer stand on
+    # the spar sheet, one cable tie through the two halves' tabs outboard of the plate
+    if wing.spec.torque_tube.enabled and n_layers == 1:
+        from fabgen.tip_tabs import TipTabs, tab_sites
+
+        tabs = TipTabs.from_sizes(sz)
+        upper, lower = of_node[STR(1)], of_node[STR(0)]
+        end = tab_sites(wing)
+        end = end[(of_node[SHEET(0)][end] >= 0) & (upper[end] >= 0) & (lower[end] >= 0)]
+        pos = np.column_stack([xyz[end, 0], xyz[end, 1] + tabs.pad_end + tabs.hole_y,
+                               np.full(len(end), z_sheet[0])])
+        add(JointKind.TIP_TAB, np.column_stack([upper[end], lower[end], np.full(len(end), -3)]),
+            pos, 1)
+
     # where the sheet is, chordwise: each piece's nodes and its pads
     spans = []
     reach = max(sz.tie_r + sz.web, sz.strut)
@@ -846,6 +870,7 @@ def build_joints(wing: WingGeometry, instances: tuple[PartInstance, ...],
                     snap_least_strain=float(np.nanmin(least_strain)) if np.isfinite(
                         least_strain).any() else float("nan"),
                     hardware={JointKind.FOOT_ON_SHEET: tie, JointKind.ZIP_TIE: tie,
+                              JointKind.TIP_TAB: tie,
                               JointKind.SKIN_PIN: f"retaining pin"
                                                   f" {wing.spec.skin.pin_diameter_mm:g} mm"},
                     sheet_spans_x_mm=spans, sheet_level=sheet_level)

@@ -125,8 +125,21 @@ UNRECORDED = LoadPath(
     dofs=tuple(Resist(law=Law.RIGID, how="no joint record: held as a rigid node (counted in the"
                                          " report)") for _ in range(6)))
 
+TIP_TAB = LoadPath(
+    name="tip_tab", parts="spar sheet -> tip cap plate (a stringer's two tabs through its slot)",
+    dofs=(Resist(law=Law.RIGID, how="the tabs bear on the slot's walls across; the halves they"
+                                    " end are tied to the sheet at this, their last, foot"),
+          Resist(law=Law.RIGID, how="pushed in, the plate bears on the sheet's end face; pulled"
+                                    " off, on the band of the tie through both tabs, pulled"
+                                    " tight (as a tied foot)"),
+          Resist(law=Law.RIGID, how="the tabs' ends bear on the slot's ends (half the slot"
+                                    " clearance of play each way, not modelled)"),
+          Resist(law=Law.FREE, how="two tabs in one slot with clearance: no moment continuity"),
+          Resist(law=Law.FREE, how="two tabs in one slot with clearance: no moment continuity"),
+          Resist(law=Law.FREE, how="two tabs in one slot with clearance: no moment continuity")))
+
 #: every kind of connection, by name (the index is stored in arrays)
-LOAD_PATHS = (INTERLOCKED_CROSSING, BUTT_CROSSING, FOOT, UNSEATED, UNRECORDED)
+LOAD_PATHS = (INTERLOCKED_CROSSING, BUTT_CROSSING, FOOT, UNSEATED, UNRECORDED, TIP_TAB)
 
 
 def path_index(path: LoadPath) -> int:

@@ -80,6 +80,7 @@ class PlacedWing:
     solids: tuple
     n_parts: int
     type_polygons: dict = field(default_factory=dict)  # part id -> finished outline (u, v) [mm]
+    cap_part: object = None  # the tip cap's cut part (fabgen.parts.tip_cap), None without one
 
     def moved(self, name: str, offset_mm) -> "PlacedWing":
         """A copy with instance ``name`` translated by ``offset_mm`` (3,) [mm] (for checks)."""
@@ -90,7 +91,7 @@ class PlacedWing:
         solids[k] = solids[k].translate(tuple(float(v) for v in offset_mm))
         return PlacedWing(names=self.names, kinds=self.kinds, type_ids=self.type_ids, matrices=m,
                           solids=tuple(solids), n_parts=self.n_parts,
-                          type_polygons=self.type_polygons)
+                          type_polygons=self.type_polygons, cap_part=self.cap_part)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -183,8 +184,9 @@ def extrude(poly: Polygon, thickness_mm: float) -> Manifold:
                                                                        -thickness_mm / 2))
 
 
-def _tube_solids(wing: WingGeometry, y_end: float) -> list[tuple[str, str, Manifold]]:
-    """The torque tube (root to the tip cap's outer face) and the tip cap plate [mm]."""
+def _tube_solids(wing: WingGeometry, y_end: float, cap_part) -> list[tuple[str, str, Manifold]]:
+    """The torque tube (root to the tip cap's outer face) and the tip cap plate ``cap_part``,
+    its inner face at ``y_end`` [mm]."""
     tube = wing.spec.torque_tube
     if not tube.enabled:
         return []
@@ -196,11 +198,9 @@ def _tube_solids(wing: WingGeometry, y_end: float) -> list[tuple[str, str, Manif
     # (u, v, w) -> (x, y, z) = (xt + u, w, zt - v): the tube's axis along +y (a rotation)
     solid_tube = ring.extrude(length).transform(np.array([[1.0, 0, 0, xt], [0, 0, 1.0, 0.0],
                                                           [0, -1.0, 0, zt]]))
-    from fabgen.parts.tip_cap import tip_cap_part
-
     # the cut part (fabgen.parts.tip_cap) in (x, z) = (u, v), its thickness from y_end to
     # y_end + t: y = y_end + t - w
-    cap = CrossSection(_rings(tip_cap_part(wing).cut_polygon(ARC_TOLERANCE_MM))).extrude(t)
+    cap = CrossSection(_rings(cap_part.cut_polygon(ARC_TOLERANCE_MM))).extrude(t)
     cap = cap.transform(np.array([[1.0, 0, 0, 0], [0, 0, -1.0, y_end + t], [0, 1.0, 0, 0]]))
     return [("tube", "torque_tube", solid_tube), ("tip_cap", "tip_cap", cap)]
 
@@ -232,8 +232,17 @@ def place_wing(wing: WingGeometry, catalog: PartCatalog) -> PlacedWing:
             names[k], kinds[k], tids[k] = joints.names[k], inst.kind.name.lower(), ptype.part_id
             mats[k] = m
             solids[k] = base.transform(m[:3, :4])
-    y_end = max(s.bounding_box()[4] for s in solids)
-    extra = _tube_solids(wing, y_end)
+    from fabgen.joints import JointKind
+    from fabgen.parts.tip_cap import tip_cap_part
+    from fabgen.tip_tabs import TipTabs
+
+    cap = tip_cap_part(wing, joints) if wing.spec.torque_tube.enabled else None
+    if len(joints.of_kind(JointKind.TIP_TAB)):  # on the sheet's end face, the tabs through it
+        y_end = float(wing.lattice.nodes[:, 1].max()
+                      + TipTabs.from_sizes(joints.sizes).pad_end)
+    else:  # on the parts' tip ends
+        y_end = max(s.bounding_box()[4] for s in solids)
+    extra = _tube_solids(wing, y_end, cap)
     for name, kind, solid in extra:
         names.append(name)
         kinds.append(kind)
@@ -241,7 +250,8 @@ def place_wing(wing: WingGeometry, catalog: PartCatalog) -> PlacedWing:
         solids.append(solid)
     mats = np.concatenate([mats, np.repeat(np.eye(4)[None], len(extra), axis=0)])
     return PlacedWing(names=tuple(names), kinds=tuple(kinds), type_ids=tuple(tids),
-                      matrices=mats, solids=tuple(solids), n_parts=n, type_polygons=polys)
+                      matrices=mats, solids=tuple(solids), n_parts=n, type_polygons=polys,
+                      cap_part=cap)
 
 
 # --------------------------------------------------------------------------------- fit check
@@ -293,9 +303,7 @@ def _prisms(wing: WingGeometry, placed: PlacedWing) -> _Prisms:
             poly = circle.difference(shapely.Point(xt, zt).buffer(
                 r_o - tube.wall_thickness_mm, quad_segs=TUBE_SEGMENTS // 4))
         else:  # the tip cap: its cut part's outline
-            from fabgen.parts.tip_cap import tip_cap_part
-
-            poly = tip_cap_part(wing).cut_polygon(ARC_TOLERANCE_MM)
+            poly = placed.cap_part.cut_polygon(ARC_TOLERANCE_MM)
         polys.append(poly)
         axes.append([0, 2])
         normal.append(1)

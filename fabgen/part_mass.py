@@ -102,13 +102,14 @@ def joint_node_mass_kg(wing, catalog, caps: np.ndarray, cap_family: np.ndarray) 
 
 
 def hardware_each_g(spec) -> dict:
-    """{JointKind: g} what one tied joint of each kind takes: a cable tie per tied foot and per
-    nose or tail tie, a retaining pin per skin pin site. The BOM and the modes read this."""
+    """{JointKind: g} what one tied joint of each kind takes: a cable tie per tied foot, per
+    nose or tail tie and per tip cap tab pair, a retaining pin per skin pin site. The BOM and
+    the modes read this."""
     from fabgen.joints import JointKind
 
     a = spec.assembly
     return {JointKind.FOOT_ON_SHEET: a.zip_tie_mass_g, JointKind.ZIP_TIE: a.zip_tie_mass_g,
-            JointKind.SKIN_PIN: a.pin_mass_g}
+            JointKind.TIP_TAB: a.zip_tie_mass_g, JointKind.SKIN_PIN: a.pin_mass_g}
 
 
 def hardware_node_mass_kg(wing, joints) -> np.ndarray:

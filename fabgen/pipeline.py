@@ -252,15 +252,13 @@ def _alongside(stage, checked: CheckedWing, verify: bool, ideal, pictures: bool,
 def tip_cap_extra(wing, model) -> tuple:
     """The tip cap as a part outside the catalog, placed as in the 3-D wing: ((flat, kind,
     instance name, 4 x 4 from its (u, v, w centred) to the wing frame),) or ()."""
-    from fabgen.parts.tip_cap import tip_cap_part
-
     if model is None or "tip_cap" not in model.names:
         return ()
     bb = model.solids[model.names.index("tip_cap")].bounding_box()
     # (u, v, w) -> (x, y, z) = (u, y_mid - w, v), as the solid lies (a rotation)
     m = np.array([[1.0, 0, 0, 0], [0, 0, -1.0, (bb[1] + bb[4]) / 2], [0, 1.0, 0, 0],
                   [0, 0, 0, 1.0]])
-    return ((tip_cap_part(wing), "tip_cap", "tip_cap", m),)
+    return ((model.cap_part, "tip_cap", "tip_cap", m),)
 
 
 def generate(spec: WingSpecFile, output_dir: str | Path, *, progress: Progress = _quiet,

@@ -331,8 +331,11 @@ class TorqueTubeSpec:
     youngs_modulus_pa: float = _field(70e9, gt=0, le=2e12, unit="Pa", doc="tube axial modulus")
     shear_modulus_pa: float = _field(5e9, gt=0, le=2e12, unit="Pa", doc="tube shear modulus")
     density_kg_m3: float = _field(1550.0, gt=0, le=25000, unit="kg/m^3", doc="tube density")
-    tip_cap: TipCap = _field(TipCap.PLATE, doc="tube-to-tip joint in the frame model: plate (every"
-                             " tip-rib node) or diamond (the four bearing nodes)")
+    tip_cap: TipCap = _field(TipCap.PLATE, doc="tube-to-tip joint in the frame model: plate (the"
+                             " cut plate on its tabs' nodes, where the stringers' last feet stand"
+                             " on the spar sheet; where it has none, every tip-rib node) or"
+                             " diamond (the tip rib's four bearing nodes, as if clamped to the"
+                             " tube; as built, a plate with tabs is held by them)")
     collar_bolt_hole_mm: float = _field(3.4, gt=0, le=50, unit="mm",
                                         doc="the tip cap's two holes for the bolts of the shaft"
                                             " collar it is bolted to (CHOSEN: M3 clearance)")

@@ -267,9 +267,9 @@ def test_bearing_spokes_reach_the_diamond_of_the_tube_layer():
 
 def test_root_fixture_and_tip_cap_are_boundary_conditions_the_spec_chooses():
     """A cuboct root face has nodes only at mid-height: held alone it is a hinge line, softer in
-    torsion than the root rib clamped with it; the tube joined to the tip rib's four diamond
-    nodes is softer than a cap plate on the whole tip rib. With both soft choices the first mode
-    is the paper's pure torsion."""
+    torsion than the root rib clamped with it, whichever way the tube meets the tip (the cap
+    plate on its tabs at the stringers' last feet, or the tip rib's four diamond nodes). With the
+    face alone the first mode is the paper's pure torsion."""
     from fabgen.analysis import verify_wing
     from fabgen.spec import RootFixture, TipCap
     from fabgen.pipeline import wing_from_spec
@@ -283,8 +283,8 @@ def test_root_fixture_and_tip_cap_are_boundary_conditions_the_spec_chooses():
     stiff, hinge, diamond, loose = (run("rib", "plate"), run("face", "plate"),
                                     run("rib", "diamond"), run("face", "diamond"))
     k = lambda r: r.bench.drive_stiffness_nm_per_rad  # noqa: E731
-    assert k(stiff) > k(hinge) > k(loose) and k(stiff) > k(diamond) > k(loose)
-    assert loose.modes[0].kind == "torsion"
+    assert k(stiff) > k(hinge) and k(diamond) > k(loose)
+    assert loose.modes[0].kind == hinge.modes[0].kind == "torsion"
     # the three-point bend has no root fixture: only the tip cap changes it
     assert stiff.bench.flexural_modulus_pa == pytest.approx(hinge.bench.flexural_modulus_pa)
 

@@ -80,7 +80,8 @@ def test_hardware_is_counted_from_the_joint_records(run):
     tied = {k: int(np.sum((joints.kind == i) & joints.tied))
             for i, k in enumerate(JointKind)}
     tie = joints.hardware[JointKind.FOOT_ON_SHEET]
-    assert hw[tie]["quantity"] == tied[JointKind.FOOT_ON_SHEET] + tied[JointKind.ZIP_TIE]
+    assert hw[tie]["quantity"] == (tied[JointKind.FOOT_ON_SHEET] + tied[JointKind.ZIP_TIE]
+                                   + tied[JointKind.TIP_TAB])
     for item, q in joints.hardware_count().items():
         assert hw[item]["quantity"] == q
     pins = len(joints.of_kind(JointKind.SKIN_PIN))

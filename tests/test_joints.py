@@ -69,7 +69,8 @@ def test_records_cover_every_crossing_foot_and_rib(cut):
     # one tie per tied joint: every nose and tail tie, every other foot and each half's last
     ties = sum(v for k, v in j.hardware_count().items() if k.startswith("cable tie"))
     feet = j.of_kind(JointKind.FOOT_ON_SHEET)
-    assert ties == j.tied[feet].sum() + len(j.of_kind(JointKind.ZIP_TIE))
+    assert ties == (j.tied[feet].sum() + len(j.of_kind(JointKind.ZIP_TIE))
+                    + len(j.of_kind(JointKind.TIP_TAB)))
     assert 0.4 * len(feet) < j.tied[feet].sum() < len(feet)
     assert sum(1 for r in recs if r.hardware.startswith("cable tie")) == ties
     # each tied foot has its passage in the half and the hole pair in the sheet

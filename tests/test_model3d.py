@@ -151,7 +151,7 @@ def test_glb_has_one_named_mesh_per_instance(small, tmp_path):
     assert len(scene.geometry) == len(names)
     # glTF's convention: metres, +Y up; the wing's x stays x, its span runs along -Z
     lo, hi = scene.bounds
-    span_m = placed.solids[placed.names.index("tube")].bounding_box()[4] * 1e-3
+    span_m = max(s.bounding_box()[4] for s in placed.solids) * 1e-3  # the tip tabs' ends
     assert hi[1] - lo[1] < 0.1 and -lo[2] == pytest.approx(span_m, rel=1e-4)
     # every instance mesh sits where its solid is, with the same volume
     for name in catalog.joints.names[:5]:

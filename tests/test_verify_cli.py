@@ -57,13 +57,13 @@ def test_verify_passes_and_writes_its_files(verified, capsys):
     assert data["torsion"]["spring_constant_nm_per_rad"] > 0
     assert set(data["axial"]) >= {"lattice_n_per_m", "tube_n_per_m", "wing_n_per_m"}
     assert len(data["modes"]) == 6
-    # default fixture (root rib clamped, tip cap plate): bending first, then torsion (its
-    # torsion share sits near the dominance threshold: "coupled" when the nose and tail
-    # weigh more), then in-plane bending
+    # default fixture (root rib clamped, the tip cap on its tabs): torsion first (the cap
+    # holds the lattice only at the stringers' last feet, on the mid-plane), then bending, then
+    # in-plane bending
     kinds = [m["kind"] for m in data["modes"][:3]]
-    assert kinds[0] == "bending" and kinds[1] in ("torsion", "coupled")
+    assert kinds[0] in ("torsion", "coupled") and kinds[1] == "bending"
     assert kinds[2] == "in-plane bending"
-    assert data["modes"][1]["shares"]["torsion"] > 0.4
+    assert data["modes"][0]["shares"]["torsion"] > 0.4
     for m in data["modes"]:  # each kind is the dominant share, or coupled when none dominates
         top = max(m["shares"], key=m["shares"].get)
         assert m["kind"] == top or (m["kind"] == "coupled"
@@ -120,7 +120,8 @@ def test_wing_3dd_read_back_gives_the_same_results(verified, generated):
     assert modal.n_modes == 6
     freqs = solve_modal(model, modal.n_modes).frequencies_hz
     built = np.array([m["frequency_hz"] for m in data["modes"]])
-    assert np.allclose(freqs[:2], built[:2], rtol=0.03)  # bending and torsion
+    # torsion and bending: the tip cap's pinned tabs held in the file make torsion 5 % stiffer
+    assert np.allclose(freqs[:2], built[:2], rtol=0.06)
     assert np.all(freqs >= built * 0.99) and np.all(freqs <= built * 1.15)  # held pins: stiffer
     same("wing-torsion.3dd", ("torsion",), by["torsion"].model, by["torsion"].contacts)
     same("wing-bend.3dd", ("bending",), by["bending"].model, by["bending"].contacts)
@@ -132,7 +133,7 @@ def test_fabgen_solve_reads_wing_3dd(verified, tmp_path, capsys):
     assert main(["solve", str(out / "wing.3dd"), "--json", str(tmp_path / "s.json")]) in (0, None)
     solved = json.loads((tmp_path / "s.json").read_text())
     assert solved["modal"]["frequencies_hz"][:2] == pytest.approx(  # the merged pins: see above
-        [m["frequency_hz"] for m in data["modes"]][:2], rel=0.03)
+        [m["frequency_hz"] for m in data["modes"]][:2], rel=0.06)
     assert main(["solve", str(out / "wing-torsion.3dd"), "--json", str(tmp_path / "t.json")]) in (0, None)
     d = json.loads((tmp_path / "t.json").read_text())["load_cases"][0]["displacements"]
     te = np.argmax(np.asarray(d)[:, 2])  # the loaded trailing-edge node moves most

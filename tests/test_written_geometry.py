@@ -344,9 +344,9 @@ def bearing_signs(j, row) -> tuple[int, int]:
 
 def test_round_holes_are_the_tied_joints_tie_passages(written):
     """Every round hole written is a cable-tie passage of a tied joint and every tied joint has
-    its passage: a rib or stringer half has one at each tied foot and nose/tail tie (along the
-    part, where the joint is), a spar sheet piece a pair beside each tied foot; the diameter is
-    the records' tie passage."""
+    its passage: a rib or stringer half has one at each tied foot, nose/tail tie and tip cap tab
+    (along the part, where the joint is), a spar sheet piece a pair beside each tied foot; the
+    diameter is the records' tie passage."""
     _, result, placed = written
     j = result.checked.catalog.joints
     passage = {round(v, 9) for r in j.records() for k, v in r.sizes if k == "tie_passage_mm"}
@@ -359,7 +359,7 @@ def test_round_holes_are_the_tied_joints_tie_passages(written):
         if name.startswith("SP"):
             assert len(circles) == 2 * len(feet), name
             continue
-        rows = np.r_[feet, j.rows_of(k, JointKind.ZIP_TIE)]
+        rows = np.r_[feet, j.rows_of(k, JointKind.ZIP_TIE), j.rows_of(k, JointKind.TIP_TAB)]
         along = 0 if name[0] == "R" else 1  # ribs run along x, stringers along y
         h = m[along, 0] * circles[:, 0] + m[along, 1] * circles[:, 1] + m[along, 3]
         assert np.sort(h) == pytest.approx(np.sort(j.position_mm[rows, along]), abs=1e-3), name

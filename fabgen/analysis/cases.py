@@ -163,7 +163,7 @@ def bench_cases(frame: WingFrame, backend: str = "auto", *, factor_cache: list |
     root = frame.root_nodes if frame.root_fixture == RootFixture.FACE else \
         np.r_[frame.root_nodes, frame.root_rib_nodes]
     held = np.isin(np.arange(lat.n_nodes), root)
-    lat = lat.replace(supports=held[:, None].repeat(6, 1))
+    lat = lat.replace(supports=lat.supports | held[:, None])
     nl = lat.n_nodes
     lat_case = LoadCase(nodal=_nodal(nl, frame.tip_nodes, 1, AXIAL_FORCE_N), name="axial (lattice)")
     # the drive and axial cases last: their model is the flight cases'

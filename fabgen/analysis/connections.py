@@ -346,8 +346,9 @@ def frame3dd_model(model: FrameModel, frame, state: ContactState | None
     a closed contact) is merged into the keeper's node, so the file is the rigid-node frame
     less the connections that hold nothing (unseated crossings, contacts open in every
     translation), which keep their own node and carry nothing. Pinned joints are rigid there
-    and lifted seats closed: the file is stiffer than the as-built frame (dmw-2017: the first
-    bending and torsion modes within 2 %, in-plane bending 12 % higher, E_f within 1 %). Returns (model, (n,) the new index of
+    and lifted seats closed (the tip cap's tabs too): the file is stiffer than the as-built
+    frame (dmw-2017: the first torsion mode 5 % higher, the first bending within 2 %, in-plane
+    bending 12 % higher, E_f within 1 %). Returns (model, (n,) the new index of
     each old node or None when nothing changed, a note for the header)."""
     conn = frame.connections
     if conn is None or not model.n_springs:

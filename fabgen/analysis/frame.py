@@ -46,6 +46,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from fabgen import load_paths as lp
 from fabgen.solver import FrameModel
 from fabgen.errors import GeometryError, ModelError
 from fabgen.lattice.build import lookup_nodes
@@ -215,7 +216,12 @@ class WingFrame:
         per_el = {k: getattr(m, k)[keep] for k in (
             "area", "torsion_j", "inertia_y", "inertia_z", "youngs_modulus", "shear_modulus",
             "shear_area_y", "shear_area_z", "roll_rad", "density", "element_extra_mass")}
-        return FrameModel(nodes=m.nodes[:n], elements=m.elements[keep], supports=np.zeros((n, 6), bool),
+        supports = np.zeros((n, 6), bool)
+        if self.connections is not None:  # the tip cap's tab nodes: held only by the plate's
+            # spokes, turn free of everything without it (their springs hold no rotation)
+            tab = np.flatnonzero(self.connections.path == lp.path_index(lp.TIP_TAB))
+            supports[self.n_lattice_nodes + tab, 3:] = True
+        return FrameModel(nodes=m.nodes[:n], elements=m.elements[keep], supports=supports,
                           node_radius=m.node_radius[:n], shear_deformation=m.shear_deformation,
                           spring_nodes=m.spring_nodes, spring_stiffness=m.spring_stiffness,
                           **per_el)
@@ -411,9 +417,21 @@ def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
     tube_mass = 0.0
     tube_length = 0.0
     tt = spec.torque_tube
+    # the tip cap plate on the sheet's end nodes under its tabs, as built: the tube runs on to
+    # them (the cap's node), every rib's bearing is a bearing (the tip rib's too)
+    if conn is not None:  # each on its own node (pinned: fabgen.load_paths.TIP_TAB)
+        tab_conn = np.flatnonzero(conn.path == lp.path_index(lp.TIP_TAB))
+        tab_ends, tab_nodes = n_lat + tab_conn, conn.node[tab_conn]
+    elif tt.enabled and tt.tip_cap == TipCap.PLATE:  # ideal: on the lattice's nodes, rigid
+        from fabgen.tip_tabs import tab_sites
+
+        tab_ends = tab_nodes = tab_sites(wing)
+    else:
+        tab_ends = tab_nodes = np.zeros(0, np.int64)
+    tabs = tab_ends.size > 0
     if tt.enabled:
         ribs_y = grid.rib_positions_mm() * MM
-        ty = np.concatenate([[y.min()], ribs_y])
+        ty = np.concatenate([[y.min()], ribs_y] + ([nodes[tab_nodes[:1], 1]] if tabs else []))
         tn = np.column_stack([np.full(ty.size, axis_x), ty, np.full(ty.size, axis_z)])
         tube_nodes = n_lat + n_rel + np.arange(ty.size)
         all_nodes.append(tn)
@@ -422,7 +440,8 @@ def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
         tube_el = np.column_stack([tube_nodes[:-1], tube_nodes[1:]])
         c = grid.spar_column
         plate = tt.tip_cap == TipCap.PLATE
-        j = np.arange(grid.n_span - 1 if plate else grid.n_span)  # bearings (and a diamond cap)
+        # bearings (and a diamond cap)
+        j = np.arange(grid.n_span - 1 if plate and not tabs else grid.n_span)
         gy = GRID * j + GRID // 2
         zc = GRID * (grid.n_layers // 2) + GRID // 2  # the tube runs through the middle layer
         col = lambda dx, dz: np.column_stack([np.full(j.size, GRID * c + dx), gy,  # noqa: E731
@@ -437,7 +456,11 @@ def wing_frame(wing, *, shear_deformation: bool = False, caps: bool = True,
             diamond = rib_node(n_lat, conn, as_built, diamond)
         spokes = np.column_stack([np.repeat(tube_nodes[1:1 + j.size], 4), diamond.reshape(-1)])
         cap = np.zeros(len(spokes), bool)
-        if plate:  # the tip cap plate joins the tube's end to every node of the tip rib
+        if tabs:  # the plate joins the tube's end to its tabs' nodes (pinned, as built)
+            spokes = np.concatenate([spokes, np.column_stack(
+                [np.full(tab_ends.size, tube_nodes[-1]), tab_ends])])
+            cap = np.r_[cap, np.ones(tab_ends.size, bool)]
+        elif plate:  # the tip cap plate joins the tube's end to every node of the tip rib
             off_axis = tip_section[np.hypot(nodes[tip_section, 0] - axis_x,
                                             nodes[tip_section, 2] - axis_z) > tol]
             if conn is not None:

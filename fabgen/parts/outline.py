@@ -450,6 +450,14 @@ def stringer_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) ->
     loose = joints.position_mm[_untied_feet(joints, k), 1]
     if len(loose):  # the struts' V meets the sheet face: keep a web under the opening
         frame.append(rects(loose, 2 * w, t / 2, _loose_foot_top(sz)))
+    tab_holes = []
+    for r in joints.rows_of(k, JointKind.TIP_TAB):  # the end pad on through the tip cap
+        from fabgen.tip_tabs import TipTabs
+
+        tabs = TipTabs.from_sizes(sz)
+        y_face = float(joints.position_mm[r, 1]) - tabs.hole_y
+        frame.append(box(y_face - tabs.pad_end, t / 2, y_face + tabs.length, tabs.top))
+        tab_holes.append((y_face + tabs.hole_y, tabs.hole_v, tabs.hole_r))
     lo, hi = inst.span_mm if inst.span_mm is not None else (-1e4, 1e4)
     half = box(max(lo, -1e4), t / 2, min(hi, 1e4), v_top)  # a stringer cell ends at rib planes
     poly = as_polygon(shapely.union_all(frame).intersection(half), part, "outline")
@@ -469,7 +477,7 @@ def stringer_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) ->
         tongue = box(max(y - sz.tongue_half, lo), v_end, min(y + sz.tongue_half, hi),
                      v_pad[i] + 0.01)
         poly = add_checked(poly, tongue, part, f"snap-fit tongue at y = {y:.2f} mm")
-    holes = [(y, sz.tie_v, sz.tie_r) for y in feet]
+    holes = [(y, sz.tie_v, sz.tie_r) for y in feet] + tab_holes
     keep.append(box(-1e4, -1e4, 1e4, t / 2))  # the spar sheet's place under the half
     return _finish(poly, holes, z_mid, sign, keep, room=half)
 
@@ -586,6 +594,20 @@ def spar_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Out
                               rib_feet[:, 0] + side, rib_feet[:, 1] + reach))
     frame += list(shapely.box(str_feet[:, 0] - reach, str_feet[:, 1] - side,
                               str_feet[:, 0] + reach, str_feet[:, 1] + side))
+    tabs = joints.of_kind(JointKind.TIP_TAB)
+    if len(tabs):  # at the tip cap's slots the end pads run out to the plate's inner face
+        from fabgen.tip_tabs import TipTabs
+
+        tt = TipTabs.from_sizes(sz)
+        node = inst.frame.to_part(joints.position_mm[tabs] - [0.0, tt.pad_end + tt.hole_y, 0.0])
+        near = np.linalg.norm(str_feet[:, None, :] - node[None, :, :], axis=2) < 1e-6
+        mine = str_feet[near.any(axis=1)]
+        out = np.sign(inst.frame.to_part(np.array([[0.0, 1.0, 0.0]]))[0, 1]
+                      - inst.frame.to_part(np.zeros((1, 3)))[0, 1])  # the tip's way along v
+        frame += list(shapely.box(mine[:, 0] - reach, np.minimum(mine[:, 1] - side,
+                                                                 mine[:, 1] + out * tt.pad_end),
+                                  mine[:, 0] + reach, np.maximum(mine[:, 1] + side,
+                                                                 mine[:, 1] + out * tt.pad_end)))
     poly = as_polygon(shapely.union_all(frame), part, "outline")
     poly = smooth(fill_small_cutouts(poly, sz.min_hole), sz.open_radius, part,
                   close_mm=sz.min_hole / 2)

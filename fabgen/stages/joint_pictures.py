@@ -675,15 +675,21 @@ def pin_closeup(path, pr, placed: PlacedWing, joints: JointSet, row: int, skin, 
 # ------------------------------------------------------------------------ (d) the tip cap
 
 
-def tip_cap_closeup(path, pr, placed: PlacedWing, wing, dpi: int = CLOSEUP_DPI) -> bool:
+def tip_cap_closeup(path, pr, placed: PlacedWing, wing, dpi: int = CLOSEUP_DPI,
+                    joints: JointSet | None = None) -> bool:
     """The tip cap on the tube: the cap from outboard (its bore round the tube, the collar's
-    bolt holes) and a section through the tube's axis (the cap on the tube's end, the tip
-    rib). False without a tip cap."""
+    bolt holes; where it has tabs, the nearest tab pair in its slot with its tie) and a section
+    through the tube's axis (the cap on the tube's end, the tip rib), or where it has tabs one
+    through that tab pair (the tabs through the slot, the tie's band outboard of the plate).
+    False without a tip cap."""
     from fabgen.bom import TIP_CAP, TUBE
-    from fabgen.parts.tip_cap import collar_bolt_circle_mm
+    from fabgen.tip_tabs import collar_bolt_circle_mm
 
     if TIP_CAP not in placed.names or TUBE not in placed.names:
         return False
+    if joints is not None and len(joints.of_kind(JointKind.TIP_TAB)):
+        _tab_closeup(path, pr, placed, wing, joints, dpi)
+        return True
     cap, tube = placed.names.index(TIP_CAP), placed.names.index(TUBE)
     tt = wing.spec.torque_tube
     xt, zt = wing.grid.tube_axis_x_mm, wing.grid.tube_axis_z_mm
@@ -734,6 +740,80 @@ def tip_cap_closeup(path, pr, placed: PlacedWing, wing, dpi: int = CLOSEUP_DPI) 
     _titles(pic, W, dpi, pt, title, sub, legend)
     pic.write_png(path)
     return True
+
+
+def _tab_closeup(path, pr, placed: PlacedWing, wing, joints: JointSet, dpi: int) -> None:
+    """The tip cap held by its tabs (:mod:`fabgen.tip_tabs`): from outboard, the tube and the
+    tab pair nearest it; a section along the span through that pair."""
+    from fabgen.bom import TIP_CAP, TUBE
+    from fabgen.tip_tabs import TipTabs, collar_bolt_circle_mm
+
+    cap, tube = placed.names.index(TIP_CAP), placed.names.index(TUBE)
+    tt = wing.spec.torque_tube
+    jt, sz = wing.spec.joints, joints.sizes
+    tabs = TipTabs.from_sizes(sz)
+    xt, zt = wing.grid.tube_axis_x_mm, wing.grid.tube_axis_z_mm
+    rows = joints.of_kind(JointKind.TIP_TAB)
+    row = int(rows[np.argmin(np.abs(joints.position_mm[rows, 0] - xt))])
+    xs, y_hole, z_mid = (float(v) for v in joints.position_mm[row])
+    halves = [int(k) for k in joints.parts[row, :2]]
+    y0, y1 = (float(e) for e in pr.extent[cap])
+    t, th = sz.sheet, jt.zip_tie_thickness_mm
+    c = collar_bolt_circle_mm(wing) / 2
+    r_b = tt.collar_bolt_hole_mm / 2
+    sec = pr.polys[cap].bounds
+    lo_x, hi_x = min(xs, xt - c - r_b) - 5.0, max(xs, xt + c + r_b) + 5.0
+    win_out = (lo_x, max(sec[1], zt - 0.6 * (hi_x - lo_x)) - 1.0, hi_x,
+               min(sec[3], zt + 0.6 * (hi_x - lo_x)) + 1.0)
+    y_face = y_hole - tabs.hole_y
+    win_cut = (y_face - 10.0, z_mid - tabs.top - 5.0, y_face + tabs.length + 3.0,
+               z_mid + tabs.top + 5.0)
+    boxes = _boxes(pr)
+    near = [int(k) for k in _near(boxes, (xs - 0.1, win_cut[0], win_cut[1]),
+                                  (xs + 0.1, win_cut[2], win_cut[3]))]
+    # the band, pulled against the holes' inboard edges: over the tabs' faces between the two
+    # holes (seen from outboard), in front of the plate's outer face (in the section)
+    y_band = y_hole - tabs.hole_r + th / 2
+    v = tabs.hole_v
+    labels_out = [("tube in the cap's bore", (xt + tt.outer_diameter_mm / 2 - 0.5 *
+                                              tt.wall_thickness_mm, zt)),
+                  ("collar bolt hole", (xt + c, zt + r_b * 0.7)),
+                  ("stringer tabs through the slot", (xs, z_mid + 0.8 * tabs.top)),
+                  ("cable tie over the tabs", (xs + t / 2 + th / 2, z_mid - 0.3 * v)),
+                  ("tip cap", (xt + c, win_out[3] - 1.5))]
+    labels_cut = [("tab (the half's end pad on)", (y_face + tabs.length - 1.0, z_mid + v + 2.0)),
+                  ("tip cap", ((y0 + y1) / 2, z_mid + tabs.slot_half + 1.5)),
+                  ("tie's band: the key", (y_band, z_mid)),
+                  ("tie hole", (y_hole, z_mid - v)),
+                  ("spar sheet's end", (y_face - 3.0, z_mid))]
+    pic, W, H, pt = _page(dpi)
+    views = _layout([win_out, win_cut], [[lb for lb, _ in labels_out],
+                                         [lb for lb, _ in labels_cut]],
+                    W, 0.85 * dpi, H - 0.45 * dpi, 0.3 * dpi, pt)
+    _fill(pic, views[0], _seen(pr, cap, (0, 2), 1, y0, y1), CAP_FILL, pt)
+    _fill(pic, views[0], _seen(pr, tube, (0, 2), 1, y0, y1), TUBE_FILL, pt)
+    for k in halves:  # the tabs outboard of the plate, cut just beyond it
+        _fill(pic, views[0], _seen(pr, k, (0, 2), 1, y1 + 0.2, y1 + 0.3), STRINGER_FILL, pt)
+    for side in (-1.0, 1.0):
+        xb = xs + side * (t / 2 + th / 2)
+        _band(pic, views[0], np.array([[xb, z_mid - v], [xb, z_mid + v]]), th, pt)
+    _draw_slab(pic, views[1], pr, placed.kinds, near, (1, 2), 0, xs - SECTION_MM / 2,
+               xs + SECTION_MM / 2, pt)
+    _band(pic, views[1], np.array([[y_band, z_mid - v], [y_band, z_mid + v]]), th, pt)
+    _annotate(pic, views[0], labels_out, pt)
+    _annotate(pic, views[1], labels_cut, pt)
+    _captions(pic, views, (f"from outboard (y = {y1:.1f} mm)",
+                           f"section along the span through the tabs at x = {xs:.1f} mm"),
+              H, dpi, pt)
+    title = (f"tip cap on the tube and its {2 * len(rows)} stringer tabs at y = {y0:.1f} to"
+             f" {y1:.1f} mm")
+    sub = (f"tab pairs through {tabs.slot_width:.2f} x {2 * tabs.slot_half:.2f} mm slots, one"
+           f" cable tie each through both tabs' {2 * tabs.hole_r:.2f} mm holes outboard of the"
+           f" plate; the collar bolts through the {tt.collar_bolt_hole_mm:g} mm holes")
+    legend = [("tip cap", CAP_FILL), ("tube", TUBE_FILL), ("stringer", STRINGER_FILL),
+              ("spar sheet", SHEET_FILL), ("cable tie", TIE_COLOUR)]
+    _titles(pic, W, dpi, pt, title, sub, legend)
+    pic.write_png(path)
 
 
 # ------------------------------------------------------------------------------ the close-ups
@@ -791,6 +871,8 @@ def draw_closeups(path_of, steps, placed: PlacedWing, joints: JointSet, wing, sk
         add(step, "pin", "close-up: a skin pin straddling the rib through the strip's holes")
     step = next((s for s in steps if TIP_CAP in s.parts), None)
     if step is not None and tip_cap_closeup(path_of(CLOSEUP_FILES["cap"]), pr, placed, wing,
-                                            dpi):
-        add(step, "cap", "close-up: the tip cap on the tube, the collar's bolt holes")
+                                            dpi, joints):
+        add(step, "cap", "close-up: the tip cap on the tube and its stringer tabs, tied"
+            if len(joints.of_kind(JointKind.TIP_TAB)) else
+            "close-up: the tip cap on the tube, the collar's bolt holes")
     return out

@@ -62,7 +62,7 @@ def shop_sheet(wing, catalog, bom, waterjet_sheets, skin=None) -> str:
     if any(r.kind == "tip_cap" for r in bom.parts):  # cut and nested with the lattice's parts
         from fabgen.parts.tip_cap import tip_cap_part
 
-        cap = tip_cap_part(wing)
+        cap = tip_cap_part(wing, catalog.joints)
         by_id[cap.part_id] = cap
     wj = [s for s in bom.sheets if s.stock == "waterjet"]
     film = [s for s in bom.sheets if s.stock == "film"]
