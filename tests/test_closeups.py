@@ -132,11 +132,16 @@ def test_rib_closeup_shows_rib_and_stringer_in_each_panel(built):
         assert _is(panel, jp.STRINGER_FILL).sum() > 300, third
 
 
-def test_tip_cap_closeup_shows_the_cap_and_the_tube(built):
+def test_tip_cap_closeup_shows_the_cap_the_tube_and_a_tied_tab_pair(built):
+    """From outboard: the cap round the tube and a tab pair in its slot, tied; in the section
+    along the span: the cap either side of the slot, the two tabs through it, the tie's band."""
     rgb = _rgb(built[3] / jp.CLOSEUP_FILES["cap"])
     half = rgb.shape[1] // 2
-    for panel in (rgb[:, :half], rgb[:, half:]):
-        assert _is(panel, jp.CAP_FILL).sum() > 500 and _is(panel, jp.TUBE_FILL).sum() > 500
+    out, cut = rgb[:, :half], rgb[:, half:]
+    assert _is(out, jp.CAP_FILL).sum() > 500 and _is(out, jp.TUBE_FILL).sum() > 500
+    for panel in (out, cut):
+        assert _is(panel, jp.STRINGER_FILL).sum() > 100 and _is(panel, jp.TIE_COLOUR).sum() > 50
+    assert _is(cut, jp.CAP_FILL).sum() > 100 and _is(cut, jp.STRINGER_FILL).sum() > 1000
 
 
 def test_closeups_are_deterministic_and_carry_no_metadata(built, tmp_path):

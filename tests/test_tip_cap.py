@@ -84,7 +84,8 @@ def test_the_cap_is_cut_with_a_slot_for_each_pair_of_stringer_tabs(generated):
             bb = placed.solids[placed.names.index(joints.names[k])].bounding_box()
             assert bb[4] == pytest.approx(cap[1] + tabs.length, abs=1e-3)  # through the plate
             hole_in = joints.position_mm[r, 1] - tabs.hole_r
-            assert hole_in - cap[4] == pytest.approx(joints.sizes.tab_play, abs=1e-6)
+            # (the solids' bounds to 1e-4 mm: the shared run's solids are meshes read back)
+            assert hole_in - cap[4] == pytest.approx(joints.sizes.tab_play, abs=1e-4)
     assert result.checked.fit.ok
 
 
