@@ -52,6 +52,10 @@ VOXEL_MM = 2.0
 #: where a tie's end is looked for beyond a tie hole's face: clear of the face's grown voxels
 #: (half a voxel's diagonal and half a voxel) by half a millimetre [mm]
 TIE_REACH_MM = VOXEL_MM * (0.5 + 0.5 * 2 ** 0.5) + 0.5
+#: material of a crossing plate within this of a moving plate's faces is contact, not a clash:
+#: the outlines are written on the 1 um grid (a plate bearing on another's end, the tip cap on
+#: the spar sheet's end pads) [mm]
+FACE_CONTACT_MM = 1e-3
 #: slack on a barb's stated depth [mm]
 BARB_SLACK_MM = 0.02
 
@@ -82,10 +86,11 @@ def _footprint(pr, b: int, na: int, slab, plane_a: tuple[int, int], narrow: floa
     common = 3 - na - nb
     bx = tuple(int(v) for v in pr.axes[b])  # B's polygon axes: na and common, in some order
     big = 1e6
+    s0, s1 = slab[0] + FACE_CONTACT_MM, slab[1] - FACE_CONTACT_MM  # a face touching is contact
     if bx[0] == na:
-        clip, k = shapely.clip_by_rect(pr.polys[b], slab[0], -big, slab[1], big), 1
+        clip, k = shapely.clip_by_rect(pr.polys[b], s0, -big, s1, big), 1
     else:
-        clip, k = shapely.clip_by_rect(pr.polys[b], -big, slab[0], big, slab[1]), 0
+        clip, k = shapely.clip_by_rect(pr.polys[b], -big, s0, big, s1), 0
     parts = [g for g in shapely.get_parts(clip) if g.area > 1e-9]
     e0, e1 = pr.extent[b][0] + narrow, pr.extent[b][1] - narrow
     if not parts or e1 <= e0:

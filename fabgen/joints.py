@@ -780,17 +780,18 @@ def build_joints(wing: WingGeometry, instances: tuple[PartInstance, ...],
 
     # the tip cap's tabs: at each node of the tip face where both halves of a stringer stand on
     # the spar sheet, one cable tie through the two halves' tabs outboard of the plate
-    if wing.spec.torque_tube.enabled and n_layers == 1:
+    if wing.spec.torque_tube.enabled:
         from fabgen.tip_tabs import TipTabs, tab_sites
 
         tabs = TipTabs.from_sizes(sz)
-        upper, lower = of_node[STR(1)], of_node[STR(0)]
         end = tab_sites(wing)
-        end = end[(of_node[SHEET(0)][end] >= 0) & (upper[end] >= 0) & (lower[end] >= 0)]
+        level = (g[end, 2] - GRID // 2) // GRID
+        upper, lower = of_node[STR(0) + level + 1, end], of_node[STR(0) + level, end]
+        ok = (of_node[SHEET(0) + level, end] >= 0) & (upper >= 0) & (lower >= 0)
+        end, level, upper, lower = end[ok], level[ok], upper[ok], lower[ok]
         pos = np.column_stack([xyz[end, 0], xyz[end, 1] + tabs.pad_end + tabs.hole_y,
-                               np.full(len(end), z_sheet[0])])
-        add(JointKind.TIP_TAB, np.column_stack([upper[end], lower[end], np.full(len(end), -3)]),
-            pos, 1)
+                               z_sheet[level]])
+        add(JointKind.TIP_TAB, np.column_stack([upper, lower, np.full(len(end), -3)]), pos, 1)
 
     # where the sheet is, chordwise: each piece's nodes and its pads
     spans = []

@@ -118,14 +118,15 @@ def slot_fits(wing: WingGeometry, x_mm: np.ndarray, z_mid_mm: float, tabs: TipTa
 
 
 def tab_sites(wing: WingGeometry) -> np.ndarray:
-    """(k,) the lattice nodes, by x, that take a tab pair through the tip cap: on the tip face
-    and the spar sheet (a wing one layer thick with a tube), a stringer half standing on the
-    sheet above and below, where the cap holds the slot (:func:`slot_fits`)."""
+    """(k,) the lattice nodes, by level and x, that take a tab pair through the tip cap: on the
+    tip face and a sheet level (a wing with a tube, any number of layers), a stringer course
+    standing on the sheet above and below (the surface halves, interior courses), where the
+    cap holds the slot (:func:`slot_fits`)."""
     from fabgen.joints import JointSizes
     from fabgen.lattice.cells import GRID, Family
 
     lat, grid = wing.lattice, wing.grid
-    if not wing.spec.torque_tube.enabled or grid.n_layers != 1:
+    if not wing.spec.torque_tube.enabled:
         return np.zeros(0, np.int64)
     g, z = lat.node_grid, lat.nodes[:, 2]
     halves = np.zeros((lat.n_nodes, 2), bool)  # a stringer strut from the node up, down
@@ -138,10 +139,14 @@ def tab_sites(wing: WingGeometry) -> np.ndarray:
             else:
                 halves[a[z[b] > z[a]], 0] = True
                 halves[a[z[b] < z[a]], 1] = True
-    end = np.flatnonzero((g[:, 1] == g[:, 1].max()) & (g[:, 2] == GRID // 2) & sheet
-                         & halves.all(axis=1))
-    end = end[np.argsort(lat.nodes[end, 0], kind="stable")]
+    level = (g[:, 2] - GRID // 2) // GRID
+    end = np.flatnonzero((g[:, 1] == g[:, 1].max()) & (g[:, 2] % GRID == GRID // 2)
+                         & (level >= 0) & (level < grid.n_layers) & sheet & halves.all(axis=1))
+    end = end[np.lexsort((lat.nodes[end, 0], level[end]))]
     tabs = TipTabs.from_sizes(JointSizes.from_wing(wing))
-    return end[slot_fits(wing, lat.nodes[end, 0], grid.layer_mid_planes_mm()[0], tabs)]
-
-
+    planes = grid.layer_mid_planes_mm()
+    fits = np.zeros(len(end), bool)
+    for k in np.unique(level[end]):
+        at = level[end] == k
+        fits[at] = slot_fits(wing, lat.nodes[end[at], 0], float(planes[k]), tabs)
+    return end[fits]

@@ -248,20 +248,27 @@ def _template(name: str, **sections):
 
 def test_bearing_spokes_reach_the_diamond_of_the_tube_layer():
     """On a three-layer wing the bearings join the tube to the diamond of the middle layer:
-    every bearing spoke is half a pitch long (P/2 from the axis to the diamond's nodes)."""
+    every bearing spoke is half a pitch long (P/2 from the axis to the diamond's nodes); the
+    tip cap's spokes reach its tab pairs' nodes on all three sheet levels."""
     from fabgen.analysis.frame import ElementKind, wing_frame
     from fabgen.pipeline import wing_from_spec
 
     spec = _template("madcat-2019-scale", wing={"half_span_mm": None, "half_span_cells": 3})
-    frame = wing_frame(wing_from_spec(spec))
+    frame_wing = wing_from_spec(spec)
+    frame = wing_frame(frame_wing)
     m = frame.model
     for kind in (ElementKind.BEARING_SPOKE, ElementKind.CAP_SPOKE):
         el = m.elements[frame.kind == kind]
         length = np.linalg.norm(m.nodes[el[:, 1]] - m.nodes[el[:, 0]], axis=1)
         if kind == ElementKind.BEARING_SPOKE:
             assert np.allclose(length, spec.lattice.pitch_mm * 1e-3 / 2)
-        else:  # the tip plate reaches every node of the tip rib, each once
-            assert sorted(el[:, 1].tolist()) == sorted(frame.tip_section_nodes.tolist())
+        else:  # the tip plate reaches the node of every tab pair through it, each once, on
+            # the tip face where the tube now ends (fabgen.tip_tabs)
+            from fabgen.tip_tabs import tab_sites
+
+            sites = tab_sites(frame_wing)
+            assert len(sites) > 0 and sorted(el[:, 1].tolist()) == sorted(sites.tolist())
+            assert np.allclose(m.nodes[el[:, 1], 1], m.nodes[el[:, 0], 1])  # in its plane
             assert length.min() >= spec.lattice.pitch_mm * 1e-3 / 2 - 1e-12
 
 

@@ -183,6 +183,17 @@ def rib_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outl
     tie_x = joints.position_mm[joints.rows_of(k, JointKind.ZIP_TIE), 0]
     if len(tie_x):  # a post from the butt line up to the cap, with the tie's passage
         frame.append(rects(tie_x, sz.tie_r + sz.web + WEB_MARGIN_MM, v_butt, 1e4))
+    tab_holes = []
+    for r in joints.rows_of(k, JointKind.TIP_TAB):  # an end pad on through the tip cap
+        from fabgen.tip_tabs import TipTabs
+
+        tabs = TipTabs.from_sizes(sz)
+        y_face = float(joints.position_mm[r, 1]) - tabs.hole_y
+        z_s = float(joints.position_mm[r, 2])
+        up = 1.0 if joints.parts[r, 0] == k else -1.0  # stands on this sheet, or under it
+        v0, v1 = sorted((z_s + up * t / 2, z_s + up * tabs.top))
+        frame.append(box(y_face - tabs.pad_end, v0, y_face + tabs.length, v1))
+        tab_holes.append((y_face + tabs.hole_y, z_s + up * tabs.hole_v, tabs.hole_r))
     bearing = len(joints.rows_of(k, JointKind.BEARING)) > 0
     if bearing:
         tube = wing.spec.torque_tube
@@ -528,6 +539,17 @@ def course_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> O
             frame.append(rects(fu[mask & tied], side, *pad_v))
         if (mask & ~tied).any():  # the struts' V meets the sheet face: a web under the opening
             frame.append(rects(fu[mask & ~tied], 2 * w, *web_v))
+    tab_holes = []
+    for r in joints.rows_of(k, JointKind.TIP_TAB):  # an end pad on through the tip cap
+        from fabgen.tip_tabs import TipTabs
+
+        tabs = TipTabs.from_sizes(sz)
+        y_face = float(joints.position_mm[r, 1]) - tabs.hole_y
+        z_s = float(joints.position_mm[r, 2])
+        up = 1.0 if joints.parts[r, 0] == k else -1.0  # stands on this sheet, or under it
+        v0, v1 = sorted((z_s + up * t / 2, z_s + up * tabs.top))
+        frame.append(box(y_face - tabs.pad_end, v0, y_face + tabs.length, v1))
+        tab_holes.append((y_face + tabs.hole_y, z_s + up * tabs.hole_v, tabs.hole_r))
     bearing = len(joints.rows_of(k, JointKind.BEARING)) > 0
     if bearing:
         tube = wing.spec.torque_tube
@@ -569,7 +591,8 @@ def course_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> O
         keep += [box(a - m, z_hi - t / 2, b + m, 1e4) for a, b in joints.spans_at(inst.course)]
     else:  # a stringer runs along the span, over a sheet everywhere
         keep += [box(-1e4, -1e4, 1e4, z_lo + t / 2), box(-1e4, z_hi - t / 2, 1e4, 1e4)]
-    holes = np.column_stack([tie_u, tie_v, np.full(len(tie_u), sz.tie_r)])
+    holes = np.vstack([np.column_stack([tie_u, tie_v, np.full(len(tie_u), sz.tie_r)]),
+                       np.array(tab_holes, dtype=np.float64).reshape(-1, 3)])
     return Outline(polygon=shapely.orient_polygons(poly), round_holes=holes.reshape(-1, 3),
                    keep_open=shapely.union_all(keep), room=zone)
 

@@ -754,7 +754,9 @@ def _tab_closeup(path, pr, placed: PlacedWing, wing, joints: JointSet, dpi: int)
     tabs = TipTabs.from_sizes(sz)
     xt, zt = wing.grid.tube_axis_x_mm, wing.grid.tube_axis_z_mm
     rows = joints.of_kind(JointKind.TIP_TAB)
-    row = int(rows[np.argmin(np.abs(joints.position_mm[rows, 0] - xt))])
+    # the pair nearest the tube: on its sheet level first, then along the chord
+    pos = joints.position_mm[rows]
+    row = int(rows[np.lexsort((np.abs(pos[:, 0] - xt), np.round(np.abs(pos[:, 2] - zt), 6)))[0]])
     xs, y_hole, z_mid = (float(v) for v in joints.position_mm[row])
     halves = [int(k) for k in joints.parts[row, :2]]
     y0, y1 = (float(e) for e in pr.extent[cap])
@@ -763,8 +765,8 @@ def _tab_closeup(path, pr, placed: PlacedWing, wing, joints: JointSet, dpi: int)
     r_b = tt.collar_bolt_hole_mm / 2
     sec = pr.polys[cap].bounds
     lo_x, hi_x = min(xs, xt - c - r_b) - 5.0, max(xs, xt + c + r_b) + 5.0
-    win_out = (lo_x, max(sec[1], zt - 0.6 * (hi_x - lo_x)) - 1.0, hi_x,
-               min(sec[3], zt + 0.6 * (hi_x - lo_x)) + 1.0)
+    win_out = (lo_x, max(sec[1], min(zt - 0.6 * (hi_x - lo_x), z_mid - tabs.top - 3.0)) - 1.0,
+               hi_x, min(sec[3], max(zt + 0.6 * (hi_x - lo_x), z_mid + tabs.top + 3.0)) + 1.0)
     y_face = y_hole - tabs.hole_y
     win_cut = (y_face - 10.0, z_mid - tabs.top - 5.0, y_face + tabs.length + 3.0,
                z_mid + tabs.top + 5.0)
