@@ -299,23 +299,32 @@ def cell_grid(spec: WingSpecFile, inset: Airfoil, section: Airfoil | None = None
                ": one cell deep, its frame is a mechanism, not a wing box")
         raise SpecError(
             f"lattice.pitch_mm = {p:g}: the section holds only the spar column of cells here"
-            f"{why}; use pitch_mm <= {_pitch_for_two_columns(spec, inset, section):.3g}")
+            f"{why}; use pitch_mm <="
+            f" {_pitch_for_columns(spec, inset, section, 3 if spec.torque_tube.enabled else 2):.3g}")
+    if hi == lo + 1 and n == 1 and spec.torque_tube.enabled and not _probe:
+        raise SpecError(
+            f"lattice.pitch_mm = {p:g}: the section holds only the spar column and one more"
+            " column of cells here; the tube's column has no stringer or spar strut on its axis,"
+            " so one line of stringers is the whole wing box: a mechanism in bending (E_f under"
+            " 1 MPa in the airfoil corpus); use pitch_mm <="
+            f" {_pitch_for_columns(spec, inset, section, 3):.3g}")
     k_first = ks[lo]
     return CellGrid(x0_mm=float(x_spar + (k_first - 0.5) * p), pitch_mm=p,
                     n_chord=int(hi - lo + 1), n_span=spec.half_span_cells,
                     spar_column=int(-k_first), z_mid_mm=z_mid, n_layers=n)
 
 
-def _pitch_for_two_columns(spec: WingSpecFile, inset: Airfoil, section: Airfoil) -> float:
+def _pitch_for_columns(spec: WingSpecFile, inset: Airfoil, section: Airfoil,
+                       columns: int) -> float:
     """The largest pitch [mm] (on a 0.1 mm step, down to a third of the spec's) at which the
-    section holds a second column of cells beside the spar column."""
+    section holds ``columns`` columns of cells, the spar column among them."""
     from dataclasses import replace
 
     p = spec.lattice.pitch_mm
     for q in np.arange(np.floor(10 * p) / 10 - 0.1, p / 3, -0.1):
         trial = replace(spec, lattice=replace(spec.lattice, pitch_mm=float(q)))
         try:
-            if cell_grid(trial, inset, section, _probe=True).n_chord >= 2:
+            if cell_grid(trial, inset, section, _probe=True).n_chord >= columns:
                 return float(q)
         except SpecError:
             continue

@@ -171,6 +171,33 @@ def test_a_chord_holding_only_the_spar_column_is_refused_with_a_pitch_that_works
         assert wing_from_spec(parse_spec(data, base_dir=corpus)).grid.n_chord >= 2
 
 
+def test_two_columns_beside_the_tube_are_refused_with_a_pitch_that_works(corpus):
+    """NACA 0012 at 200 mm chord and P = 36.2 mm with the tube holds the tube's column and one
+    more: one line of stringers is the whole box (E_f 0.3 MPa as built while the tip cap was
+    modelled as a rigid plate; a mechanism since the cap holds the tip by its tabs). Refused
+    up front, with a pitch that gives a third column; without the tube it builds."""
+    import re
+
+    from fabgen.errors import SpecError
+    from fabgen.pipeline import wing_from_spec
+    from fabgen.spec import parse_spec
+
+    data = {"name": "y", "airfoil": {"dat_file": str(corpus / "naca0012.dat")},
+            "wing": {"chord_mm": 200, "half_span_cells": 3},
+            "lattice": {"pitch_mm": 36.2}, "torque_tube": {"enabled": True}}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FabgenWarning)
+        with pytest.raises(SpecError, match=r"^lattice\.pitch_mm = 36\.2: .*spar column and one"
+                                            r" more") as err:
+            wing_from_spec(parse_spec(data, base_dir=corpus))
+        works = float(re.search(r"use pitch_mm <= ([\d.]+)", str(err.value)).group(1))
+        data["lattice"]["pitch_mm"] = works
+        assert wing_from_spec(parse_spec(data, base_dir=corpus)).grid.n_chord >= 3
+        data["lattice"]["pitch_mm"] = 36.2
+        data["torque_tube"]["enabled"] = False
+        assert wing_from_spec(parse_spec(data, base_dir=corpus)).grid.n_chord == 2
+
+
 def _wing(corpus, stem: str, chord: float, pitch: float, tube: bool = False):
     from fabgen.parts.planes import decompose
     from fabgen.joints import build_joints

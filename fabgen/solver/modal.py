@@ -15,6 +15,8 @@ from fabgen.solver.model import FrameModel
 from fabgen.solver.static import cached_factorize, checked_factorize
 
 DENSE_MAX_DOF = 400
+#: an eigenvalue below -this x the largest found is not round-off (the dense path's check)
+NEGATIVE_RTOL = 1e-9
 #: ARPACK's relative accuracy of the Ritz pairs (its default 0 is machine precision): the
 #: eigenvalues agree to 2e-15 with machine precision's on the cuboct n = 16 block, and 52
 #: shift-invert solves do instead of 61 (10 modes at 77 k DOF: 3.0 -> 2.5 s)
@@ -77,6 +79,18 @@ def solve_modal(
     k = int(min(n_modes, nf))
     if nf <= DENSE_MAX_DOF or k >= nf - 1:
         lam, vec = sla.eigh(k_ff.toarray(), m_ff.toarray(), subset_by_index=(0, k - 1))
+        if lam.min() < -NEGATIVE_RTOL * max(float(np.abs(lam).max()), 1.0) and (
+                shift or _positive_definite(k_ff)):
+            # eigh(K, M) takes M's Cholesky factor, which a node with next to no rotary inertia
+            # on a soft rotation leaves ill-conditioned: garbage, negative eigenvalues among
+            # it, from a positive definite K. Then inverted, as the sparse path is:
+            # M x = mu (K + shift M) x, lambda = 1 / mu - shift
+            a = (k_ff + shift * m_ff) if shift else k_ff
+            mu, vec = sla.eigh(m_ff.toarray(), a.toarray(), subset_by_index=(nf - k, nf - 1))
+            mu, vec = mu[::-1], vec[:, ::-1]
+            keep = mu > 0
+            lam = np.where(keep, 1.0 / np.where(keep, mu, 1.0) - shift, np.inf)
+            vec = vec / np.sqrt(np.maximum(np.einsum("ij,ij->j", vec, m_ff @ vec), 1e-300))
         used = "dense"
     else:
         a = (k_ff + shift * m_ff).tocsr() if shift else k_ff
@@ -100,6 +114,15 @@ def solve_modal(
         backend=used,
         solve_seconds=time.perf_counter() - t0,
     )
+
+
+def _positive_definite(a) -> bool:
+    """Whether the symmetric sparse matrix ``a`` has a Cholesky factor (dense)."""
+    try:
+        np.linalg.cholesky(a.toarray())
+    except np.linalg.LinAlgError:
+        return False
+    return True
 
 
 def check_mass(model, lumped: bool, source: str) -> None:
