@@ -183,17 +183,6 @@ def rib_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outl
     tie_x = joints.position_mm[joints.rows_of(k, JointKind.ZIP_TIE), 0]
     if len(tie_x):  # a post from the butt line up to the cap, with the tie's passage
         frame.append(rects(tie_x, sz.tie_r + sz.web + WEB_MARGIN_MM, v_butt, 1e4))
-    tab_holes = []
-    for r in joints.rows_of(k, JointKind.TIP_TAB):  # an end pad on through the tip cap
-        from fabgen.tip_tabs import TipTabs
-
-        tabs = TipTabs.from_sizes(sz)
-        y_face = float(joints.position_mm[r, 1]) - tabs.hole_y
-        z_s = float(joints.position_mm[r, 2])
-        up = 1.0 if joints.parts[r, 0] == k else -1.0  # stands on this sheet, or under it
-        v0, v1 = sorted((z_s + up * t / 2, z_s + up * tabs.top))
-        frame.append(box(y_face - tabs.pad_end, v0, y_face + tabs.length, v1))
-        tab_holes.append((y_face + tabs.hole_y, z_s + up * tabs.hole_v, tabs.hole_r))
     bearing = len(joints.rows_of(k, JointKind.BEARING)) > 0
     if bearing:
         tube = wing.spec.torque_tube
@@ -434,6 +423,20 @@ def _snap_arms(joints: JointSet, k: int, cx: np.ndarray, v_pad: np.ndarray, z_mi
     return out
 
 
+def _tip_tab(row: int, joints: JointSet, sz: JointSizes, v_sheet: float, side: float):
+    """A stringer course's tip tab at tip tab ``row`` (:mod:`fabgen.tip_tabs`): its end foot
+    pad carried on outboard through the tip cap, on the ``side`` (+1 above, -1 below) of the
+    sheet whose centre plane is at ``v_sheet`` in the part's frame, as (the tab and the end pad
+    under it, its tie hole (u, v, r)) [mm]."""
+    from fabgen.tip_tabs import TipTabs
+
+    tabs = TipTabs.from_sizes(sz)
+    y_face = float(joints.position_mm[row, 1]) - tabs.hole_y
+    v0, v1 = sorted((v_sheet + side * sz.sheet / 2, v_sheet + side * tabs.top))
+    return (box(y_face - tabs.pad_end, v0, y_face + tabs.length, v1),
+            (y_face + tabs.hole_y, v_sheet + side * tabs.hole_v, tabs.hole_r))
+
+
 def _untied_feet(joints: JointSet, k: int) -> np.ndarray:
     """Rows of instance ``k``'s feet on the sheet that take no tie (no foot pad of their own)."""
     rows = joints.rows_of(k, JointKind.FOOT_ON_SHEET)
@@ -462,13 +465,10 @@ def stringer_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) ->
     if len(loose):  # the struts' V meets the sheet face: keep a web under the opening
         frame.append(rects(loose, 2 * w, t / 2, _loose_foot_top(sz)))
     tab_holes = []
-    for r in joints.rows_of(k, JointKind.TIP_TAB):  # the end pad on through the tip cap
-        from fabgen.tip_tabs import TipTabs
-
-        tabs = TipTabs.from_sizes(sz)
-        y_face = float(joints.position_mm[r, 1]) - tabs.hole_y
-        frame.append(box(y_face - tabs.pad_end, t / 2, y_face + tabs.length, tabs.top))
-        tab_holes.append((y_face + tabs.hole_y, tabs.hole_v, tabs.hole_r))
+    for r in joints.rows_of(k, JointKind.TIP_TAB):  # on the sheet at v = 0 (the working frame)
+        tab, hole = _tip_tab(r, joints, sz, 0.0, 1.0)
+        frame.append(tab)
+        tab_holes.append(hole)
     lo, hi = inst.span_mm if inst.span_mm is not None else (-1e4, 1e4)
     half = box(max(lo, -1e4), t / 2, min(hi, 1e4), v_top)  # a stringer cell ends at rib planes
     poly = as_polygon(shapely.union_all(frame).intersection(half), part, "outline")
@@ -540,16 +540,11 @@ def course_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> O
         if (mask & ~tied).any():  # the struts' V meets the sheet face: a web under the opening
             frame.append(rects(fu[mask & ~tied], 2 * w, *web_v))
     tab_holes = []
-    for r in joints.rows_of(k, JointKind.TIP_TAB):  # an end pad on through the tip cap
-        from fabgen.tip_tabs import TipTabs
-
-        tabs = TipTabs.from_sizes(sz)
-        y_face = float(joints.position_mm[r, 1]) - tabs.hole_y
-        z_s = float(joints.position_mm[r, 2])
-        up = 1.0 if joints.parts[r, 0] == k else -1.0  # stands on this sheet, or under it
-        v0, v1 = sorted((z_s + up * t / 2, z_s + up * tabs.top))
-        frame.append(box(y_face - tabs.pad_end, v0, y_face + tabs.length, v1))
-        tab_holes.append((y_face + tabs.hole_y, z_s + up * tabs.hole_v, tabs.hole_r))
+    for r in joints.rows_of(k, JointKind.TIP_TAB):  # stands on this sheet, or under it
+        tab, hole = _tip_tab(r, joints, sz, float(joints.position_mm[r, 2]),
+                             1.0 if joints.parts[r, 0] == k else -1.0)
+        frame.append(tab)
+        tab_holes.append(hole)
     bearing = len(joints.rows_of(k, JointKind.BEARING)) > 0
     if bearing:
         tube = wing.spec.torque_tube

@@ -675,6 +675,17 @@ def pin_closeup(path, pr, placed: PlacedWing, joints: JointSet, row: int, skin, 
 # ------------------------------------------------------------------------ (d) the tip cap
 
 
+def _cap_page(pr, cap: int, tube: int, slab: tuple[float, float], windows, labels, dpi: int):
+    """The tip cap close-up's page and its two views (from outboard, a section), the cap and
+    the tube drawn in the first as seen from outboard through the plate's ``slab`` (y) [mm]."""
+    pic, W, H, pt = _page(dpi)
+    views = _layout(list(windows), [[lb for lb, _ in group] for group in labels],
+                    W, 0.85 * dpi, H - 0.45 * dpi, 0.3 * dpi, pt)
+    _fill(pic, views[0], _seen(pr, cap, (0, 2), 1, *slab), CAP_FILL, pt)
+    _fill(pic, views[0], _seen(pr, tube, (0, 2), 1, *slab), TUBE_FILL, pt)
+    return pic, W, H, pt, views
+
+
 def tip_cap_closeup(path, pr, placed: PlacedWing, wing, dpi: int = CLOSEUP_DPI,
                     joints: JointSet | None = None) -> bool:
     """The tip cap on the tube: the cap from outboard (its bore round the tube, the collar's
@@ -716,12 +727,8 @@ def tip_cap_closeup(path, pr, placed: PlacedWing, wing, dpi: int = CLOSEUP_DPI,
                   ("tube", (xt + tt.outer_diameter_mm / 2 - 0.5 * tt.wall_thickness_mm,
                             (y0 + y_rib) / 2)),
                   ("tip rib's bearing", (xt + tt.outer_diameter_mm / 2 + 1.0, y_rib))]
-    pic, W, H, pt = _page(dpi)
-    views = _layout([win_out, win_cut], [[lb for lb, _ in labels_out],
-                                         [lb for lb, _ in labels_cut]],
-                    W, 0.85 * dpi, H - 0.45 * dpi, 0.3 * dpi, pt)
-    _fill(pic, views[0], _seen(pr, cap, (0, 2), 1, y0, y1), CAP_FILL, pt)
-    _fill(pic, views[0], _seen(pr, tube, (0, 2), 1, y0, y1), TUBE_FILL, pt)
+    pic, W, H, pt, views = _cap_page(pr, cap, tube, (y0, y1), (win_out, win_cut),
+                                     (labels_out, labels_cut), dpi)
     _draw_slab(pic, views[1], pr, placed.kinds, near, (0, 1), 2, z_cut - SECTION_MM / 2,
                z_cut + SECTION_MM / 2, pt)
     _annotate(pic, views[0], labels_out, pt)
@@ -788,12 +795,8 @@ def _tab_closeup(path, pr, placed: PlacedWing, wing, joints: JointSet, dpi: int)
                   ("tie's band: the key", (y_band, z_mid)),
                   ("tie hole", (y_hole, z_mid - v)),
                   ("spar sheet's end", (y_face - 3.0, z_mid))]
-    pic, W, H, pt = _page(dpi)
-    views = _layout([win_out, win_cut], [[lb for lb, _ in labels_out],
-                                         [lb for lb, _ in labels_cut]],
-                    W, 0.85 * dpi, H - 0.45 * dpi, 0.3 * dpi, pt)
-    _fill(pic, views[0], _seen(pr, cap, (0, 2), 1, y0, y1), CAP_FILL, pt)
-    _fill(pic, views[0], _seen(pr, tube, (0, 2), 1, y0, y1), TUBE_FILL, pt)
+    pic, W, H, pt, views = _cap_page(pr, cap, tube, (y0, y1), (win_out, win_cut),
+                                     (labels_out, labels_cut), dpi)
     for k in halves:  # the tabs outboard of the plate, cut just beyond it
         _fill(pic, views[0], _seen(pr, k, (0, 2), 1, y1 + 0.2, y1 + 0.3), STRINGER_FILL, pt)
     for side in (-1.0, 1.0):
