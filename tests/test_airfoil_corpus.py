@@ -145,9 +145,14 @@ def test_the_whole_corpus_builds_clean_or_is_refused_naming_a_field(corpus):
     assert not defects, "\n".join(f"{o.case.label}: {o.reason}" for o in defects[:20])
     refused = [o for o in outcomes if o.status == "refused"]
     assert all(o.field for o in refused)
+    # nothing built is a mechanism: 13 wings of the tube's column and one more were "built"
+    # at E_f 0.0-0.7 MPa while the tip cap was modelled as a rigid plate; they are refused now,
+    # naming lattice.pitch_mm, which moved the sensible cases' refusals from 9.6 % to 13.6 %
+    built = [o for o in outcomes if o.status == "built"]
+    assert all(o.flexural_mpa is None or o.flexural_mpa >= 1.0 for o in built)
     sensible = [o for o in outcomes if o.case.thickness is not None
                 and 0.10 <= o.case.thickness <= 0.18]
-    assert sum(o.status == "refused" for o in sensible) <= 0.10 * len(sensible)
+    assert sum(o.status == "refused" for o in sensible) <= 0.15 * len(sensible)
 
 
 def test_a_chord_holding_only_the_spar_column_is_refused_with_a_pitch_that_works(corpus):
