@@ -340,6 +340,28 @@ def test_breaking_the_order_is_caught_on_the_solids(run):
     assert any("Tie rib 2" in p and "cannot be reached" in p for p in _replay(run, s))
 
 
+def test_the_tip_cap_goes_on_last_over_its_tabs_and_is_tied_there(run):
+    """The cap's step slides TC1 along -y over the stringers' tabs and makes their ties (in sight
+    from outboard); put on before the stringer halves, the halves' tabs pass through the
+    plate, and the replay says so by name."""
+    joints = run.checked.catalog.joints
+    tabs = joints.of_kind(JointKind.TIP_TAB)
+    assert len(tabs) > 0
+    steps = list(run.bom.steps)
+    cap = next(k for k, x in enumerate(steps) if TIP_CAP in x.parts)
+    assert set(tabs.tolist()) <= set(steps[cap].joints.tolist())
+    tie = joints.hardware[JointKind.TIP_TAB]
+    assert dict(steps[cap].hardware)[tie] == len(tabs)
+    # the cap first, straight after the tube, before any rib and its stringer halves
+    tube = next(k for k, x in enumerate(steps) if x.title == "Torque tube")
+    early = steps[:tube + 1] + [replace(steps[cap], joints=steps[cap].joints[:0])]
+    early += [x for k, x in enumerate(steps) if k > tube and k != cap]
+    early[-1] = replace(early[-1], joints=np.r_[early[-1].joints, steps[cap].joints])
+    problems = _replay(run, early)
+    first = joints.names[joints.parts[tabs[0], 0]]
+    assert any(f"{first} (" in p and "passes through tip_cap" in p for p in problems), problems
+
+
 def test_shop_sheet_counts_the_pierces_the_sheets_have(run):
     """shop.md: the sheets and layers named, the pierces split by where they are, and their sum
     the BOM's count over the waterjet sheets."""
