@@ -115,3 +115,9 @@ def test_the_drive_torque_reaches_the_lattice_through_the_tabs_alone(generated):
     # PIN_SPOKE_FACTOR x a strut's: 0.3 % of it on dmw-2017)
     assert abs(torque) == pytest.approx(DRIVE_TORQUE_NM, rel=5e-3)
     assert np.abs(f[:, 2]).min() > 0.05 * np.abs(f[:, 2]).max()  # every tab pair takes its share
+    # each pair's tie holds the plate on where it is pulled outboard (checked with the feet's)
+    from fabgen.analysis.flight import tie_forces_n
+
+    band = tie_forces_n(frame, drive.contacts)[tab]
+    np.testing.assert_allclose(band, np.maximum(-f[:, 1], 0.0))
+    assert (band > 0).any() and (band == 0).any()

@@ -244,10 +244,15 @@ def air_nodal_loads(wing, frame: WingFrame, aero: WingAero, alpha_rad: float,
 
 def tie_forces_n(frame: WingFrame, state) -> np.ndarray:
     """(k,) the band force of each tied foot (what pulls the half off the sheet; 0 while the
-    sheet pushes, or for any other connection) [N]."""
+    sheet pushes) and of each tie through a tip cap's tab pair (what pulls the plate outboard;
+    0 while it bears on the sheet's end); 0 for any other connection [N]."""
+    from fabgen import load_paths as lp
+
     conn = frame.connections
     pull = -conn.lift * state.forces[:, 2]  # the tie pulls the half back to the sheet
-    return np.where(conn.tied, np.maximum(pull, 0.0), 0.0)
+    out = np.where(conn.tied, np.maximum(pull, 0.0), 0.0)
+    tab = conn.path == lp.path_index(lp.TIP_TAB)  # the band keeps the plate on: -y on it
+    return np.where(tab, np.maximum(-state.forces[:, 1], 0.0), out)
 
 
 def tip_torque_loads(frame: WingFrame, torque_nm: float) -> np.ndarray:

@@ -144,18 +144,23 @@ def linearise(checked, x0_mm: np.ndarray, variables) -> Linearised:
             strut_el = order[ratio[order] >= ACTIVE_FRACTION * ratio[order[0]]]
             ties = np.zeros((0, n, 6))
             if c.contacts is not None and conn.tied.any():
+                from fabgen import load_paths as lp
                 from fabgen.analysis.flight import tie_forces_n
 
                 force = tie_forces_n(frame, c.contacts)
                 top = np.argsort(-force)[:MAX_ACTIVE]
                 top = top[force[top] >= ACTIVE_FRACTION * max(float(force[top[0]]), 1e-300)]
                 top = top[force[top] > 0]
-                kz = model.spring_stiffness[top, 2]
+                # a foot's band pulls along z (its half's lift), a tip tab pair's along +y
+                # (the plate pulled outboard): the band force = sign x k x (joined - keeper)
+                tab = conn.path[top] == lp.path_index(lp.TIP_TAB)
+                axis = np.where(tab, 1, 2)
+                k = model.spring_stiffness[top, axis]
+                sign = np.where(tab, 1.0, conn.lift[top].astype(float))
                 ties = np.zeros((top.size, n, 6))
-                lift = conn.lift[top].astype(float)
                 rows = np.arange(top.size)
-                ties[rows, frame.n_lattice_nodes + top, 2] = lift * kz
-                ties[rows, conn.node[top], 2] -= lift * kz
+                ties[rows, frame.n_lattice_nodes + top, axis] = sign * k
+                ties[rows, conn.node[top], axis] -= sign * k
             load = LoadCase(nodal=c.nodal_loads, name=c.name)
             flight.append((c.name, model, load, strut_el, ties))
             buckling.append(_buckling_model(model, load, smap, lattice))
