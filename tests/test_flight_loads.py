@@ -222,9 +222,9 @@ def test_flight_cases_on_the_paper_wing(dmw):
     wing, frame, fl = dmw
     by = {c.name: c for c in fl.cases}
     assert set(by) == {"twist", "flight", "flight + twist"}
-    # the actuator's torque (drive stiffness x twist) turns the tube the target twist; the tip
-    # rib follows but for what the cap's tabs and the last half cell give (9.6 deg of 10)
-    assert 0.9 * 10.0 < math.degrees(by["twist"].tip_twist_rad) <= 10.0
+    # the actuator's torque (drive stiffness x twist) twists the tip rib the target (the drive
+    # stiffness is over the tip rib's twist: the tube's end turns further, 10.4 deg)
+    assert math.degrees(by["twist"].tip_twist_rad) == pytest.approx(10.0, rel=0.03)
     assert by["twist"].lift_n == 0.0
     # the air loads are the lifting line's lift in body axes: N = L cos(alpha) (inviscid)
     alpha = math.radians(16.0)

@@ -200,11 +200,10 @@ def bench_figures(frame: WingFrame, cases: list[StaticCase]) -> BenchFigures:
     d_tor = float(by["torsion"].displacements[frame.te_node, 2])
     tau = torsional_spring_constant(TORSION_FORCE_N, d_tor, lever)
     dd = by["drive"].displacements
-    if frame.has_tube:
-        twist = float(-dd[frame.tube_nodes[-1], 4])
-    else:
-        tip = frame.tip_section_nodes
-        twist = section_twist(frame.model.nodes[tip], dd[tip])
+    # the wing's twist: the tip rib's, not the tube's end (with a tube the cap's tabs and the
+    # last half cell give between them: the tube turns further than the wing)
+    tip = frame.tip_section_nodes
+    twist = section_twist(frame.model.nodes[tip], dd[tip])
     d_ax = float(by["axial"].displacements[frame.tip_nodes, 1].mean())
     d_lat = float(by["axial-lattice"].displacements[frame.tip_nodes, 1].mean())
     tube_k = None

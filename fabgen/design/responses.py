@@ -83,12 +83,11 @@ def _weights(n: int, nodes: np.ndarray, dof: int, scale: float) -> np.ndarray:
 
 
 def _twist_weights(frame, model) -> np.ndarray:
-    """(n, 6) weights whose sum with the drive case's displacements is its twist [rad]."""
+    """(n, 6) weights whose sum with the drive case's displacements is its twist [rad]: the
+    tip rib's (:func:`fabgen.analysis.cases.bench_figures`)."""
     from fabgen.analysis.cases import section_twist
 
     n = model.n_nodes
-    if frame.has_tube:
-        return _weights(n, frame.tube_nodes[-1:], 4, -1.0)
     tip = frame.tip_section_nodes  # section_twist is linear in the displacements
     w = np.zeros((n, 6))
     for dof in range(6):

@@ -179,7 +179,8 @@ def _markdown(result, pictures: list[str], command: str = "verify") -> str:
         f"{b.torsion_force_n:g} N up at the tip trailing edge, "
         f"b = {b.lever_m:.4g} m from the tube axis, d = {b.torsion_deflection_m:.4g} m; "
         "tau = F b / arctan(d / b).",
-        "* drive stiffness: a pure torque about the tube axis at the tip cap over the tip's twist, "
+        "* drive stiffness: a pure torque about the tube axis at the tip cap over the tip rib's"
+        " twist (the wing's: the tube's end turns further, by what the cap's tabs give), "
         "the tube free to turn at the root; the actuator check uses it (torque needed = drive "
         "stiffness x target twist).",
         "* axial: root held, force along the span on the tip face.",
