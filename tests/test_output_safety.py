@@ -24,8 +24,10 @@ from fabgen.limits import MAX_CELLS, check_size
 from fabgen.spec import parse_spec
 from fabgen.stages.output import STAGING_MARKER, check_output_target, staged_output
 
-STUB = ('name = "stub"\n[wing]\nhalf_span_cells = 2\n[requirements]\n'  # twists 0.2 deg
-        'target_twist_deg = 0.2\nservo_torque_nm = 100\n')
+# twists its tip rib 0.05 deg: a 2-cell stub is stiff in torsion beside its tip cap's tabs, and
+# 0.2 deg at the tip rib already overloads the tabs' ties (1.5 x 88 N) and the stringer caps
+STUB = ('name = "stub"\n[wing]\nhalf_span_cells = 2\n[requirements]\n'
+        'target_twist_deg = 0.05\nservo_torque_nm = 100\n')
 
 
 def last_err(capsys) -> str:
