@@ -25,7 +25,8 @@ from fabgen.spec import parse_spec
 from fabgen.stages.output import STAGING_MARKER, check_output_target, staged_output
 
 # twists its tip rib 0.05 deg: a 2-cell stub is stiff in torsion beside its tip cap's tabs, and
-# 0.2 deg at the tip rib already overloads the tabs' ties (1.5 x 88 N) and the stringer caps
+# 0.2 deg at the tip rib takes a torque that overloads a root-rib foot's tie (1.5 x 88 N) and the
+# stringer caps
 STUB = ('name = "stub"\n[wing]\nhalf_span_cells = 2\n[requirements]\n'
         'target_twist_deg = 0.05\nservo_torque_nm = 100\n')
 
