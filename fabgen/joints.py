@@ -160,7 +160,7 @@ class JointSizes:
     snap_width_max: float
     tongue_half: float
     butt_margin: float
-    tab_play: float = 0.0
+    tab_play: float
 
     @classmethod
     def from_wing(cls, wing: WingGeometry) -> "JointSizes":
