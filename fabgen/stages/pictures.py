@@ -395,13 +395,14 @@ def side_up(wing_up) -> str:
 
 def tie_positions(joints, rows) -> np.ndarray:
     """(k, 3) [mm] where the cable ties made by joint ``rows`` are (tied feet on the spar
-    sheet, nose and tail ties): each tie's centre in the wing frame."""
+    sheet, nose and tail ties, the tip cap's tab pairs): each tie's centre in the wing frame."""
     from fabgen.joints import KINDS, JointKind
 
     rows = np.asarray(rows, dtype=np.int64)
     if len(rows) == 0:
         return np.zeros((0, 3))
     foot, tie = KINDS.index(JointKind.FOOT_ON_SHEET), KINDS.index(JointKind.ZIP_TIE)
+    tab = KINDS.index(JointKind.TIP_TAB)
     k = joints.kind[rows]
-    made = rows[((k == foot) & joints.tied[rows]) | (k == tie)]
+    made = rows[((k == foot) & joints.tied[rows]) | (k == tie) | (k == tab)]
     return np.asarray(joints.position_mm[made], dtype=np.float64).reshape(-1, 3)
