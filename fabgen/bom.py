@@ -566,6 +566,21 @@ def _stacked_core(joints: JointSet, by_kind: dict, cross: np.ndarray, placed_str
             tube_step()
 
 
+def _butt_ties(joints: JointSet, halves: list[int]) -> str:
+    """' its nose and tail through both halves,' (or the nose or the tail alone), from the
+    nose and tail tie rows of the rib whose half instances are ``halves``; '' where the rib has
+    none (no tie pad fits where its halves butt: the summary says why)."""
+    kind = joints.kind
+    mine = np.isin(joints.parts[:, 0], halves)
+    ties = joints.position_mm[mine & (kind == KINDS.index(JointKind.ZIP_TIE)), 0]
+    feet = joints.position_mm[mine & (kind == KINDS.index(JointKind.FOOT_ON_SHEET)), 0]
+    if not ties.size:
+        return ""
+    mid = feet.mean() if feet.size else float(np.mean(ties))
+    ends = [w for w, here in (("nose", ties < mid), ("tail", ties > mid)) if here.any()]
+    return f" its {' and '.join(ends)} through both halves,"
+
+
 def _moves(parts, direction: dict[str, tuple | None], types: dict[str, str]) -> tuple[Move, ...]:
     return tuple(Move(part=p, type_id=types.get(p, p), direction=direction[p]) for p in parts)
 
@@ -656,12 +671,14 @@ def assembly_steps(joints: JointSet, spec, skin=None, has_tube: bool = False,
                          f" seat{snaps}")
             parts += [joints.names[s] for s in new] + [joints.names[rib]]
         tube = " closing its bearing round the tube" if has_tube and not stacked else ""
+        ends = _butt_ties(joints, [r for r in by_kind.get(Kind.RIB_UPPER, [])
+                                   + by_kind.get(Kind.RIB_LOWER, []) if inst[r].index == j])
         ties = (" Then tie the rib's tied feet through the upper half, the sheet and the lower"
-                " half, its nose and tail through both halves, and the new stringer cells' tied"
-                " feet to the sheet before the next rib closes the bay." if not stacked else
+                f" half,{ends} and the new stringer cells' tied feet to the sheet before the"
+                " next rib closes the bay." if not stacked else
                 " Then tie the halves' tied feet through the half, its sheet and the interior"
-                " course beyond it, the nose and tail through both halves, and the new"
-                " stringers' tied feet before the next rib closes the bay.")
+                f" course beyond it,{ends} and the new stringers' tied feet before the next rib"
+                " closes the bay.")
         add(f"Rib {j + 1}", ". ".join(w[0].upper() + w[1:] for w in words) + f"{tube}.{ties}",
             (1, 2, 4), parts)
     for kind in (Kind.STRINGER_UPPER, Kind.STRINGER_LOWER):

@@ -387,19 +387,29 @@ def _tie_station(wing: WingGeometry, sz: JointSizes, lo: float, hi: float,
     have room for the tie pad under a strut-wide cap; None when there is none."""
     if hi - lo < 2 * (sz.tie_r + sz.web):
         return None
-    half = sz.tie_r + sz.web + tol.web_margin_mm
-    xs = np.linspace(lo + half, hi - half, 200)
-    need = sz.tie_v + sz.tie_r + sz.web + tol.web_margin_mm + sz.strut
-    ok = np.ones_like(xs, dtype=bool)
-    for dx in (-half, 0.0, half):
-        for sign in (1, -1):
-            ok &= half_height_mm(wing, xs + dx, sign) >= need
+    xs, room = _butt_pad_room(wing, sz, lo, hi)
+    ok = room >= _butt_pad_need(sz)
     ok &= _tie_room(wing, sz, xs)  # across: a round nose curves closer to it than its height
     if not ok.any():
-
         return None
-
     return float(xs[ok][-1] if from_hi else xs[ok][0])
+
+
+def _butt_pad_need(sz: JointSizes) -> float:
+    """How tall each half must be over a nose or tail tie's pad [mm]: the hole's centre, the
+    hole, its web and a strut-wide cap above it."""
+    return sz.tie_v + sz.tie_r + sz.web + tol.web_margin_mm + sz.strut
+
+
+def _butt_pad_room(wing: WingGeometry, sz: JointSizes, lo: float,
+                   hi: float) -> tuple[np.ndarray, np.ndarray]:
+    """(xs, room): 200 stations [mm] for a tie's centre in [lo, hi] with its pad inside, and the
+    height [mm] the shorter half has over the whole pad at each."""
+    half = sz.tie_r + sz.web + tol.web_margin_mm
+    xs = np.linspace(lo + half, hi - half, 200)
+    room = np.min([half_height_mm(wing, xs + dx, sign)
+                   for dx in (-half, 0.0, half) for sign in (1, -1)], axis=0)
+    return xs, room
 
 
 #: what a barb holds at the worst case of the tolerances, by default [mm]
@@ -927,6 +937,49 @@ def snap_fit_summary(joints: JointSet, spec) -> str:
              f" {int((~latched & ~tied).sum())} stringer part(s) have neither a snap-fit nor a"
              " tied foot (held only by the slots of the tied ribs they cross)")
     return text
+
+
+def butt_tie_summary(wing: WingGeometry, joints: JointSet) -> str:
+    """Where a rib's halves butt on the mid-plane ahead of and behind the spar sheet (the nose
+    and the tail): tied there through both halves, or why no tie fits and which tied foot
+    holds them nearest."""
+    spans = joints.sheet_spans_x_mm
+    if not len(spans):
+        return "no spar sheet between the halves"
+    sz = joints.sizes
+    sec = _section(wing)
+    x_tie = joints.position_mm[joints.of_kind(JointKind.ZIP_TIE), 0]
+    feet = joints.of_kind(JointKind.FOOT_ON_SHEET)
+    x_foot = joints.position_mm[feet[joints.tied[feet]], 0]
+    need = _butt_pad_need(sz)
+    nose_lo = max(nose_start_x_mm(wing, sz, 1), nose_start_x_mm(wing, sz, -1), sec.x_min)
+    tail_hi = min(tail_end_x_mm(wing, sz, 1), tail_end_x_mm(wing, sz, -1))
+    ends = (("nose", nose_lo, float(spans[:, 0].min()) - sz.butt_margin, np.min),
+            ("tail", float(spans[:, 1].max()) + sz.butt_margin, tail_hi, np.max))
+    words = []
+    for name, lo, hi, nearest in ends:
+        here = x_tie[(x_tie >= lo - 1e-6) & (x_tie <= hi + 1e-6)]
+        if here.size:
+            words.append(f"{name} tied through both halves at x = {here[0]:.1f} mm"
+                         f" ({here.size} ties)")
+            continue
+        if hi - lo < sz.min_feature:
+            words.append(f"{name}: the halves do not butt there (one half carries it)")
+            continue
+        held = (f"; the tied foot at x = {nearest(x_foot):.1f} mm holds both halves"
+                if x_foot.size else "")
+        if hi - lo < 2 * (sz.tie_r + sz.web + tol.web_margin_mm):
+            why = f"too short for a tie's {2 * (sz.tie_r + sz.web):.1f} mm pad"
+        else:
+            xs, room = _butt_pad_room(wing, sz, lo, hi)
+            fits = room >= need
+            why = (f"the shorter half is at most {max(float(room.max()), 0.0):.1f} mm tall over a"
+                   f" tie's pad, which needs {need:.1f} mm on each side of the mid-plane"
+                   if not fits.any() else "a tie's pad there comes within a web and a cap of"
+                   " the section's surface")
+        words.append(f"{name} untied: the halves butt over x = {lo:.1f}-{hi:.1f} mm, {why}"
+                     f"{held}")
+    return "; ".join(words)
 
 
 def half_material_mm(wing: WingGeometry, x_mm: np.ndarray, sign: int) -> np.ndarray:

@@ -61,9 +61,10 @@ def summary_rows(result: GenerateResult) -> list[tuple[str, str]]:
     rows.append(("mass from outlines", f"{fab.outline_mass_g:.1f} g"))
     if result.checked.fit is not None:
         rows.append(("fit check", result.checked.fit.summary()))
-    from fabgen.joints import snap_fit_summary
+    from fabgen.joints import butt_tie_summary, snap_fit_summary
 
     rows.append(("snap-fits", snap_fit_summary(fab.catalog.joints, spec)))
+    rows.append(("nose and tail", butt_tie_summary(result.checked.wing, fab.catalog.joints)))
     from fabgen.stacks import stacks_summary
 
     rows.append(("tolerance stacks", stacks_summary(spec) + " (clearance, nominal (worst"
