@@ -247,14 +247,24 @@ def feed_time_s(lengths_mm: np.ndarray, radii_mm: np.ndarray, machine) -> float:
 
 
 def _flat_cut(flat, machine) -> tuple[float, int, float]:
-    """Cut length [mm], pierces and feed time [s] of one waterjet part as drawn (nominal)."""
+    """Cut length [mm], pierces and feed time [s] of one waterjet part as drawn (nominal): a
+    bridged outer contour is cut in one open piece a bridge, each pierced, less the gaps (at
+    full feed: they break straight edges)."""
+    from fabgen.bridges import bridges_for, gap_mm
+
     ext, ints = flat.bulge_rings()
     segs = [bulge_segments_mm(r) for r in (ext, *ints)]
     r_hole = flat.round_holes[:, 2]
     lengths = np.concatenate([s[0] for s in segs] + [2 * math.pi * r_hole])
     radii = np.concatenate([s[1] for s in segs] + [r_hole])
-    return float(lengths.sum()), 1 + len(ints) + len(flat.round_holes), \
-        feed_time_s(lengths, radii, machine)
+    pierces = 1 + len(ints) + len(flat.round_holes)
+    bridges = bridges_for(flat, machine)
+    if bridges is not None and bridges.count:
+        gaps = bridges.count * gap_mm(machine)
+        pierces += bridges.count - 1
+        return float(lengths.sum()) - gaps, pierces, \
+            feed_time_s(lengths, radii, machine) - feed_time_s([gaps], [np.inf], machine)
+    return float(lengths.sum()), pierces, feed_time_s(lengths, radii, machine)
 
 
 def _strip_cut(st) -> tuple[float, int]:

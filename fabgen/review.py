@@ -38,7 +38,7 @@ import math
 import re
 from collections import Counter
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -142,6 +142,8 @@ class ProcessRules:
     kerf_mm : cut width; a void narrower than this cannot be cut
     slot_width_mm : a slot's nominal width (sheet thickness + clearance); None: no slot check
     sheet_width_mm, sheet_length_mm, spacing_mm, margin_mm : stock and nesting
+    bridge_gap_mm : the gap an outer contour is drawn open by at each bridge (a tab left
+        uncut: ``machine.bridge_width_mm`` + the kerf); 0: no bridges, every gap is an error
     """
 
     process: Process
@@ -157,6 +159,7 @@ class ProcessRules:
     sheet_length_mm: float
     spacing_mm: float
     margin_mm: float
+    bridge_gap_mm: float = 0.0
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -221,7 +224,9 @@ class ReviewRules:
             sheet_width_mm=float(m.get("sheet_width_mm", 610.0)),
             sheet_length_mm=float(m.get("sheet_length_mm", 1220.0)),
             spacing_mm=float(m.get("part_spacing_mm", 3.0)),
-            margin_mm=float(m.get("sheet_margin_mm", 10.0)))
+            margin_mm=float(m.get("sheet_margin_mm", 10.0)),
+            bridge_gap_mm=(float(m["bridge_width_mm"]) + kerf
+                           if float(m.get("bridge_width_mm") or 0.0) > 0 else 0.0))
         lkerf = float(sk.get("laser_kerf_mm", 0.15))
         lweb = float(sk.get("min_web_mm", 1.0))
         pin = float(sk.get("pin_diameter_mm", 0.7))
@@ -250,6 +255,7 @@ class Contour:
     xy : (n, 2) float64 flattened ring, no repeated end point [mm]
     xyb : (n, 3) float64 the polyline with bulges it came from [mm, -]; (0, 3) for a circle
     radius_mm : for a CIRCLE, its radius; else None
+    bridges : the bridges (gaps of the rules' bridge gap) it was closed across
     """
 
     index: int
@@ -259,6 +265,7 @@ class Contour:
     xy: np.ndarray
     xyb: np.ndarray
     radius_mm: float | None = None
+    bridges: int = 0
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -287,6 +294,7 @@ class PartReview:
     smallest_hole_mm: float | None = None
     slot_width_mm: float | None = None
     same_as: str | None = None  # a part reviewed earlier with the same geometry (file#part)
+    bridges: int = 0  # the bridges its outer contour is drawn open at
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -341,7 +349,7 @@ class Review:
                   "narrowest_web_mm": _r(p.narrowest_web_mm), "hole_edge_mm": _r(p.hole_edge_mm),
                   "inside_radius_mm": _r(p.inside_radius_mm),
                   "smallest_hole_mm": _r(p.smallest_hole_mm), "slot_width_mm": _r(p.slot_width_mm),
-                  "same_as": p.same_as}
+                  "same_as": p.same_as, **({"bridges": p.bridges} if p.bridges else {})}
                  for fr in self.files for p in fr.parts]
         return {"rules_from": self.rules.source,
                 "counts": dict(Counter(f.severity.value for f in self.findings)),
@@ -487,7 +495,58 @@ def _chain(pieces: list[tuple[int, str, np.ndarray]], gap_mm: float = 0.05):
     return closed, open_
 
 
-def _contours(cut_entities: list[EntityRecord], fc: _FileCheck) -> list[Contour]:
+#: how far a bridge's gap may differ from the one the rules draw, and its far end lie off the
+#: line of the edge it breaks [mm]: a few steps of the output grid
+BRIDGE_SLACK_MM = 0.005
+
+
+def _bridged(open_, gap_mm: float, layers: frozenset):
+    """The open chains on ``layers`` joined end to start across bridges: a gap of ``gap_mm``
+    (+- :data:`BRIDGE_SLACK_MM`) along the straight edge the chain ends on. Returns (closed:
+    (entity ids, layer, ring, bridges), the chains left open)."""
+    from scipy.spatial import cKDTree
+
+    cand = [k for k, c in enumerate(open_) if c[1] in layers and len(c[2]) >= 2]
+    if gap_mm <= 0 or not cand:
+        return [], open_
+    starts = np.array([open_[k][2][0, :2] for k in cand])
+    nxt = {}
+    tree = cKDTree(starts)
+    for a, k in enumerate(cand):
+        xyb = open_[k][2]
+        end, before = xyb[-1, :2], xyb[-2, :2]
+        if xyb[-2, 2] != 0:  # a bridge breaks a straight edge
+            continue
+        along = (end - before) / max(np.hypot(*(end - before)), 1e-12)
+        hits = []
+        for b in tree.query_ball_point(end, gap_mm + BRIDGE_SLACK_MM):
+            gap = starts[b] - end
+            off = abs(along[0] * gap[1] - along[1] * gap[0])
+            if (b != a and open_[cand[b]][1] == open_[k][1] and off <= BRIDGE_SLACK_MM
+                    and abs(float(np.dot(gap, along)) - gap_mm) <= BRIDGE_SLACK_MM):
+                hits.append(b)
+        if len(hits) == 1:
+            nxt[a] = hits[0]
+    closed, used = [], set()
+    for first in range(len(cand)):
+        if first in used or first not in nxt:
+            continue
+        cycle, at = [first], nxt[first]
+        while at != first and at in nxt and at not in used and at not in cycle:
+            cycle.append(at)
+            at = nxt[at]
+        if at != first:
+            continue
+        used.update(cycle)
+        ids = tuple(i for a in cycle for i in open_[cand[a]][0])
+        ring = np.vstack([open_[cand[a]][2] for a in cycle])
+        closed.append((ids, open_[cand[first]][1], ring, len(cycle)))
+    rest = [c for k, c in enumerate(open_) if k not in {cand[a] for a in used}]
+    return closed, rest
+
+
+def _contours(cut_entities: list[EntityRecord], fc: _FileCheck, bridge_gap_mm: float = 0.0,
+              outer_layers: frozenset = frozenset()) -> list[Contour]:
     contours: list[Contour] = []
     pending: list[dict] = []
     pieces = []
@@ -541,6 +600,10 @@ def _contours(cut_entities: list[EntityRecord], fc: _FileCheck) -> list[Contour]
     closed, open_ = _chain(pieces)
     for ids, layer, xyb in closed:
         pending.append(dict(index=min(ids), entities=ids, layer=layer, closed=True, xyb=xyb))
+    bridged, open_ = _bridged(open_, bridge_gap_mm, outer_layers)
+    for ids, layer, xyb, n in bridged:
+        pending.append(dict(index=min(ids), entities=ids, layer=layer, closed=True, xyb=xyb,
+                            bridges=n))
     flat = flatten_many([c["xyb"] for c in pending])
     contours.extend(Contour(**c, xy=xy) for c, xy in zip(pending, flat))
     for ids, layer, xyb in open_:
@@ -809,7 +872,7 @@ def review_drawing(drawing: DxfDrawing, rules: ReviewRules, *, name: str | None 
     cut = inner_layers | outer_layers
     prules = rules.for_process(process)
     cut_entities = _check_entities(drawing, cut, process, fc)
-    contours = _contours(cut_entities, fc)
+    contours = _contours(cut_entities, fc, prules.bridge_gap_mm, frozenset(outer_layers))
     closed = [c for c in contours if c.closed]
     topo = _topology(closed, fc)
     is_hole = topo.depth % 2 == 1
@@ -867,9 +930,12 @@ def review_drawing(drawing: DxfDrawing, rules: ReviewRules, *, name: str | None 
             parts.append(PartReview(part=part_ids[k], shell=closed[s].index,
                                     holes=tuple(h.index for h in holes),
                                     size_mm=(maxx - minx, maxy - miny), area_mm2=float(m.area),
-                                    cut_length_mm=float(shapely.length(m)), same_as=ref))
+                                    cut_length_mm=float(shapely.length(m)), same_as=ref,
+                                    bridges=closed[s].bridges))
             continue
-        parts.append(_measure_part(part_ids[k], closed[s], holes, prules, fc, materials[k]))
+        measured = _measure_part(part_ids[k], closed[s], holes, prules, fc, materials[k])
+        parts.append(replace(measured, bridges=closed[s].bridges) if closed[s].bridges
+                     else measured)
         seen = (float(materials[k].area), float(shapely.length(materials[k])),
                 f"{name}#{part_ids[k]}")
         known.setdefault(sig, []).append(seen)

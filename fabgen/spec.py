@@ -266,6 +266,19 @@ class MachineSpec:
     pierce_time_s: float = _field(3.0, ge=0, le=600, unit="s",
                                   doc="time per pierce (one per closed contour) in the cut-time"
                                       " estimate; default CHOSEN: low-pressure pierce of CFRP")
+    bridge_width_mm: float = _field(
+        0.0, ge=0, le=5, unit="mm",
+        doc="bridges (tabs) that hold each small part in the skeleton while it is cut: the"
+            " material left at each (its outer contour is drawn open by this plus the kerf), on"
+            " the sheet files only (0 = none; FABRICATION.md: off by default, 0.5-1 mm); the"
+            " shop snaps the part out and files the stubs flush")
+    bridge_parts_under_mm: float = _field(
+        100.0, gt=0, le=10000, unit="mm",
+        doc="with bridges, the parts whose longer side is under this get them (they can tip"
+            " into the jet or drop between the bed's slats); default CHOSEN: 4 in")
+    bridges_per_part: int = _field(2, ge=1, le=8,
+                                   doc="bridges on each such part, on the longest straight edges"
+                                       " of its convex outline, spread round it")
 
 
 @dataclass(**SPEC)

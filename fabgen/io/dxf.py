@@ -227,12 +227,13 @@ def _cos_sin_deg(rotation_deg: float) -> tuple[float, float]:
     return math.cos(a), math.sin(a)
 
 
-def _add_ring(msp, ring: np.ndarray, layer: str, name: str, extents: _Extents) -> None:
+def _add_ring(msp, ring: np.ndarray, layer: str, name: str, extents: _Extents,
+              close: bool = True) -> None:
     xyb = _quantised_xyb(ring, name)
     e = msp.add_lwpolyline(
         xyb,
         format="xyb",
-        close=True,
+        close=close,
         dxfattribs={"layer": layer, "color": LAYER_COLOURS[layer]},
     )
     extents.polyline(e, xyb)
@@ -372,9 +373,11 @@ def _add_part(
     label: tuple[float, float, float] | None = None,
     etch: bool = False,
     cut_only: bool = False,
+    bridges=None,
 ) -> None:
     """Write one part instance: its id etched (``etch``), inner contours, round holes, outer
-    contour, label (none when ``cut_only``)."""
+    contour (open at each of ``bridges``, a :class:`fabgen.bridges.Bridges` in the part's
+    frame), label (none when ``cut_only``)."""
     mark = part.id_mark() if etch else None
     for i, stroke in enumerate(mark.strokes() if mark is not None else ()):
         pts = _transform(np.column_stack([stroke, np.zeros(len(stroke))]), rotation_deg, dx_mm,
@@ -401,8 +404,15 @@ def _add_part(
                 dxfattribs={"layer": LAYER_CUT_INNER, "color": LAYER_COLOURS[LAYER_CUT_INNER]},
             )
             extents.maybe(e, c - rq, c + rq)
-    _add_ring(msp, _transform(ext, rotation_deg, dx_mm, dy_mm), LAYER_CUT_OUTER,
-              f"part {part.part_id} exterior", extents)
+    if bridges is not None and bridges.count:
+        from fabgen.bridges import open_pieces
+
+        for i, piece in enumerate(open_pieces(ext, bridges)):
+            _add_ring(msp, _transform(piece, rotation_deg, dx_mm, dy_mm), LAYER_CUT_OUTER,
+                      f"part {part.part_id} exterior piece {i}", extents, close=False)
+    else:
+        _add_ring(msp, _transform(ext, rotation_deg, dx_mm, dy_mm), LAYER_CUT_OUTER,
+                  f"part {part.part_id} exterior", extents)
     if cut_only:
         return
     lx, ly, h = label if label is not None else _label_anchor(part)
@@ -448,6 +458,7 @@ def write_sheet_dxf(
     kerf_offset_mm: float = 0.0,
     etch: bool = False,
     cut_only: bool = False,
+    bridges: Mapping | None = None,
 ) -> None:
     """Write one nested sheet: every placed instance, plus the sheet outline on ``SHEET``.
 
@@ -456,6 +467,8 @@ def write_sheet_dxf(
     kerf_offset_mm : tool-path offset away from the material (half the kerf) [mm]; 0 = nominal
     cut_only : the file a CAM takes as it is: only the layers the machine processes
         (``CUT_INNER``, ``CUT_OUTER`` and ``ETCH`` when ``etch``), no sheet outline, no labels
+    bridges : {part id: :class:`fabgen.bridges.Bridges`}: those parts' outer contours are
+        drawn open at their bridges
     """
     missing = sorted({p.part_id for p in sheet.placements} - set(parts_by_id))
     if missing:
@@ -488,5 +501,6 @@ def write_sheet_dxf(
                 label=labels[pl.part_id],
                 etch=etch,
                 cut_only=cut_only,
+                bridges=(bridges or {}).get(pl.part_id),
             )
         _save(doc, path, extents, space)

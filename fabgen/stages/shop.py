@@ -57,6 +57,8 @@ def _fibre_direction_line(catalog, machine) -> str:
 def shop_sheet(wing, catalog, bom, waterjet_sheets, skin=None) -> str:
     """The job sheet as Markdown."""
     spec = wing.spec
+    from fabgen.bridges import bridges_for, gap_mm
+
     m, sk = spec.machine, spec.skin
     by_id = catalog.by_id()
     if any(r.kind == "tip_cap" for r in bom.parts):  # cut and nested with the lattice's parts
@@ -76,10 +78,35 @@ def shop_sheet(wing, catalog, bom, waterjet_sheets, skin=None) -> str:
         small_cut += int(np.sum(room < LEAD_IN_ROOM_MM)) * count[pid]
         roomy_cut += int(np.sum(room >= LEAD_IN_ROOM_MM)) * count[pid]
     n_parts = sum(count.values())
-    pierces = n_parts + n_round + small_cut + roomy_cut
+    bridges = {pid: b for pid, f in by_id.items()
+               if (b := bridges_for(f, m)) is not None and b.count}
+    n_outer = n_parts + sum((b.count - 1) * count[pid] for pid, b in bridges.items())
+    pierces = n_outer + n_round + small_cut + roomy_cut
     sizes = {pid: np.subtract(f.outline.bounds[2:], f.outline.bounds[:2])
              for pid, f in by_id.items()}
     small = sum(count[pid] for pid, s in sizes.items() if max(s) < SMALL_PART_MM)
+    if bridges:
+        n_br = sum(b.count * count[pid] for pid, b in bridges.items())
+        few = sum(count[pid] for pid, b in bridges.items() if b.count < m.bridges_per_part)
+        bare = sum(count[pid] for pid, s in sizes.items()
+                   if max(s) < SMALL_PART_MM and pid not in bridges)
+        small_line = (
+            f"* Small parts: {sum(count[pid] for pid in bridges)} of {n_parts} parts (longer"
+            f" side under {m.bridge_parts_under_mm:g} mm) are held in the skeleton by {n_br}"
+            f" bridges of {m.bridge_width_mm:g} mm: the sheet files draw their outer contours"
+            f" open by {gap_mm(m):g} mm (the bridge and the kerf) at each, on the straight"
+            " edges of the part's convex outline"
+            + (f" ({few} parts have fewer than {m.bridges_per_part}: no more edges fit)"
+               if few else "")
+            + ". Cut each such contour in one piece a bridge, each pierced in the scrap beside"
+            " its gap and led in; snap the parts out once the sheet is cut and file the stubs"
+            " flush."
+            + (f" {bare} parts under {SMALL_PART_MM:g} mm both ways have no bridge: cut them on"
+               " a fine slat bed or a sacrificial board." if bare else ""))
+    else:
+        small_line = (f"* Small parts: {small} of {n_parts} parts are under {SMALL_PART_MM:g} mm"
+                      " both ways and fabgen draws no tabs (machine.bridge_width_mm = 0): cut on"
+                      " a fine slat bed or a sacrificial board, or tab them in CAM.")
     grain = _fibre_direction_line(catalog, m)
     kerf = ("the DXF is already offset by half the kerf: cut on the line" if m.kerf_offset_in_dxf
             else f"the DXF is nominal: apply the kerf in CAM ({m.kerf_mm:g} mm,"
@@ -99,7 +126,7 @@ def shop_sheet(wing, catalog, bom, waterjet_sheets, skin=None) -> str:
              " outer contours, last. `LABEL` and `SHEET`: annotation, never cut.",
              f"* Kerf: {kerf}.",
              grain,
-             f"* Pierces: {pierces} on {n_parts} parts: {n_parts} for the outer contours (start in"
+             f"* Pierces: {pierces} on {n_parts} parts: {n_outer} for the outer contours (start in"
              f" the sheet's scrap and lead in), {roomy_cut} inside cut-outs with room for a"
              f" {LEAD_IN_ROOM_MM:g} mm pierce and lead-in (pierce in the cut-out's scrap),"
              f" {small_cut} inside cut-outs narrower than that, and {n_round} inside round"
@@ -108,9 +135,7 @@ def shop_sheet(wing, catalog, bom, waterjet_sheets, skin=None) -> str:
              " low-pressure or dynamic pierce; the round holes, too small for a lead-in, may"
              f" instead be drilled after cutting ({', '.join(f'{d:g}' for d in round_d) or '-'}"
              " mm drills).",
-             f"* Small parts: {small} of {n_parts} parts are under {SMALL_PART_MM:g} mm both ways"
-             " and fabgen draws no tabs: cut on a fine slat bed or a sacrificial board, or tab"
-             " them in CAM.",
+             small_line,
              f"* Time (the BOM's estimate: {m.cut_speed_mm_min:g} mm/min on straights,"
              f" slowed on arcs under {m.slow_arc_radius_mm:g} mm radius to radius /"
              f" {m.slow_arc_radius_mm:g} of it, and {m.pierce_time_s:g} s a pierce): "

@@ -103,6 +103,24 @@ def flexure_boxes(flat) -> list[list[float]]:
     return sorted([round(float(v), 3) for v in g.bounds] for g in parts if not g.is_empty)
 
 
+def _bridges_record(flat, machine) -> dict:
+    """{"bridges": {count, width_mm, gap_mm, centres_mm}} of a part type that has them (in its
+    DXF coordinates: the sheet files' contours are open there), else {}."""
+    from fabgen.bridges import bridges_for, gap_mm
+
+    b = bridges_for(flat, machine, _kerf(machine))
+    if b is None or not b.count:
+        return {}
+    return {"bridges": {"count": b.count, "width_mm": machine.bridge_width_mm,
+                        "gap_mm": round(gap_mm(machine), 6),
+                        "centres_mm": np.round(b.centres_mm, 4).tolist()}}
+
+
+def _kerf(machine) -> float:
+    """The tool-path offset the files carry [mm] (half the kerf, or 0: nominal)."""
+    return machine.kerf_mm / 2 if machine.kerf_offset_in_dxf else 0.0
+
+
 def parts_record(catalog: PartCatalog, wing: WingGeometry, sheets: Sequence[SheetLayout],
                  extra=()) -> dict:
     """parts.json: every part type, its instances and where they sit in the wing (``extra``:
@@ -115,6 +133,7 @@ def parts_record(catalog: PartCatalog, wing: WingGeometry, sheets: Sequence[Shee
         f = p.flat
         minx, miny, maxx, maxy = f.outline.bounds
         types.append({
+            **_bridges_record(f, wing.spec.machine),
             "id": f.part_id, "kind": p.kind.name.lower(), "quantity": f.quantity,
             "size_mm": [round(maxx - minx, 3), round(maxy - miny, 3)],
             "area_mm2": round(f.area_mm2, 4), "mass_g": round(sheet_mass_g(f.area_mm2, t, rho), 5),
@@ -132,6 +151,7 @@ def parts_record(catalog: PartCatalog, wing: WingGeometry, sheets: Sequence[Shee
     for f, kind, name, m in extra:
         minx, miny, maxx, maxy = f.outline.bounds
         types.append({
+            **_bridges_record(f, wing.spec.machine),
             "id": f.part_id, "kind": kind, "quantity": 1,
             "size_mm": [round(maxx - minx, 3), round(maxy - miny, 3)],
             "area_mm2": round(f.area_mm2, 4), "mass_g": round(sheet_mass_g(f.area_mm2, t, rho), 5),
@@ -167,9 +187,11 @@ def write_waterjet(stage: Stage, wing: WingGeometry, catalog: PartCatalog, *,
     from fabgen.io.dxf import write_part_dxf, write_sheet_dxf
     from fabgen.stages.pictures import part_preview, sheet_preview
 
+    from fabgen.bridges import bridges_for
+
     say = progress or (lambda msg: None)
     m = wing.spec.machine
-    kerf = m.kerf_mm / 2 if m.kerf_offset_in_dxf else 0.0
+    kerf = _kerf(m)
     files = []
     by_id = catalog.by_id()
     by_id.update({f.part_id: f for f, *_ in extra})
@@ -189,12 +211,15 @@ def write_waterjet(stage: Stage, wing: WingGeometry, catalog: PartCatalog, *,
                         sheet_height_mm=m.sheet_width_mm, spacing_mm=m.part_spacing_mm,
                         margin_mm=m.sheet_margin_mm, part_rotations_deg=dict.fromkeys(arms, turns),
                         progress=progress)
+    bridges = {pid: b for pid, f in by_id.items()
+               if (b := bridges_for(f, m, kerf)) is not None and b.count}
     for s in sheets:
         rel = f"sheets/sheet-{s.sheet_index + 1:02d}_mm.dxf"
-        write_sheet_dxf(stage.path(rel), s, by_id, kerf_offset_mm=kerf, etch=m.etch_ids)
+        write_sheet_dxf(stage.path(rel), s, by_id, kerf_offset_mm=kerf, etch=m.etch_ids,
+                        bridges=bridges)
         cam = f"sheets/cut/sheet-{s.sheet_index + 1:02d}_mm.dxf"
         write_sheet_dxf(stage.path(cam), s, by_id, kerf_offset_mm=kerf, etch=m.etch_ids,
-                        cut_only=True)
+                        cut_only=True, bridges=bridges)
         files += [rel, cam]
         if pictures:
             sheet_preview(stage.path(f"preview/sheets/sheet-{s.sheet_index + 1:02d}.png"), s,
