@@ -1172,11 +1172,13 @@ def _output_spec(target: Path) -> Path | None:
 
 
 def review_paths(targets: Iterable[str | Path], rules: ReviewRules | None = None, *,
-                 relative: bool = False) -> Review:
+                 relative: bool = False, fast: bool = False) -> Review:
     """Review files and output folders. Folders: every DXF in them and the consistency checks.
 
     rules : None reads ``spec.json`` of the (first) folder given, else the defaults
     relative : name the files of a folder relative to it (``parts/RU1_mm.dxf``)
+    fast : read plain ASCII files with the streaming reader (:func:`fabgen.io.dxf_entities.
+        read_entities`), for the files ``generate`` has just written
     Raises InputFileError for a missing or unreadable file (exit 2).
     """
     import json
@@ -1209,7 +1211,7 @@ def review_paths(targets: Iterable[str | Path], rules: ReviewRules | None = None
             if not path.is_file():
                 raise InputFileError(f"{path}: not a regular file (a FIFO or a device named"
                                      " .dxf); fabgen reads only regular files")
-    drawings = iter(read_all([p for _, paths in found for p in paths]))
+    drawings = iter(read_all([p for _, paths in found for p in paths], fast=fast))
     files: list[FileReview] = []
     findings: list[Finding] = []
     known: dict = {}
@@ -1250,27 +1252,28 @@ def _recorded_flexures(target: Path) -> dict:
 PARALLEL_READ_FILES = 6
 
 
-def _read_each(paths: list[Path]) -> list[tuple[bool, object]]:
+def _read_each(paths: list[Path], fast: bool = False) -> list[tuple[bool, object]]:
     """(True, drawing) or (False, the error) per path, in order."""
     from fabgen.io.dxf_entities import read_entities
 
     out = []
     for path in paths:
         try:
-            out.append((True, read_entities(path)))
+            out.append((True, read_entities(path, fast=fast)))
         except Exception as exc:  # noqa: BLE001 - raised by the caller, in the files' order
             out.append((False, exc))
     return out
 
 
-def read_all(paths: list[Path]) -> list:
+def read_all(paths: list[Path], fast: bool = False) -> list:
     """Every file read back (:func:`fabgen.io.dxf_entities.read_entities`), in order: half of
-    them in a forked child where there are enough files and cores. The first file that cannot
-    be read (in this order) raises its error, whichever process read it."""
+    them in a forked child where there are enough files and cores (with ezdxf: the streaming
+    reader, ``fast``, reads them in this process faster than a child starts). The first file
+    that cannot be read (in this order) raises its error, whichever process read it."""
     import os
 
-    if len(paths) < PARALLEL_READ_FILES or (os.cpu_count() or 1) < 2:
-        results = _read_each(paths)
+    if fast or len(paths) < PARALLEL_READ_FILES or (os.cpu_count() or 1) < 2:
+        results = _read_each(paths, fast)
     else:
         import ezdxf  # noqa: F401 - imported once, before the fork, not in both processes
 

@@ -202,16 +202,29 @@ def _check_bounds(path: Path, entities: tuple[EntityRecord, ...]) -> None:
                              f" {MAX_DRAWN_LENGTH:g} (1 km in mm) per file")
 
 
-def read_entities(path: str | os.PathLike) -> DxfDrawing:
+def read_entities(path: str | os.PathLike, *, fast: bool = False) -> DxfDrawing:
     """Read every model-space entity of a DXF file.
 
+    fast : read a plain ASCII file with :func:`fabgen.io.dxf_fast.read_fast` (the same records,
+        without ezdxf's document; its structural checks in place of ezdxf's audit), ezdxf where
+        that declines; for the files ``generate`` has just written
     Raises InputFileError (exit 2) with one line for a file that is missing, empty, binary,
     truncated or otherwise not a DXF ezdxf can read.
     """
-    import ezdxf
-
     path = Path(path)
     _sniff(path)
+    if fast:
+        from fabgen.io.dxf_fast import read_fast
+
+        try:
+            drawing = read_fast(path)
+        except (ValueError, IndexError, KeyError):  # malformed: ezdxf says how
+            drawing = None
+        if drawing is not None:
+            _check_bounds(path, drawing.entities)
+            return drawing
+    import ezdxf
+
     try:
         doc = ezdxf.readfile(os.fspath(path))
         auditor = doc.audit()

@@ -348,7 +348,7 @@ def review_stage(stage: Stage, *, pictures: bool = True, page: bool = True) -> R
     returns the review."""
     from fabgen.review import review_paths
 
-    review = review_paths([stage.root], relative=True)
+    review = review_paths([stage.root], relative=True, fast=True)
     stage.write_json("review/review.json", review.to_json())
     if pictures:
         render_pictures(stage, review, root=stage.root)
