@@ -20,6 +20,8 @@ FLATTEN_MM = 2e-3
 FACING_RAD = math.radians(15.0)
 #: candidate partners per edge sample [-]
 NEAREST = 6
+#: threads of the facing-pairs neighbour query (-1: every core; the same pairs on any number)
+QUERY_WORKERS = -1
 #: a vertex turning more than this is a sharp corner (radius 0) [rad]
 SHARP_TURN_RAD = math.radians(25.0)
 #: smaller turns are tangent joins (rounding on the 1 µm grid) [rad]
@@ -210,25 +212,28 @@ def facing_pairs(pts, nrm, seg, a, b, seg_normal, reach_mm: float):
     lam = 1.5 * reach_mm
     radius = math.hypot(reach_mm, lam * 2.0 * math.sin(FACING_RAD + 1e-3))
     tree = cKDTree(np.column_stack([pts, -lam * nrm]))
-    _, j = tree.query(np.column_stack([pts, lam * nrm]), k=NEAREST, distance_upper_bound=radius)
+    _, j = tree.query(np.column_stack([pts, lam * nrm]), k=NEAREST, distance_upper_bound=radius,
+                      workers=QUERY_WORKERS)
     i = np.repeat(np.arange(len(pts)), NEAREST)
     j = j.ravel()
     found = j < len(pts)
     i, j = i[found], j[found]
     keep = seg[i] != seg[j]
     i, s = i[keep], seg[j[keep]]
-    p = pts[i]
-    ab = b[s] - a[s]
-    t = np.clip(np.einsum("ij,ij->i", p - a[s], ab) / np.einsum("ij,ij->i", ab, ab), 0.0, 1.0)
-    foot = a[s] + ab * t[:, None]
-    v = foot - p
-    dist = np.hypot(v[:, 0], v[:, 1])
+    # by components (x, y): a sample's foot on the segment, its distance and direction
+    px, py = pts[i, 0], pts[i, 1]
+    ax, ay = a[s, 0], a[s, 1]
+    abx, aby = b[s, 0] - ax, b[s, 1] - ay
+    t = np.clip(((px - ax) * abx + (py - ay) * aby) / (abx * abx + aby * aby), 0.0, 1.0)
+    fx, fy = ax + abx * t, ay + aby * t
+    vx, vy = fx - px, fy - py
+    dist = np.hypot(vx, vy)
     with np.errstate(invalid="ignore", divide="ignore"):
-        u = v / dist[:, None]
+        ux, uy = vx / dist, vy / dist
     cos_f = math.cos(FACING_RAD)
-    along_i = np.einsum("ij,ij->i", u, nrm[i])
-    along_s = np.einsum("ij,ij->i", u, seg_normal[s])
+    along_i = ux * nrm[i, 0] + uy * nrm[i, 1]
+    along_s = ux * seg_normal[s, 0] + uy * seg_normal[s, 1]
     material = (along_i >= cos_f) & (-along_s >= cos_f)
     void = (-along_i >= cos_f) & (along_s >= cos_f)
-    ok = (dist > 1e-9) & (dist <= reach_mm) & (material | void)
-    return i[ok], s[ok], dist[ok], foot[ok], void[ok]
+    ok = np.flatnonzero((dist > 1e-9) & (dist <= reach_mm) & (material | void))
+    return i[ok], s[ok], dist[ok], np.column_stack([fx[ok], fy[ok]]), void[ok]
