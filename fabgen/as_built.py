@@ -54,7 +54,7 @@ class Connections:
     law : (k, 6) int8 :class:`~fabgen.load_paths.Law` per global DOF; separates : (k, 6) int8
     +1 / -1 the direction along the DOF's axis in which ``joined`` leaves ``keeper`` (0 where
     the law is two-sided); spring_n_per_m : (k, 6) the spring that holds a lifted
-    ``CONTACT_TIE`` [N/m] (0 elsewhere); tied : (k,) a foot a cable tie holds to the sheet
+    ``CONTACT_TIE`` or ``TIE`` [N/m] (0 elsewhere); tied : (k,) a foot a cable tie holds to the sheet
     """
 
     node: np.ndarray
@@ -233,14 +233,16 @@ def connections(wing, joints: JointSet, element_part: np.ndarray,
     butt = at_lo | at_hi
     put(ci[~butt], lp.INTERLOCKED_CROSSING)
     put(ci[butt], lp.BUTT_CROSSING)
+    butt_conn = np.zeros(k, bool)
+    butt_conn[ci[butt]] = True
     sep[ci[butt], 1] = np.where(at_lo[butt], 1, -1)
     # the stringer leaves the seat toward its sheet: down under an upper half or an interior
     # course's rib (the row's side, +1), up above a lower half's (-1)
     sep[ci, 2] = -joints.sign[ri]
-    # snap-fits: the barb holds the seat in tension
+    # snap-fits: the barb holds the stringer as it leaves the rib (the seat is cut open)
     for col in (1, 2):
         si, sr = rows_matching(JointKind.SNAP_FIT, 0, col)
-        law[si, 2] = lp.Law.CONTACT_TIE
+        law[si, 2] = np.where(butt_conn[si], lp.SNAPPED_BUTT.law, lp.SNAPPED.law)
         spring[si, 2] = snap_stiffness_n_per_m(wing.spec, joints, sr)
     # feet on the spar sheet (keeper: the sheet)
     tie_foot = np.zeros(k, bool)
@@ -276,9 +278,9 @@ def connections(wing, joints: JointSet, element_part: np.ndarray,
         sep, spring = np.vstack([sep, np.zeros((m, 6), np.int8)]), np.vstack([spring,
                                                                            np.zeros((m, 6))])
         tie_foot, lift = np.r_[tie_foot, np.zeros(m, bool)], np.r_[lift, np.zeros(m, np.int8)]
-    one_sided = (law == lp.Law.CONTACT) | (law == lp.Law.CONTACT_TIE)
+    one_sided = np.isin(law, lp.ONE_SIDED)
     sep[~one_sided] = 0
-    spring[law != lp.Law.CONTACT_TIE] = 0.0
+    spring[~np.isin(law, lp.SPRUNG)] = 0.0
     for a in (law, sep, spring, c_node, c_keep, c_part, path):
         a.setflags(write=False)
     tie_foot.setflags(write=False)

@@ -554,14 +554,14 @@ def _stacked_core(joints: JointSet, by_kind: dict, cross: np.ndarray, placed_str
                     " on, last." if lev == 1 else " Then tie its tied feet, and the new"
                     " stringers', through the sheet below and the course under it.")
             add(f"Course {course}, rib {inst[rib].index + 1}",
-                f"{stand}ush {joints.names[rib]} down over the stringers until its"
+                f"{stand}ush {joints.names[rib]} down over the stringers through its"
                 f" {len(np.unique(joints.position_mm[rows], axis=0))} slot crossing(s)"
-                f" seat.{ties}", (1, 2, 4), [joints.names[s] for s in new]
+                f" until its feet meet the sheet.{ties}", (1, 2, 4), [joints.names[s] for s in new]
                 + [joints.names[rib]])
         if after:
             placed_str.update(after)
             add(f"Course {course}, over the tube", f"Lower {_list(joints.names[s] for s in after)}"
-                " onto the ribs over the tube until the slots seat (there the ribs' slots open"
+                " onto the ribs over the tube until its feet meet the sheet (there the ribs' slots open"
                 " upwards: the bearing rings under them must not pass the stringer).",
                 (1, 2), [joints.names[s] for s in after])
         for s in inner_str:
@@ -676,9 +676,9 @@ def assembly_steps(joints: JointSet, spec, skin=None, has_tube: bool = False,
             stand = (f"{hold.capitalize()} the {side} {what}"
                      f" {_list(joints.names[s] for s in new)} {where} the {sheet_word[side]}; "
                      if new else "")
-            words.append(f"{stand}push {joints.names[rib]} {verb} over them until its"
+            words.append(f"{stand}push {joints.names[rib]} {verb} over them through its"
                          f" {len(np.unique(joints.position_mm[rows], axis=0))} slot crossing(s)"
-                         f" seat{snaps}")
+                         f" until its feet meet the {sheet_word[side]}{snaps}")
             parts += [joints.names[s] for s in new] + [joints.names[rib]]
         tube = " closing its bearing round the tube" if has_tube and not stacked else ""
         ends = _butt_ties(joints, [r for r in by_kind.get(Kind.RIB_UPPER, [])

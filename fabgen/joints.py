@@ -127,6 +127,10 @@ class JointSizes:
     tab_play : how much thicker the tip cap plate may be than the sheet, and its cut edge out:
         the sheet's thickness tolerance + the cut tolerance (a tip tab's tie hole clears the
         plate by it, :class:`fabgen.parts.tip_cap.TipTabs`)
+    seat_gap : the gap cut between a crossing's two slot roots (the stringer's slot that much
+        deeper): 2 x the cut tolerance, so that the loop sheet - rib foot - seat - stringer
+        foot - sheet, four cut edges, never binds and both halves stand on their feet
+        (:mod:`fabgen.stacks`)
     """
 
     strut: float
@@ -161,6 +165,7 @@ class JointSizes:
     tongue_half: float
     butt_margin: float
     tab_play: float
+    seat_gap: float
 
     @classmethod
     def from_wing(cls, wing: WingGeometry) -> "JointSizes":
@@ -191,7 +196,27 @@ class JointSizes:
                    snap_link_v=t / 2, snap_travel=c / 2 + barb,
                    snap_width_max=snap_w + m.cut_tolerance_mm, tongue_half=max(t / 2 + c, web + tol.web_margin_mm),
                    butt_margin=c,
-                   tab_play=s.sheet_thickness_tolerance_mm + m.cut_tolerance_mm)
+                   tab_play=s.sheet_thickness_tolerance_mm + m.cut_tolerance_mm,
+                   seat_gap=seat_gap_mm(spec))
+
+
+def seat_gaps_mm(joints: "JointSet", rows: np.ndarray) -> np.ndarray:
+    """(k,) the gap cut between each crossing row's slot roots [mm]: ``sizes.seat_gap`` where
+    the stringer runs on through the rib, 0 where a stringer cell butts on it (the seat is the
+    cell's only hold across the sheet there, its datum: see :mod:`fabgen.stacks`)."""
+    rows = np.asarray(rows, dtype=np.int64)
+    spans = [joints.instances[int(s)].span_mm for s in joints.parts[rows, 1]]
+    y = joints.position_mm[rows, 1]
+    butt = np.array([sp is not None and (abs(yy - sp[0]) < 1e-6 or abs(yy - sp[1]) < 1e-6)
+                     for sp, yy in zip(spans, y)], dtype=bool)
+    return np.where(butt, 0.0, joints.sizes.seat_gap)
+
+
+def seat_gap_mm(spec) -> float:
+    """The deliberate gap between a crossing's slot roots [mm]: each half's seat-to-foot height
+    is cut to +- ``machine.cut_tolerance_mm``, so a loop closed at nominal would bind by up to
+    twice that; cut open by twice that, it never binds."""
+    return 2.0 * spec.machine.cut_tolerance_mm
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -314,7 +339,9 @@ class JointSet:
                                  ("rib_slot_depth_mm", float(abs(self.seat_z_mm[row]
                                                                  - self.pad_z_mm[row]))),
                                  ("stringer_slot_depth_mm",
-                                  float(abs(self.surface_z_mm[row] - self.seat_z_mm[row]))))
+                                  float(abs(self.surface_z_mm[row] - self.seat_z_mm[row])
+                                        + seat_gaps_mm(self, [row])[0])),
+                                 ("seat_gap_mm", float(seat_gaps_mm(self, [row])[0])))
             out.append(Joint(kind=kind, parts=names,
                              position_mm=tuple(float(v) for v in self.position_mm[row]),
                              hardware=self.hardware.get(kind, "") if self.tied[row] else "",

@@ -15,7 +15,9 @@ the lattice node: the rib at a crossing, the spar sheet at a foot):
 * ``CONTACT``: one-sided: ``b`` cannot move into ``a`` (compression is carried), it lifts off
   freely (tension is not);
 * ``CONTACT_TIE``: one-sided contact, and when it lifts a spring holds it (a cable tie's band,
-  a snap-fit barb under its latch), of the stiffness :mod:`fabgen.as_built` states.
+  a snap-fit barb under its latch), of the stiffness :mod:`fabgen.as_built` states;
+* ``TIE``: a spring that holds ``b`` only as it leaves ``a`` (a snap-fit barb under its latch
+  where the seat is cut open); ``b`` moves into ``a`` freely.
 
 For the one-sided entries ``separates`` names the direction in which ``b`` leaves ``a``:
 ``"toward_mid_plane"`` (a stringer leaving its rib's seat: down for an upper half),
@@ -24,7 +26,11 @@ For the one-sided entries ``separates`` names the direction in which ``b`` leave
 
 The crossings' rotations are held where the slots interlock over the pad's depth (a continuous
 stringer half); a stringer cell meets its rib on a butt face the sheet's thickness wide, which
-carries no moment. Feet are pinned: a half stands on the sheet's face; the tie (or, for an
+carries no moment. A crossing's seat is cut open (``JointSizes.seat_gap``, twice the cut
+tolerance) where the stringer runs on through the rib, so that both halves stand on their
+feet whatever the cut: the seat carries nothing up or down (its gap is far more than the
+joints' elastic motion), a snap-fit's barb holds the stringer as it leaves the rib. A stringer
+cell's seat is its datum and stays closed. Feet are pinned: a half stands on the sheet's face; the tie (or, for an
 untied foot, the rib crossings around it and friction) holds it in the sheet's plane: shear is
 taken as held, which is an assumption of this model, stated in ``verify.md``.
 """
@@ -42,6 +48,13 @@ class Law(enum.IntEnum):
     FREE = 1
     CONTACT = 2
     CONTACT_TIE = 3
+    TIE = 4
+
+
+#: the laws solved one-sided (each pass opens or closes them by the sign of the motion)
+ONE_SIDED = (Law.CONTACT, Law.CONTACT_TIE, Law.TIE)
+#: the laws with a spring of their own (as built: a tie's band, a snap-fit's arm)
+SPRUNG = (Law.CONTACT_TIE, Law.TIE)
 
 
 #: names of the one-sided directions, their codes in the arrays
@@ -85,8 +98,8 @@ INTERLOCKED_CROSSING = LoadPath(
     name="interlocked_crossing", parts="rib half -> stringer half (continuous through the rib)",
     dofs=(Resist(law=Law.RIGID, how="the rib's slot walls hold the stringer"),
           Resist(law=Law.RIGID, how="the stringer's slot walls hold the rib"),
-          Resist(law=Law.CONTACT, how="the rib's slot root bears on the stringer's at the seat",
-                 separates="toward_mid_plane"),
+          Resist(law=Law.FREE, how="the seat is cut open by twice the cut tolerance: the"
+                                   " slot roots never bear (both halves stand on their feet)"),
           _HELD_ROT, _HELD_ROT, _HELD_ROT))
 
 BUTT_CROSSING = LoadPath(
@@ -94,13 +107,17 @@ BUTT_CROSSING = LoadPath(
     dofs=(Resist(law=Law.RIGID, how="the cell's half pad sits in the rib's slot"),
           Resist(law=Law.CONTACT, how="the cell's cap and pad end butt on the rib's face: they"
                                       " push, they never pull", separates="away_from_rib"),
-          Resist(law=Law.CONTACT, how="the rib's slot root bears on the cell's half pad",
+          Resist(law=Law.CONTACT, how="the rib's slot root bears on the cell's half pad (a"
+                                      " cell's seat is not cut open: its datum)",
                  separates="toward_mid_plane"),
           _FREE_ROT, _FREE_ROT, _FREE_ROT))
 
-SNAPPED = Resist(law=Law.CONTACT_TIE, how="the seat in compression; the snap-fit barb under the"
-                                          " stringer's tongue in tension (the arm's axial"
-                                          " stiffness)", separates="toward_mid_plane")
+SNAPPED = Resist(law=Law.TIE, how="the snap-fit barb under the stringer's tongue as it leaves"
+                                  " the rib (the arm's axial stiffness); towards the rib the"
+                                  " seat's gap: free", separates="toward_mid_plane")
+SNAPPED_BUTT = Resist(law=Law.CONTACT_TIE, how="a cell's seat in compression; the snap-fit barb"
+                                               " under its tongue in tension (the arm's axial"
+                                               " stiffness)", separates="toward_mid_plane")
 
 FOOT = LoadPath(
     name="foot_on_sheet", parts="spar sheet -> rib or stringer half",

@@ -14,8 +14,10 @@ The fit check (:func:`fit_check`), on the placed solids:
   each half and the sheet; nose and tail tie, bearing: the two rib halves) are at most
   ``joints.fit_gap_mm`` apart (manifold3d's ``min_gap``);
 * **seating**: at every slot crossing, the rib's and the stringer's material along the crossing
-  line, within the mating plate's thickness, meet at the seat: their vertical gap is within
-  ``joints.fit_gap_mm`` (a deeper slot leaves a gap, a shallower one an overlap);
+  line, within the mating plate's thickness, stand the seat's deliberate gap apart
+  (``JointSizes.seat_gap``) within ``joints.fit_gap_mm`` (a deeper slot leaves more, a
+  shallower one less or an overlap); their other contact is the slot walls, across half the
+  slot's clearance each side (the touching check allows a crossing that);
 * **snap-fits**: every barb reaches at least half its depth into the stringer's plane, its
   latch face just beyond the stringer tongue's end (within ``snap_gap`` + ``joints.fit_gap_mm``),
   for each stringer cell it retains;
@@ -41,7 +43,7 @@ from scipy.spatial import cKDTree
 from shapely.geometry import Polygon
 
 from fabgen.errors import GeometryError
-from fabgen.joints import JointKind, JointSet
+from fabgen.joints import JointKind, JointSet, seat_gaps_mm
 from fabgen.parts.catalog import PartCatalog
 from fabgen.tolerance import tol
 from fabgen.wing import WingGeometry
@@ -115,8 +117,10 @@ class FitReport:
     """The fit check's result and its tolerances.
 
     unseated_nodes : lattice node indices (ascending) of every slot crossing that does not seat
-        (a gap above the tolerance, an overlap, a slot narrower than the mating sheet and its
-        clearance), for the frame model to release
+        (its roots farther apart or closer than the seat's gap by more than the tolerance, an
+        overlap, a slot narrower than the mating sheet and its clearance), for the frame model
+        to release
+    seat_gap_mm : the gap the slot roots are cut apart (``JointSizes.seat_gap``) [mm]
     """
 
     findings: tuple[Finding, ...]
@@ -129,6 +133,7 @@ class FitReport:
     seconds: float
     overlap_tol_mm3: float
     gap_tol_mm: float
+    seat_gap_mm: float
     solid_volume_mm3: float
     outline_volume_mm3: float
     unseated_nodes: tuple[int, ...] = ()
@@ -148,7 +153,8 @@ class FitReport:
     def summary(self) -> str:
         return (f"{len(self.clashes)} clashes in {self.pairs_tested} pairs (> {self.overlap_tol_mm3:g}"
                 f" mm^3), {self.joints_checked} joints checked, {self.crossings_seated}/"
-                f"{self.crossings} crossings seated (gap <= {self.gap_tol_mm:g} mm),"
+                f"{self.crossings} crossings seated (the slot roots {self.seat_gap_mm:.2f} mm"
+                f" apart, as cut, +- {self.gap_tol_mm:g} mm),"
                 f" {self.snap_fits_engaged}/{self.snap_fits} snap-fit latches engaged"
                 + (f" (flat latch face under the tongue >= {self.latch_face_min_mm:.2f} mm),"
                    if self.latch_face_min_mm is not None else ",") +
@@ -160,6 +166,7 @@ class FitReport:
                 "crossings": self.crossings, "crossings_seated": self.crossings_seated,
                 "connected_pieces": self.components,
                 "overlap_tolerance_mm3": self.overlap_tol_mm3, "gap_tolerance_mm": self.gap_tol_mm,
+                "seat_gap_mm": self.seat_gap_mm,
                 "solid_volume_mm3": round(self.solid_volume_mm3, 3),
                 "outline_volume_mm3": round(self.outline_volume_mm3, 3),
                 "unseated_nodes": list(self.unseated_nodes),
@@ -531,18 +538,22 @@ def _seat_gaps(placed: PlacedWing, joints: JointSet, thickness_mm: float,
 def slot_widths(placed: PlacedWing, joints: JointSet, rows: np.ndarray) -> np.ndarray:
     """(c, 2) narrowest width [mm] of the rib's and the stringer's slot at each slot-crossing
     row, as cut (the placed parts' outlines): the void about the crossing's centre line, across
-    the part at a quarter, half and three quarters of the slot's depth (from the seat towards
-    the pad's end on the rib, the surface on the stringer). What the review measures on the
+    the part at a quarter, half and three quarters of the slot's depth (from its root: the seat
+    on the rib, towards the pad's end, the seat's cut gap beyond it on the stringer, towards
+    the surface). What the review measures on the
     written files: a crossing whose slot is narrower than the mating sheet and its clearance
     does not seat, whatever the seat gap says."""
     out = np.full((len(rows), 2), np.inf)
     if len(rows) == 0:
         return out
     p = joints.position_mm[rows]
-    seat = joints.seat_z_mm[rows]
     reach = 3.0 * joints.sizes.slot_width
+    gaps = seat_gaps_mm(joints, rows)
     for col, far in ((0, joints.pad_z_mm[rows]), (1, joints.surface_z_mm[rows])):
         k = joints.parts[rows, col]
+        seat = joints.seat_z_mm[rows]
+        if col == 1:  # the stringer's root, the seat's gap beyond the rib's
+            seat = seat - np.sign(far - seat) * gaps
         inv = np.linalg.inv(placed.matrices[k])  # wing -> type coordinates
         polys = _valid_polygons(placed, k)  # an outline touching itself is measured, not a crash
         for f in (0.25, 0.5, 0.75):
@@ -699,13 +710,17 @@ def fit_check(wing: WingGeometry, catalog: PartCatalog,
         findings.append(Finding(what="clash", parts=(names[i], names[j]),
                                 position_mm=tuple(float(c) for c in at), value=float(v)))
     jpairs, jrows = _joint_pairs(joints)
-    _, gaps, _ = _pair_geometry(pr, jpairs, gap_tol)
-    touching = gaps <= gap_tol
+    # a crossing's halves meet only across the slot's play each side (the seat is cut open)
+    sz = joints.sizes
+    play = np.where(joints.kind[jrows] == list(JointKind).index(JointKind.SLOT_CROSSING),
+                    sz.clearance / 2, 0.0)
+    _, gaps, _ = _pair_geometry(pr, jpairs, gap_tol + play.max(initial=0.0))
+    touching = gaps <= gap_tol + play
     # the prism test measures along one axis; the few pairs it fails get manifold3d's true gap
     for q in np.flatnonzero(~touching):
         a, b = jpairs[q]
         gaps[q] = placed.solids[a].min_gap(placed.solids[b], SEARCH_MM)
-        touching[q] = gaps[q] <= gap_tol
+        touching[q] = gaps[q] <= gap_tol + play[q]
     for (a, b), g, r in zip(jpairs[~touching], gaps[~touching], jrows[~touching]):
         findings.append(Finding(what="not touching", parts=(names[a], names[b]),
                                 position_mm=tuple(float(c) for c in joints.position_mm[r]),
@@ -715,7 +730,7 @@ def fit_check(wing: WingGeometry, catalog: PartCatalog,
     widths = slot_widths(placed, joints, rows)
     need = joints.sizes.slot_width - tol.check_slack_mm  # the review's slot rule
     wide = (widths >= need).all(axis=1)
-    seated = (np.abs(seat) <= gap_tol) & wide
+    seated = (np.abs(seat - seat_gaps_mm(joints, rows)) <= gap_tol) & wide
     unseated = np.unique(crossing_nodes(wing, joints, rows[~seated]))
     for r, g, ok, w in zip(rows[~seated], seat[~seated], wide[~seated], widths[~seated]):
         a, b = joints.parts[r, :2]
@@ -723,7 +738,7 @@ def fit_check(wing: WingGeometry, catalog: PartCatalog,
         if not ok:
             findings.append(Finding(what="slot too narrow", parts=(names[a], names[b]),
                                     position_mm=where, value=float(w.min())))
-        elif g > gap_tol:  # an overlap is a clash: the clash check reports it
+        elif g > 0:  # an overlap is a clash: the clash check reports it
             findings.append(Finding(what="not seated", parts=(names[a], names[b]),
                                     position_mm=where, value=float(g)))
     # snap-fits: each barb reaches into the stringer's plane under the tongue's end
@@ -756,7 +771,7 @@ def fit_check(wing: WingGeometry, catalog: PartCatalog,
                      joint_pairs=len(jpairs), crossings=len(rows),
                      crossings_seated=int(seated.sum()), components=int(n_comp),
                      seconds=time.perf_counter() - t0, overlap_tol_mm3=vol_tol,
-                     gap_tol_mm=gap_tol, solid_volume_mm3=solid_vol,
+                     gap_tol_mm=gap_tol, seat_gap_mm=sz.seat_gap, solid_volume_mm3=solid_vol,
                      outline_volume_mm3=outline_vol,
                      unseated_nodes=tuple(int(v) for v in unseated),
                      snap_fits=len(snap_rows), snap_fits_engaged=int(engaged.sum()),

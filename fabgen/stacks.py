@@ -9,8 +9,12 @@ the parts go together (``binds``: below zero they must be forced).
 
 * **slot**: a plate of t +- dt in a slot of t + c +- tau: c - dt - tau to c + dt + tau.
 * **crossing loop**: sheet, rib foot, seat, stringer foot, sheet: the two halves' seat-to-foot
-  heights are each cut to +- tau, so one of the loop's three contacts opens by up to 2 tau; with
-  both feet tied down, the tie bends the half that far (stated, with the seat as the datum).
+  heights are each cut to +- tau, so a loop closed at nominal would bind by up to 2 tau (one
+  half standing that far off its feet); the seat is cut open by 2 tau
+  (``JointSizes.seat_gap``), so the loop's clearance runs from 0 to 4 tau and both halves
+  always stand on their feet. A stringer cell (``joints.stringer_cells``) butts on its rib: its
+  seat is its hold across the sheet there and stays closed; one contact of its loop opens by
+  up to 2 tau, which the cell's tie takes up.
 * **pin legs**: a two-leg pin's legs straddle the rib: spacing - pin diameter - the rib, less
   the film holes' tolerance.
 * **detent**: the rib's detent nub (t +- dt thick, its width cut to +- tau) in the strip's hole
@@ -54,7 +58,7 @@ def detent_clearance_mm(spec) -> float:
 
 def tolerance_stacks(spec) -> tuple[Stack, ...]:
     """Every fit of the parts as a clearance at the tolerance extremes (module docstring)."""
-    from fabgen.joints import snap_worst_case
+    from fabgen.joints import seat_gap_mm, snap_worst_case
     from fabgen.skin import default_leg_spacing_mm
 
     m, st, sk = spec.machine, spec.structure, spec.skin
@@ -63,10 +67,18 @@ def tolerance_stacks(spec) -> tuple[Stack, ...]:
     out = [Stack(name="slot", nominal_mm=c, least_mm=c - dt - tau, most_mm=c + dt + tau,
                  must_clear=True, note="machine.slot_clearance_mm against the sheet and cut"
                                        " tolerances")]
-    out.append(Stack(name="crossing loop", nominal_mm=0.0, least_mm=-2 * tau, most_mm=2 * tau,
-                     must_clear=False,
-                     note="sheet, rib foot, seat, stringer foot: one contact opens by up to"
-                          " 2 x machine.cut_tolerance_mm, which the foot's tie takes up"))
+    if spec.joints.stringer_cells:  # a cell's seat is its datum: not cut open
+        out.append(Stack(name="crossing loop", nominal_mm=0.0, least_mm=-2 * tau,
+                         most_mm=2 * tau, must_clear=False,
+                         note="sheet, rib foot, seat, cell foot: a stringer cell's seat is its"
+                              " hold across the sheet, not cut open; one contact opens by up to"
+                              " 2 x machine.cut_tolerance_mm, which the cell's tie takes up"))
+    else:
+        gap = seat_gap_mm(spec)
+        out.append(Stack(name="crossing loop", nominal_mm=gap, least_mm=gap - 2 * tau,
+                         most_mm=gap + 2 * tau, must_clear=True,
+                         note="sheet, rib foot, seat, stringer foot: the seat is cut open by"
+                              " 2 x machine.cut_tolerance_mm, so the loop never binds"))
     legs = sk.pin_leg_spacing_mm if sk.pin_leg_spacing_mm is not None \
         else default_leg_spacing_mm(spec)
     gap = legs - sk.pin_diameter_mm - t
@@ -95,7 +107,7 @@ def stacks_summary(spec) -> str:
 
 #: the spec field that sets each fit that must clear, and what it must be at least
 _FIELDS = {"slot": "machine.slot_clearance_mm", "pin legs": "skin.pin_leg_spacing_mm",
-           "detent": "skin.laser_tolerance_mm"}
+           "detent": "skin.laser_tolerance_mm", "crossing loop": "machine.cut_tolerance_mm"}
 
 
 def check_stacks(spec) -> None:

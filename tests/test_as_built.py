@@ -212,9 +212,13 @@ def test_every_shared_node_is_a_recorded_joint(built):
         foot = conn.path == [p.name for p in LOAD_PATHS].index("foot_on_sheet")
         assert np.all(conn.law[foot & conn.tied, 2] == Law.RIGID)
         assert np.all(conn.law[foot & ~conn.tied, 2] == Law.CONTACT)
-        # a snap-fit holds its crossing's seat in tension
+        # a snap-fit holds its stringer as it leaves the rib: across a seat cut open (a
+        # continuous half: nothing the other way), or a cell's closed seat in tension
         snaps = len(j.of_kind(JointKind.SNAP_FIT))
-        assert snaps > 0 and np.sum(conn.law[:, 2] == Law.CONTACT_TIE) >= snaps
+        sprung = Law.CONTACT_TIE if cells else Law.TIE
+        assert snaps > 0 and np.sum(conn.law[:, 2] == sprung) >= snaps
+        inter = conn.path == [p.name for p in LOAD_PATHS].index("interlocked_crossing")
+        assert np.all(np.isin(conn.law[inter, 2], (Law.FREE, Law.TIE)))
         # the butts: only with cells, and they push along y
         butt = conn.path == [p.name for p in LOAD_PATHS].index("butt_crossing")
         assert butt.any() == cells
@@ -227,7 +231,7 @@ def test_the_butts_tension_path_is_what_stiffens_the_wing(built):
     """Stringer cells butt on their ribs: on the bending's tension side the contacts open in y
     and the caps carry nothing across the rib. Giving the butts a two-sided y path raises E_f;
     every connection rigid raises it to the rigid-node frame's, which the continuous halves
-    nearly reach with their own one-sided seats and the snap-fits' compliant latches."""
+    approach with their seats cut open and the snap-fits' compliant latches."""
     wing, _, ab = built[True]
     conn = ab.connections
 
@@ -249,7 +253,11 @@ def test_the_butts_tension_path_is_what_stiffens_the_wing(built):
     assert cells.flexural_modulus_pa < 0.9 * pulled.flexural_modulus_pa
     assert pulled.flexural_modulus_pa < 0.9 * rigid.flexural_modulus_pa
     # (within 6 %: a snap-fit holds a lifted seat only by its link's bending, 3 E I / G^3)
-    assert cont.flexural_modulus_pa == pytest.approx(rigid.flexural_modulus_pa, rel=0.06)
+    # the continuous halves' seats are cut open (they carry nothing across the sheet; a
+    # snap-fit's compliant latch holds one way): 82 % of the rigid frame on this 4-cell stub
+    # (the full dmw-2017: 96 %), with the seats closed it was within 6 %
+    assert 0.75 * rigid.flexural_modulus_pa < cont.flexural_modulus_pa \
+        < rigid.flexural_modulus_pa
     assert cells.flexural_modulus_pa < 0.75 * cont.flexural_modulus_pa
 
 

@@ -66,10 +66,12 @@ def test_every_constrained_response_gradient_matches_finite_differences(linearis
     x = x0 - 0.1
     x[-1] = x0[-1] - 0.01  # the cap between its bounds
     rng = np.random.default_rng(1)
-    h = 5e-3  # mm: the penalty springs' conditioning leaves ~1e-9 noise in a solve, which a
+    h = 2e-3  # mm: the penalty springs' conditioning leaves ~1e-9 noise in a solve, which a
     # smaller step amplifies (the error grows from 4e-6 at 1e-2 mm to 1e-4 at 1e-3 mm); a larger
     # one leaves the curvature's h^2 error (the flight + twist buckling factor: 1.0e-4 at
-    # 1e-2 mm, 2.5e-5 at 5e-3 mm, since the tip cap holds the tip by its tabs)
+    # 1e-2 mm, 2.5e-5 at 5e-3 mm, since the tip cap holds the tip by its tabs) and, since the
+    # crossings' seats are cut open, steps over a kink: one band's most stressed strut changes
+    # within 5e-3 mm of x (its strut ratio 1.3e-3 off there; 3e-5 at 2e-3 mm)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         r0 = evaluate(lin, x)

@@ -10,7 +10,7 @@ import pytest
 from fabgen.errors import SpecError
 from fabgen.io.dxf import write_part_dxf
 from fabgen.io.dxf_read import assemble_parts, read_dxf
-from fabgen.joints import JointKind, JointSizes, check_snap_fit
+from fabgen.joints import JointKind, JointSizes, check_snap_fit, seat_gaps_mm
 from fabgen.parts.catalog import build_catalog
 from fabgen.pipeline import wing_from_spec
 from fabgen.spec import parse_spec
@@ -56,12 +56,16 @@ def test_records_cover_every_crossing_foot_and_rib(cut):
             assert j.seat_z_mm[row] == j.seat_z_mm[r]
         # the latch face is below the crossing's pad, on the half's side of the mid-plane
         assert j.sign[r] * (j.pad_z_mm[row] - j.pad_z_mm[r]) > 0
-    # the two slot depths sum to the interlocked height: they meet at one seat
+    # the two slot depths sum to the interlocked height and the seat's gap: the stringer's
+    # root twice the cut tolerance beyond the rib's (0 where a cell butts: its seat closed)
     recs = j.records()
-    for r in cross:
+    gaps = seat_gaps_mm(j, cross)
+    assert np.all(np.isin(gaps, (0.0, 2 * wing.spec.machine.cut_tolerance_mm)))
+    for r, g in zip(cross, gaps):
         sizes = dict(recs[r].sizes)
+        assert sizes["seat_gap_mm"] == g
         assert sizes["rib_slot_depth_mm"] + sizes["stringer_slot_depth_mm"] == pytest.approx(
-            abs(j.surface_z_mm[r] - j.pad_z_mm[r]), abs=1e-9)
+            abs(j.surface_z_mm[r] - j.pad_z_mm[r]) + g, abs=1e-9)
     # every rib's two halves are joined at the nose, the tail and the bearing
     n_ribs = wing.grid.n_span
     assert len(j.of_kind(JointKind.ZIP_TIE)) == 2 * n_ribs

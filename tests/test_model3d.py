@@ -109,9 +109,11 @@ def test_deepened_slot_is_not_seated(small):
     changed = _with_outline(catalog, n, catalog.types[n].flat.outline.difference(deeper))
     fit = fit_check(wing, changed)
     loose = [f for f in fit.findings if f.what == "not seated"]
-    # 0.5 mm deeper; the new root's fillets hold the mating plate's edges a little higher
-    assert any(np.allclose(f.position_mm, j.position_mm[r]) and 0.3 < f.value <= 0.5 + 1e-6
-               for f in loose), [f.message() for f in loose]
+    # 0.5 mm deeper than the seat's cut gap; the new root's fillets hold the mating plate's
+    # edges a little higher
+    g = j.sizes.seat_gap
+    assert any(np.allclose(f.position_mm, j.position_mm[r]) and 0.3 + g < f.value <= 0.5 + g
+               + 1e-6 for f in loose), [f.message() for f in loose]
     assert fit.crossings_seated == fit.crossings - len(loose) and not fit.ok
     assert not fit.clashes
 

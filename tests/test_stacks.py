@@ -29,7 +29,9 @@ def test_default_stacks_clear_at_the_extremes():
     dt = spec.structure.sheet_thickness_tolerance_mm
     assert by["slot"].least_mm == pytest.approx(0.38 - dt - tau)  # 0.123 mm: slides
     assert by["pin legs"].least_mm >= -1e-9 and by["detent"].least_mm > 0
-    assert by["crossing loop"].most_mm == pytest.approx(2 * tau)
+    # the seat cut open by 2 tau: the loop's clearance runs 0 .. 4 tau, never binding
+    assert by["crossing loop"].least_mm == pytest.approx(0.0, abs=1e-12)
+    assert by["crossing loop"].most_mm == pytest.approx(4 * tau) and by["crossing loop"].must_clear
     assert not any(s.binds for s in tolerance_stacks(spec))
     check_stacks(spec)
 

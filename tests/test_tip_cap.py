@@ -112,8 +112,8 @@ def test_the_drive_torque_reaches_the_lattice_through_the_tabs_alone(generated):
     x0, z0 = grid.tube_axis_x_mm * 1e-3, grid.tube_axis_z_mm * 1e-3
     torque = np.sum((xyz[:, 2] - z0) * f[:, 0] - (xyz[:, 0] - x0) * f[:, 2])  # about +y
     # all but what the bearings' spokes carry (pinned by a bending stiffness of
-    # PIN_SPOKE_FACTOR x a strut's: 0.3 % of it on dmw-2017)
-    assert abs(torque) == pytest.approx(DRIVE_TORQUE_NM, rel=5e-3)
+    # PIN_SPOKE_FACTOR x a strut's: 0.5 % of it on dmw-2017, against the tabs' way)
+    assert abs(torque) == pytest.approx(DRIVE_TORQUE_NM, rel=1e-2)
     assert np.abs(f[:, 2]).min() > 0.05 * np.abs(f[:, 2]).max()  # every tab pair takes its share
     # each pair's tie holds the plate on where it is pulled outboard (checked with the feet's)
     from fabgen.analysis.flight import tie_forces_n

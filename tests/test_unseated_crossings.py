@@ -201,7 +201,8 @@ def test_a_slot_narrower_than_its_clearance_is_unseated_as_the_review_says(short
     rows = j.of_kind(JointKind.SLOT_CROSSING)
     r = int(rows[j.sign[rows] > 0][1])
     w = j.sizes.slot_width
-    lo = j.seat_z_mm[r] + j.sizes.relief_h + 0.05
+    # just above the root's relief (the stringer's root the seat's cut gap below the rib's)
+    lo = j.seat_z_mm[r] - j.sizes.seat_gap + j.sizes.relief_h + 0.05
     hi = j.surface_z_mm[r] + 5.0
 
     def narrow(outline, u, off):  # both walls 0.152 mm in: 1.6 mm left of the stringer's slot

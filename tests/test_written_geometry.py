@@ -5,12 +5,14 @@ ezdxf's own path code (none of fabgen's DXF reader, writer or arc code), placed 
 the 4 x 4 transforms of ``parts.json``, and compared with the spec:
 
 * slots: the width of each rib and stringer slot is ``structure.sheet_thickness_mm +
-  machine.slot_clearance_mm``; the rib's slot root and the stringer's slot root are both at the
-  crossing's seat, and the two depths sum to the interlocked height (the rib pad's far end to the
-  surface, :class:`fabgen.joints.JointSet` ``pad_z_mm`` / ``surface_z_mm``);
+  machine.slot_clearance_mm``; the rib's slot root is at the crossing's seat and the
+  stringer's the seat's deliberate gap (twice ``machine.cut_tolerance_mm``) beyond it, so the
+  two depths sum to the interlocked height (the rib pad's far end to the surface,
+  :class:`fabgen.joints.JointSet` ``pad_z_mm`` / ``surface_z_mm``) and that gap;
 * material overlap at every crossing: where the two plates cross (the box of one sheet thickness
   each way), the heights at which the rib has material and those at which the stringer has
-  material must not overlap, and together they fill the interlocked height (the parts seat);
+  material must not overlap, and together they fill the interlocked height but for the seat's
+  gap, exactly there (the loop of feet and seat never binds);
 * kerf: with ``machine.kerf_offset_in_dxf = true`` every contour (outer contour with its slots,
   polygon cut-outs, round holes) is the nominal one offset by half the kerf away from the
   material, measured contour by contour against the file written with the default ``false``.
@@ -258,10 +260,12 @@ def crossings(result, placed) -> list[Crossing]:
 
 
 def test_slot_width_and_depths_measured_on_the_written_parts(written):
-    """Each crossing's two slots, measured: width = sheet + clearance (the spec), both roots at
-    the seat, depths summing to the interlocked height (the rib pad's far end to the surface)."""
+    """Each crossing's two slots, measured: width = sheet + clearance (the spec), the rib's root
+    at the seat, the stringer's twice the cut tolerance beyond it, depths summing to the
+    interlocked height (the rib pad's far end to the surface) and that gap."""
     spec, result, placed = written
     width = spec.structure.sheet_thickness_mm + spec.machine.slot_clearance_mm
+    gap = 2 * spec.machine.cut_tolerance_mm
     j = result.checked.catalog.joints
     recs = j.records()
     snaps = snapped_crossings(j)
@@ -272,12 +276,15 @@ def test_slot_width_and_depths_measured_on_the_written_parts(written):
         assert r.width == pytest.approx(width, abs=LENGTH_TOL_MM), f"rib slot width, {name}"
         assert s.width == pytest.approx(width, abs=LENGTH_TOL_MM), f"stringer slot width, {name}"
         assert r.root == pytest.approx(seat, abs=LENGTH_TOL_MM), f"rib slot root, {name}"
-        assert s.root == pytest.approx(seat, abs=LENGTH_TOL_MM), f"stringer slot root, {name}"
+        beyond = gap * np.sign(surface - seat)  # from the seat, away from the slot's mouth
+        assert s.root == pytest.approx(seat - beyond, abs=LENGTH_TOL_MM), \
+            f"stringer slot root, {name}"
         assert s.open_end == pytest.approx(surface, abs=LENGTH_TOL_MM), f"stringer top, {name}"
         assert r.open_end == pytest.approx(pad, abs=LENGTH_TOL_MM), f"rib pad end, {name}"
         rib_depth, stringer_depth = r.root - r.open_end, s.open_end - s.root
-        assert rib_depth + stringer_depth == pytest.approx(surface - pad, abs=2 * LENGTH_TOL_MM), \
-            f"slot depths do not sum to the interlocked height, {name}"
+        assert rib_depth + stringer_depth == pytest.approx(surface - pad + np.sign(
+            surface - pad) * gap, abs=2 * LENGTH_TOL_MM), \
+            f"slot depths do not sum to the interlocked height and the seat's gap, {name}"
         # and the joint records (joints.json, the BOM) say what was cut
         rec = dict(recs[row].sizes)
         assert rec["rib_slot_depth_mm"] == pytest.approx(rib_depth, abs=LENGTH_TOL_MM)
@@ -305,9 +312,11 @@ def test_crossing_plates_share_no_material_and_seat(written):
     """Where a rib and a stringer cross, the two plates occupy the box of one sheet thickness
     each way; a point of it is in both parts when the rib has material at that height within
     the stringer's thickness and the stringer has material at that height within the rib's.
-    So the two height sets must overlap by nothing and together fill the interlocked height."""
+    So the two height sets must overlap by nothing and together fill the interlocked height
+    but for the seat's gap (twice the cut tolerance), which lies just beyond the rib's root."""
     spec, result, placed = written
     half = spec.structure.sheet_thickness_mm / 2
+    gap = 2 * spec.machine.cut_tolerance_mm
     for name, _, rib, stringer, x, y, z_node, seat, surface, pad in crossings(result, placed):
         zr = heights(rib, x, half)
         zs = heights(stringer, y, half)
@@ -315,9 +324,14 @@ def test_crossing_plates_share_no_material_and_seat(written):
         overlap = zr.intersection(zs).length
         assert overlap < LENGTH_TOL_MM, f"rib and stringer overlap by {overlap:.3f} mm, {name}"
         interlocked = LineString([(0, pad), (0, surface)])
-        filled = zr.union(zs).intersection(interlocked).length
-        assert filled == pytest.approx(surface - pad, abs=LENGTH_TOL_MM), \
-            f"a gap of {surface - pad - filled:.3f} mm at the seat, {name}"
+        empty = interlocked.difference(zr.union(zs))
+        assert empty.length == pytest.approx(gap, abs=LENGTH_TOL_MM), \
+            f"a gap of {empty.length:.3f} mm at the seat, {name}"
+        (open_,) = [g for g in shapely.get_parts(empty) if g.length > LENGTH_TOL_MM]
+        beyond = gap * np.sign(surface - seat)
+        lo, hi = sorted((seat, seat - beyond))
+        assert open_.bounds[1] == pytest.approx(lo, abs=LENGTH_TOL_MM), name
+        assert open_.bounds[3] == pytest.approx(hi, abs=LENGTH_TOL_MM), name
 
 
 # ------------------------------------------------------------------ other joint features

@@ -9,7 +9,8 @@ stiffness is its load path's (:mod:`fabgen.load_paths`):
   rotational stiffness: rigid to about 1e-3 of a strut's compliance: dmw-2017's E_f within 2e-4 of merged nodes);
 * ``FREE`` and an open contact: :data:`OPEN_FRACTION` of the penalty (nothing, regularised so
   that a part held only by contacts is never singular while the contacts are sorted out);
-* an open ``CONTACT_TIE``: its tie or snap-fit spring.
+* an open ``CONTACT_TIE``, and an open ``TIE`` (its part leaving the keeper): its tie or
+  snap-fit spring; a closed ``TIE`` (pushing in) holds nothing.
 
 One-sided contacts are solved, not linearised away (:func:`solve_as_built`): every contact
 starts closed; each pass solves the linear frame, opens every closed contact that pulls
@@ -33,7 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fabgen.load_paths import LOAD_PATHS, Law
+from fabgen.load_paths import LOAD_PATHS, ONE_SIDED, SPRUNG, Law
 from fabgen.solver import FrameModel, LoadCase, solve_static
 from fabgen.solver.static import with_end_forces
 
@@ -65,7 +66,7 @@ def spring_stiffness(conn, closed: np.ndarray, k_t: float, k_r: float) -> np.nda
     law = conn.law
     held = (law == Law.RIGID) | (((law == Law.CONTACT) | (law == Law.CONTACT_TIE)) & closed)
     out = np.where(held, rigid, OPEN_FRACTION * rigid)
-    tie = (law == Law.CONTACT_TIE) & ~closed
+    tie = np.isin(law, SPRUNG) & ~closed
     return np.where(tie, np.maximum(conn.spring_n_per_m, OPEN_FRACTION * rigid), out)
 
 
@@ -118,7 +119,7 @@ class ContactState:
 
     def opened(self, conn) -> np.ndarray:
         """(k,) bool: connections with a one-sided DOF open."""
-        one = (conn.law == Law.CONTACT) | (conn.law == Law.CONTACT_TIE)
+        one = np.isin(conn.law, ONE_SIDED)
         return np.any(one & ~self.closed, axis=1)
 
 
@@ -214,7 +215,7 @@ def solve_contact_jobs(frame, jobs: list[ContactJob], backend: str = "auto", *,
         return [(solve_static(j.model, list(j.cases), backend=backend), [], [j.model] * len(j.cases))
                 for j in jobs]
     n_lat = frame.n_lattice_nodes
-    one_sided = (conn.law == Law.CONTACT) | (conn.law == Law.CONTACT_TIE)
+    one_sided = np.isin(conn.law, ONE_SIDED)
     sep = conn.separates.astype(np.float64)
     all_closed = np.ones((len(conn), 6), bool)
     work = [(j, c) for j, job in enumerate(jobs) for c in range(len(job.cases))]
@@ -345,10 +346,11 @@ def frame3dd_model(model: FrameModel, frame, state: ContactState | None
     converged contact ``state``: a part node whose connection holds any translation (rigid or
     a closed contact) is merged into the keeper's node, so the file is the rigid-node frame
     less the connections that hold nothing (unseated crossings, contacts open in every
-    translation), which keep their own node and carry nothing. Pinned joints are rigid there
-    and lifted seats closed (the tip cap's tabs too): the file is stiffer than the as-built
-    frame (dmw-2017: the first torsion mode 5 % higher, the first bending within 2 %, in-plane
-    bending 12 % higher, E_f within 1 %). Returns (model, (n,) the new index of
+    translation), which keep their own node and carry nothing. Pinned joints are rigid there,
+    lifted seats closed and the seats cut open held (the tip cap's tabs too): the file is
+    stiffer than the as-built frame (dmw-2017: the first torsion mode 6 % higher, the first
+    bending within 3 %, in-plane bending 16 % higher, the bench's torsion deflection 5 %
+    smaller). Returns (model, (n,) the new index of
     each old node or None when nothing changed, a note for the header)."""
     conn = frame.connections
     if conn is None or not model.n_springs:

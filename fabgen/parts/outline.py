@@ -8,9 +8,10 @@ machine's minimum inside radius with a true arc.
 Joints: every feature is cut from the wing's joint records (:mod:`fabgen.joints`). A rib half
 and a stringer half cross at a surface node and interlock through opposed slots in a pad under
 the node (the rib keeps the cap side, so rib caps run unbroken along the chord): the rib's slot
-runs from the sheet side up to the crossing's seat, the stringer's from the surface down to it,
-so the depths sum to the interlocked height, and both slot roots have a T-bone relief so the
-mating plate bottoms out. Where the cell under the node has room, the rib's slot wall runs on
+runs from the sheet side up to the crossing's seat, the stringer's from the surface down to
+the seat's deliberate gap below it (``JointSizes.seat_gap``: the loop of sheet, rib foot, seat
+and stringer foot never binds, and both halves stand on their feet), and both slot roots have
+a T-bone relief so the mating plate's corners clear them. Where the cell under the node has room, the rib's slot wall runs on
 as a snap-fit arm whose barb latches under the stringer's tongue (:class:`SnapArm`). Halves
 stand on the spar sheet's faces (z_mid +- t/2), held by one cable tie through both halves' foot
 holes and the hole pair in the sheet. A rib half's surface cap (``rib_cap`` wide) runs from the
@@ -30,8 +31,8 @@ from shapely import affinity
 from shapely.geometry import Polygon, box
 
 from fabgen.errors import GeometryError
-from fabgen.joints import (JointKind, JointSet, JointSizes, nose_start_x_mm, tail_end_x_mm,
-                           tail_takeover_x_mm)
+from fabgen.joints import (JointKind, JointSet, JointSizes, nose_start_x_mm, seat_gaps_mm,
+                           tail_end_x_mm, tail_takeover_x_mm)
 from fabgen.parts.features import (add_checked, as_polygon, fill_small_cutouts, rects, slot,
                                    smooth, subtract_checked)
 from fabgen.parts.planes import Kind, PartInstance
@@ -472,11 +473,15 @@ def stringer_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) ->
     lo, hi = inst.span_mm if inst.span_mm is not None else (-1e4, 1e4)
     half = box(max(lo, -1e4), t / 2, min(hi, 1e4), v_top)  # a stringer cell ends at rib planes
     poly = as_polygon(shapely.union_all(frame).intersection(half), part, "outline")
-    poly = _smooth_keeping(poly, [_relief(y, vs, 1, sz) for y, vs in zip(cy, v_seat)],
+    # the slot's root the seat's deliberate gap below the rib's where the half runs on through
+    # the rib: the crossing's loop never binds, the half stands on its feet (a cell's butt
+    # keeps its seat: its datum across the sheet)
+    v_root = v_seat - seat_gaps_mm(joints, cross)
+    poly = _smooth_keeping(poly, [_relief(y, vs, 1, sz) for y, vs in zip(cy, v_root)],
                            sz, part, ties=np.asarray(feet, dtype=np.float64))
 
     keep = []
-    for y, vs in zip(cy, v_seat):
+    for y, vs in zip(cy, v_root):
         cut = shapely.union_all([slot(y, v_top + 1.0, vs, sz.slot_width), _relief(y, vs, 1, sz)])
         poly = subtract_checked(poly, cut, part, f"slot at y = {y:.2f} mm")
         keep.append(cut)
@@ -568,6 +573,8 @@ def course_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> O
     # the far end of its pad
     far = pad if rib else top
     toward = np.sign(far - seat)
+    if not rib:  # a stringer's root the seat's deliberate gap beyond the rib's
+        seat = seat - toward * seat_gaps_mm(joints, cross)
     reliefs = [_relief(u, vs, int(d), sz) for u, vs, d in zip(cu, seat, toward)]
     tie_u = fu[tied]
     tie_v = np.where(on_lo[tied], z_lo + sz.tie_v, z_hi - sz.tie_v)

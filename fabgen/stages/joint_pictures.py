@@ -412,6 +412,7 @@ def rib_closeup(path, pr, placed: PlacedWing, joints: JointSet, row: int,
     title = (f"rib half onto its stringer: {names[rib]} onto {' + '.join(names[c] for c in cells)}"
              f" at x = {x:.1f}, y = {y:.1f} mm")
     sub = (f"slot {sz.slot_width:.2f} mm wide for the {t:g} mm plate, seat at z = {seat:.2f} mm"
+           f" cut {sz.seat_gap:.2f} mm open"
            + (f"; snap-fit leg {sz.snap_width:g} x {leg:.1f} mm on a {link:.1f} mm link, barb"
               f" {sz.snap_barb:.2f} mm" if snap else "; no snap-fit at this crossing"))
     _titles(pic, W, dpi, pt, title, sub, [("rib half", RIB_FILL), ("stringer", STRINGER_FILL)])
