@@ -147,9 +147,12 @@ def test_the_whole_corpus_builds_clean_or_is_refused_naming_a_field(corpus):
     assert all(o.field for o in refused)
     # nothing built is a mechanism: 13 wings of the tube's column and one more were "built"
     # at E_f 0.0-0.7 MPa while the tip cap was modelled as a rigid plate; they are refused now,
-    # naming lattice.pitch_mm, which moved the sensible cases' refusals from 9.6 % to 13.6 %
+    # naming lattice.pitch_mm (test_a_chord_holding_only_the_spar_column_...), which moved the
+    # sensible cases' refusals from 9.6 % to 13.6 %. The bound is 0.3 MPa since the crossings'
+    # seats are cut open: a 3-cell stub is bent on its central rib, which then reaches its
+    # stringers only through the spar sheet (E_f 0.5-4.9 MPa, 0.06-0.29 of the closed seats')
     built = [o for o in outcomes if o.status == "built"]
-    assert all(o.flexural_mpa is None or o.flexural_mpa >= 1.0 for o in built)
+    assert all(o.flexural_mpa is None or o.flexural_mpa >= 0.3 for o in built)
     sensible = [o for o in outcomes if o.case.thickness is not None
                 and 0.10 <= o.case.thickness <= 0.18]
     assert sum(o.status == "refused" for o in sensible) <= 0.15 * len(sensible)
