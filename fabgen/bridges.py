@@ -125,11 +125,15 @@ def gap_mm(machine) -> float:
     return float(machine.bridge_width_mm) + float(machine.kerf_mm)
 
 
-def bridges_for(part, machine, kerf_offset_mm: float = 0.0) -> Bridges | None:
+def bridges_for(part, machine, kerf_offset_mm: float | None = None) -> Bridges | None:
     """The bridges of ``part`` (a :class:`~fabgen.parts.flat.FlatPart`) under ``machine``'s
-    settings, or None: bridges off, or a part too large to need them. Kept on the part."""
+    settings, on its outer contour as the files draw it (``kerf_offset_mm``; None: the
+    machine's, half the kerf when ``machine.kerf_offset_in_dxf``), or None: bridges off, or a
+    part too large to need them. Kept on the part."""
     if machine.bridge_width_mm <= 0 or not is_small(part, machine.bridge_parts_under_mm):
         return None
+    if kerf_offset_mm is None:
+        kerf_offset_mm = machine.kerf_mm / 2 if machine.kerf_offset_in_dxf else 0.0
     key = ("bridges", float(machine.bridge_width_mm), float(machine.kerf_mm),
            int(machine.bridges_per_part), float(kerf_offset_mm))
     if key not in part._memo:

@@ -48,13 +48,14 @@ def test_a_bridge_never_lands_in_a_notch_or_on_a_short_edge():
     assert place_bridges(tiny, 1.5, 2, 0.5).count == 0
 
 
-def _bridged_spec():
+def _bridged_spec(**machine):
     data = tomllib.loads((TEMPLATES / "dmw-2017.toml").read_text())
     data["name"] = "bridged"
     data["wing"]["half_span_cells"] = 3
     data["requirements"]["target_twist_deg"] = 0.05
     data.setdefault("joints", {})["stringer_cells"] = True  # small cells between the ribs
     data.setdefault("machine", {})["bridge_width_mm"] = BRIDGE_MM
+    data["machine"].update(machine)
     return parse_spec(data, base_dir=TEMPLATES)
 
 
@@ -116,8 +117,29 @@ def test_a_bridged_part_reads_back_as_its_outline(bridged):
         assert min(abs(p["area_mm2"] - a) for a in areas) < 0.02
 
 
+def _pierces_match(out) -> None:
+    bom = json.loads((out / "bom.json").read_text())
+    for sheet in [s for s in bom["sheets"] if s["stock"] == "waterjet"]:
+        msp = ezdxf.readfile(out / sheet["dxf"].replace("sheets/", "sheets/cut/")).modelspace()
+        contours = len(msp.query("LWPOLYLINE[layer=='CUT_OUTER' | layer=='CUT_INNER']")) \
+            + len(msp.query("CIRCLE"))
+        assert sheet["pierces"] == contours
+
+
+def test_bridges_on_a_kerf_offset_drawing_are_counted_as_drawn(tmp_path):
+    """With the kerf offset drawn into the files the bridges sit on the offset contour, and
+    the BOM counts the pieces the files hold."""
+    from fabgen.pipeline import generate
+
+    run = generate(_bridged_spec(kerf_offset_in_dxf=True), tmp_path / "offset", verify=False,
+                   pictures=False)
+    assert not [f for f in run.review.errors if f.rule == "contour.open"]  # gaps as drawn
+    _pierces_match(run.output_dir)
+
+
 def test_each_bridged_piece_is_a_pierce_in_the_bom_and_the_shop_sheet(bridged):
     out = bridged.output_dir
+    _pierces_match(out)
     bom = json.loads((out / "bom.json").read_text())
     for sheet in [s for s in bom["sheets"] if s["stock"] == "waterjet"]:
         msp = ezdxf.readfile(out / sheet["dxf"].replace("sheets/", "sheets/cut/")).modelspace()
