@@ -323,6 +323,9 @@ class JointSet:
             JointKind.TIP_TAB: (("tie_passage_mm", 2 * sz.tie_r),),
             JointKind.SKIN_DETENT: (("width_mm", sz.detent_w), ("height_mm", sz.detent_h)),
         }
+        gaps = np.zeros(len(self))
+        cross = self.of_kind(JointKind.SLOT_CROSSING)
+        gaps[cross] = seat_gaps_mm(self, cross)
         for row in range(len(self)):
             kind = KINDS[self.kind[row]]
             names = tuple(self.names[i] if i >= 0 else "tube" if i == -2 else "tip_cap"
@@ -340,8 +343,8 @@ class JointSet:
                                                                  - self.pad_z_mm[row]))),
                                  ("stringer_slot_depth_mm",
                                   float(abs(self.surface_z_mm[row] - self.seat_z_mm[row])
-                                        + seat_gaps_mm(self, [row])[0])),
-                                 ("seat_gap_mm", float(seat_gaps_mm(self, [row])[0])))
+                                        + gaps[row])),
+                                 ("seat_gap_mm", float(gaps[row])))
             out.append(Joint(kind=kind, parts=names,
                              position_mm=tuple(float(v) for v in self.position_mm[row]),
                              hardware=self.hardware.get(kind, "") if self.tied[row] else "",
