@@ -1,8 +1,9 @@
 """A streaming reader of plain ASCII DXF files, for the review of the files ``generate`` has just
 written: the same :class:`~fabgen.io.dxf_entities.DxfDrawing` as
 :func:`~fabgen.io.dxf_entities.read_entities` (ezdxf), read from the bytes on disk as arrays
-of group codes and values, without building ezdxf's document (30-60 times faster on a nested
-sheet). It is a second reader, not the writer's geometry: every number comes from the file.
+of group codes and values, without building ezdxf's document (8 times faster on dmw-2017's
+19 files: 0.14 against 1.07 s). It is a second reader, not the writer's geometry: every
+number comes from the file.
 
 It takes only what it can read exactly as ezdxf does: an ASCII file of the R2000 sections whose
 model space holds LWPOLYLINE, CIRCLE, LINE, ARC and TEXT entities, in ASCII. Anything else (a
@@ -134,7 +135,6 @@ def _entities(codes, values, span, layers, owner):
     kinds = [values[lo + k] for k in starts.tolist()]
     if any(k not in TYPES for k in kinds):
         return None
-    ends = np.append(starts[1:], len(c))
     ent = np.cumsum(c == 0) - 1  # the entity of each tag
     if np.any(c == 67) or np.any(c == 210) or np.any(c == 230):  # paper space, extrusions
         return None
