@@ -345,7 +345,7 @@ def test_default_template_output_is_clean_and_fast(generated, capsys):
     elapsed = time.perf_counter() - start
     text = capsys.readouterr().out
     assert "0 error(s)" in text
-    review = result.review  # generate's own review of the same files (read back with ezdxf)
+    review = result.review  # generate's own review of the same files (its streaming reader)
     web = review.extreme("narrowest_web_mm")[0]
     assert len(result.checked.catalog.joints.of_kind(JointKind.SNAP_FIT))
     from fabgen.joints import snap_arm_width_mm
