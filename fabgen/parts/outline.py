@@ -202,6 +202,11 @@ def rib_outline(k: int, joints: JointSet, wing: WingGeometry, part: str) -> Outl
     tie_v = np.r_[np.full(len(feet_x), sz.tie_v), np.full(len(tie_x), v_butt + sz.tie_v)]
     poly = _smooth_keeping(poly, [_relief(x, vs, -1, sz) for x, vs in zip(cx, v_seat)],
                            sz, part, ties=np.concatenate([feet_x, tie_x]), tie_v=tie_v)
+    # the mitred opening restores a wedge's tip where its two long edges meet: at a nose that
+    # starts in a wedge on the butt line, below it, into the other half (oaf128 at 600 mm:
+    # 0.17 mm, a clash); the half keeps to its own side
+    if not half.contains(poly):
+        poly = as_polygon(poly.intersection(half), part, "outline")
     # slots from the sheet side up to each crossing's seat, relieved at the root
     v_open = v_pad - 1.0
     for a in arms:
