@@ -4,17 +4,14 @@ sheet files' outer contours, read back with ezdxf, counted as pierces, accepted 
 only at their width."""
 
 import json
-import tomllib
-from pathlib import Path
 
 import ezdxf
 import numpy as np
 import pytest
+from conftest import short_spec
 
 from fabgen.bridges import bridged_ring_area, open_pieces, place_bridges
-from fabgen.spec import parse_spec
 
-TEMPLATES = Path(__file__).resolve().parents[1] / "templates"
 BRIDGE_MM = 0.6
 
 
@@ -49,14 +46,10 @@ def test_a_bridge_never_lands_in_a_notch_or_on_a_short_edge():
 
 
 def _bridged_spec(**machine):
-    data = tomllib.loads((TEMPLATES / "dmw-2017.toml").read_text())
-    data["name"] = "bridged"
-    data["wing"]["half_span_cells"] = 3
-    data["requirements"]["target_twist_deg"] = 0.05
-    data.setdefault("joints", {})["stringer_cells"] = True  # small cells between the ribs
-    data.setdefault("machine", {})["bridge_width_mm"] = BRIDGE_MM
-    data["machine"].update(machine)
-    return parse_spec(data, base_dir=TEMPLATES)
+    """A 3-cell dmw-2017 of stringer cells (small parts between the ribs), bridged."""
+    return short_spec("dmw-2017", 3, requirements={"target_twist_deg": 0.05},
+                      joints={"stringer_cells": True},
+                      machine={"bridge_width_mm": BRIDGE_MM, **machine})
 
 
 @pytest.fixture(scope="module")
@@ -140,12 +133,6 @@ def test_bridges_on_a_kerf_offset_drawing_are_counted_as_drawn(tmp_path):
 def test_each_bridged_piece_is_a_pierce_in_the_bom_and_the_shop_sheet(bridged):
     out = bridged.output_dir
     _pierces_match(out)
-    bom = json.loads((out / "bom.json").read_text())
-    for sheet in [s for s in bom["sheets"] if s["stock"] == "waterjet"]:
-        msp = ezdxf.readfile(out / sheet["dxf"].replace("sheets/", "sheets/cut/")).modelspace()
-        contours = len(msp.query("LWPOLYLINE[layer=='CUT_OUTER' | layer=='CUT_INNER']")) \
-            + len(msp.query("CIRCLE"))
-        assert sheet["pierces"] == contours
     shop = (out / "shop.md").read_text()
     assert f"bridges of {BRIDGE_MM:g} mm" in shop and "file the stubs flush" in shop
 
@@ -182,8 +169,6 @@ def test_a_gap_that_is_not_a_bridge_is_an_error(bridged, tmp_path):
 def test_bridges_are_off_by_default_and_checked():
     from fabgen.errors import SpecError
 
-    data = tomllib.loads((TEMPLATES / "dmw-2017.toml").read_text())
-    assert parse_spec(data, base_dir=TEMPLATES).machine.bridge_width_mm == 0
-    data.setdefault("machine", {})["bridge_width_mm"] = -0.5
+    assert short_spec("dmw-2017").machine.bridge_width_mm == 0
     with pytest.raises(SpecError, match="machine.bridge_width_mm"):
-        parse_spec(data, base_dir=TEMPLATES)
+        short_spec("dmw-2017", machine={"bridge_width_mm": -0.5})

@@ -3,26 +3,18 @@ sheet: tied through both halves where a tie's pads fit (dmw-2017's symmetric sec
 ends, naca2412-p30's nose), said why not where they do not (dat-naca4415's cambered section),
 and the assembly steps ask for exactly the ties the joint records hold."""
 
-import tomllib
-from pathlib import Path
-
 import numpy as np
 import pytest
+from conftest import short_spec
 
 from fabgen.bom import assembly_steps
 from fabgen.joints import JointKind, Kind, butt_tie_summary, half_height_mm
 from fabgen.parts.catalog import build_catalog
 from fabgen.pipeline import wing_from_spec
-from fabgen.spec import parse_spec
-
-TEMPLATES = Path(__file__).resolve().parents[1] / "templates"
 
 
 def _short(name: str, cells: int = 3):
-    data = tomllib.loads((TEMPLATES / f"{name}.toml").read_text())
-    data["wing"].pop("half_span_mm", None)
-    data["wing"]["half_span_cells"] = cells
-    wing = wing_from_spec(parse_spec(data, base_dir=TEMPLATES))
+    wing = wing_from_spec(short_spec(name, cells))
     return wing, build_catalog(wing).joints
 
 
