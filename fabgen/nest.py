@@ -8,8 +8,9 @@ few rectangular sheets as it can and returns one :class:`SheetLayout` per sheet.
   re-solved until its strip fits the usable sheet width (FABRICATION.md §3). spyrrow has no
   holes, so parts are never nested inside another part's cut-outs.
 * ``"rectpack"``: bounding boxes (MaxRects), pure Python, fast and robust; wastes concavities.
-* ``"auto"``: rectpack when its layout already uses the fewest sheets possible (the sheet count of
-  the area bound: no nester can use fewer, so sheets and utilisation are as good as spyrrow's)
+* ``"auto"``: rectpack when its layout already uses the fewest sheets possible
+  (:func:`sheet_bound`: the area, and the sections of the parts that must cross a middle line of
+  the sheet; no nester can use fewer, so sheets and utilisation are as good as spyrrow's)
   or the job has more than :data:`AUTO_SPYRROW_MAX_INSTANCES` instances, else spyrrow,
   falling back to rectpack (with a warning) if spyrrow fails. spyrrow preprocesses
   every part type for half a second per solve, so this saves most of the nesting time on the
@@ -210,6 +211,115 @@ def nest_parts(
     """
     if backend not in BACKENDS:
         raise SpecError(f"nesting backend {backend!r} is not one of {', '.join(BACKENDS)}")
+    job = _make_job(parts, sheet_width_mm=sheet_width_mm, sheet_height_mm=sheet_height_mm,
+                    spacing_mm=spacing_mm, margin_mm=margin_mm, rotations_deg=rotations_deg,
+                    part_rotations_deg=part_rotations_deg)
+    if job is None:
+        return []
+    boxes = None
+    if backend == "auto":
+        boxes = _nest_rectpack(job)
+        if len(boxes) <= _bound(job).sheets \
+                or len(_instances(job)) > AUTO_SPYRROW_MAX_INSTANCES:
+            return _finish(job, boxes, "rectpack")
+    if backend in ("auto", "spyrrow"):
+        try:
+            sheets = _nest_spyrrow(job, seed=seed, max_evaluations=max_evaluations,
+                                   beat=None if boxes is None else len(boxes),
+                                   progress=progress)
+            if sheets is None:  # it cannot use fewer sheets than rectpack's layout
+                return _finish(job, boxes, "rectpack")
+            return _finish(job, sheets, "spyrrow")
+        except Exception as exc:  # noqa: BLE001 - any solver failure falls back in auto mode
+            if backend == "spyrrow":
+                raise
+            warnings.warn(f"spyrrow nesting failed ({exc}); falling back to rectpack", RuntimeWarning,
+                          stacklevel=2)
+    return _finish(job, _nest_rectpack(job), "rectpack")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class CrossingBound:
+    """The sheets that the parts crossing one middle line of the sheet need, wherever they lie.
+
+    A part longer than half the usable length along one axis, in every rotation it may take,
+    crosses the line through the sheet's middle across that axis; on it the part takes at
+    least its narrowest cross-section there plus the spacing (:func:`_crossings`), and one
+    sheet's line holds its usable width plus one spacing.
+
+    sheets : the fewest sheets those sections fit on (0: no part crosses) [-]
+    parts : the part types that cross it
+    instances : how many parts that is [-]
+    section_mm : their sections plus spacings, summed over every instance [mm]
+    per_sheet_mm : what one sheet's middle line holds [mm]
+    length_mm : the usable length the parts are longer than half of [mm]
+    """
+
+    sheets: int
+    parts: tuple[str, ...]
+    instances: int
+    section_mm: float
+    per_sheet_mm: float
+    length_mm: float
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SheetBound:
+    """The fewest sheets any layout of a job can use, and what sets that number.
+
+    sheets : the bound: the largest of the three below [-]
+    by_area : the parts' footprint area over a sheet's usable area, rounded up [-]
+    area_mm2, usable_mm2 : the summed footprints and one sheet's usable area [mm^2]
+    across : the parts longer than half the sheet (along x) crossing its middle line
+    along : the parts taller than half the sheet (along y) crossing its other middle line
+    """
+
+    sheets: int
+    by_area: int
+    area_mm2: float
+    usable_mm2: float
+    across: CrossingBound
+    along: CrossingBound
+
+    def reason(self, *, sheet: str = "sheet") -> str:
+        """Why no layout uses fewer sheets, in words (for the BOM and the job sheet)."""
+        line = max((self.across, self.along), key=lambda b: b.sheets)
+        if line.sheets > self.by_area:
+            return (f"{line.instances} parts ({', '.join(line.parts)}) are longer than half the"
+                    f" {sheet}'s usable {line.length_mm:g} mm in every way they may lie, so each"
+                    f" crosses its middle line; their narrowest sections there and the spacing"
+                    f" add up to {line.section_mm:.0f} mm, and one {sheet} holds"
+                    f" {line.per_sheet_mm:.0f} mm")
+        return (f"the parts' footprints cover {self.area_mm2 / self.usable_mm2:.2f} of one"
+                f" {sheet}'s usable area")
+
+
+def sheet_bound(parts: Sequence[FlatPart], *, sheet_width_mm: float, sheet_height_mm: float,
+                spacing_mm: float, margin_mm: float,
+                rotations_deg: Sequence[float] = (0.0, 90.0, 180.0, 270.0),
+                part_rotations_deg: Mapping[str, Sequence[float]] | None = None) -> SheetBound:
+    """The fewest sheets any nester can lay ``parts`` out on, with the same arguments as
+    :func:`nest_parts`: by area, and by the cross-sections of the parts that must cross a middle
+    line of the sheet (:class:`CrossingBound`). A layout of that many sheets is the best there
+    is; one of more says how far from it the nester stayed."""
+    job = _make_job(parts, sheet_width_mm=sheet_width_mm, sheet_height_mm=sheet_height_mm,
+                    spacing_mm=spacing_mm, margin_mm=margin_mm, rotations_deg=rotations_deg,
+                    part_rotations_deg=part_rotations_deg)
+    if job is None:
+        none = CrossingBound(sheets=0, parts=(), instances=0, section_mm=0.0, per_sheet_mm=0.0,
+                             length_mm=0.0)
+        return SheetBound(sheets=0, by_area=0, area_mm2=0.0, usable_mm2=1.0, across=none,
+                          along=none)
+    return _bound(job)
+
+
+# ---------------------------------------------------------------------- internals
+
+
+def _make_job(parts: Sequence[FlatPart], *, sheet_width_mm: float, sheet_height_mm: float,
+              spacing_mm: float, margin_mm: float, rotations_deg: Sequence[float],
+              part_rotations_deg: Mapping[str, Sequence[float]] | None) -> _Job | None:
+    """The checked job of :func:`nest_parts` (None for no parts); raises as it documents."""
     for name, v in (("sheet_width_mm", sheet_width_mm), ("sheet_height_mm", sheet_height_mm)):
         if not (math.isfinite(v) and v > 0):
             raise SpecError(f"{name} must be > 0, got {v}")
@@ -236,35 +346,13 @@ def nest_parts(
         _check_fits(p.part_id, feet[p.part_id], rots[p.part_id], usable_w, usable_h, sheet_width_mm,
                     sheet_height_mm, margin_mm)
     if not parts:
-        return []
+        return None
     job = _Job(
         by_id=by_id, feet=feet, rots=rots, usable_w=usable_w, usable_h=usable_h,
         sheet_w=sheet_width_mm, sheet_h=sheet_height_mm, spacing=spacing_mm, margin=margin_mm,
         crossings=_crossings(feet, rots, usable_w, usable_h, spacing_mm),
     )
-    boxes = None
-    if backend == "auto":
-        boxes = _nest_rectpack(job)
-        if len(boxes) <= _sheet_lower_bound(job) \
-                or len(_instances(job)) > AUTO_SPYRROW_MAX_INSTANCES:
-            return _finish(job, boxes, "rectpack")
-    if backend in ("auto", "spyrrow"):
-        try:
-            sheets = _nest_spyrrow(job, seed=seed, max_evaluations=max_evaluations,
-                                   beat=None if boxes is None else len(boxes),
-                                   progress=progress)
-            if sheets is None:  # it cannot use fewer sheets than rectpack's layout
-                return _finish(job, boxes, "rectpack")
-            return _finish(job, sheets, "spyrrow")
-        except Exception as exc:  # noqa: BLE001 - any solver failure falls back in auto mode
-            if backend == "spyrrow":
-                raise
-            warnings.warn(f"spyrrow nesting failed ({exc}); falling back to rectpack", RuntimeWarning,
-                          stacklevel=2)
-    return _finish(job, _nest_rectpack(job), "rectpack")
-
-
-# ---------------------------------------------------------------------- internals
+    return job
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -333,10 +421,23 @@ def _area_bound(pids: list[str], job: _Job) -> int:
     return math.ceil(_area(pids, job) / (job.usable_w * job.usable_h) - 1e-12)
 
 
-def _sheet_lower_bound(job: _Job) -> int:
-    """Fewest sheets any layout can use: the footprints' area over the usable sheet area [-]."""
+def _bound(job: _Job) -> SheetBound:
+    """:func:`sheet_bound` of a job."""
     area = sum(job.feet[pid].area * p.quantity for pid, p in job.by_id.items())
-    return max(1, math.ceil(area / (job.usable_w * job.usable_h) - 1e-12))
+    by_area = max(1, math.ceil(area / (job.usable_w * job.usable_h) - 1e-12))
+    s = job.spacing
+    lines = []
+    for k, (length, width) in enumerate(((job.usable_w, job.usable_h),
+                                         (job.usable_h, job.usable_w))):
+        ids = tuple(pid for pid in job.by_id if job.crossings[pid][k] > 0)
+        need = sum(job.crossings[pid][k] * job.by_id[pid].quantity for pid in ids)
+        lines.append(CrossingBound(
+            sheets=math.ceil(need / (width + s) - 1e-9) if ids else 0, parts=ids,
+            instances=sum(job.by_id[pid].quantity for pid in ids), section_mm=need,
+            per_sheet_mm=width + s, length_mm=length))
+    return SheetBound(sheets=max(by_area, lines[0].sheets, lines[1].sheets), by_area=by_area,
+                      area_mm2=area, usable_mm2=job.usable_w * job.usable_h,
+                      across=lines[0], along=lines[1])
 
 
 def _instances(job: _Job) -> list[str]:

@@ -319,7 +319,7 @@ def generate(spec: WingSpecFile, output_dir: str | Path, *, progress: Progress =
             bom = bom_result.bom
             from fabgen.stages.shop import write_shop
 
-            write_shop(stage, wing, catalog, bom, waterjet.sheets, skin.skin)
+            write_shop(stage, wing, catalog, bom, waterjet.sheets, skin.skin, waterjet.bound)
         from fabgen.stages.review_page import review_page_stage, review_stage
 
         progress("reviewing the written cut files")

@@ -1,6 +1,6 @@
 """The nose and tail, where a rib's halves butt on the mid-plane ahead of and behind the spar
-sheet: tied through both halves where a tie's pads fit (dmw-2017's symmetric section at both
-ends, naca2412-p30's nose), said why not where they do not (dat-naca4415's cambered section),
+sheet: tied through both halves where a tie's pads fit (dmw-2017's symmetric section and
+naca2412-p30's 375 mm cambered one, at both ends), said why not where they do not (dat-naca4415's cambered section),
 and the assembly steps ask for exactly the ties the joint records hold."""
 
 import numpy as np
@@ -24,7 +24,7 @@ def case(request):
 
 
 #: the ends each template's ribs are tied at
-TIED_ENDS = {"dmw-2017": ("nose", "tail"), "naca2412-p30": ("nose",), "dat-naca4415": ()}
+TIED_ENDS = {"dmw-2017": ("nose", "tail"), "naca2412-p30": ("nose", "tail"), "dat-naca4415": ()}
 
 
 def _rib_steps(joints, spec):

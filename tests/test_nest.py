@@ -14,7 +14,7 @@ from shapely.geometry import box
 from fabgen.errors import GeometryError, SpecError
 from fabgen.io.dxf import write_sheet_dxf
 from fabgen.io.dxf_read import assemble_parts, read_dxf
-from fabgen.nest import nest_parts, placed_footprint, validate_layout
+from fabgen.nest import nest_parts, placed_footprint, sheet_bound, validate_layout
 from fabgen.parts.flat import FlatPart
 
 SHEET = dict(sheet_width_mm=1220.0, sheet_height_mm=610.0, spacing_mm=3.0, margin_mm=10.0)
@@ -129,6 +129,30 @@ def test_auto_takes_rectpack_when_it_already_uses_the_fewest_sheets():
     (s,) = nest_parts(parts, **SHEET)
     assert s.backend == "rectpack"
     check_layouts([s], parts)
+
+
+def test_the_sheet_bound_counts_the_parts_that_cross_the_sheets_middle():
+    """Six 700 x 100 mm strips cover 0.6 of a sheet, but each is longer than half the usable
+    1200 mm in any way it lies, so each crosses the middle line, where 590 mm holds five of
+    their 103 mm: two sheets, whatever the nester; auto sees its boxes reach that and stops."""
+    parts = [strip_part(length_mm=700.0, height_mm=100.0, quantity=6)]
+    bound = sheet_bound(parts, **SHEET)
+    assert (bound.by_area, bound.across.sheets, bound.along.sheets, bound.sheets) == (1, 2, 0, 2)
+    assert bound.across.parts == ("ST01",) and bound.across.instances == 6
+    assert bound.across.section_mm == pytest.approx(6 * 103.0, abs=0.01)
+    assert bound.across.per_sheet_mm == pytest.approx(593.0)
+    assert "6 parts (ST01) are longer than half the sheet's usable 1200 mm" in bound.reason()
+    sheets = nest_parts(parts, **SHEET)
+    assert len(sheets) == 2 and {s.backend for s in sheets} == {"rectpack"}
+    five = sheet_bound([strip_part(length_mm=700.0, height_mm=100.0, quantity=5)], **SHEET)
+    assert five.sheets == 1 and "cover 0.49 of one sheet's usable area" in five.reason()
+
+
+def test_the_sheet_bound_never_exceeds_a_layout():
+    for parts in (mixed_parts(), [rib_part(quantity=4), square_part(quantity=3)],
+                  [strip_part(quantity=7)]):
+        assert sheet_bound(parts, **SHEET).sheets <= len(nest_parts(parts, backend="rectpack",
+                                                                     **SHEET))
 
 
 def _slow_spyrrow(monkeypatch, delay_s: float, seen: list):

@@ -57,7 +57,8 @@ def summary_rows(result: GenerateResult) -> list[tuple[str, str]]:
                      f" {len(f.outline.interiors)} cut-outs, {len(f.round_holes)} holes"))
     util = ", ".join(f"{s.utilisation:.0%}" for s in fab.sheets)
     rows.append(("sheets", f"{len(fab.sheets)} of {spec.machine.sheet_length_mm:g} x"
-                 f" {spec.machine.sheet_width_mm:g} mm (utilisation {util})"))
+                 f" {spec.machine.sheet_width_mm:g} mm (utilisation {util}; no layout can use"
+                 f" fewer than {fab.bound.sheets})"))
     rows.append(("mass from outlines", f"{fab.outline_mass_g:.1f} g"))
     if result.checked.fit is not None:
         rows.append(("fit check", result.checked.fit.summary()))

@@ -54,8 +54,9 @@ def _fibre_direction_line(catalog, machine) -> str:
             " placement's rotation).")
 
 
-def shop_sheet(wing, catalog, bom, waterjet_sheets, skin=None) -> str:
-    """The job sheet as Markdown."""
+def shop_sheet(wing, catalog, bom, waterjet_sheets, skin=None, bound=None) -> str:
+    """The job sheet as Markdown; ``bound``: the fewest sheets any layout can use
+    (:class:`fabgen.nest.SheetBound`), stated beside the count."""
     spec = wing.spec
     from fabgen.bridges import bridges_for, gap_mm
 
@@ -117,7 +118,8 @@ def shop_sheet(wing, catalog, bom, waterjet_sheets, skin=None) -> str:
              "## Waterjet", "",
              f"* Stock: {spec.material.name}, {spec.structure.sheet_thickness_mm:g} mm, "
              f"{len(wj)} sheet(s) of {m.sheet_length_mm:g} x {m.sheet_width_mm:g} mm"
-             f" ({m.sheet_margin_mm:g} mm margin, {m.part_spacing_mm:g} mm between parts).",
+             f" ({m.sheet_margin_mm:g} mm margin, {m.part_spacing_mm:g} mm between parts)."
+             + _fewest_line(bound, len(wj)),
              f"* Files: {', '.join(f'`{s.dxf}`' for s in wj)} (one DXF per part type in"
              " `parts/` for recuts). R2000, millimetres.",
              "* Layers, in this order: `ETCH` (ACI 3): the part's id as single-stroke text, an"
@@ -158,7 +160,18 @@ def shop_sheet(wing, catalog, bom, waterjet_sheets, skin=None) -> str:
     return "\n".join(lines)
 
 
-def write_shop(stage: Stage, wing, catalog, bom, waterjet_sheets, skin=None) -> str:
+def _fewest_line(bound, n_sheets: int) -> str:
+    """What the sheet count is against the fewest any layout can use, and why ('' without)."""
+    if bound is None:
+        return ""
+    if n_sheets <= bound.sheets:
+        return f" No layout can use fewer sheets: {bound.reason()}."
+    return (f" A lower bound is {bound.sheets} ({bound.reason()}); the nester found no layout on"
+            f" fewer than {n_sheets}.")
+
+
+def write_shop(stage: Stage, wing, catalog, bom, waterjet_sheets, skin=None, bound=None) -> str:
     """Write shop.md; returns its name."""
-    stage.write_text("shop.md", shop_sheet(wing, catalog, bom, waterjet_sheets, skin) + "\n")
+    stage.write_text("shop.md", shop_sheet(wing, catalog, bom, waterjet_sheets, skin, bound)
+                     + "\n")
     return "shop.md"

@@ -14,7 +14,7 @@ import numpy as np
 from fabgen.isolated import call_isolated
 from fabgen.joints import JointKind, instance_name
 from fabgen.mass import sheet_mass_g
-from fabgen.nest import FOOTPRINT_TOL_MM, SheetLayout, nest_parts
+from fabgen.nest import FOOTPRINT_TOL_MM, SheetBound, SheetLayout, nest_parts, sheet_bound
 from fabgen.parts.catalog import PartCatalog
 from fabgen.stages.output import Stage
 from fabgen.wing import WingGeometry
@@ -72,6 +72,7 @@ class WaterjetResult:
     sheets: tuple[SheetLayout, ...]
     outline_mass_g: float
     files: tuple[str, ...]
+    bound: SheetBound  # the fewest sheets any layout of these parts can use, and why
 
 
 def outline_mass_g(catalog: PartCatalog, wing: WingGeometry) -> float:
@@ -122,10 +123,10 @@ def _kerf(machine) -> float:
 
 
 def parts_record(catalog: PartCatalog, wing: WingGeometry, sheets: Sequence[SheetLayout],
-                 extra=()) -> dict:
+                 extra=(), bound: SheetBound | None = None) -> dict:
     """parts.json: every part type, its instances and where they sit in the wing (``extra``:
     (flat part, kind, instance name, 4 x 4 placement) of the parts outside the lattice's
-    catalog: the tip cap)."""
+    catalog: the tip cap); ``bound``: the fewest sheets any layout can use, and why."""
     t = wing.spec.structure.sheet_thickness_mm
     rho = wing.spec.material.density_kg_m3
     types = []
@@ -173,6 +174,10 @@ def parts_record(catalog: PartCatalog, wing: WingGeometry, sheets: Sequence[Shee
                     "placements": [[pl.part_id, pl.instance_index, pl.rotation_deg,
                                     round(pl.dx_mm, 4), round(pl.dy_mm, 4)]
                                    for pl in s.placements]} for s in sheets],
+        **({} if bound is None else {"sheet_bound": {
+            "sheets": bound.sheets, "by_area": bound.by_area,
+            "by_long_parts": max(bound.across.sheets, bound.along.sheets),
+            "why": bound.reason()}}),
     }
 
 
@@ -207,10 +212,11 @@ def write_waterjet(stage: Stage, wing: WingGeometry, catalog: PartCatalog, *,
     arms = snap_arm_parts(catalog)
     turns = arm_rotations_deg([by_id[pid] for pid in arms], m)
     # in a child process: spyrrow's own Ctrl-C handler must not end the search early unseen
-    sheets = call_isolated(nest_parts, list(by_id.values()), sheet_width_mm=m.sheet_length_mm,
-                        sheet_height_mm=m.sheet_width_mm, spacing_mm=m.part_spacing_mm,
-                        margin_mm=m.sheet_margin_mm, part_rotations_deg=dict.fromkeys(arms, turns),
-                        progress=progress)
+    job = dict(sheet_width_mm=m.sheet_length_mm, sheet_height_mm=m.sheet_width_mm,
+               spacing_mm=m.part_spacing_mm, margin_mm=m.sheet_margin_mm,
+               part_rotations_deg=dict.fromkeys(arms, turns))
+    sheets = call_isolated(nest_parts, list(by_id.values()), **job, progress=progress)
+    bound = sheet_bound(list(by_id.values()), **job)
     bridges = {pid: b for pid, f in by_id.items()
                if (b := bridges_for(f, m, kerf)) is not None and b.count}
     for s in sheets:
@@ -224,6 +230,7 @@ def write_waterjet(stage: Stage, wing: WingGeometry, catalog: PartCatalog, *,
         if pictures:
             sheet_preview(stage.path(f"preview/sheets/sheet-{s.sheet_index + 1:02d}.png"), s,
                           by_id, n_sheets=len(sheets), kerf_offset_mm=kerf)
-    stage.write_json("parts.json", parts_record(catalog, wing, sheets, extra))
+    stage.write_json("parts.json", parts_record(catalog, wing, sheets, extra, bound))
     return WaterjetResult(catalog=catalog, sheets=tuple(sheets),
-                          outline_mass_g=outline_mass_g(catalog, wing), files=tuple(files))
+                          outline_mass_g=outline_mass_g(catalog, wing), files=tuple(files),
+                          bound=bound)
