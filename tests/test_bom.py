@@ -385,6 +385,11 @@ def test_shop_sheet_counts_the_pierces_the_sheets_have(run):
     hole = run.checked.wing.spec.torque_tube.collar_bolt_hole_mm
     assert any(d == pytest.approx(hole) for d in sizes)  # the tip cap's collar bolt holes
     assert "backing board" in text and "drilled after cutting" in text
+    # the count against the fewest sheets any layout can use (one: by area), in parts.json too
+    bound = json.loads((run.output_dir / "parts.json").read_text())["sheet_bound"]
+    assert bound["sheets"] == len(wj) == 1 and bound["by_area"] == 1
+    assert (f"No layout can use fewer sheets: {bound['why']}." in text
+            and "of one sheet's usable area" in bound["why"])
 
 
 def test_snap_fit_retention_is_counted_by_distinct_parts(run):

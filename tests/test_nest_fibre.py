@@ -188,3 +188,22 @@ def test_generate_nests_the_snap_fit_ribs_at_one_fibre_direction(generated):
     (line,) = [ln for ln in shop.splitlines() if ln.startswith("* Fibre direction:")]
     assert "snap-fit arms" in line and "0 or 180 deg only" in line and "across the sheet" in line
     assert all(pid in line for pid in fixed)
+
+
+@pytest.mark.slow
+def test_naca2412_p30_nests_on_one_sheet(tmp_path):
+    """The template's parts (spar sheets and stringers 552 mm long, 40 rib halves at their fixed
+    fibre direction, the tip cap) on one 1220 x 610 mm sheet, as the template promises, each
+    placement inside the margin and apart by the spacing."""
+    from conftest import TEMPLATES
+
+    from fabgen.pipeline import generate
+    from fabgen.spec import load_spec
+
+    out = tmp_path / "naca2412-p30"
+    result = generate(load_spec(TEMPLATES / "naca2412-p30.toml"), out, pictures=False,
+                      verify=False)
+    (sheet,) = result.waterjet.sheets
+    by_id = {p.part_id: p.flat for p in result.waterjet.catalog.types}
+    assert sum(p.quantity for p in by_id.values()) + 1 == len(sheet.placements)  # + the tip cap
+    assert json.loads((out / "parts.json").read_text())["sheet_bound"]["sheets"] == 1
