@@ -117,12 +117,27 @@ def look_alikes(catalog) -> dict[str, tuple[tuple[str, float], ...]]:
     np.fill_diagonal(near, False)
     out: dict[str, list] = {}
     for i, j in zip(*np.nonzero(np.triu(near))):
-        d = float(shapely.hausdorff_distance(polys[i], polys[j]))
+        d = max(_vertex_distance(polys[i], polys[j]), _vertex_distance(polys[j], polys[i]))
         if d <= LOOK_ALIKE_MM:
             a, b = catalog.types[i].part_id, catalog.types[j].part_id
             out.setdefault(a, []).append((b, d))
             out.setdefault(b, []).append((a, d))
     return {k: tuple(v) for k, v in out.items()}
+
+
+def _vertex_distance(a, b) -> float:
+    """The farthest vertex of polygon ``a`` from the rings of polygon ``b`` [mm]: one half of
+    GEOS's discrete Hausdorff distance (``shapely.hausdorff_distance`` is the larger of the two
+    directions, the same values), with ``b``'s edges in an R-tree instead of tried each against
+    each vertex (dmw-2017's two stringers of 2 000 vertices: 0.21 -> 0.05 s)."""
+    import shapely
+
+    ra = [a.exterior, *a.interiors]
+    rb = [np.asarray(r.coords) for r in (b.exterior, *b.interiors)]
+    vertices = np.concatenate([np.asarray(r.coords)[:-1] for r in ra])
+    edges = shapely.linestrings(np.concatenate([np.stack([r[:-1], r[1:]], axis=1) for r in rb]))
+    _, d = shapely.STRtree(edges).query_nearest(shapely.points(vertices), return_distance=True)
+    return float(d.max())
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -404,3 +404,29 @@ def test_snap_fit_retention_is_counted_by_distinct_parts(run):
     assert int(m.group(1)) == len(set(joints.parts[snap, 1].tolist()))
     n_str = sum(i.kind.name.startswith("STRINGER") for i in joints.instances)
     assert int(m.group(2)) == n_str and 0 <= int(m.group(3)) <= n_str
+
+
+def test_look_alike_types_are_flagged_at_geos_hausdorff_distance(run):
+    """The look-alike pairs (same kind and size within 0.5 mm, outlines within 0.5 mm) with the
+    distance GEOS's discrete Hausdorff gives, from the indexed vertex distances; a part moved
+    0.3 mm within its frame is 0.3 mm off, one moved 0.7 mm is beyond the limit."""
+    import shapely
+    from shapely.geometry import Polygon, box
+
+    from fabgen.bom import LOOK_ALIKE_MM, _vertex_distance, look_alikes
+
+    catalog = run.checked.catalog
+    alike = look_alikes(catalog)
+    polys = {t.part_id: t.flat.cut_polygon(0.05) for t in catalog.types}
+    assert alike  # dmw-2017's SU1 and SU2 differ by 0.34 mm in height
+    for a, pairs in alike.items():
+        for b, d in pairs:
+            pa, pb = (shapely.affinity.translate(polys[k], *(-np.array(polys[k].bounds[:2])))
+                      for k in (a, b))
+            assert d == shapely.hausdorff_distance(pa, pb) <= LOOK_ALIKE_MM
+    frame = box(0, 0, 40, 20)
+    for shift, expect in ((0.3, 0.3), (0.7, 0.7)):
+        a = Polygon(frame.exterior.coords, [box(10, 5, 20, 15).exterior.coords[::-1]])
+        b = Polygon(frame.exterior.coords, [box(10 + shift, 5, 20 + shift, 15).exterior.coords[::-1]])
+        d = max(_vertex_distance(a, b), _vertex_distance(b, a))
+        assert d == pytest.approx(expect) and d == shapely.hausdorff_distance(a, b)
