@@ -448,14 +448,43 @@ def bulge_arc_points(p0: np.ndarray, p1: np.ndarray, bulge: float, tolerance_mm:
 
 
 def flatten_bulge_ring(ring: np.ndarray, tolerance_mm: float) -> np.ndarray:
-    """(m, 2) float64 [mm] polyline of a bulge ring, arcs flattened to ``tolerance_mm``."""
-    parts = []
-    n = len(ring)
-    for i in range(n):
-        p0 = ring[i, :2]
-        p1 = ring[(i + 1) % n, :2]
-        parts.append(bulge_arc_points(p0, p1, float(ring[i, 2]), tolerance_mm))
-    return np.vstack(parts)
+    """(m, 2) float64 [mm] polyline of a bulge ring, arcs flattened to ``tolerance_mm``.
+
+    :func:`bulge_arc_points` on every vertex, to the bit: each arc's few scalars by the same
+    ``math`` calls, its points' angles and cosines for all arcs at once."""
+    xy = np.asarray(ring[:, :2], dtype=np.float64)
+    nxt = _next(xy)
+    count = np.ones(len(ring), dtype=np.int64)
+    arcs = []  # (vertex, centre x, centre y, radius, start angle, sweep, points)
+    for i in np.flatnonzero(ring[:, 2] != 0.0).tolist():
+        x0, y0 = float(xy[i, 0]), float(xy[i, 1])
+        dx, dy = float(nxt[i, 0]) - x0, float(nxt[i, 1]) - y0
+        c = math.hypot(dx, dy)
+        if c == 0.0:
+            continue
+        sweep = 4.0 * math.atan(float(ring[i, 2]))
+        r = c / (2.0 * abs(math.sin(sweep / 2.0)))
+        h = r * math.cos(sweep / 2.0)
+        s = math.copysign(1.0, sweep)
+        cx = (x0 + float(nxt[i, 0])) / 2.0 + -dy / c * h * s
+        cy = (y0 + float(nxt[i, 1])) / 2.0 + dx / c * h * s
+        step = 2.0 * math.acos(max(-1.0, 1.0 - tolerance_mm / r)) if r > tolerance_mm else math.pi / 2
+        n = max(2, int(math.ceil(abs(sweep) / step)))
+        arcs.append((i, cx, cy, r, math.atan2(y0 - cy, x0 - cx), sweep, n))
+        count[i] = n
+    start = np.cumsum(count) - count
+    out = np.empty((int(count.sum()), 2), dtype=np.float64)
+    out[start] = xy  # every vertex starts its own piece (an arc's first point is its p0)
+    if arcs:
+        i, cx, cy, r, a0, sweep, n = (np.array(v) for v in zip(*arcs))
+        k = np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n)  # 0 .. n - 1 an arc
+        ang = np.repeat(a0, n) + np.repeat(sweep, n) * k / np.repeat(n, n)
+        rr = np.repeat(r, n)
+        at = np.repeat(start[i], n) + k
+        inner = k > 0
+        out[at[inner], 0] = (np.repeat(cx, n) + rr * np.cos(ang))[inner]
+        out[at[inner], 1] = (np.repeat(cy, n) + rr * np.sin(ang))[inner]
+    return out
 
 
 def bulge_ring_area(ring: np.ndarray) -> float:
