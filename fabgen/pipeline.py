@@ -126,19 +126,38 @@ def wing_from_spec(spec: WingSpecFile) -> WingGeometry:
 
 
 def check_wing(spec: WingSpecFile, *, verify: bool = True, modes: int = 6,
-               allow_large: bool = False, progress: Progress = _quiet) -> CheckedWing:
+               allow_large: bool = False, progress: Progress = _quiet,
+               alongside: bool = False) -> CheckedWing:
     """Build the wing, cut its parts where it has them and run the checks.
 
     modes : natural modes to compute; verify : False skips the frame checks (parts only)
     allow_large : lift the size limits of :mod:`fabgen.limits` (checked before anything is built)
+    alongside : the ideal lattice's bench, which an as-built verify reports, in a forked child
+        while the parts are cut and fitted (``fabgen verify``: a core idle there); the same
+        figures, as ``generate`` does (a process that runs many checks keeps it False)
     """
     check_size(spec, allow_large=allow_large)
     progress("building the lattice")
-    checked = cut_and_fit(wing_from_spec(spec), progress=progress)
+    wing = wing_from_spec(spec)
+    ideal = None
+    if verify and alongside and _has_parts(wing):
+        from fabgen.isolated import start_isolated
+
+        with start_isolated(_early_work, wing, True, False) as early:
+            checked = cut_and_fit(wing, progress=progress)
+            ideal = early.result()[0] if checked.catalog is not None else None
+    else:
+        checked = cut_and_fit(wing, progress=progress)
     if verify:
         progress("verifying stiffness, mass and modes")
-        checked = replace(checked, verify=verify_checked(checked, modes=modes))
+        checked = replace(checked, verify=verify_checked(checked, modes=modes, ideal=ideal))
     return checked
+
+
+def _has_parts(wing: WingGeometry) -> bool:
+    from fabgen.parts.catalog import flat_parts_reason
+
+    return flat_parts_reason(wing) is None
 
 
 def cut_and_fit(wing: WingGeometry, *, progress: Progress = _quiet) -> CheckedWing:
@@ -268,13 +287,12 @@ def generate(spec: WingSpecFile, output_dir: str | Path, *, progress: Progress =
     Files are staged and renamed into place only when every stage succeeded.
     """
     from fabgen.isolated import start_isolated
-    from fabgen.parts.catalog import flat_parts_reason
 
     output_dir = Path(output_dir)
     check_size(spec, allow_large=allow_large)
     progress("building the lattice")
     wing = wing_from_spec(spec)
-    ideal = verify and flat_parts_reason(wing) is None  # an as-built verify will report it
+    ideal = verify and _has_parts(wing)  # an as-built verify will report it
     with start_isolated(_early_work, wing, ideal, pictures) as early:
         checked = cut_and_fit(wing, progress=progress)
         ideal_figures, lattice_png = early.result()

@@ -379,3 +379,39 @@ def test_each_bench_model_keeps_its_own_ordering_and_the_same_bits(verified, mon
     for a, b in zip(chained, fresh):
         assert a.contacts.passes == b.contacts.passes, a.name
         assert np.array_equal(a.displacements, b.displacements), a.name
+
+
+def test_the_ideal_bench_beside_the_parts_is_the_one_solved_after_them():
+    """``fabgen verify`` solves the ideal lattice's bench in a forked child while the parts are
+    cut (``check_wing(alongside=True)``): the same figures, and the same verify, bit for bit."""
+    from conftest import short_spec
+
+    from fabgen.pipeline import check_wing
+
+    spec = short_spec("dmw-2017", 3)
+    here, beside = (check_wing(spec, modes=2, alongside=a).verify for a in (False, True))
+    assert beside.ideal_bench is not None
+    _same_bits(here.ideal_bench, beside.ideal_bench, "ideal_bench")
+    assert [(r.name, r.value) for r in beside.requirements] == \
+        [(r.name, r.value) for r in here.requirements]
+
+
+def _same_bits(a, b, where: str) -> None:
+    """``a`` and ``b`` equal field by field, arrays bit for bit, into nested dataclasses."""
+    import dataclasses
+
+    if dataclasses.is_dataclass(a):
+        for f in dataclasses.fields(a):
+            _same_bits(getattr(a, f.name), getattr(b, f.name), f"{where}.{f.name}")
+    elif isinstance(a, np.ndarray):
+        assert a.dtype == b.dtype and np.array_equal(a, b, equal_nan=a.dtype.kind == "f"), where
+    elif isinstance(a, (list, tuple)):
+        assert len(a) == len(b), where
+        for k, (x, y) in enumerate(zip(a, b)):
+            _same_bits(x, y, f"{where}[{k}]")
+    elif isinstance(a, dict):
+        assert a.keys() == b.keys(), where
+        for k in a:
+            _same_bits(a[k], b[k], f"{where}[{k!r}]")
+    else:
+        assert a == b or (a != a and b != b), where

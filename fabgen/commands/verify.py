@@ -59,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json and args.json != "-":
         check_output_file(Path(args.json), inputs=(args.spec,))
     checked = check_wing(spec, modes=args.modes, allow_large=args.allow_large,
-                         progress=args.say)
+                         progress=args.say, alongside=True)
     result = checked.verify
     with staged_output(out) as stage:
         files = write_verify(stage, result, pictures=not args.no_pictures, processes=2)
