@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from fabgen.cli import COMMAND_MODULES, build_parser, main
-from fabgen.commands.solve import UNUSED_NUMPY_TOOLS
+from fabgen.startup import UNUSED_NUMPY_TOOLS
 from fabgen.io.frame3dd import ModalSettings, write_3dd
 from fabgen.solver import FrameModel, LoadCase
 from fabgen.solver.backends import pardiso_available
@@ -77,10 +77,10 @@ def test_a_static_solve_loads_only_what_it_uses(tmp_path):
 def test_numpy_is_whole_again_once_scipy_has_loaded():
     import numpy
 
-    from fabgen.commands.solve import _numpy_namespace_without_tools
+    from fabgen.startup import numpy_namespace_without_tools
 
     before_all, before_dir = list(numpy.__all__), sorted(dir(numpy))
-    with _numpy_namespace_without_tools():
+    with numpy_namespace_without_tools():
         assert not set(UNUSED_NUMPY_TOOLS) & set(numpy.__all__) | (set(UNUSED_NUMPY_TOOLS)
                                                                     & set(dir(numpy)))
     assert numpy.__all__ == before_all and sorted(dir(numpy)) == before_dir
@@ -139,3 +139,16 @@ def test_one_command_parser_is_the_whole_parsers_command():
         assert list(one) == [name]
         assert one[name].format_help() == whole[name].format_help()
     assert set(whole) <= set(COMMAND_MODULES)
+
+
+@pytest.mark.parametrize("command", ["generate", "verify", "design", "sweep"])
+def test_every_heavy_command_loads_scipy_without_numpys_tools(tmp_path, command):
+    # a spec that is not there: the command has loaded SciPy before it reads the spec
+    argv = [command, str(tmp_path / "missing.toml")]
+    if command == "sweep":
+        argv += ["--param", "lattice.pitch_mm", "--values", "30,40"]
+    report = _fresh(argv, tmp_path)
+    assert report["rc"] == 2
+    mods = set(report["modules"])
+    assert "scipy.sparse" in mods
+    assert not mods & {f"numpy.{m}" for m in UNUSED_NUMPY_TOOLS}

@@ -87,6 +87,9 @@ def summary_rows(result: GenerateResult) -> list[tuple[str, str]]:
 
 
 def run(args: argparse.Namespace) -> int:
+    from fabgen.startup import load_scipy
+
+    load_scipy()  # before anything imports SciPy: without numpy's tools
     from fabgen.pipeline import generate
     from fabgen.spec import load_spec
     from fabgen.stages.output import check_output_target

@@ -98,39 +98,15 @@ def _one_blas_thread(fresh: bool):
         release()
 
 
-#: numpy's submodules SciPy 1.17 imports as it clones numpy's namespace (``dir(numpy)``, ``from
-#: numpy import *``) for its array-API layer, which the solver never uses there: 0.1 s of the
-#: 0.5 s a solve of the n = 8 cuboct takes (they stay importable: an import of them works)
-UNUSED_NUMPY_TOOLS = ("f2py", "testing", "ma", "polynomial", "ctypeslib")
-
-
-@contextlib.contextmanager
-def _numpy_namespace_without_tools():
-    """While SciPy loads in a fresh process: ``numpy.__all__`` and ``dir(numpy)`` without
-    :data:`UNUSED_NUMPY_TOOLS`, so that cloning numpy's namespace does not import them (they
-    stay importable, and are whole again once SciPy has loaded)."""
-    import numpy
-
-    old_all, old_dir = numpy.__all__, numpy.__dict__.get("__dir__")
-    numpy.__all__ = [n for n in old_all if n not in UNUSED_NUMPY_TOOLS]
-    if old_dir is not None:
-        numpy.__dir__ = lambda: [n for n in old_dir() if n not in UNUSED_NUMPY_TOOLS]
-    try:
-        yield
-    finally:
-        numpy.__all__ = old_all
-        if old_dir is not None:
-            numpy.__dir__ = old_dir
-
-
 def run(args: argparse.Namespace) -> int:
     import sys
 
     fresh = "numpy" not in sys.modules
     with _one_blas_thread(fresh) as release_blas:
-        if fresh and "scipy" not in sys.modules:
-            with _numpy_namespace_without_tools():
-                import scipy.sparse  # noqa: F401  (the solver's, loaded here once)
+        if fresh:
+            from fabgen.startup import load_scipy
+
+            load_scipy()  # the solver's, loaded here once
         return _solve(args, fresh, release_blas)
 
 

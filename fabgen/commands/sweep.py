@@ -40,6 +40,9 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from fabgen.startup import load_scipy
+
+    load_scipy()  # before anything imports SciPy: without numpy's tools
     from fabgen.spec import load_spec
     from fabgen.stages.output import check_output_target
     from fabgen.sweep import run_sweep

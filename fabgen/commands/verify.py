@@ -41,6 +41,9 @@ def failure_line(q) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    from fabgen.startup import load_scipy
+
+    load_scipy()  # before anything imports SciPy: without numpy's tools
     from fabgen.errors import SpecError
     from fabgen.stages.output import check_output_file, write_output_file
     from fabgen.pipeline import check_wing
