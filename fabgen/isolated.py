@@ -122,3 +122,71 @@ def call_isolated(fn: Callable[..., T], *args, **kwargs) -> T:
     """
     with start_isolated(fn, *args, **kwargs) as job:
         return job.result()
+
+
+def _cores() -> int:
+    import os
+
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def _may_split() -> bool:
+    """Whether this process shares its work with a forked child: the command's own process
+    (not a worker of a sweep's or a design's pool, nor a child of this module: those already
+    run one per core) on a machine of two cores or more, where fork is there."""
+    return (multiprocessing.parent_process() is None and _cores() >= 2
+            and "fork" in multiprocessing.get_all_start_methods())
+
+
+def _prefix(fn: Callable, items: list) -> tuple[list, int | None, Exception | None]:
+    """``fn`` of ``items`` in order up to the first that raises: (the values, its index or
+    None, its exception or None)."""
+    values = []
+    for i, item in enumerate(items):
+        try:
+            values.append(fn(item))
+        except Exception as exc:  # noqa: BLE001 - raised in order by split_map
+            return values, i, exc
+    return values, None, None
+
+
+def _prefix_sent(fn: Callable, items: list) -> tuple[list, int | None]:
+    """:func:`_prefix` as a child sends it: its exception stays there (it may not pickle; the
+    item is computed again where it is raised)."""
+    values, stop, _ = _prefix(fn, items)
+    return values, stop
+
+
+def split_map(fn: Callable[..., T], items, each: Callable | None = None) -> list[T]:
+    """``[fn(x) for x in items]`` with every other item computed in a forked child beside this
+    process where it may (:func:`_may_split`): the same values in the same order, and the
+    same exception, the first item's in order that raises (one that raised in the child is
+    computed again here, and raises here). ``each(item, value)`` is called in order for every
+    value before that (a cache keeps what a loop would have kept)."""
+    items = list(items)
+    if len(items) < 2 or not _may_split():
+        out = []
+        for x in items:
+            out.append(fn(x))
+            if each is not None:
+                each(x, out[-1])
+        return out
+    with start_isolated(_prefix_sent, fn, items[1::2]) as job:
+        mine, my_stop, my_exc = _prefix(fn, items[0::2])
+        theirs, their_stop = job.result() if my_stop != 0 else ([], 0)
+    out = []
+    for i, item in enumerate(items):
+        k = i // 2
+        values, stop = (mine, my_stop) if i % 2 == 0 else (theirs, their_stop)
+        if stop is None or k < stop:
+            out.append(values[k])
+        elif i % 2 == 0:
+            raise my_exc
+        else:  # it raised there: here, in order
+            out.append(fn(item))
+        if each is not None:
+            each(item, out[-1])
+    return out

@@ -19,6 +19,7 @@ from shapely import affinity
 from shapely.geometry import Polygon
 
 from fabgen.errors import GeometryError
+from fabgen.isolated import split_map
 from fabgen.joints import JointSet, build_joints
 from fabgen.parts.flat import CrampedCorner, FlatPart
 from fabgen.lattice.cells import CELLS, Family
@@ -329,14 +330,14 @@ def _outlines(wing: WingGeometry, joints: JointSet,
     """Every instance's outline and its :func:`outline_key`; instances that read the same
     inputs share one (``known``: key -> outline, kept across the catalog's passes)."""
     known = {} if known is None else known
-    outlines, keys = [], []
-    for k in range(len(joints.instances)):
-        key = outline_key(k, joints, wing)
+    keys = [outline_key(k, joints, wing) for k in range(len(joints.instances))]
+    todo = {}  # key -> the first instance that reads it
+    for k, key in enumerate(keys):
         if key not in known:
-            known[key] = part_outline(k, joints, wing, joints.names[k])
-        outlines.append(known[key])
-        keys.append(key)
-    return outlines, keys
+            todo.setdefault(key, k)
+    split_map(lambda k: part_outline(k, joints, wing, joints.names[k]), todo.values(),
+              each=lambda k, outline: known.setdefault(keys[k], outline))
+    return [known[key] for key in keys], keys
 
 
 #: how many times the catalog is built again without snap-fits found beside a thin web
@@ -494,16 +495,23 @@ def _catalog(wing: WingGeometry, joints: JointSet, cache: dict | None = None) ->
     groups = _merge_same_outlines(groups, same_outline_mm(wing.spec), share,
                                   jt.fit_overlap_mm3 / wing.spec.structure.sheet_thickness_mm, once)
     counters: dict[Kind, int] = {}
-    types = []
-    strut_part = np.full(wing.lattice.n_struts, -1, dtype=np.int64)
+    made_of = []
     for (kind, _), members in groups.items():
         counters[kind] = counters.get(kind, 0) + 1
         part_id = f"{kind.value}{counters[kind]}"
-        made = (part_id, len(members), input_of[id(members[0][0])], members[0][2])
-        if made not in flats:
-            flats[made] = _flat_part(part_id, members[0][1], radius, len(members),
-                                     joints.sizes.slot_width,
-                                     rules=None if kind is Kind.SPAR_SHEET else rules)
+        made_of.append((part_id, len(members), input_of[id(members[0][0])], members[0][2]))
+    todo = {made: (kind, members) for made, ((kind, _), members) in zip(made_of, groups.items())
+            if made not in flats}
+
+    def cut(made: tuple) -> FlatPart:
+        kind, members = todo[made]
+        return _flat_part(made[0], members[0][1], radius, len(members), joints.sizes.slot_width,
+                          rules=None if kind is Kind.SPAR_SHEET else rules)
+
+    split_map(cut, todo, each=flats.setdefault)
+    types = []
+    strut_part = np.full(wing.lattice.n_struts, -1, dtype=np.int64)
+    for made, ((kind, _), members) in zip(made_of, groups.items()):
         flat = flats[made]
         for inst, _, _ in members:
             strut_part[inst.struts] = len(types)

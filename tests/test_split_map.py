@@ -1,0 +1,63 @@
+"""fabgen.isolated.split_map: work shared with a forked child gives what the loop gives (issue 26)."""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+
+from fabgen import isolated
+from fabgen.isolated import split_map
+
+
+class Refused(Exception):
+    """An exception that does not travel back from a child (its __init__ takes two values)."""
+
+    def __init__(self, message: str, where: int) -> None:
+        super().__init__(message)
+        self.where = where
+
+
+@pytest.fixture
+def split(monkeypatch):
+    monkeypatch.setattr(isolated, "_may_split", lambda: True)
+
+
+def test_values_in_order_half_of_them_from_a_child(split):
+    pids = split_map(lambda x: (x * x, os.getpid()), range(7))
+    assert [v for v, _ in pids] == [x * x for x in range(7)]
+    assert {p for _, p in pids[0::2]} == {os.getpid()}
+    assert os.getpid() not in {p for _, p in pids[1::2]}
+
+
+@pytest.mark.parametrize("bad", [0, 1, 2, 3, 5])
+def test_the_first_failure_in_order_is_raised_here_whichever_side_made_it(split, bad):
+    seen = []
+
+    def fn(x):
+        if x >= bad:
+            raise Refused(f"item {x}", x)
+        return x
+
+    with pytest.raises(Refused) as err:
+        split_map(fn, range(6), each=lambda x, v: seen.append((x, v)))
+    assert err.value.where == bad  # the loop's own exception, with its attributes
+    assert seen == [(x, x) for x in range(bad)]  # what a loop had kept before it
+
+
+def test_each_sees_every_value_in_order(split):
+    seen = []
+    assert split_map(str, [3, 1, 2], each=lambda x, v: seen.append((x, v))) == ["3", "1", "2"]
+    assert seen == [(3, "3"), (1, "1"), (2, "2")]
+
+
+def test_a_worker_of_a_pool_does_its_work_itself():
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(max_workers=1) as pool:
+        pids = pool.submit(_pids_in_a_worker).result()
+    assert len(set(pids)) == 1
+
+
+def _pids_in_a_worker() -> list[int]:
+    return split_map(lambda x: os.getpid(), range(4))
