@@ -133,7 +133,7 @@ def _cores() -> int:
         return os.cpu_count() or 1
 
 
-def _may_split() -> bool:
+def may_split() -> bool:
     """Whether this process shares its work with a forked child: the command's own process
     (not a worker of a sweep's or a design's pool, nor a child of this module: those already
     run one per core) on a machine of two cores or more, where fork is there."""
@@ -162,12 +162,12 @@ def _prefix_sent(fn: Callable, items: list) -> tuple[list, int | None]:
 
 def split_map(fn: Callable[..., T], items, each: Callable | None = None) -> list[T]:
     """``[fn(x) for x in items]`` with every other item computed in a forked child beside this
-    process where it may (:func:`_may_split`): the same values in the same order, and the
+    process where it may (:func:`may_split`): the same values in the same order, and the
     same exception, the first item's in order that raises (one that raised in the child is
     computed again here, and raises here). ``each(item, value)`` is called in order for every
     value before that (a cache keeps what a loop would have kept)."""
     items = list(items)
-    if len(items) < 2 or not _may_split():
+    if len(items) < 2 or not may_split():
         out = []
         for x in items:
             out.append(fn(x))

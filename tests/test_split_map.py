@@ -20,7 +20,7 @@ class Refused(Exception):
 
 @pytest.fixture
 def split(monkeypatch):
-    monkeypatch.setattr(isolated, "_may_split", lambda: True)
+    monkeypatch.setattr(isolated, "may_split", lambda: True)
 
 
 def test_values_in_order_half_of_them_from_a_child(split):

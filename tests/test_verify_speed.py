@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 import fabgen.analysis.connections as connections
+import fabgen.isolated as isolated
 import fabgen.analysis.flight as flight_module
 import fabgen.solver.static as static
 from conftest import short_template
@@ -30,8 +31,24 @@ from fabgen.solver.assemble import DofMap, assemble
 E, A, I = 70e9, 1e-4, 1e-8  # a bar [Pa, m^2, m^4]
 
 
+@pytest.fixture(autouse=True)
+def _in_this_process(monkeypatch):
+    """Every solve in this process, where the counts and phases below see it (the work
+    shared with a child is held to the same bits by its own test)."""
+    monkeypatch.setattr(isolated, "may_split", lambda: False)
+
+
 @pytest.fixture(scope="module")
-def verified(tmp_path_factory):
+def wing4(tmp_path_factory):
+    """A 4-cell dmw-2017."""
+    from fabgen.pipeline import wing_from_spec
+    from fabgen.spec import load_spec
+
+    return wing_from_spec(load_spec(short_template("dmw-2017", tmp_path_factory.mktemp("speed"))))
+
+
+@pytest.fixture(scope="module")
+def verified(wing4):
     """A 4-cell dmw-2017 as built, verified once with every solve_contact_jobs call recorded
     (each job's case names, the factorisations the call made, each job's states), the
     factorisations of the whole verify but the modes' and the buckling solves (one
@@ -39,10 +56,8 @@ def verified(tmp_path_factory):
     from fabgen.analysis.verify import verify_wing
     from fabgen.as_built import as_built
     from fabgen.parts.catalog import parts_catalog
-    from fabgen.pipeline import wing_from_spec
-    from fabgen.spec import load_spec
 
-    wing = wing_from_spec(load_spec(short_template("dmw-2017", tmp_path_factory.mktemp("speed"))))
+    wing = wing4
     catalog, _ = parts_catalog(wing)
     ab = as_built(wing, catalog)
     made, calls = [0], []
@@ -66,6 +81,7 @@ def verified(tmp_path_factory):
         return buckling(*args, **kwargs)
 
     with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(isolated, "may_split", lambda: False)  # every factorisation here, counted
         mp.setattr(static, "checked_factorize", counted_factorize)
         mp.setattr(connections, "solve_contact_jobs", recorded_solve)
         mp.setattr(flight_module, "buckling_factors", counted_buckling)
@@ -305,6 +321,35 @@ def test_the_bench_on_worker_threads_is_the_same_bits_as_on_one(verified, monkey
         assert np.array_equal(a.contacts.closed, b.contacts.closed), a.name
         assert a.contacts.passes == b.contacts.passes, a.name
         assert np.array_equal(a.displacements, b.displacements), a.name
+
+
+def test_the_bench_shared_with_a_child_is_the_same_bits_as_in_one_process(verified, wing4,
+                                                                          monkeypatch):
+    """The bench's bending and torsion models solved in a forked child beside the rest, and
+    the flight cases' buckling factors shared the same way: the contact states, passes,
+    displacements and factors of one process, bit for bit (and the drive case's factorisation
+    still goes on to the flight call)."""
+    from fabgen.analysis.cases import bench_cases
+    from fabgen.analysis.flight import flight_loads
+
+    r, *_ = verified
+    frame = r.frame
+    runs = []
+    for split in (False, True):
+        monkeypatch.setattr(isolated, "may_split", lambda split=split: split)
+        factors: list = []
+        cases, figures = bench_cases(frame, factor_cache=factors)
+        fl = flight_loads(wing4, frame, figures, factor_cache=factors)
+        runs.append((cases, fl))
+    (one, fl_one), (shared, fl_shared) = runs
+    for a, b in zip(one, shared):
+        assert a.name == b.name
+        assert np.array_equal(a.contacts.closed, b.contacts.closed), a.name
+        assert a.contacts.passes == b.contacts.passes, a.name
+        assert np.array_equal(a.displacements, b.displacements), a.name
+    for a, b in zip(fl_one.cases, fl_shared.cases):
+        assert a.buckling_factor == b.buckling_factor, a.name
+        assert np.array_equal(a.contacts.forces, b.contacts.forces), a.name
 
 
 def _pardiso() -> bool:

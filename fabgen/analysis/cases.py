@@ -157,7 +157,7 @@ def bench_cases(frame: WingFrame, backend: str = "auto", *, factor_cache: list |
         drive = LoadCase(nodal=f, name="drive torque at the tip (couple)")
         drive_nodes = np.array([le, te_])
     axial = LoadCase(nodal=_nodal(n, frame.tip_nodes, 1, AXIAL_FORCE_N), name="axial (wing)")
-    from fabgen.analysis.connections import ContactJob, solve_contact_jobs
+    from fabgen.analysis.connections import ContactJob
 
     lat = frame.lattice_only()
     root = frame.root_nodes if frame.root_fixture == RootFixture.FACE else \
@@ -169,7 +169,7 @@ def bench_cases(frame: WingFrame, backend: str = "auto", *, factor_cache: list |
     # the drive and axial cases last: their model is the flight cases'
     jobs = [ContactJob(bend_model, (bend,)), ContactJob(cant, (torsion,)),
             ContactJob(lat, (lat_case,)), ContactJob(driven, (drive, axial))]
-    solved = solve_contact_jobs(frame, jobs, backend, factor_cache=factor_cache)
+    solved = _solve_bench_jobs(frame, jobs, backend, factor_cache)
     ((r_bend,), st_bend, (bend_model,)), ((r_tor,), st_tor, (cant,)), \
         ((r_lat,), st_lat, (lat,)), ((r_drive, r_ax), st_dr, (driven, driven_ax)) = solved
     states = dict(zip(("bending", "torsion", "drive", "axial", "axial-lattice"),
@@ -187,6 +187,28 @@ def bench_cases(frame: WingFrame, backend: str = "auto", *, factor_cache: list |
                    loaded_nodes=frame.tip_nodes, contacts=states.get("axial-lattice")),
     ]
     return cases, bench_figures(frame, cases)
+
+
+def _solve_bench_jobs(frame: WingFrame, jobs: list, backend: str, factor_cache: list | None
+                      ) -> list:
+    """:func:`~fabgen.analysis.connections.solve_contact_jobs` of the bench's jobs; where this
+    process shares its work (:func:`fabgen.isolated.may_split`), the first :data:`BESIDE` in a
+    forked child while this one solves the rest (the last: the flight cases' model, whose
+    factorisation they take on): the same bits (a factorisation does not depend on the chain
+    that makes it)."""
+    from fabgen.analysis.connections import solve_contact_jobs
+    from fabgen.isolated import may_split, start_isolated
+
+    if not may_split():
+        return solve_contact_jobs(frame, jobs, backend, factor_cache=factor_cache)
+    with start_isolated(solve_contact_jobs, frame, jobs[:BESIDE], backend) as job:
+        rest = solve_contact_jobs(frame, jobs[BESIDE:], backend, factor_cache=factor_cache)
+        return job.result() + rest
+
+
+#: the bench's jobs solved in a child beside the rest (the bending and torsion models: about
+#: as many factorisations as the axial and drive models', dmw-2017: 12 and 14)
+BESIDE = 2
 
 
 def bench_figures(frame: WingFrame, cases: list[StaticCase]) -> BenchFigures:

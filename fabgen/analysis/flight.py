@@ -339,11 +339,16 @@ def flight_loads(wing, frame: WingFrame, bench: BenchFigures, *, backend: str = 
         groups: dict[int, list[int]] = {}
         for i, m in enumerate(case_models):
             groups.setdefault(id(m), []).append(i)
-        for members in groups.values():
-            lams[members] = buckling_factors(
+        from fabgen.isolated import split_map
+
+        def factors(members: list[int]) -> np.ndarray:
+            return buckling_factors(
                 case_models[members[0]],
                 np.stack([axial_tension_n(results[i].element_end_forces) for i in members]),
                 lattice)
+
+        for members, lam in zip(groups.values(), split_map(factors, list(groups.values()))):
+            lams[members] = lam
     cases = []
     for ci, ((name, qq, a_deg, tw_deg, tq, loads), res, lam) in enumerate(
             zip(specs, results, lams)):
