@@ -55,8 +55,11 @@ class Pending:
         self._proc = None
         self._value = None
         self._done = False
-        if "fork" not in multiprocessing.get_all_start_methods():
-            self._value, self._done = fn(*args, **kwargs), True  # no fork: run it here, now
+        if ("fork" not in multiprocessing.get_all_start_methods()
+                or multiprocessing.current_process().daemon):
+            # no fork, or a child of this module (which may have none): run it here, now; in a
+            # child, Ctrl-C reaches the parent, which kills the child and never uses its value
+            self._value, self._done = fn(*args, **kwargs), True
             return
         ctx = multiprocessing.get_context("fork")
         self._receive, send = ctx.Pipe(duplex=False)

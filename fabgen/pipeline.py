@@ -8,6 +8,7 @@ own summaries from the returned values.
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Callable
 from contextlib import contextmanager
 from dataclasses import dataclass, replace
@@ -280,6 +281,52 @@ def tip_cap_extra(wing, model) -> tuple:
     return ((model.cap_part, "tip_cap", "tip_cap", m),)
 
 
+def _waterjet_work(stage, wing: WingGeometry, catalog, pictures: bool, extra: tuple):
+    """What a forked child does while the parent checks the fit, writes the skin and starts
+    the verify: the cut files (:func:`fabgen.stages.waterjet.write_waterjet`; nothing the parent
+    writes before the review reads them). Returns its result less the catalog (the parent's
+    own)."""
+    from fabgen.stages.waterjet import write_waterjet
+
+    return replace(write_waterjet(stage, wing, catalog, pictures=pictures, extra=extra),
+                   catalog=None)
+
+
+def _cut_write_and_fit(stage, wing: WingGeometry, pictures: bool, progress: Progress):
+    """:func:`cut_and_fit` with the cut files written beside the fit check, from the parts
+    placed in 3-D (the tip cap's place is a cut part's): (the checked wing, the waterjet job or
+    None without parts)."""
+    from fabgen.isolated import start_isolated
+    from fabgen.parts.catalog import parts_catalog
+
+    progress("outlining the parts")
+    catalog, note = parts_catalog(wing)
+    model = fit = job = None
+    if catalog is not None:
+        from fabgen.model3d import fit_check, place_wing
+        from fabgen.stock import check_stock
+
+        check_stock(wing, catalog)  # before the heavy stages: a part that no sheet holds
+        progress("placing the parts in 3-D")
+        model = place_wing(wing, catalog)
+        progress(f"writing {len(catalog.types)} part types, nesting {catalog.n_instances} parts"
+                 f" on {wing.spec.machine.sheet_length_mm:g} x"
+                 f" {wing.spec.machine.sheet_width_mm:g} mm sheets (alongside)")
+        import fabgen.stages.skin  # noqa: F401 - ezdxf and the writers, loaded once for both
+        import fabgen.stages.waterjet  # noqa: F401
+
+        job = start_isolated(_waterjet_work, stage, wing, catalog, pictures,
+                             tip_cap_extra(wing, model))
+        try:
+            progress("checking the parts' fit")
+            fit = fit_check(wing, catalog, model)
+        except BaseException:
+            job.cancel()
+            raise
+    return CheckedWing(wing=wing, catalog=catalog, parts_note=note, verify=None, model=model,
+                       fit=fit), job
+
+
 def generate(spec: WingSpecFile, output_dir: str | Path, *, progress: Progress = _quiet,
              verify: bool = True, pictures: bool = True, allow_large: bool = False) -> GenerateResult:
     """Run :func:`check_wing` and every output stage for ``spec``, atomically into ``output_dir``.
@@ -293,24 +340,22 @@ def generate(spec: WingSpecFile, output_dir: str | Path, *, progress: Progress =
     progress("building the lattice")
     wing = wing_from_spec(spec)
     ideal = verify and _has_parts(wing)  # an as-built verify will report it
-    with start_isolated(_early_work, wing, ideal, pictures) as early:
-        checked = cut_and_fit(wing, progress=progress)
-        ideal_figures, lattice_png = early.result()
-    catalog = checked.catalog
     waterjet = bom = None
-    with staged_output(output_dir) as stage, _alongside(
+    with staged_output(output_dir) as stage, contextlib.ExitStack() as jobs:
+        with start_isolated(_early_work, wing, ideal, pictures) as early:
+            checked, waterjet_job = _cut_write_and_fit(stage, wing, pictures, progress)
+            ideal_figures, lattice_png = early.result()
+        if waterjet_job is not None:
+            jobs.enter_context(waterjet_job)
+        catalog = checked.catalog
+        alongside = jobs.enter_context(_alongside(
             stage, checked, verify, ideal_figures if checked.catalog is not None else None,
-            pictures, progress) as alongside:
+            pictures, progress))
         if lattice_png is not None:
             stage.path("preview/lattice.png").write_bytes(lattice_png)
         stage.write_json("spec.json", spec_used(spec))
         stage.write_json("lattice.json", lattice_record(wing))
         if catalog is not None:
-            from fabgen.stages.waterjet import write_waterjet
-
-            progress(f"writing {len(catalog.types)} part types")
-            waterjet = write_waterjet(stage, wing, catalog, progress=progress, pictures=pictures,
-                                      extra=tip_cap_extra(wing, checked.model))
             from fabgen.stages.skin import write_skin
 
             progress("writing the skin strips")
@@ -329,6 +374,8 @@ def generate(spec: WingSpecFile, output_dir: str | Path, *, progress: Progress =
         bom_result = None
         if catalog is not None:
             from fabgen.stages.bom import write_bom
+
+            waterjet = replace(waterjet_job.result(), catalog=catalog)
 
             progress("writing the BOM and the assembly order")
             bom_result = write_bom(stage, wing, catalog, placed=checked.model, skin=skin.skin,

@@ -176,6 +176,9 @@ def test_bench_cases_carry_their_models_loads_and_backend(tube, monkeypatch):
         return solve_static(model, cases, backend=backend, **kw)
 
     monkeypatch.setattr(cases_module, "solve_static", spy)
+    import fabgen.isolated
+
+    monkeypatch.setattr(fabgen.isolated, "may_split", lambda: False)  # every solve seen here
     frame, _ = beam_frame(tube=tube)
     cases, fig = bench_cases(frame, backend="splu")
     assert seen == ["splu"] * 4
