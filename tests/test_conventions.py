@@ -255,6 +255,34 @@ def test_the_fast_dxf_writer_writes_ezdxfs_bytes(tmp_path, monkeypatch):
     assert [n for n in fast if fast[n] != slow[n]] == []
 
 
+def test_the_fast_laser_writer_writes_ezdxfs_bytes(tmp_path, monkeypatch):
+    """The laser files go through the same text writer: ezdxf building every entity itself
+    gives the very same bytes (marks, bulged inner rings, round holes, outlines)."""
+    import numpy as np
+
+    import fabgen.io.laser_dxf as laser
+
+    slot = np.array([[10.0, 2.0, 0.0], [14.0, 2.0, 1.0], [14.0, 4.0, 0.0], [10.0, 4.0, 1.0]])
+    outline = np.array([[0.0, 0.0, 0.0], [80.0, 0.0, 0.4142135623730951], [80.0, 12.0, 0.0],
+                        [0.0, 12.0, -0.2]])
+    drawings = [laser.LaserDrawing(inner=(slot,), circles=np.array([[30.0, 6.0, 0.35]]),
+                                   outlines=(outline,),
+                                   marks=(np.array([[40.0, 5.0], [42.0, 7.5], [44.0, 5.0]]),)),
+                laser.LaserDrawing(outlines=(outline,))]
+
+    def write_all(folder):
+        folder.mkdir()
+        for k, d in enumerate(drawings):
+            laser.write_laser_dxf(folder / f"d{k}.dxf", d)
+        return {f.name: f.read_bytes() for f in folder.iterdir()}
+
+    fast = write_all(tmp_path / "fast")
+    monkeypatch.setattr(laser, "FAST_WRITER", False)
+    slow = write_all(tmp_path / "ezdxf")
+    assert fast.keys() == slow.keys() and len(fast) == 2
+    assert [n for n in fast if fast[n] != slow[n]] == []
+
+
 def test_the_cam_sheets_extents_are_its_cuts(tmp_path):
     """A cut-only sheet has no sheet outline, so its header extents are those of its cuts (they
     held the sheet's box, which nothing in the file draws)."""

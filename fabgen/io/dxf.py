@@ -198,6 +198,12 @@ def _save(doc: ezdxf.document.Drawing, path: str | os.PathLike, extents: _Extent
     types = set(doc.entitydb.dxf_types_in_use()) | (space.types if space is not None else set())
     for name in sorted(types):
         doc.classes.add_class(name)  # hash-seed independent CLASSES order
+    write_document(doc, path, space)
+
+
+def write_document(doc: ezdxf.document.Drawing, path: str | os.PathLike,
+                   space: "_FastSpace | None" = None) -> None:
+    """Save ``doc`` to ``path`` with the entities of ``space`` (None: its own model space's)."""
     if space is None:
         doc.saveas(os.fspath(path))
         return

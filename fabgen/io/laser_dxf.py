@@ -22,7 +22,11 @@ from dataclasses import dataclass, field
 import ezdxf
 import numpy as np
 
-from fabgen.io.dxf import _fixed_meta  # one way to write DXF without time stamps
+from fabgen.io.dxf import _fixed_meta, _FastSpace, write_document  # one way to write DXF
+
+#: write the entities as text (:class:`fabgen.io.dxf._FastSpace`); False builds them in ezdxf
+#: (the tests hold the two to the same bytes)
+FAST_WRITER = True
 
 #: (layer name, ACI colour) in cutting order
 LAYERS = (("PINHOLES", 5), ("OUTLINE", 1))
@@ -72,7 +76,8 @@ def write_laser_dxf(path: str | os.PathLike, drawing: LaserDrawing) -> None:
         doc = ezdxf.new("R2000", units=ezdxf.units.MM, setup=False)
         for name, colour in ((SCORE_LAYER,) if drawing.marks else ()) + LAYERS:
             doc.layers.add(name, color=colour)
-        msp = doc.modelspace()
+        space = _FastSpace(doc) if FAST_WRITER else None
+        msp = space or doc.modelspace()
         pts = []
         for line in drawing.marks:
             xy = _q(line)
@@ -102,9 +107,10 @@ def write_laser_dxf(path: str | os.PathLike, drawing: LaserDrawing) -> None:
             doc.set_modelspace_vport(height=float(max(size[1], size[0] / 1.5) * 1.1),
                                      center=(float(lo[0] + size[0] / 2),
                                              float(lo[1] + size[1] / 2)))
-        for name in sorted(doc.entitydb.dxf_types_in_use()):
+        types = set(doc.entitydb.dxf_types_in_use()) | (space.types if space else set())
+        for name in sorted(types):
             doc.classes.add_class(name)  # hash-seed independent CLASSES order
-        doc.saveas(os.fspath(path))
+        write_document(doc, path, space)
 
 
 def transform_ring(ring: np.ndarray, rotation_deg: float, dx_mm: float,
