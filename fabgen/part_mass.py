@@ -55,9 +55,26 @@ def _excess_samples(outline, round_holes: np.ndarray, segments: np.ndarray,
     pts = np.column_stack([gx[ix[order]], gy[iy[order]]])
     shapely.prepare(excess)
     pts = pts[shapely.contains_xy(excess, pts[:, 0], pts[:, 1])]  # not on an edge
-    for cx, cy, r in round_holes:
-        pts = pts[np.hypot(pts[:, 0] - cx, pts[:, 1] - cy) > r]
-    return pts
+    return _outside_holes(pts, np.asarray(round_holes, dtype=np.float64).reshape(-1, 3))
+
+
+def _outside_holes(pts: np.ndarray, holes: np.ndarray) -> np.ndarray:
+    """The points (k, 2) farther than its radius from every hole's centre (cx, cy, r) [mm],
+    in order: each hole's test, ``hypot(x - cx, y - cy) > r``, made only on the points a
+    k-d tree finds near it (within the radius and a nanometre)."""
+    if not len(holes) or not len(pts):
+        return pts
+    near = cKDTree(pts).query_ball_point(holes[:, :2], holes[:, 2] + 1e-6)
+    count = np.array([len(i) for i in near], dtype=np.int64)
+    if not count.sum():
+        return pts
+    idx = np.concatenate([np.asarray(i, dtype=np.int64) for i in near])
+    hole = np.repeat(np.arange(len(holes)), count)
+    inside = ~(np.hypot(pts[idx, 0] - holes[hole, 0], pts[idx, 1] - holes[hole, 1])
+               > holes[hole, 2])
+    keep = np.ones(len(pts), dtype=bool)
+    keep[idx[inside]] = False
+    return pts[keep]
 
 
 def joint_node_mass_kg(wing, catalog, caps: np.ndarray, cap_family: np.ndarray) -> np.ndarray:

@@ -337,3 +337,21 @@ def test_the_strips_as_held_on_the_paper_wing(tmp_path):
                                                                    pretension_n_per_m=5.0)))
     loose = strip_hold(slack, aero)
     assert loose.suction_lift_mm > 0.5 and loose.pin_pull_n > 0.1
+
+
+def test_the_samples_outside_the_holes_are_the_hole_by_hole_tests():
+    """fabgen.part_mass._outside_holes (a k-d tree's candidates, then each hole's own test)
+    keeps exactly the points, in order, that testing every point against every hole keeps:
+    grid points at exactly a radius from a centre included."""
+    from fabgen.part_mass import _outside_holes
+
+    rng = np.random.default_rng(1)
+    for _ in range(10):
+        pts = np.round(rng.uniform(0, 50, (5000, 2)) * 2) / 2
+        holes = np.column_stack([np.round(rng.uniform(0, 50, (30, 2)) * 2) / 2,
+                                 rng.choice([0.5, 1.0, 0.7071067811865476, 2.5], 30)])
+        kept = pts
+        for cx, cy, r in holes:
+            kept = kept[np.hypot(kept[:, 0] - cx, kept[:, 1] - cy) > r]
+        assert np.array_equal(_outside_holes(pts, holes), kept)
+    assert len(_outside_holes(pts, np.zeros((0, 3)))) == len(pts)
