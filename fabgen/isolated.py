@@ -144,31 +144,48 @@ def may_split() -> bool:
             and "fork" in multiprocessing.get_all_start_methods())
 
 
-def _prefix(fn: Callable, items: list) -> tuple[list, int | None, Exception | None]:
-    """``fn`` of ``items`` in order up to the first that raises: (the values, its index or
-    None, its exception or None)."""
-    values = []
-    for i, item in enumerate(items):
+class _Counter:
+    """The next item's index, shared by a process and its forked child (taken under a lock)."""
+
+    def __init__(self) -> None:
+        ctx = multiprocessing.get_context("fork")
+        self._value = ctx.RawValue("l", 0)
+        self._lock = ctx.Lock()
+
+    def take(self) -> int:
+        with self._lock:
+            i = self._value.value
+            self._value.value = i + 1
+        return i
+
+
+def _take_until_raised(fn: Callable, items: list, counter: _Counter
+                       ) -> tuple[dict, int | None, Exception | None]:
+    """``fn`` of the items this process takes from ``counter``, until they run out or one
+    raises: ({index: value}, that one's index or None, its exception or None)."""
+    values = {}
+    while (i := counter.take()) < len(items):
         try:
-            values.append(fn(item))
+            values[i] = fn(items[i])
         except Exception as exc:  # noqa: BLE001 - raised in order by split_map
             return values, i, exc
     return values, None, None
 
 
-def _prefix_sent(fn: Callable, items: list) -> tuple[list, int | None]:
-    """:func:`_prefix` as a child sends it: its exception stays there (it may not pickle; the
-    item is computed again where it is raised)."""
-    values, stop, _ = _prefix(fn, items)
+def _taken_sent(fn: Callable, items: list, counter: _Counter) -> tuple[dict, int | None]:
+    """:func:`_take_until_raised` as a child sends it: its exception stays there (it may not
+    pickle; the item is computed again where it is raised)."""
+    values, stop, _ = _take_until_raised(fn, items, counter)
     return values, stop
 
 
 def split_map(fn: Callable[..., T], items, each: Callable | None = None) -> list[T]:
-    """``[fn(x) for x in items]`` with every other item computed in a forked child beside this
-    process where it may (:func:`may_split`): the same values in the same order, and the
-    same exception, the first item's in order that raises (one that raised in the child is
-    computed again here, and raises here). ``each(item, value)`` is called in order for every
-    value before that (a cache keeps what a loop would have kept)."""
+    """``[fn(x) for x in items]`` shared with a forked child beside this process where it may
+    (:func:`may_split`), each taking the next item not yet taken: the same values in the same
+    order, and the same exception, the first item's in order that raises (one that raised in
+    the child, or that neither took once one had raised, is computed here, in order).
+    ``each(item, value)`` is called in order for every value before that (a cache keeps what
+    a loop would have kept)."""
     items = list(items)
     if len(items) < 2 or not may_split():
         out = []
@@ -177,18 +194,19 @@ def split_map(fn: Callable[..., T], items, each: Callable | None = None) -> list
             if each is not None:
                 each(x, out[-1])
         return out
-    with start_isolated(_prefix_sent, fn, items[1::2]) as job:
-        mine, my_stop, my_exc = _prefix(fn, items[0::2])
-        theirs, their_stop = job.result() if my_stop != 0 else ([], 0)
+    counter = _Counter()
+    with start_isolated(_taken_sent, fn, items, counter) as job:
+        mine, my_stop, my_exc = _take_until_raised(fn, items, counter)
+        theirs, _ = job.result() if my_stop != 0 else ({}, None)
     out = []
     for i, item in enumerate(items):
-        k = i // 2
-        values, stop = (mine, my_stop) if i % 2 == 0 else (theirs, their_stop)
-        if stop is None or k < stop:
-            out.append(values[k])
-        elif i % 2 == 0:
+        if i in mine:
+            out.append(mine[i])
+        elif i in theirs:
+            out.append(theirs[i])
+        elif i == my_stop:
             raise my_exc
-        else:  # it raised there: here, in order
+        else:  # it raised there, or came after one that raised: here, in order
             out.append(fn(item))
         if each is not None:
             each(item, out[-1])

@@ -23,11 +23,17 @@ def split(monkeypatch):
     monkeypatch.setattr(isolated, "may_split", lambda: True)
 
 
-def test_values_in_order_half_of_them_from_a_child(split):
-    pids = split_map(lambda x: (x * x, os.getpid()), range(7))
-    assert [v for v, _ in pids] == [x * x for x in range(7)]
-    assert {p for _, p in pids[0::2]} == {os.getpid()}
-    assert os.getpid() not in {p for _, p in pids[1::2]}
+def test_values_in_order_some_of_them_from_a_child(split):
+    import time
+
+    def fn(x):
+        time.sleep(0.02)  # long enough for the child to take some
+        return x * x, os.getpid()
+
+    pids = split_map(fn, range(9))
+    assert [v for v, _ in pids] == [x * x for x in range(9)]
+    by = {p for _, p in pids}
+    assert os.getpid() in by and len(by) == 2
 
 
 @pytest.mark.parametrize("bad", [0, 1, 2, 3, 5])
