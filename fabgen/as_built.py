@@ -312,15 +312,19 @@ def tip_mass_g(model, spec) -> float:
     return tip_cap_mass_g(model, spec) + spec.assembly.shaft_collar_mass_g
 
 
-def as_built(wing, catalog, fit=None, model=None) -> AsBuilt:
+def as_built(wing, catalog, fit=None, model=None, *, unseated_nodes=None) -> AsBuilt:
     """The :class:`AsBuilt` of ``wing`` cut as ``catalog``, fitted as ``fit`` (its unseated
-    crossings), placed as ``model`` (:class:`~fabgen.model3d.PlacedWing`, for the tip cap)."""
+    crossings), placed as ``model`` (:class:`~fabgen.model3d.PlacedWing`, for the tip cap);
+    ``unseated_nodes``: the fit check's unseated crossings' nodes without the rest of it
+    (:func:`fabgen.model3d.unseated_nodes`), in place of ``fit``."""
     from fabgen.part_mass import hardware_node_mass_kg, joint_node_mass_kg
 
     spec = wing.spec
     joints = catalog.joints
     parts = element_parts(wing, joints)
-    unseated = np.asarray(() if fit is None else fit.unseated_nodes, np.int64)
+    if unseated_nodes is None:
+        unseated_nodes = () if fit is None else fit.unseated_nodes
+    unseated = np.array(unseated_nodes, dtype=np.int64)
     st, mat = spec.structure, spec.material
     by_family = catalog.mass_by_family_g(st.sheet_thickness_mm, mat.density_kg_m3)
     joint_kg = joint_node_mass_kg(wing, catalog, *surface_caps(wing.lattice))

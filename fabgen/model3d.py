@@ -690,6 +690,29 @@ def _nearest_joint(joints: JointSet, a: int, b: int, point: np.ndarray) -> np.nd
     return cand[np.argmin(np.linalg.norm(cand - point, axis=1))]
 
 
+def seated_crossings(wing: WingGeometry, catalog: PartCatalog, placed: PlacedWing) -> tuple:
+    """The slot crossings as the placed parts make them: (their joint rows (c,), seat gaps (c,)
+    and slot widths (c, 2) [mm], whether each slot is wide enough (c,) and whether each
+    crossing seats (c,): its seat gap within the fit tolerance of the designed one, its slots
+    wide enough)."""
+    joints = catalog.joints
+    t = wing.spec.structure.sheet_thickness_mm
+    seat = _seat_gaps(placed, joints, t, wing.spec.structure.strut_width_mm)
+    rows = joints.of_kind(JointKind.SLOT_CROSSING)
+    widths = slot_widths(placed, joints, rows)
+    need = joints.sizes.slot_width - tol.check_slack_mm  # the review's slot rule
+    wide = (widths >= need).all(axis=1)
+    seated = (np.abs(seat - seat_gaps_mm(joints, rows)) <= wing.spec.joints.fit_gap_mm) & wide
+    return rows, seat, widths, wide, seated
+
+
+def unseated_nodes(wing: WingGeometry, catalog: PartCatalog, placed: PlacedWing) -> np.ndarray:
+    """The lattice nodes of the crossings that do not seat (:attr:`FitReport.unseated_nodes`,
+    without the rest of the fit check)."""
+    rows, _, _, _, seated = seated_crossings(wing, catalog, placed)
+    return np.unique(crossing_nodes(wing, catalog.joints, rows[~seated])).astype(np.int64)
+
+
 def fit_check(wing: WingGeometry, catalog: PartCatalog,
               placed: PlacedWing | None = None) -> FitReport:
     """Clashes, touching joints, seated crossings and connectivity of the placed wing."""
@@ -725,12 +748,7 @@ def fit_check(wing: WingGeometry, catalog: PartCatalog,
         findings.append(Finding(what="not touching", parts=(names[a], names[b]),
                                 position_mm=tuple(float(c) for c in joints.position_mm[r]),
                                 value=float(g)))
-    seat = _seat_gaps(placed, joints, t, wing.spec.structure.strut_width_mm)
-    rows = joints.of_kind(JointKind.SLOT_CROSSING)
-    widths = slot_widths(placed, joints, rows)
-    need = joints.sizes.slot_width - tol.check_slack_mm  # the review's slot rule
-    wide = (widths >= need).all(axis=1)
-    seated = (np.abs(seat - seat_gaps_mm(joints, rows)) <= gap_tol) & wide
+    rows, seat, widths, wide, seated = seated_crossings(wing, catalog, placed)
     unseated = np.unique(crossing_nodes(wing, joints, rows[~seated]))
     for r, g, ok, w in zip(rows[~seated], seat[~seated], wide[~seated], widths[~seated]):
         a, b = joints.parts[r, :2]

@@ -142,17 +142,39 @@ def check_wing(spec: WingSpecFile, *, verify: bool = True, modes: int = 6,
     wing = wing_from_spec(spec)
     ideal = None
     if verify and alongside and _has_parts(wing):
-        from fabgen.isolated import start_isolated
-
-        with start_isolated(_early_work, wing, True, False) as early:
-            checked = cut_and_fit(wing, progress=progress)
-            ideal = early.result()[0] if checked.catalog is not None else None
-    else:
-        checked = cut_and_fit(wing, progress=progress)
+        return _checked_alongside(wing, modes, progress)
+    checked = cut_and_fit(wing, progress=progress)
     if verify:
         progress("verifying stiffness, mass and modes")
         checked = replace(checked, verify=verify_checked(checked, modes=modes, ideal=ideal))
     return checked
+
+
+def _checked_alongside(wing: WingGeometry, modes: int, progress: Progress) -> CheckedWing:
+    """:func:`check_wing` of a wing with parts on the cores there are: the ideal lattice's
+    bench in a forked child while the parts are cut, the fit check in another while the parts
+    are verified (from the unseated crossings alone, which is all the verify takes of it):
+    the same figures as one after the other."""
+    from fabgen.isolated import start_isolated
+    from fabgen.model3d import fit_check, place_wing, unseated_nodes
+    from fabgen.parts.catalog import parts_catalog
+    from fabgen.stock import check_stock
+
+    with start_isolated(_early_work, wing, True, False) as early:
+        progress("outlining the parts")
+        catalog, note = parts_catalog(wing)
+        check_stock(wing, catalog)  # before the heavy stages: a part that no sheet holds
+        progress("placing the parts in 3-D and checking their fit")
+        model = place_wing(wing, catalog)
+        with start_isolated(fit_check, wing, catalog, model) as fit_job:
+            unseated = unseated_nodes(wing, catalog, model)
+            checked = CheckedWing(wing=wing, catalog=catalog, parts_note=note, verify=None,
+                                  model=model, fit=None)
+            ideal = early.result()[0]
+            progress("verifying stiffness, mass and modes")
+            result = verify_checked(checked, modes=modes, ideal=ideal, unseated=unseated)
+            fit = fit_job.result()
+    return replace(checked, fit=fit, verify=result)
 
 
 def _has_parts(wing: WingGeometry) -> bool:
@@ -182,17 +204,20 @@ def cut_and_fit(wing: WingGeometry, *, progress: Progress = _quiet) -> CheckedWi
                        fit=fit)
 
 
-def verify_checked(checked: CheckedWing, *, modes: int = 6, ideal=None) -> VerifyResult:
+def verify_checked(checked: CheckedWing, *, modes: int = 6, ideal=None,
+                   unseated=None) -> VerifyResult:
     """:func:`fabgen.analysis.verify_wing` of a checked wing: as its parts make it (their
     joints' load paths, :func:`fabgen.as_built.as_built`) where it has parts (``ideal``: the
-    ideal lattice's bench, where already solved)."""
+    ideal lattice's bench, where already solved; ``unseated``: the unseated crossings' nodes
+    where the fit check is not there yet)."""
     from fabgen.analysis import verify_wing
 
     built = None
     if checked.catalog is not None:
         from fabgen.as_built import as_built
 
-        built = as_built(checked.wing, checked.catalog, checked.fit, checked.model)
+        built = as_built(checked.wing, checked.catalog, checked.fit, checked.model,
+                         unseated_nodes=unseated)
     return verify_wing(checked.wing, as_built=built, modes=modes, ideal=ideal)
 
 

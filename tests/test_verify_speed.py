@@ -14,6 +14,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -434,11 +436,17 @@ def test_the_ideal_bench_beside_the_parts_is_the_one_solved_after_them():
     from fabgen.pipeline import check_wing
 
     spec = short_spec("dmw-2017", 3)
-    here, beside = (check_wing(spec, modes=2, alongside=a).verify for a in (False, True))
+    here_wing, beside_wing = (check_wing(spec, modes=2, alongside=a) for a in (False, True))
+    here, beside = here_wing.verify, beside_wing.verify
     assert beside.ideal_bench is not None
     _same_bits(here.ideal_bench, beside.ideal_bench, "ideal_bench")
     assert [(r.name, r.value) for r in beside.requirements] == \
         [(r.name, r.value) for r in here.requirements]
+    # the fit check, in its own child beside the verify (which took the unseated crossings
+    # alone): the same report, but for its own clock
+    _same_bits(dataclasses.replace(here_wing.fit, seconds=0.0),
+               dataclasses.replace(beside_wing.fit, seconds=0.0), "fit")
+    _same_bits(here.bench, beside.bench, "bench")
 
 
 def _same_bits(a, b, where: str) -> None:
