@@ -187,14 +187,19 @@ def split_map(fn: Callable[..., T], items, each: Callable | None = None) -> list
     ``each(item, value)`` is called in order for every value before that (a cache keeps what
     a loop would have kept)."""
     items = list(items)
-    if len(items) < 2 or not may_split():
+    counter = None
+    if len(items) >= 2 and may_split():
+        try:
+            counter = _Counter()
+        except OSError:  # no shared semaphores here (a container without /dev/shm): alone
+            counter = None
+    if counter is None:
         out = []
         for x in items:
             out.append(fn(x))
             if each is not None:
                 each(x, out[-1])
         return out
-    counter = _Counter()
     with start_isolated(_taken_sent, fn, items, counter) as job:
         mine, my_stop, my_exc = _take_until_raised(fn, items, counter)
         theirs, _ = job.result() if my_stop != 0 else ({}, None)

@@ -67,3 +67,11 @@ def test_a_worker_of_a_pool_does_its_work_itself():
 
 def _pids_in_a_worker() -> list[int]:
     return split_map(lambda x: os.getpid(), range(4))
+
+
+def test_without_shared_semaphores_the_loop_runs_here(split, monkeypatch):
+    def refused():
+        raise OSError(38, "Function not implemented")
+
+    monkeypatch.setattr(isolated, "_Counter", refused)
+    assert split_map(lambda x: (x, os.getpid()), range(3)) == [(x, os.getpid()) for x in range(3)]
