@@ -170,9 +170,9 @@ def _checked_alongside(wing: WingGeometry, modes: int, progress: Progress) -> Ch
             unseated = unseated_nodes(wing, catalog, model)
             checked = CheckedWing(wing=wing, catalog=catalog, parts_note=note, verify=None,
                                   model=model, fit=None)
-            ideal = early.result()[0]
             progress("verifying stiffness, mass and modes")
-            result = verify_checked(checked, modes=modes, ideal=ideal, unseated=unseated)
+            result = verify_checked(checked, modes=modes, ideal=lambda: early.result()[0],
+                                    unseated=unseated)
             fit = fit_job.result()
     return replace(checked, fit=fit, verify=result)
 

@@ -221,7 +221,9 @@ def verify_wing(wing, *, as_built=None, modes: int = 6, backend: str = "auto",
     caps : model the parts' surface caps as beams (False: struts only, the paper's model)
     flight : run the skin patch sizing and the flight/twist load cases (:mod:`fabgen.analysis.flight`)
     ideal : as built, :func:`ideal_bench` of the same wing and ``caps`` where it is already
-        solved (``generate`` solves it beside the parts); None: solved here
+        solved (``generate`` solves it beside the parts), or a callable that returns them,
+        called once everything else is solved (another process may still be solving them);
+        None: solved here
     Raises UnstableStructureError when a load case is a mechanism.
     """
     t0 = time.perf_counter()
@@ -234,10 +236,6 @@ def verify_wing(wing, *, as_built=None, modes: int = 6, backend: str = "auto",
     fl = flight_loads(wing, frame, bench, backend=backend, as_built=as_built,
                       factor_cache=factors) if flight else None
     factors.clear()
-    if as_built is None:
-        ideal = None
-    elif ideal is None:  # the lattice the parts stand for, its nodes rigid: beside it
-        ideal = ideal_bench(wing, caps=caps, backend=backend)
     # the paper's "passive behaviour of the lattice": root clamped, the tube free in its bearing;
     # as built, the joints' contacts as the flight case leaves them (the air the wing flies in)
     modal_model = frame.model.replace(supports=cantilever_supports(frame, hold_tube=False))
@@ -312,6 +310,12 @@ def verify_wing(wing, *, as_built=None, modes: int = 6, backend: str = "auto",
         checks.append(Requirement(name="outline mass / (struts + caps)", value=ratio,
                                   limit=1.0 - OUTLINE_MASS_TOLERANCE, kind="min", unit="-",
                                   passed=bool(ratio >= 1.0 - OUTLINE_MASS_TOLERANCE)))
+    if as_built is None:
+        ideal = None
+    elif ideal is None:  # the lattice the parts stand for, its nodes rigid: beside it
+        ideal = ideal_bench(wing, caps=caps, backend=backend)
+    elif callable(ideal):
+        ideal = ideal()
     return VerifyResult(
         name=spec.name, frame=frame, bench=bench, modes=mode_list, mode_shapes=shapes,
         modal_model=modal_model, struts_g=struts_g, struts_paper_convention_g=struts_paper_g,
