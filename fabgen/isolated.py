@@ -32,14 +32,27 @@ def kill_children() -> None:
         _LIVE.discard(proc)
 
 
+def _sendable(exc: BaseException) -> BaseException:
+    """``exc`` if it comes back whole from a pickle, else the nearest of its classes that does
+    with its message alone (a fabgen error keeps its kind and exit code), else a RuntimeError
+    naming it: an exception the parent could not unpickle would end it with a TypeError."""
+    import pickle
+
+    for cls in type(exc).__mro__:
+        try:
+            candidate = exc if cls is type(exc) else cls(str(exc))
+            pickle.loads(pickle.dumps(candidate))
+            return candidate
+        except Exception:  # noqa: BLE001 - the next class, then the last resort
+            continue
+    return RuntimeError(f"{type(exc).__name__}: {exc}")
+
+
 def _child(conn, fn, args, kwargs) -> None:
     try:
         conn.send((True, fn(*args, **kwargs)))
     except BaseException as exc:  # noqa: BLE001 - every error travels back to the parent
-        try:
-            conn.send((False, exc))
-        except Exception:  # an exception that does not pickle
-            conn.send((False, RuntimeError(f"{type(exc).__name__}: {exc}")))
+        conn.send((False, _sendable(exc)))
     finally:
         conn.close()
 

@@ -75,3 +75,35 @@ def test_without_shared_semaphores_the_loop_runs_here(split, monkeypatch):
 
     monkeypatch.setattr(isolated, "_Counter", refused)
     assert split_map(lambda x: (x, os.getpid()), range(3)) == [(x, os.getpid()) for x in range(3)]
+
+
+def _raise(exc):
+    raise exc
+
+
+def test_a_childs_error_comes_back_whole_or_as_its_nearest_kind():
+    """An error raised in a forked child is raised in the parent as itself where it pickles
+    whole (CrampedCorner and SnapArmBlocked with their points), else as the nearest of its
+    classes that does (a fabgen error keeps its kind, so its exit code)."""
+    import numpy as np
+
+    from fabgen.errors import GeometryError
+    from fabgen.isolated import call_isolated
+    from fabgen.parts.flat import CrampedCorner
+    from fabgen.parts.outline import SnapArmBlocked
+
+    with pytest.raises(CrampedCorner) as err:
+        call_isolated(_raise, CrampedCorner("cramped", (1.5, 2.0)))
+    assert err.value.point == (1.5, 2.0) and str(err.value) == "cramped"
+    with pytest.raises(SnapArmBlocked) as err:
+        call_isolated(_raise, SnapArmBlocked("blocked", np.array([[1.0, 2.0, 3.0]])))
+    assert err.value.positions_mm.tolist() == [[1.0, 2.0, 3.0]]
+
+    class Odd(GeometryError):
+        def __init__(self, message, extra):
+            super().__init__(message)
+            self.extra = extra
+
+    with pytest.raises(GeometryError) as err:
+        call_isolated(_raise, Odd("odd one", object()))
+    assert type(err.value) is GeometryError and str(err.value) == "odd one"

@@ -51,6 +51,9 @@ class CrampedCorner(GeometryError):
         super().__init__(message)
         self.point = point
 
+    def __reduce__(self):  # whole from a pickle (a forked child's error)
+        return type(self), (str(self), self.point)
+
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class FlatPart:

@@ -397,6 +397,9 @@ class SnapArmBlocked(GeometryError):
         super().__init__(message)
         self.positions_mm = np.asarray(positions_mm, dtype=np.float64).reshape(-1, 3)
 
+    def __reduce__(self):  # whole from a pickle (a forked child's error)
+        return type(self), (str(self), self.positions_mm)
+
 
 def _snap_arms(joints: JointSet, k: int, cx: np.ndarray, v_pad: np.ndarray, z_mid: float,
                sign: int) -> list[SnapArm]:
