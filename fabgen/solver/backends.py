@@ -190,6 +190,66 @@ def prefer_sequential_mkl(largest_system: int) -> bool:
     return lib.MKL_Set_Threading_Layer(ctypes.c_int(_MKL_THREADING_SEQUENTIAL)) == _MKL_THREADING_SEQUENTIAL
 
 
+#: the orderings PARDISO found (METIS nested dissection), by the sparsity of the upper triangle
+#: they order, at most ORDERINGS_KEPT of them, the oldest dropped first: a scalar-format
+#: system (below ``BLOCKS_FROM_DOF``) whose sparsity was ordered before in this process hands
+#: PARDISO that permutation (``iparm[4]`` = 1) and skips the nested dissection, the larger
+#: part of its analysis. The factor is the same bits (checked on each of dmw-2017's verify
+#: systems: PARDISO's own ordering handed back gives the same solutions bit for bit).
+#: Measured here, 6.3 k DOF, one MKL thread: a factorisation 45 ms ordered afresh, 17 ms with
+#: the kept ordering. The design loop's iterates keep the frame's sparsity (widths change its
+#: values), so every iterate after the first skips the nested dissections.
+ORDERINGS_KEPT = 32
+_ORDERINGS: "dict[bytes, np.ndarray]" = {}
+_PARDISO_DEFAULTS: list = []
+
+
+def _pardiso_defaults(lib) -> np.ndarray:
+    """PARDISO's default ``iparm`` for real symmetric positive definite matrices
+    (``pardisoinit``, mtype 2): what a call with ``iparm[0]`` = 0 uses, written out so that
+    ``iparm[4]`` (the permutation in or out) can be set."""
+    import ctypes
+
+    if not _PARDISO_DEFAULTS:
+        pt = np.zeros(64, dtype=np.int64)
+        iparm = np.zeros(64, dtype=np.int32)
+        lib.pardisoinit(pt.ctypes.data_as(ctypes.c_void_p), ctypes.byref(ctypes.c_int32(2)),
+                        iparm.ctypes.data_as(ctypes.POINTER(ctypes.c_int32)))
+        _PARDISO_DEFAULTS.append(iparm)
+    return _PARDISO_DEFAULTS[0].copy()
+
+
+def _sparsity_key(ia: np.ndarray, ja: np.ndarray) -> bytes:
+    """A digest of a CSR sparsity (its index arrays)."""
+    import hashlib
+
+    h = hashlib.blake2b(ia.tobytes(), digest_size=16)
+    h.update(ja.tobytes())
+    return h.digest()
+
+
+def _order_from_cache(solver, ia: np.ndarray, ja: np.ndarray) -> "bytes | None":
+    """Set ``solver``'s iparm (PARDISO's defaults) and permutation for a scalar-format
+    analysis: the kept ordering of this sparsity when there is one (returns None), else PARDISO
+    is asked to return the ordering it finds (returns the key to keep it under)."""
+    key = _sparsity_key(ia, ja)
+    solver.iparm[:] = _pardiso_defaults(solver.libmkl)
+    kept = _ORDERINGS.get(key)
+    if kept is not None:
+        solver.iparm[4] = 1
+        solver.perm = kept.copy()
+        return None
+    solver.iparm[4] = 2
+    solver.perm = np.zeros(len(ia) - 1, dtype=np.int32)
+    return key
+
+
+def _keep_ordering(key: bytes, perm: np.ndarray) -> None:
+    while _ORDERINGS and len(_ORDERINGS) >= ORDERINGS_KEPT:
+        del _ORDERINGS[next(iter(_ORDERINGS))]
+    _ORDERINGS[key] = perm.copy()
+
+
 class _PardisoFactorization(Factorization):
     """MKL PARDISO on the upper triangle of K. Every phase is called with the same 1-based
     index arrays (kept for the solver's life: PARDISO's numerical refactorisation reads the
@@ -232,10 +292,15 @@ class _PardisoFactorization(Factorization):
         prev = lib.MKL_Set_Num_Threads_Local(1 if one_thread else 0)
         try:
             self._solver._check_A(upper)
+            new_ordering = None
             if phase == 12 and upper.shape[0] >= BLOCKS_FROM_DOF:
                 self._solver.iparm[[0, 1, 17, 18, 36]] = (1, 2, -1, -1, BLOCK_DETECTION)
+            elif phase == 12:
+                new_ordering = _order_from_cache(self._solver, self._ia, self._ja)
             try:
                 self._call(phase, np.zeros((upper.shape[0], 1), order="F"))
+                if new_ordering is not None:
+                    _keep_ordering(new_ordering, self._solver.perm)
             except PyPardisoError:
                 if not self._solver.iparm[36]:
                     raise
