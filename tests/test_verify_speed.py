@@ -309,15 +309,23 @@ def test_bench_supports_of_the_twist_and_drive_cases_agree(verified):
 def test_the_bench_on_worker_threads_is_the_same_bits_as_on_one(verified, monkeypatch):
     """solve_contact_jobs on the 4-cell dmw-2017's bench with every round's groups on worker
     threads (as a frame of 20 k DOF and more is solved) against one thread: the same contact
-    states, passes and displacements, bit for bit."""
+    states, passes and displacements, bit for bit; on PARDISO each support set's sparsity
+    analysed once there too (a chain per support set, whichever thread runs it)."""
     from fabgen.analysis.cases import bench_cases
+    from fabgen.solver import backends
 
     r, *_ = verified
     monkeypatch.setattr(connections, "THREADED_FROM_DOF", 10**9)
     one, _ = bench_cases(r.frame, backend="pardiso" if _pardiso() else "splu")
     monkeypatch.setattr(connections, "THREADED_FROM_DOF", 0)
     monkeypatch.setattr(connections, "_workers", lambda model: 3)
+    phases = []
+    call = backends._PardisoFactorization._call
+    monkeypatch.setattr(backends._PardisoFactorization, "_call",
+                        lambda self, phase, b: (phases.append(phase), call(self, phase, b))[1])
     threaded, _ = bench_cases(r.frame, backend="pardiso" if _pardiso() else "splu")
+    if _pardiso():
+        assert phases.count(12) == len({c.model.supports.tobytes() for c in threaded})
     for a, b in zip(one, threaded):
         assert a.name == b.name
         assert np.array_equal(a.contacts.closed, b.contacts.closed), a.name

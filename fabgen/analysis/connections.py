@@ -161,7 +161,8 @@ class ContactJob:
 #: gives the same factor as a new one: checked on madcat's 78 k DOF frame). Below it the
 #: factorisations take milliseconds and the interpreter is the cost: one thread.
 THREADED_FROM_DOF = 20_000
-#: worker threads at most (each factorisation holds its factor: about 0.3 GB on madcat)
+#: worker threads at most (each chain, one per support set, holds its factor: about 0.3 GB on
+#: madcat)
 MAX_WORKERS = 4
 
 
@@ -227,9 +228,10 @@ def solve_contact_jobs(frame, jobs: list[ContactJob], backend: str = "auto", *,
     results: list = [None] * len(work)
     models: list = [None] * len(work)
     workers = max(_workers(job.model) for job in jobs)
-    # a small frame is solved on this thread, with a chain per support set: each job's passes
-    # then keep its own ordering (the jobs' K differ in sparsity)
-    chains = workers if workers > 1 else len({job.model.supports.tobytes() for job in jobs})
+    # a chain per support set (at least one per worker thread): each job's passes then keep its
+    # own ordering and symbolic factorisation (the jobs' K differ in sparsity); a large frame's
+    # chains run on the worker threads, a small frame's on this thread
+    chains = max(workers, len({job.model.supports.tobytes() for job in jobs}))
     slots: list = [] if factor_cache is None else factor_cache
     slots.extend([] for _ in range(chains - len(slots)))
     while not all(done):
@@ -237,7 +239,7 @@ def solve_contact_jobs(frame, jobs: list[ContactJob], backend: str = "auto", *,
         for i in (i for i in range(len(work)) if not done[i]):
             groups.setdefault((work[i][0], np.packbits(closed[i]).tobytes()), []).append(i)
         solved = _solve_groups(jobs, work, groups, closed, penalty, conn, backend, slots,
-                               threaded=workers > 1)
+                               threads=workers)
         for members, (m, group_results) in zip(groups.values(), solved):
             state = closed[members[0]]
             for i, res in zip(members, group_results):
@@ -271,13 +273,14 @@ def solve_contact_jobs(frame, jobs: list[ContactJob], backend: str = "auto", *,
 
 
 def _solve_groups(jobs, work: list, groups: dict, closed: list, penalty: list, conn,
-                  backend: str, slots: list, threaded: bool) -> list[tuple[FrameModel, list]]:
+                  backend: str, slots: list, threads: int) -> list[tuple[FrameModel, list]]:
     """One pass: each group (job, contact state) -> (its model, its cases' results), in the
     groups' order. A group goes to the chain (``slots``) whose last solve was of the same
     supports and contact state (its K may be that one: the cached factorisation serves it),
     else to the least loaded of those whose last solve was of the same supports (the same
-    sparsity: the ordering is kept), else to the least loaded; the chains run on threads of
-    their own when ``threaded``. The results do not depend on which chain solves a group."""
+    sparsity: the ordering is kept), else to the least loaded; the chains run on ``threads``
+    worker threads when more than one. The results do not depend on which chain solves a
+    group."""
     items = []
     for (j, state), members in groups.items():
         model = jobs[j].model
@@ -304,13 +307,13 @@ def _solve_groups(jobs, work: list, groups: dict, closed: list, penalty: list, c
             out[g] = (m, res)
 
     busy = [w for w in range(len(slots)) if queues[w]]
-    if len(busy) == 1 or not threaded:
+    if len(busy) == 1 or threads < 2:
         for w in busy:
             run(w)
     else:
         from concurrent.futures import ThreadPoolExecutor
 
-        with ThreadPoolExecutor(max_workers=len(busy)) as pool:
+        with ThreadPoolExecutor(max_workers=min(len(busy), threads)) as pool:
             for f in [pool.submit(run, w) for w in busy]:
                 f.result()
     return out
