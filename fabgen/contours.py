@@ -212,9 +212,28 @@ def facing_pairs(pts, nrm, seg, a, b, seg_normal, reach_mm: float):
     lam = 1.5 * reach_mm
     radius = math.hypot(reach_mm, lam * 2.0 * math.sin(FACING_RAD + 1e-3))
     tree = cKDTree(np.column_stack([pts, -lam * nrm]))
-    _, j = tree.query(np.column_stack([pts, lam * nrm]), k=NEAREST, distance_upper_bound=radius,
-                      workers=QUERY_WORKERS)
-    i = np.repeat(np.arange(len(pts)), NEAREST)
+    query = np.column_stack([pts, lam * nrm])
+    parts = []
+    for start in range(0, max(len(pts), 1), FACING_CHUNK):
+        stop = min(len(pts), start + FACING_CHUNK)
+        _, j = tree.query(query[start:stop], k=NEAREST, distance_upper_bound=radius,
+                          workers=QUERY_WORKERS)
+        parts.append(_facing_chunk(pts, nrm, seg, a, b, seg_normal, reach_mm, j, start, stop))
+    return tuple(np.concatenate(p) for p in zip(*parts))
+
+
+#: samples whose candidates are found and measured together in :func:`facing_pairs`: a chunk's
+#: arrays (NEAREST candidates each) stay in the cache; one array per candidate of a large part
+#: (madcat-2019-scale's spar sheet: 540 k samples, 3.2 M candidates) cost more in first
+#: touches of fresh memory than in arithmetic (2.5 s against 0.8 s chunked, here)
+FACING_CHUNK = 16_384
+
+
+def _facing_chunk(pts, nrm, seg, a, b, seg_normal, reach_mm: float, j: np.ndarray,
+                  start: int, stop: int):
+    """:func:`facing_pairs` for samples [start, stop) (``j``: their candidates, (stop - start,
+    NEAREST))."""
+    i = np.repeat(np.arange(start, stop), NEAREST)
     j = j.ravel()
     found = j < len(pts)
     i, j = i[found], j[found]

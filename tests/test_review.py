@@ -411,3 +411,23 @@ def test_review_picture_png_and_svg(tmp_path):
     assert rgb.shape[1] == 990  # 9 in at 110 dpi, as before
     err = (rgb[..., 0] > 180) & (rgb[..., 1] < 90) & (rgb[..., 2] < 90)  # the error circles
     assert err.sum() > 100
+
+
+def test_facing_pairs_in_chunks_are_the_pairs_of_one_pass(monkeypatch):
+    """The review's web and slot measure finds and measures its samples' candidates in chunks
+    (FACING_CHUNK): a plate with two slots and a ring of holes gives the same pairs, distances
+    and feet, bit for bit and in order, in chunks of 7 samples as in one."""
+    import fabgen.contours as contours
+
+    t = np.linspace(0.0, 2.0 * math.pi, 40, endpoint=False)
+    shell = np.array([[0, 0], [60, 0], [60, 20], [41, 20], [41, 10], [39, 10], [39, 20],
+                      [21, 20], [21, 8], [19.5, 8], [19.5, 20], [0, 20]], float)
+    holes = [np.column_stack([c + 1.2 * np.cos(-t), 3.5 + 1.2 * np.sin(-t)])
+             for c in (8.0, 30.0, 50.0)]
+    pts, nrm, _, a, b, seg, seg_n, _ = contours.edge_samples([shell] + holes, 0.4)
+    whole = contours.facing_pairs(pts, nrm, seg, a, b, seg_n, 3.0)
+    monkeypatch.setattr(contours, "FACING_CHUNK", 7)
+    chunked = contours.facing_pairs(pts, nrm, seg, a, b, seg_n, 3.0)
+    assert len(whole[0]) > 100 and whole[4].any() and (~whole[4]).any()
+    for x, y in zip(whole, chunked):
+        assert x.dtype == y.dtype and np.array_equal(x, y)
