@@ -367,9 +367,12 @@ def _intervals(geoms: np.ndarray, coord: np.ndarray, solid: bool) -> list[np.nda
 
 
 def _clip(geoms: np.ndarray, x0, y0, x1, y1) -> np.ndarray:
-    """Each geometry clipped to its rectangle (GEOS rectangle clipping, linear time)."""
-    return np.array([shapely.clip_by_rect(g, a, b, c, d) for g, a, b, c, d
-                     in zip(geoms, x0, y0, x1, y1)], dtype=object)
+    """Each geometry clipped to its rectangle (GEOS rectangle clipping, linear time), in one
+    call: shapely's ``clip_by_rect`` takes one rectangle, its ufunc (``shapely.lib``) one per
+    geometry (the same GEOS call on each)."""
+    out = shapely.lib.clip_by_rect(np.asarray(geoms, dtype=object), *(
+        np.asarray(v, dtype=np.float64) for v in (x0, y0, x1, y1)))
+    return np.asarray(out, dtype=object).reshape(-1)
 
 
 def _interval_gap(a: np.ndarray, b: np.ndarray) -> tuple[float, float, float]:
@@ -586,9 +589,11 @@ def _material_z(placed: PlacedWing, parts: np.ndarray, at: np.ndarray, half_u: n
     rect = np.column_stack([uv[:, 0] - half_u, np.minimum(v0, v1), uv[:, 0] + half_u,
                             np.maximum(v0, v1)])
     # each outline clipped to its strip (the strip's box: a clip, not a general overlay)
-    b = np.array([shapely.bounds(shapely.clip_by_rect(placed.type_polygons[placed.type_ids[i]],
-                                                      *r)) for i, r in zip(parts, rect)],
-                 dtype=np.float64).reshape(-1, 4)  # NaN where empty
+    ids = np.asarray(placed.type_ids)[parts]
+    polys = np.empty(len(ids), dtype=object)
+    for t in dict.fromkeys(ids.tolist()):  # a few types: each one's outline where it is placed
+        polys[ids == t] = placed.type_polygons[t]
+    b = shapely.bounds(_clip(polys, *rect.T)).reshape(-1, 4)  # NaN where empty
     z = at[:, [2]] + s[:, None] * (b[:, [1, 3]] - uv[:, [1]])
     return np.sort(z, axis=1), b[:, 2] - b[:, 0]
 
