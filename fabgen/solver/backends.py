@@ -18,6 +18,7 @@ from __future__ import annotations
 import enum
 import os
 import sys
+import threading
 import warnings
 from pathlib import Path
 
@@ -201,6 +202,7 @@ def prefer_sequential_mkl(largest_system: int) -> bool:
 #: values), so every iterate after the first skips the nested dissections.
 ORDERINGS_KEPT = 32
 _ORDERINGS: "dict[bytes, np.ndarray]" = {}
+_ORDERINGS_LOCK = threading.Lock()
 _PARDISO_DEFAULTS: list = []
 
 
@@ -245,9 +247,10 @@ def _order_from_cache(solver, ia: np.ndarray, ja: np.ndarray) -> "bytes | None":
 
 
 def _keep_ordering(key: bytes, perm: np.ndarray) -> None:
-    while _ORDERINGS and len(_ORDERINGS) >= ORDERINGS_KEPT:
-        del _ORDERINGS[next(iter(_ORDERINGS))]
-    _ORDERINGS[key] = perm.copy()
+    with _ORDERINGS_LOCK:  # the as-built passes may factorise on worker threads
+        while _ORDERINGS and len(_ORDERINGS) >= ORDERINGS_KEPT:
+            del _ORDERINGS[next(iter(_ORDERINGS))]
+        _ORDERINGS[key] = perm.copy()
 
 
 class _PardisoFactorization(Factorization):
